@@ -1,0 +1,62 @@
+# Workspace tasks. `make setup` (implied by demo/test/bench) makes .venv from the pinned
+# requirements and builds src/ with colcon; each step is skipped when its inputs are unchanged.
+# Paths are anchored at this file's directory, so `make -C` and `make -f` work from anywhere.
+
+SHELL := bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DELETE_ON_ERROR:
+.SUFFIXES:
+
+ROOT := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
+VENV := $(ROOT)/.venv
+# The pinned ROS wheels are cp311 only.
+PYTHON ?= python3
+# Stamps live inside what they vouch for, so deleting .venv or install/ invalidates them.
+PIP_STAMP := $(VENV)/.requirements.stamp
+BUILD_STAMP := $(ROOT)/install/.colcon-build.stamp
+# With --symlink-install, edits to modules need no rebuild; only what setup.py reads does,
+# including which top-level packages exist (src/<pkg>/<pkg>/__init__.py).
+BUILD_INPUTS := $(ROOT)/colcon.meta \
+	$(wildcard $(ROOT)/src/*/package.xml $(ROOT)/src/*/setup.py $(ROOT)/src/*/setup.cfg \
+	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
+	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
+
+.PHONY: setup demo test bench clean distclean
+
+setup: $(BUILD_STAMP)
+
+$(VENV)/bin/python:
+	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), \
+	  f"need Python 3.11 for the cp311 ROS wheels, got {sys.version.split()[0]}; set PYTHON="'
+	$(PYTHON) -m venv "$(VENV)"
+	@# colcon would otherwise crawl the venv and find the ROS wheels' package.xml files.
+	touch "$(VENV)/COLCON_IGNORE"
+
+$(PIP_STAMP): $(ROOT)/requirements.txt $(ROOT)/constraints.txt | $(VENV)/bin/python
+	"$(VENV)/bin/python" -m pip install --no-input --disable-pip-version-check \
+	  --progress-bar off -r "$(ROOT)/requirements.txt" -c "$(ROOT)/constraints.txt"
+	touch "$@"
+
+# FWDS_SKIP_OVERLAY: build against the venv only, not against the previous build's install/.
+$(BUILD_STAMP): $(PIP_STAMP) $(BUILD_INPUTS)
+	cd "$(ROOT)" && FWDS_SKIP_OVERLAY=1 ./fwds-env colcon build --symlink-install \
+	  --base-paths src --event-handlers console_cohesion+ summary+
+	touch "$@"
+
+demo: setup
+	cd "$(ROOT)" && ./fwds sim default --out runs/demo
+
+test: setup
+	cd "$(ROOT)" && ./fwds-env pytest
+
+bench: setup
+	cd "$(ROOT)" && ./fwds-env python benchmarks/bench_batch.py
+
+# Build products and caches; keeps .venv (slow to remake) and runs/ (your results).
+clean:
+	cd "$(ROOT)" && rm -rf build install log .mypy_cache .ruff_cache .pytest_cache .hypothesis
+	cd "$(ROOT)" && find src tests $(wildcard benchmarks) -name __pycache__ -type d -prune \
+	  -exec rm -rf {} +
+
+distclean: clean
+	rm -rf "$(VENV)" "$(ROOT)/runs" "$(ROOT)/.home"

@@ -1,0 +1,1 @@
+"""fwds_bringup: the ``fwds`` orchestrator, scenarios, recording, replay and analysis."""

@@ -1,0 +1,28 @@
+name: default
+description: >
+  The paper's triangle formation on a circle: the leader drives a 5 m circle at 1 m/s and two
+  FWDS followers hold 1.9 m at bearings -45 deg (behind-left) and +45 deg (behind-right),
+  starting from the paper's follower postures relative to the leader.
+defaults:
+  model: fwds
+  wheelbase: 0.5
+  wheel_radius: 0.05
+  limits: {max_speed: 3.0, max_steer_rate: 3.0, max_steer_deg: 89.0}
+robots:
+  leader:
+    initial: {x: 2.0, y: 1.0, theta_deg: 30.0, phi_deg: 5.74}
+  follower1:
+    follows: leader
+    slot: {distance: 1.9, bearing_deg: -45.0}
+    initial: {x: 1.5, y: 1.5, theta_deg: -15.0, phi_deg: 45.0}
+  follower2:
+    follows: leader
+    slot: {distance: 1.9, bearing_deg: 45.0}
+    initial: {x: 1.5, y: 0.5, theta_deg: -15.0, phi_deg: -45.0}
+leader_profile:
+  - {kind: circle, speed: 1.0, radius: 5.0, turn: left}
+controller:
+  name: front_point
+timing: {dt: 0.01, duration: 40.0}
+realtime: {car_rate_hz: 100, controller_rate_hz: 50}
+convergence_threshold: 0.05

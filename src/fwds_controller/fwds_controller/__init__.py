@@ -1,0 +1,1 @@
+"""ROS 2 node: one follower formation controller per node."""

@@ -1,0 +1,18 @@
+"""Array type used by every numeric function: a float64 ndarray of any shape.
+
+Every kinematic function is written once for arrays, so the same code steps one robot (shape
+``()``) or thousands of scenarios at once (shape ``(B,)`` or ``(F, B)``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def as_array(value: float | FloatArray) -> FloatArray:
+    """Return ``value`` as a float64 array without copying arrays that already are."""
+    return np.asarray(value, dtype=np.float64)

@@ -1,0 +1,90 @@
+"""The topic contract as plain strings (DESIGN.md, "Topics"): names, frames, joints, keys.
+
+Everything that writes or reads the topics (the nodes, the batch run's bag writer, the bag
+reader behind metrics and reports) takes its names from here, so they cannot drift apart.
+No message types are imported: this stays a pure library.
+"""
+
+from __future__ import annotations
+
+from fwds_kinematics.state import ModelKind
+
+WORLD_FRAME = "world"
+LEADER_POSTURE_TOPIC = "/formation/leader_posture"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+MARKERS_TOPIC = "/formation/markers"
+CLOCK_TOPIC = "/clock"
+
+STEER_JOINT = "front_steer"
+"""Steering joint: position phi (rad), velocity omega (rad/s)."""
+POSTURE_JOINTS = ("world_joint/x", "world_joint/y", "world_joint/theta")
+"""Planar virtual joint of the leader's broadcast posture (m, m, rad)."""
+
+DRIVE_JOINTS = {ModelKind.FWDS: "front_wheel", ModelKind.CONVENTIONAL: "rear_wheel"}
+"""The driven wheel's joint: velocity nu / wheel_radius (rad/s)."""
+
+
+def odom_topic(robot: str) -> str:
+    """nav_msgs/Odometry of the front point (DESIGN.md)."""
+    return f"/{robot}/odom"
+
+
+def joint_states_topic(robot: str) -> str:
+    """sensor_msgs/JointState: steering angle and rate, driven wheel's rate."""
+    return f"/{robot}/joint_states"
+
+
+def cmd_drive_topic(robot: str) -> str:
+    """sensor_msgs/JointState command: drive wheel (rad/s) and steering rate (rad/s)."""
+    return f"/{robot}/cmd_drive"
+
+
+def base_frame(robot: str) -> str:
+    """The child frame of a robot's odometry."""
+    return f"{robot}/base_link"
+
+
+def controller_status_name(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticStatus.name of a follower's controller."""
+    return f"fwds/{robot}/controller"
+
+
+def car_status_name(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticStatus.name of a simulated car."""
+    return f"fwds/{robot}/car"
+
+
+class ControllerKey:
+    """KeyValue keys of a controller's status; values are ``repr`` of floats or ints."""
+
+    POSITION_ERROR = "position_error_m"
+    HEADING_ERROR = "heading_error_rad"
+    REFERENCE_X = "reference_x_m"
+    REFERENCE_Y = "reference_y_m"
+    REFERENCE_THETA = "reference_theta_rad"
+    REFERENCE_PHI = "reference_phi_rad"
+    MODE = "mode"
+    FRAME_SWITCHES = "frame_switches"
+    SATURATED = "saturated"
+    GUARDED = "guarded"
+    BLOWN_UP = "blown_up"
+    INFEASIBLE = "infeasible"
+    DIVERGED = "diverged"
+    REJECTED = "rejected_messages"
+
+
+class CarKey:
+    """KeyValue keys of a car's status."""
+
+    JAMMED = "jammed"
+    JAM_EVENTS = "jam_events"
+    SATURATED = "saturated"
+    REJECTED = "rejected_commands"
+
+
+class Mode:
+    """Values of ``ControllerKey.MODE``."""
+
+    TRACKING = "tracking"
+    STALE_INPUT = "stale input"
+    STOPPED = "stopped"

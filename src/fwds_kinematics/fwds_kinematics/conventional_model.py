@@ -1,0 +1,44 @@
+"""The conventional rear-drive car with passive steered front wheels, eq. (2).
+
+Eq. (2) holds at the rear axle ``M``: ``x_r' = nu cos theta``, ``y_r' = nu sin theta``,
+``theta' = nu tan(phi) / d``, ``phi' = omega``, with ``nu`` the rear wheels' speed (m/s). This
+module states it for the front point (the project's common posture, ``x = x_r + d cos theta``):
+
+    x' = nu cos(theta + phi) / cos(phi),  y' = nu sin(theta + phi) / cos(phi),
+    theta' = nu tan(phi) / d,  phi' = omega.
+
+As ``|phi| -> 90 deg`` the passive front wheel must roll at ``nu / cos(phi)`` and the yaw rate
+diverges (tan 89 deg = 57: 115 rad/s per m/s at d = 0.5 m): the rear wheels push the
+front wheel sideways and the car jams. :func:`jammed` says when; the integrator then stops the
+car's motion while the steering may still turn (MATH.md, "Kinematics").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fwds_kinematics.arrays import BoolArray, FloatArray
+
+
+def derivative(
+    theta: FloatArray, phi: FloatArray, nu: FloatArray, omega: FloatArray, wheelbase: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Eq. (2) moved to the front point: the time derivative of the posture."""
+    front = nu / np.cos(phi)
+    psi = theta + phi
+    return front * np.cos(psi), front * np.sin(psi), nu * np.tan(phi) / wheelbase, omega
+
+
+def jammed(phi: FloatArray, nu: FloatArray, jam_angle: float) -> BoolArray:
+    """True where drive is applied with the front wheel turned past ``jam_angle`` (rad)."""
+    return np.asarray((np.abs(phi) >= jam_angle) & (nu != 0.0), dtype=np.bool_)
+
+
+def front_speed(nu: FloatArray, phi: FloatArray) -> FloatArray:
+    """Speed of the front point (m/s) for rear speed ``nu``."""
+    return nu / np.cos(phi)
+
+
+def drive_speed(front_point_speed: FloatArray, phi: FloatArray) -> FloatArray:
+    """The rear speed (m/s) that moves the front point at ``front_point_speed``."""
+    return front_point_speed * np.cos(phi)

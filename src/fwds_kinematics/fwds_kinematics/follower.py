@@ -1,0 +1,140 @@
+"""One follower's control step: eq. (11) target, reference, frame, law, limits.
+
+This is the code the follower controller node runs and the batch simulator runs, so both give
+the same numbers. :func:`start` makes the follower's memory from the first leader message;
+:func:`control` is called once per control period and returns the command to publish.
+Fields may be arrays: a batch of followers (or of scenarios) steps at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fwds_kinematics.angles import circular_mean, wrap
+from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.controllers import LAWS, ControllerName, Gains
+from fwds_kinematics.formation import LeaderMotion, Slot, position_error
+from fwds_kinematics.frame import choose_frame, rotate
+from fwds_kinematics.integrate import saturate
+from fwds_kinematics.models import MODELS
+from fwds_kinematics.reference import (
+    Reference,
+    ReferenceKind,
+    TrailerState,
+    eq11_reference,
+    feasible_reference,
+    start_trailer,
+)
+from fwds_kinematics.state import DriveInput, Posture, RobotParams
+
+BLOW_UP_FACTOR = 1e3
+"""A raw command beyond this many times the actuator limit (or not finite) counts as a blow-up."""
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A law by name, its gains and the reference it tracks."""
+
+    name: ControllerName
+    gains: Gains
+    reference: ReferenceKind
+
+
+@dataclass(frozen=True)
+class FollowerSpec:
+    """One follower: its name (ROS namespace), car, formation slot and controller."""
+
+    name: str
+    robot: RobotParams
+    slot: Slot
+    controller: ControllerSpec
+
+
+@dataclass(frozen=True)
+class FollowerMemory:
+    """What a follower's controller carries from step to step."""
+
+    trailer: TrailerState
+    beta: FloatArray
+    frame_switches: FloatArray
+
+
+@dataclass(frozen=True)
+class FollowerReport:
+    """What one control step saw and did (for diagnostics and metrics)."""
+
+    reference: Posture
+    position_error: FloatArray
+    heading_error: FloatArray
+    frame_switched: BoolArray
+    guarded: BoolArray
+    saturated: BoolArray
+    infeasible: BoolArray
+    blown_up: BoolArray
+    """The raw command was not finite or beyond BLOW_UP_FACTOR times its limit."""
+    not_finite: BoolArray
+    """The raw command was not finite (the car would refuse it)."""
+
+
+def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> FollowerMemory:
+    """The controller's memory at its first leader message."""
+    if spec.controller.reference is ReferenceKind.FEASIBLE:
+        trailer = start_trailer(leader, spec.slot, spec.robot.wheelbase)
+    else:
+        trailer = TrailerState(leader.posture.theta, leader.posture.theta + leader.posture.phi)
+    theta_d = np.broadcast_to(trailer.theta_d, np.broadcast_shapes(
+        np.shape(trailer.theta_d), np.shape(posture.theta)))
+    beta = circular_mean(posture.theta, theta_d)
+    return FollowerMemory(trailer, beta, np.zeros(np.shape(beta)))
+
+
+def _reference(
+    spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, dt: float
+) -> tuple[Reference, TrailerState, BoolArray]:
+    if spec.controller.reference is ReferenceKind.EQ11:
+        reference = eq11_reference(leader, spec.slot)
+        return reference, memory.trailer, np.zeros(np.shape(reference.nu), dtype=np.bool_)
+    reference, trailer, feasibility = feasible_reference(
+        leader, spec.slot, memory.trailer, spec.robot.wheelbase, spec.robot.limits.max_steer, dt
+    )
+    infeasible = feasibility.inside_turning_radius | feasibility.steering_beyond_limit
+    return reference, trailer, np.asarray(infeasible)
+
+
+def control(
+    spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture, dt: float
+) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
+    """One control step of length ``dt`` (s): the command, the next memory, the report."""
+    law = LAWS[spec.controller.name]
+    reference, trailer, infeasible = _reference(spec, memory, leader, dt)
+    ref = reference.posture
+    beta, switched = memory.beta, np.zeros(np.shape(memory.beta), dtype=np.bool_)
+    if law.rotates_frame:
+        beta, switched = choose_frame(memory.beta, posture.theta, ref.theta)
+        seen = rotate(posture, beta)
+        reference = Reference(rotate(ref, beta), reference.nu, reference.omega, reference.psi_rate)
+    else:
+        seen = posture
+    out = law.run(spec.controller.gains, seen, reference, spec.robot.wheelbase)
+    limits = spec.robot.limits
+    nu = MODELS[spec.robot.model].drive_speed(out.front_speed, posture.phi)
+    not_finite = ~np.isfinite(nu) | ~np.isfinite(out.omega)
+    with np.errstate(invalid="ignore"):
+        blown_up = not_finite | (np.abs(nu) > BLOW_UP_FACTOR * limits.max_speed) | (
+            np.abs(out.omega) > BLOW_UP_FACTOR * limits.max_steer_rate)
+    limited = saturate(DriveInput(nu, out.omega), posture.phi, limits, dt)
+    report = FollowerReport(
+        reference=ref,
+        position_error=position_error(posture, ref),
+        heading_error=wrap(posture.theta - ref.theta),
+        frame_switched=np.asarray(switched),
+        guarded=out.guarded,
+        saturated=limited.saturated,
+        infeasible=infeasible,
+        blown_up=np.asarray(blown_up),
+        not_finite=np.asarray(not_finite),
+    )
+    next_memory = FollowerMemory(trailer, beta, memory.frame_switches + switched)
+    return limited.command, next_memory, report

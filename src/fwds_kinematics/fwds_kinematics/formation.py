@@ -1,0 +1,95 @@
+"""The formation target, eq. (11), and the tracking error, eq. (12).
+
+A follower's slot is a desired distance ``l`` (m) and bearing ``varphi`` (rad) from the
+leader's front point. Eq. (11) places its target at
+
+    p_d = p_L - l (cos(theta_L + varphi), sin(theta_L + varphi)),
+    theta_d = theta_L,  phi_d = phi_L.
+
+(MATH.md: that posture is not feasible while the leader turns; :mod:`reference` derives
+a feasible one that keeps ``p_d``.) Eq. (12) writes ``E = p_d - p`` but lists ``p - p_d``; this
+project uses ``E = p - p_d`` throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fwds_kinematics.angles import wrap
+from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.state import Posture
+
+
+@dataclass(frozen=True)
+class Slot:
+    """A follower's place in the formation: distance ``l`` (m) and bearing ``varphi`` (rad)."""
+
+    distance: float | FloatArray
+    bearing: float | FloatArray
+
+
+@dataclass(frozen=True)
+class LeaderMotion:
+    """What a follower knows of its leader: its posture, front-point speed ``speed`` (m/s),
+    steering rate ``omega`` (rad/s) and wheelbase (m). The speed is held over a step."""
+
+    posture: Posture
+    speed: FloatArray
+    omega: FloatArray
+    wheelbase: float
+
+    @property
+    def yaw_rate(self) -> FloatArray:
+        """theta_L' = V_L sin(phi_L) / d_L (both models, in terms of the front-point speed)."""
+        return self.speed * np.sin(self.posture.phi) / self.wheelbase
+
+
+def target_point(leader: Posture, slot: Slot) -> tuple[FloatArray, FloatArray]:
+    """Eq. (11): the follower's target point (m)."""
+    angle = leader.theta + slot.bearing
+    return leader.x - slot.distance * np.cos(angle), leader.y - slot.distance * np.sin(angle)
+
+
+def eq11_posture(leader: Posture, slot: Slot) -> Posture:
+    """Eq. (11) as printed: the target point with the leader's heading and steering."""
+    x_d, y_d = target_point(leader, slot)
+    return Posture(x_d, y_d, leader.theta, leader.phi)
+
+
+def target_derivatives(
+    leader: LeaderMotion, slot: Slot
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(x_d', y_d', x_d'', y_d'')``: eq. (11) differentiated along the leader's motion.
+
+    With ``a = theta_L + varphi``, ``psi_L = theta_L + phi_L`` and the leader's inputs held:
+    ``p_d' = V_L u(psi_L) - l theta_L' u_perp(a)`` and
+    ``p_d'' = V_L psi_L' u_perp(psi_L) - l theta_L'' u_perp(a) + l theta_L'^2 u(a)``, where
+    ``theta_L'' = V_L cos(phi_L) omega_L / d_L``, ``u(a) = (cos a, sin a)`` and
+    ``u_perp(a) = (-sin a, cos a)``.
+    """
+    p = leader.posture
+    a = p.theta + slot.bearing
+    psi = p.theta + p.phi
+    yaw_rate = leader.yaw_rate
+    yaw_accel = leader.speed * np.cos(p.phi) * leader.omega / leader.wheelbase
+    psi_rate = yaw_rate + leader.omega
+    ca, sa, cp, sp = np.cos(a), np.sin(a), np.cos(psi), np.sin(psi)
+    l = slot.distance  # noqa: E741 - the paper's symbol
+    dx = leader.speed * cp + l * yaw_rate * sa
+    dy = leader.speed * sp - l * yaw_rate * ca
+    ddx = -leader.speed * psi_rate * sp + l * yaw_accel * sa + l * yaw_rate**2 * ca
+    ddy = leader.speed * psi_rate * cp - l * yaw_accel * ca + l * yaw_rate**2 * sa
+    return dx, dy, ddx, ddy
+
+
+def tracking_error(posture: Posture, desired: Posture) -> Posture:
+    """Eq. (12) with one convention: ``E = p - p_d``, angles wrapped to [-pi, pi)."""
+    return Posture(posture.x - desired.x, posture.y - desired.y,
+                   wrap(posture.theta - desired.theta), wrap(posture.phi - desired.phi))
+
+
+def position_error(posture: Posture, desired: Posture) -> FloatArray:
+    """The paper's ``iota_e = sqrt(x_e^2 + y_e^2)`` (m)."""
+    return np.hypot(posture.x - desired.x, posture.y - desired.y)

@@ -1,0 +1,40 @@
+"""Frame rotation for the chained form (MATH.md, "Singularities: rotate the frame").
+
+The chain needs ``|theta| < 90 deg``; a follower on a circle crosses ``cos theta = 0`` every
+quarter turn. The chain is therefore computed in a frame rotated by ``beta`` (the same for the
+follower and its reference): ``x' = R(-beta) x``, ``theta' = theta - beta``. ``nu`` and
+``omega`` do not depend on ``beta``. :func:`choose_frame` re-chooses ``beta`` as the circular
+mean of ``theta`` and ``theta_d`` when either leaves a ±45 deg window around it (hysteresis).
+When the two headings are so far apart that no frame holds both within 45 deg, the window widens
+to half their difference plus a margin, so the frame does not chatter from step to step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fwds_kinematics.angles import circular_mean, wrap
+from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.state import Posture
+
+SWITCH_WINDOW = float(np.deg2rad(45.0))
+"""Half-width (rad) of the window around ``beta`` that ``theta`` and ``theta_d`` must stay in."""
+
+SWITCH_MARGIN = float(np.deg2rad(10.0))
+"""Margin (rad) over half the heading difference when that exceeds the window."""
+
+
+def rotate(posture: Posture, beta: FloatArray) -> Posture:
+    """Express ``posture`` in the frame rotated by ``beta`` (rad) about the origin."""
+    c, s = np.cos(beta), np.sin(beta)
+    return Posture(c * posture.x + s * posture.y, -s * posture.x + c * posture.y,
+                   wrap(posture.theta - beta), posture.phi)
+
+
+def choose_frame(
+    beta: FloatArray, theta: FloatArray, theta_d: FloatArray
+) -> tuple[FloatArray, BoolArray]:
+    """The frame angle to use now and where it changed."""
+    window = np.maximum(SWITCH_WINDOW, 0.5 * np.abs(wrap(theta - theta_d)) + SWITCH_MARGIN)
+    outside = (np.abs(wrap(theta - beta)) > window) | (np.abs(wrap(theta_d - beta)) > window)
+    return np.where(outside, circular_mean(theta, theta_d), beta), np.asarray(outside)

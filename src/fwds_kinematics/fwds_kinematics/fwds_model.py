@@ -1,0 +1,35 @@
+"""The FWDS car, eq. (4): the front wheel both drives and steers.
+
+State ``(x, y, theta, phi)`` with ``(x, y)`` the front point (m), inputs ``nu`` the front
+wheel's rolling speed (m/s) and ``omega`` the steering rate (rad/s), wheelbase ``d`` (m):
+
+    x' = nu cos(theta + phi),  y' = nu sin(theta + phi),  theta' = nu sin(phi) / d,  phi' = omega.
+
+``theta'`` stays below ``|nu| / d`` at any steering angle, so the car never jams (MATH.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fwds_kinematics.arrays import FloatArray
+
+
+def derivative(
+    theta: FloatArray, phi: FloatArray, nu: FloatArray, omega: FloatArray, wheelbase: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Eq. (4): the time derivative of the posture (x', y', theta', phi')."""
+    psi = theta + phi
+    return nu * np.cos(psi), nu * np.sin(psi), nu * np.sin(phi) / wheelbase, omega
+
+
+def front_speed(nu: FloatArray, phi: FloatArray) -> FloatArray:
+    """Speed of the front point (m/s): the driven front wheel's own speed."""
+    del phi
+    return nu
+
+
+def drive_speed(front_point_speed: FloatArray, phi: FloatArray) -> FloatArray:
+    """Inverse of :func:`front_speed`: the wheel speed that moves the front point so fast."""
+    del phi
+    return front_point_speed

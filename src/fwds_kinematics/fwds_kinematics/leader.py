@@ -1,0 +1,115 @@
+"""Leader motion profiles: what the leader's driver commands at time ``t``.
+
+Two kinds of profile:
+
+- input profiles give the car's inputs directly (``nu``, ``omega``): the paper's simulation
+  drives constant inputs (MATH.md: with a constant steering *rate* it spirals inwards);
+- path profiles give the front point's speed ``V(t)`` (m/s) and its path direction's rate
+  ``psi'(t)`` (rad/s); the driver steers with ``omega = psi' - V sin(phi) / d``, which makes the
+  front point follow the path exactly whatever ``phi`` is (``psi' = theta' + phi'``), while
+  ``phi`` settles as a trailer on ``asin(d kappa)``.
+
+Shapes: a circle (``psi' = ±V / R``), a straight line (``psi' = 0``), a figure-eight
+(``psi(t) = psi_0 + A (1 - cos(2 pi t / T)) / 2`` with ``A = 2 j_0``, ``j_0`` the first zero of
+the Bessel function J0, which makes the path close on itself), and piecewise sequences of them.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.models import MODELS
+from fwds_kinematics.state import DriveInput, Posture, RobotParams
+
+BESSEL_J0_FIRST_ZERO = 2.404825557695773
+"""First positive zero of J0: a heading swing of twice this closes the figure-eight."""
+
+
+class Turn(enum.Enum):
+    """Direction of a circle, seen from above (REP 103: z up)."""
+
+    LEFT = "left"
+    """Counter-clockwise."""
+    RIGHT = "right"
+    """Clockwise."""
+
+
+@dataclass(frozen=True)
+class ConstantInputs:
+    """Hold ``nu`` (m/s) and ``omega`` (rad/s) for ``duration`` seconds."""
+
+    nu: float
+    omega: float
+    duration: float = float("inf")
+
+
+@dataclass(frozen=True)
+class Circle:
+    """Drive the front point round a circle of ``radius`` (m) at ``speed`` (m/s)."""
+
+    speed: float
+    radius: float
+    turn: Turn = Turn.LEFT
+    duration: float = float("inf")
+
+
+@dataclass(frozen=True)
+class Straight:
+    """Drive the front point straight on at ``speed`` (m/s)."""
+
+    speed: float
+    duration: float = float("inf")
+
+
+@dataclass(frozen=True)
+class FigureEight:
+    """A closed figure-eight at ``speed`` (m/s), one full eight every ``period`` (s)."""
+
+    speed: float
+    period: float
+    duration: float = float("inf")
+
+
+Segment = ConstantInputs | Circle | Straight | FigureEight
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Segments driven one after the other; the last one lasts until the run ends."""
+
+    segments: tuple[Segment, ...]
+
+    def segment_at(self, t: float) -> tuple[Segment, float]:
+        """The segment active at ``t`` (s) and the time since it began."""
+        start = 0.0
+        for segment in self.segments[:-1]:
+            if t < start + segment.duration:
+                return segment, t - start
+            start += segment.duration
+        return self.segments[-1], t - start
+
+
+def path_rate(segment: Circle | Straight | FigureEight, elapsed: float) -> tuple[float, float]:
+    """``(V, psi')`` of a path segment ``elapsed`` seconds after it began."""
+    if isinstance(segment, Circle):
+        sign = 1.0 if segment.turn is Turn.LEFT else -1.0
+        return segment.speed, sign * segment.speed / segment.radius
+    if isinstance(segment, Straight):
+        return segment.speed, 0.0
+    rate = 2.0 * np.pi / segment.period
+    return segment.speed, float(BESSEL_J0_FIRST_ZERO * rate * np.sin(rate * elapsed))
+
+
+def leader_input(profile: Profile, robot: RobotParams, posture: Posture, t: float) -> DriveInput:
+    """The leader's command at time ``t`` (s), before actuator limits."""
+    segment, elapsed = profile.segment_at(t)
+    if isinstance(segment, ConstantInputs):
+        return DriveInput.of(segment.nu, segment.omega)
+    speed, psi_rate = path_rate(segment, elapsed)
+    omega: FloatArray = psi_rate - speed * np.sin(posture.phi) / robot.wheelbase
+    nu = MODELS[robot.model].drive_speed(np.asarray(speed, dtype=np.float64), posture.phi)
+    return DriveInput.of(nu, omega)

@@ -1,0 +1,1 @@
+"""ROS 2 nodes: one simulated car per node, and the leader driver."""
