@@ -164,7 +164,9 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
         wanted = leader_input(leader.profile, leader.robot, leader_posture, t)
         lead_step = advance(leader.robot, leader_posture, wanted, timing.dt)
         applied = lead_step.applied
-        lead_speed = lead_model.front_speed(applied.nu, leader_posture.phi)
+        # A jammed leader stands still whatever its wheels do; followers must be told so.
+        lead_speed = np.where(lead_step.jammed, 0.0,
+                              lead_model.front_speed(applied.nu, leader_posture.phi))
         motion = LeaderMotion(leader_posture, lead_speed, applied.omega, leader.robot.wheelbase)
         _record_posture(lead_rec, k, "p_", leader_posture)
         lead_rec.put(k, nu=applied.nu, omega=applied.omega, saturated=lead_step.saturated,

@@ -6,7 +6,8 @@ follower and its reference): ``x' = R(-beta) x``, ``theta' = theta - beta``. ``n
 ``omega`` do not depend on ``beta``. :func:`choose_frame` re-chooses ``beta`` as the circular
 mean of ``theta`` and ``theta_d`` when either leaves a ±45 deg window around it (hysteresis).
 When the two headings are so far apart that no frame holds both within 45 deg, the window widens
-to half their difference plus a margin, so the frame does not chatter from step to step.
+to half their difference plus a margin (at most 85 deg), so the frame does not chatter from
+step to step.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ SWITCH_WINDOW = float(np.deg2rad(45.0))
 SWITCH_MARGIN = float(np.deg2rad(10.0))
 """Margin (rad) over half the heading difference when that exceeds the window."""
 
+MAX_WINDOW = float(np.deg2rad(85.0))
+"""The widened window never reaches the chain's singularity at 90 deg."""
+
 
 def rotate(posture: Posture, beta: FloatArray) -> Posture:
     """Express ``posture`` in the frame rotated by ``beta`` (rad) about the origin."""
@@ -35,6 +39,7 @@ def choose_frame(
     beta: FloatArray, theta: FloatArray, theta_d: FloatArray
 ) -> tuple[FloatArray, BoolArray]:
     """The frame angle to use now and where it changed."""
-    window = np.maximum(SWITCH_WINDOW, 0.5 * np.abs(wrap(theta - theta_d)) + SWITCH_MARGIN)
+    widened = 0.5 * np.abs(wrap(theta - theta_d)) + SWITCH_MARGIN
+    window = np.clip(widened, SWITCH_WINDOW, MAX_WINDOW)
     outside = (np.abs(wrap(theta - beta)) > window) | (np.abs(wrap(theta_d - beta)) > window)
     return np.where(outside, circular_mean(theta, theta_d), beta), np.asarray(outside)

@@ -1,0 +1,174 @@
+"""The in-process batch simulator (batch.py): determinism, the vectorised path, and that its
+traces are what the car and controller functions produce."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from fwds_kinematics.batch import (
+    Formation,
+    InitialState,
+    LeaderSpec,
+    RobotTrace,
+    SimResult,
+    Timing,
+    simulate,
+)
+from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.integrate import advance
+from fwds_kinematics.leader import Circle, ConstantInputs, Profile, leader_input
+from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
+
+WHEELBASE = 0.5
+FWDS = RobotParams(ModelKind.FWDS, WHEELBASE)
+
+
+def formation(names: tuple[ControllerName, ...], slots: tuple[Slot, ...],
+              kind: ModelKind = ModelKind.FWDS, profile: Profile | None = None) -> Formation:
+    followers = tuple(
+        FollowerSpec(f"follower{i + 1}", RobotParams(kind, WHEELBASE), slot,
+                     ControllerSpec(name, LAWS[name].gains_type(), LAWS[name].default_reference))
+        for i, (name, slot) in enumerate(zip(names, slots, strict=True))
+    )
+    leader = LeaderSpec("leader", FWDS,
+                        Profile((Circle(5.0, 10.0),)) if profile is None else profile)
+    return Formation(leader, followers)
+
+
+TRIANGLE = (Slot(1.9, math.radians(-45.0)), Slot(1.9, math.radians(45.0)))
+START = InitialState(Posture.of(0.0, 0.0, 0.0, 0.0),
+                     (Posture.of(-1.5, 0.8, 0.1, 0.0), Posture.of(-1.2, -1.6, -0.2, 0.1)))
+
+
+def all_arrays(result: SimResult) -> list[np.ndarray]:
+    """Every recorded series of a result, in a fixed order."""
+
+    def car(trace: RobotTrace) -> list[np.ndarray]:
+        return [*trace.posture.as_array(), trace.command.nu, trace.command.omega,
+                trace.saturated, trace.jammed]
+
+    out = [result.time, *car(result.leader)]
+    for f in result.followers:
+        out += [*car(f.car), *f.reference.as_array(), f.position_error, f.heading_error,
+                f.frame_switches, f.guarded, f.blown_up, f.infeasible, f.diverged]
+    return out
+
+
+@pytest.mark.parametrize("names", [(ControllerName.CASCADE, ControllerName.FRONT_POINT),
+                                   (ControllerName.BACKSTEPPING, ControllerName.PAPER)])
+def test_two_runs_are_identical_bit_for_bit(names: tuple[ControllerName, ...]) -> None:
+    timing = Timing(0.01, 5.0)
+    first = all_arrays(simulate(formation(names, TRIANGLE), START, timing))
+    second = all_arrays(simulate(formation(names, TRIANGLE), START, timing))
+    assert len(first) == len(second)
+    for a, b in zip(first, second, strict=True):
+        assert a.dtype == b.dtype
+        assert a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize(
+    "name", [ControllerName.CASCADE, ControllerName.FRONT_POINT, ControllerName.BACKSTEPPING])
+def test_a_batch_of_initial_conditions_equals_separate_scalar_runs(name: ControllerName) -> None:
+    # (not the paper's law: it amplifies the last-bit differences between numpy's array and
+    # scalar transcendental functions past 1e-12 as it blows up)
+    rng = np.random.default_rng(7)
+    b = 4
+    leader = Posture.of(rng.uniform(-1, 1, b), rng.uniform(-1, 1, b), rng.uniform(-0.5, 0.5, b),
+                        np.zeros(b))
+    follower = Posture.of(leader.x - 1.5 + rng.uniform(-0.5, 0.5, b),
+                          leader.y + 0.8 + rng.uniform(-0.5, 0.5, b),
+                          leader.theta + rng.uniform(-0.3, 0.3, b), rng.uniform(-0.2, 0.2, b))
+    slot = Slot(rng.uniform(1.0, 2.5, b), rng.uniform(-1.0, 1.0, b))
+    timing = Timing(0.01, 3.0)
+    batch = simulate(formation((name,), (slot,)), InitialState(leader, (follower,)), timing)
+    arrays = all_arrays(batch)
+    assert batch.followers[0].car.posture.x.shape == (timing.steps + 1, b)
+    for i in range(b):
+        one = simulate(
+            formation((name,), (Slot(float(slot.distance[i]), float(slot.bearing[i])),)),
+            InitialState(Posture.from_array(leader.as_array()[:, i]),
+                         (Posture.from_array(follower.as_array()[:, i]),)),
+            timing,
+        )
+        for got, want in zip(arrays[1:], all_arrays(one)[1:], strict=True):
+            column = got[:, i]
+            assert column.shape == want.shape
+            if want.dtype == np.bool_:
+                np.testing.assert_array_equal(column, want)
+            else:
+                np.testing.assert_allclose(column, want, rtol=0.0, atol=1e-12)
+
+
+def test_the_trace_is_what_advance_does_to_each_recorded_command() -> None:
+    result = simulate(formation((ControllerName.CASCADE,), TRIANGLE[:1]),
+                      InitialState(START.leader, START.followers[:1]), Timing(0.01, 2.0))
+    for trace, robot in ((result.leader, FWDS), (result.followers[0].car, FWDS)):
+        p = trace.posture
+        for k in range(0, len(result.time) - 1, 17):
+            step = advance(robot, Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
+                           DriveInput(trace.command.nu[k], trace.command.omega[k]), 0.01)
+            np.testing.assert_array_equal(step.posture.as_array(),
+                                          [p.x[k + 1], p.y[k + 1], p.theta[k + 1], p.phi[k + 1]])
+
+
+def test_the_leader_drives_its_profile_whatever_the_followers_do() -> None:
+    profile = Profile((Circle(5.0, 10.0),))
+    result = simulate(formation((ControllerName.PAPER,), TRIANGLE[:1], profile=profile),
+                      InitialState(START.leader, START.followers[:1]), Timing(0.01, 2.0))
+    posture = START.leader
+    for k in range(len(result.time)):
+        assert float(result.leader.posture.x[k]) == float(posture.x)
+        assert float(result.leader.posture.y[k]) == float(posture.y)
+        posture = advance(FWDS, posture, leader_input(profile, FWDS, posture, k * 0.01),
+                          0.01).posture
+
+
+def test_commands_are_held_between_control_steps() -> None:
+    every = 5
+    result = simulate(formation((ControllerName.FRONT_POINT,), TRIANGLE[:1]),
+                      InitialState(START.leader, START.followers[:1]),
+                      Timing(0.01, 2.0, control_every=every))
+    command = result.followers[0].car.command
+    for series in (command.nu, command.omega):
+        blocks = series[: (len(series) // every) * every].reshape(-1, every)
+        assert np.all(blocks == blocks[:, :1])
+        assert len(np.unique(blocks[:, 0])) > 10
+    # and it still converges
+    assert float(result.followers[0].position_error[-1]) < 0.1
+
+
+def test_a_diverged_follower_is_stopped_and_stays_stopped() -> None:
+    paper = (ControllerName.PAPER,)
+    profile = Profile((ConstantInputs(5.0, 0.01),))
+    initial = InitialState(Posture.of(2.0, 1.0, math.radians(30.0), -0.01),
+                           (Posture.of(1.5, 1.5, math.radians(-15.0), math.radians(45.0)),))
+    result = simulate(formation(paper, (Slot(1.9, math.radians(-45.0)),), profile=profile),
+                      initial, Timing(0.01, 6.0, divergence_distance=3.0))
+    trace = result.followers[0]
+    assert np.any(trace.diverged)
+    first = int(np.argmax(trace.diverged))
+    assert float(trace.position_error[first]) > 3.0
+    assert np.all(trace.diverged[first:])
+    assert np.all(trace.car.command.nu[first:] == 0.0)
+    assert np.all(trace.car.command.omega[first:] == 0.0)
+    frozen = trace.car.posture.as_array()[:, first + 1:]
+    assert np.all(frozen == frozen[:, :1])
+
+
+def test_time_samples_and_shapes() -> None:
+    timing = Timing(0.02, 1.0)
+    result = simulate(formation((ControllerName.CASCADE,), TRIANGLE[:1]),
+                      InitialState(START.leader, START.followers[:1]), timing)
+    assert timing.steps == 50
+    assert result.time.shape == (51,)
+    np.testing.assert_allclose(result.time, np.arange(51) * 0.02)
+    for f in fields(Posture):
+        assert getattr(result.leader.posture, f.name).shape == (51,)
+    assert result.followers[0].car.name == "follower1"
+    assert result.leader.name == "leader"
