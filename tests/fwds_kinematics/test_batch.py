@@ -22,7 +22,7 @@ from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.integrate import advance
-from fwds_kinematics.leader import Circle, ConstantInputs, Profile, leader_input
+from fwds_kinematics.leader import Circle, ConstantInputs, Profile, Straight, leader_input
 from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
 
 WHEELBASE = 0.5
@@ -84,14 +84,15 @@ def test_a_batch_of_initial_conditions_equals_separate_scalar_runs(name: Control
     follower = Posture.of(leader.x - 1.5 + rng.uniform(-0.5, 0.5, b),
                           leader.y + 0.8 + rng.uniform(-0.5, 0.5, b),
                           leader.theta + rng.uniform(-0.3, 0.3, b), rng.uniform(-0.2, 0.2, b))
-    slot = Slot(rng.uniform(1.0, 2.5, b), rng.uniform(-1.0, 1.0, b))
+    distances, bearings = rng.uniform(1.0, 2.5, b), rng.uniform(-1.0, 1.0, b)
+    slot = Slot(distances, bearings)
     timing = Timing(0.01, 3.0)
     batch = simulate(formation((name,), (slot,)), InitialState(leader, (follower,)), timing)
     arrays = all_arrays(batch)
     assert batch.followers[0].car.posture.x.shape == (timing.steps + 1, b)
     for i in range(b):
         one = simulate(
-            formation((name,), (Slot(float(slot.distance[i]), float(slot.bearing[i])),)),
+            formation((name,), (Slot(float(distances[i]), float(bearings[i])),)),
             InitialState(Posture.from_array(leader.as_array()[:, i]),
                          (Posture.from_array(follower.as_array()[:, i]),)),
             timing,
@@ -172,3 +173,26 @@ def test_time_samples_and_shapes() -> None:
         assert getattr(result.leader.posture, f.name).shape == (51,)
     assert result.followers[0].car.name == "follower1"
     assert result.leader.name == "leader"
+
+
+@pytest.mark.parametrize("name", [ControllerName.FRONT_POINT, ControllerName.CASCADE])
+def test_followers_of_a_jammed_leader_come_to_rest_near_their_slot(name: ControllerName) -> None:
+    # A conventional leader steering hard under drive jams (about 3.5 s here) and stands still;
+    # its followers must be told it stands still, not that it drives at nu / cos(phi).
+    spec = FollowerSpec("follower1", FWDS, Slot(1.5, 0.0),
+                        ControllerSpec(name, LAWS[name].gains_type(),
+                                       LAWS[name].default_reference))
+    leader = LeaderSpec("leader", RobotParams(ModelKind.CONVENTIONAL, WHEELBASE),
+                        Profile((Straight(1.0, 2.0), ConstantInputs(0.5, 1.0))))
+    result = simulate(Formation(leader, (spec,)),
+                      InitialState(Posture.of(0.0, 0.0, 0.0, 0.0),
+                                   (Posture.of(-1.5, 0.0, 0.0, 0.0),)),
+                      Timing(0.01, 8.0))
+    jammed = result.leader.jammed
+    assert np.any(jammed)
+    first = int(np.argmax(jammed))
+    assert np.all(jammed[first:])
+    settled = result.time >= result.time[first] + 3.0
+    trace = result.followers[0]
+    assert float(np.max(np.abs(trace.car.command.nu[settled]))) < 0.01
+    assert float(np.max(trace.position_error[settled])) < 0.05

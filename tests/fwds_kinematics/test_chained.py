@@ -103,8 +103,8 @@ def chain_derivative_residuals(
 def test_corrected_chain_derivative_equals_chained_form_along_car_trajectories(
     kind: ModelKind, inputs: Inputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
-    residual, expected = chain_derivative_residuals(kind, inputs, (0.2, 0.1, theta0, phi0),
-                                                    wheelbase)
+    residual, _ = chain_derivative_residuals(kind, inputs, (0.2, 0.1, theta0, phi0),
+                                             wheelbase)
     assert residual.shape[1] > 100
     assert np.max(np.abs(residual)) < 1e-7
 

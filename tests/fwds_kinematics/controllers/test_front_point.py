@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing, simulate
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.controllers.front_point import FrontPointGains, control
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.frame import rotate
 from fwds_kinematics.leader import Circle, Profile, Segment, Straight, Turn
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.reference import Reference, ReferenceKind
 from fwds_kinematics.state import ModelKind, Posture, RobotParams
 
