@@ -25,10 +25,8 @@ from fwds_kinematics.follower import (
     control,
     start,
 )
-from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import advance
-from fwds_kinematics.leader import Profile, leader_input
-from fwds_kinematics.models import MODELS
+from fwds_kinematics.leader import Profile, drive
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -155,19 +153,13 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
     memories: list[FollowerMemory] = []
     commands: list[DriveInput] = []
     reports: list[FollowerReport] = []
-    diverged = [np.zeros(shape, dtype=np.bool_) for _ in formation.followers]
     control_dt = timing.dt * timing.control_every
-    lead_model = MODELS[leader.robot.model]
 
     for k in range(samples):
         t = k * timing.dt
-        wanted = leader_input(leader.profile, leader.robot, leader_posture, t)
-        lead_step = advance(leader.robot, leader_posture, wanted, timing.dt)
-        applied = lead_step.applied
-        # A jammed leader stands still whatever its wheels do; followers must be told so.
-        lead_speed = np.where(lead_step.jammed, 0.0,
-                              lead_model.front_speed(applied.nu, leader_posture.phi))
-        motion = LeaderMotion(leader_posture, lead_speed, applied.omega, leader.robot.wheelbase)
+        driven = drive(leader.profile, leader.robot, leader_posture, t, timing.dt)
+        lead_step = advance(leader.robot, leader_posture, driven.command, timing.dt)
+        applied, motion = lead_step.applied, driven.motion
         _record_posture(lead_rec, k, "p_", leader_posture)
         lead_rec.put(k, nu=applied.nu, omega=applied.omega, saturated=lead_step.saturated,
                      jammed=lead_step.jammed)
@@ -176,11 +168,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
                 memories.append(start(spec, motion, postures[i]))
             if k % timing.control_every == 0:
                 command, memories[i], report = control(spec, memories[i], motion, postures[i],
-                                                       control_dt)
-                diverged[i] = diverged[i] | report.not_finite | (
-                    report.position_error > timing.divergence_distance)
-                command = DriveInput(np.where(diverged[i], 0.0, command.nu),
-                                     np.where(diverged[i], 0.0, command.omega))
+                                                       control_dt, timing.divergence_distance)
                 if k == 0:
                     commands.append(command)
                     reports.append(report)
@@ -196,7 +184,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
             _record_posture(rec, k, "p_", postures[i])
             rec.put(k, nu=step.applied.nu, omega=step.applied.omega,
                     saturated=step.saturated | reports[i].saturated, jammed=step.jammed,
-                    diverged=diverged[i])
+                    diverged=memories[i].diverged)
             postures[i] = step.posture
         leader_posture = lead_step.posture
 

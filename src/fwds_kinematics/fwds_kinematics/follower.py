@@ -54,11 +54,14 @@ class FollowerSpec:
 
 @dataclass(frozen=True)
 class FollowerMemory:
-    """What a follower's controller carries from step to step."""
+    """What a follower's controller carries from step to step. ``diverged`` latches: once a
+    command is not finite or the position error passes the divergence distance, the follower
+    is commanded to stop for the rest of the run."""
 
     trailer: TrailerState
     beta: FloatArray
     frame_switches: FloatArray
+    diverged: BoolArray
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,8 @@ def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> Followe
     theta_d = np.broadcast_to(trailer.theta_d, np.broadcast_shapes(
         np.shape(trailer.theta_d), np.shape(posture.theta)))
     beta = circular_mean(posture.theta, theta_d)
-    return FollowerMemory(trailer, beta, np.zeros(np.shape(beta)))
+    return FollowerMemory(trailer, beta, np.zeros(np.shape(beta)),
+                          np.zeros(np.shape(beta), dtype=np.bool_))
 
 
 def _reference(
@@ -104,7 +108,8 @@ def _reference(
 
 
 def control(
-    spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture, dt: float
+    spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture,
+    dt: float, divergence_distance: float = float("inf"),
 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
     """One control step of length ``dt`` (s): the command, the next memory, the report."""
     law = LAWS[spec.controller.name]
@@ -136,5 +141,9 @@ def control(
         blown_up=np.asarray(blown_up),
         not_finite=np.asarray(not_finite),
     )
-    next_memory = FollowerMemory(trailer, beta, memory.frame_switches + switched)
-    return limited.command, next_memory, report
+    diverged = memory.diverged | not_finite | (report.position_error > divergence_distance)
+    command = DriveInput(np.where(diverged, 0.0, limited.command.nu),
+                         np.where(diverged, 0.0, limited.command.omega))
+    next_memory = FollowerMemory(trailer, beta, memory.frame_switches + switched,
+                                 np.asarray(diverged))
+    return command, next_memory, report

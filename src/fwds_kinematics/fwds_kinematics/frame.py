@@ -42,4 +42,7 @@ def choose_frame(
     widened = 0.5 * np.abs(wrap(theta - theta_d)) + SWITCH_MARGIN
     window = np.clip(widened, SWITCH_WINDOW, MAX_WINDOW)
     outside = (np.abs(wrap(theta - beta)) > window) | (np.abs(wrap(theta_d - beta)) > window)
-    return np.where(outside, circular_mean(theta, theta_d), beta), np.asarray(outside)
+    new_beta = np.where(outside, circular_mean(theta, theta_d), beta)
+    # Headings over 170 deg apart fit no window: the frame is then re-chosen each step, which
+    # is no switch when it lands where it was.
+    return new_beta, np.asarray(outside & (new_beta != beta))

@@ -58,8 +58,10 @@ def saturate(command: DriveInput, phi: FloatArray, limits: Limits, dt: float) ->
     nu_in = np.where(finite, command.nu, 0.0)
     omega_in = np.where(finite, command.omega, 0.0)
     nu = np.clip(nu_in, -limits.max_speed, limits.max_speed)
-    omega = np.clip(omega_in, -limits.max_steer_rate, limits.max_steer_rate)
-    omega = np.clip(omega, (-limits.max_steer - phi) / dt, (limits.max_steer - phi) / dt)
+    # The steering stop first, the rate limit last: from a posture already past the stop, the
+    # rate limit (an actuator's) still holds while the steering returns.
+    omega = np.clip(omega_in, (-limits.max_steer - phi) / dt, (limits.max_steer - phi) / dt)
+    omega = np.clip(omega, -limits.max_steer_rate, limits.max_steer_rate)
     cut = (nu != nu_in) | (np.abs(omega - omega_in) > 1e-12) | ~finite
     return Saturated(DriveInput(nu, omega), np.asarray(cut, dtype=np.bool_))
 

@@ -21,7 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.integrate import saturate
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
@@ -113,3 +115,31 @@ def leader_input(profile: Profile, robot: RobotParams, posture: Posture, t: floa
     omega: FloatArray = psi_rate - speed * np.sin(posture.phi) / robot.wheelbase
     nu = MODELS[robot.model].drive_speed(np.asarray(speed, dtype=np.float64), posture.phi)
     return DriveInput.of(nu, omega)
+
+
+@dataclass(frozen=True)
+class LeaderStep:
+    """The leader driver's output for one step: the command (after limits, as the car will apply
+    it), what the followers are told, and whether a limit cut it or the car is jammed."""
+
+    command: DriveInput
+    motion: LeaderMotion
+    saturated: BoolArray
+    jammed: BoolArray
+
+
+def drive(profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: float
+          ) -> LeaderStep:
+    """The leader driver's step at ``t`` (s): command its car and describe its motion.
+
+    The car applies the same limits again (they are idempotent), so the broadcast inputs are the
+    ones it integrates. A jammed leader stands still whatever its wheels do, and followers are
+    told so.
+    """
+    model = MODELS[robot.model]
+    limited = saturate(leader_input(profile, robot, posture, t), posture.phi, robot.limits, dt)
+    command = limited.command
+    jammed = model.jammed(posture.phi, command.nu, robot.limits.jam_angle)
+    speed = np.where(jammed, 0.0, model.front_speed(command.nu, posture.phi))
+    motion = LeaderMotion(posture, speed, command.omega, robot.wheelbase)
+    return LeaderStep(command, motion, limited.saturated, jammed)

@@ -3,7 +3,8 @@
 Map follower and reference to chained form (:mod:`fwds_kinematics.chained`), form ``xi``
 (eq. 16), let the law choose ``(u1, u2)``, and map back to the front point's speed and the
 steering rate. The rear-axle speed is ``v_r = V cos phi`` for both car models, ``V`` being the
-front point's speed; ``V = v_r / cos phi`` is guarded by a floor on ``|cos phi|``.
+front point's speed. The inverse divides by ``cos theta`` and ``cos phi``: both are floored at
+``MIN_COS`` (the angle clipped for the inverse only) and the floor is reported as a guard.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from fwds_kinematics.controllers.base import LawOutput
 from fwds_kinematics.reference import Reference
 from fwds_kinematics.state import Posture
 
-MIN_COS_STEER = 0.05
-"""Floor on |cos phi| when the rear-axle speed is turned into the front point's speed."""
+MIN_COS = 0.05
+"""Floor on |cos phi| and |cos theta| where the inverse maps divide by them."""
 
 
 @dataclass(frozen=True)
@@ -52,8 +53,14 @@ def apply_chain_law(
 ) -> LawOutput:
     """Run ``law`` and map its ``(u1, u2)`` back to ``(V, omega)``."""
     u1, u2, guarded = law(chain_terms(follower, reference, wheelbase))
-    rear_speed, omega = from_chain_inputs(u1, u2, follower.theta, follower.phi, wheelbase)
-    cos_phi = np.cos(follower.phi)
-    floor = np.abs(cos_phi) < MIN_COS_STEER
-    safe_cos = np.where(floor, np.copysign(MIN_COS_STEER, cos_phi), cos_phi)
-    return LawOutput(rear_speed / safe_cos, omega, np.asarray(guarded | floor))
+    theta, theta_floored = _floored(follower.theta)
+    phi, phi_floored = _floored(follower.phi)
+    rear_speed, omega = from_chain_inputs(u1, u2, theta, phi, wheelbase)
+    return LawOutput(rear_speed / np.cos(phi), omega,
+                     np.asarray(guarded | theta_floored | phi_floored))
+
+
+def _floored(angle: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """``angle`` moved, where needed, so that ``|cos angle| >= MIN_COS`` (and where it was)."""
+    limit = float(np.arccos(MIN_COS))
+    return np.clip(angle, -limit, limit), np.asarray(np.abs(np.cos(angle)) < MIN_COS)
