@@ -49,7 +49,7 @@ def test_the_default_controller_brings_both_followers_under_5_cm_and_keeps_them_
 
 
 def test_the_10_m_circle_runs_at_least_four_laps() -> None:
-    scenario, result = _run("circle_10m_5ms")
+    _, result = _run("circle_10m_5ms")
     heading = np.unwrap(result.leader.posture.theta)
     assert (heading[-1] - heading[0]) / (2 * np.pi) >= 4.0
 

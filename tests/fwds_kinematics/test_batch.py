@@ -126,7 +126,7 @@ def test_the_leader_drives_its_profile_whatever_the_followers_do() -> None:
     for k in range(len(result.time)):
         assert float(result.leader.posture.x[k]) == float(posture.x)
         assert float(result.leader.posture.y[k]) == float(posture.y)
-        posture = advance(FWDS, posture, leader_input(profile, FWDS, posture, k * 0.01),
+        posture = advance(FWDS, posture, leader_input(profile, FWDS, posture, k * 0.01, 0.01),
                           0.01).posture
 
 
@@ -196,3 +196,13 @@ def test_followers_of_a_jammed_leader_come_to_rest_near_their_slot(name: Control
     trace = result.followers[0]
     assert float(np.max(np.abs(trace.car.command.nu[settled]))) < 0.01
     assert float(np.max(trace.position_error[settled])) < 0.05
+
+
+def test_the_leader_trace_reports_when_its_profile_asks_beyond_the_limits() -> None:
+    # The profile asks for 20 m/s from a car limited to 10 m/s: the trace must say the
+    # command was cut (the driver saturates before the car does, so the car sees no cut).
+    result = simulate(formation((ControllerName.FRONT_POINT,), TRIANGLE[:1],
+                                profile=Profile((ConstantInputs(20.0, 0.0),))),
+                      InitialState(START.leader, START.followers[:1]), Timing(0.01, 0.5))
+    assert np.all(result.leader.command.nu == FWDS.limits.max_speed)
+    assert np.all(result.leader.saturated)

@@ -79,7 +79,7 @@ def test_the_chain_frame_keeps_both_headings_inside_the_window_while_circling(
     memory = None
     worst = 0.0
     for k in range(1300):  # more than a full lap: theta crosses +-90 deg four times
-        step = advance(robot, leader, leader_input(profile, robot, leader, k * dt), dt)
+        step = advance(robot, leader, leader_input(profile, robot, leader, k * dt, dt), dt)
         motion = LeaderMotion(leader, step.applied.nu, step.applied.omega, WHEELBASE)
         if memory is None:
             memory = start(spec, motion, follower)
@@ -158,3 +158,25 @@ def test_follower_steps_a_batch_of_followers_at_once() -> None:
         assert math.isclose(float(single.nu), float(command.nu[i]), rel_tol=1e-12)
         assert math.isclose(float(single.omega), float(command.omega[i]), rel_tol=1e-12)
     assert report.position_error.shape == (3,)
+
+
+def test_divergence_latches_a_stop_even_after_the_error_shrinks() -> None:
+    spec = spec_for(ControllerName.FRONT_POINT)
+    leader = LeaderMotion(Posture.of(0.0, 0.0, 0.0, 0.0), np.asarray(1.0), np.asarray(0.0),
+                          WHEELBASE)
+    far = Posture.of(-20.0, 5.0, 0.0, 0.0)
+    memory = start(spec, leader, far)
+    command, memory, report = control(spec, memory, leader, far, 0.01, divergence_distance=10.0)
+    assert float(report.position_error) > 10.0
+    assert (float(command.nu), float(command.omega)) == (0.0, 0.0)
+    # back on its slot: still stopped
+    _, _, on_slot_report = control(spec, start(spec, leader, far), leader,
+                                   report.reference, 0.01, divergence_distance=10.0)
+    assert float(on_slot_report.position_error) < 1e-12
+    command, memory, _ = control(spec, memory, leader, report.reference, 0.01,
+                                 divergence_distance=10.0)
+    assert (float(command.nu), float(command.omega)) == (0.0, 0.0)
+    # while an undiverged follower at the same place is driven
+    fresh, _, _ = control(spec, start(spec, leader, report.reference), leader,
+                          report.reference, 0.01, divergence_distance=10.0)
+    assert float(fresh.nu) > 0.5

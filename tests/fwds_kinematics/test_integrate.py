@@ -199,3 +199,18 @@ def test_over_a_tight_turn_the_conventional_car_jams_where_the_fwds_car_does_not
     assert not jams_f.any()
     # the FWDS car keeps rolling at its wheel speed (1 m/s) all the way to the steering stop
     assert np.all(moved_f > 0.0099)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    nu=st.floats(-100.0, 100.0),
+    omega=st.floats(-100.0, 100.0),
+    phi=st.floats(-2.0, 2.0),
+    dt=st.floats(1e-3, 0.1),
+)
+def test_saturate_is_idempotent(nu: float, omega: float, phi: float, dt: float) -> None:
+    once = saturate(DriveInput.of(nu, omega), np.asarray(phi), LIMITS, dt)
+    twice = saturate(once.command, np.asarray(phi), LIMITS, dt)
+    assert float(twice.command.nu) == float(once.command.nu)
+    assert float(twice.command.omega) == float(once.command.omega)
+    assert not bool(twice.saturated)

@@ -16,6 +16,7 @@ from fwds_kinematics.leader import (
     Profile,
     Straight,
     Turn,
+    drive,
     leader_input,
 )
 from fwds_kinematics.state import ModelKind, Posture, RobotParams
@@ -23,14 +24,14 @@ from fwds_kinematics.state import ModelKind, Posture, RobotParams
 WHEELBASE = 0.5
 
 
-def drive(profile: Profile, kind: ModelKind, start: Posture, duration: float,
-          dt: float = 0.01) -> FloatArray:
+def drive_profile(profile: Profile, kind: ModelKind, start: Posture, duration: float,
+                  dt: float = 0.01) -> FloatArray:
     """Front-point postures (N + 1, 4) of the leader driven by its profile."""
     robot = RobotParams(kind, WHEELBASE)
     posture = start
     out = [posture.as_array()]
     for k in range(round(duration / dt)):
-        step = advance(robot, posture, leader_input(profile, robot, posture, k * dt), dt)
+        step = advance(robot, posture, leader_input(profile, robot, posture, k * dt, dt), dt)
         assert not bool(step.jammed)
         posture = step.posture
         out.append(posture.as_array())
@@ -53,7 +54,7 @@ def test_circle_profile_keeps_the_front_point_on_its_circle(kind: ModelKind, tur
     side = 1.0 if turn is Turn.LEFT else -1.0
     start = Posture.of(1.0, 2.0, 0.3, side * math.asin(WHEELBASE / radius))
     duration = 13.0  # a little over a lap (12.57 s)
-    q = drive(Profile((Circle(speed, radius, turn),)), kind, start, duration)
+    q = drive_profile(Profile((Circle(speed, radius, turn),)), kind, start, duration)
     cx, cy = circle_centre(start, radius, turn)
     distance = np.hypot(q[:, 0] - cx, q[:, 1] - cy)
     assert float(np.max(np.abs(distance - radius))) < 1e-8
@@ -74,7 +75,7 @@ def test_circle_profile_from_a_straight_wheel_converges_to_the_circle_as_dt_shri
     cx, cy = circle_centre(start, radius, Turn.LEFT)
     drift = []
     for dt in (0.01, 0.001):
-        q = drive(Profile((Circle(speed, radius),)), kind, start, 2.0, dt)
+        q = drive_profile(Profile((Circle(speed, radius),)), kind, start, 2.0, dt)
         drift.append(float(np.max(np.abs(np.hypot(q[:, 0] - cx, q[:, 1] - cy) - radius))))
     assert drift[0] < 0.05
     assert drift[1] < 0.5 * drift[0]
@@ -87,7 +88,7 @@ def test_straight_profile_drives_the_front_point_on_a_straight_line(kind: ModelK
     # 10 ms step, psi drifts by ~V dt / (2 d) * (sin 0.4 - sin 0) = 7.8 mrad: the car drives
     # a straight line 0.45 deg off, 7 cm aside after 10 m.
     start = Posture.of(0.0, 0.0, 0.2, 0.4)
-    q = drive(Profile((Straight(2.0),)), kind, start, 5.0)
+    q = drive_profile(Profile((Straight(2.0),)), kind, start, 5.0)
     psi = 0.6
     across = -math.sin(psi) * q[:, 0] + math.cos(psi) * q[:, 1]
     along = math.cos(psi) * q[:, 0] + math.sin(psi) * q[:, 1]
@@ -112,7 +113,7 @@ def _segments_cross(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) 
 def test_figure_eight_closes_after_one_period_and_crosses_itself(kind: ModelKind) -> None:
     period = 20.0
     start = Posture.of(1.0, -1.0, 0.5, 0.0)
-    q = drive(Profile((FigureEight(2.0, period),)), kind, start, period)
+    q = drive_profile(Profile((FigureEight(2.0, period),)), kind, start, period)
     size = float(np.max(np.hypot(q[:, 0] - q[0, 0], q[:, 1] - q[0, 1])))
     assert size > 5.0
     assert math.hypot(float(q[-1, 0] - q[0, 0]), float(q[-1, 1] - q[0, 1])) < 0.01
@@ -149,7 +150,7 @@ def test_profile_runs_its_segments_one_after_the_other() -> None:
 def test_constant_inputs_are_passed_through_unchanged(kind: ModelKind) -> None:
     robot = RobotParams(kind, WHEELBASE)
     command = leader_input(Profile((ConstantInputs(5.0, 0.01),)), robot,
-                           Posture.of(2.0, 1.0, 0.5, 0.3), 7.0)
+                           Posture.of(2.0, 1.0, 0.5, 0.3), 7.0, 0.01)
     assert float(command.nu) == 5.0
     assert float(command.omega) == 0.01
 
@@ -158,12 +159,40 @@ def test_constant_inputs_are_passed_through_unchanged(kind: ModelKind) -> None:
 def test_path_profiles_command_the_front_point_speed_in_either_model(kind: ModelKind) -> None:
     robot = RobotParams(kind, WHEELBASE)
     posture = Posture.of(0.0, 0.0, 0.0, 0.6)
-    q = drive(Profile((Straight(1.5),)), kind, posture, 0.01, dt=0.01)
+    q = drive_profile(Profile((Straight(1.5),)), kind, posture, 0.01, dt=0.01)
     moved = math.hypot(float(q[1, 0] - q[0, 0]), float(q[1, 1] - q[0, 1]))
     # (the conventional car's rear speed is held over the step while phi, hence
     # nu / cos(phi), changes: 1 % over this step)
     assert math.isclose(moved, 1.5 * 0.01, rel_tol=1e-2)
     batch = Posture.of(np.zeros(3), np.zeros(3), np.zeros(3), np.array([0.0, 0.3, -0.3]))
-    command = leader_input(Profile((Circle(1.0, 2.0),)), robot, batch, 0.0)
+    command = leader_input(Profile((Circle(1.0, 2.0),)), robot, batch, 0.0, 0.01)
     assert command.nu.shape == (3,)
     assert command.omega.shape == (3,)
+
+
+@pytest.mark.parametrize("kind", list(ModelKind))
+def test_drive_broadcasts_the_inputs_the_car_really_applies(kind: ModelKind) -> None:
+    robot = RobotParams(kind, WHEELBASE)
+    posture = Posture.of(0.3, -0.2, 0.1, 0.5)
+    for profile in (Profile((ConstantInputs(25.0, -30.0),)), Profile((Circle(2.0, 3.0),))):
+        driven = drive(profile, robot, posture, 0.0, 0.01)
+        step = advance(robot, posture, driven.command, 0.01)
+        assert float(step.applied.nu) == float(driven.command.nu)
+        assert float(step.applied.omega) == float(driven.command.omega)
+        assert float(driven.motion.omega) == float(step.applied.omega)
+        # the speed told to followers is the front point's speed the car then has
+        moved = math.hypot(float(step.posture.x - posture.x), float(step.posture.y - posture.y))
+        assert math.isclose(moved, abs(float(driven.motion.speed)) * 0.01, rel_tol=0.05)
+    assert bool(drive(Profile((ConstantInputs(25.0, 0.0),)), robot, posture, 0.0,
+                      0.01).saturated)
+
+
+def test_drive_tells_followers_a_jammed_leader_stands_still() -> None:
+    robot = RobotParams(ModelKind.CONVENTIONAL, WHEELBASE)
+    posture = Posture.of(0.0, 0.0, 0.0, math.radians(86.0))
+    driven = drive(Profile((ConstantInputs(1.0, 0.0),)), robot, posture, 0.0, 0.01)
+    assert bool(driven.jammed)
+    assert float(driven.motion.speed) == 0.0
+    step = advance(robot, posture, driven.command, 0.01)
+    assert bool(step.jammed)
+    assert float(step.posture.x) == 0.0

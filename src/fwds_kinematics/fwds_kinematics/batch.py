@@ -161,8 +161,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
         lead_step = advance(leader.robot, leader_posture, driven.command, timing.dt)
         applied, motion = lead_step.applied, driven.motion
         _record_posture(lead_rec, k, "p_", leader_posture)
-        lead_rec.put(k, nu=applied.nu, omega=applied.omega, saturated=lead_step.saturated,
-                     jammed=lead_step.jammed)
+        lead_rec.put(k, nu=applied.nu, omega=applied.omega,
+                     saturated=driven.saturated | lead_step.saturated, jammed=lead_step.jammed)
         for i, spec in enumerate(formation.followers):
             if k == 0:
                 memories.append(start(spec, motion, postures[i]))

@@ -29,6 +29,12 @@ def derivative(
     return front * np.cos(psi), front * np.sin(psi), nu * np.tan(phi) / wheelbase, omega
 
 
+def yaw_rate_slope(nu: FloatArray, phi: FloatArray, wheelbase: float) -> FloatArray:
+    """d(theta')/d(phi) with ``nu`` held: ``nu / (d cos^2 phi)`` (1/s per rad)."""
+    slope: FloatArray = nu / (wheelbase * np.cos(phi) ** 2)
+    return slope
+
+
 def jammed(phi: FloatArray, nu: FloatArray, jam_angle: float) -> BoolArray:
     """True where drive is applied with the front wheel turned past ``jam_angle`` (rad)."""
     return np.asarray((np.abs(phi) >= jam_angle) & (nu != 0.0), dtype=np.bool_)

@@ -23,6 +23,12 @@ def derivative(
     return nu * np.cos(psi), nu * np.sin(psi), nu * np.sin(phi) / wheelbase, omega
 
 
+def yaw_rate_slope(nu: FloatArray, phi: FloatArray, wheelbase: float) -> FloatArray:
+    """d(theta')/d(phi) with ``nu`` held: ``nu cos(phi) / d`` (1/s per rad)."""
+    slope: FloatArray = nu * np.cos(phi) / wheelbase
+    return slope
+
+
 def front_speed(nu: FloatArray, phi: FloatArray) -> FloatArray:
     """Speed of the front point (m/s): the driven front wheel's own speed."""
     del phi

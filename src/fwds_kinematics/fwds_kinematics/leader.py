@@ -6,8 +6,10 @@ Two kinds of profile:
   drives constant inputs (MATH.md: with a constant steering *rate* it spirals inwards);
 - path profiles give the front point's speed ``V(t)`` (m/s) and its path direction's rate
   ``psi'(t)`` (rad/s); the driver steers with ``omega = psi' - V sin(phi) / d``, which makes the
-  front point follow the path exactly whatever ``phi`` is (``psi' = theta' + phi'``), while
-  ``phi`` settles as a trailer on ``asin(d kappa)``.
+  front point follow the path whatever ``phi`` is (``psi' = theta' + phi'``), while ``phi``
+  settles as a trailer on ``asin(d kappa)``. Held over a step of ``dt``, ``omega`` also moves
+  ``theta'``; dividing by ``1 + s dt / 2`` (``s = d(theta')/d(phi)``) makes the step's mean
+  ``psi'`` the profile's to second order.
 
 Shapes: a circle (``psi' = ±V / R``), a straight line (``psi' = 0``), a figure-eight
 (``psi(t) = psi_0 + A (1 - cos(2 pi t / T)) / 2`` with ``A = 2 j_0``, ``j_0`` the first zero of
@@ -106,14 +108,19 @@ def path_rate(segment: Circle | Straight | FigureEight, elapsed: float) -> tuple
     return segment.speed, float(BESSEL_J0_FIRST_ZERO * rate * np.sin(rate * elapsed))
 
 
-def leader_input(profile: Profile, robot: RobotParams, posture: Posture, t: float) -> DriveInput:
-    """The leader's command at time ``t`` (s), before actuator limits."""
+def leader_input(
+    profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: float
+) -> DriveInput:
+    """The leader's command at time ``t`` (s), held for ``dt`` (s), before actuator limits."""
     segment, elapsed = profile.segment_at(t)
     if isinstance(segment, ConstantInputs):
         return DriveInput.of(segment.nu, segment.omega)
     speed, psi_rate = path_rate(segment, elapsed)
-    omega: FloatArray = psi_rate - speed * np.sin(posture.phi) / robot.wheelbase
-    nu = MODELS[robot.model].drive_speed(np.asarray(speed, dtype=np.float64), posture.phi)
+    model = MODELS[robot.model]
+    nu = model.drive_speed(np.asarray(speed, dtype=np.float64), posture.phi)
+    slope = model.yaw_rate_slope(nu, posture.phi, robot.wheelbase)
+    omega: FloatArray = (psi_rate - speed * np.sin(posture.phi) / robot.wheelbase) / (
+        1.0 + 0.5 * dt * slope)
     return DriveInput.of(nu, omega)
 
 
@@ -137,7 +144,8 @@ def drive(profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: 
     told so.
     """
     model = MODELS[robot.model]
-    limited = saturate(leader_input(profile, robot, posture, t), posture.phi, robot.limits, dt)
+    wanted = leader_input(profile, robot, posture, t, dt)
+    limited = saturate(wanted, posture.phi, robot.limits, dt)
     command = limited.command
     jammed = model.jammed(posture.phi, command.nu, robot.limits.jam_angle)
     speed = np.where(jammed, 0.0, model.front_speed(command.nu, posture.phi))

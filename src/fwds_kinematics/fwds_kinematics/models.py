@@ -29,13 +29,15 @@ class CarModel:
 
     ``derivative(theta, phi, nu, omega, d)`` returns (x', y', theta', phi') of the front-point
     posture; ``front_speed(nu, phi)`` is the front point's speed produced by drive ``nu``;
-    ``drive_speed`` is its inverse; ``jammed(phi, nu, jam_angle)`` says where the car jams.
+    ``drive_speed`` is its inverse; ``yaw_rate_slope(nu, phi, d)`` is d(theta')/d(phi) at held
+    drive; ``jammed(phi, nu, jam_angle)`` says where the car jams.
     """
 
     kind: ModelKind
     derivative: Derivative
     front_speed: SpeedMap
     drive_speed: SpeedMap
+    yaw_rate_slope: Callable[[FloatArray, FloatArray, float], FloatArray]
     jammed: Callable[[FloatArray, FloatArray, float], BoolArray]
 
 
@@ -45,6 +47,7 @@ MODELS: dict[ModelKind, CarModel] = {
         fwds_model.derivative,
         fwds_model.front_speed,
         fwds_model.drive_speed,
+        fwds_model.yaw_rate_slope,
         _never_jams,
     ),
     ModelKind.CONVENTIONAL: CarModel(
@@ -52,6 +55,7 @@ MODELS: dict[ModelKind, CarModel] = {
         conventional_model.derivative,
         conventional_model.front_speed,
         conventional_model.drive_speed,
+        conventional_model.yaw_rate_slope,
         conventional_model.jammed,
     ),
 }

@@ -85,22 +85,33 @@ class Feasibility:
         return found
 
 
-def _path(leader: LeaderMotion, slot: Slot) -> tuple[FloatArray, FloatArray, FloatArray]:
+@dataclass(frozen=True)
+class _TargetPath:
+    """The target point's path now: speed (m/s), direction (rad), their rates, curvature."""
+
+    speed: FloatArray
+    psi: FloatArray
+    psi_rate: FloatArray
+    speed_rate: FloatArray
+    curvature: FloatArray
+    moving: BoolArray
+
+
+def _path(leader: LeaderMotion, slot: Slot) -> _TargetPath:
     dx, dy, ddx, ddy = target_derivatives(leader, slot)
     speed = np.hypot(dx, dy)
-    moving = speed > MIN_REFERENCE_SPEED
+    moving = np.asarray(speed > MIN_REFERENCE_SPEED)
     safe = np.where(moving, speed, 1.0)
     psi_rate = np.where(moving, (dx * ddy - dy * ddx) / safe**2, 0.0)
-    return speed, np.arctan2(dy, dx), psi_rate
+    speed_rate = np.where(moving, (dx * ddx + dy * ddy) / safe, 0.0)
+    return _TargetPath(speed, np.arctan2(dy, dx), psi_rate, speed_rate, psi_rate / safe, moving)
 
 
 def start_trailer(leader: LeaderMotion, slot: Slot, wheelbase: float) -> TrailerState:
     """The trailer in steady state on the target path's current curvature."""
-    speed, psi, psi_rate = _path(leader, slot)
-    moving = speed > MIN_REFERENCE_SPEED
-    curvature = np.where(moving, psi_rate / np.where(moving, speed, 1.0), 0.0)
-    phi0 = np.arcsin(np.clip(wheelbase * curvature, -1.0, 1.0))
-    psi = np.where(moving, psi, leader.posture.theta)
+    path = _path(leader, slot)
+    phi0 = np.arcsin(np.clip(wheelbase * path.curvature, -1.0, 1.0))
+    psi = np.where(path.moving, path.psi, leader.posture.theta)
     return TrailerState(wrap(psi - phi0), psi)
 
 
@@ -110,28 +121,29 @@ def feasible_reference(
 ) -> tuple[Reference, TrailerState, Feasibility]:
     """The reference now, the trailer advanced by ``dt`` (s), and what is infeasible."""
     x_d, y_d = target_point(leader.posture, slot)
-    speed, psi_now, psi_rate = _path(leader, slot)
-    moving = speed > MIN_REFERENCE_SPEED
-    psi = np.where(moving, psi_now, trailer.psi_d)
+    path = _path(leader, slot)
+    speed, psi_rate, speed_rate = path.speed, path.psi_rate, path.speed_rate
+    psi = np.where(path.moving, path.psi, trailer.psi_d)
     theta_d = trailer.theta_d
     phi_d = wrap(psi - theta_d)
     omega_d = psi_rate - speed * np.sin(phi_d) / wheelbase
     reference = Reference(Posture(x_d, y_d, theta_d, phi_d), speed, omega_d, psi_rate)
 
+
     def trailer_rate(theta: FloatArray, s: float) -> FloatArray:
-        # The path direction is extrapolated linearly over the step (exact on a circle).
-        return speed * np.sin(psi + psi_rate * s - theta) / wheelbase
+        # Path direction and speed are extrapolated linearly over the step (exact on a circle),
+        # so the trailer is second-order accurate in the step.
+        return (speed + speed_rate * s) * np.sin(psi + psi_rate * s - theta) / wheelbase
 
     k1 = trailer_rate(theta_d, 0.0)
     k2 = trailer_rate(theta_d + 0.5 * dt * k1, 0.5 * dt)
     k3 = trailer_rate(theta_d + 0.5 * dt * k2, 0.5 * dt)
     k4 = trailer_rate(theta_d + dt * k3, dt)
     next_theta = wrap(theta_d + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
-    curvature = np.where(moving, psi_rate / np.where(moving, speed, 1.0), 0.0)
     feasibility = Feasibility(
-        np.asarray(np.abs(wheelbase * curvature) >= 1.0),
+        np.asarray(np.abs(wheelbase * path.curvature) >= 1.0),
         np.asarray(np.abs(phi_d) > max_steer),
-        np.asarray(~moving),
+        np.asarray(~path.moving),
     )
     return reference, TrailerState(next_theta, psi), feasibility
 

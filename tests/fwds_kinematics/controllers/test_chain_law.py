@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.chained import to_chain, to_chain_inputs
 from fwds_kinematics.controllers.chain_law import (
-    MIN_COS_STEER,
+    MIN_COS,
     ChainTerms,
     apply_chain_law,
     chain_terms,
@@ -64,7 +64,7 @@ def test_chain_terms_are_the_chain_error_and_the_reference_chain_inputs() -> Non
 
 
 def test_steering_near_ninety_degrees_is_guarded_and_finite() -> None:
-    posture = Posture.of(0.0, 0.0, 0.1, math.acos(0.5 * MIN_COS_STEER))
+    posture = Posture.of(0.0, 0.0, 0.1, math.acos(0.5 * MIN_COS))
     out = apply_chain_law(feed_forward, posture, consistent_reference(posture, 1.0, 0.0),
                           WHEELBASE)
     assert bool(out.guarded)
