@@ -73,3 +73,14 @@ def test_the_conventional_follower_jams_where_the_fwds_follower_does_not() -> No
     assert jam_events > 0
     assert not fwds.jammed.any()
     assert np.rad2deg(np.abs(fwds.posture.phi).max()) > 85.0
+
+
+@pytest.mark.parametrize("name", ["default", "straight_line", "circle_10m_5ms"])
+@pytest.mark.parametrize(
+    "controller", [ControllerName.FRONT_POINT, ControllerName.CASCADE, ControllerName.BACKSTEPPING])
+def test_every_corrected_controller_converges_on_the_turning_and_straight_scenarios(
+    name: str, controller: ControllerName
+) -> None:
+    _, result = _run(name, controller)
+    for follower in result.followers:
+        assert _convergence_time(result.time, follower) is not None, follower.car.name

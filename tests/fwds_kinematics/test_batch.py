@@ -12,33 +12,29 @@ import pytest
 from fwds_kinematics.batch import (
     Formation,
     InitialState,
-    LeaderSpec,
     RobotTrace,
     SimResult,
     Timing,
     simulate,
 )
-from fwds_kinematics.controllers import LAWS, ControllerName
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
+from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Circle, ConstantInputs, Profile, Straight, leader_input
 from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
+from tests.support.kinematics_support import WHEELBASE, follower_spec, formation_behind
 
-WHEELBASE = 0.5
 FWDS = RobotParams(ModelKind.FWDS, WHEELBASE)
 
 
 def formation(names: tuple[ControllerName, ...], slots: tuple[Slot, ...],
               kind: ModelKind = ModelKind.FWDS, profile: Profile | None = None) -> Formation:
     followers = tuple(
-        FollowerSpec(f"follower{i + 1}", RobotParams(kind, WHEELBASE), slot,
-                     ControllerSpec(name, LAWS[name].gains_type(), LAWS[name].default_reference))
+        follower_spec(name, slot, kind, label=f"follower{i + 1}")
         for i, (name, slot) in enumerate(zip(names, slots, strict=True))
     )
-    leader = LeaderSpec("leader", FWDS,
-                        Profile((Circle(5.0, 10.0),)) if profile is None else profile)
-    return Formation(leader, followers)
+    return formation_behind(Profile((Circle(5.0, 10.0),)) if profile is None else profile,
+                            followers)
 
 
 TRIANGLE = (Slot(1.9, math.radians(-45.0)), Slot(1.9, math.radians(45.0)))
@@ -179,12 +175,9 @@ def test_time_samples_and_shapes() -> None:
 def test_followers_of_a_jammed_leader_come_to_rest_near_their_slot(name: ControllerName) -> None:
     # A conventional leader steering hard under drive jams (about 3.5 s here) and stands still;
     # its followers must be told it stands still, not that it drives at nu / cos(phi).
-    spec = FollowerSpec("follower1", FWDS, Slot(1.5, 0.0),
-                        ControllerSpec(name, LAWS[name].gains_type(),
-                                       LAWS[name].default_reference))
-    leader = LeaderSpec("leader", RobotParams(ModelKind.CONVENTIONAL, WHEELBASE),
-                        Profile((Straight(1.0, 2.0), ConstantInputs(0.5, 1.0))))
-    result = simulate(Formation(leader, (spec,)),
+    spec = follower_spec(name, Slot(1.5, 0.0))
+    profile = Profile((Straight(1.0, 2.0), ConstantInputs(0.5, 1.0)))
+    result = simulate(formation_behind(profile, (spec,), ModelKind.CONVENTIONAL),
                       InitialState(Posture.of(0.0, 0.0, 0.0, 0.0),
                                    (Posture.of(-1.5, 0.0, 0.0, 0.0),)),
                       Timing(0.01, 8.0))

@@ -8,13 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.chain_error import Xi, xi_coordinates, xi_rates
 from fwds_kinematics.chained import Chain
-
-STEP = 1e-3
+from tests.support.kinematics_support import INTERIOR, integrate_finely, rate, sample_times
 
 
 @dataclass(frozen=True)
@@ -35,12 +33,6 @@ waves = st.builds(Wave, st.floats(-2.0, 2.0), st.floats(0.0, 2.0), st.floats(0.1
 starts = st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4)
 
 
-def rate(samples: FloatArray) -> FloatArray:
-    f = samples
-    fd = (f[..., :-4] - 8.0 * f[..., 1:-3] + 8.0 * f[..., 3:-1] - f[..., 4:]) / (12.0 * STEP)
-    return np.asarray(fd, dtype=np.float64)
-
-
 def chain_of(z: FloatArray) -> Chain:
     return Chain(z[0], z[1], z[2], z[3])
 
@@ -54,17 +46,14 @@ def test_xi_rates_match_finite_differences_of_xi_along_chained_trajectories(
         a, b, c, e = u1(np.asarray(t)), u2(np.asarray(t)), u1d(np.asarray(t)), u2d(np.asarray(t))
         return [a, b, s[1] * a, s[2] * a, c, e, s[5] * c, s[6] * c]
 
-    times = np.arange(0.0, 1.0, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), [*z0, *zd0], method="DOP853", t_eval=times,
-                    rtol=1e-12, atol=1e-12)
-    s = np.asarray(sol.y, dtype=np.float64)
+    times = sample_times(1.0)
+    s = integrate_finely(rhs, [*z0, *zd0], times)
     z, z_d = chain_of(s[:4]), chain_of(s[4:])
     xi = xi_coordinates(z, z_d)
     fd = rate(np.stack([xi.xi1, xi.xi2, xi.xi3, xi.xi4]))
-    mid = slice(2, -2)
-    t = times[mid]
-    inner = Xi(xi.xi1[mid], xi.xi2[mid], xi.xi3[mid], xi.xi4[mid])
-    model = xi_rates(inner, z.z2[mid], u1(t), u2(t), u1d(t), u2d(t))
+    t = times[INTERIOR]
+    inner = Xi(xi.xi1[INTERIOR], xi.xi2[INTERIOR], xi.xi3[INTERIOR], xi.xi4[INTERIOR])
+    model = xi_rates(inner, z.z2[INTERIOR], u1(t), u2(t), u1d(t), u2d(t))
     expected = np.stack([model.xi1, model.xi2, model.xi3, model.xi4])
     scale = 1.0 + np.abs(expected)
     assert np.max(np.abs(fd - expected) / scale) < 1e-7

@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
-from fwds_kinematics import conventional_model, fwds_model
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.chained import (
     Chain,
@@ -21,72 +17,33 @@ from fwds_kinematics.chained import (
     to_chain_inputs,
 )
 from fwds_kinematics.state import ModelKind, Posture
-
-STEP = 1e-3
-
-
-@dataclass(frozen=True)
-class Inputs:
-    a: float
-    b: float
-    c: float
-    e: float
-    f: float
-
-    def nu(self, t: FloatArray) -> FloatArray:
-        return self.a + self.b * np.sin(self.c * t)
-
-    def omega(self, t: FloatArray) -> FloatArray:
-        return self.e * np.cos(self.f * t)
-
-
-inputs_strategy = st.builds(
-    Inputs,
-    a=st.floats(-1.5, 1.5),
-    b=st.floats(0.0, 0.5),
-    c=st.floats(0.1, 3.0),
-    e=st.floats(-0.4, 0.4),
-    f=st.floats(0.1, 3.0),
+from tests.support.kinematics_support import (
+    INTERIOR,
+    SmoothInputs,
+    car_trajectory,
+    postures_within,
+    rate,
+    smooth_inputs,
 )
 
-
-def trajectory(
-    kind: ModelKind, inputs: Inputs, start: tuple[float, float, float, float], wheelbase: float
-) -> tuple[FloatArray, FloatArray]:
-    model = fwds_model if kind is ModelKind.FWDS else conventional_model
-
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        nu, omega = inputs.nu(np.asarray(t)), inputs.omega(np.asarray(t))
-        return list(model.derivative(q[2], q[3], nu, omega, wheelbase))
-
-    times = np.arange(0.0, 1.5, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), list(start), method="DOP853", t_eval=times,
-                    rtol=1e-12, atol=1e-12)
-    assert sol.success
-    return np.asarray(times, dtype=np.float64), np.asarray(sol.y, dtype=np.float64)
-
-
-def rate(samples: FloatArray) -> FloatArray:
-    """Fourth-order central difference along the last axis (drops two samples at each end)."""
-    f = samples
-    fd = (f[..., :-4] - 8.0 * f[..., 1:-3] + 8.0 * f[..., 3:-1] - f[..., 4:]) / (12.0 * STEP)
-    return np.asarray(fd, dtype=np.float64)
+inputs_strategy = smooth_inputs(speed=1.5, swing=0.5, steering=st.floats(-0.4, 0.4))
 
 
 def chain_derivative_residuals(
-    kind: ModelKind, inputs: Inputs, start: tuple[float, float, float, float], wheelbase: float
+    kind: ModelKind, inputs: SmoothInputs, start: tuple[float, float, float, float],
+    wheelbase: float,
 ) -> tuple[FloatArray, FloatArray]:
     """Relative residuals of z' against (u1, u2, z2 u1, z3 u1) at well-conditioned samples,
     and the scale of z' there."""
-    times, q = trajectory(kind, inputs, start, wheelbase)
+    times, q = car_trajectory(kind, inputs, start, wheelbase, 1.5)
     z = to_chain(Posture.from_array(q), wheelbase)
     zs = np.stack([z.z1, z.z2, z.z3, z.z4])
     fd = rate(zs)
-    theta, phi = q[2, 2:-2], q[3, 2:-2]
-    nu, omega = inputs.nu(times[2:-2]), inputs.omega(times[2:-2])
+    theta, phi = q[2, INTERIOR], q[3, INTERIOR]
+    nu, omega = inputs.nu(times[INTERIOR]), inputs.omega(times[INTERIOR])
     rear = nu * np.cos(phi) if kind is ModelKind.FWDS else nu
     u1, u2 = to_chain_inputs(rear, omega, theta, phi, wheelbase)
-    expected = np.stack([u1, u2, zs[1, 2:-2] * u1, zs[2, 2:-2] * u1])
+    expected = np.stack([u1, u2, zs[1, INTERIOR] * u1, zs[2, INTERIOR] * u1])
     ok = regularity(theta, phi) > 0.6
     scale = 1.0 + np.abs(expected[:, ok])
     return (fd[:, ok] - expected[:, ok]) / scale, expected[:, ok]
@@ -101,7 +58,7 @@ def chain_derivative_residuals(
     wheelbase=st.floats(0.5, 2.0),
 )
 def test_corrected_chain_derivative_equals_chained_form_along_car_trajectories(
-    kind: ModelKind, inputs: Inputs, theta0: float, phi0: float, wheelbase: float
+    kind: ModelKind, inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
     residual, _ = chain_derivative_residuals(kind, inputs, (0.2, 0.1, theta0, phi0),
                                              wheelbase)
@@ -111,20 +68,14 @@ def test_corrected_chain_derivative_equals_chained_form_along_car_trajectories(
 
 def test_corrected_chain_derivative_on_a_strongly_steering_fwds_trajectory() -> None:
     # A hand-picked case with all four rates well away from zero
-    inputs = Inputs(1.2, 0.3, 2.0, 0.4, 1.5)
+    inputs = SmoothInputs(1.2, 0.3, 2.0, 0.4, 1.5)
     residual, expected = chain_derivative_residuals(ModelKind.FWDS, inputs, (0.0, 0.0, 0.3, 0.4),
                                                     0.5)
     assert np.max(np.abs(expected[1])) > 0.5  # u2 really drives z2
     assert np.max(np.abs(residual)) < 1e-8
 
 
-postures_in_domain = st.builds(
-    Posture.of,
-    st.floats(-50.0, 50.0),
-    st.floats(-50.0, 50.0),
-    st.floats(-1.4, 1.4),
-    st.floats(-1.4, 1.4),
-)
+postures_in_domain = postures_within(reach=50.0, steering=1.4, heading=1.4)
 
 
 @settings(max_examples=300, deadline=None)

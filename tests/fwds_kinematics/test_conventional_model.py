@@ -3,63 +3,24 @@ axle by finite differences, and its jam condition."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from fwds_kinematics import conventional_model, fwds_model
-from fwds_kinematics.arrays import FloatArray
-
-STEP = 1e-3
-JAM = float(np.deg2rad(85.0))
-
-
-@dataclass(frozen=True)
-class Inputs:
-    """Smooth inputs nu(t) = a + b sin(c t) (rear speed), omega(t) = e cos(f t)."""
-
-    a: float
-    b: float
-    c: float
-    e: float
-    f: float
-
-    def nu(self, t: FloatArray) -> FloatArray:
-        return self.a + self.b * np.sin(self.c * t)
-
-    def omega(self, t: FloatArray) -> FloatArray:
-        return self.e * np.cos(self.f * t)
-
-
-inputs_strategy = st.builds(
-    Inputs,
-    a=st.floats(-2.0, 2.0),
-    b=st.floats(0.0, 1.0),
-    c=st.floats(0.1, 3.0),
-    e=st.floats(-0.3, 0.3),
-    f=st.floats(0.1, 3.0),
+from fwds_kinematics.state import ModelKind
+from tests.support.kinematics_support import (
+    INTERIOR,
+    SmoothInputs,
+    car_trajectory,
+    rate,
+    smooth_inputs,
 )
 
+JAM = float(np.deg2rad(85.0))
 
-def trajectory(
-    inputs: Inputs, start: tuple[float, float, float, float], wheelbase: float, duration: float
-) -> tuple[FloatArray, FloatArray]:
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        nu, omega = inputs.nu(np.asarray(t)), inputs.omega(np.asarray(t))
-        return list(conventional_model.derivative(q[2], q[3], nu, omega, wheelbase))
-
-    times = np.arange(0.0, duration, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), list(start), method="DOP853", t_eval=times,
-                    rtol=1e-12, atol=1e-12)
-    assert sol.success
-    return np.asarray(times, dtype=np.float64), np.asarray(sol.y, dtype=np.float64)
-
-
-def rate(samples: FloatArray) -> FloatArray:
-    return np.asarray((samples[..., 2:] - samples[..., :-2]) / (2.0 * STEP), dtype=np.float64)
+# (nu is the rear axle's speed in eq. (2))
+inputs_strategy = smooth_inputs(speed=2.0, swing=1.0, steering=st.floats(-0.3, 0.3))
 
 
 @settings(max_examples=15, deadline=None)
@@ -70,32 +31,33 @@ def rate(samples: FloatArray) -> FloatArray:
     wheelbase=st.floats(0.2, 2.0),
 )
 def test_front_point_form_agrees_with_eq2_at_the_rear_axle(
-    inputs: Inputs, theta0: float, phi0: float, wheelbase: float
+    inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
     # |phi| <= 0.5 + 0.3 * 2 s = 1.1 rad: well inside the passive wheel's range
-    times, q = trajectory(inputs, (-1.0, 0.5, theta0, phi0), wheelbase, 2.0)
-    theta, phi = q[2, 1:-1], q[3, 1:-1]
-    nu = inputs.nu(times[1:-1])
+    times, q = car_trajectory(ModelKind.CONVENTIONAL, inputs, (-1.0, 0.5, theta0, phi0),
+                              wheelbase, 2.0)
+    theta, phi = q[2, INTERIOR], q[3, INTERIOR]
+    nu = inputs.nu(times[INTERIOR])
     x_r = q[0] - wheelbase * np.cos(q[2])
     y_r = q[1] - wheelbase * np.sin(q[2])
     np.testing.assert_allclose(rate(x_r), nu * np.cos(theta), atol=2e-5)
     np.testing.assert_allclose(rate(y_r), nu * np.sin(theta), atol=2e-5)
     np.testing.assert_allclose(rate(q[2]), nu * np.tan(phi) / wheelbase, atol=2e-5)
-    np.testing.assert_allclose(rate(q[3]), inputs.omega(times[1:-1]), atol=2e-5)
+    np.testing.assert_allclose(rate(q[3]), inputs.omega(times[INTERIOR]), atol=2e-5)
 
 
 @settings(max_examples=10, deadline=None)
 @given(inputs=inputs_strategy, phi0=st.floats(-0.5, 0.5), wheelbase=st.floats(0.2, 2.0))
 def test_passive_front_wheel_rolls_at_rear_speed_over_cos_phi_without_slipping(
-    inputs: Inputs, phi0: float, wheelbase: float
+    inputs: SmoothInputs, phi0: float, wheelbase: float
 ) -> None:
-    times, q = trajectory(inputs, (0.0, 0.0, 1.0, phi0), wheelbase, 2.0)
+    times, q = car_trajectory(ModelKind.CONVENTIONAL, inputs, (0.0, 0.0, 1.0, phi0), wheelbase, 2.0)
     dx, dy = rate(q[0]), rate(q[1])
-    psi = q[2, 1:-1] + q[3, 1:-1]
-    phi = q[3, 1:-1]
+    psi = q[2, INTERIOR] + q[3, INTERIOR]
+    phi = q[3, INTERIOR]
     assert np.max(np.abs(np.sin(psi) * dx - np.cos(psi) * dy)) < 2e-5
     along = np.cos(psi) * dx + np.sin(psi) * dy
-    nu = inputs.nu(times[1:-1])
+    nu = inputs.nu(times[INTERIOR])
     np.testing.assert_allclose(along, nu / np.cos(phi), atol=2e-5)
     np.testing.assert_allclose(conventional_model.front_speed(nu, phi), along, atol=2e-5)
 

@@ -8,35 +8,32 @@ import numpy as np
 import pytest
 
 from fwds_kinematics.angles import wrap
-from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing, simulate
-from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.batch import InitialState, Timing, simulate
+from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.controllers.paper import PaperGains
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec, control, start
+from fwds_kinematics.follower import FollowerSpec, control, start
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.frame import SWITCH_WINDOW
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Circle, Profile, leader_input
 from fwds_kinematics.reference import ReferenceKind
-from fwds_kinematics.state import ModelKind, Posture, RobotParams
+from fwds_kinematics.state import ModelKind, Posture
+from tests.support.kinematics_support import (
+    WHEELBASE,
+    follower_spec,
+    formation_behind,
+    leader_motion,
+)
 
-WHEELBASE = 0.5
 CORRECTED = [ControllerName.CASCADE, ControllerName.FRONT_POINT, ControllerName.BACKSTEPPING]
-
-
-def spec_for(name: ControllerName, kind: ModelKind = ModelKind.FWDS,
-             reference: ReferenceKind | None = None) -> FollowerSpec:
-    law = LAWS[name]
-    return FollowerSpec("follower1", RobotParams(kind, WHEELBASE), Slot(1.9, math.radians(-45.0)),
-                        ControllerSpec(name, law.gains_type(),
-                                       law.default_reference if reference is None else reference))
+TRIANGLE_SLOT = Slot(1.9, math.radians(-45.0))
+START = InitialState(Posture.of(0.0, 0.0, 0.0, 0.0), (Posture.of(-1.5, 0.8, 0.1, 0.0),))
 
 
 def circle_run(spec: FollowerSpec, duration: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
     """A 10 m circle at 5 m/s, the follower starting 0.57 m off its slot."""
-    leader = LeaderSpec("leader", RobotParams(ModelKind.FWDS, WHEELBASE),
-                        Profile((Circle(5.0, 10.0),)))
-    initial = InitialState(Posture.of(0.0, 0.0, 0.0, 0.0), (Posture.of(-1.5, 0.8, 0.1, 0.0),))
-    result = simulate(Formation(leader, (spec,)), initial, Timing(0.01, duration))
+    result = simulate(formation_behind(Profile((Circle(5.0, 10.0),)), (spec,)), START,
+                      Timing(0.01, duration))
     return result.time, result.followers[0].position_error
 
 
@@ -45,7 +42,7 @@ def circle_run(spec: FollowerSpec, duration: float = 10.0) -> tuple[np.ndarray, 
 def test_each_corrected_controller_converges_on_a_10_m_circle_at_5_m_s(
     name: ControllerName, kind: ModelKind
 ) -> None:
-    time, error = circle_run(spec_for(name, kind))
+    time, error = circle_run(follower_spec(name, TRIANGLE_SLOT, kind))
     assert float(error[0]) > 0.5
     # under 5 cm within three seconds, and it stays there
     assert float(np.max(error[time >= 3.0])) < 0.05
@@ -54,13 +51,11 @@ def test_each_corrected_controller_converges_on_a_10_m_circle_at_5_m_s(
 
 def test_tracking_eq11_as_printed_leaves_a_large_error_where_the_feasible_reference_does_not(
 ) -> None:
-    leader = LeaderSpec("leader", RobotParams(ModelKind.FWDS, WHEELBASE),
-                        Profile((Circle(2.0, 3.0),)))
-    initial = InitialState(Posture.of(0.0, 0.0, 0.0, 0.0), (Posture.of(-1.5, 0.8, 0.1, 0.0),))
     late = {}
     for reference in ReferenceKind:
-        spec = spec_for(ControllerName.FRONT_POINT, reference=reference)
-        result = simulate(Formation(leader, (spec,)), initial, Timing(0.01, 12.0))
+        spec = follower_spec(ControllerName.FRONT_POINT, TRIANGLE_SLOT, reference=reference)
+        result = simulate(formation_behind(Profile((Circle(2.0, 3.0),)), (spec,)), START,
+                          Timing(0.01, 12.0))
         late[reference] = float(np.min(result.followers[0].position_error[result.time >= 8.0]))
     assert late[ReferenceKind.EQ11] > 0.3
     assert late[ReferenceKind.FEASIBLE] < 0.01
@@ -70,7 +65,7 @@ def test_tracking_eq11_as_printed_leaves_a_large_error_where_the_feasible_refere
 def test_the_chain_frame_keeps_both_headings_inside_the_window_while_circling(
     name: ControllerName,
 ) -> None:
-    spec = spec_for(name)
+    spec = follower_spec(name, TRIANGLE_SLOT)
     robot = spec.robot
     profile = Profile((Circle(5.0, 10.0),))
     leader = Posture.of(0.0, 0.0, 0.0, 0.0)
@@ -94,13 +89,11 @@ def test_the_chain_frame_keeps_both_headings_inside_the_window_while_circling(
 
 
 def test_a_non_finite_leader_message_becomes_a_stop_and_is_reported() -> None:
-    spec = spec_for(ControllerName.CASCADE)
-    good = LeaderMotion(Posture.of(0.0, 0.0, 0.0, 0.0), np.asarray(1.0), np.asarray(0.0),
-                        WHEELBASE)
+    spec = follower_spec(ControllerName.CASCADE, TRIANGLE_SLOT)
+    good = leader_motion(Posture.of(0.0, 0.0, 0.0, 0.0), 1.0, 0.0)
     follower = Posture.of(-1.4, 1.3, 0.0, 0.0)
     memory = start(spec, good, follower)
-    bad = LeaderMotion(Posture.of(math.nan, 0.0, 0.0, 0.0), np.asarray(1.0), np.asarray(0.0),
-                       WHEELBASE)
+    bad = leader_motion(Posture.of(math.nan, 0.0, 0.0, 0.0), 1.0, 0.0)
     command, _, report = control(spec, memory, bad, follower, 0.01)
     assert bool(report.not_finite)
     assert bool(report.blown_up)
@@ -110,12 +103,8 @@ def test_a_non_finite_leader_message_becomes_a_stop_and_is_reported() -> None:
 
 def test_a_huge_raw_command_is_reported_as_a_blow_up_and_saturated() -> None:
     # The paper's law at theta + phi = 90 deg divides by cos(psi) ~ 6e-17
-    law = LAWS[ControllerName.PAPER]
-    spec = FollowerSpec("follower1", RobotParams(ModelKind.FWDS, WHEELBASE), Slot(1.0, 0.3),
-                        ControllerSpec(ControllerName.PAPER, PaperGains(),
-                                       law.default_reference))
-    leader = LeaderMotion(Posture.of(0.0, 0.0, 0.2, 0.1), np.asarray(1.0), np.asarray(0.1),
-                          WHEELBASE)
+    spec = follower_spec(ControllerName.PAPER, Slot(1.0, 0.3), gains=PaperGains())
+    leader = leader_motion(Posture.of(0.0, 0.0, 0.2, 0.1), 1.0, 0.1)
     follower = Posture.of(-1.2, 0.1, 1.0, math.pi / 2 - 1.0)
     memory = start(spec, leader, follower)
     command, _, report = control(spec, memory, leader, follower, 0.01)
@@ -127,9 +116,8 @@ def test_a_huge_raw_command_is_reported_as_a_blow_up_and_saturated() -> None:
 
 
 def test_the_report_states_the_error_against_the_reference_it_tracked() -> None:
-    spec = spec_for(ControllerName.FRONT_POINT)
-    leader = LeaderMotion(Posture.of(3.0, 1.0, 0.4, 0.0), np.asarray(2.0), np.asarray(0.0),
-                          WHEELBASE)
+    spec = follower_spec(ControllerName.FRONT_POINT, TRIANGLE_SLOT)
+    leader = leader_motion(Posture.of(3.0, 1.0, 0.4, 0.0), 2.0, 0.0)
     follower = Posture.of(1.0, 2.0, 0.0, 0.1)
     memory = start(spec, leader, follower)
     _, next_memory, report = control(spec, memory, leader, follower, 0.01)
@@ -143,9 +131,8 @@ def test_the_report_states_the_error_against_the_reference_it_tracked() -> None:
 
 
 def test_follower_steps_a_batch_of_followers_at_once() -> None:
-    spec = spec_for(ControllerName.CASCADE)
-    leader = LeaderMotion(Posture.of(0.0, 0.0, 0.0, 0.0), np.asarray(1.0), np.asarray(0.0),
-                          WHEELBASE)
+    spec = follower_spec(ControllerName.CASCADE, TRIANGLE_SLOT)
+    leader = leader_motion(Posture.of(0.0, 0.0, 0.0, 0.0), 1.0, 0.0)
     followers = Posture.of(np.array([-1.4, -1.2, -2.0]), np.array([1.3, 1.5, 0.5]),
                            np.array([0.0, 0.2, -0.3]), np.array([0.0, 0.1, 0.0]))
     memory = start(spec, leader, followers)
@@ -161,9 +148,8 @@ def test_follower_steps_a_batch_of_followers_at_once() -> None:
 
 
 def test_divergence_latches_a_stop_even_after_the_error_shrinks() -> None:
-    spec = spec_for(ControllerName.FRONT_POINT)
-    leader = LeaderMotion(Posture.of(0.0, 0.0, 0.0, 0.0), np.asarray(1.0), np.asarray(0.0),
-                          WHEELBASE)
+    spec = follower_spec(ControllerName.FRONT_POINT, TRIANGLE_SLOT)
+    leader = leader_motion(Posture.of(0.0, 0.0, 0.0, 0.0), 1.0, 0.0)
     far = Posture.of(-20.0, 5.0, 0.0, 0.0)
     memory = start(spec, leader, far)
     command, memory, report = control(spec, memory, leader, far, 0.01, divergence_distance=10.0)

@@ -7,10 +7,7 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
-from fwds_kinematics import fwds_model
-from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.formation import (
     LeaderMotion,
     Slot,
@@ -20,23 +17,19 @@ from fwds_kinematics.formation import (
     target_point,
     tracking_error,
 )
-from fwds_kinematics.state import Posture
+from fwds_kinematics.state import ModelKind, Posture
+from tests.support.kinematics_support import (
+    INTERIOR,
+    angles,
+    car_trajectory,
+    leader_motion,
+    postures_within,
+    rate,
+    second_rate,
+    steady_inputs,
+)
 
-STEP = 1e-3
-angles = st.floats(-math.pi, math.pi)
-coords = st.floats(-100.0, 100.0)
-postures = st.builds(Posture.of, coords, coords, angles, st.floats(-1.5, 1.5))
-
-
-def rate(samples: FloatArray, order: int = 1) -> FloatArray:
-    """Fourth-order central first or second difference along the last axis (drops 2 each end)."""
-    f = samples
-    if order == 1:
-        fd = (f[..., :-4] - 8.0 * f[..., 1:-3] + 8.0 * f[..., 3:-1] - f[..., 4:]) / (12.0 * STEP)
-    else:
-        fd = (-f[..., :-4] + 16.0 * f[..., 1:-3] - 30.0 * f[..., 2:-2] + 16.0 * f[..., 3:-1]
-              - f[..., 4:]) / (12.0 * STEP**2)
-    return np.asarray(fd, dtype=np.float64)
+postures = postures_within(reach=100.0, steering=1.5)
 
 
 @settings(max_examples=300, deadline=None)
@@ -87,24 +80,18 @@ def test_target_derivatives_agree_with_finite_differences_along_a_leader_traject
     nu: float, omega: float, theta0: float, phi0: float, distance: float, bearing: float,
     wheelbase: float,
 ) -> None:
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        return list(fwds_model.derivative(q[2], q[3], np.asarray(nu), np.asarray(omega),
-                                          wheelbase))
-
-    times = np.arange(0.0, 1.0, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), [1.0, -2.0, theta0, phi0], method="DOP853",
-                    t_eval=times, rtol=1e-12, atol=1e-12)
-    q = np.asarray(sol.y, dtype=np.float64)
+    _, q = car_trajectory(ModelKind.FWDS, steady_inputs(nu, omega), (1.0, -2.0, theta0, phi0),
+                          wheelbase, 1.0)
     slot = Slot(distance, bearing)
     x_d, y_d = target_point(Posture.from_array(q), slot)
-    leader = Posture.from_array(q[:, 2:-2])
+    leader = Posture.from_array(q[:, INTERIOR])
     motion = LeaderMotion(leader, np.full(leader.x.shape, nu), np.full(leader.x.shape, omega),
                           wheelbase)
     dx, dy, ddx, ddy = target_derivatives(motion, slot)
     np.testing.assert_allclose(dx, rate(x_d), atol=1e-7)
     np.testing.assert_allclose(dy, rate(y_d), atol=1e-7)
-    np.testing.assert_allclose(ddx, rate(x_d, 2), atol=1e-4)
-    np.testing.assert_allclose(ddy, rate(y_d, 2), atol=1e-4)
+    np.testing.assert_allclose(ddx, second_rate(x_d), atol=1e-4)
+    np.testing.assert_allclose(ddy, second_rate(y_d), atol=1e-4)
     # the leader's yaw rate agrees too
     np.testing.assert_allclose(motion.yaw_rate, rate(q[2]), atol=1e-7)
 
@@ -140,7 +127,7 @@ def test_eq11_posture_slips_sideways_while_the_leader_turns() -> None:
     wheelbase, slot = 0.5, Slot(1.9, math.radians(45.0))
     for phi_l, expect_slip in ((0.0, False), (0.3, True)):
         leader = Posture.of(0.0, 0.0, 0.2, phi_l)
-        motion = LeaderMotion(leader, np.asarray(1.0), np.asarray(0.0), wheelbase)
+        motion = leader_motion(leader, 1.0, 0.0, wheelbase)
         dx, dy, _, _ = target_derivatives(motion, slot)
         target = eq11_posture(leader, slot)
         psi = float(target.theta + target.phi)

@@ -12,10 +12,9 @@ from fwds_kinematics import frame
 from fwds_kinematics.angles import wrap
 from fwds_kinematics.frame import choose_frame, rotate
 from fwds_kinematics.state import Posture
+from tests.support.kinematics_support import angles, postures_within
 
-angles = st.floats(-math.pi, math.pi)
-coords = st.floats(-100.0, 100.0)
-postures = st.builds(Posture.of, coords, coords, angles, angles)
+postures = postures_within(reach=100.0, steering=math.pi)
 
 
 def heading_gap(a: float, b: float) -> float:

@@ -2,104 +2,55 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from fwds_kinematics import fwds_model
-from fwds_kinematics.arrays import FloatArray
-
-STEP = 1e-3
-"""Sample spacing (s) of the finite differences."""
-
-
-@dataclass(frozen=True)
-class Inputs:
-    """Smooth inputs nu(t) = a + b sin(c t), omega(t) = e cos(f t)."""
-
-    a: float
-    b: float
-    c: float
-    e: float
-    f: float
-
-    def nu(self, t: FloatArray) -> FloatArray:
-        return self.a + self.b * np.sin(self.c * t)
-
-    def omega(self, t: FloatArray) -> FloatArray:
-        return self.e * np.cos(self.f * t)
-
-
-inputs_strategy = st.builds(
-    Inputs,
-    a=st.floats(-2.0, 2.0),
-    b=st.floats(0.0, 1.0),
-    c=st.floats(0.1, 3.0),
-    e=st.floats(-1.5, 1.5),
-    f=st.floats(0.1, 3.0),
+from fwds_kinematics.state import ModelKind
+from tests.support.kinematics_support import (
+    INTERIOR,
+    SmoothInputs,
+    car_trajectory,
+    rate,
+    smooth_inputs,
 )
 
-
-def trajectory(
-    inputs: Inputs, start: tuple[float, float, float, float], wheelbase: float, duration: float
-) -> tuple[FloatArray, FloatArray]:
-    """Sample times and postures (4, N) of eq. (4), integrated to near machine precision."""
-
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        nu, omega = inputs.nu(np.asarray(t)), inputs.omega(np.asarray(t))
-        return list(fwds_model.derivative(q[2], q[3], nu, omega, wheelbase))
-
-    times = np.arange(0.0, duration, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), list(start), method="DOP853", t_eval=times,
-                    rtol=1e-12, atol=1e-12)
-    assert sol.success
-    return np.asarray(times, dtype=np.float64), np.asarray(sol.y, dtype=np.float64)
-
-
-def rate(samples: FloatArray) -> FloatArray:
-    """Central difference along the last axis (interior samples only)."""
-    return np.asarray((samples[..., 2:] - samples[..., :-2]) / (2.0 * STEP), dtype=np.float64)
-
-
-@settings(max_examples=15, deadline=None)
-@given(
+inputs_strategy = smooth_inputs(speed=2.0, swing=1.0, steering=st.floats(-1.5, 1.5))
+given_drives_from_any_posture = given(
     inputs=inputs_strategy,
     theta0=st.floats(-np.pi, np.pi),
     phi0=st.floats(-1.5, 1.5),
     wheelbase=st.floats(0.2, 2.0),
 )
+
+
+@settings(max_examples=15, deadline=None)
+@given_drives_from_any_posture
 def test_front_point_velocity_satisfies_the_rolling_constraint_of_eq3(
-    inputs: Inputs, theta0: float, phi0: float, wheelbase: float
+    inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
-    times, q = trajectory(inputs, (0.3, -0.2, theta0, phi0), wheelbase, 2.0)
+    times, q = car_trajectory(ModelKind.FWDS, inputs, (0.3, -0.2, theta0, phi0), wheelbase, 2.0)
     dx, dy = rate(q[0]), rate(q[1])
-    psi = q[2, 1:-1] + q[3, 1:-1]
+    psi = q[2, INTERIOR] + q[3, INTERIOR]
     residual = np.sin(psi) * dx - np.cos(psi) * dy
     assert np.max(np.abs(residual)) < 1e-5
     # and the front point rolls at the wheel's own speed, along +psi when nu > 0
-    nu = inputs.nu(times[1:-1])
+    nu = inputs.nu(times[INTERIOR])
     along = np.cos(psi) * dx + np.sin(psi) * dy
     np.testing.assert_allclose(along, nu, atol=1e-5)
 
 
 @settings(max_examples=15, deadline=None)
-@given(
-    inputs=inputs_strategy,
-    theta0=st.floats(-np.pi, np.pi),
-    phi0=st.floats(-1.5, 1.5),
-    wheelbase=st.floats(0.2, 2.0),
-)
+@given_drives_from_any_posture
 def test_rear_axle_moves_like_a_conventional_car_with_speed_nu_cos_phi(
-    inputs: Inputs, theta0: float, phi0: float, wheelbase: float
+    inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
-    times, q = trajectory(inputs, (1.0, 2.0, theta0, phi0), wheelbase, 2.0)
-    theta, phi = q[2, 1:-1], q[3, 1:-1]
+    times, q = car_trajectory(ModelKind.FWDS, inputs, (1.0, 2.0, theta0, phi0), wheelbase, 2.0)
+    theta, phi = q[2, INTERIOR], q[3, INTERIOR]
     x_r = q[0] - wheelbase * np.cos(q[2])
     y_r = q[1] - wheelbase * np.sin(q[2])
-    rear_speed = inputs.nu(times[1:-1]) * np.cos(phi)
+    rear_speed = inputs.nu(times[INTERIOR]) * np.cos(phi)
     np.testing.assert_allclose(rate(x_r), rear_speed * np.cos(theta), atol=1e-5)
     np.testing.assert_allclose(rate(y_r), rear_speed * np.sin(theta), atol=1e-5)
     # eq. (2)'s yaw rate with the rear speed, wherever tan(phi) is finite
@@ -111,12 +62,12 @@ def test_rear_axle_moves_like_a_conventional_car_with_speed_nu_cos_phi(
 @settings(max_examples=10, deadline=None)
 @given(inputs=inputs_strategy, phi0=st.floats(-1.5, 1.5), wheelbase=st.floats(0.2, 2.0))
 def test_front_and_rear_points_move_as_one_rigid_body(
-    inputs: Inputs, phi0: float, wheelbase: float
+    inputs: SmoothInputs, phi0: float, wheelbase: float
 ) -> None:
-    _, q = trajectory(inputs, (0.0, 0.0, 0.4, phi0), wheelbase, 1.5)
+    _, q = car_trajectory(ModelKind.FWDS, inputs, (0.0, 0.0, 0.4, phi0), wheelbase, 1.5)
     x_r = q[0] - wheelbase * np.cos(q[2])
     y_r = q[1] - wheelbase * np.sin(q[2])
-    theta = q[2, 1:-1]
+    theta = q[2, INTERIOR]
     yaw = rate(q[2])
     # v_front - v_rear = yaw * d * (-sin theta, cos theta)
     np.testing.assert_allclose(rate(q[0]) - rate(x_r), -yaw * wheelbase * np.sin(theta),

@@ -8,14 +8,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.integrate import advance, rk4_step, saturate
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from tests.support.kinematics_support import WHEELBASE, car_rhs, state_after, steady_inputs
 
-WHEELBASE = 0.5
 LIMITS = Limits()
 
 
@@ -28,7 +27,6 @@ def held_inputs(t: float) -> tuple[float, float]:
 def test_rk4_with_zero_order_hold_agrees_with_an_adaptive_solver_over_ten_seconds(
     kind: ModelKind,
 ) -> None:
-    model = MODELS[kind]
     robot = RobotParams(kind, WHEELBASE)
     dt, steps = 0.01, 1000
     posture = Posture.of(0.5, -0.3, 0.2, 0.1)
@@ -40,14 +38,10 @@ def test_rk4_with_zero_order_hold_agrees_with_an_adaptive_solver_over_ten_second
         assert not bool(step.saturated)
         assert not bool(step.jammed)
         posture = step.posture
-
-        def rhs(t: float, q: FloatArray, nu: float = nu, omega: float = omega) -> list[FloatArray]:
-            return list(model.derivative(q[2], q[3], np.asarray(nu), np.asarray(omega),
-                                         WHEELBASE))
-
-        sol = solve_ivp(rhs, (0.0, dt), exact, method="DOP853", rtol=1e-10, atol=1e-12)
-        travelled += math.hypot(float(sol.y[0, -1]) - exact[0], float(sol.y[1, -1]) - exact[1])
-        exact = np.asarray(sol.y[:, -1], dtype=np.float64)
+        held = car_rhs(kind, steady_inputs(nu, omega), WHEELBASE)
+        after = state_after(held, exact, dt, rtol=1e-10, atol=1e-12)
+        travelled += math.hypot(float(after[0]) - exact[0], float(after[1]) - exact[1])
+        exact = after
         worst = max(worst, math.hypot(float(posture.x) - exact[0], float(posture.y) - exact[1]))
     assert worst < 1e-6
     assert abs(float(posture.theta) - exact[2]) < 1e-6
@@ -61,12 +55,8 @@ def test_rk4_error_falls_as_the_fourth_power_of_the_step(kind: ModelKind) -> Non
     model = MODELS[kind]
     start = Posture.of(0.0, 0.0, 0.3, 0.4)
     command = DriveInput.of(2.0, 0.8)
-
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        return list(model.derivative(q[2], q[3], command.nu, command.omega, WHEELBASE))
-
-    sol = solve_ivp(rhs, (0.0, 0.4), start.as_array(), method="DOP853", rtol=1e-13, atol=1e-13)
-    exact = sol.y[:, -1]
+    driven = car_rhs(kind, steady_inputs(2.0, 0.8), WHEELBASE)
+    exact = state_after(driven, start.as_array(), 0.4, rtol=1e-13, atol=1e-13)
     errors = []
     for dt in (0.1, 0.05):
         p = start

@@ -20,8 +20,7 @@ from fwds_kinematics.leader import (
     leader_input,
 )
 from fwds_kinematics.state import ModelKind, Posture, RobotParams
-
-WHEELBASE = 0.5
+from tests.support.kinematics_support import WHEELBASE
 
 
 def drive_profile(profile: Profile, kind: ModelKind, start: Posture, duration: float,

@@ -8,46 +8,32 @@ from dataclasses import dataclass
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
-from fwds_kinematics import fwds_model
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.paper_chained import to_paper_chain, to_paper_chain_inputs
-from fwds_kinematics.state import Posture
-
-STEP = 1e-3
-
-
-@dataclass(frozen=True)
-class Inputs:
-    a: float
-    b: float
-    c: float
-    e: float
-    f: float
-
-    def nu(self, t: FloatArray) -> FloatArray:
-        return self.a + self.b * np.sin(self.c * t)
-
-    def omega(self, t: FloatArray) -> FloatArray:
-        return self.e + 0.1 * np.cos(self.f * t)
-
-
-inputs_strategy = st.builds(
-    Inputs,
-    a=st.floats(-1.5, 1.5),
-    b=st.floats(0.0, 0.5),
-    c=st.floats(0.1, 3.0),
-    e=st.one_of(st.floats(-0.5, -0.2), st.floats(0.2, 0.5)),
-    f=st.floats(0.1, 3.0),
+from fwds_kinematics.state import ModelKind, Posture
+from tests.support.kinematics_support import (
+    INTERIOR,
+    SmoothInputs,
+    car_trajectory,
+    rate,
+    smooth_inputs,
 )
 
+# omega(t) = e + 0.1 cos(f t) with |e| >= 0.2: the steering always turns
+inputs_strategy = smooth_inputs(
+    speed=1.5,
+    swing=0.5,
+    steering=st.just(0.1),
+    steering_bias=st.one_of(st.floats(-0.5, -0.2), st.floats(0.2, 0.5)),
+)
 
-def rate(samples: FloatArray) -> FloatArray:
-    """Fourth-order central difference along the last axis (drops two samples at each end)."""
-    f = samples
-    fd = (f[..., :-4] - 8.0 * f[..., 1:-3] + 8.0 * f[..., 3:-1] - f[..., 4:]) / (12.0 * STEP)
-    return np.asarray(fd, dtype=np.float64)
+given_near_straight_starts = given(
+    inputs=inputs_strategy,
+    theta0=st.floats(-0.3, 0.3),
+    phi0=st.floats(-0.3, 0.3),
+    wheelbase=st.floats(0.5, 2.0),
+)
 
 
 @dataclass(frozen=True)
@@ -62,34 +48,24 @@ class Along:
     psi: FloatArray
 
 
-def along_trajectory(inputs: Inputs, theta0: float, phi0: float, wheelbase: float) -> Along:
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        nu, omega = inputs.nu(np.asarray(t)), inputs.omega(np.asarray(t))
-        return list(fwds_model.derivative(q[2], q[3], nu, omega, wheelbase))
-
-    times = np.arange(0.0, 1.0, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), [0.0, 0.0, theta0, phi0], method="DOP853",
-                    t_eval=times, rtol=1e-12, atol=1e-12)
-    q = np.asarray(sol.y, dtype=np.float64)
+def along_trajectory(
+    inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
+) -> Along:
+    times, q = car_trajectory(ModelKind.FWDS, inputs, (0.0, 0.0, theta0, phi0), wheelbase, 1.0)
     z = to_paper_chain(Posture.from_array(q), wheelbase)
     zs = np.stack([z.z1, z.z2, z.z3, z.z4])
-    theta, phi = q[2, 2:-2], q[3, 2:-2]
-    nu, omega = inputs.nu(times[2:-2]), inputs.omega(times[2:-2])
+    theta, phi = q[2, INTERIOR], q[3, INTERIOR]
+    nu, omega = inputs.nu(times[INTERIOR]), inputs.omega(times[INTERIOR])
     u1, u2 = to_paper_chain_inputs(nu, omega, theta, phi, wheelbase)
     psi = theta + phi
     ok = np.abs(np.cos(psi)) > 0.6
-    return Along(rate(zs)[:, ok], zs[:, 2:-2][:, ok], u1[ok], u2[ok], omega[ok], psi[ok])
+    return Along(rate(zs)[:, ok], zs[:, INTERIOR][:, ok], u1[ok], u2[ok], omega[ok], psi[ok])
 
 
 @settings(max_examples=12, deadline=None)
-@given(
-    inputs=inputs_strategy,
-    theta0=st.floats(-0.3, 0.3),
-    phi0=st.floats(-0.3, 0.3),
-    wheelbase=st.floats(0.5, 2.0),
-)
+@given_near_straight_starts
 def test_paper_z3_rate_is_not_z2_u1_but_misses_omega_sec_squared_psi(
-    inputs: Inputs, theta0: float, phi0: float, wheelbase: float
+    inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
     a = along_trajectory(inputs, theta0, phi0, wheelbase)
     assert a.fd.shape[1] > 100
@@ -100,14 +76,9 @@ def test_paper_z3_rate_is_not_z2_u1_but_misses_omega_sec_squared_psi(
 
 
 @settings(max_examples=12, deadline=None)
-@given(
-    inputs=inputs_strategy,
-    theta0=st.floats(-0.3, 0.3),
-    phi0=st.floats(-0.3, 0.3),
-    wheelbase=st.floats(0.5, 2.0),
-)
+@given_near_straight_starts
 def test_eq8_u2_is_the_true_derivative_of_the_paper_z2(
-    inputs: Inputs, theta0: float, phi0: float, wheelbase: float
+    inputs: SmoothInputs, theta0: float, phi0: float, wheelbase: float
 ) -> None:
     a = along_trajectory(inputs, theta0, phi0, wheelbase)
     np.testing.assert_allclose(a.fd[1], a.u2, rtol=1e-7, atol=1e-7)
@@ -119,6 +90,6 @@ def test_eq8_u2_is_the_true_derivative_of_the_paper_z2(
 def test_paper_chain_fails_even_at_constant_steering_rate_on_a_straight_start() -> None:
     # phi' = omega != 0 with theta = phi = 0: z2 = 0 so the chain claims z3' = 0,
     # yet tan(psi) starts to grow at omega.
-    a = along_trajectory(Inputs(1.0, 0.0, 1.0, 0.3, 1.0), 0.0, 0.0, 0.5)
+    a = along_trajectory(SmoothInputs(1.0, 0.0, 1.0, 0.1, 1.0, bias=0.3), 0.0, 0.0, 0.5)
     assert abs(float(a.z[1, 0])) < 1e-2
     assert abs(float(a.fd[2, 0]) - 0.4) < 1e-2

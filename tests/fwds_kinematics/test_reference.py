@@ -8,9 +8,7 @@ import math
 import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
-from fwds_kinematics import fwds_model
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.formation import LeaderMotion, Slot, target_point
 from fwds_kinematics.reference import (
@@ -21,45 +19,40 @@ from fwds_kinematics.reference import (
     feasible_reference,
     start_trailer,
 )
-from fwds_kinematics.state import Posture
+from fwds_kinematics.state import ModelKind, Posture
+from tests.support.kinematics_support import (
+    INTERIOR,
+    STEP,
+    WHEELBASE,
+    car_trajectory,
+    leader_motion,
+    rate,
+    steady_inputs,
+)
 
-STEP = 1e-3
-WHEELBASE = 0.5
 MAX_STEER = math.radians(89.0)
 
 
-def rate(samples: FloatArray) -> FloatArray:
-    f = samples
-    fd = (f[..., :-4] - 8.0 * f[..., 1:-3] + 8.0 * f[..., 3:-1] - f[..., 4:]) / (12.0 * STEP)
-    return np.asarray(fd, dtype=np.float64)
-
-
 def leader_run(
-    nu: float, omega: float, start: tuple[float, float, float, float], duration: float
+    nu: float, omega: float, start: tuple[float, float, float, float], duration: float,
+    step: float = STEP,
 ) -> FloatArray:
-    """Leader postures (4, N) at t_k = k STEP under constant FWDS inputs."""
-
-    def rhs(t: float, q: FloatArray) -> list[FloatArray]:
-        return list(fwds_model.derivative(q[2], q[3], np.asarray(nu), np.asarray(omega),
-                                          WHEELBASE))
-
-    times = np.arange(0.0, duration, STEP)
-    sol = solve_ivp(rhs, (0.0, times[-1]), list(start), method="DOP853", t_eval=times,
-                    rtol=1e-12, atol=1e-12)
-    return np.asarray(sol.y, dtype=np.float64)
+    """Leader postures (4, N) at t_k = k step under constant FWDS inputs."""
+    _, q = car_trajectory(ModelKind.FWDS, steady_inputs(nu, omega), start, WHEELBASE, duration,
+                          step)
+    return q
 
 
 def run_reference(
-    q: FloatArray, nu: float, omega: float, slot: Slot, trailer: TrailerState | None = None
+    q: FloatArray, nu: float, omega: float, slot: Slot, trailer: TrailerState | None = None,
+    step: float = STEP,
 ) -> tuple[list[Reference], TrailerState]:
     refs = []
-    first = LeaderMotion(Posture.from_array(q[:, 0]), np.asarray(nu), np.asarray(omega),
-                         WHEELBASE)
+    first = leader_motion(Posture.from_array(q[:, 0]), nu, omega)
     state = start_trailer(first, slot, WHEELBASE) if trailer is None else trailer
     for k in range(q.shape[1]):
-        motion = LeaderMotion(Posture.from_array(q[:, k]), np.asarray(nu), np.asarray(omega),
-                              WHEELBASE)
-        ref, state, _ = feasible_reference(motion, slot, state, WHEELBASE, MAX_STEER, STEP)
+        motion = leader_motion(Posture.from_array(q[:, k]), nu, omega)
+        ref, state, _ = feasible_reference(motion, slot, state, WHEELBASE, MAX_STEER, step)
         refs.append(ref)
     return refs, state
 
@@ -89,22 +82,20 @@ def test_feasible_reference_is_kinematically_consistent_with_eq4(
 ) -> None:
     q = leader_run(nu, omega, (0.0, 0.0, 0.3, phi0), 2.0)
     slot = Slot(distance, bearing)
-    first = LeaderMotion(Posture.from_array(q[:, 0]), np.asarray(nu), np.asarray(omega),
-                         WHEELBASE)
+    first = leader_motion(Posture.from_array(q[:, 0]), nu, omega)
     steady = start_trailer(first, slot, WHEELBASE)
     # start the virtual trailer off its steady state so the transient is exercised
     trailer = TrailerState(steady.theta_d + offset, steady.psi_d)
     s = stack(run_reference(q, nu, omega, slot, trailer)[0])
     assume(float(np.min(s["nu"])) > 0.05)
-    mid = slice(2, -2)
-    psi = s["theta"][mid] + s["phi"][mid]
-    np.testing.assert_allclose(rate(s["x"]), s["nu"][mid] * np.cos(psi), atol=1e-6)
-    np.testing.assert_allclose(rate(s["y"]), s["nu"][mid] * np.sin(psi), atol=1e-6)
+    psi = s["theta"][INTERIOR] + s["phi"][INTERIOR]
+    np.testing.assert_allclose(rate(s["x"]), s["nu"][INTERIOR] * np.cos(psi), atol=1e-6)
+    np.testing.assert_allclose(rate(s["y"]), s["nu"][INTERIOR] * np.sin(psi), atol=1e-6)
     # (the trailer's integration is first order in STEP while the target's speed changes; see
     # test_trailer_integration_is_better_than_first_order_in_the_step)
-    trailer_rate = s["nu"][mid] * np.sin(s["phi"][mid]) / WHEELBASE
+    trailer_rate = s["nu"][INTERIOR] * np.sin(s["phi"][INTERIOR]) / WHEELBASE
     np.testing.assert_allclose(rate(s["theta"]), trailer_rate, atol=1e-3)
-    np.testing.assert_allclose(rate(s["phi"]), s["omega"][mid], atol=1e-3)
+    np.testing.assert_allclose(rate(s["phi"]), s["omega"][INTERIOR], atol=1e-3)
     # it keeps the eq. (11) target point
     x_d, y_d = target_point(Posture.from_array(q), slot)
     np.testing.assert_array_equal(s["x"], x_d)
@@ -113,16 +104,10 @@ def test_feasible_reference_is_kinematically_consistent_with_eq4(
 
 def _trailer_residual(step: float) -> float:
     """Max |theta_d' - nu_d sin(phi_d) / d| along a spiralling leader, sampled every step."""
-    global STEP
-    saved, STEP = STEP, step
-    try:
-        q = leader_run(1.0, 0.25, (0.0, 0.0, 0.3, 0.0), 2.0)
-        s = stack(run_reference(q, 1.0, 0.25, Slot(0.5, 0.0))[0])
-        mid = slice(2, -2)
-        trailer_rate = s["nu"][mid] * np.sin(s["phi"][mid]) / WHEELBASE
-        return float(np.max(np.abs(rate(s["theta"]) - trailer_rate)))
-    finally:
-        STEP = saved
+    q = leader_run(1.0, 0.25, (0.0, 0.0, 0.3, 0.0), 2.0, step)
+    s = stack(run_reference(q, 1.0, 0.25, Slot(0.5, 0.0), step=step)[0])
+    trailer_rate = s["nu"][INTERIOR] * np.sin(s["phi"][INTERIOR]) / WHEELBASE
+    return float(np.max(np.abs(rate(s["theta"], step) - trailer_rate)))
 
 
 def test_trailer_integration_is_better_than_first_order_in_the_step() -> None:
@@ -174,7 +159,7 @@ def _circle_leader(phi_l: float) -> tuple[LeaderMotion, tuple[float, float]]:
     leader = Posture.of(0.0, 0.0, 0.0, phi_l)
     x_r, y_r = leader.rear_axle(WHEELBASE)
     centre = (float(x_r), float(y_r) + WHEELBASE / math.tan(phi_l))
-    return LeaderMotion(leader, np.asarray(1.0), np.asarray(0.0), WHEELBASE), centre
+    return leader_motion(leader, 1.0, 0.0), centre
 
 
 @settings(max_examples=300, deadline=None)
@@ -198,8 +183,7 @@ def test_feasibility_flags_a_target_path_tighter_than_the_wheelbase(
 
 
 def test_feasibility_flags_a_stalled_target() -> None:
-    still = LeaderMotion(Posture.of(1.0, 1.0, 0.5, 0.2), np.asarray(0.0), np.asarray(0.0),
-                         WHEELBASE)
+    still = leader_motion(Posture.of(1.0, 1.0, 0.5, 0.2), 0.0, 0.0)
     slot = Slot(1.0, 0.3)
     trailer = start_trailer(still, slot, WHEELBASE)
     ref, after, feasibility = feasible_reference(still, slot, trailer, WHEELBASE, MAX_STEER, 0.01)
@@ -218,8 +202,7 @@ def test_feasibility_flags_a_stalled_target() -> None:
 
 
 def test_a_moving_feasible_target_has_no_problems() -> None:
-    motion = LeaderMotion(Posture.of(0.0, 0.0, 0.4, 0.05), np.asarray(2.0), np.asarray(0.0),
-                          WHEELBASE)
+    motion = leader_motion(Posture.of(0.0, 0.0, 0.4, 0.05), 2.0, 0.0)
     slot = Slot(1.9, math.radians(-45.0))
     _, _, feasibility = feasible_reference(motion, slot, start_trailer(motion, slot, WHEELBASE),
                                            WHEELBASE, MAX_STEER, 0.01)
@@ -227,8 +210,7 @@ def test_a_moving_feasible_target_has_no_problems() -> None:
 
 
 def test_feasibility_flags_a_reference_steering_angle_beyond_the_limit() -> None:
-    motion = LeaderMotion(Posture.of(0.0, 0.0, 0.0, 0.0), np.asarray(1.0), np.asarray(0.0),
-                          WHEELBASE)
+    motion = leader_motion(Posture.of(0.0, 0.0, 0.0, 0.0), 1.0, 0.0)
     slot = Slot(1.0, 0.0)
     steady = start_trailer(motion, slot, WHEELBASE)
     bent = TrailerState(steady.theta_d + 1.6, steady.psi_d)
@@ -240,7 +222,7 @@ def test_feasibility_flags_a_reference_steering_angle_beyond_the_limit() -> None
 
 def test_eq11_reference_copies_the_leader_heading_and_steering() -> None:
     leader = Posture.of(2.0, 1.0, 0.5, -0.2)
-    motion = LeaderMotion(leader, np.asarray(5.0), np.asarray(0.01), WHEELBASE)
+    motion = leader_motion(leader, 5.0, 0.01)
     ref = eq11_reference(motion, Slot(1.9, 0.7))
     assert float(ref.posture.theta) == 0.5
     assert float(ref.posture.phi) == -0.2

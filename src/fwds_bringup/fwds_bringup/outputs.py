@@ -68,6 +68,19 @@ def analyse(bag: Path, out: Path, threshold: float) -> RunSummary:
     return RunSummary(bag, metrics_file, write_figure4(run, out), metrics)
 
 
+def feasibility_warnings(result: SimResult) -> list[str]:
+    """One line per follower whose reference was infeasible somewhere: what, and for how long."""
+    dt = float(result.time[1] - result.time[0]) if result.time.size > 1 else 0.0
+    lines = []
+    for follower in result.followers:
+        problems = follower.feasibility.problems()
+        if problems:
+            seconds = float(follower.infeasible.sum()) * dt
+            lines.append(f"{follower.car.name}: {'; '.join(problems)} "
+                         f"(infeasible for {seconds:.2f} s)")
+    return lines
+
+
 def write_all(scenario: Scenario, result: SimResult, out: Path) -> RunSummary:
     """Record a batch result as a bag, then analyse the bag."""
     bag = out / "bag"

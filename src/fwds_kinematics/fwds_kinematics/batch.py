@@ -27,6 +27,7 @@ from fwds_kinematics.follower import (
 )
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Profile, drive
+from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -95,8 +96,13 @@ class FollowerTrace:
     frame_switches: FloatArray
     guarded: BoolArray
     blown_up: BoolArray
-    infeasible: BoolArray
+    feasibility: Feasibility
     diverged: BoolArray
+
+    @property
+    def infeasible(self) -> BoolArray:
+        """Samples where the reference could not be followed."""
+        return self.feasibility.infeasible
 
 
 @dataclass(frozen=True)
@@ -179,7 +185,9 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
             rec.put(k, position_error=reports[i].position_error,
                     heading_error=reports[i].heading_error, guarded=reports[i].guarded,
                     blown_up=reports[i].blown_up,
-                    infeasible=reports[i].infeasible, frame_switches=memories[i].frame_switches)
+                    frame_switches=memories[i].frame_switches,
+                    **{f"f_{f.name}": getattr(reports[i].feasibility, f.name)
+                       for f in fields(Feasibility)})
             step = advance(spec.robot, postures[i], commands[i], timing.dt)
             _record_posture(rec, k, "p_", postures[i])
             rec.put(k, nu=step.applied.nu, omega=step.applied.omega,
@@ -197,7 +205,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
             frame_switches=rec.series["frame_switches"],
             guarded=rec.series["guarded"],
             blown_up=rec.series["blown_up"],
-            infeasible=rec.series["infeasible"],
+            feasibility=Feasibility(*(rec.series[f"f_{f.name}"] for f in fields(Feasibility))),
             diverged=rec.series["diverged"],
         )
         for spec, rec in zip(formation.followers, follow_recs, strict=True)

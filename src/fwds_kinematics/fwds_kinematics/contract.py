@@ -14,6 +14,11 @@ LEADER_POSTURE_TOPIC = "/formation/leader_posture"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 MARKERS_TOPIC = "/formation/markers"
 CLOCK_TOPIC = "/clock"
+READY_TOPIC = "/fwds/ready"
+"""std_msgs/String: a node's name, once its publishers have matched (docs/dds_stack.md)."""
+START_TOPIC = "/fwds/start"
+"""std_msgs/Header: the orchestrator's start signal (stamp 0 in lockstep, start wall time in
+realtime)."""
 
 STEER_JOINT = "front_steer"
 """Steering joint: position phi (rad), velocity omega (rad/s)."""
@@ -54,6 +59,11 @@ def car_status_name(robot: str) -> str:
     return f"fwds/{robot}/car"
 
 
+def driver_status_name(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticStatus.name of the leader's driver (``robot`` is the leader)."""
+    return f"fwds/{robot}/driver"
+
+
 class ControllerKey:
     """KeyValue keys of a controller's status; values are ``repr`` of floats or ints."""
 
@@ -80,6 +90,14 @@ class CarKey:
     JAM_EVENTS = "jam_events"
     SATURATED = "saturated"
     REJECTED = "rejected_commands"
+
+
+class DriverKey:
+    """KeyValue keys of the leader driver's status."""
+
+    SATURATED = "saturated"
+    JAMMED = "jammed"
+    REJECTED = "rejected_messages"
 
 
 class Mode:

@@ -20,6 +20,7 @@ from fwds_kinematics.frame import choose_frame, rotate
 from fwds_kinematics.integrate import saturate
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.reference import (
+    Feasibility,
     Reference,
     ReferenceKind,
     TrailerState,
@@ -74,11 +75,16 @@ class FollowerReport:
     frame_switched: BoolArray
     guarded: BoolArray
     saturated: BoolArray
-    infeasible: BoolArray
+    feasibility: Feasibility
     blown_up: BoolArray
     """The raw command was not finite or beyond BLOW_UP_FACTOR times its limit."""
     not_finite: BoolArray
     """The raw command was not finite (the car would refuse it)."""
+
+    @property
+    def infeasible(self) -> BoolArray:
+        """Where the reference cannot be followed (see :class:`Feasibility`)."""
+        return self.feasibility.infeasible
 
 
 def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> FollowerMemory:
@@ -96,15 +102,13 @@ def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> Followe
 
 def _reference(
     spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, dt: float
-) -> tuple[Reference, TrailerState, BoolArray]:
+) -> tuple[Reference, TrailerState, Feasibility]:
     if spec.controller.reference is ReferenceKind.EQ11:
         reference = eq11_reference(leader, spec.slot)
-        return reference, memory.trailer, np.zeros(np.shape(reference.nu), dtype=np.bool_)
-    reference, trailer, feasibility = feasible_reference(
+        return reference, memory.trailer, Feasibility.none(np.shape(reference.nu))
+    return feasible_reference(
         leader, spec.slot, memory.trailer, spec.robot.wheelbase, spec.robot.limits.max_steer, dt
     )
-    infeasible = feasibility.inside_turning_radius | feasibility.steering_beyond_limit
-    return reference, trailer, np.asarray(infeasible)
 
 
 def control(
@@ -113,7 +117,7 @@ def control(
 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
     """One control step of length ``dt`` (s): the command, the next memory, the report."""
     law = LAWS[spec.controller.name]
-    reference, trailer, infeasible = _reference(spec, memory, leader, dt)
+    reference, trailer, feasibility = _reference(spec, memory, leader, dt)
     ref = reference.posture
     beta, switched = memory.beta, np.zeros(np.shape(memory.beta), dtype=np.bool_)
     if law.rotates_frame:
@@ -137,7 +141,7 @@ def control(
         frame_switched=np.asarray(switched),
         guarded=out.guarded,
         saturated=limited.saturated,
-        infeasible=infeasible,
+        feasibility=feasibility,
         blown_up=np.asarray(blown_up),
         not_finite=np.asarray(not_finite),
     )

@@ -73,6 +73,17 @@ class Feasibility:
     stalled: BoolArray
     """The target's speed is below MIN_REFERENCE_SPEED: nothing to track along."""
 
+    @property
+    def infeasible(self) -> BoolArray:
+        """Where the follower cannot follow the reference (a stalled target it can)."""
+        return np.asarray(self.inside_turning_radius | self.steering_beyond_limit)
+
+    @staticmethod
+    def none(shape: tuple[int, ...]) -> Feasibility:
+        """No problem anywhere in a batch of ``shape``."""
+        clear = np.zeros(shape, dtype=np.bool_)
+        return Feasibility(clear, clear, clear)
+
     def problems(self) -> list[str]:
         """Human-readable statements of what is wrong anywhere in the batch."""
         found = []

@@ -3,19 +3,25 @@
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from fwds_kinematics.arrays import FloatArray
-from fwds_kinematics.chain_error import Xi, xi_rates
 from fwds_kinematics.controllers.backstepping import BacksteppingGains, chain_inputs, control
-from fwds_kinematics.controllers.chain_law import ChainTerms
-from fwds_kinematics.reference import Reference
 from fwds_kinematics.state import Posture
+from tests.support.kinematics_support import (
+    WHEELBASE,
+    chain_terms_of,
+    closed_loop_rates,
+    consistent_reference,
+    integrate_finely,
+    jacobian_at_zero,
+    straight_reference_rates,
+)
 
 small = st.floats(-1.0, 1.0)
 
@@ -23,19 +29,6 @@ small = st.floats(-1.0, 1.0)
 def lyapunov(xi: FloatArray) -> float:
     """V = (xi1^2 + xi2^2 + (xi1 + xi3)^2 + xi4^2) / 2."""
     return 0.5 * float(xi[0] ** 2 + xi[1] ** 2 + (xi[0] + xi[2]) ** 2 + xi[3] ** 2)
-
-
-def terms_of(xi: FloatArray, z2: float, u1d: float, u2d: float) -> ChainTerms:
-    return ChainTerms(Xi(*(np.asarray(v) for v in xi)), np.asarray(z2), np.asarray(u1d),
-                      np.asarray(u2d))
-
-
-def closed_loop_rates(gains: BacksteppingGains, xi: FloatArray, z2: float, u1d: float,
-                      u2d: float) -> tuple[FloatArray, bool]:
-    u1, u2, guarded = chain_inputs(gains, terms_of(xi, z2, u1d, u2d))
-    r = xi_rates(Xi(*(np.asarray(v) for v in xi)), np.asarray(z2), u1, u2, np.asarray(u1d),
-                 np.asarray(u2d))
-    return np.array([float(r.xi1), float(r.xi2), float(r.xi3), float(r.xi4)]), bool(guarded)
 
 
 @settings(max_examples=500, deadline=None)
@@ -51,7 +44,7 @@ def test_lyapunov_derivative_is_minus_k1_xi1_plus_xi3_squared_minus_k2_xi4_squar
     gains = BacksteppingGains(k1=k1, k2=k2)
     assume(1.0 - 2.0 * xi1 * z2 - z2 * xi3 > gains.min_denominator + 1e-6)
     xi = np.array([xi1, xi2, xi3, xi4])
-    rates, guarded = closed_loop_rates(gains, xi, z2, u1d, u2d)
+    rates, guarded = closed_loop_rates(partial(chain_inputs, gains), xi, z2, u1d, u2d)
     assert not guarded
     # V is quadratic, so a central difference along the flow is its exact derivative
     h = 1e-3
@@ -72,7 +65,7 @@ def test_the_guard_floors_the_denominator_of_eq22_and_flags_it(
     gains = BacksteppingGains()
     denominator = 1.0 - 2.0 * xi1 * z2 - z2 * xi3
     assume(abs(denominator - gains.min_denominator) > 1e-9)
-    u1, u2, guarded = chain_inputs(gains, terms_of(np.array([xi1, xi2, xi3, xi4]), z2, u1d, u2d))
+    u1, u2, guarded = chain_inputs(gains, chain_terms_of([xi1, xi2, xi3, xi4], z2, u1d, u2d))
     assert bool(guarded) == (denominator < gains.min_denominator)
     assert math.isfinite(float(u1))
     numerator = float(u2) * xi2 - gains.k2 * xi4
@@ -83,7 +76,7 @@ def test_the_guard_floors_the_denominator_of_eq22_and_flags_it(
 def test_the_guard_keeps_u1_finite_at_a_zero_denominator() -> None:
     gains = BacksteppingGains()
     # 1 - 2 * 0.25 * 2 - 2 * 0 = 0
-    u1, _, guarded = chain_inputs(gains, terms_of(np.array([0.25, 0.3, 0.0, 0.1]), 2.0, 1.0, 0.0))
+    u1, _, guarded = chain_inputs(gains, chain_terms_of([0.25, 0.3, 0.0, 0.1], 2.0, 1.0, 0.0))
     assert bool(guarded)
     assert math.isfinite(float(u1))
 
@@ -93,27 +86,20 @@ def test_lyapunov_function_never_grows_along_the_closed_loop() -> None:
     u1d = 0.8
 
     def rhs(t: float, xi: FloatArray) -> FloatArray:
-        # a straight reference: z2_d = 0, u2_d = 0, so the follower's z2 is xi3
-        rates, _ = closed_loop_rates(gains, xi, float(xi[2]), u1d, 0.0)
-        return rates
+        return straight_reference_rates(partial(chain_inputs, gains), xi, u1d)
 
-    sol = solve_ivp(rhs, (0.0, 40.0), [0.05, -0.04, 0.03, 0.02], method="DOP853",
-                    t_eval=np.linspace(0.0, 40.0, 401), rtol=1e-11, atol=1e-13)
-    v = np.array([lyapunov(sol.y[:, k]) for k in range(sol.y.shape[1])])
+    xi = integrate_finely(rhs, [0.05, -0.04, 0.03, 0.02], np.linspace(0.0, 40.0, 401),
+                          rtol=1e-11, atol=1e-13)
+    v = np.array([lyapunov(xi[:, k]) for k in range(xi.shape[1])])
     assert np.all(np.diff(v) <= 1e-12)
     assert v[-1] < 0.1 * v[0]
 
 
 def linearised_polynomial(gains: BacksteppingGains, u1d: float) -> FloatArray:
-    """Characteristic polynomial of the numerically linearised closed loop at xi = 0."""
-    jac = np.zeros((4, 4))
-    h = 1e-6
-    for j in range(4):
-        e = np.zeros(4)
-        e[j] = h
-        plus, _ = closed_loop_rates(gains, e, float(e[2]), u1d, 0.0)
-        minus, _ = closed_loop_rates(gains, -e, float(-e[2]), u1d, 0.0)
-        jac[:, j] = (plus - minus) / (2.0 * h)
+    """Characteristic polynomial of the numerically linearised closed loop at xi = 0, about a
+    straight reference."""
+    law = partial(chain_inputs, gains)
+    jac = jacobian_at_zero(lambda xi: straight_reference_rates(law, xi, u1d))
     return np.asarray(np.poly(jac), dtype=np.float64)
 
 
@@ -134,11 +120,8 @@ def test_slowest_decay_of_the_linearised_loop_matches_math_md(u1d: float, slowes
 
 
 def test_zero_error_gives_the_reference_inputs_back() -> None:
-    wheelbase = 0.5
     posture = Posture.of(1.0, -2.0, 0.4, 0.3)
-    reference = Reference(posture, np.asarray(1.5), np.asarray(0.2),
-                          np.asarray(1.5 * math.sin(0.3) / wheelbase + 0.2))
-    out = control(BacksteppingGains(), posture, reference, wheelbase)
+    out = control(BacksteppingGains(), posture, consistent_reference(posture, 1.5, 0.2), WHEELBASE)
     assert math.isclose(float(out.front_speed), 1.5, rel_tol=1e-12)
     assert math.isclose(float(out.omega), 0.2, rel_tol=1e-12, abs_tol=1e-12)
     assert not bool(out.guarded)

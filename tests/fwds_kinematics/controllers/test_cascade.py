@@ -4,39 +4,34 @@ and its closed-loop decay."""
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import solve_ivp
 
 from fwds_kinematics.arrays import FloatArray
-from fwds_kinematics.chain_error import Xi, xi_rates
 from fwds_kinematics.controllers.cascade import CascadeGains, chain_inputs, control
-from fwds_kinematics.controllers.chain_law import ChainTerms
-from fwds_kinematics.reference import Reference
 from fwds_kinematics.state import Posture
+from tests.support.kinematics_support import (
+    WHEELBASE,
+    chain_terms_of,
+    consistent_reference,
+    integrate_finely,
+    jacobian_at_zero,
+    straight_reference_rates,
+)
 
 
 def closed_loop(gains: CascadeGains, xi: FloatArray, u1d: float) -> FloatArray:
     """xi' of the chained error system about a straight reference (z2_d = u2_d = 0), so the
     follower's own z2 is xi3."""
-    x = Xi(*(np.asarray(v) for v in xi))
-    u1, u2, _ = chain_inputs(gains, ChainTerms(x, np.asarray(xi[2]), np.asarray(u1d),
-                                               np.asarray(0.0)))
-    r = xi_rates(x, np.asarray(xi[2]), u1, u2, np.asarray(u1d), np.asarray(0.0))
-    return np.array([float(r.xi1), float(r.xi2), float(r.xi3), float(r.xi4)])
+    return straight_reference_rates(partial(chain_inputs, gains), xi, u1d)
 
 
 def jacobian(gains: CascadeGains, u1d: float) -> FloatArray:
-    jac = np.zeros((4, 4))
-    h = 1e-6
-    for j in range(4):
-        e = np.zeros(4)
-        e[j] = h
-        jac[:, j] = (closed_loop(gains, e, u1d) - closed_loop(gains, -e, u1d)) / (2.0 * h)
-    return jac
+    return jacobian_at_zero(lambda xi: closed_loop(gains, xi, u1d))
 
 
 @pytest.mark.parametrize("u1d", [0.2, 0.8, -0.5, 5.0])
@@ -56,10 +51,7 @@ def test_linearised_loop_has_poles_minus_k0_and_a_triple_minus_lambda_abs_u1d(
 
 
 def _simulate(gains: CascadeGains, u1d: float, xi0: list[float], times: FloatArray) -> FloatArray:
-    sol = solve_ivp(lambda t, xi: closed_loop(gains, xi, u1d), (0.0, float(times[-1])), xi0,
-                    method="DOP853", t_eval=times, rtol=1e-12, atol=1e-30)
-    assert sol.success
-    return np.asarray(sol.y, dtype=np.float64)
+    return integrate_finely(lambda t, xi: closed_loop(gains, xi, u1d), xi0, times, atol=1e-30)
 
 
 @pytest.mark.parametrize("u1d", [0.25, 0.5, -0.5])
@@ -103,20 +95,15 @@ def test_along_track_error_decays_at_k0_per_second() -> None:
 def test_cascade_never_guards_and_is_always_finite(
     xi: list[float], z2: float, u1d: float, u2d: float
 ) -> None:
-    terms = ChainTerms(Xi(*(np.asarray(v) for v in xi)), np.asarray(z2), np.asarray(u1d),
-                       np.asarray(u2d))
-    u1, u2, guarded = chain_inputs(CascadeGains(), terms)
+    u1, u2, guarded = chain_inputs(CascadeGains(), chain_terms_of(xi, z2, u1d, u2d))
     assert not bool(guarded)
     assert math.isfinite(float(u1))
     assert math.isfinite(float(u2))
 
 
 def test_zero_error_gives_the_reference_inputs_back() -> None:
-    wheelbase = 0.5
     posture = Posture.of(-3.0, 2.0, -0.6, -0.4)
-    reference = Reference(posture, np.asarray(2.5), np.asarray(-0.3),
-                          np.asarray(2.5 * math.sin(-0.4) / wheelbase - 0.3))
-    out = control(CascadeGains(), posture, reference, wheelbase)
+    out = control(CascadeGains(), posture, consistent_reference(posture, 2.5, -0.3), WHEELBASE)
     assert math.isclose(float(out.front_speed), 2.5, rel_tol=1e-12)
     assert math.isclose(float(out.omega), -0.3, rel_tol=1e-12)
     assert not bool(out.guarded)

@@ -16,20 +16,13 @@ from fwds_kinematics.controllers.chain_law import (
     apply_chain_law,
     chain_terms,
 )
-from fwds_kinematics.reference import Reference
 from fwds_kinematics.state import Posture
-
-WHEELBASE = 0.5
+from tests.support.kinematics_support import WHEELBASE, consistent_reference
 
 
 def feed_forward(terms: ChainTerms) -> tuple[FloatArray, FloatArray, BoolArray]:
     """The law u = u_d: applied at zero error it must reproduce the reference's inputs."""
     return terms.u1d, terms.u2d, np.zeros(np.shape(terms.u1d), dtype=np.bool_)
-
-
-def consistent_reference(posture: Posture, nu: float, omega: float) -> Reference:
-    psi_rate = nu * math.sin(float(posture.phi)) / WHEELBASE + omega
-    return Reference(posture, np.asarray(nu), np.asarray(omega), np.asarray(psi_rate))
 
 
 @settings(max_examples=300, deadline=None)

@@ -9,25 +9,24 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing, simulate
+from fwds_kinematics.batch import InitialState, Timing, simulate
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.controllers.front_point import FrontPointGains, control
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.frame import rotate
 from fwds_kinematics.leader import Circle, Profile, Segment, Straight, Turn
-from fwds_kinematics.reference import Reference, ReferenceKind
-from fwds_kinematics.state import ModelKind, Posture, RobotParams
+from fwds_kinematics.reference import Reference
+from fwds_kinematics.state import ModelKind, Posture
+from tests.support.kinematics_support import (
+    WHEELBASE,
+    angles,
+    consistent_reference,
+    follower_spec,
+    formation_behind,
+    postures_within,
+)
 
-WHEELBASE = 0.5
-angles = st.floats(-math.pi, math.pi)
-coords = st.floats(-20.0, 20.0)
-postures = st.builds(Posture.of, coords, coords, angles, st.floats(-math.pi / 2, math.pi / 2))
-
-
-def consistent_reference(posture: Posture, nu: float, omega: float) -> Reference:
-    psi_rate = nu * math.sin(float(posture.phi)) / WHEELBASE + omega
-    return Reference(posture, np.asarray(nu), np.asarray(omega), np.asarray(psi_rate))
+postures = postures_within(reach=20.0, steering=math.pi / 2)
 
 
 @settings(max_examples=300, deadline=None)
@@ -78,13 +77,9 @@ def test_the_law_pushes_toward_a_target_ahead_and_to_the_left() -> None:
 
 
 def _run(segment: Segment, kind: ModelKind) -> tuple[np.ndarray, np.ndarray]:
-    leader = RobotParams(ModelKind.FWDS, WHEELBASE)
-    spec = FollowerSpec("f1", RobotParams(kind, WHEELBASE), Slot(1.5, math.radians(30.0)),
-                        ControllerSpec(ControllerName.FRONT_POINT, FrontPointGains(),
-                                       ReferenceKind.FEASIBLE))
-    formation = Formation(LeaderSpec("leader", leader, Profile((segment,))), (spec,))
+    spec = follower_spec(ControllerName.FRONT_POINT, Slot(1.5, math.radians(30.0)), kind)
     initial = InitialState(Posture.of(0.0, 0.0, 0.0, 0.0), (Posture.of(-2.0, 0.5, 0.4, 0.0),))
-    result = simulate(formation, initial, Timing(0.01, 12.0))
+    result = simulate(formation_behind(Profile((segment,)), (spec,)), initial, Timing(0.01, 12.0))
     trace = result.followers[0]
     return result.time, trace.position_error
 

@@ -8,39 +8,26 @@ import math
 import numpy as np
 import pytest
 
-from fwds_kinematics.batch import (
-    Formation,
-    InitialState,
-    LeaderSpec,
-    SimResult,
-    Timing,
-    simulate,
-)
-from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.batch import InitialState, SimResult, Timing, simulate
+from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.controllers.paper import PaperGains, control
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import ConstantInputs, Profile
 from fwds_kinematics.reference import Reference
-from fwds_kinematics.state import ModelKind, Posture, RobotParams
-
-WHEELBASE = 0.5
+from fwds_kinematics.state import Posture
+from tests.support.kinematics_support import WHEELBASE, follower_spec, formation_behind
 
 
 def paper_simulation(name: ControllerName) -> SimResult:
     """The paper's simulation: d = 0.5, leader from (2, 1, 30 deg, -0.01) driving
     nu = 5 m/s, omega = 0.01 rad/s; followers from (1.5, 1.5, -15, 45 deg) and
     (1.5, 0.5, -15, -45 deg) at l = 1.9 m, bearings -45 and +45 deg (a triangle)."""
-    law = LAWS[name]
-    robot = RobotParams(ModelKind.FWDS, WHEELBASE)
-    gains = PaperGains(2.3, 1.3) if name is ControllerName.PAPER else law.gains_type()
+    gains = PaperGains(2.3, 1.3) if name is ControllerName.PAPER else None
     followers = tuple(
-        FollowerSpec(f"follower{i}", robot, Slot(1.9, math.radians(bearing)),
-                     ControllerSpec(name, gains, law.default_reference))
+        follower_spec(name, Slot(1.9, math.radians(bearing)), gains=gains, label=f"follower{i}")
         for i, bearing in ((1, -45.0), (2, 45.0))
     )
-    formation = Formation(LeaderSpec("leader", robot, Profile((ConstantInputs(5.0, 0.01),))),
-                          followers)
+    formation = formation_behind(Profile((ConstantInputs(5.0, 0.01),)), followers)
     initial = InitialState(
         Posture.of(2.0, 1.0, math.radians(30.0), -0.01),
         (Posture.of(1.5, 1.5, math.radians(-15.0), math.radians(45.0)),
