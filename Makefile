@@ -43,8 +43,9 @@ $(BUILD_STAMP): $(PIP_STAMP) $(BUILD_INPUTS)
 	  --base-paths src --event-handlers console_cohesion+ summary+
 	touch "$@"
 
+# --overwrite: a second `make demo` replaces the first run instead of refusing to.
 demo: setup
-	cd "$(ROOT)" && ./fwds sim default --out runs/demo
+	cd "$(ROOT)" && ./fwds run default --out runs/demo --overwrite
 
 test: setup
 	cd "$(ROOT)" && ./fwds-env pytest

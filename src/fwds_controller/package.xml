@@ -9,11 +9,11 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>fwds_kinematics</exec_depend>
+  <exec_depend>fwds_sim</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -19,5 +19,7 @@ setup(
     maintainer_email="fwds@example.com",
     description="See package.xml.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": [
+        "follower_controller = fwds_controller.controller_node:main",
+    ]},
 )

@@ -19,5 +19,8 @@ setup(
     maintainer_email="fwds@example.com",
     description="See package.xml.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": [
+        "car = fwds_sim.car_node:main",
+        "leader_driver = fwds_sim.leader_node:main",
+    ]},
 )

@@ -73,3 +73,16 @@ def test_the_fwds_wrapper_at_the_root_lists_the_shipped_scenarios() -> None:
                             check=False, timeout=60)
     assert result.returncode == EXIT_OK
     assert "paper_experiment" in result.stdout.split()
+
+
+def test_sim_warns_when_a_target_turns_inside_the_followers_turning_radius(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = _short_scenario(tmp_path, "circle_1m", 2.0)
+    document = yaml.safe_load(scenario.read_text())
+    document["robots"]["follower1"]["slot"]["distance"] = 0.6
+    scenario.write_text(yaml.safe_dump(document))
+    assert main(["sim", str(scenario), "--out", str(tmp_path / "run")]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "follower1: target path turns inside the follower's minimum turning radius" in err
+    assert "follower2" not in err

@@ -11,6 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from fwds_bringup import outputs
+from fwds_bringup.dds_env import MAX_DOMAIN_ID
+from fwds_bringup.node_params import RunMode
 from fwds_bringup.scenario import Scenario, load_scenario
 from fwds_bringup.scenarios import resolve, shipped_names
 from fwds_kinematics.batch import simulate
@@ -37,10 +39,34 @@ def sim(scenario_arg: str, out: Path, controller: str | None, overwrite: bool) -
     outputs.prepare(out, overwrite)
     result = simulate(scenario.formation, scenario.initial, scenario.timing)
     summary = outputs.write_all(scenario, result, out)
+    for warning in outputs.feasibility_warnings(result):
+        print(f"fwds: warning: {warning}", file=sys.stderr)
     print(summary.table())
     print(f"bag:     {summary.bag}\nmetrics: {summary.metrics_file}")
     print("figures: " + ", ".join(str(p) for p in summary.figures))
     return EXIT_FAILED if summary.any_diverged else EXIT_OK
+
+
+def run_command(scenario_arg: str, out: Path, mode: str, domain_id: int | None,
+                controller: str | None, overwrite: bool) -> int:
+    """``fwds run``: the scenario over DDS, one process per node, recorded and analysed."""
+    # Here, not at the top: only this subcommand needs rclpy (and its libraries) loaded.
+    from fwds_bringup.run import Status, run
+
+    result = run(_scenario(scenario_arg, controller), out, RunMode(mode), domain_id,
+                 overwrite=overwrite)
+    if result.status is Status.INTERRUPTED:
+        assert result.signal is not None
+        return 128 + result.signal  # the shell's convention for "ended by this signal"
+    return EXIT_OK if result.status is Status.OK else EXIT_FAILED
+
+
+def _domain_id(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        msg = f"expected 0..{MAX_DOMAIN_ID}, found {value}"
+        raise argparse.ArgumentTypeError(msg)
+    return value
 
 
 def scenarios() -> int:
@@ -61,6 +87,19 @@ def build_parser() -> argparse.ArgumentParser:
                             help="run every follower on this controller, default gains")
     sim_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing bag in --out")
+    run_parser = commands.add_parser("run", help="one process per node over DDS, recorded")
+    run_parser.add_argument("scenario", help="scenario file or shipped name")
+    run_parser.add_argument("--out", type=Path, required=True, help="output directory")
+    run_parser.add_argument("--mode", choices=[m.value for m in RunMode],
+                            default=RunMode.LOCKSTEP.value,
+                            help="lockstep: sim time, deterministic (default); realtime: "
+                                 "wall-clock rates")
+    run_parser.add_argument("--domain-id", type=_domain_id, metavar="N",
+                            help="ROS_DOMAIN_ID of the run (default: a free one)")
+    run_parser.add_argument("--controller", choices=[n.value for n in ControllerName],
+                            help="run every follower on this controller, default gains")
+    run_parser.add_argument("--overwrite", action="store_true",
+                            help="replace an existing run in --out")
     commands.add_parser("scenarios", help="list the shipped scenarios")
     return parser
 
@@ -71,6 +110,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "sim":
             return sim(args.scenario, args.out, args.controller, args.overwrite)
+        if args.command == "run":
+            return run_command(args.scenario, args.out, args.mode, args.domain_id,
+                               args.controller, args.overwrite)
         return scenarios()
     except ConfigError as error:
         print(f"fwds: error: {error}", file=sys.stderr)

@@ -25,6 +25,8 @@ from fwds_kinematics.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
+    READY_TOPIC,
+    START_TOPIC,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,
@@ -32,12 +34,6 @@ from fwds_kinematics.contract import (
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.state import RobotParams
-
-READY_TOPIC = "/fwds/ready"
-"""Start gate: each node publishes its name here (std_msgs/String) once its publishers matched."""
-START_TOPIC = "/fwds/start"
-"""Start gate: the orchestrator's go (std_msgs/Header; stamp 0 in lockstep, wall time in
-realtime)."""
 
 CAR_MODULE = "fwds_sim.car_node"
 LEADER_MODULE = "fwds_sim.leader_node"
@@ -51,7 +47,8 @@ MARKER_PERIOD = 0.1
 COMMAND_TIMEOUT = 0.5
 """Realtime: a car whose latest command is older than this (s) stops, and says so."""
 STALE_TIMEOUT = 0.5
-"""Realtime: a follower without a leader posture for this long (s) slows to a stop."""
+"""Realtime: a follower without a leader posture for this long (s) slows to a stop; the
+driver offers it as the posture's QoS deadline and rejects older leader states."""
 STOP_TIME = 1.0
 """Realtime: a stopping follower brakes from its top speed to rest in this long (s)."""
 
@@ -143,30 +140,46 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
             Topic(START_TOPIC, "std_msgs/msg/Header", QosKind.GATE))
 
 
-def graph(scenario: Scenario) -> tuple[Endpoints, ...]:
+def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     """Who publishes and subscribes what (docs/dds_stack.md, "Nodes"), the recorder last.
 
-    Only the data topics: every node also publishes ``/fwds/ready`` and subscribes
-    ``/fwds/start``, which are transient local and need no matching before use.
+    Only the data topics and ``/clock`` (which the driver follows in lockstep): every node also
+    publishes ``/fwds/ready`` and subscribes ``/fwds/start``, which are transient local and
+    need no matching before use.
     """
     leader = scenario.formation.leader.name
     robots = robot_names(scenario)
+    clock = (CLOCK_TOPIC,) if mode is RunMode.LOCKSTEP else ()
     cars = [Endpoints(car_node(r), (odom_topic(r), joint_states_topic(r), DIAGNOSTICS_TOPIC),
                       (cmd_drive_topic(r),)) for r in robots]
     driver = Endpoints(
-        LEADER_NODE, (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC),
+        LEADER_NODE,
+        (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
         (*(t for r in robots for t in (odom_topic(r), joint_states_topic(r))),
-         DIAGNOSTICS_TOPIC))
+         DIAGNOSTICS_TOPIC, *clock))
     controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
                              (LEADER_POSTURE_TOPIC, odom_topic(f.name),
                               joint_states_topic(f.name)))
                    for f in scenario.formation.followers]
-    recorder = Endpoints(RECORDER, (CLOCK_TOPIC,), tuple(t.name for t in topics(scenario)))
+    recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
+    recorder = Endpoints(RECORDER, clock, recorded)
     return (*cars, driver, *controllers, recorder)
 
 
-def _subscribers(endpoints: Endpoints, counts: Counter[str]) -> list[str]:
-    return [f"{topic}={counts[topic]}" for topic in endpoints.publishes]
+def publisher_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:
+    """For each topic of :func:`graph`, how many publishers it has: what each of its
+    subscriptions must have matched before the run starts."""
+    return dict(Counter(topic for e in graph(scenario, mode) for topic in e.publishes))
+
+
+def subscription_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:
+    """For each topic of :func:`graph`, how many subscriptions it has (one per node, the
+    recorder's included): what each of its publishers must have matched before the start."""
+    return dict(Counter(topic for e in graph(scenario, mode) for topic in e.subscribes))
+
+
+def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
+    return [f"{topic}={counts.get(topic, 0)}" for topic in topics]
 
 
 def _robot(robot: RobotParams) -> dict[str, ParamValue]:
@@ -226,13 +239,15 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
     driver, then one controller per follower."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
     leader = formation.leader
-    endpoints = graph(scenario)
-    counts = Counter(topic for e in endpoints for topic in e.subscribes)
-    published = {e.node: _subscribers(e, counts) for e in endpoints}
+    endpoints = {e.node: e for e in graph(scenario, mode)}
+    subscriptions = subscription_counts(scenario, mode)
+    publishers = publisher_counts(scenario, mode)
 
     def common(robot: str, node: str, rate_hz: float) -> dict[str, ParamValue]:
         return {"robot": robot, "mode": mode.value, "dt": float(timing.dt),
-                "rate_hz": float(rate_hz), "subscribers": published[node]}
+                "rate_hz": float(rate_hz),
+                "subscribers": _counts(endpoints[node].publishes, subscriptions),
+                "publishers": _counts(endpoints[node].subscribes, publishers)}
 
     initial = {leader.name: scenario.initial.leader} | {
         f.name: p for f, p in zip(formation.followers, scenario.initial.followers, strict=True)}
@@ -247,7 +262,9 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "steps": timing.steps,
         "command_timeout": COMMAND_TIMEOUT,
     }) for name in robot_names(scenario)]
-    # The driver answers each leader state, so it runs at the car's rate.
+    # The driver answers each leader state, so it runs at the car's rate. In lockstep it
+    # answers step k only once the recorder's /clock has reached t_k: that holds the run to
+    # the recorder's pace (docs/dds_stack.md, "Lockstep").
     driver = NodeSpec(LEADER_NODE, LEADER_MODULE, {
         **common(leader.name, LEADER_NODE, rates.car_hz),
         **_robot(leader.robot),
@@ -255,6 +272,8 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "robots": list(robot_names(scenario)),
         "wheelbases": [float(robots[name].wheelbase) for name in robot_names(scenario)],
         "marker_period": MARKER_PERIOD,
+        "stale_timeout": STALE_TIMEOUT,
+        "wait_for_clock": mode is RunMode.LOCKSTEP,
     })
     # Realtime controllers run on their own timers: their step is their period.
     control_dt = (timing.dt * timing.control_every if mode is RunMode.LOCKSTEP

@@ -53,7 +53,7 @@ def log_tail(path: Path, lines: int = LOG_TAIL_LINES) -> str:
         return ""
 
 
-class ChildFailed(FwdsError):
+class ChildExitedError(FwdsError):
     """A child exited while the run needed it: its name, exit code and last log lines."""
 
     def __init__(self, name: str, returncode: int, log: Path) -> None:
@@ -93,11 +93,11 @@ class Children:
         self._running.append((spec, process))
 
     def check(self) -> None:
-        """Raise :class:`ChildFailed` for the first child that has exited."""
+        """Raise :class:`ChildExitedError` for the first child that has exited."""
         for spec, process in self._running:
             code = process.poll()
             if code is not None:
-                raise ChildFailed(spec.name, code, spec.log)
+                raise ChildExitedError(spec.name, code, spec.log)
 
     def stop(self, interrupt_wait: float = 5.0, terminate_wait: float = 2.0) -> dict[str, int]:
         """Stop every child: SIGINT (a node's clean shutdown), then SIGTERM after

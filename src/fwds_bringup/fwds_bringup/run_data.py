@@ -2,9 +2,11 @@
 
 Works on any bag with the topic contract (DESIGN.md, "Topics"; names from
 :mod:`fwds_kinematics.contract`): one written by :func:`fwds_bringup.sim_bag.write_sim_bag`
-or one recorded over DDS. Every series is on its messages' ``header.stamp`` (sim time, s),
-sorted by it. The robots are those with an odometry topic; the followers are those with a
-controller status on ``/diagnostics``; the leader is the one robot without.
+or one recorded over DDS. Every series is on its messages' ``header.stamp`` (s), sorted by it,
+measured from the run's start: a bag recorded by ``fwds run`` holds ``/fwds/start``, whose stamp
+(0 in lockstep, the start's wall time in realtime) is subtracted; a batch bag starts at 0.
+The robots are those with an odometry topic; the followers are those with a controller status
+on ``/diagnostics``; the leader is the one robot without.
 """
 
 from __future__ import annotations
@@ -36,12 +38,16 @@ from rosbags.typesys.stores.ros2_jazzy import (
 from rosbags.typesys.stores.ros2_jazzy import (
     sensor_msgs__msg__JointState as JointState,
 )
+from rosbags.typesys.stores.ros2_jazzy import (
+    std_msgs__msg__Header as Header,
+)
 
 from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.contract import (
     DIAGNOSTICS_TOPIC,
     DRIVE_JOINTS,
+    START_TOPIC,
     STEER_JOINT,
     CarKey,
     ControllerKey,
@@ -146,11 +152,11 @@ class RunData:
     robots: dict[str, RobotSeries]
     """Every robot, the leader included, by name."""
     followers: dict[str, ControllerSeries]
-    """Each follower's controller, by name, in the bag's order."""
+    """Each follower's controller, by name, in the scenario's order."""
 
 
-def _seconds(stamp: Time) -> float:
-    return (stamp.sec * 1_000_000_000 + stamp.nanosec) / 1e9
+def _nanoseconds(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _custom_data(bag_dir: Path) -> tuple[str, str]:
@@ -169,6 +175,15 @@ def _custom_data(bag_dir: Path) -> tuple[str, str]:
     return str(custom[SCENARIO_NAME_KEY]), str(custom[SCENARIO_KEY])
 
 
+def _scenario_robots(scenario_yaml: str) -> list[str]:
+    """The robot names of the scenario text, in its order ([] if it has none)."""
+    try:
+        robots = yaml.safe_load(scenario_yaml).get("robots")
+    except (yaml.YAMLError, AttributeError):
+        return []
+    return [str(name) for name in robots] if isinstance(robots, dict) else []
+
+
 def _robot_of(topic: str, make: Callable[[str], str]) -> str | None:
     """The robot whose contract topic ``make(robot)`` is ``topic``, if it is one."""
     robot = topic.strip("/").rpartition("/")[0]
@@ -178,7 +193,8 @@ def _robot_of(topic: str, make: Callable[[str], str]) -> str | None:
 class _Collector:
     """Per-topic rows of plain values, filled while the bag streams past."""
 
-    def __init__(self, robots: list[str]) -> None:
+    def __init__(self, robots: list[str], origin_ns: int) -> None:
+        self._origin_ns = origin_ns
         self.odom: dict[str, list[tuple[float, ...]]] = defaultdict(list)
         self.joints: dict[str, list[tuple[float, float]]] = defaultdict(list)
         self.cmd: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
@@ -189,10 +205,14 @@ class _Collector:
             self.topic_robot[joint_states_topic(robot)] = ("joints", robot)
             self.topic_robot[cmd_drive_topic(robot)] = ("cmd", robot)
 
+    def _seconds(self, stamp: Time) -> float:
+        # In integer ns first: a wall-clock stamp as float seconds keeps only ~0.2 us.
+        return (_nanoseconds(stamp) - self._origin_ns) / 1e9
+
     def take(self, topic: str, message: object) -> None:
         if topic == DIAGNOSTICS_TOPIC:
             array = cast(DiagnosticArray, message)
-            t = _seconds(array.header.stamp)
+            t = self._seconds(array.header.stamp)
             for status in array.status:
                 self.statuses[status.name].append(
                     (t, {kv.key: kv.value for kv in status.values}))
@@ -202,12 +222,12 @@ class _Collector:
             odom = cast(Odometry, message)
             q, v = odom.pose.pose.orientation, odom.twist.twist
             yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-            self.odom[robot].append((_seconds(odom.header.stamp), odom.pose.pose.position.x,
+            self.odom[robot].append((self._seconds(odom.header.stamp), odom.pose.pose.position.x,
                                      odom.pose.pose.position.y, yaw, v.linear.x, v.linear.y,
                                      v.angular.z))
             return
         joints = cast(JointState, message)
-        t = _seconds(joints.header.stamp)
+        t = self._seconds(joints.header.stamp)
         if kind == "joints":
             self.joints[robot].append((t, float(joints.position[joints.name.index(STEER_JOINT)])))
             return
@@ -323,7 +343,10 @@ def read_run(bag_dir: Path) -> RunData:
                   and (robot := _robot_of(topic, odom_topic)) is not None]
         if not robots:
             raise BagError(bag_dir, "no robot odometry topic (/<robot>/odom) in the bag")
-        seen = _Collector(robots)
+        # The scenario's order, not the order topics first appeared (which DDS decides).
+        order = _scenario_robots(scenario_yaml)
+        robots.sort(key=lambda r: order.index(r) if r in order else len(order))
+        seen = _Collector(robots, _origin_ns(reader, topics.get(START_TOPIC, []), bag_dir))
         for topic in seen.topic_robot:
             if topic not in topics:
                 raise BagError(bag_dir, f"no {topic} topic in the bag")
@@ -350,6 +373,19 @@ def read_run(bag_dir: Path) -> RunData:
         robots={robot: _robot_series(bag_dir, robot, seen, cars[robot]) for robot in robots},
         followers=followers,
     )
+
+
+def _origin_ns(reader: Reader, start: list[Connection], bag: Path) -> int:
+    """The stamp (ns) of the run's ``/fwds/start``, or 0 if the bag has none."""
+    if not start:
+        return 0  # (no connections would mean every message to reader.messages)
+    try:
+        for connection, _, raw in reader.messages(connections=start):
+            header = cast(Header, _TYPESTORE.deserialize_cdr(raw, connection.msgtype))
+            return _nanoseconds(header.stamp)
+    except (ReaderError, ValueError, IndexError, struct.error) as exc:
+        raise BagError(bag, f"damaged {START_TOPIC} message: {exc!r}") from exc
+    return 0
 
 
 def _stream(reader: Reader, connections: list[Connection], seen: _Collector, bag: Path) -> None:

@@ -1,26 +1,30 @@
 """Write a batch run (:class:`~fwds_kinematics.batch.SimResult`) as a rosbag2 bag.
 
 The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
-:mod:`fwds_kinematics.contract`), so reports, replay and Foxglove treat a batch run and a run
-recorded over DDS alike. Format: a rosbag2 directory, version 9, MCAP storage, CDR, no
-compression; the scenario's YAML text and name in the metadata's ``custom_data``
-(:data:`SCENARIO_KEY`, :data:`SCENARIO_NAME_KEY`). Time is sim time from 0: sample ``k`` at
-``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
+:mod:`fwds_kinematics.contract`), built by the nodes' own message builders
+(:mod:`fwds_sim.messages`) and serialized by rclpy, so reports, replay and Foxglove treat a
+batch run and a run recorded over DDS alike. Format: a rosbag2 directory, version 9, MCAP
+storage, CDR, no compression; the scenario's YAML text and name in the metadata's
+``custom_data`` (:data:`SCENARIO_KEY`, :data:`SCENARIO_NAME_KEY`). Time is sim time from 0:
+sample ``k`` at ``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
 
 Per sample: ``/clock``; per robot odometry, joint states and the command answering that
 sample; the leader's broadcast posture; one controller status per follower. Every
 ``status_period`` one car status per robot, every ``marker_period`` the markers.
+
+A sample's odometry and joint velocities are those of the command answering it (the input the
+car holds from ``t_k`` on); a live car, which publishes state ``k`` before that command exists,
+reports the command it held up to ``t_k`` (docs/dds_stack.md, "Lockstep").
 """
 
 from __future__ import annotations
 
-import itertools
-from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from rclpy.serialization import serialize_message
 from rosbags.interfaces import (
     Connection,
     Qos,
@@ -32,93 +36,23 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.stores.ros2_jazzy import (
-    builtin_interfaces__msg__Duration as Duration,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    builtin_interfaces__msg__Time as Time,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    diagnostic_msgs__msg__DiagnosticArray as DiagnosticArray,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    diagnostic_msgs__msg__DiagnosticStatus as DiagnosticStatus,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    diagnostic_msgs__msg__KeyValue as KeyValue,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__Point as Point,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__Pose as Pose,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__PoseWithCovariance as PoseWithCovariance,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__Quaternion as Quaternion,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__Twist as Twist,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__TwistWithCovariance as TwistWithCovariance,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    geometry_msgs__msg__Vector3 as Vector3,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    nav_msgs__msg__Odometry as Odometry,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    rosgraph_msgs__msg__Clock as Clock,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    sensor_msgs__msg__CompressedImage as CompressedImage,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    sensor_msgs__msg__JointState as JointState,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    std_msgs__msg__ColorRGBA as ColorRGBA,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    std_msgs__msg__Header as Header,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    visualization_msgs__msg__Marker as Marker,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    visualization_msgs__msg__MarkerArray as MarkerArray,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    visualization_msgs__msg__MeshFile as MeshFile,
-)
+from sensor_msgs.msg import JointState
 
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
 from fwds_kinematics.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
-    DRIVE_JOINTS,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
-    POSTURE_JOINTS,
-    STEER_JOINT,
-    WORLD_FRAME,
-    CarKey,
-    ControllerKey,
     Mode,
-    base_frame,
-    car_status_name,
     cmd_drive_topic,
-    controller_status_name,
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.models import MODELS
-from fwds_kinematics.state import RobotParams
+from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.state import DriveInput, Posture, RobotParams
+from fwds_sim import messages as msgs
 
 SCENARIO_KEY = "fwds.scenario"
 """``custom_data`` key of the scenario's YAML text."""
@@ -133,238 +67,82 @@ CLOCK_QOS = Qos(QosHistory.KEEP_LAST, 1, QosReliability.BEST_EFFORT, QosDurabili
                 _UNSPECIFIED, _UNSPECIFIED, QosLiveliness.AUTOMATIC, _UNSPECIFIED, False)
 """Offered QoS of ``/clock``: best effort, keep last 1 (as rclcpp's ClockQoS)."""
 
-TRAIL_LENGTH = 200
-"""Front-point positions in a robot's trail marker, one per marker period."""
-
-# Marker ids inside each robot's namespace: stable, so each array replaces the previous one.
-_BODY_ID, _WHEEL_ID, _TRAIL_ID, _TARGET_ID = 0, 1, 2, 3
-_LEADER_RGB = (0.85, 0.20, 0.18)
-_FOLLOWER_RGB = ((0.16, 0.42, 0.85), (0.15, 0.62, 0.30), (0.90, 0.58, 0.10),
-                 (0.58, 0.30, 0.78), (0.10, 0.65, 0.70), (0.55, 0.40, 0.25))
-
+# For the connections' message definitions and _cdr's check; the messages are rclpy's.
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-_ZERO_COVARIANCE = np.zeros(36)  # the simulation is exact; shared and never written to
-_NO_EFFORT = np.zeros(0)
-_NO_BYTES = np.zeros(0, dtype=np.uint8)
-_FOREVER = Duration(sec=0, nanosec=0)
-_IDENTITY = Pose(position=Point(x=0.0, y=0.0, z=0.0),
-                 orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
+_ODOMETRY = "nav_msgs/msg/Odometry"
+_JOINT_STATE = "sensor_msgs/msg/JointState"
+_MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+
+
+def _cdr(message: object, msgtype: str) -> bytes:
+    """rclpy's CDR bytes of ``message``, ending where the message ends.
+
+    rmw_fastrtps_cpp's ``rmw_serialize`` returns its size estimate, which for a JointState with
+    an empty sequence of doubles runs 4 to 8 bytes past the end (the bytes past it undefined);
+    rosbags refuses more than 3 trailing bytes. Measured here, every other type of the contract
+    comes out exact, and a message sent over DDS always has its exact length.
+    """
+    raw = serialize_message(message)
+    if msgtype != _JOINT_STATE:
+        return raw
+    msgdef = _TYPESTORE.get_msgdef(msgtype)
+    decode = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+    _, end = decode(raw[4:], 0, msgdef.cls, _TYPESTORE)
+    return raw[:4 + end]
 
 
 @dataclass(frozen=True)
 class _Car:
-    """One robot's per-sample values, converted once to Python scalars and row views so that
-    building a message per sample costs no numpy scalar conversions."""
+    """One robot's trace and car, with what the per-sample messages need beyond the trace."""
 
     name: str
-    wheelbase: float
-    drive_joint: str
-    x: list[float]
-    y: list[float]
-    qz: list[float]
-    qw: list[float]
-    wheel_heading: list[float]
-    body_vx: list[float]
-    body_vy: list[float]
-    yaw_rate: list[float]
-    saturated: list[bool]
-    jammed: list[bool]
+    robot: RobotParams
+    trace: RobotTrace
+    wheel_angle: FloatArray
+    """The drive wheel's angle (rad) at each sample: the sum of the earlier steps."""
     jam_events: list[int]
-    joint_position: FloatArray
-    """Rows ``[phi (rad), wheel angle (rad)]``."""
-    joint_velocity: FloatArray
-    """Rows ``[omega (rad/s), nu / r (rad/s)]``."""
-    cmd_velocity: FloatArray
-    """Rows ``[nu / r (rad/s), omega (rad/s)]``."""
-    posture_position: FloatArray
-    """Rows ``[x, y, theta, phi, wheel angle]``."""
-    posture_velocity: FloatArray
-    """Rows ``[x', y', theta', omega, nu / r]``."""
+    """Jams so far (rising edges of ``jammed``) at each sample."""
 
-
-@dataclass(frozen=True)
-class _Controller:
-    """One follower's controller view per sample, as strings and flags ready for its status."""
-
-    name: str
-    status_name: str
-    values: list[list[tuple[str, str]]]
-    level: list[int]
-    mode: list[str]
-    target_x: list[float]
-    target_y: list[float]
-
-
-def _rows(*columns: FloatArray) -> FloatArray:
-    """Stack per-sample columns into C-contiguous rows (one message's array per row)."""
-    return np.ascontiguousarray(np.stack(columns, axis=1), dtype=np.float64)
+    def state(self, k: int) -> msgs.CarState:
+        p, c = self.trace.posture, self.trace.command
+        return msgs.CarState(Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
+                             DriveInput(c.nu[k], c.omega[k]), bool(self.trace.jammed[k]),
+                             float(self.wheel_angle[k]))
 
 
 def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
-    p = trace.posture
-    nu, omega = trace.command.nu, trace.command.omega
-    # A jammed car does not move (integrate.advance freezes x, y and theta).
-    speed = np.where(trace.jammed, 0.0, MODELS[robot.model].front_speed(nu, p.phi))
-    psi = p.theta + p.phi
-    yaw_rate = speed * np.sin(p.phi) / robot.wheelbase
-    wheel_rate = nu / robot.wheel_radius
+    wheel_rate = trace.command.nu / robot.wheel_radius
     # Sample k's command is applied over [t_k, t_k+1): the angle at t_k sums the earlier steps.
     wheel_angle = np.concatenate(([0.0], np.cumsum(wheel_rate[:-1] * np.diff(time))))
-    rising = trace.jammed & ~np.concatenate(([False], trace.jammed[:-1]))
-    return _Car(
-        name=trace.name,
-        wheelbase=robot.wheelbase,
-        drive_joint=DRIVE_JOINTS[robot.model],
-        x=p.x.tolist(),
-        y=p.y.tolist(),
-        qz=np.sin(0.5 * p.theta).tolist(),
-        qw=np.cos(0.5 * p.theta).tolist(),
-        wheel_heading=psi.tolist(),
-        body_vx=(speed * np.cos(p.phi)).tolist(),
-        body_vy=(speed * np.sin(p.phi)).tolist(),
-        yaw_rate=yaw_rate.tolist(),
-        saturated=trace.saturated.tolist(),
-        jammed=trace.jammed.tolist(),
-        jam_events=np.cumsum(rising).tolist(),
-        joint_position=_rows(p.phi, wheel_angle),
-        joint_velocity=_rows(omega, wheel_rate),
-        cmd_velocity=_rows(wheel_rate, omega),
-        posture_position=_rows(p.x, p.y, p.theta, p.phi, wheel_angle),
-        posture_velocity=_rows(speed * np.cos(psi), speed * np.sin(psi), yaw_rate, omega,
-                               wheel_rate),
-    )
+    jammed: BoolArray = trace.jammed
+    rising = jammed & ~np.concatenate(([False], jammed[:-1]))
+    return _Car(trace.name, robot, trace, wheel_angle, np.cumsum(rising).tolist())
 
 
-def _flag(value: bool) -> str:
-    return "true" if value else "false"
+def _controller_status(trace: FollowerTrace, k: int) -> msgs.ControllerStatus:
+    ref, diverged = trace.reference, bool(trace.diverged[k])
+    return msgs.ControllerStatus(
+        robot=trace.car.name, position_error=float(trace.position_error[k]),
+        heading_error=float(trace.heading_error[k]),
+        reference=Posture(ref.x[k], ref.y[k], ref.theta[k], ref.phi[k]),
+        mode=Mode.STOPPED if diverged else Mode.TRACKING,
+        frame_switches=int(trace.frame_switches[k]), saturated=bool(trace.car.saturated[k]),
+        guarded=bool(trace.guarded[k]), blown_up=bool(trace.blown_up[k]),
+        infeasible=bool(trace.infeasible[k]), diverged=diverged)
 
 
-def _controller(trace: FollowerTrace) -> _Controller:
-    ref = trace.reference
-    warn = trace.car.saturated | trace.guarded | trace.infeasible | trace.blown_up
-    diverged: BoolArray = trace.diverged
-    level = np.where(diverged, DiagnosticStatus.ERROR,
-                     np.where(warn, DiagnosticStatus.WARN, DiagnosticStatus.OK))
-    mode = [Mode.STOPPED if d else Mode.TRACKING for d in diverged.tolist()]
-    columns: list[tuple[str, list[str]]] = [
-        (ControllerKey.POSITION_ERROR, [repr(v) for v in trace.position_error.tolist()]),
-        (ControllerKey.HEADING_ERROR, [repr(v) for v in trace.heading_error.tolist()]),
-        (ControllerKey.REFERENCE_X, [repr(v) for v in ref.x.tolist()]),
-        (ControllerKey.REFERENCE_Y, [repr(v) for v in ref.y.tolist()]),
-        (ControllerKey.REFERENCE_THETA, [repr(v) for v in ref.theta.tolist()]),
-        (ControllerKey.REFERENCE_PHI, [repr(v) for v in ref.phi.tolist()]),
-        (ControllerKey.MODE, mode),
-        (ControllerKey.FRAME_SWITCHES,
-         [str(v) for v in trace.frame_switches.astype(np.int64).tolist()]),
-        (ControllerKey.SATURATED, [_flag(v) for v in trace.car.saturated.tolist()]),
-        (ControllerKey.GUARDED, [_flag(v) for v in trace.guarded.tolist()]),
-        (ControllerKey.BLOWN_UP, [_flag(v) for v in trace.blown_up.tolist()]),
-        (ControllerKey.INFEASIBLE, [_flag(v) for v in trace.infeasible.tolist()]),
-        (ControllerKey.DIVERGED, [_flag(v) for v in diverged.tolist()]),
-        (ControllerKey.REJECTED, ["0"] * len(mode)),
-    ]
-    values = [list(zip([key for key, _ in columns], row, strict=True))
-              for row in zip(*(column for _, column in columns), strict=True)]
-    return _Controller(trace.car.name, controller_status_name(trace.car.name), values,
-                       level.tolist(), mode, ref.x.tolist(), ref.y.tolist())
+def _car_status(car: _Car, k: int) -> msgs.CarStatus:
+    return msgs.CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
+                          jam_events=car.jam_events[k],
+                          saturated=bool(car.trace.saturated[k]))
 
 
-def _stamp(ns: int) -> Time:
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def _odometry(car: _Car, k: int, world: Header, child_frame: str) -> Odometry:
-    pose = Pose(position=Point(x=car.x[k], y=car.y[k], z=0.0),
-                orientation=Quaternion(x=0.0, y=0.0, z=car.qz[k], w=car.qw[k]))
-    twist = Twist(linear=Vector3(x=car.body_vx[k], y=car.body_vy[k], z=0.0),
-                  angular=Vector3(x=0.0, y=0.0, z=car.yaw_rate[k]))
-    return Odometry(header=world, child_frame_id=child_frame,
-                    pose=PoseWithCovariance(pose=pose, covariance=_ZERO_COVARIANCE),
-                    twist=TwistWithCovariance(twist=twist, covariance=_ZERO_COVARIANCE))
-
-
-def _joints(header: Header, names: list[str], position: FloatArray,
-            velocity: FloatArray) -> JointState:
-    return JointState(header=header, name=names, position=position, velocity=velocity,
-                      effort=_NO_EFFORT)
-
-
-def _status(level: int, name: str, message: str, hardware_id: str,
-            values: list[tuple[str, str]]) -> DiagnosticStatus:
-    return DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
-                            values=[KeyValue(key=key, value=value) for key, value in values])
-
-
-def _car_status(car: _Car, k: int) -> DiagnosticStatus:
-    jammed, saturated = car.jammed[k], car.saturated[k]
-    level = DiagnosticStatus.WARN if jammed or saturated else DiagnosticStatus.OK
-    message = "jammed" if jammed else "saturated" if saturated else "ok"
-    return _status(level, car_status_name(car.name), message, car.name, [
-        (CarKey.JAMMED, _flag(jammed)),
-        (CarKey.JAM_EVENTS, str(car.jam_events[k])),
-        (CarKey.SATURATED, _flag(saturated)),
-        (CarKey.REJECTED, "0"),
-    ])
-
-
-def _yaw(angle: float) -> Quaternion:
-    return Quaternion(x=0.0, y=0.0, z=float(np.sin(0.5 * angle)), w=float(np.cos(0.5 * angle)))
-
-
-def _marker(header: Header, ns: str, marker_id: int, kind: int, pose: Pose, scale: Vector3,
-            color: ColorRGBA, points: list[Point] | None = None) -> Marker:
-    return Marker(header=header, ns=ns, id=marker_id, type=kind, action=Marker.ADD, pose=pose,
-                  scale=scale, color=color, lifetime=_FOREVER, frame_locked=False,
-                  points=points or [], colors=[], texture_resource="",
-                  texture=CompressedImage(header=header, format="", data=_NO_BYTES),
-                  uv_coordinates=[], text="", mesh_resource="",
-                  mesh_file=MeshFile(filename="", data=_NO_BYTES),
-                  mesh_use_embedded_materials=False)
-
-
-class _Artist:
-    """One robot's markers: body, front-wheel arrow, trail and (followers) target point.
-
-    Sizes scale with the wheelbase ``d`` (m); the body is a rectangle from the rear axle to the
-    front point, 0.3 d wide, with a margin of 0.05 d all round.
-    """
-
-    def __init__(self, car: _Car, rgb: tuple[float, float, float]) -> None:
-        d = car.wheelbase
-        margin, half_width = 0.05 * d, 0.15 * d + 0.05 * d
-        self._car = car
-        self._outline = [Point(x=x, y=y, z=0.0) for x, y in (
-            (margin, half_width), (-d - margin, half_width), (-d - margin, -half_width),
-            (margin, -half_width), (margin, half_width))]
-        self._line = Vector3(x=0.04 * d, y=0.0, z=0.0)
-        self._arrow = Vector3(x=0.5 * d, y=0.06 * d, z=0.12 * d)
-        self._sphere = Vector3(x=0.2 * d, y=0.2 * d, z=0.2 * d)
-        self._color = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=1.0)
-        self._dark = ColorRGBA(r=0.5 * rgb[0], g=0.5 * rgb[1], b=0.5 * rgb[2], a=1.0)
-        self._faint = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=0.5)
-        self._trail: deque[Point] = deque(maxlen=TRAIL_LENGTH)
-
-    def markers(self, k: int, header: Header, target: tuple[float, float] | None) -> list[Marker]:
-        """The robot's markers at sample ``k``; ``target`` is a follower's reference (m)."""
-        car, ns = self._car, self._car.name
-        front = Point(x=car.x[k], y=car.y[k], z=0.0)
-        self._trail.append(front)
-        body = Pose(position=front, orientation=Quaternion(x=0.0, y=0.0, z=car.qz[k],
-                                                           w=car.qw[k]))
-        wheel = Pose(position=front, orientation=_yaw(car.wheel_heading[k]))
-        out = [
-            _marker(header, ns, _BODY_ID, Marker.LINE_STRIP, body, self._line, self._color,
-                    self._outline),
-            _marker(header, ns, _WHEEL_ID, Marker.ARROW, wheel, self._arrow, self._dark),
-            _marker(header, ns, _TRAIL_ID, Marker.LINE_STRIP, _IDENTITY, self._line,
-                    self._faint, list(self._trail)),
-        ]
-        if target is not None:
-            at = Pose(position=Point(x=target[0], y=target[1], z=0.0),
-                      orientation=_IDENTITY.orientation)
-            out.append(_marker(header, ns, _TARGET_ID, Marker.SPHERE, at, self._sphere,
-                               self._faint))
-        return out
+def _leader_posture(car: _Car, k: int, stamp_ns: int) -> JointState:
+    state = car.state(k)
+    speed = msgs.front_speed(car.robot, state.command, float(state.posture.phi), state.jammed)
+    motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
+                          car.robot.wheelbase)
+    return msgs.leader_posture(car.robot, stamp_ns, motion, state.command, state.wheel_angle)
 
 
 def _stride(period: float, dt: float, what: str) -> int:
@@ -412,13 +190,10 @@ def write_sim_bag(
     cars = [_car(result.leader, formation.leader.robot, time)] + [
         _car(f.car, spec.robot, time)
         for f, spec in zip(result.followers, formation.followers, strict=True)]
-    controllers = [_controller(f) for f in result.followers]
-    rgbs = [_LEADER_RGB, *itertools.islice(itertools.cycle(_FOLLOWER_RGB), len(controllers))]
-    artists = [_Artist(car, rgb) for car, rgb in zip(cars, rgbs, strict=True)]
-    targets: list[list[tuple[float, float]] | None] = [None] + [
-        list(zip(c.target_x, c.target_y, strict=True)) for c in controllers]
+    artists = [msgs.Artist(car.name, car.robot.wheelbase, rgb)
+               for car, rgb in zip(cars, msgs.robot_colours(len(result.followers)), strict=True)]
+    targets: list[FollowerTrace | None] = [None, *result.followers]
     leader = cars[0]
-    posture_names = [*POSTURE_JOINTS, STEER_JOINT, leader.drive_joint]
 
     writer = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_custom_data(SCENARIO_KEY, scenario_yaml)
@@ -429,44 +204,37 @@ def write_sim_bag(
             return writer.add_connection(topic, msgtype, typestore=_TYPESTORE,
                                          offered_qos_profiles=[qos])
 
-        clock = connect(CLOCK_TOPIC, Clock.__msgtype__, CLOCK_QOS)
-        per_car = [(connect(odom_topic(c.name), Odometry.__msgtype__),
-                    connect(joint_states_topic(c.name), JointState.__msgtype__),
-                    connect(cmd_drive_topic(c.name), JointState.__msgtype__),
-                    base_frame(c.name), [STEER_JOINT, c.drive_joint],
-                    [c.drive_joint, STEER_JOINT]) for c in cars]
-        posture = connect(LEADER_POSTURE_TOPIC, JointState.__msgtype__)
-        diagnostics = connect(DIAGNOSTICS_TOPIC, DiagnosticArray.__msgtype__)
-        markers = connect(MARKERS_TOPIC, MarkerArray.__msgtype__)
+        clock = connect(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", CLOCK_QOS)
+        per_car = [(connect(odom_topic(c.name), _ODOMETRY),
+                    connect(joint_states_topic(c.name), _JOINT_STATE),
+                    connect(cmd_drive_topic(c.name), _JOINT_STATE)) for c in cars]
+        posture = connect(LEADER_POSTURE_TOPIC, _JOINT_STATE)
+        diagnostics = connect(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
+        markers = connect(MARKERS_TOPIC, _MARKER_ARRAY)
 
         def put(connection: Connection, ns: int, message: object) -> None:
-            data = _TYPESTORE.serialize_cdr(message, connection.msgtype)
-            writer.write(connection, ns, data)
+            writer.write(connection, ns, _cdr(message, connection.msgtype))
 
         for k, ns in enumerate(_nanoseconds(time)):
-            stamp = _stamp(ns)
-            world, bare = Header(stamp=stamp, frame_id=WORLD_FRAME), Header(stamp=stamp,
-                                                                            frame_id="")
-            put(clock, ns, Clock(clock=stamp))
-            for car, (odom, joints, cmd, child, joint_names, cmd_names) in zip(
-                    cars, per_car, strict=True):
-                put(odom, ns, _odometry(car, k, world, child))
-                put(joints, ns, _joints(bare, joint_names, car.joint_position[k],
-                                        car.joint_velocity[k]))
-                put(cmd, ns, _joints(bare, cmd_names, _NO_EFFORT, car.cmd_velocity[k]))
-            put(posture, ns, _joints(bare, posture_names, leader.posture_position[k],
-                                     leader.posture_velocity[k]))
-            for c in controllers:
-                status = _status(c.level[k], c.status_name, c.mode[k], c.name, c.values[k])
-                put(diagnostics, ns, DiagnosticArray(header=bare, status=[status]))
+            put(clock, ns, msgs.clock(ns))
+            for car, (odom, joints, cmd) in zip(cars, per_car, strict=True):
+                state = car.state(k)
+                put(odom, ns, msgs.odometry(car.name, car.robot, ns, state))
+                put(joints, ns, msgs.joint_states(car.robot, ns, state))
+                put(cmd, ns, msgs.cmd_drive(car.robot, ns, state.command))
+            put(posture, ns, _leader_posture(leader, k, ns))
+            for follower in result.followers:
+                status = msgs.controller_status(_controller_status(follower, k))
+                put(diagnostics, ns, msgs.diagnostic_array(ns, [status]))
             if k % status_stride == 0:
-                put(diagnostics, ns, DiagnosticArray(
-                    header=bare, status=[_car_status(car, k) for car in cars]))
+                put(diagnostics, ns, msgs.diagnostic_array(
+                    ns, [msgs.car_status(_car_status(car, k)) for car in cars]))
             if k % marker_stride == 0:
-                shown = [m for artist, target in zip(artists, targets, strict=True)
-                         for m in artist.markers(k, world, None if target is None else target[k])]
-                # rosbags annotates Jazzy's MarkerArray with the older distributions' Marker.
-                put(markers, ns, MarkerArray(markers=shown))  # type: ignore[arg-type]
+                shown = [m for car, artist, target in zip(cars, artists, targets, strict=True)
+                         for m in artist.markers(ns, car.state(k).posture, None if target is None
+                                                 else (float(target.reference.x[k]),
+                                                       float(target.reference.y[k])))]
+                put(markers, ns, msgs.marker_array(shown))
     finally:
         writer.close()
 

@@ -1,0 +1,195 @@
+"""Throughput and latency of ``fwds run`` over DDS, beside the raw rclpy round trip.
+
+Prints, all measured in this one invocation, each DDS run in a domain of its own on loopback:
+
+- lockstep steps/s (wall time from the start gate to the end; start-up not counted) for the
+  default scenario's leader and 2 followers, and for a leader and 5 followers;
+- the round-trip rate of a raw rclpy ping-pong between two processes (EventsExecutor, raw
+  subscriptions, reliable keep-last 100, a cmd_drive-sized JointState), the floor under any
+  lockstep step, which takes several such hops;
+- the ratio of the two;
+- realtime command latency p50/p99 (recorder's receive time of ``cmd_drive`` minus its stamp).
+
+    ./fwds-env python benchmarks/bench_dds.py [--steps N] [--realtime-seconds S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+from rclpy import init
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+from rclpy.utilities import ok, try_shutdown
+from sensor_msgs.msg import JointState
+
+from fwds_bringup.dds_env import check_confined, child_environment, free_domain
+from fwds_bringup.node_params import RunMode
+from fwds_bringup.run import Status, run
+from fwds_bringup.scenario import Scenario, parse_scenario
+from fwds_bringup.scenarios import resolve
+from fwds_sim.node_support import DATA_QOS
+
+PING, PONG = "/bench/ping", "/bench/pong"
+# Three more followers round the default two: further back, and straight behind.
+_EXTRA_FOLLOWERS = {
+    "follower3": {"slot": {"distance": 3.8, "bearing_deg": -45.0},
+                  "initial": {"x": 0.5, "y": 2.5, "theta_deg": 0.0, "phi_deg": 0.0}},
+    "follower4": {"slot": {"distance": 3.8, "bearing_deg": 45.0},
+                  "initial": {"x": 0.5, "y": -0.5, "theta_deg": 0.0, "phi_deg": 0.0}},
+    "follower5": {"slot": {"distance": 2.5, "bearing_deg": 0.0},
+                  "initial": {"x": 0.0, "y": 1.0, "theta_deg": 20.0, "phi_deg": 0.0}},
+}
+
+
+def scenario(followers: int, steps: int) -> Scenario:
+    """The default scenario with ``followers`` (2 or 5) followers, cut to ``steps`` steps."""
+    document = yaml.safe_load(resolve("default").read_text())
+    document["timing"]["duration"] = steps * document["timing"]["dt"]
+    if followers == 5:
+        for name, entry in _EXTRA_FOLLOWERS.items():
+            document["robots"][name] = {"follows": "leader", **entry}
+    return parse_scenario(yaml.safe_dump(document), f"bench_{followers}_followers")
+
+
+def lockstep_rate(followers: int, steps: int, folder: Path) -> float:
+    """Lockstep steps/s of a run with ``followers`` followers."""
+    result = run(scenario(followers, steps), folder / f"lockstep_{followers}", RunMode.LOCKSTEP)
+    if result.status is not Status.OK or result.recording is None:
+        msg = f"the lockstep run with {followers} followers ended {result.status.value}"
+        raise SystemExit(msg)
+    return steps / result.recording.run_seconds
+
+
+def realtime_latency(seconds: float, folder: Path) -> dict[str, object]:
+    """The ``latency`` entry of a realtime run's metrics, with ``missed_deadlines``."""
+    steps = round(seconds / 0.01)
+    result = run(scenario(2, steps), folder / "realtime", RunMode.REALTIME)
+    if result.summary is None:
+        msg = f"the realtime run ended {result.status.value}"
+        raise SystemExit(msg)
+    metrics = result.summary.metrics
+    latency = metrics["latency"]
+    assert isinstance(latency, dict)
+    return {**latency, "missed_deadlines": metrics["missed_deadlines"]}
+
+
+def _confine_this_process() -> dict[str, str]:
+    """A free domain, DDS on loopback, for this process and its echo child."""
+    env = child_environment(os.environ, free_domain(participants=2))
+    check_confined(env)
+    os.environ.update(env)
+    return env
+
+
+class _Forwarder:
+    """An rclpy node that publishes on ``answer`` the bytes of each message on ``listen``
+    (a raw subscription): two of them, crossed, bounce one message back and forth."""
+
+    def __init__(self, name: str, listen: str, answer: str) -> None:
+        init()
+        self.node = Node(name)
+        self.executor = EventsExecutor()
+        self.executor.add_node(self.node)
+        self.publisher = self.node.create_publisher(JointState, answer, DATA_QOS)
+        self.received = 0
+        self._subscription = self.node.create_subscription(JointState, listen, self._forward,
+                                                           DATA_QOS, raw=True)
+
+    def _forward(self, raw: bytes) -> None:
+        self.received += 1
+        self.publisher.publish(raw)
+
+    def spin_until(self, done: Callable[[], bool], timeout: float) -> None:
+        """Spin until ``done()``; fail after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                msg = f"ping-pong: not done within {timeout:g} s"
+                raise SystemExit(msg)
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def matched(self) -> bool:
+        """Both ends of both topics have matched."""
+        return (self.publisher.get_subscription_count() >= 1
+                and self._subscription.get_publisher_count() >= 1)
+
+
+def echo() -> None:
+    """The child's side: bounce pings back until SIGINT (rclpy then shuts the context down)."""
+    forwarder = _Forwarder("bench_echo", PING, PONG)
+    forwarder.spin_until(forwarder.matched, timeout=30.0)
+    print("matched", flush=True)
+    with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
+        while ok():
+            forwarder.executor.spin_once(timeout_sec=0.05)
+
+
+def ping_pong_rate(seconds: float) -> float:
+    """Round trips/s of a raw ping-pong with a child process."""
+    env = _confine_this_process()
+    child = subprocess.Popen([sys.executable, __file__, "--echo"], env=env,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        forwarder = _Forwarder("bench_ping", PONG, PING)
+        forwarder.spin_until(forwarder.matched, timeout=30.0)
+        assert child.stdout is not None
+        # Both ends must have matched both topics before the one message is sent, or it is lost.
+        if child.stdout.readline().strip() != "matched":
+            msg = "ping-pong: the echo process did not match"
+            raise SystemExit(msg)
+        forwarder.publisher.publish(serialize_message(
+            JointState(name=["front_wheel", "front_steer"], velocity=[20.0, 0.5])))
+        forwarder.spin_until(lambda: forwarder.received >= 500, timeout=30.0)  # warm-up
+        start, before = time.perf_counter(), forwarder.received
+        forwarder.spin_until(lambda: time.perf_counter() - start >= seconds, seconds + 30.0)
+        return (forwarder.received - before) / (time.perf_counter() - start)
+    finally:
+        child.send_signal(signal.SIGINT)
+        child.wait(timeout=30)
+        try_shutdown()
+
+
+def main() -> None:
+    """Measure and print."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000, help="lockstep steps per run")
+    parser.add_argument("--realtime-seconds", type=float, default=10.0)
+    parser.add_argument("--ping-seconds", type=float, default=5.0)
+    parser.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.echo:
+        echo()
+        return
+    with tempfile.TemporaryDirectory(prefix="bench_dds_") as tmp:
+        folder = Path(tmp)
+        two = lockstep_rate(2, args.steps, folder)
+        five = lockstep_rate(5, args.steps, folder)
+        latency = realtime_latency(args.realtime_seconds, folder)
+    trips = ping_pong_rate(args.ping_seconds)
+    print(f"\n{'case':<44} {'rate':>12}")
+    print(f"{'lockstep, leader + 2 followers (steps/s)':<44} {two:>12,.0f}")
+    print(f"{'lockstep, leader + 5 followers (steps/s)':<44} {five:>12,.0f}")
+    print(f"{'raw rclpy ping-pong (round trips/s)':<44} {trips:>12,.0f}")
+    print(f"{'ratio: round trips per lockstep step (+2)':<44} {trips / two:>12.1f}")
+    print(f"{'ratio: round trips per lockstep step (+5)':<44} {trips / five:>12.1f}")
+    print(f"realtime command latency over {args.realtime_seconds:g} s: "
+          f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, "
+          f"{latency['samples']} commands, {latency['missed_deadlines']} later than "
+          f"{latency['deadline_ms']:.0f} ms")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,508 @@
+"""The orchestrator's own node: records the run, opens the start gate, keeps lockstep time.
+
+Recording: one raw subscription per topic of the run (:func:`fwds_bringup.node_params.topics`);
+each message's CDR bytes go to DIR/bag as they arrive (rosbag2 version 9, MCAP, no
+compression; the scenario in ``custom_data`` under the keys of :mod:`fwds_bringup.sim_bag`),
+with the QoS its publishers offer. The bag's log time is
+
+- realtime: the receive time (ns since the epoch), so command latency can be read off the bag;
+- lockstep: the message's own sim-time stamp (header, clock, or first marker's; the current
+  step's for messages without one), so the same scenario gives the same messages at the same
+  log times whatever DDS does (only messages sharing a log time may come in another order),
+  and the log times equal a batch bag's.
+
+Start gate (docs/dds_stack.md): wait for every node's name on ``/fwds/ready``, then publish
+``/fwds/start``. Lockstep: publish ``/clock`` = t_k once every car's odometry of step k is
+in, and end when every robot's command answering step ``steps`` is. Realtime: end once
+``duration`` of wall time has passed since the start.
+
+Everything runs in the calling thread (:func:`record`): rclpy's EventsExecutor is spun in
+short slices, between which children, signals, stalls and progress are checked. The bag is
+closed on every way out, so a run cut short leaves a readable bag of all it received.
+"""
+
+from __future__ import annotations
+
+import importlib
+import struct
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.context import Context
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import (
+    Connection,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header, String
+
+from fwds_bringup.node_params import (
+    RECORDER,
+    QosKind,
+    RunMode,
+    Topic,
+)
+from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_kinematics.contract import (
+    CLOCK_TOPIC,
+    READY_TOPIC,
+    START_TOPIC,
+    cmd_drive_topic,
+    odom_topic,
+)
+from fwds_kinematics.errors import FwdsError
+
+GATE_TIMEOUT = 60.0
+"""Wall time (s) without progress at the start gate (no node newly ready, nothing received)
+after which the run has failed; starting a dozen nodes takes about 5 s here."""
+STALL_TIMEOUT = 20.0
+"""Wall time (s) without any message, once started, after which the run has failed."""
+QUIET_TIME = 0.3
+"""Lockstep: after the last command, wait until nothing has arrived for this long (s) ..."""
+DRAIN_LIMIT = 3.0
+"""... but no longer than this (s), so in-flight messages of the last step are recorded."""
+SLICE = 0.05
+"""Longest time (s) spent inside the executor between two checks of the shell."""
+
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_NS = 1_000_000_000
+
+
+def _profile(depth: int, durability: DurabilityPolicy) -> QoSProfile:
+    return QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves __init__ untyped
+        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+        durability=durability)
+
+
+_QOS = {QosKind.DATA: _profile(100, DurabilityPolicy.VOLATILE),
+        QosKind.CLOCK: _profile(10, DurabilityPolicy.VOLATILE),
+        QosKind.GATE: _profile(100, DurabilityPolicy.TRANSIENT_LOCAL)}
+
+# Where a message's stamp (builtin_interfaces/Time) starts in its CDR bytes, after the 4-byte
+# encapsulation header: a leading std_msgs/Header or Time is at 4; a MarkerArray's first
+# marker's header after the sequence length, at 8.
+_STAMP_AT = {"nav_msgs/msg/Odometry": 4, "sensor_msgs/msg/JointState": 4,
+             "diagnostic_msgs/msg/DiagnosticArray": 4, "std_msgs/msg/Header": 4,
+             "rosgraph_msgs/msg/Clock": 4}
+_MARKERS = "visualization_msgs/msg/MarkerArray"
+
+
+class RunFailedError(FwdsError):
+    """The run could not go on: the gate did not open, it stalled, or data went missing."""
+
+
+@dataclass(frozen=True)
+class RecordPlan:
+    """What the recorder needs to know about a run."""
+
+    mode: RunMode
+    topics: tuple[Topic, ...]
+    nodes: tuple[str, ...]
+    """Node names expected on ``/fwds/ready``."""
+    publishers: Mapping[str, int]
+    """Publishers each data topic has: the recorder's subscriptions must have matched them all
+    before the start (a reader drops what a writer it has not matched yet sends)."""
+    clock_subscribers: int
+    """Lockstep: subscriptions the recorder's ``/clock`` must have matched before the start."""
+    robots: tuple[str, ...]
+    dt: float
+    """Integration step (s)."""
+    steps: int
+    duration: float
+    """Run length (s): ``steps * dt`` in lockstep, wall time in realtime."""
+    scenario_name: str
+    scenario_text: str
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What a recording left: the bag, how far it got, and (realtime) command latencies."""
+
+    bag: Path
+    messages: int
+    sim_time: float
+    """Run time (s) reached: the last clock in lockstep, wall time since start in realtime."""
+    latencies_ns: tuple[int, ...]
+    """Realtime: each command's receive time minus its stamp (ns), in arrival order."""
+    interrupted_by: int | None
+    """The signal that stopped the run early, if one did."""
+    gate_seconds: float
+    """Wall time (s) from the recorder's start to the run's start (every node ready)."""
+    run_seconds: float
+    """Wall time (s) from the run's start to its end (or to the stop)."""
+
+
+@dataclass
+class StopRequest:
+    """Set by the orchestrator's signal handlers; polled between executor slices."""
+
+    signal: int | None = None
+
+
+def stamp_ns(raw: bytes, msgtype: str) -> int | None:
+    """The stamp (ns) a message carries first, from its CDR bytes, or None if it has none."""
+    at = _STAMP_AT.get(msgtype)
+    endian = "<" if raw[1] == 1 else ">"  # encapsulation kind: 0x0001 CDR_LE, 0x0000 CDR_BE
+    if msgtype == _MARKERS:
+        (count,) = struct.unpack_from(f"{endian}I", raw, 4)
+        at = 8 if count else None
+    if at is None:
+        return None
+    sec, nanosec = struct.unpack_from(f"{endian}iI", raw, at)
+    return int(sec) * _NS + int(nanosec)
+
+
+def step_of(stamp: int, dt: float) -> int:
+    """The lockstep step k whose time ``t_k = k dt`` is the stamp ``stamp`` (ns)."""
+    return round(stamp / (dt * _NS))
+
+
+def step_stamp(k: int, dt: float) -> int:
+    """``t_k`` (ns)."""
+    return round(k * dt * _NS)
+
+
+@dataclass
+class Lockstep:
+    """Clock authority and end detection of a lockstep run (no I/O).
+
+    Feed it every car's odometry stamps and every robot's command stamps; it says which clock
+    ticks are due and when the run is complete, and counts messages per robot so a recording
+    that lost one is noticed.
+    """
+
+    robots: tuple[str, ...]
+    dt: float
+    steps: int
+    clock_step: int = -1
+    """Last step whose clock was published."""
+    _odom: dict[int, set[str]] = field(default_factory=dict)
+    _answered: set[str] = field(default_factory=set)
+    odom_count: dict[str, int] = field(default_factory=dict)
+    command_count: dict[str, int] = field(default_factory=dict)
+
+    def odometry(self, robot: str, stamp: int) -> list[int]:
+        """Record ``robot``'s odometry at ``stamp`` (ns); the steps whose clock is now due."""
+        self.odom_count[robot] = self.odom_count.get(robot, 0) + 1
+        self._odom.setdefault(step_of(stamp, self.dt), set()).add(robot)
+        due = []
+        while len(self._odom.get(self.clock_step + 1, ())) == len(self.robots):
+            self.clock_step += 1
+            del self._odom[self.clock_step]
+            due.append(self.clock_step)
+        return due
+
+    def command(self, robot: str, stamp: int) -> None:
+        """Record ``robot``'s command answering the state at ``stamp`` (ns)."""
+        self.command_count[robot] = self.command_count.get(robot, 0) + 1
+        if step_of(stamp, self.dt) == self.steps:
+            self._answered.add(robot)
+
+    @property
+    def finished(self) -> bool:
+        """Every robot's command answering the last step has arrived."""
+        return len(self._answered) == len(self.robots)
+
+    def waiting_for(self) -> str:
+        """What the next step still waits for, in words."""
+        k = self.clock_step + 1
+        missing = sorted(set(self.robots) - self._odom.get(k, set()))
+        if k <= self.steps and missing:
+            return f"odometry of step {k} (t = {k * self.dt:g} s) from {', '.join(missing)}"
+        return f"commands answering step {self.steps} from " + ", ".join(
+            sorted(set(self.robots) - self._answered))
+
+    def shortfall(self) -> list[str]:
+        """Robots whose odometry or commands are not one per step 0..steps."""
+        expected = self.steps + 1
+        return [f"{robot}: {kind} {counts.get(robot, 0)} of {expected}"
+                for kind, counts in (("odometry", self.odom_count),
+                                     ("commands", self.command_count))
+                for robot in self.robots if counts.get(robot, 0) != expected]
+
+
+def _qos_time(nanoseconds: int) -> QosTime:
+    sec, nsec = divmod(nanoseconds, _NS)
+    return QosTime(sec=sec, nsec=nsec)
+
+
+def offered_qos(profile: QoSProfile) -> Qos:
+    """A publisher's QoS as rosbag2 metadata records it."""
+    return Qos(QosHistory[profile.history.name], profile.depth,
+               QosReliability[profile.reliability.name], QosDurability[profile.durability.name],
+               _qos_time(profile.deadline.nanoseconds), _qos_time(profile.lifespan.nanoseconds),
+               QosLiveliness[profile.liveliness.name],
+               _qos_time(profile.liveliness_lease_duration.nanoseconds),
+               profile.avoid_ros_namespace_conventions)
+
+
+class Recorder:
+    """The recorder node and its bag. Use as a context manager: leaving it closes the bag."""
+
+    def __init__(self, plan: RecordPlan, bag: Path, domain_id: int) -> None:
+        self.plan = plan
+        self.bag = bag
+        self.messages = 0
+        self.created_at = time.monotonic()
+        self.last_arrival = self.created_at
+        self.started_at: float | None = None
+        """Monotonic time of the start (s), once the gate opened."""
+        self.latencies: list[int] = []
+        self.lockstep = Lockstep(plan.robots, plan.dt, plan.steps)
+        self._ready: set[str] = set()
+        self._connections: dict[str, Connection] = {}
+        self._sim_ns = 0
+        self._realtime = plan.mode is RunMode.REALTIME
+        self._closed = False
+        self._context = Context()
+        rclpy.init(context=self._context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            self._node = Node(RECORDER, context=self._context)
+            self._executor = EventsExecutor(context=self._context)
+            self._executor.add_node(self._node)
+            self._clock = (None if self._realtime else
+                           self._node.create_publisher(Clock, CLOCK_TOPIC, _QOS[QosKind.CLOCK]))
+            self._start = self._node.create_publisher(Header, START_TOPIC, _QOS[QosKind.GATE])
+            self._subscriptions = {topic.name: self._node.create_subscription(
+                _message_class(topic.msgtype), topic.name, self._handler(topic),
+                _QOS[topic.qos], raw=True) for topic in plan.topics}
+            self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+            self._writer.set_custom_data(SCENARIO_KEY, plan.scenario_text)
+            self._writer.set_custom_data(SCENARIO_NAME_KEY, plan.scenario_name)
+            self._writer.open()
+        except BaseException:
+            self._context.try_shutdown()
+            raise
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Leave DDS and close the bag (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._executor.shutdown()
+            self._node.destroy_node()  # type: ignore[no-untyped-call]
+            self._context.try_shutdown()
+        finally:
+            self._writer.close()
+
+    def spin(self, seconds: float) -> None:
+        """Handle what arrives for up to ``seconds`` (s)."""
+        self._executor.spin_once(timeout_sec=seconds)
+
+    @property
+    def missing_nodes(self) -> list[str]:
+        """Nodes not yet ready."""
+        return sorted(set(self.plan.nodes) - self._ready)
+
+    @property
+    def unmatched(self) -> list[str]:
+        """Topics whose subscription has not yet matched all its publishers, and ``/clock``
+        if its publisher has not yet matched all its subscriptions."""
+        missing = [f"{topic} ({self._subscriptions[topic].get_publisher_count()} of {count} "
+                   "publishers)" for topic, count in self.plan.publishers.items()
+                   if self._subscriptions[topic].get_publisher_count() < count]
+        if self._clock is not None and (
+                self._clock.get_subscription_count() < self.plan.clock_subscribers):
+            missing.append(f"{CLOCK_TOPIC} ({self._clock.get_subscription_count()} of "
+                           f"{self.plan.clock_subscribers} subscriptions)")
+        return missing
+
+    def try_start(self) -> bool:
+        """Open the gate once every node is ready and every publisher matched; whether open."""
+        if self.started_at is None and not self.missing_nodes and not self.unmatched:
+            self._open_gate()
+        return self.started_at is not None
+
+    @property
+    def sim_time(self) -> float:
+        """How far the run has got (s)."""
+        if self._realtime:
+            return 0.0 if self.started_at is None else time.monotonic() - self.started_at
+        return max(self.lockstep.clock_step, 0) * self.plan.dt
+
+    def _connection(self, topic: Topic) -> Connection:
+        connection = self._connections.get(topic.name)
+        if connection is None:
+            # Asked once per topic, at its first message: by then every publisher is matched.
+            offered = [offered_qos(info.qos_profile)
+                       for info in self._node.get_publishers_info_by_topic(topic.name)]
+            connection = self._writer.add_connection(topic.name, topic.msgtype,
+                                                     typestore=_TYPESTORE,
+                                                     offered_qos_profiles=offered)
+            self._connections[topic.name] = connection
+        return connection
+
+    def _handler(self, topic: Topic) -> Callable[[bytes], None]:
+        robot_of_odom = {odom_topic(r): r for r in self.plan.robots}
+        robot_of_cmd = {cmd_drive_topic(r): r for r in self.plan.robots}
+
+        def on_message(raw: bytes) -> None:
+            received = time.time_ns()
+            self.last_arrival = time.monotonic()
+            stamp = stamp_ns(raw, topic.msgtype)
+            log_time = received if self._realtime else self._sim_ns if stamp is None else stamp
+            self._writer.write(self._connection(topic), log_time, raw)
+            self.messages += 1
+            if topic.name == READY_TOPIC:
+                self._on_ready(raw)
+            elif stamp is None:
+                return
+            elif self._realtime:
+                if topic.name in robot_of_cmd:
+                    self.latencies.append(received - stamp)
+            elif topic.name in robot_of_odom:
+                for k in self.lockstep.odometry(robot_of_odom[topic.name], stamp):
+                    self._tick(k)
+            elif topic.name in robot_of_cmd:
+                self.lockstep.command(robot_of_cmd[topic.name], stamp)
+
+        return on_message
+
+    def _on_ready(self, raw: bytes) -> None:
+        self._ready.add(deserialize_message(raw, String).data)
+        self.try_start()
+
+    def _open_gate(self) -> None:
+        header = Header()
+        if self._realtime:
+            header.stamp = _time(time.time_ns())
+        self.started_at = time.monotonic()
+        self._start.publish(header)
+
+    def _tick(self, k: int) -> None:
+        self._sim_ns = step_stamp(k, self.plan.dt)
+        assert self._clock is not None  # lockstep
+        self._clock.publish(Clock(clock=_time(self._sim_ns)))
+
+    @property
+    def finished(self) -> bool:
+        """Whether the run has reached its end."""
+        if self.started_at is None:
+            return False
+        if self._realtime:
+            return time.monotonic() - self.started_at >= self.plan.duration
+        return self.lockstep.finished
+
+
+def _message_class(msgtype: str) -> type:
+    """The rclpy message class of ``pkg/msg/Name``."""
+    package, _, name = msgtype.split("/")
+    cls: type = getattr(importlib.import_module(f"{package}.msg"), name)
+    return cls
+
+
+def _time(nanoseconds: int) -> Time:
+    sec, nanosec = divmod(nanoseconds, _NS)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+class _Progress:
+    """``t = 12.3 / 40.0 s`` on stderr, redrawn in place, only when stderr is a terminal."""
+
+    def __init__(self, total: float, mode: RunMode) -> None:
+        self._total, self._mode = total, mode
+        self._shown = sys.stderr.isatty()
+        self._next = 0.0
+
+    def show(self, t: float, force: bool = False) -> None:
+        now = time.monotonic()
+        if self._shown and (force or now >= self._next):
+            self._next = now + 0.2
+            sys.stderr.write(f"\r{self._mode.value}: t = {t:7.2f} / {self._total:.2f} s")
+            sys.stderr.flush()
+
+    def done(self) -> None:
+        if self._shown:
+            sys.stderr.write("\n")
+
+
+def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None],
+           stop: StopRequest) -> Recording:
+    """Record a run from the gate to its end, calling ``check`` (raises if a child died)
+    between executor slices; return early, with what was recorded, on ``stop``."""
+    progress = _Progress(plan.duration, plan.mode)
+    with Recorder(plan, bag, domain_id) as recorder:
+        try:
+            _until(recorder, recorder.try_start, check, stop,
+                   lambda: _gate_timeout(recorder), None)
+            started = recorder.started_at if recorder.started_at is not None else time.monotonic()
+            gate = started - recorder.created_at
+            if stop.signal is None:
+                print(f"fwds run: all {len(plan.nodes)} nodes ready after {gate:.1f} s; "
+                      "running", flush=True)
+            _until(recorder, lambda: recorder.finished, check, stop,
+                   lambda: _stalled(recorder), progress)
+            ran = time.monotonic() - started
+            if stop.signal is None and plan.mode is RunMode.LOCKSTEP:
+                _drain(recorder)
+        finally:
+            progress.show(recorder.sim_time, force=True)
+            progress.done()
+        if stop.signal is None and plan.mode is RunMode.LOCKSTEP:
+            missing = recorder.lockstep.shortfall()
+            if missing:
+                raise RunFailedError(f"the recording lost messages ({'; '.join(missing)}); "
+                                     f"the bag {bag} is incomplete")
+        return Recording(bag, recorder.messages, recorder.sim_time, tuple(recorder.latencies),
+                         stop.signal, gate, ran)
+
+
+def _until(recorder: Recorder, done: Callable[[], bool], check: Callable[[], None],
+           stop: StopRequest, failure: Callable[[], str | None],
+           progress: _Progress | None) -> None:
+    while not done() and stop.signal is None:
+        recorder.spin(SLICE)
+        check()
+        problem = failure()
+        if problem is not None:
+            raise RunFailedError(problem)
+        if progress is not None:
+            progress.show(recorder.sim_time)
+
+
+def _gate_timeout(recorder: Recorder) -> str | None:
+    if time.monotonic() - recorder.last_arrival < GATE_TIMEOUT:
+        return None
+    return (f"start gate: nothing happened for {GATE_TIMEOUT:g} s; nodes not ready: "
+            f"{', '.join(recorder.missing_nodes) or 'none'}; topics not matched: "
+            f"{', '.join(recorder.unmatched) or 'none'} (see the nodes' logs)")
+
+
+def _stalled(recorder: Recorder) -> str | None:
+    if time.monotonic() - recorder.last_arrival < STALL_TIMEOUT:
+        return None
+    waiting = (recorder.lockstep.waiting_for() if recorder.plan.mode is RunMode.LOCKSTEP
+               else "any message")
+    return f"the run stalled: nothing arrived for {STALL_TIMEOUT:g} s, waiting for {waiting}"
+
+
+def _drain(recorder: Recorder) -> None:
+    """Record what is still in flight after the last step (nothing new is published)."""
+    limit = time.monotonic() + DRAIN_LIMIT
+    while time.monotonic() < limit and time.monotonic() - recorder.last_arrival < QUIET_TIME:
+        recorder.spin(SLICE)

@@ -1,0 +1,202 @@
+"""``fwds run``: a scenario over DDS, one OS process per node, recorded, then analysed.
+
+DIR gets ``params/<node>.yaml`` (each node's ROS params file), ``logs/<node>.log`` (each
+node's output), ``bag/`` (the recording), ``metrics.json`` and the Figure 4 PNGs; realtime
+runs add command latency to the metrics. Order: the environment is checked (DDS confined to
+loopback, a domain of the run's own) before anything starts DDS; the children start before
+the orchestrator's own DDS participant (no threads yet when they fork); the bag is closed
+before the children are stopped, on every way out.
+"""
+
+from __future__ import annotations
+
+import enum
+import os
+import shutil
+import signal
+import sys
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+
+import numpy as np
+
+from fwds_bringup import outputs
+from fwds_bringup.dds_env import check_confined, child_environment, free_domain
+from fwds_bringup.metrics import write_metrics
+from fwds_bringup.node_params import (
+    NodeSpec,
+    RunMode,
+    node_specs,
+    publisher_counts,
+    robot_names,
+    subscription_counts,
+    topics,
+    write_params,
+)
+from fwds_bringup.outputs import RunSummary
+from fwds_bringup.processes import ChildExitedError, Children, ChildSpec, node_command
+from fwds_bringup.recorder import (
+    Recording,
+    RecordPlan,
+    RunFailedError,
+    StopRequest,
+    record,
+)
+from fwds_bringup.scenario import Scenario
+from fwds_kinematics.contract import CLOCK_TOPIC
+
+# The variables that decide where this process's own DDS participant talks.
+_DDS_VARIABLES = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                  "FASTRTPS_DEFAULT_PROFILES_FILE")
+
+
+class Status(enum.Enum):
+    """How a run ended."""
+
+    OK = "ok"
+    DIVERGED = "diverged"
+    """It ran to the end, and a follower diverged."""
+    FAILED = "failed"
+    """A node died, the gate did not open, the run stalled or lost data."""
+    INTERRUPTED = "interrupted"
+    """SIGINT or SIGTERM stopped it; the bag holds what was recorded until then."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A run's end: its status, the recording (unless it failed), the stopping signal if any,
+    and its outputs' summary (if it ran to the end)."""
+
+    status: Status
+    bag: Path
+    recording: Recording | None = None
+    signal: int | None = None
+    summary: RunSummary | None = None
+
+
+def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec]) -> RecordPlan:
+    """What the recorder expects from ``nodes`` running ``scenario`` in ``mode``."""
+    timing = scenario.timing
+    return RecordPlan(mode=mode, topics=topics(scenario), nodes=tuple(n.name for n in nodes),
+                      publishers=publisher_counts(scenario, mode),
+                      clock_subscribers=subscription_counts(scenario, mode).get(CLOCK_TOPIC, 0),
+                      robots=robot_names(scenario), dt=timing.dt, steps=timing.steps,
+                      duration=timing.steps * timing.dt, scenario_name=scenario.name,
+                      scenario_text=scenario.text)
+
+
+def latency_metrics(latencies_ns: Sequence[int], deadline: float) -> dict[str, object]:
+    """metrics.json's ``latency`` (p50, p99 in ms, sample count, the deadline in ms) and
+    ``missed_deadlines``: commands whose latency exceeded ``deadline`` (s)."""
+    values = np.asarray(latencies_ns, dtype=np.float64) / 1e6
+    p50, p99 = ((float(v) for v in np.percentile(values, [50.0, 99.0])) if values.size
+                else (None, None))
+    return {"latency": {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
+                        "deadline_ms": deadline * 1e3},
+            "missed_deadlines": int(np.count_nonzero(values > deadline * 1e3))}
+
+
+@contextmanager
+def _stop_on_signals(stop: StopRequest) -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into a stop request (restoring the old handlers after)."""
+    def request(signum: int, _: FrameType | None) -> None:
+        stop.signal = signum
+
+    previous = {sig: signal.signal(sig, request) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+@contextmanager
+def _confined(env: Mapping[str, str]) -> Iterator[None]:
+    """This process's own DDS settings from ``env`` (restored after)."""
+    previous = {name: os.environ.get(name) for name in _DDS_VARIABLES}
+    os.environ.update({name: env[name] for name in _DDS_VARIABLES})
+    try:
+        check_confined(os.environ)
+        yield
+    finally:
+        for name, value in previous.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
+        domain_id: int | None = None, *, overwrite: bool = False,
+        nodes: Sequence[NodeSpec] | None = None) -> RunResult:
+    """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
+    one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
+    parameters). Raises :class:`ConfigError` for bad input, before anything starts."""
+    specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
+    domain = domain_id if domain_id is not None else free_domain(participants=len(specs) + 1)
+    env = child_environment(os.environ, domain)
+    check_confined(env)
+    outputs.prepare(out, overwrite)
+    # Past prepare(), anything an earlier run left here may go: it must not pass for this one's.
+    (out / "metrics.json").unlink(missing_ok=True)
+    for folder in ("params", "logs"):
+        shutil.rmtree(out / folder, ignore_errors=True)
+    children = [ChildSpec(spec.name,
+                          node_command(spec.module, spec.name,
+                                       write_params(spec, out / "params")),
+                          out / "logs" / f"{spec.name}.log") for spec in specs]
+    plan = record_plan(scenario, mode, specs)
+    bag = out / "bag"
+    stop = StopRequest()
+    print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes, ROS_DOMAIN_ID={domain}",
+          flush=True)
+    with _stop_on_signals(stop), _confined(env):
+        running = Children()
+        try:
+            for child in children:
+                running.start(child, env)
+            recording = record(plan, bag, domain, running.check, stop)
+        except (ChildExitedError, RunFailedError) as error:
+            print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {out / 'logs'}",
+                  file=sys.stderr, flush=True)
+            return RunResult(Status.FAILED, bag)
+        finally:
+            running.stop()
+    if recording.interrupted_by is not None:
+        print(f"fwds: stopped by {signal.Signals(recording.interrupted_by).name} at "
+              f"t = {recording.sim_time:.2f} s; bag (cut short, {recording.messages} "
+              f"messages): {bag}", file=sys.stderr, flush=True)
+        return RunResult(Status.INTERRUPTED, bag, recording, recording.interrupted_by)
+    steps = f" ({scenario.timing.steps / recording.run_seconds:,.0f} steps/s)" if (
+        mode is RunMode.LOCKSTEP) else ""
+    print(f"fwds run: {recording.sim_time:.2f} s of run time in {recording.run_seconds:.2f} s"
+          f"{steps}", flush=True)
+    summary = _analyse(scenario, mode, recording, out)
+    print(summary.table())
+    print(f"bag:     {bag} ({recording.messages} messages)\nmetrics: {summary.metrics_file}")
+    print("figures: " + ", ".join(str(p) for p in summary.figures))
+    print(f"params:  {out / 'params'}\nlogs:    {out / 'logs'}")
+    return RunResult(Status.DIVERGED if summary.any_diverged else Status.OK, bag, recording,
+                     summary=summary)
+
+
+def _analyse(scenario: Scenario, mode: RunMode, recording: Recording, out: Path) -> RunSummary:
+    summary = outputs.analyse(recording.bag, out, scenario.convergence_threshold)
+    if mode is RunMode.REALTIME:
+        timing = latency_metrics(recording.latencies_ns, 1.0 / scenario.rates.controller_hz)
+        metrics = {**summary.metrics, **timing}
+        write_metrics(metrics, summary.metrics_file)
+        lat = timing["latency"]
+        assert isinstance(lat, dict)
+        print(f"command latency: p50 {_ms(lat['p50_ms'])}, p99 {_ms(lat['p99_ms'])} over "
+              f"{lat['samples']} commands; {timing['missed_deadlines']} later than "
+              f"{lat['deadline_ms']:.1f} ms")
+        return RunSummary(summary.bag, summary.metrics_file, summary.figures, metrics)
+    return summary
+
+
+def _ms(value: object) -> str:
+    return "-" if value is None else f"{value:.2f} ms"

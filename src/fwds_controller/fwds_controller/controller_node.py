@@ -1,0 +1,362 @@
+"""One follower's controller (docs/dds_stack.md): ``follower.start`` / ``follower.control``.
+
+Publishes ``/<robot>/cmd_drive`` and its controller status on ``/diagnostics``; subscribes
+``/formation/leader_posture``, ``/<robot>/odom`` and ``/<robot>/joint_states``.
+
+- lockstep: once the posture, odometry and joint states stamped ``t_k`` are in, it answers step
+  ``k`` (``follower.start`` at k = 0; ``follower.control`` every ``control_every = control_dt /
+  dt`` steps, the held command republished in between), stamped ``t_k``. Inputs with another
+  stamp are rejected and counted.
+- realtime: a timer at ``rate_hz`` answers the latest own state with the latest posture, with
+  the law's step ``1 / rate_hz``. No posture for ``stale_timeout`` (a QoS deadline event on the
+  posture subscription, or the posture's stamp that old) is mode "stale input": the drive speed
+  ``nu`` falls to 0 at ``max_decel`` and ``omega`` is 0; fresh postures resume tracking.
+
+Run by hand: ``python -m fwds_controller.controller_node --ros-args --params-file FILE``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.event_handler import QoSRequestedDeadlineMissedInfo, SubscriptionEventCallbacks
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from fwds_kinematics.contract import (
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    Mode,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
+)
+from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.follower import (
+    ControllerSpec,
+    FollowerMemory,
+    FollowerReport,
+    FollowerSpec,
+    control,
+    start,
+)
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.integrate import saturate
+from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.state import DriveInput, Posture
+from fwds_sim import messages as msgs
+from fwds_sim.node_support import (
+    DATA_QOS,
+    POSITIVE,
+    ROS_NAME,
+    Common,
+    Parameters,
+    Range,
+    RejectionCounter,
+    RunMode,
+    StampPairing,
+    StartGate,
+    check_realtime_stamp,
+    deadline_qos,
+    read_common,
+    read_robot,
+    run,
+)
+
+STEP_TOLERANCE = 1e-9
+"""Lockstep: how close (relative) ``control_dt`` must be to a whole number of steps."""
+
+Reading = msgs.PostureReading | msgs.OdomReading | msgs.JointReading
+_NAN_POSTURE = Posture.of(math.nan, math.nan, math.nan, math.nan)
+
+
+def _read_controller(p: Parameters) -> ControllerSpec:
+    """``controller``, ``reference`` (default: the law's) and its ``gains.<name>``."""
+    name = ControllerName(p.string("controller", "tracking law",
+                                   choices=[n.value for n in ControllerName]))
+    law = LAWS[name]
+    reference = ReferenceKind(p.string(
+        "reference", "reference the law tracks: feasible (virtual trailer) or eq11",
+        law.default_reference.value, choices=[kind.value for kind in ReferenceKind]))
+    defaults = law.gains_type()
+    gains = {f.name: p.number(f"gains.{f.name}", f"{name.value} gain {f.name}",
+                              getattr(defaults, f.name), POSITIVE)
+             for f in dataclasses.fields(defaults)}
+    return ControllerSpec(name, law.gains_type(**gains), reference)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The follower controller's parameters (docs/dds_stack.md, "Parameters")."""
+
+    common: Common
+    spec: FollowerSpec
+    leader: str
+    leader_wheelbase: float
+    control_every: int
+    """Lockstep: the law runs every this many steps (``control_dt / dt``)."""
+    divergence_distance: float
+    stale_timeout: float
+    max_decel: float
+
+    @property
+    def control_dt(self) -> float:
+        """The law's step (s): ``control_every * dt`` in lockstep, ``1 / rate_hz`` in
+        realtime."""
+        if self.common.mode is RunMode.LOCKSTEP:
+            return self.control_every * self.common.dt
+        return self.common.period
+
+    @staticmethod
+    def read(p: Parameters) -> ControllerConfig:
+        """Declare, read and check the parameters (raises ConfigError)."""
+        common = read_common(p)
+        name = common.robot
+        common.check_topics(p, [cmd_drive_topic(name), DIAGNOSTICS_TOPIC],
+                            [LEADER_POSTURE_TOPIC, odom_topic(name), joint_states_topic(name)])
+        robot = read_robot(p)
+        leader = p.string("leader", "the leader's name", pattern=ROS_NAME,
+                          allowed="a robot name other than this one's")
+        if leader == common.robot:
+            raise p.error("leader", "a robot name other than this one's", leader)
+        leader_wheelbase = p.number("leader_wheelbase", "the leader's wheelbase (m)", None,
+                                    POSITIVE)
+        slot = Slot(p.number("slot.distance", "slot distance l (m), eq. (11)", None, POSITIVE),
+                    p.number("slot.bearing", "slot bearing varphi (rad), eq. (11)", None,
+                             Range(-math.pi, math.pi)))
+        controller = _read_controller(p)
+        control_dt = p.number("control_dt", "lockstep: the law's period (s), a whole number "
+                              "of dt (realtime: 1 / rate_hz is used)", common.dt, POSITIVE)
+        ratio = control_dt / common.dt
+        control_every = max(1, round(ratio))
+        if common.mode is RunMode.LOCKSTEP and abs(ratio - control_every) > (
+                STEP_TOLERANCE * ratio):
+            raise p.error("control_dt", f"a whole number of dt = {common.dt:g} s", control_dt)
+        divergence = p.number("divergence_distance", "position error (m) past which the "
+                              "follower stops for good", 50.0, POSITIVE, infinite=True)
+        stale_timeout = p.number("stale_timeout", "realtime: no leader posture for this "
+                                 "long (s) means stale input", 0.5, POSITIVE)
+        max_decel = p.number("max_decel", "realtime: deceleration (m/s^2) of a stop on stale "
+                             "input", robot.limits.max_speed, POSITIVE)
+        p.reject_unknown()
+        return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
+                                leader, leader_wheelbase, control_every, divergence,
+                                stale_timeout, max_decel)
+
+
+@dataclass(frozen=True)
+class _Inputs:
+    """One answer's inputs: the leader's posture and the own car's state, with its stamp."""
+
+    stamp_ns: int
+    leader: msgs.PostureReading
+    posture: Posture
+
+
+class FollowerControllerNode(Node):
+    """A follower's controller: one per follower. ``node_name`` and ``kwargs`` go to
+    ``rclpy.Node``."""
+
+    def __init__(self, node_name: str = "follower_controller", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.config = ControllerConfig.read(Parameters(self))
+        except ConfigError:
+            self.destroy_node()  # type: ignore[no-untyped-call]
+            raise
+        c = self.config
+        robot = c.common.robot
+        self._lockstep = c.common.mode is RunMode.LOCKSTEP
+        self._rejections = RejectionCounter(self)
+        self._step = 0
+        """Lockstep: the step k the controller waits for."""
+        self._pairing = StampPairing[Reading](("posture", "odom", "joints"))
+        self._own = StampPairing[Reading](("odom", "joints"))
+        self._held_inputs: _Inputs | None = None
+        """Lockstep: a complete step that came before the start."""
+        self._leader: msgs.PostureReading | None = None
+        self._state: tuple[int, Posture] | None = None
+        """Realtime: the latest posture of the leader, and of the own car (with its stamp)."""
+        self._deadline_missed = False
+        self._memory: FollowerMemory | None = None
+        self._report: FollowerReport | None = None
+        self._command = DriveInput.of(0.0, 0.0)
+        self._last_mode: str = Mode.TRACKING
+
+        self._cmd_pub = self.create_publisher(JointState, cmd_drive_topic(robot), DATA_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
+        posture_qos = DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout)
+        events = None if self._lockstep else SubscriptionEventCallbacks(
+            deadline=self._on_deadline_missed)
+        self._subs = [
+            self.create_subscription(JointState, LEADER_POSTURE_TOPIC, self._on_posture,
+                                     posture_qos, event_callbacks=events),
+            self.create_subscription(Odometry, odom_topic(robot), self._on_odom, DATA_QOS),
+            self.create_subscription(JointState, joint_states_topic(robot), self._on_joints,
+                                     DATA_QOS),
+        ]
+        self._gate = StartGate(self, [self._cmd_pub, self._status_pub], self._subs, c.common,
+                               self._on_start)
+
+    # --- inputs ------------------------------------------------------------------------------
+
+    def _on_posture(self, msg: JointState) -> None:
+        self._take(LEADER_POSTURE_TOPIC, "posture",
+                   lambda: msgs.parse_leader_posture(msg, self.config.leader_wheelbase))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        robot = self.config.common.robot
+        self._take(odom_topic(robot), "odom", lambda: msgs.parse_odometry(msg, robot))
+
+    def _on_joints(self, msg: JointState) -> None:
+        self._take(joint_states_topic(self.config.common.robot), "joints",
+                   lambda: msgs.parse_joint_states(msg, self.config.spec.robot.model))
+
+    def _take(self, topic: str, key: str, parse: Callable[[], Reading]) -> None:
+        try:
+            reading = parse()
+            self._check_stamp(reading.stamp_ns)
+        except msgs.BadMessageError as error:
+            self._rejections.reject(topic, error)
+            if self._gate.started:
+                # Now, with the last answer's stamp (lockstep) or the wall time (realtime).
+                self._publish_status(self._step_ns(max(self._step - 1, 0)) if self._lockstep
+                                     else self.get_clock().now().nanoseconds, self._last_mode)
+            return
+        if self._lockstep:
+            inputs = self._pairing.put(key, reading.stamp_ns, reading)
+            if inputs is not None:
+                self._lockstep_answer(_inputs(reading.stamp_ns, inputs))
+        elif isinstance(reading, msgs.PostureReading):
+            self._leader, self._deadline_missed = reading, False
+        else:
+            own = self._own.put(key, reading.stamp_ns, reading)
+            if own is not None:
+                self._state = (reading.stamp_ns, _car_posture(own))
+
+    def _check_stamp(self, stamp_ns: int) -> None:
+        if not self._lockstep:
+            check_realtime_stamp(stamp_ns, self.get_clock().now().nanoseconds,
+                                 self.config.stale_timeout)
+        elif stamp_ns != self._step_ns(self._step):
+            raise msgs.BadMessageError(msgs.RejectReason.WRONG_STAMP,
+                                       f"stamp {stamp_ns} ns, waiting for step {self._step} "
+                                       f"({self._step_ns(self._step)} ns)")
+
+    def _on_deadline_missed(self, info: QoSRequestedDeadlineMissedInfo) -> None:
+        if not self._deadline_missed:
+            self.get_logger().warning(  # type: ignore[no-untyped-call]
+                f"no leader posture for {self.config.stale_timeout:g} s (deadline missed "
+                f"{info.total_count} times): stale input")
+        self._deadline_missed = True
+
+    # --- answering ---------------------------------------------------------------------------
+
+    def _on_start(self, start: Header) -> None:
+        if not self._lockstep:
+            self.create_timer(self.config.common.period, self._tick)
+        elif self._held_inputs is not None:
+            self._lockstep_answer(self._held_inputs)
+
+    def _lockstep_answer(self, inputs: _Inputs) -> None:
+        if not self._gate.started:
+            self._held_inputs = inputs
+            return
+        self._held_inputs = None
+        c = self.config
+        if self._step % c.control_every == 0:
+            self._control(inputs)
+        # What the car's own limits will do to the (possibly held) command over its step.
+        car_cut = bool(saturate(self._command, inputs.posture.phi, c.spec.robot.limits,
+                                c.common.dt).saturated)
+        self._publish(inputs.stamp_ns, self._mode(False), car_cut)
+        self._step += 1
+
+    def _tick(self) -> None:
+        """Realtime: answer the latest own state with the latest posture, or slow to a stop."""
+        if self._state is None:
+            return
+        c = self.config
+        stamp_ns, posture = self._state
+        now_ns = self.get_clock().now().nanoseconds
+        leader = self._leader
+        stale = (leader is None or self._deadline_missed
+                 or now_ns - leader.stamp_ns > c.stale_timeout * 1e9)
+        if leader is None or stale:
+            nu = float(self._command.nu)
+            slowed = max(abs(nu) - c.max_decel * c.common.period, 0.0)
+            self._command = DriveInput.of(math.copysign(slowed, nu), 0.0)
+        else:
+            self._control(_Inputs(stamp_ns, leader, posture))
+        car_cut = bool(saturate(self._command, posture.phi, c.spec.robot.limits,
+                                c.common.period).saturated)
+        self._publish(stamp_ns, self._mode(stale), car_cut)
+
+    def _control(self, inputs: _Inputs) -> None:
+        c = self.config
+        motion = inputs.leader.motion
+        if self._memory is None:
+            self._memory = start(c.spec, motion, inputs.posture)
+        self._command, self._memory, self._report = control(
+            c.spec, self._memory, motion, inputs.posture, c.control_dt, c.divergence_distance)
+
+    def _mode(self, stale: bool) -> str:
+        if self._memory is not None and bool(self._memory.diverged):
+            return Mode.STOPPED
+        return Mode.STALE_INPUT if stale else Mode.TRACKING
+
+    # --- publishing ---------------------------------------------------------------------------
+
+    def _publish(self, stamp_ns: int, mode: str, car_cut: bool) -> None:
+        if mode != self._last_mode:
+            self.get_logger().info(  # type: ignore[no-untyped-call]
+                f"mode: {mode}")
+        self._last_mode = mode
+        self._cmd_pub.publish(msgs.cmd_drive(self.config.spec.robot, stamp_ns, self._command))
+        self._publish_status(stamp_ns, mode, car_cut)
+
+    def _publish_status(self, stamp_ns: int, mode: str, car_cut: bool = False) -> None:
+        robot, report, memory = self.config.common.robot, self._report, self._memory
+        if report is None or memory is None:
+            # No leader posture yet: nothing to measure the errors against.
+            status = msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE, mode, 0,
+                                           car_cut, False, False, False, False,
+                                           self._rejections.counts())
+        else:
+            status = msgs.ControllerStatus.of(robot, report, memory, mode,
+                                              bool(report.saturated) or car_cut,
+                                              self._rejections.counts())
+        self._status_pub.publish(msgs.diagnostic_array(stamp_ns,
+                                                       [msgs.controller_status(status)]))
+
+    def _step_ns(self, k: int) -> int:
+        return msgs.nanoseconds(k * self.config.common.dt)
+
+
+def _car_posture(readings: dict[str, Reading]) -> Posture:
+    odom, joints = readings["odom"], readings["joints"]
+    assert isinstance(odom, msgs.OdomReading) and isinstance(joints, msgs.JointReading)
+    return msgs.car_posture(odom, joints)
+
+
+def _inputs(stamp_ns: int, readings: dict[str, Reading]) -> _Inputs:
+    leader = readings["posture"]
+    assert isinstance(leader, msgs.PostureReading)
+    return _Inputs(stamp_ns, leader, _car_posture(readings))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``follower_controller``."""
+    raise SystemExit(run(FollowerControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,249 @@
+"""One simulated car (docs/dds_stack.md): ``integrate.advance`` on its drive commands.
+
+Publishes ``/<robot>/odom``, ``/<robot>/joint_states`` and its car status on ``/diagnostics``;
+subscribes ``/<robot>/cmd_drive``. A published state carries the command the car holds (the
+input it integrated up to the state's time, after limits, zero before the first one).
+
+- lockstep: state 0 on start; each command stamped with the current state's time ``t_k``
+  advances the car by ``dt`` and publishes state ``k + 1`` (up to ``steps``); a command with
+  any other stamp is rejected and counted. Car status every ``status_period`` of sim time.
+- realtime: a wall-clock timer at ``rate_hz`` integrates the elapsed time with the latest
+  command held (zero-order hold) and publishes the state stamped with wall time; a command
+  older than ``command_timeout`` stops the car, and its status says so.
+
+Run by hand: ``python -m fwds_sim.car_node --ros-args -p robot:=car1 -p steps:=100``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from fwds_kinematics.contract import (
+    DIAGNOSTICS_TOPIC,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
+)
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.integrate import CarStep, advance
+from fwds_kinematics.state import DriveInput, Posture, RobotParams
+from fwds_sim import messages as msgs
+from fwds_sim.node_support import (
+    DATA_QOS,
+    POSITIVE,
+    Common,
+    Parameters,
+    Range,
+    RejectionCounter,
+    RunMode,
+    StartGate,
+    check_realtime_stamp,
+    read_common,
+    read_robot,
+    run,
+)
+
+MAX_REALTIME_STEP = 10
+"""Realtime: at most this many periods are integrated at once (after a stall of the node)."""
+
+
+@dataclass(frozen=True)
+class CarConfig:
+    """The car's parameters (docs/dds_stack.md, "Parameters")."""
+
+    common: Common
+    robot: RobotParams
+    initial: Posture
+    steps: int
+    """Lockstep: states 0..steps are published."""
+    command_timeout: float
+    """Realtime (s): a command older than this stops the car."""
+    status_period: float
+    """Car status period (s; sim time in lockstep)."""
+
+    @staticmethod
+    def read(p: Parameters) -> CarConfig:
+        """Declare, read and check the parameters (raises ConfigError)."""
+        common = read_common(p)
+        name = common.robot
+        common.check_topics(p, [odom_topic(name), joint_states_topic(name), DIAGNOSTICS_TOPIC],
+                            [cmd_drive_topic(name)])
+        robot = read_robot(p)
+        steer = robot.limits.max_steer
+        initial = Posture.of(
+            p.number("initial.x", "initial front point x (m)", 0.0),
+            p.number("initial.y", "initial front point y (m)", 0.0),
+            p.number("initial.theta", "initial heading (rad)", 0.0),
+            p.number("initial.phi", "initial steering angle (rad), within limits.max_steer",
+                     0.0, Range(-steer, steer)))
+        lockstep = common.mode is RunMode.LOCKSTEP
+        steps = p.integer("steps", "lockstep: states 0..steps are published",
+                          None if lockstep else 1, minimum=1)
+        command_timeout = p.number("command_timeout", "realtime: a command older than this "
+                                   "(s) stops the car", 0.5, POSITIVE)
+        status_period = p.number("status_period", "car status period (s)", 0.1, POSITIVE)
+        p.reject_unknown()
+        return CarConfig(common, robot, initial, steps, command_timeout, status_period)
+
+
+class CarNode(Node):
+    """A simulated car: one per robot. ``node_name`` and ``kwargs`` go to ``rclpy.Node``
+    (e.g. ``context``, ``parameter_overrides``), so several cars can share a process."""
+
+    def __init__(self, node_name: str = "car", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.config = CarConfig.read(Parameters(self))
+        except ConfigError:
+            self.destroy_node()  # type: ignore[no-untyped-call]
+            raise
+        c = self.config
+        robot = c.common.robot
+        self._posture = c.initial
+        self._held = DriveInput.of(0.0, 0.0)
+        self._jammed = False
+        self._saturated = False
+        self._jam_events = 0
+        self._wheel_angle = 0.0
+        self._step = 0
+        """Lockstep: the index k of the last state published."""
+        self._status_every = max(1, round(c.status_period / c.common.dt))
+        self._latest: msgs.CommandReading | None = None
+        """Realtime: the latest accepted command."""
+        self._start_ns = 0
+        self._since_ns = 0
+        """Realtime: when the car started and last integrated (ns)."""
+        self._timed_out = False
+        self._rejections = RejectionCounter(self)
+        self._odom_pub = self.create_publisher(Odometry, odom_topic(robot), DATA_QOS)
+        self._joints_pub = self.create_publisher(JointState, joint_states_topic(robot),
+                                                 DATA_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
+        self._cmd_sub = self.create_subscription(JointState, cmd_drive_topic(robot),
+                                                 self._on_command, DATA_QOS)
+        self._gate = StartGate(self, [self._odom_pub, self._joints_pub, self._status_pub],
+                               [self._cmd_sub], c.common, self._on_start)
+
+    # --- start ------------------------------------------------------------------------------
+
+    def _on_start(self, start: Header) -> None:
+        c = self.config
+        if c.common.mode is RunMode.LOCKSTEP:
+            self._publish_state(0)
+            self._publish_status(0)
+            return
+        self._start_ns = self._since_ns = self._now_ns()
+        self._publish_state(self._since_ns)
+        self._publish_status(self._since_ns)
+        self.create_timer(c.common.period, self._tick)
+        self.create_timer(c.status_period, lambda: self._publish_status(self._now_ns()))
+
+    # --- commands ---------------------------------------------------------------------------
+
+    def _on_command(self, msg: JointState) -> None:
+        c = self.config
+        try:
+            reading = msgs.parse_cmd_drive(msg, c.robot)
+            if c.common.mode is RunMode.LOCKSTEP:
+                self._check_lockstep_stamp(reading.stamp_ns)
+            else:
+                check_realtime_stamp(reading.stamp_ns, self._now_ns(), c.command_timeout)
+        except msgs.BadMessageError as error:
+            self._rejections.reject(cmd_drive_topic(c.common.robot), error)
+            if self._gate.started:
+                self._publish_status(self._stamp_now())
+            return
+        if c.common.mode is RunMode.REALTIME:
+            self._latest = reading
+        elif self._step < c.steps:
+            self._lockstep_advance(reading.command)
+
+    def _check_lockstep_stamp(self, stamp_ns: int) -> None:
+        wrong = msgs.RejectReason.WRONG_STAMP
+        if not self._gate.started:
+            raise msgs.BadMessageError(wrong, f"stamp {stamp_ns} ns before the start")
+        expected = self._lockstep_ns(self._step)
+        if stamp_ns != expected:
+            raise msgs.BadMessageError(wrong, f"stamp {stamp_ns} ns, waiting for {expected} ns "
+                                              f"(step {self._step})")
+
+    def _lockstep_advance(self, command: DriveInput) -> None:
+        self._integrate(advance(self.config.robot, self._posture, command, self.config.common.dt),
+                        self.config.common.dt)
+        self._step += 1
+        stamp_ns = self._lockstep_ns(self._step)
+        self._publish_state(stamp_ns)
+        if self._step % self._status_every == 0:
+            self._publish_status(stamp_ns)
+
+    def _tick(self) -> None:
+        """Realtime: integrate the wall time since the last tick under the held command."""
+        c = self.config
+        now_ns = self._now_ns()
+        elapsed = min((now_ns - self._since_ns) / 1e9, MAX_REALTIME_STEP * c.common.period)
+        if elapsed <= 0.0:
+            return
+        # Before the first command the car waits at rest; it times out as if started by one.
+        issued_ns = self._latest.stamp_ns if self._latest is not None else self._start_ns
+        timed_out = now_ns - issued_ns > c.command_timeout * 1e9
+        if timed_out != self._timed_out:
+            self._timed_out = timed_out
+            if timed_out:
+                self.get_logger().warning(  # type: ignore[no-untyped-call]
+                    f"no command newer than {c.command_timeout:g} s: stopped")
+            self._publish_status(now_ns)
+        command = (DriveInput.of(0.0, 0.0) if timed_out or self._latest is None
+                   else self._latest.command)
+        self._integrate(advance(c.robot, self._posture, command, elapsed), elapsed)
+        self._since_ns = now_ns
+        self._publish_state(now_ns)
+
+    def _integrate(self, step: CarStep, dt: float) -> None:
+        jammed = bool(step.jammed)
+        self._jam_events += jammed and not self._jammed
+        self._posture, self._held = step.posture, step.applied
+        self._jammed, self._saturated = jammed, bool(step.saturated)
+        self._wheel_angle += float(step.applied.nu) / self.config.robot.wheel_radius * dt
+
+    # --- publishing -------------------------------------------------------------------------
+
+    def _publish_state(self, stamp_ns: int) -> None:
+        c = self.config
+        state = msgs.CarState(self._posture, self._held, self._jammed, self._wheel_angle)
+        self._odom_pub.publish(msgs.odometry(c.common.robot, c.robot, stamp_ns, state))
+        self._joints_pub.publish(msgs.joint_states(c.robot, stamp_ns, state))
+
+    def _publish_status(self, stamp_ns: int) -> None:
+        status = msgs.CarStatus(self.config.common.robot, self._jammed, self._jam_events,
+                                self._saturated, self._timed_out, self._rejections.counts())
+        self._status_pub.publish(msgs.diagnostic_array(stamp_ns, [msgs.car_status(status)]))
+
+    # --- time -------------------------------------------------------------------------------
+
+    def _lockstep_ns(self, k: int) -> int:
+        return msgs.nanoseconds(k * self.config.common.dt)
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _stamp_now(self) -> int:
+        """The stamp of the car's present: its state's time in lockstep, wall time in realtime."""
+        if self.config.common.mode is RunMode.LOCKSTEP:
+            return self._lockstep_ns(self._step)
+        return self._now_ns()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``car``."""
+    raise SystemExit(run(CarNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,386 @@
+"""The leader's driver (docs/dds_stack.md): ``leader.drive`` on each leader state.
+
+Publishes ``/<leader>/cmd_drive``, ``/formation/leader_posture``, ``/formation/markers`` and its
+status on ``/diagnostics``; subscribes every robot's ``odom`` and ``joint_states`` (the
+leader's to drive it, all for the markers) and ``/diagnostics`` (the followers' targets).
+
+- lockstep: step ``k`` is answered once every robot's state stamped ``t_k`` is in (and, with
+  ``wait_for_clock``, ``/clock`` has reached ``t_k``), so no robot runs ahead of the others and
+  no topic has more than one message of the run in flight. Markers every ``marker_period``
+  of sim time, once the followers' statuses of that step are in too.
+- realtime: each leader state is answered as it comes, at profile time ``stamp - start``;
+  markers and status on a wall-clock timer every ``marker_period``. The posture publisher
+  offers a QoS deadline of ``stale_timeout``, which must not exceed any follower's.
+
+Run by hand: ``python -m fwds_sim.leader_node --ros-args --params-file FILE``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+
+from fwds_kinematics.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    MARKERS_TOPIC,
+    cmd_drive_topic,
+    controller_status_name,
+    joint_states_topic,
+    odom_topic,
+)
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.leader import (
+    Circle,
+    ConstantInputs,
+    FigureEight,
+    LeaderStep,
+    Profile,
+    Segment,
+    Straight,
+    Turn,
+    drive,
+)
+from fwds_kinematics.state import Posture, RobotParams
+from fwds_sim import messages as msgs
+from fwds_sim.node_support import (
+    ANY,
+    CLOCK_QOS,
+    DATA_QOS,
+    NON_NEGATIVE,
+    POSITIVE,
+    ROS_NAME,
+    Common,
+    Parameters,
+    Range,
+    RejectionCounter,
+    RunMode,
+    StampPairing,
+    StartGate,
+    check_realtime_stamp,
+    deadline_qos,
+    read_common,
+    read_robot,
+    run,
+)
+
+SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")
+
+Reading = msgs.OdomReading | msgs.JointReading
+
+
+def _read_profile(p: Parameters) -> Profile:
+    """The profile from its parallel arrays, one entry a segment (unused entries 0 or "")."""
+    kinds = p.strings("profile.kind", "segment kinds: " + ", ".join(SEGMENT_KINDS))
+    count = len(kinds)
+    if count == 0 or any(k not in SEGMENT_KINDS for k in kinds):
+        raise p.error("profile.kind", "a non-empty array of " + ", ".join(SEGMENT_KINDS), kinds)
+
+    def column(name: str, description: str, valid: Range = ANY, *, infinite: bool = False
+               ) -> tuple[float, ...]:
+        values = p.numbers(f"profile.{name}", description, valid, infinite=infinite)
+        if len(values) != count:
+            raise p.error(f"profile.{name}", f"{count} entries, one per profile.kind", values)
+        return values
+
+    durations = column("duration", "segment durations (s; inf for the last)", POSITIVE,
+                       infinite=True)
+    nu = column("nu", "constant: drive speed (m/s)")
+    omega = column("omega", "constant: steering rate (rad/s)")
+    speed = column("speed", "circle, straight, figure_eight: front-point speed (m/s)")
+    radius = column("radius", "circle: radius (m)", NON_NEGATIVE)
+    period = column("period", "figure_eight: period of one eight (s)", NON_NEGATIVE)
+    turns = p.strings("profile.turn", "circle: left or right")
+    if len(turns) != count:
+        raise p.error("profile.turn", f"{count} entries, one per profile.kind", turns)
+    if not all(math.isfinite(d) for d in durations[:-1]):
+        raise p.error("profile.duration", "finite durations but for the last", durations)
+    segments: list[Segment] = []
+    for i, kind in enumerate(kinds):
+        duration = math.inf if i == count - 1 else durations[i]
+        if kind == "constant":
+            segments.append(ConstantInputs(nu[i], omega[i], duration))
+        elif kind == "circle":
+            if radius[i] <= 0.0 or turns[i] not in (t.value for t in Turn):
+                raise p.error(f"profile (segment {i}, circle)",
+                              "radius > 0 and turn left or right", (radius[i], turns[i]))
+            segments.append(Circle(speed[i], radius[i], Turn(turns[i]), duration))
+        elif kind == "straight":
+            segments.append(Straight(speed[i], duration))
+        else:
+            if period[i] <= 0.0:
+                raise p.error("profile.period", f"> 0 for segment {i} (figure_eight)", period)
+            segments.append(FigureEight(speed[i], period[i], duration))
+    return Profile(tuple(segments))
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    """The leader driver's parameters (docs/dds_stack.md, "Parameters")."""
+
+    common: Common
+    """``common.robot`` is the leader."""
+    robot: RobotParams
+    profile: Profile
+    robots: tuple[str, ...]
+    """Every robot of the run, the leader included."""
+    wheelbases: tuple[float, ...]
+    marker_period: float
+    stale_timeout: float
+    """Realtime (s): older leader states are rejected; the posture's offered QoS deadline."""
+    wait_for_clock: bool
+    """Lockstep: answer step k only once ``/clock`` has reached ``t_k``."""
+
+    @staticmethod
+    def read(p: Parameters) -> DriverConfig:
+        """Declare, read and check the parameters (raises ConfigError)."""
+        common = read_common(p)
+        robot = read_robot(p)
+        profile = _read_profile(p)
+        robots = p.strings("robots", "every robot's name, the leader included (markers)")
+        if (common.robot not in robots or len(set(robots)) != len(robots)
+                or not all(ROS_NAME.match(r) for r in robots)):
+            raise p.error("robots", f"distinct robot names including the leader "
+                          f"{common.robot!r}", list(robots))
+        wheelbases = p.numbers("wheelbases", "each robot's wheelbase (m), as robots",
+                               POSITIVE)
+        if len(wheelbases) != len(robots):
+            raise p.error("wheelbases", f"{len(robots)} entries, one per robot",
+                          list(wheelbases))
+        marker_period = p.number("marker_period", "markers period (s)", 0.1, POSITIVE)
+        stale_timeout = p.number("stale_timeout", "realtime: older leader states are "
+                                 "rejected; the posture's offered QoS deadline (s)", 0.5,
+                                 POSITIVE)
+        wait_for_clock = p.flag("wait_for_clock", "lockstep: answer step k only once /clock "
+                                "has reached t_k", False)
+        clock = [CLOCK_TOPIC] if wait_for_clock and common.mode is RunMode.LOCKSTEP else []
+        common.check_topics(
+            p, [cmd_drive_topic(common.robot), LEADER_POSTURE_TOPIC, MARKERS_TOPIC,
+                DIAGNOSTICS_TOPIC],
+            [t for r in robots for t in (odom_topic(r), joint_states_topic(r))]
+            + [DIAGNOSTICS_TOPIC, *clock])
+        p.reject_unknown()
+        return DriverConfig(common, robot, profile, robots, wheelbases, marker_period,
+                            stale_timeout, wait_for_clock)
+
+
+class LeaderDriverNode(Node):
+    """The leader's driver: one per run. ``node_name`` and ``kwargs`` go to ``rclpy.Node``."""
+
+    def __init__(self, node_name: str = "leader_driver", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.config = DriverConfig.read(Parameters(self))
+        except ConfigError:
+            self.destroy_node()  # type: ignore[no-untyped-call]
+            raise
+        c = self.config
+        leader = c.common.robot
+        self._followers = [r for r in c.robots if r != leader]
+        self._lockstep = c.common.mode is RunMode.LOCKSTEP
+        self._marker_every = max(1, round(c.marker_period / c.common.dt))
+        self._rejections = RejectionCounter(self)
+        self._step = 0
+        """Lockstep: the step k the driver waits for."""
+        self._start_ns = 0
+        self._clock_ns = -1
+        self._theta: float | None = None
+        """The leader's heading at its last state, to unwrap the quaternion's (rad)."""
+        self._last: LeaderStep | None = None
+        self._robot_states = {r: StampPairing[Reading](("odom", "joints")) for r in c.robots}
+        self._step_states: dict[str, Posture] = {}
+        self._wheel_angle = 0.0
+        self._latest: dict[str, Posture] = {}
+        self._targets: dict[str, tuple[float, float]] = {}
+        self._marker_inputs = StampPairing[Posture | tuple[float, float]](
+            [f"posture:{r}" for r in c.robots] + [f"target:{f}" for f in self._followers])
+        self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
+            c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
+
+        posture_qos = DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout)
+        self._cmd_pub = self.create_publisher(JointState, cmd_drive_topic(leader), DATA_QOS)
+        self._posture_pub = self.create_publisher(JointState, LEADER_POSTURE_TOPIC, posture_qos)
+        self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, DATA_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
+        self._subs = [sub for r in c.robots for sub in (
+            self.create_subscription(Odometry, odom_topic(r), self._odom_callback(r), DATA_QOS),
+            self.create_subscription(JointState, joint_states_topic(r),
+                                     self._joints_callback(r), DATA_QOS))]
+        self._subs.append(self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                   self._on_diagnostics, DATA_QOS))
+        if self._lockstep and c.wait_for_clock:
+            self._subs.append(self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
+                                                       CLOCK_QOS))
+        self._gate = StartGate(self, [self._cmd_pub, self._posture_pub, self._markers_pub,
+                                      self._status_pub], self._subs, c.common, self._on_start)
+
+    # --- inputs ------------------------------------------------------------------------------
+
+    def _odom_callback(self, robot: str) -> Callable[[Odometry], None]:
+        return lambda msg: self._take(robot, "odom", lambda: msgs.parse_odometry(msg, robot))
+
+    def _joints_callback(self, robot: str) -> Callable[[JointState], None]:
+        # Only the leader's model is known: another robot's drive joint may be either.
+        model = self.config.robot.model if robot == self.config.common.robot else None
+        return lambda msg: self._take(robot, "joints",
+                                      lambda: msgs.parse_joint_states(msg, model))
+
+    def _take(self, robot: str, kind: str, parse: Callable[[], Reading]) -> None:
+        topic = odom_topic(robot) if kind == "odom" else joint_states_topic(robot)
+        try:
+            reading = parse()
+            self._check_stamp(reading.stamp_ns)
+        except msgs.BadMessageError as error:
+            self._reject(topic, error)
+            return
+        state = self._robot_states[robot].put(kind, reading.stamp_ns, reading)
+        if state is None:
+            return
+        odom, joints = state["odom"], state["joints"]
+        assert isinstance(odom, msgs.OdomReading) and isinstance(joints, msgs.JointReading)
+        posture = msgs.car_posture(odom, joints)
+        if robot == self.config.common.robot:
+            posture = self._unwrapped(posture)
+            self._wheel_angle = joints.wheel_angle
+        if self._lockstep:
+            self._step_states[robot] = posture
+            self._lockstep_answer()
+        else:
+            self._latest[robot] = posture
+            if robot == self.config.common.robot and self._gate.started:
+                self._answer(odom.stamp_ns, (odom.stamp_ns - self._start_ns) / 1e9,
+                             self.config.common.period, posture)
+
+    def _check_stamp(self, stamp_ns: int) -> None:
+        if not self._lockstep:
+            check_realtime_stamp(stamp_ns, self.get_clock().now().nanoseconds,
+                                 self.config.stale_timeout)
+        elif stamp_ns != self._step_ns(self._step):
+            raise msgs.BadMessageError(msgs.RejectReason.WRONG_STAMP,
+                                       f"stamp {stamp_ns} ns, waiting for step {self._step} "
+                                       f"({self._step_ns(self._step)} ns)")
+
+    def _unwrapped(self, posture: Posture) -> Posture:
+        """The leader's heading continued from its last state (the quaternion wraps it)."""
+        theta = float(posture.theta)
+        if self._theta is not None:
+            theta = self._theta + math.remainder(theta - self._theta, math.tau)
+        self._theta = theta
+        return Posture.of(posture.x, posture.y, theta, posture.phi)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        stamp_ns = msgs.from_time(msg.header.stamp)
+        for status in msg.status:
+            follower = next((f for f in self._followers
+                             if status.name == controller_status_name(f)), None)
+            if follower is None:
+                continue
+            try:
+                ref = msgs.parse_controller_status(status).reference
+            except msgs.BadMessageError as error:
+                self._reject(DIAGNOSTICS_TOPIC, error)
+                continue
+            target = (float(ref.x), float(ref.y))
+            self._targets[follower] = target
+            if self._lockstep and self._is_marker_step(stamp_ns):
+                self._marker_put(f"target:{follower}", stamp_ns, target)
+
+    def _on_clock(self, msg: Clock) -> None:
+        self._clock_ns = msgs.parse_clock(msg)
+        self._lockstep_answer()
+
+    def _reject(self, topic: str, error: msgs.BadMessageError) -> None:
+        self._rejections.reject(topic, error)
+        if self._gate.started:
+            self._publish_status(self._step_ns(self._step) if self._lockstep
+                                 else self.get_clock().now().nanoseconds)
+
+    # --- answering ---------------------------------------------------------------------------
+
+    def _on_start(self, start: Header) -> None:
+        if self._lockstep:
+            self._lockstep_answer()
+            return
+        self._start_ns = msgs.from_time(start.stamp)
+        self.create_timer(self.config.marker_period, self._realtime_markers)
+
+    def _lockstep_answer(self) -> None:
+        """Answer step k if every robot's state of it is in (and the clock allows)."""
+        c = self.config
+        stamp_ns = self._step_ns(self._step)
+        if (not self._gate.started or len(self._step_states) < len(c.robots)
+                or (c.wait_for_clock and self._clock_ns < stamp_ns)):
+            return
+        postures, self._step_states = self._step_states, {}
+        self._answer(stamp_ns, self._step * c.common.dt, c.common.dt, postures[c.common.robot])
+        if self._step % self._marker_every == 0:
+            self._publish_status(stamp_ns)
+            for robot, posture in postures.items():
+                self._marker_put(f"posture:{robot}", stamp_ns, posture)
+        self._step += 1
+
+    def _answer(self, stamp_ns: int, t: float, dt: float, posture: Posture) -> None:
+        """Drive the leader from ``posture`` at profile time ``t`` (s): command and posture."""
+        c = self.config
+        step = drive(c.profile, c.robot, posture, t, dt)
+        self._last = step
+        self._cmd_pub.publish(msgs.cmd_drive(c.robot, stamp_ns, step.command))
+        self._posture_pub.publish(msgs.leader_posture(c.robot, stamp_ns, step.motion,
+                                                      step.command, self._wheel_angle))
+
+    # --- markers and status --------------------------------------------------------------------
+
+    def _is_marker_step(self, stamp_ns: int) -> bool:
+        k = round(stamp_ns / (self.config.common.dt * 1e9))
+        return self._step_ns(k) == stamp_ns and k % self._marker_every == 0
+
+    def _marker_put(self, key: str, stamp_ns: int, value: Posture | tuple[float, float]) -> None:
+        inputs = self._marker_inputs.put(key, stamp_ns, value)
+        if inputs is None:
+            return
+        postures = {r: inputs[f"posture:{r}"] for r in self.config.robots}
+        targets = {f: inputs[f"target:{f}"] for f in self._followers}
+        self._publish_markers(stamp_ns, postures, targets)
+
+    def _realtime_markers(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        self._publish_status(now_ns)
+        if len(self._latest) == len(self.config.robots):
+            self._publish_markers(now_ns, dict(self._latest), dict(self._targets))
+
+    def _publish_markers(self, stamp_ns: int, postures: dict[str, Any],
+                         targets: dict[str, Any]) -> None:
+        shown = [m for robot in self.config.robots for m in self._artists[robot].markers(
+            stamp_ns, postures[robot], targets.get(robot))]
+        self._markers_pub.publish(msgs.marker_array(shown))
+
+    def _publish_status(self, stamp_ns: int) -> None:
+        last = self._last
+        status = msgs.DriverStatus(self.config.common.robot,
+                                   last is not None and bool(last.saturated),
+                                   last is not None and bool(last.jammed),
+                                   self._rejections.counts())
+        self._status_pub.publish(msgs.diagnostic_array(stamp_ns, [msgs.driver_status(status)]))
+
+    def _step_ns(self, k: int) -> int:
+        return msgs.nanoseconds(k * self.config.common.dt)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``leader_driver``."""
+    raise SystemExit(run(LeaderDriverNode, args))
+
+
+if __name__ == "__main__":
+    main()

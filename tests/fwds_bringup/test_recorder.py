@@ -1,0 +1,111 @@
+"""The recorder's pure parts: stamps from CDR bytes, the lockstep clock and end, QoS, latency."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosbags.interfaces import QosDurability, QosReliability
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from fwds_bringup.recorder import Lockstep, offered_qos, stamp_ns, step_of, step_stamp
+from fwds_bringup.run import latency_metrics
+
+STAMP = Time(sec=1_797_000_123, nanosec=456_789_012)
+STAMP_NS = 1_797_000_123_456_789_012
+
+
+@pytest.mark.parametrize(("message", "msgtype"), [
+    (Odometry(header=Header(stamp=STAMP)), "nav_msgs/msg/Odometry"),
+    (JointState(header=Header(stamp=STAMP), name=["a"], velocity=[1.0]),
+     "sensor_msgs/msg/JointState"),
+    (DiagnosticArray(header=Header(stamp=STAMP)), "diagnostic_msgs/msg/DiagnosticArray"),
+    (Header(stamp=STAMP, frame_id="x"), "std_msgs/msg/Header"),
+    (Clock(clock=STAMP), "rosgraph_msgs/msg/Clock"),
+    (MarkerArray(markers=[Marker(header=Header(stamp=STAMP)), Marker()]),
+     "visualization_msgs/msg/MarkerArray"),
+])
+def test_the_stamp_is_read_from_the_cdr_bytes(message: object, msgtype: str) -> None:
+    assert stamp_ns(serialize_message(message), msgtype) == STAMP_NS
+
+
+def test_messages_without_a_stamp_have_none() -> None:
+    assert stamp_ns(serialize_message(String(data="car_leader")), "std_msgs/msg/String") is None
+    assert stamp_ns(serialize_message(MarkerArray()), "visualization_msgs/msg/MarkerArray") is None
+
+
+def test_steps_and_their_stamps_round_trip() -> None:
+    dt = 0.01
+    for k in (0, 1, 7, 4000, 123_456):
+        assert step_of(step_stamp(k, dt), dt) == k
+    assert step_stamp(3, 0.1) == 300_000_000  # round(), not int(): 3 * 0.1 = 0.30000000000000004
+
+
+def test_the_clock_ticks_once_every_car_has_reported_the_step() -> None:
+    lock = Lockstep(("a", "b"), 0.1, steps=2)
+    ns = [step_stamp(k, 0.1) for k in range(3)]
+    assert lock.odometry("a", ns[0]) == []
+    assert lock.odometry("b", ns[0]) == [0]
+    # Out of order: b's step 1 and even its step 2 before a's step 1.
+    assert lock.odometry("b", ns[1]) == []
+    assert lock.odometry("b", ns[2]) == []
+    assert lock.odometry("a", ns[1]) == [1]
+    assert lock.odometry("a", ns[2]) == [2]
+    assert lock.clock_step == 2
+    assert "commands answering step 2" in lock.waiting_for()
+
+
+def test_the_run_ends_when_every_robot_has_answered_the_last_step() -> None:
+    lock = Lockstep(("a", "b"), 0.1, steps=1)
+    for robot in ("a", "b"):
+        for k in (0, 1):
+            lock.odometry(robot, step_stamp(k, 0.1))
+    lock.command("a", step_stamp(0, 0.1))
+    lock.command("a", step_stamp(1, 0.1))
+    lock.command("b", step_stamp(0, 0.1))
+    assert not lock.finished
+    assert lock.shortfall() == ["b: commands 1 of 2"]
+    lock.command("b", step_stamp(1, 0.1))
+    assert lock.finished
+    assert lock.shortfall() == []
+
+
+def test_a_missing_state_is_named() -> None:
+    lock = Lockstep(("a", "b"), 0.5, steps=4)
+    lock.odometry("a", 0)
+    assert lock.waiting_for() == "odometry of step 0 (t = 0 s) from b"
+
+
+def test_offered_qos_is_recorded_as_rosbag2_spells_it() -> None:
+    profile = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,  # type: ignore[no-untyped-call]
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    profile.deadline = Duration(seconds=0.5)
+    qos = offered_qos(profile)
+    assert qos.depth == 100
+    assert qos.reliability is QosReliability.RELIABLE
+    assert qos.durability is QosDurability.TRANSIENT_LOCAL
+    assert (qos.deadline.sec, qos.deadline.nsec) == (0, 500_000_000)
+
+
+def test_latency_percentiles_and_missed_deadlines() -> None:
+    latencies = [int(v * 1e6) for v in (1.0, 2.0, 3.0, 4.0, 30.0)]  # ms -> ns
+    metrics = latency_metrics(latencies, deadline=0.02)
+    latency = metrics["latency"]
+    assert isinstance(latency, dict)
+    assert latency["p50_ms"] == pytest.approx(3.0)
+    assert latency["samples"] == 5
+    assert latency["deadline_ms"] == pytest.approx(20.0)
+    assert metrics["missed_deadlines"] == 1
+    empty = latency_metrics([], deadline=0.02)["latency"]
+    assert isinstance(empty, dict)
+    assert empty["p50_ms"] is None
+    assert math.isclose(float(latency["p99_ms"]), 30.0 - 0.04 * 26.0)

@@ -1,0 +1,138 @@
+"""What the tests over DDS (tests/fwds_bringup) share: short scenarios, a free domain per run,
+finding a run's node processes, and reading a bag back with both readers.
+
+Every run a test starts picks its own ROS_DOMAIN_ID and stays on loopback (``fwds run``
+checks it); every wait here is bounded.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from fwds_bringup.dds_env import free_domain
+from fwds_bringup.recorder import stamp_ns
+from fwds_bringup.scenarios import resolve
+
+ROOT = Path(__file__).resolve().parents[2]
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def short_scenario(folder: Path, duration: float, name: str = "default") -> Path:
+    """A shipped scenario cut to ``duration`` (s), written to ``folder``."""
+    document = yaml.safe_load(resolve(name).read_text())
+    document["timing"]["duration"] = duration
+    path = folder / f"{name}_{duration:g}s.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def domain() -> int:
+    """A domain whose ports are free now, for one run of up to 10 participants."""
+    return free_domain(participants=10)
+
+
+def start_run(scenario: Path, out: Path, *args: str,
+              env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    """``fwds run SCENARIO --out OUT --domain-id <free> ARGS`` as a child process."""
+    command = [sys.executable, "-m", "fwds_bringup.cli", "run", str(scenario), "--out", str(out),
+               "--domain-id", str(domain()), *args]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env if env is not None else dict(os.environ), cwd=ROOT)
+
+
+def wait_for_line(run: subprocess.Popen[str], text: str, timeout: float) -> list[str]:
+    """Read ``run``'s output until a line contains ``text``; the lines so far."""
+    assert run.stdout is not None
+    deadline = time.monotonic() + timeout
+    lines: list[str] = []
+    os.set_blocking(run.stdout.fileno(), False)
+    while time.monotonic() < deadline:
+        line = run.stdout.readline()
+        if line:
+            lines.append(line)
+            if text in line:
+                return lines
+        elif run.poll() is not None:
+            break
+        else:
+            time.sleep(0.02)
+    msg = f"no line with {text!r} within {timeout:g} s; output so far:\n{''.join(lines)}"
+    raise AssertionError(msg)
+
+
+def finish(run: subprocess.Popen[str], timeout: float) -> str:
+    """Wait for ``run`` to exit (killing it after ``timeout`` s); the rest of its output."""
+    try:
+        output, _ = run.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        run.send_signal(signal.SIGTERM)
+        output, _ = run.communicate(timeout=15)
+        raise
+    return output or ""
+
+
+def processes_naming(text: str) -> list[int]:
+    """Process ids whose command line contains ``text`` (e.g. a run's params folder)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / "cmdline").read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            if text in cmdline:
+                pids.append(int(entry.name))
+    return pids
+
+
+def environment_of(pid: int) -> dict[str, str]:
+    """The environment process ``pid`` started with."""
+    raw = Path(f"/proc/{pid}/environ").read_bytes().decode(errors="replace")
+    return dict(entry.split("=", 1) for entry in raw.split("\0") if "=" in entry)
+
+
+@dataclass(frozen=True)
+class BagContents:
+    """Per topic, each message's stamp (ns; None without one), in log-time order."""
+
+    stamps: dict[str, list[int | None]]
+
+    def count(self) -> int:
+        """Messages in the bag."""
+        return sum(len(s) for s in self.stamps.values())
+
+
+def read_with_rosbags(bag: Path) -> BagContents:
+    """Every message of ``bag``, deserialized by rosbags."""
+    stamps: dict[str, list[int | None]] = defaultdict(list)
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            _TYPESTORE.deserialize_cdr(raw, connection.msgtype)
+            stamps[connection.topic].append(stamp_ns(raw, connection.msgtype))
+    return BagContents(dict(stamps))
+
+
+def read_with_mcap(bag: Path) -> BagContents:
+    """Every message of ``bag``'s MCAP file, decoded by mcap_ros2."""
+    stamps: dict[str, list[int | None]] = defaultdict(list)
+    (path,) = bag.glob("*.mcap")
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            assert schema is not None
+            assert decoded is not None
+            stamps[channel.topic].append(stamp_ns(message.data, schema.name))
+    return BagContents(dict(stamps))
