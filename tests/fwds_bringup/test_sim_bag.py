@@ -139,16 +139,14 @@ def test_every_topic_has_its_expected_message_count(bag: Path) -> None:
     assert counts == expected
 
 
-def test_data_topics_offer_reliable_volatile_keep_last_10(bag: Path) -> None:
+def test_topics_offer_the_qos_the_live_nodes_offer(bag: Path) -> None:
     for entry in _metadata(bag)["topics_with_message_count"]:
         meta = entry["topic_metadata"]
         assert meta["serialization_format"] == "cdr"
         (qos,) = meta["offered_qos_profiles"]
-        if meta["name"] == CLOCK_TOPIC:
-            assert qos["reliability"] == "best_effort"
-        else:
-            assert (qos["reliability"], qos["durability"], qos["history"], qos["depth"]) == (
-                "reliable", "volatile", "keep_last", 10), meta["name"]
+        depth = 10 if meta["name"] == CLOCK_TOPIC else 100
+        assert (qos["reliability"], qos["durability"], qos["history"], qos["depth"]) == (
+            "reliable", "volatile", "keep_last", depth), meta["name"]
 
 
 def test_odometry_decodes_to_the_simulated_front_point_and_twist(

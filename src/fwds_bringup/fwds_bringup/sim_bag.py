@@ -60,12 +60,12 @@ SCENARIO_NAME_KEY = "fwds.scenario_name"
 """``custom_data`` key of the scenario's name."""
 
 _UNSPECIFIED = QosTime(sec=0, nsec=0)  # rmw's "unspecified": the default (infinite) duration
-DATA_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
+DATA_QOS = Qos(QosHistory.KEEP_LAST, 100, QosReliability.RELIABLE, QosDurability.VOLATILE,
                _UNSPECIFIED, _UNSPECIFIED, QosLiveliness.AUTOMATIC, _UNSPECIFIED, False)
-"""Offered QoS of the data topics: reliable, volatile, keep last 10."""
-CLOCK_QOS = Qos(QosHistory.KEEP_LAST, 1, QosReliability.BEST_EFFORT, QosDurability.VOLATILE,
+"""Offered QoS of the data topics, as the nodes offer them: reliable, volatile, keep last 100."""
+CLOCK_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
                 _UNSPECIFIED, _UNSPECIFIED, QosLiveliness.AUTOMATIC, _UNSPECIFIED, False)
-"""Offered QoS of ``/clock``: best effort, keep last 1 (as rclcpp's ClockQoS)."""
+"""Offered QoS of ``/clock``, as the recorder offers it: reliable, keep last 10."""
 
 # For the connections' message definitions and _cdr's check; the messages are rclpy's.
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
