@@ -20,6 +20,7 @@ from __future__ import annotations
 import enum
 import itertools
 import math
+import struct
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -112,6 +113,14 @@ def to_time(stamp_ns: int) -> Time:
 def from_time(stamp: Time) -> int:
     """``builtin_interfaces/Time`` to integer nanoseconds (exact)."""
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def header_stamp_ns(raw: bytes) -> int:
+    """The stamp (ns) of a serialized message that starts with a ``std_msgs/Header`` (its CDR
+    bytes, as a raw subscription delivers them), read without deserializing the message."""
+    endian = "<" if raw[1] == 1 else ">"  # encapsulation kind: 0x0001 CDR_LE, 0x0000 CDR_BE
+    sec, nanosec = struct.unpack_from(f"{endian}iI", raw, 4)  # after the 4-byte encapsulation
+    return int(sec) * NS_PER_S + int(nanosec)
 
 
 def _header(stamp_ns: int, frame_id: str = "") -> Header:
