@@ -12,6 +12,7 @@ from pathlib import Path
 
 from fwds_bringup import outputs
 from fwds_bringup.dds_env import MAX_DOMAIN_ID
+from fwds_bringup.info import bag_info
 from fwds_bringup.node_params import RunMode
 from fwds_bringup.scenario import Scenario, load_scenario
 from fwds_bringup.scenarios import resolve, shipped_names
@@ -76,6 +77,12 @@ def scenarios() -> int:
     return EXIT_OK
 
 
+def info(bag: Path) -> int:
+    """``fwds info``: topics, types, counts, duration, start and end, storage of a bag."""
+    print(bag_info(bag).text())
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="fwds", description=__doc__.splitlines()[0])
@@ -100,6 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
                             help="run every follower on this controller, default gains")
     run_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing run in --out")
+    info_parser = commands.add_parser("info", help="what a bag holds (like ros2 bag info)")
+    info_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     commands.add_parser("scenarios", help="list the shipped scenarios")
     return parser
 
@@ -113,6 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "run":
             return run_command(args.scenario, args.out, args.mode, args.domain_id,
                                args.controller, args.overwrite)
+        if args.command == "info":
+            return info(args.bag)
         return scenarios()
     except ConfigError as error:
         print(f"fwds: error: {error}", file=sys.stderr)
