@@ -14,6 +14,7 @@ from fwds_bringup import outputs
 from fwds_bringup.dds_env import MAX_DOMAIN_ID
 from fwds_bringup.info import bag_info
 from fwds_bringup.node_params import RunMode
+from fwds_bringup.run_data import BagError
 from fwds_bringup.scenario import Scenario, load_scenario
 from fwds_bringup.scenarios import resolve, shipped_names
 from fwds_kinematics.batch import simulate
@@ -77,6 +78,19 @@ def scenarios() -> int:
     return EXIT_OK
 
 
+def report(bag: Path, out: Path) -> int:
+    """``fwds report``: metrics.json and the Figure 4 panels from a recorded bag."""
+    try:
+        summary = outputs.report(bag, out)
+    except BagError as error:
+        print(f"fwds: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(summary.table())
+    print(f"metrics: {summary.metrics_file}")
+    print("figures: " + ", ".join(str(p) for p in summary.figures))
+    return EXIT_OK
+
+
 def info(bag: Path) -> int:
     """``fwds info``: topics, types, counts, duration, start and end, storage of a bag."""
     print(bag_info(bag).text())
@@ -107,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
                             help="run every follower on this controller, default gains")
     run_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing run in --out")
+    report_parser = commands.add_parser("report", help="metrics and figures from a bag")
+    report_parser.add_argument("bag", type=Path, help="rosbag2 directory of a run")
+    report_parser.add_argument("--out", type=Path, required=True, help="output directory")
     info_parser = commands.add_parser("info", help="what a bag holds (like ros2 bag info)")
     info_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     commands.add_parser("scenarios", help="list the shipped scenarios")
@@ -122,6 +139,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "run":
             return run_command(args.scenario, args.out, args.mode, args.domain_id,
                                args.controller, args.overwrite)
+        if args.command == "report":
+            return report(args.bag, args.out)
         if args.command == "info":
             return info(args.bag)
         return scenarios()

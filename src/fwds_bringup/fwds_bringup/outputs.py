@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from fwds_bringup.figures import write_figure4
-from fwds_bringup.metrics import compute_metrics, write_metrics
-from fwds_bringup.run_data import read_run
-from fwds_bringup.scenario import Scenario
+from fwds_bringup.metrics import DEFAULT_THRESHOLD, compute_metrics, write_metrics
+from fwds_bringup.run_data import RunData, read_run
+from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.sim_bag import write_sim_bag
 from fwds_kinematics.batch import SimResult
 from fwds_kinematics.errors import ConfigError
@@ -61,7 +61,22 @@ def prepare(out: Path, overwrite: bool) -> None:
 
 def analyse(bag: Path, out: Path, threshold: float) -> RunSummary:
     """Metrics and figures from a recorded bag."""
+    return _analysed(read_run(bag), bag, out, threshold)
+
+
+def report(bag: Path, out: Path) -> RunSummary:
+    """Metrics and figures from a bag alone, at the threshold of the scenario it carries."""
     run = read_run(bag)
+    try:
+        scenario = parse_scenario(run.scenario_yaml, f"{bag} (fwds.scenario)")
+        threshold = scenario.convergence_threshold
+    except ConfigError:  # a bag from another tool carries no scenario of ours
+        threshold = DEFAULT_THRESHOLD
+    out.mkdir(parents=True, exist_ok=True)
+    return _analysed(run, bag, out, threshold)
+
+
+def _analysed(run: RunData, bag: Path, out: Path, threshold: float) -> RunSummary:
     metrics = compute_metrics(run, threshold)
     metrics_file = out / "metrics.json"
     write_metrics(metrics, metrics_file)
