@@ -7,7 +7,9 @@ leader's to drive it, all for the markers) and ``/diagnostics`` (the followers' 
 - lockstep: step ``k`` is answered once every robot's state stamped ``t_k`` is in (and, with
   ``wait_for_clock``, ``/clock`` has reached ``t_k``), so no robot runs ahead of the others and
   no topic has more than one message of the run in flight. Markers every ``marker_period``
-  of sim time, once the followers' statuses of that step are in too.
+  of sim time, once the followers' statuses of that step are in too. Off the marker steps
+  only the stamps of the other robots' states are read, and the statuses are skipped: their
+  subscriptions are raw, so those messages are not deserialized.
 - realtime: each leader state is answered as it comes, at profile time ``stamp - start``;
   markers and status on a wall-clock timer every ``marker_period``. The posture publisher
   offers a QoS deadline of ``stale_timeout``, which must not exceed any follower's.
@@ -25,6 +27,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -198,8 +202,11 @@ class LeaderDriverNode(Node):
         self._theta: float | None = None
         """The leader's heading at its last state, to unwrap the quaternion's (rad)."""
         self._last: LeaderStep | None = None
-        self._robot_states = {r: StampPairing[Reading](("odom", "joints")) for r in c.robots}
-        self._step_states: dict[str, Posture] = {}
+        self._robot_states = {r: StampPairing[Reading | None](("odom", "joints"))
+                              for r in c.robots}
+        self._step_states: dict[str, Posture | None] = {}
+        """Lockstep: the robots' postures of the step waited for (another robot's only on
+        marker steps, ``None`` off them)."""
         self._wheel_angle = 0.0
         self._latest: dict[str, Posture] = {}
         self._targets: dict[str, tuple[float, float]] = {}
@@ -213,12 +220,10 @@ class LeaderDriverNode(Node):
         self._posture_pub = self.create_publisher(JointState, LEADER_POSTURE_TOPIC, posture_qos)
         self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
-        self._subs = [sub for r in c.robots for sub in (
-            self.create_subscription(Odometry, odom_topic(r), self._odom_callback(r), DATA_QOS),
-            self.create_subscription(JointState, joint_states_topic(r),
-                                     self._joints_callback(r), DATA_QOS))]
+        self._subs = [self._state_subscription(r, kind) for r in c.robots
+                      for kind in ("odom", "joints")]
         self._subs.append(self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                   self._on_diagnostics, DATA_QOS))
+                                                   self._on_diagnostics, DATA_QOS, raw=True))
         if self._lockstep and c.wait_for_clock:
             self._subs.append(self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
                                                        CLOCK_QOS))
@@ -227,14 +232,41 @@ class LeaderDriverNode(Node):
 
     # --- inputs ------------------------------------------------------------------------------
 
-    def _odom_callback(self, robot: str) -> Callable[[Odometry], None]:
-        return lambda msg: self._take(robot, "odom", lambda: msgs.parse_odometry(msg, robot))
+    def _state_subscription(self, robot: str, kind: str) -> Subscription:
+        """``robot``'s odometry (``kind`` "odom") or joint states ("joints") subscription.
 
-    def _joints_callback(self, robot: str) -> Callable[[JointState], None]:
+        The leader's state is read in full every step. Another robot's is only needed for the
+        markers, so its subscription is raw: in lockstep, off the marker steps, only its stamp
+        is read (the driver still waits for it) and the message is not deserialized.
+        """
+        leader = robot == self.config.common.robot
         # Only the leader's model is known: another robot's drive joint may be either.
-        model = self.config.robot.model if robot == self.config.common.robot else None
-        return lambda msg: self._take(robot, "joints",
-                                      lambda: msgs.parse_joint_states(msg, model))
+        model = self.config.robot.model if leader else None
+        msgtype: type[Odometry | JointState]
+        if kind == "odom":
+            msgtype, topic = Odometry, odom_topic(robot)
+
+            def parse(msg: Any) -> Reading:
+                return msgs.parse_odometry(msg, robot)
+        else:
+            msgtype, topic = JointState, joint_states_topic(robot)
+
+            def parse(msg: Any) -> Reading:
+                return msgs.parse_joint_states(msg, model)
+
+        if leader:
+            return self.create_subscription(
+                msgtype, topic, lambda msg: self._take(robot, kind, lambda: parse(msg)), DATA_QOS)
+
+        def take_raw(raw: bytes) -> None:
+            stamp_ns = msgs.header_stamp_ns(raw)
+            if (self._lockstep and stamp_ns == self._step_ns(self._step)
+                    and self._step % self._marker_every != 0):
+                self._arrive(robot, kind, stamp_ns, None)
+            else:
+                self._take(robot, kind, lambda: parse(deserialize_message(raw, msgtype)))
+
+        return self.create_subscription(msgtype, topic, take_raw, DATA_QOS, raw=True)
 
     def _take(self, robot: str, kind: str, parse: Callable[[], Reading]) -> None:
         topic = odom_topic(robot) if kind == "odom" else joint_states_topic(robot)
@@ -244,11 +276,19 @@ class LeaderDriverNode(Node):
         except msgs.BadMessageError as error:
             self._reject(topic, error)
             return
-        state = self._robot_states[robot].put(kind, reading.stamp_ns, reading)
+        self._arrive(robot, kind, reading.stamp_ns, reading)
+
+    def _arrive(self, robot: str, kind: str, stamp_ns: int, reading: Reading | None) -> None:
+        """``robot``'s ``kind`` stamped ``stamp_ns`` is in: ``reading``, or ``None`` for
+        another robot's state off the marker steps (lockstep), of which only the stamp counts."""
+        state = self._robot_states[robot].put(kind, stamp_ns, reading)
         if state is None:
             return
         odom, joints = state["odom"], state["joints"]
-        assert isinstance(odom, msgs.OdomReading) and isinstance(joints, msgs.JointReading)
+        if not isinstance(odom, msgs.OdomReading) or not isinstance(joints, msgs.JointReading):
+            self._step_states[robot] = None
+            self._lockstep_answer()
+            return
         posture = msgs.car_posture(odom, joints)
         if robot == self.config.common.robot:
             posture = self._unwrapped(posture)
@@ -279,8 +319,11 @@ class LeaderDriverNode(Node):
         self._theta = theta
         return Posture.of(posture.x, posture.y, theta, posture.phi)
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        stamp_ns = msgs.from_time(msg.header.stamp)
+    def _on_diagnostics(self, raw: bytes) -> None:
+        stamp_ns = msgs.header_stamp_ns(raw)
+        if self._lockstep and not self._is_marker_step(stamp_ns):
+            return  # lockstep takes the followers' targets only for the markers
+        msg = deserialize_message(raw, DiagnosticArray)
         for status in msg.status:
             follower = next((f for f in self._followers
                              if status.name == controller_status_name(f)), None)
@@ -323,10 +366,13 @@ class LeaderDriverNode(Node):
                 or (c.wait_for_clock and self._clock_ns < stamp_ns)):
             return
         postures, self._step_states = self._step_states, {}
-        self._answer(stamp_ns, self._step * c.common.dt, c.common.dt, postures[c.common.robot])
+        leader = postures[c.common.robot]
+        assert leader is not None  # the leader's state is read in full every step
+        self._answer(stamp_ns, self._step * c.common.dt, c.common.dt, leader)
         if self._step % self._marker_every == 0:
             self._publish_status(stamp_ns)
             for robot, posture in postures.items():
+                assert posture is not None  # every state is read in full on a marker step
                 self._marker_put(f"posture:{robot}", stamp_ns, posture)
         self._step += 1
 
