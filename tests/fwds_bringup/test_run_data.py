@@ -17,40 +17,23 @@ from fwds_kinematics.angles import wrap
 from fwds_kinematics.batch import (
     Formation,
     InitialState,
-    LeaderSpec,
     SimResult,
     Timing,
     simulate,
 )
 from fwds_kinematics.contract import CLOCK_TOPIC, Mode
-from fwds_kinematics.controllers import LAWS, CascadeGains, ControllerName
 from fwds_kinematics.errors import FwdsError
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
-from fwds_kinematics.formation import Slot
-from fwds_kinematics.leader import Circle, Profile
 from fwds_kinematics.models import MODELS
-from fwds_kinematics.state import ModelKind, Posture, RobotParams
+from fwds_kinematics.state import Posture
+from tests.support.bringup_support import mixed_formation
 
 SCENARIO_YAML = "name: round-trip\n"
 ATOL = 1e-12
 
 
-def _formation() -> Formation:
-    """A leader on a circle, an FWDS follower and a conventional one with other wheels."""
-    fwds = RobotParams(ModelKind.FWDS, 0.5)
-    conventional = RobotParams(ModelKind.CONVENTIONAL, 0.4, wheel_radius=0.08)
-    law = ControllerSpec(ControllerName.CASCADE, CascadeGains(),
-                         LAWS[ControllerName.CASCADE].default_reference)
-    return Formation(
-        LeaderSpec("leader", fwds, Profile((Circle(1.0, 10.0),))),
-        (FollowerSpec("f1", fwds, Slot(1.9, np.deg2rad(-45.0)), law),
-         FollowerSpec("f2", conventional, Slot(1.9, np.deg2rad(45.0)), law)),
-    )
-
-
 @pytest.fixture(scope="module")
 def formation() -> Formation:
-    return _formation()
+    return mixed_formation()
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,6 @@ from fwds_kinematics.angles import wrap
 from fwds_kinematics.batch import (
     Formation,
     InitialState,
-    LeaderSpec,
     SimResult,
     Timing,
     simulate,
@@ -44,31 +43,15 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.controllers import LAWS, CascadeGains, ControllerName
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
-from fwds_kinematics.formation import Slot
-from fwds_kinematics.leader import Circle, Profile
 from fwds_kinematics.models import MODELS
-from fwds_kinematics.state import ModelKind, Posture, RobotParams
+from fwds_kinematics.state import Posture
+from tests.support.bringup_support import mixed_formation
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DT, DURATION = 0.01, 2.0
 SAMPLES = round(DURATION / DT) + 1
 PERIOD_SAMPLES = 10  # the default marker and status period, 0.1 s
 SCENARIO_YAML = "name: two-followers\nleader: {profile: circle}\n"
-
-
-def _formation() -> Formation:
-    """A leader on a circle, an FWDS follower and a conventional one with other wheels."""
-    fwds = RobotParams(ModelKind.FWDS, 0.5)
-    conventional = RobotParams(ModelKind.CONVENTIONAL, 0.4, wheel_radius=0.08)
-    law = ControllerSpec(ControllerName.CASCADE, CascadeGains(),
-                         LAWS[ControllerName.CASCADE].default_reference)
-    return Formation(
-        LeaderSpec("leader", fwds, Profile((Circle(1.0, 10.0),))),
-        (FollowerSpec("f1", fwds, Slot(1.9, np.deg2rad(-45.0)), law),
-         FollowerSpec("f2", conventional, Slot(1.9, np.deg2rad(45.0)), law)),
-    )
 
 
 def _simulate(formation: Formation) -> SimResult:
@@ -80,7 +63,7 @@ def _simulate(formation: Formation) -> SimResult:
 
 @pytest.fixture(scope="module")
 def formation() -> Formation:
-    return _formation()
+    return mixed_formation()
 
 
 @pytest.fixture(scope="module")

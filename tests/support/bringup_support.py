@@ -1,0 +1,26 @@
+"""Shared set-up of the bringup tests (imported as ``tests.support.bringup_support``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fwds_kinematics.batch import Formation, LeaderSpec
+from fwds_kinematics.controllers import LAWS, CascadeGains, ControllerName
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.leader import Circle, Profile
+from fwds_kinematics.state import ModelKind, RobotParams
+
+
+def mixed_formation() -> Formation:
+    """A leader on a circle, an FWDS follower ``f1`` and a conventional one ``f2`` with another
+    wheelbase and wheel radius, so bags exercise both models and both drive joints."""
+    fwds = RobotParams(ModelKind.FWDS, 0.5)
+    conventional = RobotParams(ModelKind.CONVENTIONAL, 0.4, wheel_radius=0.08)
+    law = ControllerSpec(ControllerName.CASCADE, CascadeGains(),
+                         LAWS[ControllerName.CASCADE].default_reference)
+    return Formation(
+        LeaderSpec("leader", fwds, Profile((Circle(1.0, 10.0),))),
+        (FollowerSpec("f1", fwds, Slot(1.9, np.deg2rad(-45.0)), law),
+         FollowerSpec("f2", conventional, Slot(1.9, np.deg2rad(45.0)), law)),
+    )
