@@ -14,6 +14,7 @@ from fwds_bringup import outputs
 from fwds_bringup.dds_env import MAX_DOMAIN_ID
 from fwds_bringup.info import bag_info
 from fwds_bringup.node_params import RunMode
+from fwds_bringup.replay import ReplayOptions
 from fwds_bringup.run_data import BagError
 from fwds_bringup.scenario import Scenario, load_scenario
 from fwds_bringup.scenarios import resolve, shipped_names
@@ -97,6 +98,47 @@ def info(bag: Path) -> int:
     return EXIT_OK
 
 
+def replay(bag: Path, options: ReplayOptions, domain_id: int | None) -> int:
+    """``fwds replay``: re-publish a bag over loopback DDS with its original timing."""
+    from fwds_bringup import replay as player
+
+    try:
+        plan = player.plan_replay(player.read_bag(bag), options)
+    except BagError as error:
+        print(f"fwds: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    domain = player.replay_domain(domain_id)
+    print(f"fwds replay: {len(plan.messages)} messages on {len(plan.topics)} topics, "
+          f"{plan.period:.3f} s a pass, domain {domain}", flush=True)
+    result = player.play(plan, options.loop, domain)
+    print(f"fwds replay: published {result.published} messages", flush=True)
+    return EXIT_OK
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        msg = f"expected a finite number > 0, found {text}"
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def _non_negative(text: str) -> float:
+    value = float(text)
+    if not 0 <= value < float("inf"):
+        msg = f"expected a finite number >= 0, found {text}"
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def _remap(text: str) -> tuple[str, str]:
+    source, sep, target = text.partition(":=")
+    if not sep or not source or not target:
+        msg = f"expected FROM:=TO, found {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    return source, target
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="fwds", description=__doc__.splitlines()[0])
@@ -126,6 +168,23 @@ def build_parser() -> argparse.ArgumentParser:
     report_parser.add_argument("--out", type=Path, required=True, help="output directory")
     info_parser = commands.add_parser("info", help="what a bag holds (like ros2 bag info)")
     info_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
+    replay_parser = commands.add_parser("replay", help="re-publish a bag over loopback DDS")
+    replay_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
+    replay_parser.add_argument("--rate", type=_positive, default=1.0, metavar="R",
+                               help="speed factor (default 1)")
+    replay_parser.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
+    replay_parser.add_argument("--topics", nargs="+", default=[], metavar="T",
+                               help="only these topics")
+    replay_parser.add_argument("--exclude", nargs="+", default=[], metavar="T",
+                               help="not these topics")
+    replay_parser.add_argument("--start-offset", type=_non_negative, default=0.0, metavar="S",
+                               help="skip the bag's first S seconds")
+    replay_parser.add_argument("--clock", action="store_true",
+                               help="publish /clock at the bag's time (for use_sim_time)")
+    replay_parser.add_argument("--remap", type=_remap, nargs="+", default=[],
+                               metavar="FROM:=TO", help="rename topics")
+    replay_parser.add_argument("--domain-id", type=_domain_id, metavar="N",
+                               help="ROS_DOMAIN_ID (default: the environment's, else 0)")
     commands.add_parser("scenarios", help="list the shipped scenarios")
     return parser
 
@@ -143,6 +202,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return report(args.bag, args.out)
         if args.command == "info":
             return info(args.bag)
+        if args.command == "replay":
+            return replay(args.bag, ReplayOptions(
+                args.rate, args.loop, tuple(args.topics), tuple(args.exclude),
+                args.start_offset, args.clock, tuple(args.remap)), args.domain_id)
         return scenarios()
     except ConfigError as error:
         print(f"fwds: error: {error}", file=sys.stderr)
