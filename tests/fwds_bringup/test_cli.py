@@ -10,20 +10,11 @@ import pytest
 import yaml
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
-from fwds_bringup.scenarios import resolve
-
-
-def _short_scenario(tmp_path: Path, name: str, duration: float, **changes: object) -> Path:
-    document = yaml.safe_load(resolve(name).read_text())
-    document["timing"]["duration"] = duration
-    document.update(changes)
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(document))
-    return path
+from tests.support.bringup_support import short_scenario
 
 
 def test_sim_writes_a_bag_metrics_and_the_four_figures(tmp_path: Path) -> None:
-    scenario = _short_scenario(tmp_path, "default", 8.0)
+    scenario = short_scenario(tmp_path, "default", 8.0)
     out = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_OK
     assert (out / "bag" / "metadata.yaml").is_file()
@@ -36,7 +27,7 @@ def test_sim_writes_a_bag_metrics_and_the_four_figures(tmp_path: Path) -> None:
 
 def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
-    scenario = _short_scenario(tmp_path, "straight_line", 0.5)
+    scenario = short_scenario(tmp_path, "straight_line", 0.5)
     out = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_OK
     assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_BAD_INPUT
@@ -45,7 +36,7 @@ def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,
 
 
 def test_a_diverging_follower_makes_sim_exit_1(tmp_path: Path) -> None:
-    scenario = _short_scenario(tmp_path, "straight_line", 3.0)
+    scenario = short_scenario(tmp_path, "straight_line", 3.0)
     document = yaml.safe_load(scenario.read_text())
     document["timing"]["divergence_distance"] = 1.0
     scenario.write_text(yaml.safe_dump(document))
@@ -56,7 +47,7 @@ def test_a_diverging_follower_makes_sim_exit_1(tmp_path: Path) -> None:
 
 def test_a_bad_scenario_exits_2_naming_file_and_field(tmp_path: Path,
                                                       capsys: pytest.CaptureFixture[str]) -> None:
-    scenario = _short_scenario(tmp_path, "default", 1.0)
+    scenario = short_scenario(tmp_path, "default", 1.0)
     document = yaml.safe_load(scenario.read_text())
     document["defaults"]["wheelbase"] = -1
     scenario.write_text(yaml.safe_dump(document))
@@ -78,7 +69,7 @@ def test_the_fwds_wrapper_at_the_root_lists_the_shipped_scenarios() -> None:
 def test_sim_warns_when_a_target_turns_inside_the_followers_turning_radius(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    scenario = _short_scenario(tmp_path, "circle_1m", 2.0)
+    scenario = short_scenario(tmp_path, "circle_1m", 2.0)
     document = yaml.safe_load(scenario.read_text())
     document["robots"]["follower1"]["slot"]["distance"] = 0.6
     scenario.write_text(yaml.safe_dump(document))

@@ -5,21 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-import yaml
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from fwds_bringup.info import bag_info
-from fwds_bringup.scenarios import resolve
 from fwds_kinematics.contract import LEADER_POSTURE_TOPIC, odom_topic
+from tests.support.bringup_support import short_scenario
 
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("info")
-    document = yaml.safe_load(resolve("straight_line").read_text())
-    document["timing"]["duration"] = 1.0
-    scenario = folder / "short.yaml"
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = short_scenario(folder, "straight_line", 1.0)
     assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
     return folder / "run" / "bag"
 

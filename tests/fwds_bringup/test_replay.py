@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 import pytest
-import yaml
 from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
@@ -22,9 +21,9 @@ from fwds_bringup.replay import (
     read_bag,
     timeline,
 )
-from fwds_bringup.scenarios import resolve
 from fwds_kinematics.contract import CLOCK_TOPIC, odom_topic
 from fwds_kinematics.errors import ConfigError
+from tests.support.bringup_support import short_scenario
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
@@ -38,10 +37,7 @@ SAMPLES = 101
 @pytest.fixture(scope="module")
 def bag_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("replay")
-    document = yaml.safe_load(resolve("straight_line").read_text())
-    document["timing"]["duration"] = 1.0
-    scenario = folder / "short.yaml"
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = short_scenario(folder, "straight_line", 1.0)
     assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
     return folder / "run" / "bag"
 

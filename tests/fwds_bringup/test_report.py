@@ -7,20 +7,15 @@ import shutil
 from pathlib import Path
 
 import pytest
-import yaml
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from fwds_bringup.scenarios import resolve
+from tests.support.bringup_support import short_scenario
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("report")
-    document = yaml.safe_load(resolve("default").read_text())
-    document["timing"]["duration"] = 4.0
-    document["convergence_threshold"] = 0.1
-    scenario = folder / "short.yaml"
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = short_scenario(folder, "default", 4.0, convergence_threshold=0.1)
     assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
     return folder / "run"
 

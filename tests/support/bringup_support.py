@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
+import numpy as np
+import yaml
+
+from fwds_bringup.scenarios import resolve
 from fwds_kinematics.batch import Formation, LeaderSpec
 from fwds_kinematics.controllers import LAWS, CascadeGains, ControllerName
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
@@ -24,3 +28,14 @@ def mixed_formation() -> Formation:
         (FollowerSpec("f1", fwds, Slot(1.9, np.deg2rad(-45.0)), law),
          FollowerSpec("f2", conventional, Slot(1.9, np.deg2rad(45.0)), law)),
     )
+
+
+def short_scenario(folder: Path, name: str, duration: float, **changes: object) -> Path:
+    """The shipped scenario ``name`` cut to ``duration`` (s), top-level keys replaced by
+    ``changes``, written to ``folder``; returns the file's path."""
+    document = yaml.safe_load(resolve(name).read_text())
+    document["timing"]["duration"] = duration
+    document.update(changes)
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
