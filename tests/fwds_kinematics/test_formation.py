@@ -17,6 +17,7 @@ from fwds_kinematics.formation import (
     target_point,
     tracking_error,
 )
+from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import ModelKind, Posture
 from tests.support.kinematics_support import (
     INTERIOR,
@@ -68,32 +69,36 @@ def test_the_paper_triangle_puts_followers_behind_left_and_behind_right() -> Non
 
 @settings(max_examples=15, deadline=None)
 @given(
+    model=st.sampled_from(list(ModelKind)),
     nu=st.floats(0.3, 3.0),
     omega=st.floats(-0.5, 0.5),
     theta0=angles,
-    phi0=st.floats(-1.0, 1.0),
+    phi0=st.floats(-0.9, 0.9),
     distance=st.floats(0.2, 3.0),
     bearing=angles,
     wheelbase=st.floats(0.3, 1.5),
 )
 def test_target_derivatives_agree_with_finite_differences_along_a_leader_trajectory(
-    nu: float, omega: float, theta0: float, phi0: float, distance: float, bearing: float,
-    wheelbase: float,
+    model: ModelKind, nu: float, omega: float, theta0: float, phi0: float, distance: float,
+    bearing: float, wheelbase: float,
 ) -> None:
-    _, q = car_trajectory(ModelKind.FWDS, steady_inputs(nu, omega), (1.0, -2.0, theta0, phi0),
+    # A conventional leader holds its rear speed, so its front point speeds up as it steers.
+    _, q = car_trajectory(model, steady_inputs(nu, omega), (1.0, -2.0, theta0, phi0),
                           wheelbase, 1.0)
     slot = Slot(distance, bearing)
     x_d, y_d = target_point(Posture.from_array(q), slot)
     leader = Posture.from_array(q[:, INTERIOR])
-    motion = LeaderMotion(leader, np.full(leader.x.shape, nu), np.full(leader.x.shape, omega),
-                          wheelbase)
+    front_speed = MODELS[model].front_speed(np.full(leader.x.shape, nu), leader.phi)
+    motion = LeaderMotion(leader, front_speed, np.full(leader.x.shape, omega), wheelbase, model)
     dx, dy, ddx, ddy = target_derivatives(motion, slot)
     np.testing.assert_allclose(dx, rate(x_d), atol=1e-7)
     np.testing.assert_allclose(dy, rate(y_d), atol=1e-7)
     np.testing.assert_allclose(ddx, second_rate(x_d), atol=1e-4)
     np.testing.assert_allclose(ddy, second_rate(y_d), atol=1e-4)
-    # the leader's yaw rate agrees too
+    # the leader's yaw rate and front-point acceleration agree too
     np.testing.assert_allclose(motion.yaw_rate, rate(q[2]), atol=1e-7)
+    speed_along = MODELS[model].front_speed(np.full(q[3].shape, nu), q[3])
+    np.testing.assert_allclose(motion.speed_rate, rate(speed_along), atol=1e-6)
 
 
 @settings(max_examples=300, deadline=None)

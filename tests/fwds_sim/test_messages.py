@@ -116,6 +116,16 @@ def test_the_leader_posture_round_trips(x: float, y: float, theta: float, phi: f
     assert (reading.wheel_angle, reading.wheel_rate) == (2.5, speed / FWDS.wheel_radius)
 
 
+def test_a_conventional_leaders_posture_reads_back_as_conventional_from_its_drive_joint() -> None:
+    motion = LeaderMotion(Posture.of(0.0, 0.0, 0.0, 0.4), np.asarray(1.0), np.asarray(0.2),
+                          CONVENTIONAL.wheelbase, CONVENTIONAL.model)
+    msg = msgs.leader_posture(CONVENTIONAL, 5, motion, DriveInput.of(math.cos(0.4), 0.2), 0.0)
+    back = msgs.parse_leader_posture(msg, CONVENTIONAL.wheelbase).motion
+    assert back.model is ModelKind.CONVENTIONAL
+    # its front point speeds up as it steers at held rear speed: V tan(phi) omega
+    assert float(back.speed_rate) == pytest.approx(math.tan(0.4) * 0.2, rel=1e-12)
+
+
 def test_serialized_messages_deserialize_to_equal_messages() -> None:
     state = _state(Posture.of(1.0, -2.0, 3.0, 0.2))
     for msg in (msgs.odometry("r", FWDS, 3, state), msgs.joint_states(FWDS, 3, state),

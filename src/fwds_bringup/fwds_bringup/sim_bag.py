@@ -141,7 +141,7 @@ def _leader_posture(car: _Car, k: int, stamp_ns: int) -> JointState:
     state = car.state(k)
     speed = msgs.front_speed(car.robot, state.command, float(state.posture.phi), state.jammed)
     motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
-                          car.robot.wheelbase)
+                          car.robot.wheelbase, car.robot.model)
     return msgs.leader_posture(car.robot, stamp_ns, motion, state.command, state.wheel_angle)
 
 

@@ -45,6 +45,12 @@ def front_speed(nu: FloatArray, phi: FloatArray) -> FloatArray:
     return nu / np.cos(phi)
 
 
+def front_speed_rate(speed: FloatArray, phi: FloatArray, omega: FloatArray) -> FloatArray:
+    """d/dt of the front-point speed ``V = nu / cos(phi)`` (m/s^2) at held rear speed ``nu``
+    while the steering turns at ``omega`` (rad/s): ``V tan(phi) omega``."""
+    return speed * np.tan(phi) * omega
+
+
 def drive_speed(front_point_speed: FloatArray, phi: FloatArray) -> FloatArray:
     """The rear speed (m/s) that moves the front point at ``front_point_speed``."""
     return front_point_speed * np.cos(phi)

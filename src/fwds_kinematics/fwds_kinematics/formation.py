@@ -19,7 +19,8 @@ import numpy as np
 
 from fwds_kinematics.angles import wrap
 from fwds_kinematics.arrays import FloatArray
-from fwds_kinematics.state import Posture
+from fwds_kinematics.models import MODELS
+from fwds_kinematics.state import ModelKind, Posture
 
 
 @dataclass(frozen=True)
@@ -33,12 +34,20 @@ class Slot:
 @dataclass(frozen=True)
 class LeaderMotion:
     """What a follower knows of its leader: its posture, front-point speed ``speed`` (m/s),
-    steering rate ``omega`` (rad/s) and wheelbase (m). The speed is held over a step."""
+    steering rate ``omega`` (rad/s), wheelbase (m) and model. The drive input is held over a
+    step: the front-point speed too for an FWDS leader, not for a steering conventional one."""
 
     posture: Posture
     speed: FloatArray
     omega: FloatArray
     wheelbase: float
+    model: ModelKind = ModelKind.FWDS
+
+    @property
+    def speed_rate(self) -> FloatArray:
+        """V_L' (m/s^2) at the held drive input: 0 for FWDS, ``V tan(phi) omega`` for a
+        conventional leader, whose front point is ``nu / cos(phi)`` fast."""
+        return MODELS[self.model].front_speed_rate(self.speed, self.posture.phi, self.omega)
 
     @property
     def yaw_rate(self) -> FloatArray:
@@ -65,22 +74,27 @@ def target_derivatives(
 
     With ``a = theta_L + varphi``, ``psi_L = theta_L + phi_L`` and the leader's inputs held:
     ``p_d' = V_L u(psi_L) - l theta_L' u_perp(a)`` and
-    ``p_d'' = V_L psi_L' u_perp(psi_L) - l theta_L'' u_perp(a) + l theta_L'^2 u(a)``, where
-    ``theta_L'' = V_L cos(phi_L) omega_L / d_L``, ``u(a) = (cos a, sin a)`` and
+    ``p_d'' = V_L' u(psi_L) + V_L psi_L' u_perp(psi_L) - l theta_L'' u_perp(a)
+    + l theta_L'^2 u(a)``, where ``theta_L'' = (V_L' sin(phi_L) + V_L cos(phi_L) omega_L) / d_L``,
+    ``V_L'`` is :attr:`LeaderMotion.speed_rate`, ``u(a) = (cos a, sin a)`` and
     ``u_perp(a) = (-sin a, cos a)``.
     """
     p = leader.posture
     a = p.theta + slot.bearing
     psi = p.theta + p.phi
     yaw_rate = leader.yaw_rate
-    yaw_accel = leader.speed * np.cos(p.phi) * leader.omega / leader.wheelbase
+    speed_rate = leader.speed_rate
+    yaw_accel = (speed_rate * np.sin(p.phi)
+                 + leader.speed * np.cos(p.phi) * leader.omega) / leader.wheelbase
     psi_rate = yaw_rate + leader.omega
     ca, sa, cp, sp = np.cos(a), np.sin(a), np.cos(psi), np.sin(psi)
     l = slot.distance  # noqa: E741 - the paper's symbol
     dx = leader.speed * cp + l * yaw_rate * sa
     dy = leader.speed * sp - l * yaw_rate * ca
-    ddx = -leader.speed * psi_rate * sp + l * yaw_accel * sa + l * yaw_rate**2 * ca
-    ddy = leader.speed * psi_rate * cp - l * yaw_accel * ca + l * yaw_rate**2 * sa
+    ddx = (speed_rate * cp - leader.speed * psi_rate * sp + l * yaw_accel * sa
+           + l * yaw_rate**2 * ca)
+    ddy = (speed_rate * sp + leader.speed * psi_rate * cp - l * yaw_accel * ca
+           + l * yaw_rate**2 * sa)
     return dx, dy, ddx, ddy
 
 

@@ -35,6 +35,13 @@ def front_speed(nu: FloatArray, phi: FloatArray) -> FloatArray:
     return nu
 
 
+def front_speed_rate(speed: FloatArray, phi: FloatArray, omega: FloatArray) -> FloatArray:
+    """d/dt of the front-point speed (m/s^2) at held drive and steering rate ``omega`` (rad/s):
+    zero, the driven wheel is the front point's."""
+    del phi, omega
+    return np.zeros_like(speed)
+
+
 def drive_speed(front_point_speed: FloatArray, phi: FloatArray) -> FloatArray:
     """Inverse of :func:`front_speed`: the wheel speed that moves the front point so fast."""
     del phi

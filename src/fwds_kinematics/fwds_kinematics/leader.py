@@ -149,5 +149,5 @@ def drive(profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: 
     command = limited.command
     jammed = model.jammed(posture.phi, command.nu, robot.limits.jam_angle)
     speed = np.where(jammed, 0.0, model.front_speed(command.nu, posture.phi))
-    motion = LeaderMotion(posture, speed, command.omega, robot.wheelbase)
+    motion = LeaderMotion(posture, speed, command.omega, robot.wheelbase, robot.model)
     return LeaderStep(command, motion, limited.saturated, jammed)

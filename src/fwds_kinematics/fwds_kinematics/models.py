@@ -29,7 +29,8 @@ class CarModel:
 
     ``derivative(theta, phi, nu, omega, d)`` returns (x', y', theta', phi') of the front-point
     posture; ``front_speed(nu, phi)`` is the front point's speed produced by drive ``nu``;
-    ``drive_speed`` is its inverse; ``yaw_rate_slope(nu, phi, d)`` is d(theta')/d(phi) at held
+    ``drive_speed`` is its inverse; ``front_speed_rate(V, phi, omega)`` is that speed's rate of
+    change at held drive; ``yaw_rate_slope(nu, phi, d)`` is d(theta')/d(phi) at held
     drive; ``jammed(phi, nu, jam_angle)`` says where the car jams.
     """
 
@@ -37,6 +38,7 @@ class CarModel:
     derivative: Derivative
     front_speed: SpeedMap
     drive_speed: SpeedMap
+    front_speed_rate: Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
     yaw_rate_slope: Callable[[FloatArray, FloatArray, float], FloatArray]
     jammed: Callable[[FloatArray, FloatArray, float], BoolArray]
 
@@ -47,6 +49,7 @@ MODELS: dict[ModelKind, CarModel] = {
         fwds_model.derivative,
         fwds_model.front_speed,
         fwds_model.drive_speed,
+        fwds_model.front_speed_rate,
         fwds_model.yaw_rate_slope,
         _never_jams,
     ),
@@ -55,6 +58,7 @@ MODELS: dict[ModelKind, CarModel] = {
         conventional_model.derivative,
         conventional_model.front_speed,
         conventional_model.drive_speed,
+        conventional_model.front_speed_rate,
         conventional_model.yaw_rate_slope,
         conventional_model.jammed,
     ),

@@ -60,6 +60,7 @@ MAX_STEER_MAGNITUDE = 0.5 * math.pi
 """No steering angle past 90 deg is physical (|phi| = pi/2 is the FWDS car's limit)."""
 _QUATERNION_TOLERANCE = 1e-6
 _DRIVE_JOINT_NAMES = frozenset(DRIVE_JOINTS.values())
+_MODEL_OF_DRIVE_JOINT = {joint: model for model, joint in DRIVE_JOINTS.items()}
 
 
 class RejectReason(enum.Enum):
@@ -348,15 +349,17 @@ def parse_leader_posture(msg: JointState, wheelbase: float) -> PostureReading:
     The front-point speed is the path velocity projected on ``psi = theta + phi`` (signed, and
     0 for a jammed leader), exact to rounding.
     """
+    drive_joint = _drive_joint(msg, None)
     position, velocity = _joint_values(
-        msg, (*POSTURE_JOINTS, STEER_JOINT, _drive_joint(msg, None)), positions=True)
+        msg, (*POSTURE_JOINTS, STEER_JOINT, drive_joint), positions=True)
     x, y, theta, phi, wheel_angle = position
     vx, vy, _, omega, wheel_rate = velocity
     _require_steer(phi)
     psi = theta + phi
     speed = vx * math.cos(psi) + vy * math.sin(psi)
     motion = LeaderMotion(Posture.of(x, y, theta, phi), np.asarray(speed, dtype=np.float64),
-                          np.asarray(omega, dtype=np.float64), wheelbase)
+                          np.asarray(omega, dtype=np.float64), wheelbase,
+                          _MODEL_OF_DRIVE_JOINT[drive_joint])
     return PostureReading(from_time(msg.header.stamp), motion, wheel_angle, wheel_rate)
 
 
