@@ -1,14 +1,18 @@
-"""``fwds info``: a bag's topics, types and counts; a missing or damaged bag exits 2."""
+"""``fwds info``: a bag's topics, types and counts; a bag cut short is listed as far as it
+goes and said to be truncated; a missing or damaged bag exits 2."""
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
 import pytest
+from rosbags.rosbag2 import Reader
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from fwds_bringup.info import bag_info
 from fwds_kinematics.contract import LEADER_POSTURE_TOPIC, odom_topic
+from tests.support.bag_support import chunks, cut_bag, mcap_file
 from tests.support.bringup_support import short_scenario
 
 
@@ -18,6 +22,17 @@ def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     scenario = short_scenario(folder, "straight_line", 1.0)
     assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
     return folder / "run" / "bag"
+
+
+@pytest.fixture(scope="module")
+def long_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A bag of more than one chunk (1 MiB each), so a cut can leave whole chunks."""
+    folder = tmp_path_factory.mktemp("info_long")
+    scenario = short_scenario(folder, "default", 3.0)
+    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
+    bag = folder / "run" / "bag"
+    assert len(chunks(mcap_file(bag))) >= 2
+    return bag
 
 
 def test_info_counts_every_topic_of_a_sim_bag(bag: Path) -> None:
@@ -49,10 +64,51 @@ def test_a_missing_bag_exits_2_naming_it(tmp_path: Path,
     assert "nothing" in capsys.readouterr().err
 
 
-def test_a_truncated_mcap_file_exits_2(bag: Path, tmp_path: Path,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
-    (mcap_file,) = bag.glob("*.mcap")
+def test_a_bare_mcap_file_cut_inside_its_header_exits_2_naming_it(
+        bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(mcap_file.read_bytes()[: mcap_file.stat().st_size // 2])
+    cut.write_bytes(mcap_file(bag).read_bytes()[:20])  # the magic and part of the header
     assert main(["info", str(cut)]) == EXIT_BAD_INPUT
-    assert "cut.mcap" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "cut.mcap" in err
+    assert "damaged" in err
+
+
+def test_a_file_that_is_no_mcap_at_all_exits_2(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"this is not a recording" * 100)
+    assert main(["info", str(garbage)]) == EXIT_BAD_INPUT
+    assert "garbage.mcap" in capsys.readouterr().err
+
+
+def _counts_up_to(bag: Path, last_ns: int) -> Counter[str]:
+    with Reader(bag) as reader:
+        return Counter(c.topic for c, t, _ in reader.messages() if t <= last_ns)
+
+
+def test_a_bag_cut_short_lists_what_its_whole_chunks_hold_and_says_truncated(
+        long_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    first, second = chunks(mcap_file(long_bag))[:2]
+    keep = (second.start + second.end) // 2  # cut inside the second chunk
+    cut = cut_bag(long_bag, tmp_path / "bag", keep)  # and no metadata.yaml, as a crash leaves
+    summary = bag_info(cut)
+    expected = _counts_up_to(long_bag, first.last_ns)
+    assert {t.name: t.count for t in summary.topics} == expected
+    assert summary.messages == sum(expected.values())
+    assert (summary.start_ns, summary.end_ns) == (0, first.last_ns)
+    assert summary.truncation is not None
+    assert summary.truncation.readable_bytes <= keep
+    assert main(["info", str(cut)]) == EXIT_OK
+    out = capsys.readouterr().out
+    assert (f"bag.mcap is truncated: readable up to byte {summary.truncation.readable_bytes:,} "
+            f"of {keep:,}") in out
+
+
+def test_a_directory_whose_mcap_lost_its_footer_reads_as_its_bare_file(
+        long_bag: Path, tmp_path: Path) -> None:
+    first, second = chunks(mcap_file(long_bag))[:2]
+    cut = cut_bag(long_bag, tmp_path / "bag", second.end - 10, keep_metadata=True)
+    directory, bare = bag_info(cut), bag_info(mcap_file(cut))
+    assert directory.topics == bare.topics
+    assert (directory.end_ns, directory.truncation) == (first.last_ns, bare.truncation)

@@ -1,4 +1,6 @@
-"""Reading a bag back: SimResult -> bag -> RunData reproduces the run; bad bags are named."""
+"""Reading a bag back: SimResult -> bag -> RunData reproduces the run, from a rosbag2
+directory or its bare MCAP file; a bag cut short reads back up to where it ends; bad bags and
+missing topics are named."""
 
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from fwds_kinematics.contract import CLOCK_TOPIC, Mode
 from fwds_kinematics.errors import FwdsError
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
+from tests.support.bag_support import chunks, copy_without, cut_bag, mcap_file
 from tests.support.bringup_support import mixed_formation
 
 SCENARIO_YAML = "name: round-trip\n"
@@ -125,7 +128,7 @@ def test_car_status_comes_back_at_the_status_period(run: RunData, result: SimRes
 
 def test_a_missing_bag_raises_a_bag_error_naming_the_path(tmp_path: Path) -> None:
     missing = tmp_path / "nowhere"
-    with pytest.raises(BagError, match="nowhere: no such bag directory") as caught:
+    with pytest.raises(BagError, match="nowhere: no such bag") as caught:
         read_run(missing)
     assert isinstance(caught.value, FwdsError)
     assert caught.value.path == missing
@@ -137,14 +140,68 @@ def test_a_directory_without_metadata_raises_a_bag_error(tmp_path: Path) -> None
         read_run(tmp_path / "bag")
 
 
-def test_a_truncated_mcap_file_raises_a_bag_error(bag: Path, tmp_path: Path) -> None:
-    copy = tmp_path / "bag"
-    copy.mkdir()
-    for part in bag.iterdir():
-        data = part.read_bytes()
-        (copy / part.name).write_bytes(data[: len(data) // 2] if part.suffix == ".mcap" else data)
-    with pytest.raises(BagError, match=str(copy)):
+def test_a_bag_cut_inside_its_first_chunk_raises_a_bag_error_saying_it_is_truncated(
+        bag: Path, tmp_path: Path) -> None:
+    first = chunks(mcap_file(bag))[0]
+    copy = cut_bag(bag, tmp_path / "bag", (first.start + first.end) // 2, keep_metadata=True)
+    with pytest.raises(BagError, match=r"bag\.mcap is truncated") as caught:
         read_run(copy)
+    assert caught.value.path == copy
+
+
+def _assert_prefix(cut: RunData, run: RunData) -> int:
+    """Every series of ``cut`` is the start of ``run``'s; returns the odometry samples kept."""
+    kept = run.robots[run.leader].time.size
+    for name, robot in cut.robots.items():
+        whole = run.robots[name]
+        kept = min(kept, robot.time.size)
+        for field in ("time", "x", "y", "theta", "phi", "speed", "yaw_rate", "cmd_time",
+                      "cmd_wheel_rate", "cmd_omega"):
+            part = getattr(robot, field)
+            np.testing.assert_array_equal(part, getattr(whole, field)[: part.size], field)
+        np.testing.assert_array_equal(robot.car.jam_events,
+                                      whole.car.jam_events[: robot.car.time.size])
+    for name, series in cut.followers.items():
+        whole_series = run.followers[name]
+        np.testing.assert_array_equal(series.time, whole_series.time[: series.time.size])
+        np.testing.assert_array_equal(series.position_error,
+                                      whole_series.position_error[: series.time.size])
+    return kept
+
+
+def test_a_bag_cut_short_reads_back_the_whole_runs_series_up_to_one_common_end(
+        bag: Path, run: RunData, tmp_path: Path) -> None:
+    first, second = chunks(mcap_file(bag))[:2]
+    cut = read_run(cut_bag(bag, tmp_path / "bag", (second.start + second.end) // 2))
+    assert cut.truncation is not None
+    assert cut.truncation.size_bytes == (second.start + second.end) // 2
+    assert (cut.scenario_name, cut.scenario_yaml) == ("", "")  # lost with metadata.yaml
+    assert list(cut.robots) == list(run.robots)
+    kept = _assert_prefix(cut, run)
+    # The first chunk's last sample, or the one before where that sample's messages straddle
+    # the chunks; every sampled series ends there.
+    assert first.last_ns / 1e9 - 0.01 - 1e-9 <= cut.end_time <= first.last_ns / 1e9
+    ends = {float(r.time[-1]) for r in cut.robots.values()} | {
+        float(r.cmd_time[-1]) for r in cut.robots.values()} | {
+        float(c.time[-1]) for c in cut.followers.values()}
+    assert ends == {cut.end_time}
+    assert kept < run.robots[run.leader].time.size
+
+
+def test_a_bare_mcap_file_reads_back_as_its_bag_directory(bag: Path, run: RunData) -> None:
+    bare = read_run(mcap_file(bag))
+    # The scenario comes from the rosbag2 metadata the writer put at the file's end.
+    assert (bare.scenario_name, bare.scenario_yaml) == (run.scenario_name, run.scenario_yaml)
+    assert bare.truncation is None
+    assert _assert_prefix(bare, run) == run.robots[run.leader].time.size
+
+
+def test_a_bag_lacking_topics_a_report_needs_names_them(bag: Path, tmp_path: Path) -> None:
+    copy = copy_without(bag, tmp_path / "bag", {"/f2/joint_states", "/diagnostics"})
+    with pytest.raises(BagError, match="lacks topics a report needs: /f2/joint_states, "
+                                       "/diagnostics") as caught:
+        read_run(copy)
+    assert caught.value.path == copy
 
 
 def _clock_only_bag(path: Path, custom: dict[str, str]) -> None:

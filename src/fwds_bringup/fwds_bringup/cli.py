@@ -79,17 +79,25 @@ def scenarios() -> int:
     return EXIT_OK
 
 
-def report(bag: Path, out: Path) -> int:
-    """``fwds report``: metrics.json and the Figure 4 panels from a recorded bag."""
+def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None) -> int:
+    """``fwds report``: metrics.json, the figures and the report page from recorded bags
+    (several: each in ``out/<label>``, plus comparison figures); a bag cut short is reported
+    up to where it ends, with a warning."""
     try:
-        summary = outputs.report(bag, out)
+        summary = outputs.report(bags, out, labels)
     except BagError as error:
         print(f"fwds: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    for warning in summary.warnings:
+        print(f"fwds: warning: {warning}", file=sys.stderr)
     print(summary.table())
-    print(f"metrics: {summary.metrics_file}")
-    print("figures: " + ", ".join(str(p) for p in summary.figures))
-    return EXIT_OK
+    for label, run in summary.runs.items():
+        print(f"{label}: metrics {run.metrics_file}; figures "
+              + ", ".join(str(p) for p in run.figures))
+    if summary.comparison:
+        print("comparison: " + ", ".join(str(p) for p in summary.comparison))
+    print("report: " + ", ".join(str(p) for p in summary.pages))
+    return EXIT_FAILED if summary.any_diverged else EXIT_OK
 
 
 def info(bag: Path) -> int:
@@ -163,9 +171,13 @@ def build_parser() -> argparse.ArgumentParser:
                             help="run every follower on this controller, default gains")
     run_parser.add_argument("--overwrite", action="store_true",
                             help="replace an existing run in --out")
-    report_parser = commands.add_parser("report", help="metrics and figures from a bag")
-    report_parser.add_argument("bag", type=Path, help="rosbag2 directory of a run")
+    report_parser = commands.add_parser("report", help="metrics, figures and a report page "
+                                                       "from one or several bags")
+    report_parser.add_argument("bag", type=Path, nargs="+",
+                               help="rosbag2 directory or .mcap file of a run")
     report_parser.add_argument("--out", type=Path, required=True, help="output directory")
+    report_parser.add_argument("--label", nargs="+", metavar="NAME",
+                               help="one name per bag (default: each bag's run directory)")
     info_parser = commands.add_parser("info", help="what a bag holds (like ros2 bag info)")
     info_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     replay_parser = commands.add_parser("replay", help="re-publish a bag over loopback DDS")
@@ -199,7 +211,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return run_command(args.scenario, args.out, args.mode, args.domain_id,
                                args.controller, args.overwrite)
         if args.command == "report":
-            return report(args.bag, args.out)
+            return report(args.bag, args.out, args.label)
         if args.command == "info":
             return info(args.bag)
         if args.command == "replay":

@@ -49,11 +49,18 @@ from typing import SupportsFloat
 
 import numpy as np
 
-from fwds_bringup.run_data import ControllerSeries, RobotSeries, RunData
+from fwds_bringup.run_data import ControllerSeries, RobotSeries, RunData, scenario_of
 from fwds_kinematics.arrays import BoolArray, FloatArray
 
 DEFAULT_THRESHOLD = 0.05
 """Convergence threshold on the position error (m): 5 cm (DESIGN.md)."""
+
+
+def convergence_threshold(run: RunData) -> float:
+    """The convergence threshold (m) of the scenario the bag carries, else
+    :data:`DEFAULT_THRESHOLD` (a bag cut short, or one from another tool, carries none)."""
+    scenario = scenario_of(run)
+    return DEFAULT_THRESHOLD if scenario is None else scenario.convergence_threshold
 
 
 def _number(value: SupportsFloat) -> float | None:

@@ -2,27 +2,37 @@
 
 Works on any bag with the topic contract (DESIGN.md, "Topics"; names from
 :mod:`fwds_kinematics.contract`): one written by :func:`fwds_bringup.sim_bag.write_sim_bag`
-or one recorded over DDS. Every series is on its messages' ``header.stamp`` (s), sorted by it,
-measured from the run's start: a bag recorded by ``fwds run`` holds ``/fwds/start``, whose stamp
-(0 in lockstep, the start's wall time in realtime) is subtracted; a batch bag starts at 0.
-The robots are those with an odometry topic; the followers are those with a controller status
-on ``/diagnostics``; the leader is the one robot without.
+or one recorded over DDS, as a rosbag2 directory or a bare ``.mcap`` file. Every series is on
+its messages' ``header.stamp`` (s), sorted by it, measured from the run's start: a bag recorded
+by ``fwds run`` holds ``/fwds/start``, whose stamp (0 in lockstep, the start's wall time in
+realtime) is subtracted; a batch bag starts at 0. The robots are those with an odometry topic;
+the followers are those with a controller status on ``/diagnostics``; the leader is the one
+robot without.
+
+A bag cut short (its writer killed: an MCAP file without its footer and summary, and often no
+``metadata.yaml``) is read linearly with the mcap library up to its last complete record
+(:func:`scan_mcap`); :attr:`RunData.truncation` says where the file ends, and every series
+stops at the last stamp all of them reach, so the run is analysed as if it had ended there.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import re
 import struct
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar, cast
+from typing import Any, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 import yaml
-from rosbags.interfaces import Connection
+from mcap.exceptions import McapError
+from mcap.records import Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
@@ -39,9 +49,10 @@ from rosbags.typesys.stores.ros2_jazzy import (
     sensor_msgs__msg__JointState as JointState,
 )
 from rosbags.typesys.stores.ros2_jazzy import (
-    std_msgs__msg__Header as Header,
+    std_msgs__msg__Header as StartHeader,
 )
 
+from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.contract import (
@@ -57,24 +68,112 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.errors import FwdsError
+from fwds_kinematics.errors import ConfigError, FwdsError
 
 IntArray = npt.NDArray[np.int64]
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _DRIVE_JOINT_NAMES = frozenset(DRIVE_JOINTS.values())
 _T = TypeVar("_T")
+_ROSBAG2_METADATA = "rosbag2"
+"""Name of the MCAP metadata record holding the bag's metadata.yaml text (at the file's end)."""
+_READ_ERRORS = (McapError, struct.error, ValueError, KeyError, IndexError)
+"""What the mcap library raises on a file that ends or turns to garbage inside a record."""
 
 
 class BagError(FwdsError):
     """A bag is missing, unreadable, or lacks what a run's analysis needs.
 
-    ``path`` is the bag directory and ``problem`` says what is missing or damaged.
+    ``path`` is the bag (directory or file) and ``problem`` says what is missing or damaged.
     """
 
     def __init__(self, path: Path, problem: str) -> None:
         self.path = path
         self.problem = problem
         super().__init__(f"{path}: {problem}")
+
+
+@dataclass(frozen=True)
+class Truncation:
+    """Where an MCAP file cut short (no footer: its writer did not close it) stops being
+    readable: after ``readable_bytes`` of its ``size_bytes``, for the reason ``problem``."""
+
+    file: Path
+    readable_bytes: int
+    size_bytes: int
+    problem: str
+
+    def text(self) -> str:
+        """One line: the file, where it stops being readable, and why."""
+        return (f"{self.file.name} is truncated: readable up to byte {self.readable_bytes:,} "
+                f"of {self.size_bytes:,} ({self.problem})")
+
+
+@dataclass(frozen=True)
+class McapTopic:
+    """A channel of an MCAP file: its topic, message type (its schema's name) and encoding."""
+
+    topic: str
+    msgtype: str
+    encoding: str
+
+
+@dataclass(frozen=True)
+class McapScan:
+    """What one linear pass over an MCAP file found: its channels by id, its metadata records
+    by name (a rosbag2 writer puts its metadata there on closing), and where it was cut short
+    (None if the file is whole, footer included)."""
+
+    channels: dict[int, McapTopic]
+    metadata: dict[str, dict[str, str]]
+    truncation: Truncation | None
+
+
+def scan_mcap(file: Path, on_message: Callable[[McapTopic, int, bytes], None]) -> McapScan:
+    """Read ``file`` from the start, calling ``on_message(topic, log_ns, data)`` for each
+    message in file order, and stop at the end or at the first record that is cut short or
+    damaged (reported in :attr:`McapScan.truncation`).
+
+    Raises :class:`BagError` if the file cannot be opened, or is damaged before the end of its
+    header record (not an MCAP file, or cut inside the header).
+    """
+    try:
+        size = file.stat().st_size
+        stream = file.open("rb")
+    except OSError as exc:
+        raise BagError(file, f"cannot read the file: {exc.strerror}") from exc
+    schemas: dict[int, str] = {}
+    channels: dict[int, McapTopic] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    readable, header_seen = 0, False
+    with stream:
+        # No record of the file can be larger than the file: a garbage length is refused.
+        records = StreamReader(stream, record_size_limit=size).records
+        try:
+            for record in records:
+                if isinstance(record, Header):
+                    header_seen = True
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = McapTopic(
+                        record.topic, schemas.get(record.schema_id, ""), record.message_encoding)
+                elif isinstance(record, Message):
+                    if record.channel_id not in channels:
+                        msg = f"a message on channel {record.channel_id}, never declared"
+                        raise McapError(msg)
+                    on_message(channels[record.channel_id], record.log_time, record.data)
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                # A chunk's records come out once the whole chunk has been read.
+                readable = stream.tell()
+        except _READ_ERRORS as exc:
+            if not header_seen:
+                raise BagError(file, f"damaged: not an MCAP file, or cut inside its header "
+                                     f"({exc!r})") from exc
+            problem = ("ends inside a record: cut short, no footer" if stream.tell() >= size
+                       else f"damaged record: {exc!r}")
+            return McapScan(channels, metadata, Truncation(file, readable, size, problem))
+    return McapScan(channels, metadata, None)
 
 
 @dataclass(frozen=True)
@@ -143,7 +242,11 @@ class ControllerSeries:
 
 @dataclass(frozen=True)
 class RunData:
-    """Everything the analysis reads from one bag."""
+    """Everything the analysis reads from one bag.
+
+    ``scenario_name`` and ``scenario_yaml`` are empty for a bag cut short that lost its
+    metadata; ``truncation`` says where such a bag ends (None for a whole bag).
+    """
 
     bag: Path
     scenario_name: str
@@ -153,25 +256,47 @@ class RunData:
     """Every robot, the leader included, by name."""
     followers: dict[str, ControllerSeries]
     """Each follower's controller, by name, in the scenario's order."""
+    truncation: Truncation | None = None
+
+    @property
+    def end_time(self) -> float:
+        """The last odometry stamp of any robot (s): where the run's data ends."""
+        return max(float(robot.time[-1]) for robot in self.robots.values())
+
+
+def scenario_of(run: RunData) -> Scenario | None:
+    """The scenario the bag carries, validated; None if it has none (a bag cut short, or one
+    from another tool) or its text is not a valid scenario."""
+    try:
+        return parse_scenario(run.scenario_yaml, f"{run.bag} ({SCENARIO_KEY})")
+    except ConfigError:
+        return None
 
 
 def _nanoseconds(stamp: Time) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _custom_data(bag_dir: Path) -> tuple[str, str]:
+def _metadata(bag_dir: Path) -> dict[str, Any] | None:
+    """The ``rosbag2_bagfile_information`` of the bag's metadata.yaml; None if it has none."""
     meta = bag_dir / "metadata.yaml"
     try:
         info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
     except FileNotFoundError:
-        raise BagError(bag_dir, "no metadata.yaml: not a rosbag2 bag, or its writer was "
-                                "killed before closing it") from None
+        return None
     except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
         raise BagError(bag_dir, f"unreadable metadata.yaml: {exc}") from exc
+    if not isinstance(info, dict):
+        raise BagError(bag_dir, "unreadable metadata.yaml: no rosbag2_bagfile_information")
+    return info
+
+
+def _scenario_keys(bag: Path, info: dict[str, Any]) -> tuple[str, str]:
+    """The scenario's name and text from a bag's metadata (``custom_data``)."""
     custom = info.get("custom_data") or {}
     missing = [key for key in (SCENARIO_KEY, SCENARIO_NAME_KEY) if key not in custom]
     if missing:
-        raise BagError(bag_dir, f"metadata.yaml custom_data lacks {missing} (the scenario)")
+        raise BagError(bag, f"metadata.yaml custom_data lacks {missing} (the scenario)")
     return str(custom[SCENARIO_NAME_KEY]), str(custom[SCENARIO_KEY])
 
 
@@ -190,69 +315,114 @@ def _robot_of(topic: str, make: Callable[[str], str]) -> str | None:
     return robot if robot and make(robot) == topic else None
 
 
+def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
+    """What the analysis reads from a topic of this type: ``(kind, robot)``, or None."""
+    if topic == DIAGNOSTICS_TOPIC and msgtype == DiagnosticArray.__msgtype__:
+        return "diagnostics", ""
+    if topic == START_TOPIC and msgtype == StartHeader.__msgtype__:
+        return "start", ""
+    if msgtype == Odometry.__msgtype__ and (robot := _robot_of(topic, odom_topic)):
+        return "odom", robot
+    if msgtype == JointState.__msgtype__:
+        if robot := _robot_of(topic, joint_states_topic):
+            return "joints", robot
+        if robot := _robot_of(topic, cmd_drive_topic):
+            return "cmd", robot
+    return None
+
+
+_Row = tuple[int, tuple[float, ...]]
+"""A message's stamp (ns, not yet from the run's start) and its values."""
+
+
 class _Collector:
     """Per-topic rows of plain values, filled while the bag streams past."""
 
-    def __init__(self, robots: list[str], origin_ns: int) -> None:
-        self._origin_ns = origin_ns
-        self.odom: dict[str, list[tuple[float, ...]]] = defaultdict(list)
-        self.joints: dict[str, list[tuple[float, float]]] = defaultdict(list)
-        self.cmd: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
-        self.statuses: dict[str, list[tuple[float, dict[str, str]]]] = defaultdict(list)
-        self.topic_robot: dict[str, tuple[str, str]] = {}
-        for robot in robots:
-            self.topic_robot[odom_topic(robot)] = ("odom", robot)
-            self.topic_robot[joint_states_topic(robot)] = ("joints", robot)
-            self.topic_robot[cmd_drive_topic(robot)] = ("cmd", robot)
+    def __init__(self, bag: Path) -> None:
+        self._bag = bag
+        self.kinds: dict[str, tuple[str, str] | None] = {}
+        """Every topic seen, with what it is to the analysis."""
+        self.start_ns: int | None = None
+        self.rows: dict[tuple[str, str], list[_Row]] = defaultdict(list)
+        """(kind, robot) -> rows, for the odometry, joint states and commands."""
+        self.statuses: dict[str, list[tuple[int, dict[str, str]]]] = defaultdict(list)
 
-    def _seconds(self, stamp: Time) -> float:
-        # In integer ns first: a wall-clock stamp as float seconds keeps only ~0.2 us.
-        return (_nanoseconds(stamp) - self._origin_ns) / 1e9
+    def wants(self, topic: str, msgtype: str) -> bool:
+        """Whether the analysis reads this topic (remembering every topic seen)."""
+        if topic not in self.kinds:
+            self.kinds[topic] = _kind(topic, msgtype)
+        return self.kinds[topic] is not None
 
-    def take(self, topic: str, message: object) -> None:
-        if topic == DIAGNOSTICS_TOPIC:
+    def take(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
+        """Deserialize one message of a wanted topic and keep what the analysis reads."""
+        try:
+            self._take(topic, _TYPESTORE.deserialize_cdr(raw, msgtype))
+        except (ValueError, IndexError, KeyError, struct.error) as exc:
+            raise BagError(self._bag, f"damaged or unexpected message at {topic} "
+                                      f"t={log_ns} ns: {exc!r}") from exc
+
+    def _take(self, topic: str, message: object) -> None:
+        kind, robot = cast(tuple[str, str], self.kinds[topic])
+        if kind == "diagnostics":
             array = cast(DiagnosticArray, message)
-            t = self._seconds(array.header.stamp)
+            t = _nanoseconds(array.header.stamp)
             for status in array.status:
-                self.statuses[status.name].append(
-                    (t, {kv.key: kv.value for kv in status.values}))
-            return
-        kind, robot = self.topic_robot[topic]
-        if kind == "odom":
+                self.statuses[status.name].append((t, {kv.key: kv.value for kv in status.values}))
+        elif kind == "start":
+            if self.start_ns is None:
+                self.start_ns = _nanoseconds(cast(StartHeader, message).stamp)
+        elif kind == "odom":
             odom = cast(Odometry, message)
             q, v = odom.pose.pose.orientation, odom.twist.twist
             yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-            self.odom[robot].append((self._seconds(odom.header.stamp), odom.pose.pose.position.x,
-                                     odom.pose.pose.position.y, yaw, v.linear.x, v.linear.y,
-                                     v.angular.z))
-            return
-        joints = cast(JointState, message)
-        t = self._seconds(joints.header.stamp)
-        if kind == "joints":
-            self.joints[robot].append((t, float(joints.position[joints.name.index(STEER_JOINT)])))
-            return
-        drive = next((i for i, name in enumerate(joints.name) if name in _DRIVE_JOINT_NAMES), None)
-        if drive is None:
-            msg = f"no drive joint ({sorted(_DRIVE_JOINT_NAMES)}) among {joints.name}"
-            raise ValueError(msg)
-        self.cmd[robot].append((t, float(joints.velocity[drive]),
-                                float(joints.velocity[joints.name.index(STEER_JOINT)])))
+            self.rows[kind, robot].append((_nanoseconds(odom.header.stamp), (
+                odom.pose.pose.position.x, odom.pose.pose.position.y, yaw, v.linear.x,
+                v.linear.y, v.angular.z)))
+        else:
+            joints = cast(JointState, message)
+            t = _nanoseconds(joints.header.stamp)
+            steer = joints.name.index(STEER_JOINT)
+            if kind == "joints":
+                self.rows[kind, robot].append((t, (float(joints.position[steer]),)))
+                return
+            drive = next((i for i, name in enumerate(joints.name)
+                          if name in _DRIVE_JOINT_NAMES), None)
+            if drive is None:
+                msg = f"no drive joint ({sorted(_DRIVE_JOINT_NAMES)}) among {joints.name}"
+                raise ValueError(msg)
+            self.rows[kind, robot].append(
+                (t, (float(joints.velocity[drive]), float(joints.velocity[steer]))))
+
+    def robots_with(self, kind: str) -> list[str]:
+        """The robots with a topic of ``kind`` (``odom``, ``joints``, ``cmd``), in the order
+        the bag declares them."""
+        return [seen[1] for seen in self.kinds.values() if seen is not None and seen[0] == kind]
+
+    def clip(self, horizon_ns: int) -> None:
+        """Drop every row stamped after ``horizon_ns``."""
+        for key, rows in self.rows.items():
+            self.rows[key] = [row for row in rows if row[0] <= horizon_ns]
+        for name, statuses in self.statuses.items():
+            self.statuses[name] = [row for row in statuses if row[0] <= horizon_ns]
 
 
-def _columns(rows: list[_T], width: int) -> list[FloatArray]:
-    """Rows of floats, sorted by their first column (the stamp), as ``width`` columns."""
-    table = np.array(rows, dtype=np.float64).reshape(-1, width)
-    table = table[np.argsort(table[:, 0], kind="stable")]
-    return [table[:, i] for i in range(width)]
+def _columns(rows: list[_Row], width: int, origin_ns: int) -> list[FloatArray]:
+    """Rows sorted by stamp, as the stamp (s from ``origin_ns``) and ``width`` value columns."""
+    rows = sorted(rows, key=lambda row: row[0])
+    # In integer ns first: a wall-clock stamp as float seconds keeps only ~0.2 us.
+    stamps = np.array([row[0] for row in rows], dtype=np.int64) - origin_ns
+    values = np.array([row[1] for row in rows], dtype=np.float64).reshape(-1, width)
+    return [stamps / 1e9, *(values[:, i] for i in range(width))]
 
 
 class _Statuses:
     """One status name's key-value rows, parsed column by column."""
 
-    def __init__(self, bag: Path, name: str, rows: list[tuple[float, dict[str, str]]]) -> None:
+    def __init__(self, bag: Path, name: str, rows: list[tuple[int, dict[str, str]]],
+                 origin_ns: int) -> None:
         self._bag, self._name = bag, name
         self._rows = sorted(rows, key=lambda row: row[0])
-        self.time = np.array([t for t, _ in self._rows], dtype=np.float64)
+        self.time = (np.array([t for t, _ in self._rows], dtype=np.int64) - origin_ns) / 1e9
 
     def _values(self, key: str) -> list[str]:
         try:
@@ -298,18 +468,18 @@ def _car_series(s: _Statuses) -> CarSeries:
                      rejected=s.ints(CarKey.REJECTED))
 
 
-def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries) -> RobotSeries:
-    for rows, topic in ((seen.odom[robot], odom_topic(robot)),
-                        (seen.joints[robot], joint_states_topic(robot))):
-        if not rows:
+def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries,
+                  origin_ns: int) -> RobotSeries:
+    for kind, topic in (("odom", odom_topic(robot)), ("joints", joint_states_topic(robot))):
+        if not seen.rows[kind, robot]:
             raise BagError(bag, f"no messages on {topic}")
-    time, x, y, yaw, vx, vy, yaw_rate = _columns(seen.odom[robot], 7)
-    joint_time, steer = _columns(seen.joints[robot], 2)
+    time, x, y, yaw, vx, vy, yaw_rate = _columns(seen.rows["odom", robot], 6, origin_ns)
+    joint_time, steer = _columns(seen.rows["joints", robot], 1, origin_ns)
     # Exact where the stamps coincide (np.interp returns the sample itself at a knot).
     phi = np.interp(time, joint_time, steer)
     # linear = V (cos phi, sin phi) in the body frame: V's sign is that of the projection.
     speed = np.hypot(vx, vy) * np.sign(vx * np.cos(phi) + vy * np.sin(phi))
-    cmd_time, wheel_rate, omega = _columns(seen.cmd[robot], 3)
+    cmd_time, wheel_rate, omega = _columns(seen.rows["cmd", robot], 2, origin_ns)
     return RobotSeries(robot, time, x, y, np.unwrap(yaw), phi, speed, yaw_rate, cmd_time,
                        wheel_rate, omega, car)
 
@@ -319,81 +489,149 @@ def _empty_car() -> CarSeries:
                      np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64))
 
 
-def read_run(bag_dir: Path) -> RunData:
-    """Read the run recorded in the rosbag2 directory ``bag_dir``.
+def _natural(name: str) -> list[int | str]:
+    """Sort key putting ``bag_2.mcap`` before ``bag_10.mcap`` (rosbag2's split files)."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", name)]
 
-    Raises :class:`BagError` if the bag is missing or damaged, lacks the scenario in its
-    metadata, a robot's odometry, joint states or command topic, a leader, or a status key.
-    """
-    if not bag_dir.is_dir():
-        raise BagError(bag_dir, "not a directory (a rosbag2 bag is one)" if bag_dir.exists()
-                       else "no such bag directory")
-    scenario_name, scenario_yaml = _custom_data(bag_dir)
+
+def _mcap_files(bag_dir: Path, info: dict[str, Any] | None) -> list[Path]:
+    """The bag's MCAP files, in order: metadata.yaml's list, else every ``*.mcap`` there."""
+    if info is not None:
+        names = [Path(str(name)).name for name in info.get("relative_file_paths") or []]
+        return [bag_dir / name for name in names if name.endswith(".mcap")]
+    return sorted(bag_dir.glob("*.mcap"), key=lambda p: _natural(p.name))
+
+
+def _read_linearly(files: list[Path], seen: _Collector) -> tuple[Truncation | None,
+                                                                 tuple[str, str] | None]:
+    """Stream MCAP files into ``seen`` record by record; where one was cut short, and the
+    scenario from the rosbag2 metadata a whole file carries at its end (if any)."""
+    truncation: Truncation | None = None
+    scenario: tuple[str, str] | None = None
+
+    def take(channel: McapTopic, log_ns: int, raw: bytes) -> None:
+        if seen.wants(channel.topic, channel.msgtype):
+            seen.take(channel.topic, channel.msgtype, log_ns, raw)
+
+    for file in files:
+        scan = scan_mcap(file, take)
+        for channel in scan.channels.values():
+            seen.wants(channel.topic, channel.msgtype)
+        truncation = scan.truncation or truncation
+        text = scan.metadata.get(_ROSBAG2_METADATA, {}).get("serialized_metadata")
+        # metadata.yaml's rosbag2_bagfile_information, as the file's writer had it; a whole
+        # file without our scenario is analysed without one.
+        with contextlib.suppress(yaml.YAMLError, AttributeError, BagError):
+            if text is not None:
+                scenario = _scenario_keys(file, yaml.safe_load(text))
+    return truncation, scenario
+
+
+def _read_rosbag2(bag_dir: Path, seen: _Collector) -> str | None:
+    """Stream a whole rosbag2 directory into ``seen`` with rosbags; why its storage cannot be
+    opened (an MCAP file without its footer, say: nothing is read then), or None."""
     try:
         reader = Reader(bag_dir)
         reader.open()
     except (ReaderError, OSError) as exc:
-        raise BagError(bag_dir, f"cannot open the bag: {exc}") from exc
+        return str(exc)
     try:
-        topics: dict[str, list[Connection]] = defaultdict(list)
-        for connection in reader.connections:
-            topics[connection.topic].append(connection)
-        robots = [robot for topic, conns in topics.items()
-                  if conns[0].msgtype == Odometry.__msgtype__
-                  and (robot := _robot_of(topic, odom_topic)) is not None]
-        if not robots:
-            raise BagError(bag_dir, "no robot odometry topic (/<robot>/odom) in the bag")
-        # The scenario's order, not the order topics first appeared (which DDS decides).
-        order = _scenario_robots(scenario_yaml)
-        robots.sort(key=lambda r: order.index(r) if r in order else len(order))
-        seen = _Collector(robots, _origin_ns(reader, topics.get(START_TOPIC, []), bag_dir))
-        for topic in seen.topic_robot:
-            if topic not in topics:
-                raise BagError(bag_dir, f"no {topic} topic in the bag")
-        wanted = [c for topic in (*seen.topic_robot, DIAGNOSTICS_TOPIC) for c in topics[topic]]
-        _stream(reader, wanted, seen, bag_dir)
+        wanted = [c for c in reader.connections if seen.wants(c.topic, c.msgtype)]
+        if not wanted:
+            return None  # (no connections would mean every message to reader.messages)
+        try:
+            for connection, timestamp, raw in reader.messages(connections=wanted):
+                seen.take(connection.topic, connection.msgtype, timestamp, raw)
+        except (ReaderError, ValueError, IndexError, struct.error) as exc:
+            raise BagError(bag_dir, f"damaged bag: {exc!r}") from exc
     finally:
         reader.close()
+    return None
 
-    followers = {robot: _controller_series(_Statuses(bag_dir, name, seen.statuses[name]))
+
+def read_run(bag: Path) -> RunData:
+    """Read the run recorded in ``bag``: a rosbag2 directory or a bare ``.mcap`` file.
+
+    A bag whose MCAP file was cut short is read up to where it ends (see the module
+    docstring). Raises :class:`BagError` if the bag is missing or damaged before any record,
+    lacks the scenario in its metadata, a robot's odometry, joint states or command topic,
+    the controller statuses, a leader, or a status key.
+    """
+    seen = _Collector(bag)
+    truncation: Truncation | None = None
+    scenario: tuple[str, str] | None = None
+    if bag.is_file() and bag.suffix == ".mcap":
+        truncation, scenario = _read_linearly([bag], seen)
+    elif bag.is_dir():
+        info = _metadata(bag)
+        if info is not None:
+            scenario = _scenario_keys(bag, info)
+        files = _mcap_files(bag, info)
+        if info is None and not files:
+            raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")
+        unreadable = "no metadata.yaml" if info is None else _read_rosbag2(bag, seen)
+        if unreadable is not None:
+            if not files:
+                raise BagError(bag, f"cannot open the bag: {unreadable}")
+            truncation, embedded = _read_linearly(files, seen)
+            scenario = scenario or embedded
+    else:
+        raise BagError(bag, "not a rosbag2 directory nor an .mcap file" if bag.exists()
+                       else "no such bag (a rosbag2 directory or an .mcap file)")
+    try:
+        return _run_data(bag, seen, scenario or ("", ""), truncation)
+    except BagError as exc:
+        if truncation is None:
+            raise
+        raise BagError(bag, f"{exc.problem}; {truncation.text()}") from exc
+
+
+def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
+              truncation: Truncation | None) -> RunData:
+    scenario_name, scenario_yaml = scenario
+    odometry = seen.robots_with("odom")
+    if not odometry:
+        raise BagError(bag, f"no robot odometry topic (/<robot>/odom, {Odometry.__msgtype__}) "
+                            f"in the bag: a report needs one per robot")
+    # The scenario's order, not the order topics first appeared (which DDS decides).
+    order = _scenario_robots(scenario_yaml)
+    robots = sorted(odometry, key=lambda r: order.index(r) if r in order else len(order))
+    joints, commands = seen.robots_with("joints"), seen.robots_with("cmd")
+    missing = [make(robot) for robot in robots
+               for present, make in ((joints, joint_states_topic), (commands, cmd_drive_topic))
+               if robot not in present]
+    if DIAGNOSTICS_TOPIC not in seen.kinds:
+        missing.append(DIAGNOSTICS_TOPIC)
+    if missing:
+        raise BagError(bag, f"the bag lacks topics a report needs: {', '.join(missing)}")
+    if not any(controller_status_name(robot) in seen.statuses for robot in robots):
+        raise BagError(bag, f"no controller status ({controller_status_name('<robot>')}) on "
+                            f"{DIAGNOSTICS_TOPIC}: a report needs one per follower")
+    if truncation is not None:
+        # The last stamp every robot topic and controller reached: a common end to analyse to.
+        stamps = [[t for t, _ in seen.rows[kind, robot]]
+                  for robot in robots for kind in ("odom", "joints", "cmd")]
+        stamps += [[t for t, _ in seen.statuses.get(controller_status_name(robot), [])]
+                   for robot in robots]
+        seen.clip(min(max(series) for series in stamps if series))
+    origin_ns = seen.start_ns or 0
+    followers = {robot: _controller_series(_Statuses(bag, name, seen.statuses[name], origin_ns))
                  for robot in robots
                  if (name := controller_status_name(robot)) in seen.statuses}
     leaders = [robot for robot in robots if robot not in followers]
     if len(leaders) != 1:
-        raise BagError(bag_dir, f"expected one robot without a controller status (the "
-                                f"leader), found {leaders}")
-    cars = {robot: _car_series(_Statuses(bag_dir, name, seen.statuses[name]))
+        raise BagError(bag, f"expected one robot without a controller status (the "
+                            f"leader), found {leaders}")
+    cars = {robot: _car_series(_Statuses(bag, name, seen.statuses[name], origin_ns))
             if (name := car_status_name(robot)) in seen.statuses else _empty_car()
             for robot in robots}
     return RunData(
-        bag=bag_dir,
+        bag=bag,
         scenario_name=scenario_name,
         scenario_yaml=scenario_yaml,
         leader=leaders[0],
-        robots={robot: _robot_series(bag_dir, robot, seen, cars[robot]) for robot in robots},
+        robots={robot: _robot_series(bag, robot, seen, cars[robot], origin_ns)
+                for robot in robots},
         followers=followers,
+        truncation=truncation,
     )
-
-
-def _origin_ns(reader: Reader, start: list[Connection], bag: Path) -> int:
-    """The stamp (ns) of the run's ``/fwds/start``, or 0 if the bag has none."""
-    if not start:
-        return 0  # (no connections would mean every message to reader.messages)
-    try:
-        for connection, _, raw in reader.messages(connections=start):
-            header = cast(Header, _TYPESTORE.deserialize_cdr(raw, connection.msgtype))
-            return _nanoseconds(header.stamp)
-    except (ReaderError, ValueError, IndexError, struct.error) as exc:
-        raise BagError(bag, f"damaged {START_TOPIC} message: {exc!r}") from exc
-    return 0
-
-
-def _stream(reader: Reader, connections: list[Connection], seen: _Collector, bag: Path) -> None:
-    """Deserialize the wanted connections' messages into ``seen``."""
-    where = "at the start"
-    try:
-        for connection, timestamp, raw in reader.messages(connections=connections):
-            where = f"at {connection.topic} t={timestamp} ns"
-            seen.take(connection.topic, _TYPESTORE.deserialize_cdr(raw, connection.msgtype))
-    except (ReaderError, ValueError, IndexError, struct.error) as exc:
-        raise BagError(bag, f"damaged or unexpected message {where}: {exc!r}") from exc

@@ -1,0 +1,71 @@
+"""Damaged and incomplete bags made from whole ones (imported as ``tests.support.bag_support``).
+
+A recording cut short is made as a crash leaves it: the MCAP file's first bytes only (no
+footer, no summary) and, unless asked, no metadata.yaml (rosbag2 writers write it on closing).
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Collection
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from mcap.reader import make_reader
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+
+@dataclass(frozen=True, order=True)
+class Chunk:
+    """One chunk of a whole MCAP file: its byte range and the log times (ns) it holds."""
+
+    start: int
+    end: int
+    first_ns: int
+    last_ns: int
+
+
+def mcap_file(bag: Path) -> Path:
+    """The one MCAP file of a rosbag2 directory."""
+    (file,) = bag.glob("*.mcap")
+    return file
+
+
+def chunks(file: Path) -> list[Chunk]:
+    """The chunks of a whole MCAP file, from its summary, in file order."""
+    with file.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    return sorted(Chunk(c.chunk_start_offset, c.chunk_start_offset + c.chunk_length,
+                        c.message_start_time, c.message_end_time)
+                  for c in summary.chunk_indexes)
+
+
+def cut_bag(bag: Path, dest: Path, keep_bytes: int, *, keep_metadata: bool = False) -> Path:
+    """A copy of rosbag2 directory ``bag`` at ``dest`` whose MCAP file keeps only its first
+    ``keep_bytes`` bytes; returns ``dest``."""
+    dest.mkdir(parents=True)
+    source = mcap_file(bag)
+    (dest / source.name).write_bytes(source.read_bytes()[:keep_bytes])
+    if keep_metadata:
+        shutil.copy(bag / "metadata.yaml", dest / "metadata.yaml")
+    return dest
+
+
+def copy_without(bag: Path, dest: Path, topics: Collection[str]) -> Path:
+    """A whole copy of rosbag2 directory ``bag`` at ``dest`` without ``topics``, the custom
+    data kept; returns ``dest``."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader, Writer(dest, version=9,
+                                        storage_plugin=StoragePlugin.MCAP) as writer:
+        metadata = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))
+        for key, value in metadata["rosbag2_bagfile_information"]["custom_data"].items():
+            writer.set_custom_data(key, value)
+        kept = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=typestore)
+                for c in reader.connections if c.topic not in topics}
+        for connection, timestamp, raw in reader.messages():
+            if connection.id in kept:
+                writer.write(kept[connection.id], timestamp, raw)
+    return dest
