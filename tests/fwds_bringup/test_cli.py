@@ -13,7 +13,7 @@ from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
 from tests.support.bringup_support import short_scenario
 
 
-def test_sim_writes_a_bag_metrics_and_the_four_figures(tmp_path: Path) -> None:
+def test_sim_writes_a_bag_metrics_figure4_and_the_steering_panel(tmp_path: Path) -> None:
     scenario = short_scenario(tmp_path, "default", 8.0)
     out = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_OK
@@ -23,6 +23,7 @@ def test_sim_writes_a_bag_metrics_and_the_four_figures(tmp_path: Path) -> None:
     assert set(metrics["followers"]) == {"follower1", "follower2"}
     for panel in ("a_trajectories", "b_velocities", "c_position_error", "d_heading_error"):
         assert (out / f"fig4{panel}.png").stat().st_size > 1000
+    assert (out / "fig_steering.png").stat().st_size > 1000
 
 
 def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,

@@ -597,8 +597,11 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
     order = _scenario_robots(scenario_yaml)
     robots = sorted(odometry, key=lambda r: order.index(r) if r in order else len(order))
     joints, commands = seen.robots_with("joints"), seen.robots_with("cmd")
-    missing = [make(robot) for robot in robots
-               for present, make in ((joints, joint_states_topic), (commands, cmd_drive_topic))
+    # A robot with joint states or commands but no odometry is missing too, not ignored.
+    named = robots + [r for r in dict.fromkeys(joints + commands) if r not in robots]
+    missing = [make(robot) for robot in named
+               for present, make in ((odometry, odom_topic), (joints, joint_states_topic),
+                                     (commands, cmd_drive_topic))
                if robot not in present]
     if DIAGNOSTICS_TOPIC not in seen.kinds:
         missing.append(DIAGNOSTICS_TOPIC)
