@@ -22,7 +22,13 @@ from fwds_bringup.figures import steering_figure
 from fwds_bringup.metrics import DEFAULT_THRESHOLD, compute_metrics
 from fwds_bringup.outputs import default_labels
 from fwds_bringup.run_data import RunData, read_run
-from tests.support.bag_support import chunks, copy_without, cut_bag, mcap_file
+from tests.support.bag_support import (
+    chunks,
+    copy_without,
+    cut_bag,
+    killed_recording,
+    mcap_file,
+)
 from tests.support.bringup_support import short_scenario
 
 FIGURES = ["fig4a_trajectories.png", "fig4b_velocities.png", "fig4c_position_error.png",
@@ -248,6 +254,19 @@ def test_a_bag_cut_short_is_reported_up_to_where_it_ends(
     assert reported == {**whole, "scenario": ""}
     assert (out / "fig_steering.png").is_file()
     assert "truncated" in (out / "report.html").read_text(encoding="utf-8")
+
+
+def test_a_recording_killed_mid_run_is_reported_up_to_its_last_whole_chunk(
+        run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    first = chunks(mcap_file(run_dir / "bag"))[0]
+    bag = killed_recording(run_dir / "bag", tmp_path / "bag", first.last_ns + 10**9)
+    assert not (bag / "metadata.yaml").exists()
+    out = tmp_path / "out"
+    assert main(["report", str(bag), "--out", str(out)]) == EXIT_OK
+    assert "bag.mcap is truncated" in capsys.readouterr().err
+    # The chunk being filled when the process died is lost; the first one is whole.
+    end = json.loads((out / "metrics.json").read_text())["duration_s"]
+    assert first.last_ns / 1e9 - 0.01 - 1e-9 <= end <= first.last_ns / 1e9
 
 
 def test_a_cut_bag_that_kept_its_metadata_is_reported_with_its_scenario(

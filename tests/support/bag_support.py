@@ -7,6 +7,9 @@ footer, no summary) and, unless asked, no metadata.yaml (rosbag2 writers write i
 from __future__ import annotations
 
 import shutil
+import signal
+import subprocess
+import sys
 from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,4 +71,33 @@ def copy_without(bag: Path, dest: Path, topics: Collection[str]) -> Path:
         for connection, timestamp, raw in reader.messages():
             if connection.id in kept:
                 writer.write(kept[connection.id], timestamp, raw)
+    return dest
+
+
+_RECORD_AND_DIE = """
+import os, signal, sys
+from pathlib import Path
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+source, dest, die_after_ns = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])
+typestore = get_typestore(Stores.ROS2_JAZZY)
+with Reader(source) as reader:
+    writer = Writer(dest, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    out = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=typestore)
+           for c in reader.connections}
+    for connection, timestamp, raw in reader.messages():
+        if timestamp > die_after_ns:
+            os.kill(os.getpid(), signal.SIGKILL)
+        writer.write(out[connection.id], timestamp, raw)
+"""
+
+
+def killed_recording(bag: Path, dest: Path, die_after_ns: int) -> Path:
+    """Record ``bag``'s messages again into ``dest`` with rosbags' writer (as the recorder
+    does) in a process SIGKILLed at the first message logged after ``die_after_ns``: what a
+    crash leaves (closed chunks only, no footer, no metadata.yaml); returns ``dest``."""
+    done = subprocess.run([sys.executable, "-c", _RECORD_AND_DIE, str(bag), str(dest),
+                           str(die_after_ns)], check=False, timeout=60)
+    assert done.returncode == -signal.SIGKILL
     return dest
