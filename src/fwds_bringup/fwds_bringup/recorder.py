@@ -19,6 +19,10 @@ in, and end when every robot's command answering step ``steps`` is. Realtime: en
 Everything runs in the calling thread (:func:`record`): rclpy's EventsExecutor is spun in
 short slices, between which children, signals, stalls and progress are checked. The bag is
 closed on every way out, so a run cut short leaves a readable bag of all it received.
+
+The recording itself, without the gate or the clock, is :class:`BagRecorder`: any list of
+topics into a bag, at receive times by default (``fwds recontrol`` and the replay tests use
+it directly).
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import importlib
 import struct
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -253,46 +257,67 @@ def offered_qos(profile: QoSProfile) -> Qos:
                profile.avoid_ros_namespace_conventions)
 
 
-class Recorder:
-    """The recorder node and its bag. Use as a context manager: leaving it closes the bag."""
+LogTime = Callable[[Topic, bytes, int], int]
+"""A message's log time (ns) from its topic, CDR bytes and receive time (ns since the epoch)."""
+OnMessage = Callable[[Topic, bytes, int], None]
+"""Called with each message (topic, CDR bytes, receive time in ns) once it is written."""
 
-    def __init__(self, plan: RecordPlan, bag: Path, domain_id: int) -> None:
-        self.plan = plan
+
+def receive_time(_topic: Topic, _raw: bytes, received_ns: int) -> int:
+    """The default log time: when the message arrived (ns since the epoch)."""
+    return received_ns
+
+
+class BagRecorder:
+    """A node of its own (own rclpy context in ``domain_id``) recording ``topics`` into a new
+    bag (rosbag2 version 9, MCAP): one raw subscription per topic, the CDR bytes written as
+    they arrive at ``log_time``, each topic with the QoS its publishers offer. Use as a context
+    manager: leaving it leaves DDS and closes the bag.
+
+    A topic's bag connection (with the offered QoS) is made between two spins once its
+    subscription has matched ``publishers[topic]`` publishers (default 1), else at its first
+    message: made at the first message it cost about 2 ms, during which the messages behind
+    it waited, and at receive times that showed as 20-30 ms of lag over a replay's first
+    messages. The message definitions are generated up front for the same reason."""
+
+    def __init__(self, topics: Sequence[Topic], bag: Path, domain_id: int, *,
+                 node_name: str = RECORDER, custom_data: Mapping[str, str] | None = None,
+                 log_time: LogTime = receive_time, on_message: OnMessage | None = None,
+                 publishers: Mapping[str, int] | None = None) -> None:
         self.bag = bag
+        self._pending = {topic.name: (topic, max((publishers or {}).get(topic.name, 1), 1))
+                         for topic in topics}
+        """Topics without a connection yet, with the publishers to wait for."""
         self.messages = 0
         self.created_at = time.monotonic()
         self.last_arrival = self.created_at
-        self.started_at: float | None = None
-        """Monotonic time of the start (s), once the gate opened."""
-        self.latencies: list[int] = []
-        self.lockstep = Lockstep(plan.robots, plan.dt, plan.steps)
-        self._ready: set[str] = set()
+        """Monotonic time (s) of the last message received (or of the creation)."""
+        self._log_time = log_time
+        self._on_message = on_message
         self._connections: dict[str, Connection] = {}
-        self._sim_ns = 0
-        self._realtime = plan.mode is RunMode.REALTIME
+        self._definitions: dict[str, tuple[str, str]] = {}
+        for topic in topics:
+            self._definition(topic.msgtype)
         self._closed = False
         self._context = Context()
         rclpy.init(context=self._context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         try:
-            self._node = Node(RECORDER, context=self._context)
+            self.node = Node(node_name, context=self._context)
             self._executor = EventsExecutor(context=self._context)
-            self._executor.add_node(self._node)
-            self._clock = (None if self._realtime else
-                           self._node.create_publisher(Clock, CLOCK_TOPIC, _QOS[QosKind.CLOCK]))
-            self._start = self._node.create_publisher(Header, START_TOPIC, _QOS[QosKind.GATE])
-            self._subscriptions = {topic.name: self._node.create_subscription(
+            self._executor.add_node(self.node)
+            self.subscriptions = {topic.name: self.node.create_subscription(
                 _message_class(topic.msgtype), topic.name, self._handler(topic),
-                _QOS[topic.qos], raw=True) for topic in plan.topics}
+                _QOS[topic.qos], raw=True) for topic in topics}
             self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
-            self._writer.set_custom_data(SCENARIO_KEY, plan.scenario_text)
-            self._writer.set_custom_data(SCENARIO_NAME_KEY, plan.scenario_name)
+            for key, value in (custom_data or {}).items():
+                self._writer.set_custom_data(key, value)
             self._writer.open()
         except BaseException:
             self._context.try_shutdown()
             raise
 
-    def __enter__(self) -> Recorder:
+    def __enter__(self) -> BagRecorder:
         return self
 
     def __exit__(self, *_: object) -> None:
@@ -305,14 +330,140 @@ class Recorder:
         self._closed = True
         try:
             self._executor.shutdown()
-            self._node.destroy_node()  # type: ignore[no-untyped-call]
+            self.node.destroy_node()  # type: ignore[no-untyped-call]
             self._context.try_shutdown()
         finally:
             self._writer.close()
 
     def spin(self, seconds: float) -> None:
         """Handle what arrives for up to ``seconds`` (s)."""
+        if self._pending:
+            self._connect_matched()
         self._executor.spin_once(timeout_sec=seconds)
+
+    def _connect_matched(self) -> None:
+        for name, (topic, count) in list(self._pending.items()):
+            if self.subscriptions[name].get_publisher_count() >= count:
+                self._connection(topic)
+
+    def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
+        """Spin in :data:`SLICE` slices until ``done()`` or ``timeout`` (s); whether done."""
+        end = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() >= end:
+                return False
+            self.spin(SLICE)
+        return True
+
+    def drain(self, quiet: float = QUIET_TIME, limit: float = DRAIN_LIMIT) -> None:
+        """Record what is still in flight: until nothing has arrived for ``quiet`` (s), but
+        no longer than ``limit`` (s)."""
+        end = time.monotonic() + limit
+        while time.monotonic() < end and time.monotonic() - self.last_arrival < quiet:
+            self.spin(SLICE)
+
+    def write(self, topic: Topic, log_ns: int, raw: bytes) -> None:
+        """Write ``raw`` on ``topic`` at ``log_ns`` (also for what this process publishes)."""
+        self._writer.write(self._connection(topic), log_ns, raw)
+        self.messages += 1
+
+    def _connection(self, topic: Topic) -> Connection:
+        connection = self._connections.get(topic.name)
+        if connection is None:
+            # Asked once per topic, once its publishers are matched (or at its first message).
+            offered = [offered_qos(info.qos_profile)
+                       for info in self.node.get_publishers_info_by_topic(topic.name)]
+            msgdef, digest = self._definition(topic.msgtype)
+            connection = self._writer.add_connection(topic.name, topic.msgtype, msgdef=msgdef,
+                                                     rihs01=digest,
+                                                     offered_qos_profiles=offered)
+            self._connections[topic.name] = connection
+            self._pending.pop(topic.name, None)
+        return connection
+
+    def _definition(self, msgtype: str) -> tuple[str, str]:
+        """``msgtype``'s message definition and type hash (RIHS01), as the bag records them."""
+        definition = self._definitions.get(msgtype)
+        if definition is None:
+            msgdef, _ = _TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+            definition = (msgdef, _TYPESTORE.hash_rihs01(msgtype))
+            self._definitions[msgtype] = definition
+        return definition
+
+    def _handler(self, topic: Topic) -> Callable[[bytes], None]:
+        def on_message(raw: bytes) -> None:
+            received = time.time_ns()
+            self.last_arrival = time.monotonic()
+            self.write(topic, self._log_time(topic, raw, received), raw)
+            if self._on_message is not None:
+                self._on_message(topic, raw, received)
+
+        return on_message
+
+
+class Recorder:
+    """The run's recorder node and its bag: a :class:`BagRecorder` of every topic of the run
+    that also runs the start gate and (lockstep) the clock. Use as a context manager: leaving
+    it closes the bag."""
+
+    def __init__(self, plan: RecordPlan, bag: Path, domain_id: int) -> None:
+        self.plan = plan
+        self.bag = bag
+        self.started_at: float | None = None
+        """Monotonic time of the start (s), once the gate opened."""
+        self.latencies: list[int] = []
+        self.lockstep = Lockstep(plan.robots, plan.dt, plan.steps)
+        self._ready: set[str] = set()
+        self._sim_ns = 0
+        self._realtime = plan.mode is RunMode.REALTIME
+        self._robot_of_odom = {odom_topic(r): r for r in plan.robots}
+        self._robot_of_cmd = {cmd_drive_topic(r): r for r in plan.robots}
+        self._recorder = BagRecorder(
+            plan.topics, bag, domain_id,
+            custom_data={SCENARIO_KEY: plan.scenario_text, SCENARIO_NAME_KEY: plan.scenario_name},
+            log_time=receive_time if self._realtime else self._sim_log_time,
+            on_message=self._on_message, publishers=plan.publishers)
+        try:
+            node = self._recorder.node
+            self._clock = (None if self._realtime else
+                           node.create_publisher(Clock, CLOCK_TOPIC, _QOS[QosKind.CLOCK]))
+            self._start = node.create_publisher(Header, START_TOPIC, _QOS[QosKind.GATE])
+        except BaseException:
+            self._recorder.close()
+            raise
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Leave DDS and close the bag (idempotent)."""
+        self._recorder.close()
+
+    def spin(self, seconds: float) -> None:
+        """Handle what arrives for up to ``seconds`` (s)."""
+        self._recorder.spin(seconds)
+
+    def drain(self) -> None:
+        """Record what is still in flight (:meth:`BagRecorder.drain`)."""
+        self._recorder.drain()
+
+    @property
+    def messages(self) -> int:
+        """Messages recorded so far."""
+        return self._recorder.messages
+
+    @property
+    def created_at(self) -> float:
+        """Monotonic time (s) the recorder was made."""
+        return self._recorder.created_at
+
+    @property
+    def last_arrival(self) -> float:
+        """Monotonic time (s) of the last message (or of the creation)."""
+        return self._recorder.last_arrival
 
     @property
     def missing_nodes(self) -> list[str]:
@@ -323,9 +474,10 @@ class Recorder:
     def unmatched(self) -> list[str]:
         """Topics whose subscription has not yet matched all its publishers, and ``/clock``
         if its publisher has not yet matched all its subscriptions."""
-        missing = [f"{topic} ({self._subscriptions[topic].get_publisher_count()} of {count} "
+        subscriptions = self._recorder.subscriptions
+        missing = [f"{topic} ({subscriptions[topic].get_publisher_count()} of {count} "
                    "publishers)" for topic, count in self.plan.publishers.items()
-                   if self._subscriptions[topic].get_publisher_count() < count]
+                   if subscriptions[topic].get_publisher_count() < count]
         if self._clock is not None and (
                 self._clock.get_subscription_count() < self.plan.clock_subscribers):
             missing.append(f"{CLOCK_TOPIC} ({self._clock.get_subscription_count()} of "
@@ -345,43 +497,25 @@ class Recorder:
             return 0.0 if self.started_at is None else time.monotonic() - self.started_at
         return max(self.lockstep.clock_step, 0) * self.plan.dt
 
-    def _connection(self, topic: Topic) -> Connection:
-        connection = self._connections.get(topic.name)
-        if connection is None:
-            # Asked once per topic, at its first message: by then every publisher is matched.
-            offered = [offered_qos(info.qos_profile)
-                       for info in self._node.get_publishers_info_by_topic(topic.name)]
-            connection = self._writer.add_connection(topic.name, topic.msgtype,
-                                                     typestore=_TYPESTORE,
-                                                     offered_qos_profiles=offered)
-            self._connections[topic.name] = connection
-        return connection
+    def _sim_log_time(self, topic: Topic, raw: bytes, _received: int) -> int:
+        stamp = stamp_ns(raw, topic.msgtype)
+        return self._sim_ns if stamp is None else stamp
 
-    def _handler(self, topic: Topic) -> Callable[[bytes], None]:
-        robot_of_odom = {odom_topic(r): r for r in self.plan.robots}
-        robot_of_cmd = {cmd_drive_topic(r): r for r in self.plan.robots}
-
-        def on_message(raw: bytes) -> None:
-            received = time.time_ns()
-            self.last_arrival = time.monotonic()
-            stamp = stamp_ns(raw, topic.msgtype)
-            log_time = received if self._realtime else self._sim_ns if stamp is None else stamp
-            self._writer.write(self._connection(topic), log_time, raw)
-            self.messages += 1
-            if topic.name == READY_TOPIC:
-                self._on_ready(raw)
-            elif stamp is None:
-                return
-            elif self._realtime:
-                if topic.name in robot_of_cmd:
-                    self.latencies.append(received - stamp)
-            elif topic.name in robot_of_odom:
-                for k in self.lockstep.odometry(robot_of_odom[topic.name], stamp):
-                    self._tick(k)
-            elif topic.name in robot_of_cmd:
-                self.lockstep.command(robot_of_cmd[topic.name], stamp)
-
-        return on_message
+    def _on_message(self, topic: Topic, raw: bytes, received: int) -> None:
+        if topic.name == READY_TOPIC:
+            self._on_ready(raw)
+            return
+        stamp = stamp_ns(raw, topic.msgtype)
+        if stamp is None:
+            return
+        if self._realtime:
+            if topic.name in self._robot_of_cmd:
+                self.latencies.append(received - stamp)
+        elif topic.name in self._robot_of_odom:
+            for k in self.lockstep.odometry(self._robot_of_odom[topic.name], stamp):
+                self._tick(k)
+        elif topic.name in self._robot_of_cmd:
+            self.lockstep.command(self._robot_of_cmd[topic.name], stamp)
 
     def _on_ready(self, raw: bytes) -> None:
         self._ready.add(deserialize_message(raw, String).data)
@@ -459,7 +593,8 @@ def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None
                    lambda: _stalled(recorder), progress)
             ran = time.monotonic() - started
             if stop.signal is None and plan.mode is RunMode.LOCKSTEP:
-                _drain(recorder)
+                # What is still in flight after the last step (nothing new is published).
+                recorder.drain()
         finally:
             progress.show(recorder.sim_time, force=True)
             progress.done()
@@ -501,8 +636,3 @@ def _stalled(recorder: Recorder) -> str | None:
     return f"the run stalled: nothing arrived for {STALL_TIMEOUT:g} s, waiting for {waiting}"
 
 
-def _drain(recorder: Recorder) -> None:
-    """Record what is still in flight after the last step (nothing new is published)."""
-    limit = time.monotonic() + DRAIN_LIMIT
-    while time.monotonic() < limit and time.monotonic() - recorder.last_arrival < QUIET_TIME:
-        recorder.spin(SLICE)

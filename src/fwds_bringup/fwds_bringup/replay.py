@@ -24,12 +24,15 @@ import sys
 import termios
 import time
 import tty
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any
 
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from rosbags.interfaces import (
     Connection,
     ConnectionExtRosbag2,
@@ -99,6 +102,8 @@ class Bag:
     start_ns: int
     end_ns: int
     """Log time of the last message."""
+    custom_data: Mapping[str, str] = field(default_factory=dict)
+    """The metadata's ``custom_data`` (the scenario of a bag of ``fwds``, see sim_bag)."""
 
 
 @dataclass(frozen=True)
@@ -158,8 +163,38 @@ def _qos(connections: Sequence[Connection]) -> TopicQos:
         depth=max(depths, default=DEFAULT_DEPTH))
 
 
+def _information(document: object) -> Mapping[str, Any]:
+    """The bag information of a rosbag2 metadata document, with or without its root key."""
+    if isinstance(document, dict):
+        inner = document.get("rosbag2_bagfile_information", document)
+        if isinstance(inner, dict):
+            return inner
+    return {}
+
+
+def read_custom_data(path: Path) -> dict[str, str]:
+    """The ``custom_data`` of the bag at ``path``: from ``metadata.yaml`` of a rosbag2
+    directory, or from the ``rosbag2`` metadata record rosbag2 writes into a bare ``.mcap``
+    file; empty if there is none. Raises :class:`BagError` if it cannot be read."""
+    try:
+        if path.is_dir():
+            information = _information(
+                yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8")))
+        else:
+            with path.open("rb") as stream:
+                records = [m.metadata.get("serialized_metadata", "")
+                           for m in make_reader(stream).iter_metadata() if m.name == "rosbag2"]
+            information = _information(yaml.safe_load(records[0])) if records else {}
+    except (OSError, yaml.YAMLError, McapError, ValueError) as error:
+        raise BagError(path, f"cannot read the bag's metadata: {error}") from error
+    custom = information.get("custom_data") or {}
+    return {str(key): str(value) for key, value in custom.items()} if isinstance(
+        custom, dict) else {}
+
+
 def read_bag(path: Path) -> Bag:
-    """Read the rosbag2 directory or bare ``.mcap`` file at ``path`` into memory.
+    """Read the rosbag2 directory or bare ``.mcap`` file at ``path`` into memory, with its
+    ``custom_data``.
 
     Raises :class:`BagError` if it is missing, damaged or holds a topic under two types.
     """
@@ -190,7 +225,8 @@ def read_bag(path: Path) -> Bag:
         raise BagError(path, f"cannot read the bag: {error}") from error
     if not messages:
         raise BagError(path, "the bag holds no messages")
-    return Bag(path, tuple(topics), messages, messages[0].log_ns, messages[-1].log_ns)
+    return Bag(path, tuple(topics), messages, messages[0].log_ns, messages[-1].log_ns,
+               read_custom_data(path))
 
 
 def _clock_cdr(bag_ns: int) -> bytes:
