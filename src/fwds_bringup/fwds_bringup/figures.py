@@ -336,8 +336,8 @@ def comparison_steering_figure(runs: Labelled) -> Figure:
     """Each run's steering panel (as :func:`steering_figure`) in its own row, on a shared
     time axis."""
     figure, grid = _figure(len(runs), sharex=True)
-    for axes, (label, run) in zip(grid, runs, strict=True):
-        _dress(axes, label, "time (s)", "phi (deg)")
+    for i, (axes, (label, run)) in enumerate(zip(grid, runs, strict=True)):
+        _dress(axes, label, "time (s)" if i == len(runs) - 1 else "", "phi (deg)")
         _draw_steering(axes, run)
     figure.suptitle("Steering angles")
     return figure

@@ -519,10 +519,10 @@ def _read_linearly(files: list[Path], seen: _Collector) -> tuple[Truncation | No
             seen.wants(channel.topic, channel.msgtype)
         truncation = scan.truncation or truncation
         text = scan.metadata.get(_ROSBAG2_METADATA, {}).get("serialized_metadata")
-        # metadata.yaml's rosbag2_bagfile_information, as the file's writer had it; a whole
-        # file without our scenario is analysed without one.
-        with contextlib.suppress(yaml.YAMLError, AttributeError, BagError):
-            if text is not None:
+        if text is not None:
+            # metadata.yaml's rosbag2_bagfile_information, as the file's writer had it; a
+            # whole file without our scenario is analysed without one.
+            with contextlib.suppress(yaml.YAMLError, AttributeError, BagError):
                 scenario = _scenario_keys(file, yaml.safe_load(text))
     return truncation, scenario
 
