@@ -1,4 +1,5 @@
-"""``fwds replay``: the pure planner on a 1 s sim bag, and a replay over DDS into the test."""
+"""``fwds replay``: the pure planner on a 1 s sim bag, a replay over DDS into the test, and
+record -> replay -> record again (the project's recorder both times) at rates 1 and 2."""
 
 from __future__ import annotations
 
@@ -9,10 +10,13 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
+import numpy as np
+import numpy.typing as npt
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from fwds_bringup.node_params import QosKind, RunMode, Topic
 from fwds_bringup.replay import (
     CLOCK_TYPE,
     Bag,
@@ -21,6 +25,7 @@ from fwds_bringup.replay import (
     read_bag,
     timeline,
 )
+from fwds_bringup.sim_bag import SCENARIO_KEY
 from fwds_kinematics.contract import CLOCK_TOPIC, odom_topic
 from fwds_kinematics.errors import ConfigError
 from tests.support.bringup_support import short_scenario
@@ -32,6 +37,22 @@ _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 ODOM = odom_topic("leader")
 SAMPLES = 101
 """Odometry messages of the 1 s bag at dt = 0.01 s (t = 0 .. 1 s)."""
+ORDER_TOLERANCE_NS = 1_000_000
+"""Messages whose original log times are closer than this (1 ms; a lockstep bag's distinct
+log times are a step, 10 ms, apart) may come back in either order."""
+SPACING_TOLERANCE = 0.0025
+"""How far (s) a re-recorded spacing between two consecutive messages may be from the
+original's divided by the rate: half the 5 ms between two steps at rate 2. Measured over 30
+re-recordings of the 2 s run bag, some while other test suites loaded both cores: p50 0.015 ms,
+p99 at most 2.0 ms."""
+SPACING_SHARE = 0.99
+"""The share of the spacings that must be within :data:`SPACING_TOLERANCE`: the rest are the
+shared machine's scheduling hiccups, measured up to 27 ms ..."""
+HICCUP_LIMIT = 0.1
+"""... and bounded by this (s) all the same."""
+SPAN_TOLERANCE = 0.05
+"""How far (s) the re-recording's first-to-last time may be from the original's over the rate
+(measured within 10 ms)."""
 
 
 @pytest.fixture(scope="module")
@@ -157,3 +178,91 @@ def test_replay_over_dds_keeps_order_content_and_timing(
         d.pose.pose.position.x for d in decoded]
     duration = arrivals[-1][0] - arrivals[0][0]
     assert duration == pytest.approx(1.0 / rate, rel=0.3)
+
+
+@pytest.fixture(scope="module")
+def run_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 2 s lockstep ``fwds run`` of the default scenario: its bag."""
+    from fwds_bringup.run import Status, run
+    from fwds_bringup.scenario import load_scenario
+    from tests.support.dds_support import domain
+
+    folder = tmp_path_factory.mktemp("lockstep")
+    scenario = load_scenario(short_scenario(folder, "default", 2.0))
+    assert run(scenario, folder / "run", RunMode.LOCKSTEP, domain()).status is Status.OK
+    return folder / "run" / "bag"
+
+
+def _on_the_wire(raw: bytes) -> bytes:
+    """``raw`` as a subscriber in another process receives it: Fast DDS pads the serialized
+    payload with zeros to a multiple of 4 bytes (measured; only ``/fwds/start`` of a run bag
+    is not a multiple already, the recorder having taken it from its own publisher)."""
+    return raw + bytes(-len(raw) % 4)
+
+
+def _log_times(original: Bag, again: Bag
+               ) -> tuple[list[str], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Each original message's topic, log time and re-recorded log time (ns), in the
+    original's order, matching the i-th message of a topic to the i-th re-recorded one once
+    their bytes are checked equal."""
+    recorded: dict[str, list[tuple[int, bytes]]] = {}
+    for message in again.messages:
+        recorded.setdefault(message.topic, []).append((message.log_ns, message.raw))
+    taken = dict.fromkeys(recorded, 0)
+    topics, before, after = [], [], []
+    for message in original.messages:
+        index = taken[message.topic]
+        log_ns, raw = recorded[message.topic][index]
+        assert raw == _on_the_wire(message.raw), f"{message.topic} message {index}"
+        taken[message.topic] = index + 1
+        topics.append(message.topic)
+        before.append(message.log_ns)
+        after.append(log_ns)
+    assert taken == {topic: len(messages) for topic, messages in recorded.items()}
+    return topics, np.array(before, dtype=np.int64), np.array(after, dtype=np.int64)
+
+
+@pytest.mark.timeout(90)
+@pytest.mark.parametrize("rate", [1.0, 2.0])
+def test_record_replay_and_record_again_gives_the_same_messages_in_order_at_scaled_times(
+        rate: float, run_bag: Path, ros_domain: RosDomain, tmp_path: Path) -> None:
+    from fwds_bringup.recorder import BagRecorder
+
+    original = read_bag(run_bag)
+    topics = [Topic(t.name, t.msgtype, QosKind.GATE if t.qos.transient_local else QosKind.DATA)
+              for t in original.topics]
+    with BagRecorder(topics, tmp_path / "again", ros_domain.domain_id,
+                     node_name="rerecorder") as recorder:
+        replay = subprocess.Popen(
+            [sys.executable, "-m", "fwds_bringup.cli", "replay", str(run_bag), "--rate",
+             str(rate), "--domain-id", str(ros_domain.domain_id)],
+            env=ros_domain.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        try:
+            assert recorder.spin_until(lambda: replay.poll() is not None, 30.0)
+            recorder.drain()
+        finally:
+            if replay.poll() is None:
+                replay.kill()
+            replay.wait()
+    assert replay.returncode == EXIT_OK
+    again = read_bag(tmp_path / "again")
+    assert again.topics == original.topics  # names, types, offered QoS and counts
+    assert SCENARIO_KEY in original.custom_data
+    topics_in_order, before, after = _log_times(original, again)
+
+    # The global order: in the re-recording's order, no message's original time is earlier
+    # than one already seen by more than the tolerance.
+    order = np.argsort(after, kind="stable")
+    seen = np.maximum.accumulate(before[order])
+    late = np.flatnonzero(seen - before[order] > ORDER_TOLERANCE_NS)
+    assert late.size == 0, [topics_in_order[i] for i in order[late[:5]]]
+
+    errors = np.abs(np.diff(after) - np.diff(before) / rate) / 1e9
+    within = float(np.mean(errors <= SPACING_TOLERANCE))
+    worst = float(errors.max())
+    print(f"rate {rate:g}: {errors.size} spacings, p50 {np.median(errors) * 1e3:.3f} ms, "
+          f"p99 {np.percentile(errors, 99) * 1e3:.3f} ms, max {worst * 1e3:.3f} ms")
+    assert within >= SPACING_SHARE, f"{within:.2%} within {SPACING_TOLERANCE * 1e3:g} ms"
+    assert worst <= HICCUP_LIMIT
+    span = (after[-1] - after[0]) / 1e9
+    assert span == pytest.approx((before[-1] - before[0]) / 1e9 / rate, abs=SPAN_TOLERANCE)
