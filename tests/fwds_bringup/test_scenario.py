@@ -10,8 +10,9 @@ import yaml
 
 from fwds_bringup.scenario import load_scenario, parse_scenario
 from fwds_bringup.scenarios import resolve, shipped_names
-from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.controllers import BacksteppingGains, ControllerName
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import ModelKind
 
@@ -145,3 +146,15 @@ def test_an_unknown_scenario_name_lists_the_shipped_ones() -> None:
     with pytest.raises(ConfigError) as caught:
         resolve("no_such_scenario")
     assert "default" in caught.value.allowed
+
+
+def test_a_controller_override_is_written_into_the_scenario_text_the_bag_keeps() -> None:
+    document = yaml.safe_load(yaml.safe_dump(MINIMAL))
+    document["robots"]["f1"]["controller"] = {"name": "paper"}
+    scenario = parse_scenario(yaml.safe_dump(document), "test.yaml")
+    spec = ControllerSpec(ControllerName.BACKSTEPPING, BacksteppingGains(k1=3.0, k2=0.5),
+                          ReferenceKind.EQ11)
+    overridden = scenario.with_controller(spec)
+    reread = parse_scenario(overridden.text, "reread.yaml")
+    assert reread.formation == overridden.formation
+    assert [f.controller for f in reread.formation.followers] == [spec]

@@ -81,11 +81,19 @@ class Scenario:
     text: str
 
     def with_controller(self, controller: ControllerSpec) -> Scenario:
-        """The same scenario with every follower on ``controller``."""
+        """The same scenario with every follower on ``controller``; its text says so too, since
+        bags carry the text as the record of what ran (comments are not kept)."""
         followers = tuple(dataclasses.replace(f, controller=controller)
                           for f in self.formation.followers)
+        document = yaml.safe_load(self.text)
+        for robot in document["robots"].values():
+            robot.pop("controller", None)
+        document["controller"] = {
+            "name": controller.name.value, "reference": controller.reference.value,
+            "gains": dataclasses.asdict(controller.gains)}
         return dataclasses.replace(
-            self, formation=dataclasses.replace(self.formation, followers=followers))
+            self, formation=dataclasses.replace(self.formation, followers=followers),
+            text=yaml.safe_dump(document, sort_keys=False))
 
 
 def load_scenario(path: Path) -> Scenario:
