@@ -21,7 +21,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
-.PHONY: setup demo test bench clean distclean
+.PHONY: setup demo test bench reproduction clean distclean
 
 setup: $(BUILD_STAMP)
 
@@ -52,6 +52,11 @@ test: setup
 
 bench: setup
 	cd "$(ROOT)" && ./fwds-env python benchmarks/bench_batch.py
+
+# docs/reproduction.md and docs/reproduction/*.png from the shipped scenarios (a test checks
+# the checked-in page is what this makes).
+reproduction: setup
+	cd "$(ROOT)" && ./fwds reproduce
 
 # Build products and caches; keeps .venv (slow to remake) and runs/ (your results).
 clean:

@@ -123,6 +123,20 @@ def replay(bag: Path, options: ReplayOptions, domain_id: int | None) -> int:
     return EXIT_OK
 
 
+def reproduce(docs: Path) -> int:
+    """``fwds reproduce``: DOCS/reproduction.md and its figures, from the shipped scenarios."""
+    from fwds_bringup import reproduction
+
+    if docs.exists() and not docs.is_dir():
+        raise ConfigError(str(docs), "--out", "a directory (made if missing)", "a file")
+    print(f"fwds reproduce: {len(reproduction.plan())} batch runs, "
+          f"{reproduction.default_jobs()} at a time", flush=True)
+    result = reproduction.reproduce(docs)
+    print(f"document: {docs / reproduction.DOCUMENT}\nfigures:  "
+          f"{len(result.findings.figures.all())} in {docs / reproduction.FIGURE_DIR}")
+    return EXIT_OK
+
+
 def _positive(text: str) -> float:
     value = float(text)
     if not value > 0 or value == float("inf"):
@@ -197,6 +211,10 @@ def build_parser() -> argparse.ArgumentParser:
                                metavar="FROM:=TO", help="rename topics")
     replay_parser.add_argument("--domain-id", type=_domain_id, metavar="N",
                                help="ROS_DOMAIN_ID (default: the environment's, else 0)")
+    reproduce_parser = commands.add_parser(
+        "reproduce", help="the paper reproduced: DOCS/reproduction.md and its figures")
+    reproduce_parser.add_argument("--out", type=Path, default=Path("docs"), metavar="DOCS",
+                                  help="documentation directory (default: docs)")
     commands.add_parser("scenarios", help="list the shipped scenarios")
     return parser
 
@@ -218,6 +236,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return replay(args.bag, ReplayOptions(
                 args.rate, args.loop, tuple(args.topics), tuple(args.exclude),
                 args.start_offset, args.clock, tuple(args.remap)), args.domain_id)
+        if args.command == "reproduce":
+            return reproduce(args.out)
         return scenarios()
     except ConfigError as error:
         print(f"fwds: error: {error}", file=sys.stderr)
