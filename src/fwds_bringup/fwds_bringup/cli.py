@@ -22,6 +22,7 @@ from fwds_kinematics.batch import simulate
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.errors import ConfigError, FwdsError
 from fwds_kinematics.follower import ControllerSpec
+from fwds_kinematics.reference import ReferenceKind
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -106,6 +107,26 @@ def info(bag: Path) -> int:
     return EXIT_OK
 
 
+def recontrol(bag: Path, follower: str, out: Path, controller: str | None,
+              gains: Sequence[tuple[str, str]], reference: str | None, domain_id: int | None,
+              overwrite: bool) -> int:
+    """``fwds recontrol``: a bag's recorded inputs into a fresh controller (open loop)."""
+    from fwds_bringup import recontrol as rc
+    from fwds_bringup.run import Status
+
+    try:
+        plan = rc.plan(bag, follower, None if controller is None else ControllerName(controller),
+                       gains, None if reference is None else ReferenceKind(reference))
+    except BagError as error:
+        print(f"fwds: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    result = rc.recontrol(plan, out, domain_id, overwrite=overwrite)
+    if result.status is Status.INTERRUPTED:
+        assert result.signal is not None
+        return 128 + result.signal
+    return EXIT_OK if result.status is Status.OK else EXIT_FAILED
+
+
 def replay(bag: Path, options: ReplayOptions, domain_id: int | None) -> int:
     """``fwds replay``: re-publish a bag over loopback DDS with its original timing."""
     from fwds_bringup import replay as player
@@ -153,6 +174,14 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def _gain(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition("=")
+    if not sep or not name or not value:
+        msg = f"expected NAME=VALUE, found {text!r}"
+        raise argparse.ArgumentTypeError(msg)
+    return name, value
+
+
 def _remap(text: str) -> tuple[str, str]:
     source, sep, target = text.partition(":=")
     if not sep or not source or not target:
@@ -194,6 +223,28 @@ def build_parser() -> argparse.ArgumentParser:
                                help="one name per bag (default: each bag's run directory)")
     info_parser = commands.add_parser("info", help="what a bag holds (like ros2 bag info)")
     info_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
+    recontrol_parser = commands.add_parser(
+        "recontrol", help="a bag's inputs into a fresh controller, its commands compared",
+        description="Drive one new follower controller in lockstep with a bag's recorded "
+                    "leader posture and follower states, record its commands and compare them "
+                    "with the recorded ones. Open loop: the follower's states are the "
+                    "recorded ones, the new commands do not move it.")
+    recontrol_parser.add_argument("bag", type=Path,
+                                  help="bag of fwds sim or a lockstep fwds run")
+    recontrol_parser.add_argument("--follower", required=True, metavar="NAME",
+                                  help="the follower whose controller is replaced")
+    recontrol_parser.add_argument("--out", type=Path, required=True, help="output directory")
+    recontrol_parser.add_argument("--controller", choices=[n.value for n in ControllerName],
+                                  help="this law at its default gains and reference (default: "
+                                       "the recorded law, gains and reference)")
+    recontrol_parser.add_argument("--gain", type=_gain, nargs="+", default=[],
+                                  metavar="NAME=VALUE", help="gains of the law to change")
+    recontrol_parser.add_argument("--reference", choices=[k.value for k in ReferenceKind],
+                                  help="reference the law tracks")
+    recontrol_parser.add_argument("--domain-id", type=_domain_id, metavar="N",
+                                  help="ROS_DOMAIN_ID (default: a free one)")
+    recontrol_parser.add_argument("--overwrite", action="store_true",
+                                  help="replace an earlier recontrol's bag in --out")
     replay_parser = commands.add_parser("replay", help="re-publish a bag over loopback DDS")
     replay_parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     replay_parser.add_argument("--rate", type=_positive, default=1.0, metavar="R",
@@ -232,6 +283,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return report(args.bag, args.out, args.label)
         if args.command == "info":
             return info(args.bag)
+        if args.command == "recontrol":
+            return recontrol(args.bag, args.follower, args.out, args.controller,
+                             tuple(args.gain), args.reference, args.domain_id, args.overwrite)
         if args.command == "replay":
             return replay(args.bag, ReplayOptions(
                 args.rate, args.loop, tuple(args.topics), tuple(args.exclude),

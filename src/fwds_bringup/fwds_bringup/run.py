@@ -100,7 +100,7 @@ def latency_metrics(latencies_ns: Sequence[int], deadline: float) -> dict[str, o
 
 
 @contextmanager
-def _stop_on_signals(stop: StopRequest) -> Iterator[None]:
+def stop_on_signals(stop: StopRequest) -> Iterator[None]:
     """Turn SIGINT and SIGTERM into a stop request (restoring the old handlers after)."""
     def request(signum: int, _: FrameType | None) -> None:
         stop.signal = signum
@@ -114,7 +114,7 @@ def _stop_on_signals(stop: StopRequest) -> Iterator[None]:
 
 
 @contextmanager
-def _confined(env: Mapping[str, str]) -> Iterator[None]:
+def confined(env: Mapping[str, str]) -> Iterator[None]:
     """This process's own DDS settings from ``env`` (restored after)."""
     previous = {name: os.environ.get(name) for name in _DDS_VARIABLES}
     os.environ.update({name: env[name] for name in _DDS_VARIABLES})
@@ -153,7 +153,7 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     stop = StopRequest()
     print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes, ROS_DOMAIN_ID={domain}",
           flush=True)
-    with _stop_on_signals(stop), _confined(env):
+    with stop_on_signals(stop), confined(env):
         running = Children()
         try:
             for child in children:
