@@ -123,7 +123,11 @@ def execute(spec: RunSpec) -> Run:
 
 
 def run_all(specs: tuple[RunSpec, ...], jobs: int) -> dict[RunSpec, Run]:
-    """Execute ``specs`` on ``jobs`` worker processes (in this process for one)."""
+    """Execute ``specs`` on ``jobs`` worker processes (in this process for one).
+
+    The workers import the caller's main module again, as Python's non-fork start methods do:
+    a script calling this needs the ``if __name__ == "__main__":`` guard.
+    """
     if jobs <= 1:
         return {spec: execute(spec) for spec in specs}
     # forkserver: the workers start from a clean process, not a fork of whatever this one holds.

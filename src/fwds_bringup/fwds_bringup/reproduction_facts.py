@@ -29,6 +29,7 @@ from fwds_bringup.run_data import RobotSeries, RunData
 from fwds_bringup.scenario import Scenario
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.leader import ConstantInputs
 
 SIMULATION = "paper_simulation"
@@ -272,7 +273,7 @@ def law_run(runs: Mapping[RunSpec, Run], scenario: str, name: ControllerName) ->
     return next(run for run in runs_of(runs, scenario) if controller_of(run).name is name)
 
 
-def controller_of(run: Run) -> Any:
+def controller_of(run: Run) -> ControllerSpec:
     """The controller spec of a run's first follower (every follower's, in these scenarios)."""
     return run.scenario.formation.followers[0].controller
 

@@ -308,9 +308,9 @@ def experiment(findings: Findings) -> list[str]:
         *setup(findings.scenarios[EXPERIMENT]),
         "",
         f"Every law runs for Table 1's span, {num(facts.lines[-1].paper.time, 0)} s (the paper "
-        "reports nothing later; the scenario file drives two laps), the printed law for at "
-        f"most {num(paper[0].duration, 0)} s; the laws other than the scenario's at their "
-        "default gains:",
+        "reports nothing later), the printed law for at most "
+        f"{num(paper[0].duration, 0)} s; the laws other than the scenario's at their default "
+        "gains:",
         "",
         *controller_table(findings.experiment_rows),
         "",
