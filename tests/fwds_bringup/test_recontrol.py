@@ -39,6 +39,7 @@ from fwds_bringup.recontrol import (
     plan,
     read_scenario,
     recontrol,
+    summary_table,
     with_controller,
 )
 from fwds_bringup.recorder import stamp_ns
@@ -200,6 +201,46 @@ def test_the_plan_holds_every_step_of_the_bag(sim_run: Path) -> None:
     assert [s.k for s in planned.steps] == list(range(STEPS))
     assert [s.stamp_ns for s in planned.steps] == [k * 10_000_000 for k in range(STEPS)]
     assert len(planned.recorded_commands) == len(planned.recorded_statuses) == STEPS
+
+
+def test_the_summary_shows_a_dash_for_what_was_not_finite(sim_run: Path) -> None:
+    entry = {"name": "paper", "reference": "eq11", "gains": {}, "saturation_time_s": 1.5,
+             "frame_switches": 3}
+    table = summary_table({"follower": "f1", "steps": 2, "loop": "open loop",
+                           "recorded": entry, "new": entry,
+                           "commands": {"front_wheel": {
+                               "max_abs_difference": None, "rms_difference": None,
+                               "max_abs_recorded": 2.0, "max_abs_new": None}}})
+    (row,) = [line for line in table.splitlines() if line.startswith("front_wheel")]
+    assert row.split() == ["front_wheel", "-", "-", "2.000", "-"]
+    assert "1.500" in table and " 3" in table
+
+
+@pytest.mark.parametrize("follower", ["follower1", "follower2"])
+def test_sim_and_live_bags_differ_in_the_state_velocities_not_in_what_the_controller_reads(
+        follower: str, sim_run: Path, live_run: Path) -> None:
+    # docs/dds_stack.md: a live car's sample k carries the command it held up to t_k, the batch
+    # bag's the command answering t_k. The controller reads only the car's position, heading
+    # and steering angle and the leader's posture, so both bags reproduce its commands
+    # (test_the_recorded_controller_reproduces_the_recorded_commands).
+    sim, live = read_bag(sim_run / "bag"), read_bag(live_run / "bag")
+    topic = joint_states_topic(follower)
+    sim_joints, live_joints = _velocities(sim, topic), _velocities(live, topic)
+    steer_sim, steer_live = (np.asarray(v["front_steer"]) for v in (sim_joints, live_joints))
+    assert np.max(np.abs(steer_live - steer_sim)) > 0.1
+    np.testing.assert_allclose(steer_live[1:], steer_sim[:-1], rtol=0, atol=1e-12)
+    assert steer_live[0] == 0.0
+
+    def positions(bag: Bag, topic: str, msgtype: str) -> np.ndarray[Any, Any]:
+        return np.array([list(cast(Any, _TYPESTORE.deserialize_cdr(m.raw, msgtype)).position)
+                         for m in bag.messages if m.topic == topic])
+
+    for name, msgtype in ((topic, _JOINT_STATE), (LEADER_POSTURE_TOPIC, _JOINT_STATE)):
+        np.testing.assert_allclose(positions(live, name, msgtype), positions(sim, name, msgtype),
+                                   rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(_velocities(live, LEADER_POSTURE_TOPIC)["front_steer"]),
+                               np.asarray(_velocities(sim, LEADER_POSTURE_TOPIC)["front_steer"]),
+                               rtol=0, atol=1e-9)
 
 
 # --- bad input: exit 2, nothing started (no DDS) -------------------------------------------

@@ -273,10 +273,14 @@ def plan(bag_path: Path, follower: str, controller: ControllerName | None = None
     changed = with_controller(scenario, follower, spec)
     timing = scenario.timing
     diagnostics = [m.raw for m in bag.messages if m.topic == DIAGNOSTICS_TOPIC]
+    try:
+        recorded_statuses = statuses(diagnostics, follower)
+    except (KeyError, ValueError, IndexError) as error:
+        raise BagError(bag_path, f"a {controller_status_name(follower)} status on "
+                       f"{DIAGNOSTICS_TOPIC} cannot be read: {error!r}") from error
     return Plan(bag_path, follower, recorded, spec, changed, controller_params(changed, follower),
                 lockstep_steps(bag, follower, timing.dt), timing.steps + 1,
-                _by_stamp(bag, cmd_drive_topic(follower), _JOINT_STATE),
-                statuses(diagnostics, follower))
+                _by_stamp(bag, cmd_drive_topic(follower), _JOINT_STATE), recorded_statuses)
 
 
 # --- the comparison (pure) -------------------------------------------------------------------
@@ -290,6 +294,12 @@ def _velocities(raws: Mapping[int, bytes], stamps: Sequence[int]) -> dict[str, l
         for name, velocity in zip(message.name, message.velocity, strict=True):
             columns.setdefault(str(name), []).append(float(velocity))
     return columns
+
+
+def _finite(value: np.floating[Any]) -> float | None:
+    """A finite float, or None (JSON has no NaN: a law that blew up)."""
+    number = float(value)
+    return number if math.isfinite(number) else None
 
 
 def _held_time(samples: Sequence[StatusSample]) -> float:
@@ -315,10 +325,10 @@ def compare(plan: Plan, commands: Mapping[int, bytes],
     joints = {}
     for name, values in new.items():
         difference = np.asarray(values) - np.asarray(old[name])
-        joints[name] = {"max_abs_difference": float(np.max(np.abs(difference))),
-                        "rms_difference": float(np.sqrt(np.mean(difference**2))),
-                        "max_abs_recorded": float(np.max(np.abs(old[name]))),
-                        "max_abs_new": float(np.max(np.abs(values)))}
+        joints[name] = {"max_abs_difference": _finite(np.max(np.abs(difference))),
+                        "rms_difference": _finite(np.sqrt(np.mean(difference**2))),
+                        "max_abs_recorded": _finite(np.max(np.abs(old[name]))),
+                        "max_abs_new": _finite(np.max(np.abs(values)))}
     last = stamps[-1] if stamps else -1
     return {
         "bag": str(plan.bag),
@@ -336,6 +346,11 @@ def compare(plan: Plan, commands: Mapping[int, bytes],
     }
 
 
+def _shown(value: float | None, spec: str) -> str:
+    """``value`` formatted by ``spec``, or a dash right-aligned as wide for None."""
+    return "-".rjust(int(spec.split(".")[0])) if value is None else format(value, spec)
+
+
 def summary_table(comparison: Mapping[str, Any]) -> str:
     """The comparison in a few lines, for the terminal."""
     recorded, new = comparison["recorded"], comparison["new"]
@@ -345,9 +360,10 @@ def summary_table(comparison: Mapping[str, Any]) -> str:
              f"{'joint':<14} {'max|new-rec|':>13} {'rms(new-rec)':>13} {'max|rec|':>9} "
              f"{'max|new|':>9}  (rad/s)"]
     for joint, entry in comparison["commands"].items():
-        lines.append(f"{joint:<14} {entry['max_abs_difference']:>13.3e} "
-                     f"{entry['rms_difference']:>13.3e} {entry['max_abs_recorded']:>9.3f} "
-                     f"{entry['max_abs_new']:>9.3f}")
+        lines.append(f"{joint:<14} {_shown(entry['max_abs_difference'], '13.3e')} "
+                     f"{_shown(entry['rms_difference'], '13.3e')} "
+                     f"{_shown(entry['max_abs_recorded'], '9.3f')} "
+                     f"{_shown(entry['max_abs_new'], '9.3f')}")
     lines.append(f"{'':<14} {'recorded':>13} {'new':>13}")
     lines.append(f"{'saturated [s]':<14} {recorded['saturation_time_s']:>13.3f} "
                  f"{new['saturation_time_s']:>13.3f}")
