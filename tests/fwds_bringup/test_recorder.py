@@ -1,8 +1,12 @@
-"""The recorder's pure parts: stamps from CDR bytes, the lockstep clock and end, QoS, latency."""
+"""The recorder's pure parts: stamps from CDR bytes, the lockstep clock and end, QoS, latency;
+and a :class:`BagRecorder` of its own over DDS: any topic, at receive times."""
 
 from __future__ import annotations
 
 import math
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 from builtin_interfaces.msg import Time
@@ -17,8 +21,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from fwds_bringup.node_params import QosKind, Topic
 from fwds_bringup.recorder import Lockstep, offered_qos, stamp_ns, step_of, step_stamp
+from fwds_bringup.replay import read_bag
 from fwds_bringup.run import latency_metrics
+
+if TYPE_CHECKING:
+    from tests.support.ros_support import Probe, RosDomain
 
 STAMP = Time(sec=1_797_000_123, nanosec=456_789_012)
 STAMP_NS = 1_797_000_123_456_789_012
@@ -109,3 +118,29 @@ def test_latency_percentiles_and_missed_deadlines() -> None:
     assert isinstance(empty, dict)
     assert empty["p50_ms"] is None
     assert math.isclose(float(latency["p99_ms"]), 30.0 - 0.04 * 26.0)
+
+
+def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(
+        ros_domain: RosDomain, probe: Probe, tmp_path: Path) -> None:
+    from fwds_bringup.recorder import BagRecorder
+    from fwds_sim.node_support import GATE_QOS
+
+    topic = Topic("/some/notes", "std_msgs/msg/String", QosKind.GATE)
+    publisher = probe.publisher(String, topic.name, GATE_QOS)
+    with BagRecorder([topic], tmp_path / "bag", ros_domain.domain_id,
+                     node_name="notes_recorder", custom_data={"note": "kept"}) as recorder:
+        assert recorder.spin_until(
+            lambda: recorder.subscriptions[topic.name].get_publisher_count() >= 1, 10.0)
+        sent = []
+        for text in ("one", "two", "three"):
+            sent.append(time.time_ns())
+            publisher.publish(String(data=text))
+            assert recorder.spin_until(lambda: recorder.messages >= len(sent), 10.0)
+        received = time.time_ns()
+    bag = read_bag(tmp_path / "bag")
+    assert [(t.name, t.msgtype, t.qos.transient_local, t.count) for t in bag.topics] == [
+        (topic.name, topic.msgtype, True, 3)]
+    assert bag.custom_data == {"note": "kept"}
+    log_times = [m.log_ns for m in bag.messages]
+    assert all(a <= b for a, b in zip(sent, log_times, strict=True))
+    assert all(b < a for a, b in zip([*sent[1:], received], log_times, strict=True))
