@@ -2,7 +2,8 @@
 
 Source: "Formation control for car-like mobile robots using front-wheel driving and steering",
 section "Prototype experiments": Table 1 ("Experiment data of circle trajectory of the leader
-robot with two follower robots") and the text around it, which states the leader's inputs.
+robot with two follower robots") and the text around it, which states the leader's inputs;
+section "Simulations of circle trajectory tracking": the followers' desired bearings.
 Positions in m, times in s, in the paper's floor frame. The table's "Follower I" and
 "Follower2" are the shipped scenario's ``follower1`` and ``follower2``.
 """
@@ -45,6 +46,9 @@ TABLE1: tuple[TableRow, ...] = (
 
 TABLE1_FOLLOWERS = ("follower1", "follower2")
 """The table's follower columns, by the shipped scenario's robot names."""
+
+STATED_SIMULATION_BEARING_DEG = 45.0
+"""The desired bearing the simulation's text gives both followers (deg)."""
 
 STATED_EXPERIMENT_NU = 0.8
 """The leader's linear velocity the experiment's text states (m/s)."""

@@ -15,7 +15,7 @@ import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 
-from fwds_bringup.paper_data import Point
+from fwds_bringup.paper_data import STATED_SIMULATION_BEARING_DEG, Point
 from fwds_bringup.reproduction_facts import (
     EXPERIMENT,
     JAMMING,
@@ -27,6 +27,7 @@ from fwds_bringup.reproduction_facts import (
 from fwds_bringup.scenario import Scenario
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.follower import BLOW_UP_FACTOR
+from fwds_kinematics.frame import SWITCH_WINDOW
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Segment, Straight
 from fwds_kinematics.state import ModelKind
 
@@ -186,6 +187,8 @@ def header(findings: Findings) -> list[str]:
 def simulation(findings: Findings) -> list[str]:
     rows = findings.simulation
     spiral = findings.spiral
+    bearings = " and ".join(f"{_deg(float(f.slot.bearing))}°"
+                            for f in findings.scenarios[SIMULATION].formation.followers)
     paper = _rows_of(rows, ControllerName.PAPER)
     backstepping = _rows_of(rows, ControllerName.BACKSTEPPING)
     psi90 = spiral.leader_psi_90_time
@@ -198,8 +201,9 @@ def simulation(findings: Findings) -> list[str]:
         "",
         "## 1. The paper's simulation as stated",
         "",
-        f"Scenario `{SIMULATION}`, the paper's Figure 4 set-up (bearing fix: the paper gives "
-        "both followers 45°, which puts them on one point, so they sit at −45° and +45°):",
+        f"Scenario `{SIMULATION}`, the paper's Figure 4 set-up with one fix: the paper gives "
+        f"both followers a bearing of {num(STATED_SIMULATION_BEARING_DEG, 0)}°, which puts them "
+        f"on one point, so they sit at {bearings}:",
         "",
         *setup(findings.scenarios[SIMULATION]),
         "",
@@ -281,13 +285,14 @@ def experiment(findings: Findings) -> list[str]:
         f"`{h.follower}` heads {num(h.heading)}° and its target {num(h.target_heading)}°"
         for h in facts.start_headings)
     gaps = [abs(_wrap_deg(h.target_heading - h.heading)) for h in facts.start_headings]
+    window = math.degrees(SWITCH_WINDOW)
     singular = (
-        f" ({' and '.join(f'{num(gap)}°' for gap in gaps)} apart): more than 90°, so no "
-        "rotation of "
-        "the chain frame puts both headings within ±45° of it, and the corrected chain (which "
-        "needs |θ| < 90° in its frame, for the follower and the target alike) starts next to "
-        "its singularity; that is where the chain laws' blow-ups at the start come from."
-        if min(gaps) > 90.0 else ".")
+        f" ({' and '.join(f'{num(gap)}°' for gap in gaps)} apart): more than twice the chain "
+        f"frame's ±{num(window, 0)}° window, so no rotation of the frame holds both headings "
+        "in it, and the corrected chain (which needs |θ| < 90° in its frame, for the follower "
+        "and the target alike) starts close to its singularity; that is where the chain laws' "
+        "blow-ups at the start come from."
+        if min(gaps) > 2.0 * window else ".")
     return [
         "",
         "## 2. The experiment: Table 1, row by row",
