@@ -392,7 +392,6 @@ class _Driver:
 
     def __init__(self, plan: Plan, bag: Path, domain_id: int) -> None:
         follower = plan.follower
-        self.plan = plan
         self.node_name = plan.node.name
         self.commands: dict[int, bytes] = {}
         self.diagnostics: list[bytes] = []
