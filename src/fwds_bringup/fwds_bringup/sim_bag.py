@@ -75,20 +75,21 @@ _MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 
 
 def _cdr(message: object, msgtype: str) -> bytes:
-    """rclpy's CDR bytes of ``message``, ending where the message ends.
+    """rclpy's CDR bytes of ``message`` as another process receives them over DDS: ending
+    where the message ends, then zero-padded to a multiple of 4 bytes, as Fast DDS pads them.
 
     rmw_fastrtps_cpp's ``rmw_serialize`` returns its size estimate, which for a JointState with
     an empty sequence of doubles runs 4 to 8 bytes past the end (the bytes past it undefined);
     rosbags refuses more than 3 trailing bytes. Measured here, every other type of the contract
-    comes out exact, and a message sent over DDS always has its exact length.
+    comes out exact.
     """
     raw = serialize_message(message)
-    if msgtype != _JOINT_STATE:
-        return raw
-    msgdef = _TYPESTORE.get_msgdef(msgtype)
-    decode = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
-    _, end = decode(raw[4:], 0, msgdef.cls, _TYPESTORE)
-    return raw[:4 + end]
+    if msgtype == _JOINT_STATE:
+        msgdef = _TYPESTORE.get_msgdef(msgtype)
+        decode = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+        _, end = decode(raw[4:], 0, msgdef.cls, _TYPESTORE)
+        raw = raw[:4 + end]
+    return raw + bytes(-len(raw) % 4)
 
 
 @dataclass(frozen=True)
