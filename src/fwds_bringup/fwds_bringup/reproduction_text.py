@@ -118,8 +118,14 @@ def controller_table(rows: Sequence[ControllerRow]) -> list[str]:
     return _table(header, (
         (f"`{r.controller}`" + (" (as stated)" if r.as_stated else ""), _gains(r.gains),
          num(r.duration), r.follower, _yes(r.converged), num(r.convergence_time),
-         num(r.final_error, 3), num(r.rms_error, 3), num(r.blow_up_time),
-         num(r.diverged_time)) for r in rows))
+         num(r.final_error, _error_digits(r)), num(r.rms_error, _error_digits(r)),
+         num(r.blow_up_time), num(r.diverged_time)) for r in rows))
+
+
+def _error_digits(row: ControllerRow) -> int:
+    """Decimals of a row's errors: to the mm where the follower converged, to 0.1 m where it
+    did not (those depend on the floating point's last bits, which differ between CPUs)."""
+    return 3 if row.converged else 1
 
 
 def _rows_of(rows: Sequence[ControllerRow], name: ControllerName) -> list[ControllerRow]:
@@ -134,7 +140,9 @@ def _outcome(rows: Sequence[ControllerRow]) -> str:
     if len(done) == len(rows):
         after = f", after a blow-up at {num(min(blown))} s" if blown else ""
         return f"converges ({times}){after}"
-    lost = [row for row in rows if not row.converged and row.first_within is not None]
+    # Only without a blow-up: after one, when the error dips depends on the last bits.
+    lost = [row for row in rows if not row.converged and row.first_within is not None
+            and row.blow_up_time is None]
     left = "".join(f" (`{row.follower}` came within the threshold at {num(row.first_within)} s "
                    "but did not stay)" for row in lost)
     blow = f", its commands blowing up first at {num(min(blown))} s" if blown else ""
@@ -180,7 +188,9 @@ def header(findings: Findings) -> list[str]:
         "threshold from t_conv to the end of the run; *blow-up*: a raw command not finite or "
         f"over {BLOW_UP_FACTOR:g} times its limit (the car then applies its limits); "
         "*diverged*: the position error past the divergence distance, after which the "
-        "follower is stopped. Errors are those of the front point from its target.",
+        "follower is stopped. Errors are those of the front point from its target; where a "
+        "follower did not converge they are given to 0.1 m, since past a blow-up they depend "
+        "on the last bits of the floating-point arithmetic, which differ between CPUs.",
     ]
 
 
