@@ -7,7 +7,10 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from rosbags.rosbag2 import Reader
+from mcap.records import Channel as McapChannel
+from mcap.records import Chunk as McapChunk
+from mcap.records import Message as McapMessage
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from fwds_bringup.info import bag_info
@@ -82,9 +85,16 @@ def test_a_file_that_is_no_mcap_at_all_exits_2(tmp_path: Path,
     assert "garbage.mcap" in capsys.readouterr().err
 
 
-def _counts_up_to(bag: Path, last_ns: int) -> Counter[str]:
-    with Reader(bag) as reader:
-        return Counter(c.topic for c, t, _ in reader.messages() if t <= last_ns)
+def _first_chunk_counts(bag: Path) -> Counter[str]:
+    """Messages per topic in the first chunk of ``bag``'s whole MCAP file, read from the chunk
+    record itself: a chunk can end amid messages sharing its last log time."""
+    with mcap_file(bag).open("rb") as stream:
+        records = list(StreamReader(stream, emit_chunks=True).records)
+    first = next(r for r in records if isinstance(r, McapChunk))
+    inside = breakup_chunk(first)
+    # Channels may be in the chunk or, repeated, in the summary section.
+    topics = {r.id: r.topic for r in (*records, *inside) if isinstance(r, McapChannel)}
+    return Counter(topics[r.channel_id] for r in inside if isinstance(r, McapMessage))
 
 
 def test_a_bag_cut_short_lists_what_its_whole_chunks_hold_and_says_truncated(
@@ -93,7 +103,7 @@ def test_a_bag_cut_short_lists_what_its_whole_chunks_hold_and_says_truncated(
     keep = (second.start + second.end) // 2  # cut inside the second chunk
     cut = cut_bag(long_bag, tmp_path / "bag", keep)  # and no metadata.yaml, as a crash leaves
     summary = bag_info(cut)
-    expected = _counts_up_to(long_bag, first.last_ns)
+    expected = _first_chunk_counts(long_bag)
     assert {t.name: t.count for t in summary.topics} == expected
     assert summary.messages == sum(expected.values())
     assert (summary.start_ns, summary.end_ns) == (0, first.last_ns)
