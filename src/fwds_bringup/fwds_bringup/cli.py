@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from fwds_bringup import outputs
@@ -174,20 +174,19 @@ def _non_negative(text: str) -> float:
     return value
 
 
-def _gain(text: str) -> tuple[str, str]:
-    name, sep, value = text.partition("=")
-    if not sep or not name or not value:
-        msg = f"expected NAME=VALUE, found {text!r}"
-        raise argparse.ArgumentTypeError(msg)
-    return name, value
+def _pair(separator: str, form: str) -> Callable[[str], tuple[str, str]]:
+    """An argument type for ``LEFT<separator>RIGHT``, both sides non-empty; ``form`` shows it."""
+    def parse(text: str) -> tuple[str, str]:
+        left, sep, right = text.partition(separator)
+        if not sep or not left or not right:
+            msg = f"expected {form}, found {text!r}"
+            raise argparse.ArgumentTypeError(msg)
+        return left, right
+    return parse
 
 
-def _remap(text: str) -> tuple[str, str]:
-    source, sep, target = text.partition(":=")
-    if not sep or not source or not target:
-        msg = f"expected FROM:=TO, found {text!r}"
-        raise argparse.ArgumentTypeError(msg)
-    return source, target
+_gain = _pair("=", "NAME=VALUE")
+_remap = _pair(":=", "FROM:=TO")
 
 
 def build_parser() -> argparse.ArgumentParser:

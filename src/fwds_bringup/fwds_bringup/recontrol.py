@@ -25,8 +25,6 @@ import dataclasses
 import functools
 import json
 import math
-import os
-import shutil
 import signal
 import sys
 import time
@@ -43,8 +41,6 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_bringup import outputs
-from fwds_bringup.dds_env import check_confined, child_environment, free_domain
 from fwds_bringup.node_params import (
     CONTROLLER_MODULE,
     NodeSpec,
@@ -58,7 +54,7 @@ from fwds_bringup.node_params import (
 from fwds_bringup.processes import ChildExitedError, Children, ChildSpec, log_tail, node_command
 from fwds_bringup.recorder import GATE_TIMEOUT, BagRecorder, StopRequest, stamp_ns, step_stamp
 from fwds_bringup.replay import Bag, read_bag
-from fwds_bringup.run import Status, confined, stop_on_signals
+from fwds_bringup.run import Status, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.run_data import BagError
 from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
@@ -510,13 +506,7 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
               step_timeout: float = STEP_TIMEOUT) -> RecontrolResult:
     """Run ``plan`` into ``out`` (see the module docstring); ``domain_id`` default: a free
     one. Prints the summary; the comparison is in the result and ``out/comparison.json``."""
-    domain = domain_id if domain_id is not None else free_domain(participants=2)
-    env = child_environment(os.environ, domain)
-    check_confined(env)
-    outputs.prepare(out, overwrite)
-    (out / "comparison.json").unlink(missing_ok=True)
-    for folder in ("params", "logs"):
-        shutil.rmtree(out / folder, ignore_errors=True)
+    domain, env = prepare_run_directory(out, overwrite, domain_id, 2, "comparison.json")
     node = plan.node
     log = out / "logs" / f"{node.name}.log"
     child = ChildSpec(node.name, node_command(CONTROLLER_MODULE, node.name,

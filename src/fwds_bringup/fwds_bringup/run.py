@@ -129,6 +129,21 @@ def confined(env: Mapping[str, str]) -> Iterator[None]:
                 os.environ[name] = value
 
 
+def prepare_run_directory(out: Path, overwrite: bool, domain_id: int | None, participants: int,
+                          result_file: str) -> tuple[int, dict[str, str]]:
+    """Make ``out`` ready for a run of ``participants`` DDS participants: the domain (a free one
+    unless given) and the children's environment, checked confined to loopback first."""
+    domain = domain_id if domain_id is not None else free_domain(participants=participants)
+    env = child_environment(os.environ, domain)
+    check_confined(env)
+    outputs.prepare(out, overwrite)
+    # Past prepare(), anything an earlier run left here may go: it must not pass for this one's.
+    (out / result_file).unlink(missing_ok=True)
+    for folder in ("params", "logs"):
+        shutil.rmtree(out / folder, ignore_errors=True)
+    return domain, env
+
+
 def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         domain_id: int | None = None, *, overwrite: bool = False,
         nodes: Sequence[NodeSpec] | None = None) -> RunResult:
@@ -136,14 +151,8 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
     parameters). Raises :class:`ConfigError` for bad input, before anything starts."""
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
-    domain = domain_id if domain_id is not None else free_domain(participants=len(specs) + 1)
-    env = child_environment(os.environ, domain)
-    check_confined(env)
-    outputs.prepare(out, overwrite)
-    # Past prepare(), anything an earlier run left here may go: it must not pass for this one's.
-    (out / "metrics.json").unlink(missing_ok=True)
-    for folder in ("params", "logs"):
-        shutil.rmtree(out / folder, ignore_errors=True)
+    domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
+                                        "metrics.json")
     children = [ChildSpec(spec.name,
                           node_command(spec.module, spec.name,
                                        write_params(spec, out / "params")),
