@@ -40,7 +40,6 @@ from fwds_bringup.recontrol import (
     read_scenario,
     recontrol,
     summary_table,
-    with_controller,
 )
 from fwds_bringup.recorder import stamp_ns
 from fwds_bringup.replay import Bag, read_bag
@@ -170,7 +169,7 @@ def test_the_scenario_text_carries_the_override_and_nothing_else_changes(sim_run
     scenario = _scenario(sim_run)
     spec = ControllerSpec(ControllerName.FRONT_POINT, FrontPointGains(k_y=7.25),
                           ReferenceKind.EQ11)
-    changed = with_controller(scenario, "follower1", spec)
+    changed = scenario.with_controller(spec, "follower1")
     assert changed.formation.followers[0].controller == spec
     assert changed.formation.followers[1] == scenario.formation.followers[1]
     assert dataclasses.replace(changed.formation.followers[0],

@@ -77,7 +77,7 @@ def _rms(values: FloatArray) -> float | None:
     return _number(np.sqrt(np.mean(values**2))) if values.size else None
 
 
-def _held_time(time: FloatArray, flag: BoolArray) -> float:
+def held_time(time: FloatArray, flag: BoolArray) -> float:
     """Time (s) with ``flag`` true, each sample's value held until the next sample."""
     return float(np.sum(np.diff(time)[flag[:-1]]))
 
@@ -116,12 +116,12 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> dict
             np.rad2deg(c.heading_error[settled])),
         "final_heading_error_deg": _number(np.rad2deg(c.heading_error[-1])),
         "frame_switches": int(c.frame_switches[-1]),
-        "saturation_time_s": _held_time(c.time, c.saturated),
+        "saturation_time_s": held_time(c.time, c.saturated),
         "guarded_samples": int(np.count_nonzero(c.guarded)),
         "blown_up": bool(np.any(c.blown_up)),
         "first_blow_up_time_s": _first_time(c.time, c.blown_up),
         "jam_events": int(car.jam_events[-1]) if car.time.size else None,
-        "jammed_time_s": _held_time(car.time, car.jammed) if car.time.size else None,
+        "jammed_time_s": held_time(car.time, car.jammed) if car.time.size else None,
         "diverged": bool(np.any(c.diverged)),
         "diverged_time_s": _first_time(c.time, c.diverged),
     }

@@ -34,13 +34,13 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-import yaml
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from fwds_bringup.metrics import held_time
 from fwds_bringup.node_params import (
     CONTROLLER_MODULE,
     NodeSpec,
@@ -56,7 +56,7 @@ from fwds_bringup.recorder import GATE_TIMEOUT, BagRecorder, StopRequest, stamp_
 from fwds_bringup.replay import Bag, read_bag
 from fwds_bringup.run import Status, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.run_data import BagError
-from fwds_bringup.scenario import Scenario, parse_scenario
+from fwds_bringup.scenario import Scenario, controller_document, parse_scenario
 from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.contract import (
     DIAGNOSTICS_TOPIC,
@@ -164,24 +164,6 @@ def override(recorded: ControllerSpec, controller: ControllerName | None,
                           reference if reference is not None else spec.reference)
 
 
-def controller_document(spec: ControllerSpec) -> dict[str, Any]:
-    """``spec`` as a scenario file writes a controller (docstring of :mod:`scenario`)."""
-    return {"name": spec.name.value, "reference": spec.reference.value,
-            "gains": {f.name: float(getattr(spec.gains, f.name))
-                      for f in dataclasses.fields(spec.gains)}}
-
-
-def with_controller(scenario: Scenario, follower: str, spec: ControllerSpec) -> Scenario:
-    """``scenario`` with ``follower`` on ``spec``: its text rewritten (the follower's own
-    ``controller`` section) and parsed again, so the new bag's metadata and the node's
-    parameters come from the same text."""
-    document = yaml.safe_load(scenario.text)
-    document["robots"][follower]["controller"] = controller_document(spec)
-    text = yaml.safe_dump(document, sort_keys=False)
-    return parse_scenario(text, f"{scenario.source} (with {follower} on {spec.name.value})",
-                          scenario.name)
-
-
 def controller_params(scenario: Scenario, follower: str) -> NodeSpec:
     """``follower``'s controller node exactly as ``fwds run`` (lockstep) makes it, with the
     start gate counted for this graph: one publisher of each input (this process) and one
@@ -266,7 +248,7 @@ def plan(bag_path: Path, follower: str, controller: ControllerName | None = None
                           f"a follower of the bag's scenario: {', '.join(followers)}", follower)
     recorded = followers[follower].controller
     spec = override(recorded, controller, gains, reference)
-    changed = with_controller(scenario, follower, spec)
+    changed = scenario.with_controller(spec, follower)
     timing = scenario.timing
     diagnostics = [m.raw for m in bag.messages if m.topic == DIAGNOSTICS_TOPIC]
     try:
@@ -298,16 +280,15 @@ def _finite(value: np.floating[Any]) -> float | None:
     return number if math.isfinite(number) else None
 
 
-def _held_time(samples: Sequence[StatusSample]) -> float:
+def _saturation_time(samples: Sequence[StatusSample]) -> float:
     """Time (s) saturated, each status held until the next (as metrics.json measures it)."""
-    stamps = np.array([s.stamp_ns for s in samples], dtype=np.int64)
-    flags = np.array([s.saturated for s in samples], dtype=np.bool_)
-    return float(np.sum(np.diff(stamps)[flags[:-1]])) / 1e9
+    return held_time(np.array([s.stamp_ns for s in samples], dtype=np.float64) / 1e9,
+                     np.array([s.saturated for s in samples], dtype=np.bool_))
 
 
 def _controller_entry(spec: ControllerSpec, samples: Sequence[StatusSample]) -> dict[str, Any]:
     return {**controller_document(spec),
-            "saturation_time_s": _held_time(samples),
+            "saturation_time_s": _saturation_time(samples),
             "frame_switches": samples[-1].frame_switches if samples else 0}
 
 

@@ -80,20 +80,31 @@ class Scenario:
     source: str
     text: str
 
-    def with_controller(self, controller: ControllerSpec) -> Scenario:
-        """The same scenario with every follower on ``controller``; its text says so too, since
-        bags carry the text as the record of what ran (comments are not kept)."""
+    def with_controller(self, controller: ControllerSpec, follower: str | None = None
+                        ) -> Scenario:
+        """The same scenario with ``follower`` (default: every follower) on ``controller``.
+        Its text says so too, since bags carry the text as the record of what ran (comments are
+        not kept)."""
         followers = tuple(dataclasses.replace(f, controller=controller)
+                          if follower in (None, f.name) else f
                           for f in self.formation.followers)
         document = yaml.safe_load(self.text)
-        for robot in document["robots"].values():
-            robot.pop("controller", None)
-        document["controller"] = {
-            "name": controller.name.value, "reference": controller.reference.value,
-            "gains": dataclasses.asdict(controller.gains)}
+        if follower is None:
+            for robot in document["robots"].values():
+                robot.pop("controller", None)
+            document["controller"] = controller_document(controller)
+        else:
+            document["robots"][follower]["controller"] = controller_document(controller)
         return dataclasses.replace(
             self, formation=dataclasses.replace(self.formation, followers=followers),
             text=yaml.safe_dump(document, sort_keys=False))
+
+
+def controller_document(spec: ControllerSpec) -> dict[str, Any]:
+    """``spec`` as a scenario file writes a controller."""
+    return {"name": spec.name.value, "reference": spec.reference.value,
+            "gains": {f.name: float(getattr(spec.gains, f.name))
+                      for f in dataclasses.fields(spec.gains)}}
 
 
 def load_scenario(path: Path) -> Scenario:
