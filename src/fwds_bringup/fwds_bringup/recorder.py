@@ -416,6 +416,7 @@ class Recorder:
         self._ready: set[str] = set()
         self._sim_ns = 0
         self._realtime = plan.mode is RunMode.REALTIME
+        self._halted = False
         self._robot_of_odom = {odom_topic(r): r for r in plan.robots}
         self._robot_of_cmd = {cmd_drive_topic(r): r for r in plan.robots}
         self._recorder = BagRecorder(
@@ -531,7 +532,13 @@ class Recorder:
     def _tick(self, k: int) -> None:
         self._sim_ns = step_stamp(k, self.plan.dt)
         assert self._clock is not None  # lockstep
-        self._clock.publish(Clock(clock=_time(self._sim_ns)))
+        if not self._halted:
+            self._clock.publish(Clock(clock=_time(self._sim_ns)))
+
+    def halt(self) -> None:
+        """Lockstep: publish no more ``/clock``, so the run stops within a step and what it
+        has sent can be drained."""
+        self._halted = True
 
     @property
     def finished(self) -> bool:
@@ -592,8 +599,10 @@ def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None
             _until(recorder, lambda: recorder.finished, check, stop,
                    lambda: _stalled(recorder), progress)
             ran = time.monotonic() - started
-            if stop.signal is None and plan.mode is RunMode.LOCKSTEP:
-                # What is still in flight after the last step (nothing new is published).
+            if plan.mode is RunMode.LOCKSTEP:
+                # What is still in flight after the last step, or after a stop (nothing new is
+                # published once the clock halts): a state's command is in the bag with it.
+                recorder.halt()
                 recorder.drain()
         finally:
             progress.show(recorder.sim_time, force=True)
