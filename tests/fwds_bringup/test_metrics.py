@@ -10,7 +10,12 @@ from typing import Any, cast
 import numpy as np
 import pytest
 
-from fwds_bringup.metrics import compute_metrics, convergence_index, write_metrics
+from fwds_bringup.metrics import (
+    compute_metrics,
+    convergence_index,
+    latency_metrics,
+    write_metrics,
+)
 from fwds_bringup.run_data import CarSeries, ControllerSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 
@@ -156,3 +161,18 @@ def test_the_top_level_describes_the_run() -> None:
         "scenario": "synthetic", "duration_s": pytest.approx(10.0), "samples": TIME.size,
         "threshold_m": 0.1}
     assert metrics["any_diverged"] is False
+
+
+def test_latency_percentiles_and_missed_deadlines() -> None:
+    latencies = [int(v * 1e6) for v in (1.0, 2.0, 3.0, 4.0, 30.0)]  # ms -> ns
+    metrics = latency_metrics(latencies, deadline=0.02)
+    latency = metrics["latency"]
+    assert isinstance(latency, dict)
+    assert latency["p50_ms"] == pytest.approx(3.0)
+    assert latency["samples"] == 5
+    assert latency["deadline_ms"] == pytest.approx(20.0)
+    assert metrics["missed_deadlines"] == 1
+    empty = latency_metrics([], deadline=0.02)["latency"]
+    assert isinstance(empty, dict)
+    assert empty["p50_ms"] is None
+    assert math.isclose(float(latency["p99_ms"]), 30.0 - 0.04 * 26.0)

@@ -3,7 +3,6 @@ and a :class:`BagRecorder` of its own over DDS: any topic, at receive times."""
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -24,7 +23,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 from fwds_bringup.node_params import QosKind, Topic
 from fwds_bringup.recorder import Lockstep, offered_qos, stamp_ns, step_of, step_stamp
 from fwds_bringup.replay import read_bag
-from fwds_bringup.run import latency_metrics
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
@@ -103,21 +101,6 @@ def test_offered_qos_is_recorded_as_rosbag2_spells_it() -> None:
     assert qos.reliability is QosReliability.RELIABLE
     assert qos.durability is QosDurability.TRANSIENT_LOCAL
     assert (qos.deadline.sec, qos.deadline.nsec) == (0, 500_000_000)
-
-
-def test_latency_percentiles_and_missed_deadlines() -> None:
-    latencies = [int(v * 1e6) for v in (1.0, 2.0, 3.0, 4.0, 30.0)]  # ms -> ns
-    metrics = latency_metrics(latencies, deadline=0.02)
-    latency = metrics["latency"]
-    assert isinstance(latency, dict)
-    assert latency["p50_ms"] == pytest.approx(3.0)
-    assert latency["samples"] == 5
-    assert latency["deadline_ms"] == pytest.approx(20.0)
-    assert metrics["missed_deadlines"] == 1
-    empty = latency_metrics([], deadline=0.02)["latency"]
-    assert isinstance(empty, dict)
-    assert empty["p50_ms"] is None
-    assert math.isclose(float(latency["p99_ms"]), 30.0 - 0.04 * 26.0)
 
 
 def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(

@@ -19,6 +19,8 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
+from fwds_bringup.cli import EXIT_OK, main
+from fwds_bringup.info import bag_info
 from fwds_bringup.node_params import RunMode, node_specs
 from fwds_bringup.recorder import step_of
 from fwds_bringup.run import Status, run
@@ -64,6 +66,18 @@ def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> No
             s.name for s in node_specs(scenario, RunMode.LOCKSTEP))
     metrics = json.loads((out / "metrics.json").read_text())
     assert "latency" not in metrics  # lockstep has no wall-clock latency
+    _report_and_info_read_the_bag_as_the_run_did(out, tmp_path / "report")
+
+
+def _report_and_info_read_the_bag_as_the_run_did(run_dir: Path, report_dir: Path) -> None:
+    """``fwds report`` on a run's bag writes the metrics the run wrote; ``fwds info`` counts
+    what rosbags counts."""
+    assert main(["report", str(run_dir / "bag"), "--out", str(report_dir)]) == EXIT_OK
+    assert json.loads((report_dir / "metrics.json").read_text()) == json.loads(
+        (run_dir / "metrics.json").read_text())
+    with Reader(run_dir / "bag") as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert {t.name: t.count for t in bag_info(run_dir / "bag").topics} == counts
 
 
 @pytest.mark.timeout(120)
@@ -79,6 +93,7 @@ def test_a_short_realtime_run_converges_and_reports_latency(tmp_path: Path) -> N
     assert latency["samples"] > 1000  # 8 s of the leader's 100 Hz and two followers' 50 Hz
     assert 0.0 < latency["p50_ms"] < latency["deadline_ms"] == pytest.approx(20.0)
     assert isinstance(metrics["missed_deadlines"], int)
+    _report_and_info_read_the_bag_as_the_run_did(out, tmp_path / "report")
 
 
 def _steps(contents: dict[str, list[int | None]], topic: str, dt: float) -> list[int]:

@@ -33,7 +33,11 @@ finite; times in s from the start of sim time, lengths in m)::
           "diverged": bool,
           "diverged_time_s": float | null       # first stamp with the controller diverged
         }
-      }
+      },
+      # realtime bags only (receive times as log times):
+      "latency": {"p50_ms": float | null, "p99_ms": float | null, "samples": int,
+                  "deadline_ms": float | null},  # a command's receive time minus its stamp
+      "missed_deadlines": int | null  # commands later than one controller period
     }
 
 A flag's time is the sum of the intervals that start at a sample where it is true (the value
@@ -44,12 +48,13 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import SupportsFloat
 
 import numpy as np
 
-from fwds_bringup.run_data import ControllerSeries, RobotSeries, RunData, scenario_of
+from fwds_bringup.run_data import ControllerSeries, IntArray, RobotSeries, RunData, scenario_of
 from fwds_kinematics.arrays import BoolArray, FloatArray
 
 DEFAULT_THRESHOLD = 0.05
@@ -127,12 +132,25 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> dict
     }
 
 
+def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | None
+                    ) -> dict[str, object]:
+    """metrics.json's ``latency`` (p50, p99 in ms, sample count, the deadline in ms) and
+    ``missed_deadlines``: commands whose latency exceeded ``deadline`` (s; None: unknown)."""
+    values = np.asarray(latencies_ns, dtype=np.float64) / 1e6
+    p50, p99 = ((float(v) for v in np.percentile(values, [50.0, 99.0])) if values.size
+                else (None, None))
+    return {"latency": {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
+                        "deadline_ms": None if deadline is None else deadline * 1e3},
+            "missed_deadlines": None if deadline is None else int(
+                np.count_nonzero(values > deadline * 1e3))}
+
+
 def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> dict[str, object]:
     """The run's metrics (schema in the module docstring); ``threshold`` in m."""
     followers = {name: _follower(series, run.robots[name], threshold)
                  for name, series in run.followers.items()}
     leader_time = run.robots[run.leader].time
-    return {
+    metrics: dict[str, object] = {
         "scenario": run.scenario_name,
         "duration_s": float(leader_time[-1] - leader_time[0]),
         "samples": int(leader_time.size),
@@ -141,6 +159,11 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> dict[
         "any_diverged": any(entry["diverged"] for entry in followers.values()),
         "followers": followers,
     }
+    if run.command_delays_ns is not None:
+        scenario = scenario_of(run)
+        deadline = None if scenario is None else 1.0 / scenario.rates.controller_hz
+        metrics.update(latency_metrics(run.command_delays_ns, deadline))
+    return metrics
 
 
 def write_metrics(metrics: dict[str, object], path: Path) -> None:

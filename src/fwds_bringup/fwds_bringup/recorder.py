@@ -137,14 +137,12 @@ class RecordPlan:
 
 @dataclass(frozen=True)
 class Recording:
-    """What a recording left: the bag, how far it got, and (realtime) command latencies."""
+    """What a recording left: the bag and how far it got."""
 
     bag: Path
     messages: int
     sim_time: float
     """Run time (s) reached: the last clock in lockstep, wall time since start in realtime."""
-    latencies_ns: tuple[int, ...]
-    """Realtime: each command's receive time minus its stamp (ns), in arrival order."""
     interrupted_by: int | None
     """The signal that stopped the run early, if one did."""
     gate_seconds: float
@@ -411,7 +409,6 @@ class Recorder:
         self.bag = bag
         self.started_at: float | None = None
         """Monotonic time of the start (s), once the gate opened."""
-        self.latencies: list[int] = []
         self.lockstep = Lockstep(plan.robots, plan.dt, plan.steps)
         self._ready: set[str] = set()
         self._sim_ns = 0
@@ -507,12 +504,9 @@ class Recorder:
             self._on_ready(raw)
             return
         stamp = stamp_ns(raw, topic.msgtype)
-        if stamp is None:
+        if stamp is None or self._realtime:
             return
-        if self._realtime:
-            if topic.name in self._robot_of_cmd:
-                self.latencies.append(received - stamp)
-        elif topic.name in self._robot_of_odom:
+        if topic.name in self._robot_of_odom:
             for k in self.lockstep.odometry(self._robot_of_odom[topic.name], stamp):
                 self._tick(k)
         elif topic.name in self._robot_of_cmd:
@@ -612,7 +606,7 @@ def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None
             if missing:
                 raise RunFailedError(f"the recording lost messages ({'; '.join(missing)}); "
                                      f"the bag {bag} is incomplete")
-        return Recording(bag, recorder.messages, recorder.sim_time, tuple(recorder.latencies),
+        return Recording(bag, recorder.messages, recorder.sim_time,
                          stop.signal, gate, ran)
 
 

@@ -21,11 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
 
-import numpy as np
-
 from fwds_bringup import outputs
 from fwds_bringup.dds_env import check_confined, child_environment, free_domain
-from fwds_bringup.metrics import write_metrics
 from fwds_bringup.node_params import (
     NodeSpec,
     RunMode,
@@ -86,17 +83,6 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec]) ->
                       robots=robot_names(scenario), dt=timing.dt, steps=timing.steps,
                       duration=timing.steps * timing.dt, scenario_name=scenario.name,
                       scenario_text=scenario.text)
-
-
-def latency_metrics(latencies_ns: Sequence[int], deadline: float) -> dict[str, object]:
-    """metrics.json's ``latency`` (p50, p99 in ms, sample count, the deadline in ms) and
-    ``missed_deadlines``: commands whose latency exceeded ``deadline`` (s)."""
-    values = np.asarray(latencies_ns, dtype=np.float64) / 1e6
-    p50, p99 = ((float(v) for v in np.percentile(values, [50.0, 99.0])) if values.size
-                else (None, None))
-    return {"latency": {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
-                        "deadline_ms": deadline * 1e3},
-            "missed_deadlines": int(np.count_nonzero(values > deadline * 1e3))}
 
 
 @contextmanager
@@ -194,16 +180,11 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
 
 def _analyse(scenario: Scenario, mode: RunMode, recording: Recording, out: Path) -> RunSummary:
     summary = outputs.analyse(recording.bag, out, scenario.convergence_threshold)
-    if mode is RunMode.REALTIME:
-        timing = latency_metrics(recording.latencies_ns, 1.0 / scenario.rates.controller_hz)
-        metrics = {**summary.metrics, **timing}
-        write_metrics(metrics, summary.metrics_file)
-        lat = timing["latency"]
-        assert isinstance(lat, dict)
+    lat = summary.metrics.get("latency")
+    if mode is RunMode.REALTIME and isinstance(lat, dict):
         print(f"command latency: p50 {_ms(lat['p50_ms'])}, p99 {_ms(lat['p99_ms'])} over "
-              f"{lat['samples']} commands; {timing['missed_deadlines']} later than "
+              f"{lat['samples']} commands; {summary.metrics['missed_deadlines']} later than "
               f"{lat['deadline_ms']:.1f} ms")
-        return RunSummary(summary.bag, summary.metrics_file, summary.figures, metrics)
     return summary
 
 

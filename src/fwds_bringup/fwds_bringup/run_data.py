@@ -257,6 +257,10 @@ class RunData:
     followers: dict[str, ControllerSeries]
     """Each follower's controller, by name, in the scenario's order."""
     truncation: Truncation | None = None
+    command_delays_ns: IntArray | None = None
+    """A realtime run's bag (log time = receive time; its start stamp is wall time, not 0):
+    each command's receive time minus its stamp, the state time it answers (ns). None for
+    lockstep and batch bags, whose log times are sim time."""
 
     @property
     def end_time(self) -> float:
@@ -346,6 +350,8 @@ class _Collector:
         self.rows: dict[tuple[str, str], list[_Row]] = defaultdict(list)
         """(kind, robot) -> rows, for the odometry, joint states and commands."""
         self.statuses: dict[str, list[tuple[int, dict[str, str]]]] = defaultdict(list)
+        self.command_delays: list[tuple[int, int]] = []
+        """(stamp, log time - stamp) of every command (ns), in the bag's order."""
 
     def wants(self, topic: str, msgtype: str) -> bool:
         """Whether the analysis reads this topic (remembering every topic seen)."""
@@ -360,6 +366,10 @@ class _Collector:
         except (ValueError, IndexError, KeyError, struct.error) as exc:
             raise BagError(self._bag, f"damaged or unexpected message at {topic} "
                                       f"t={log_ns} ns: {exc!r}") from exc
+        kind, robot = cast(tuple[str, str], self.kinds[topic])
+        if kind == "cmd":
+            stamp = self.rows[kind, robot][-1][0]
+            self.command_delays.append((stamp, log_ns - stamp))
 
     def _take(self, topic: str, message: object) -> None:
         kind, robot = cast(tuple[str, str], self.kinds[topic])
@@ -404,6 +414,7 @@ class _Collector:
             self.rows[key] = [row for row in rows if row[0] <= horizon_ns]
         for name, statuses in self.statuses.items():
             self.statuses[name] = [row for row in statuses if row[0] <= horizon_ns]
+        self.command_delays = [row for row in self.command_delays if row[0] <= horizon_ns]
 
 
 def _columns(rows: list[_Row], width: int, origin_ns: int) -> list[FloatArray]:
@@ -637,4 +648,6 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
                 for robot in robots},
         followers=followers,
         truncation=truncation,
+        command_delays_ns=np.array([delay for _, delay in seen.command_delays], dtype=np.int64)
+        if seen.start_ns else None,
     )
