@@ -326,12 +326,14 @@ class BagRecorder:
         if self._closed:
             return
         self._closed = True
+        # The bag first: tearing DDS down can crash the process (rclpy's EventsExecutor, seen
+        # once in some twenty runs as a segfault in destroy_node), and must not cost the bag.
         try:
+            self._writer.close()
+        finally:
             self._executor.shutdown()
             self.node.destroy_node()  # type: ignore[no-untyped-call]
             self._context.try_shutdown()
-        finally:
-            self._writer.close()
 
     def spin(self, seconds: float) -> None:
         """Handle what arrives for up to ``seconds`` (s)."""
