@@ -21,7 +21,7 @@ from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
 from fwds_bringup.figures import steering_figure
 from fwds_bringup.metrics import DEFAULT_THRESHOLD, compute_metrics
 from fwds_bringup.outputs import default_labels
-from fwds_bringup.run_data import RunData, read_run
+from fwds_bringup.run_data import RUN_SCENARIO_FILE, RunData, read_run
 from tests.support.bag_support import (
     chunks,
     copy_without,
@@ -273,6 +273,17 @@ def test_a_cut_bag_that_kept_its_metadata_is_reported_with_its_scenario(
         run_dir: Path, tmp_path: Path) -> None:
     second = chunks(mcap_file(run_dir / "bag"))[1]
     cut = cut_bag(run_dir / "bag", tmp_path / "bag", second.start + 100, keep_metadata=True)
+    assert main(["report", str(cut), "--out", str(tmp_path / "out")]) == EXIT_OK
+    reported = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert (reported["scenario"], reported["threshold_m"]) == ("default", 0.1)
+
+
+def test_a_cut_bag_without_metadata_takes_the_scenario_fwds_run_left_beside_it(
+        run_dir: Path, tmp_path: Path) -> None:
+    second = chunks(mcap_file(run_dir / "bag"))[1]
+    cut = cut_bag(run_dir / "bag", tmp_path / "crashed" / "bag", second.start + 100)
+    scenario_text = yaml.safe_dump(yaml.safe_load(read_run(run_dir / "bag").scenario_yaml))
+    (tmp_path / "crashed" / RUN_SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
     assert main(["report", str(cut), "--out", str(tmp_path / "out")]) == EXIT_OK
     reported = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert (reported["scenario"], reported["threshold_m"]) == ("default", 0.1)

@@ -24,7 +24,7 @@ from fwds_bringup.info import bag_info
 from fwds_bringup.node_params import RunMode, node_specs
 from fwds_bringup.recorder import step_of
 from fwds_bringup.run import Status, run
-from fwds_bringup.run_data import read_run
+from fwds_bringup.run_data import RUN_SCENARIO_FILE, read_run
 from fwds_bringup.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.contract import LEADER_POSTURE_TOPIC, cmd_drive_topic, odom_topic
@@ -66,6 +66,7 @@ def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> No
             s.name for s in node_specs(scenario, RunMode.LOCKSTEP))
     metrics = json.loads((out / "metrics.json").read_text())
     assert "latency" not in metrics  # lockstep has no wall-clock latency
+    assert (out / RUN_SCENARIO_FILE).read_text(encoding="utf-8") == scenario.text
     _report_and_info_read_the_bag_as_the_run_did(out, tmp_path / "report")
 
 

@@ -42,6 +42,7 @@ from fwds_bringup.recorder import (
     StopRequest,
     record,
 )
+from fwds_bringup.run_data import RUN_SCENARIO_FILE
 from fwds_bringup.scenario import Scenario
 from fwds_kinematics.contract import CLOCK_TOPIC
 
@@ -139,6 +140,8 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
                                         "metrics.json")
+    # The bag gets the scenario only when it closes; a run killed before then keeps it here.
+    (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
     children = [ChildSpec(spec.name,
                           node_command(spec.module, spec.name,
                                        write_params(spec, out / "params")),

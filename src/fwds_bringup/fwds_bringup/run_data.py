@@ -560,6 +560,20 @@ def _read_rosbag2(bag_dir: Path, seen: _Collector) -> str | None:
     return None
 
 
+RUN_SCENARIO_FILE = "scenario.yaml"
+"""What ``fwds run`` writes beside ``DIR/bag`` before it starts: the scenario it runs."""
+
+
+def _run_directory_scenario(bag_dir: Path) -> tuple[str, str] | None:
+    """The name and text of the scenario ``fwds run`` left beside ``bag_dir``, for a bag whose
+    recorder died before writing its metadata; None if there is none or it is not valid."""
+    try:
+        text = (bag_dir.parent / RUN_SCENARIO_FILE).read_text(encoding="utf-8")
+        return parse_scenario(text, str(bag_dir.parent / RUN_SCENARIO_FILE)).name, text
+    except (OSError, ConfigError):
+        return None
+
+
 def read_run(bag: Path) -> RunData:
     """Read the run recorded in ``bag``: a rosbag2 directory or a bare ``.mcap`` file.
 
@@ -585,7 +599,7 @@ def read_run(bag: Path) -> RunData:
             if not files:
                 raise BagError(bag, f"cannot open the bag: {unreadable}")
             truncation, embedded = _read_linearly(files, seen)
-            scenario = scenario or embedded
+            scenario = scenario or embedded or _run_directory_scenario(bag)
     else:
         raise BagError(bag, "not a rosbag2 directory nor an .mcap file" if bag.exists()
                        else "no such bag (a rosbag2 directory or an .mcap file)")
