@@ -20,7 +20,3 @@ class ConfigError(FwdsError):
         self.allowed = allowed
         self.found = found
         super().__init__(f"{source}: {field}: expected {allowed}, found {found!r}")
-
-
-class InfeasibleReferenceError(FwdsError):
-    """A formation reference cannot be followed by a car of the given wheelbase."""
