@@ -501,12 +501,14 @@ class Recorder:
         stamp = stamp_ns(raw, topic.msgtype)
         return self._sim_ns if stamp is None else stamp
 
-    def _on_message(self, topic: Topic, raw: bytes, received: int) -> None:
+    def _on_message(self, topic: Topic, raw: bytes, _received: int) -> None:
         if topic.name == READY_TOPIC:
             self._on_ready(raw)
             return
+        if self._realtime:
+            return  # the clock and the end are lockstep's; realtime ends by wall time
         stamp = stamp_ns(raw, topic.msgtype)
-        if stamp is None or self._realtime:
+        if stamp is None:
             return
         if topic.name in self._robot_of_odom:
             for k in self.lockstep.odometry(self._robot_of_odom[topic.name], stamp):

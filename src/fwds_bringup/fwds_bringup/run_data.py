@@ -362,16 +362,12 @@ class _Collector:
     def take(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
         """Deserialize one message of a wanted topic and keep what the analysis reads."""
         try:
-            self._take(topic, _TYPESTORE.deserialize_cdr(raw, msgtype))
+            self._take(topic, _TYPESTORE.deserialize_cdr(raw, msgtype), log_ns)
         except (ValueError, IndexError, KeyError, struct.error) as exc:
             raise BagError(self._bag, f"damaged or unexpected message at {topic} "
                                       f"t={log_ns} ns: {exc!r}") from exc
-        kind, robot = cast(tuple[str, str], self.kinds[topic])
-        if kind == "cmd":
-            stamp = self.rows[kind, robot][-1][0]
-            self.command_delays.append((stamp, log_ns - stamp))
 
-    def _take(self, topic: str, message: object) -> None:
+    def _take(self, topic: str, message: object, log_ns: int) -> None:
         kind, robot = cast(tuple[str, str], self.kinds[topic])
         if kind == "diagnostics":
             array = cast(DiagnosticArray, message)
@@ -402,6 +398,7 @@ class _Collector:
                 raise ValueError(msg)
             self.rows[kind, robot].append(
                 (t, (float(joints.velocity[drive]), float(joints.velocity[steer]))))
+            self.command_delays.append((t, log_ns - t))
 
     def robots_with(self, kind: str) -> list[str]:
         """The robots with a topic of ``kind`` (``odom``, ``joints``, ``cmd``), in the order
