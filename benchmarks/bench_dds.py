@@ -8,6 +8,9 @@ Prints, all measured in this one invocation, each DDS run in a domain of its own
   subscriptions, reliable keep-last 100, a cmd_drive-sized JointState), the floor under any
   lockstep step, which takes several such hops;
 - the ratio of the two;
+- the protocol's floor (:mod:`protocol_floor`): steps/s of stand-in nodes that carry the same
+  messages between the same processes and do nothing else, as shipped and with the driver
+  paced by ``/clock`` alone;
 - realtime command latency p50/p99 (recorder's receive time of ``cmd_drive`` minus its stamp).
 
     ./fwds-env python benchmarks/bench_dds.py [--steps N] [--realtime-seconds S]
@@ -27,6 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
+from protocol_floor import floor_rate
 from rclpy import init
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
@@ -162,6 +166,12 @@ def ping_pong_rate(seconds: float) -> float:
         try_shutdown()
 
 
+def _empty(folder: Path, followers: int, paced: bool) -> Path:
+    path = folder / f"floor_{followers}{'_paced' if paced else ''}"
+    path.mkdir()
+    return path
+
+
 def main() -> None:
     """Measure and print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -178,6 +188,8 @@ def main() -> None:
         two = lockstep_rate(2, args.steps, folder)
         five = lockstep_rate(5, args.steps, folder)
         latency = realtime_latency(args.realtime_seconds, folder)
+        floors = {(n, paced): floor_rate(scenario(n, args.steps), _empty(folder, n, paced), paced)
+                  for n in (2, 5) for paced in (False, True)}
     trips = ping_pong_rate(args.ping_seconds)
     print(f"\n{'case':<44} {'rate':>12}")
     print(f"{'lockstep, leader + 2 followers (steps/s)':<44} {two:>12,.0f}")
@@ -185,6 +197,12 @@ def main() -> None:
     print(f"{'raw rclpy ping-pong (round trips/s)':<44} {trips:>12,.0f}")
     print(f"{'ratio: round trips per lockstep step (+2)':<44} {trips / two:>12.1f}")
     print(f"{'ratio: round trips per lockstep step (+5)':<44} {trips / five:>12.1f}")
+    for n, rate in ((2, two), (5, five)):
+        floor, paced = floors[(n, False)], floors[(n, True)]
+        print(f"{f'protocol floor, leader + {n} (steps/s)':<44} {floor:>12,.0f}")
+        print(f"{'  with the driver paced by /clock alone':<44} {paced:>12,.0f}")
+        print(f"{f'ratio: floor / lockstep (+{n})':<44} {floor / rate:>12.1f}")
+        print(f"{f'ratio: round trips per floor step (+{n})':<44} {trips / floor:>12.1f}")
     print(f"realtime command latency over {args.realtime_seconds:g} s: "
           f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, "
           f"{latency['samples']} commands, {latency['missed_deadlines']} later than "

@@ -84,6 +84,10 @@ DRAIN_LIMIT = 3.0
 """... but no longer than this (s), so in-flight messages of the last step are recorded."""
 SLICE = 0.05
 """Longest time (s) spent inside the executor between two checks of the shell."""
+CHECK_PERIOD = 0.05
+"""Shortest time (s) between two looks at the children, for a stall and at the progress line.
+Each slice handles one arrival; a ``waitpid`` per child per arrival cost the recorder, the
+run's busiest process, about a seventh of its time."""
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _NS = 1_000_000_000
@@ -617,8 +621,13 @@ def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None
 def _until(recorder: Recorder, done: Callable[[], bool], check: Callable[[], None],
            stop: StopRequest, failure: Callable[[], str | None],
            progress: _Progress | None) -> None:
+    next_check = time.monotonic()
     while not done() and stop.signal is None:
         recorder.spin(SLICE)
+        now = time.monotonic()
+        if now < next_check:
+            continue
+        next_check = now + CHECK_PERIOD
         check()
         problem = failure()
         if problem is not None:

@@ -1,0 +1,359 @@
+"""The lockstep protocol's floor: a run's topic graph over DDS with stand-in nodes that do no work.
+
+One process per node, as ``fwds run`` starts them. Each stand-in publishes and subscribes what
+its node does (``node_params.graph``, the graph the start gate is counted from), with the nodes'
+QoS, and answers in the protocol's order (docs/dds_stack.md, "Lockstep"):
+
+- a car answers the command of its step with its next state (``odom``, ``joint_states``), and
+  its status every 10th step;
+- the driver answers once it has every state it subscribes and ``/clock`` of the step: the
+  leader's command and posture, and on every 10th step its status and the markers;
+- a controller answers the posture and its car's state with a command and a status;
+- the recorder (this process) takes every message and publishes ``/clock`` once it has every
+  car's state of the step.
+
+A stand-in reads only the step from a stamp and publishes a real message's bytes (from a batch
+bag of the same scenario) with the stamp rewritten: raw subscriptions and raw publishing, no
+model, no law, no bag. What it costs is the protocol's DDS and rclpy traffic alone, so no run
+of these nodes can step faster on this machine.
+
+Run by :mod:`bench_dds`; a child is ``protocol_floor.py --node NAME --folder DIR`` (the
+scenario and the payload bag its parent wrote there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rclpy import init
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
+from rosbags.rosbag2 import Reader
+from std_msgs.msg import String
+
+from fwds_bringup.dds_env import check_confined, child_environment, free_domain
+from fwds_bringup.node_params import (
+    LEADER_NODE,
+    RECORDER,
+    Endpoints,
+    QosKind,
+    RunMode,
+    car_node,
+    controller_node,
+    graph,
+    robot_names,
+    topics,
+)
+from fwds_bringup.scenario import Scenario, parse_scenario
+from fwds_bringup.sim_bag import write_sim_bag
+from fwds_kinematics.batch import simulate
+from fwds_kinematics.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    MARKERS_TOPIC,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
+)
+from fwds_sim.node_support import CLOCK_QOS, DATA_QOS, GATE_QOS
+
+READY, START = "/protocol_floor/ready", "/protocol_floor/start"
+SCENARIO_FILE, PAYLOADS_BAG = "scenario.yaml", "payloads"
+EVERY = 10
+"""Statuses and markers every 10th step: the default 0.1 s at dt = 0.01 s."""
+
+
+def clock_paced(endpoints: Sequence[Endpoints], scenario: Scenario) -> tuple[Endpoints, ...]:
+    """``endpoints`` without the driver's subscriptions to the followers' states: the driver
+    then waits for ``/clock`` alone, which the recorder holds back until every car's state."""
+    followers = {t for r in robot_names(scenario)[1:]
+                 for t in (odom_topic(r), joint_states_topic(r))}
+    return tuple(Endpoints(e.node, e.publishes, tuple(t for t in e.subscribes
+                                                      if t not in followers))
+                 if e.node == LEADER_NODE else e for e in endpoints)
+
+
+def _step_of(raw: bytes) -> int:
+    return int(struct.unpack_from("<i", raw, 4)[0])  # a header's stamp seconds (or Clock's)
+
+
+def _stamped(template: bytes, step: int) -> bytes:
+    data = bytearray(template)
+    struct.pack_into("<i", data, 4, step)
+    return bytes(data)
+
+
+def write_payloads(scenario: Scenario, bag: Path) -> None:
+    """A 0.2 s batch bag of ``scenario`` at ``bag``: the messages the stand-ins publish."""
+    document = yaml.safe_load(scenario.text)
+    document["timing"]["duration"] = 0.2
+    short = parse_scenario(yaml.safe_dump(document), "protocol floor payloads")
+    result = simulate(short.formation, short.initial, short.timing)
+    write_sim_bag(result, short.formation, short.name, short.text, bag)
+
+
+def read_payloads(bag: Path) -> dict[str, bytes]:
+    """One message per topic from :func:`write_payloads`' bag: each topic's first, and of
+    ``/diagnostics`` (statuses of several kinds) the largest."""
+    found: dict[str, bytes] = {}
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            topic = connection.topic
+            if topic == DIAGNOSTICS_TOPIC:
+                found[topic] = max(found.get(topic, b""), raw, key=len)
+            else:
+                found.setdefault(topic, raw)
+    return found
+
+
+def _message_class(msgtype: str) -> Any:
+    package, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+class StandIn:
+    """One stand-in node: its node's publishers and raw subscriptions, the gate, and what to
+    do with each message (``on_message(topic, raw)``) and at the start (``on_start()``)."""
+
+    def __init__(self, name: str, everyone: Sequence[Endpoints], scenario: Scenario,
+                 templates: dict[str, bytes]) -> None:
+        # Not rclpy's SIGINT handler: it shuts the context down under a publishing callback.
+        init(signal_handler_options=SignalHandlerOptions.NO)
+        endpoints = next(e for e in everyone if e.node == name)
+        self.name = name
+        self.node = Node(f"floor_{self.name}")
+        self.executor = EventsExecutor()
+        self.executor.add_node(self.node)
+        self.templates = templates
+        self.on_message: Callable[[str, bytes], None] = lambda topic, raw: None
+        self.on_start: Callable[[], None] = lambda: None
+        self.started = False
+        kinds = {t.name: t for t in topics(scenario)}
+        self.publishers: dict[str, Any] = {}
+        self._waits: list[tuple[Callable[[], int], int]] = []
+        for topic in endpoints.publishes:
+            pub = self.node.create_publisher(_message_class(kinds[topic].msgtype), topic,
+                                             _qos(kinds[topic].qos))
+            self.publishers[topic] = pub
+            readers = sum(topic in e.subscribes for e in everyone)
+            self._waits.append((pub.get_subscription_count, readers))
+        for topic in endpoints.subscribes:
+            sub = self.node.create_subscription(
+                _message_class(kinds[topic].msgtype), topic, self._handler(topic),
+                _qos(kinds[topic].qos), raw=True)
+            writers = sum(topic in e.publishes for e in everyone)
+            self._waits.append((sub.get_publisher_count, writers))
+        self.ready_pub = self.node.create_publisher(String, READY, GATE_QOS)
+        self._start_sub = self.node.create_subscription(String, START, self._start, GATE_QOS)
+
+    def _handler(self, topic: str) -> Callable[[bytes], None]:
+        return lambda raw: self.on_message(topic, raw)
+
+    def publish(self, topic: str, step: int) -> None:
+        """``topic``'s recorded message, stamped ``step`` (the markers as recorded: a
+        MarkerArray starts with its count, not a header)."""
+        template = self.templates[topic]
+        self.publishers[topic].publish(template if topic == MARKERS_TOPIC
+                                       else _stamped(template, step))
+
+    def matched(self) -> bool:
+        """Every publisher and subscription has matched all of its counterparts."""
+        return all(count() >= wanted for count, wanted in self._waits)
+
+    def _start(self, msg: String) -> None:
+        if not self.started:
+            self.started = True
+            self.on_start()
+
+    def spin_until(self, done: Callable[[], bool], timeout: float) -> None:
+        """Spin until ``done()``; fail after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                msg = f"protocol floor: {self.name} not done within {timeout:g} s"
+                raise SystemExit(msg)
+            self.executor.spin_once(timeout_sec=0.05)
+
+
+def _qos(kind: QosKind) -> Any:
+    return CLOCK_QOS if kind is QosKind.CLOCK else DATA_QOS
+
+
+def _car(node: StandIn, robot: str, steps: int) -> None:
+    at = [0]
+
+    def publish_state() -> None:
+        node.publish(odom_topic(robot), at[0])
+        node.publish(joint_states_topic(robot), at[0])
+        if at[0] % EVERY == 0:
+            node.publish(DIAGNOSTICS_TOPIC, at[0])
+
+    def on_message(topic: str, raw: bytes) -> None:
+        if _step_of(raw) == at[0] and at[0] < steps:
+            at[0] += 1
+            publish_state()
+
+    node.on_message, node.on_start = on_message, publish_state
+
+
+def _controller(node: StandIn, robot: str, inputs: int) -> None:
+    arrived: Counter[int] = Counter()
+
+    def on_message(topic: str, raw: bytes) -> None:
+        step = _step_of(raw)
+        arrived[step] += 1
+        if arrived[step] == inputs:
+            del arrived[step]
+            node.publish(cmd_drive_topic(robot), step)
+            node.publish(DIAGNOSTICS_TOPIC, step)
+
+    node.on_message = on_message
+
+
+def _driver(node: StandIn, leader: str, states: int) -> None:
+    arrived: Counter[int] = Counter()
+    clock, step = [-1], [0]
+
+    def answer() -> None:
+        k = step[0]
+        if arrived[k] < states or clock[0] < k:
+            return
+        del arrived[k]
+        node.publish(cmd_drive_topic(leader), k)
+        node.publish(LEADER_POSTURE_TOPIC, k)
+        if k % EVERY == 0:
+            node.publish(DIAGNOSTICS_TOPIC, k)
+            node.publish(MARKERS_TOPIC, k)
+        step[0] += 1
+
+    def on_message(topic: str, raw: bytes) -> None:
+        if topic == DIAGNOSTICS_TOPIC:
+            return
+        if topic == CLOCK_TOPIC:
+            clock[0] = _step_of(raw)
+        else:
+            arrived[_step_of(raw)] += 1
+        if node.started:
+            answer()
+
+    node.on_message, node.on_start = on_message, answer
+
+
+def _serve(name: str, folder: Path, paced: bool) -> None:
+    """A stand-in child: match, report ready, serve until SIGINT."""
+    scenario = parse_scenario((folder / SCENARIO_FILE).read_text(), SCENARIO_FILE)
+    everyone = _endpoints(scenario, paced)
+    node = StandIn(name, everyone, scenario, read_payloads(folder / PAYLOADS_BAG))
+    mine = next(e for e in everyone if e.node == name)
+    robots = robot_names(scenario)
+    if name == LEADER_NODE:
+        states = [t for t in mine.subscribes if t not in (CLOCK_TOPIC, DIAGNOSTICS_TOPIC)]
+        _driver(node, robots[0], len(states))
+    elif name in {controller_node(r) for r in robots}:
+        _controller(node, name.removeprefix(controller_node("")), len(mine.subscribes))
+    else:
+        _car(node, name.removeprefix(car_node("")), scenario.timing.steps)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
+    node.spin_until(node.matched, timeout=60.0)
+    node.ready_pub.publish(String(data=name))
+    while not stop.is_set():
+        node.executor.spin_once(timeout_sec=0.05)
+    try_shutdown()
+
+
+def _endpoints(scenario: Scenario, paced: bool) -> tuple[Endpoints, ...]:
+    endpoints = graph(scenario, RunMode.LOCKSTEP)
+    return clock_paced(endpoints, scenario) if paced else endpoints
+
+
+def floor_rate(scenario: Scenario, folder: Path, paced: bool = False) -> float:
+    """Lockstep steps/s of stand-ins for ``scenario``'s nodes (``paced``: the driver paced by
+    ``/clock`` alone, :func:`clock_paced`), this process being the recorder; ``folder`` (empty)
+    holds what the children read."""
+    env = child_environment(os.environ, free_domain(participants=len(graph(
+        scenario, RunMode.LOCKSTEP))))
+    check_confined(env)
+    os.environ.update(env)
+    (folder / SCENARIO_FILE).write_text(scenario.text)
+    write_payloads(scenario, folder / PAYLOADS_BAG)
+    endpoints = _endpoints(scenario, paced)
+    children = [subprocess.Popen(
+        [sys.executable, __file__, "--node", e.node, "--folder", str(folder)]
+        + (["--clock-paced"] if paced else []), env=env)
+        for e in endpoints if e.node != RECORDER]
+    try:
+        node = StandIn(RECORDER, endpoints, scenario, read_payloads(folder / PAYLOADS_BAG))
+        return _record(node, scenario, len(children))
+    finally:
+        for child in children:
+            child.send_signal(signal.SIGINT)
+        for child in children:
+            child.wait(timeout=30)
+        try_shutdown()
+
+
+def _record(node: StandIn, scenario: Scenario, children: int) -> float:
+    robots = robot_names(scenario)
+    steps = scenario.timing.steps
+    ready: set[str] = set()
+
+    def on_ready(msg: String) -> None:
+        ready.add(msg.data)
+
+    node.node.create_subscription(String, READY, on_ready, GATE_QOS)
+    kept: list[bytes] = []
+    states: Counter[int] = Counter()
+    answered: Counter[int] = Counter()
+    odometry = {odom_topic(r) for r in robots}
+    commands = {cmd_drive_topic(r) for r in robots}
+
+    def on_message(topic: str, raw: bytes) -> None:
+        kept.append(raw)
+        if topic in odometry:
+            step = _step_of(raw)
+            states[step] += 1
+            if states[step] == len(robots):
+                del states[step]
+                node.publish(CLOCK_TOPIC, step)
+        elif topic in commands:
+            answered[_step_of(raw)] += 1
+
+    node.on_message = on_message
+    start_pub = node.node.create_publisher(String, START, GATE_QOS)
+    node.spin_until(lambda: (node.matched() and len(ready) == children
+                             and start_pub.get_subscription_count() >= children), 120.0)
+    begin = time.perf_counter()
+    start_pub.publish(String(data="start"))
+    node.spin_until(lambda: answered[steps] == len(robots), timeout=600.0)
+    return steps / (time.perf_counter() - begin)
+
+
+def main() -> None:
+    """One stand-in child (the benchmark starts them)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--node", required=True)
+    parser.add_argument("--folder", type=Path, required=True)
+    parser.add_argument("--clock-paced", action="store_true")
+    args = parser.parse_args()
+    _serve(args.node, args.folder, args.clock_paced)
+
+
+if __name__ == "__main__":
+    main()
