@@ -30,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
-from protocol_floor import floor_rate
+from protocol_floor import floor_rate, spin_until
 from rclpy import init
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
@@ -118,12 +118,7 @@ class _Forwarder:
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> None:
         """Spin until ``done()``; fail after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not done():
-            if time.monotonic() > deadline:
-                msg = f"ping-pong: not done within {timeout:g} s"
-                raise SystemExit(msg)
-            self.executor.spin_once(timeout_sec=0.05)
+        spin_until(self.executor.spin_once, done, timeout, "ping-pong")
 
     def matched(self) -> bool:
         """Both ends of both topics have matched."""

@@ -183,12 +183,19 @@ class StandIn:
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> None:
         """Spin until ``done()``; fail after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not done():
-            if time.monotonic() > deadline:
-                msg = f"protocol floor: {self.name} not done within {timeout:g} s"
-                raise SystemExit(msg)
-            self.executor.spin_once(timeout_sec=0.05)
+        spin_until(self.executor.spin_once, done, timeout, f"protocol floor: {self.name}")
+
+
+def spin_until(spin_once: Callable[..., None], done: Callable[[], bool], timeout: float,
+               what: str) -> None:
+    """Call an executor's ``spin_once`` until ``done()``; exit naming ``what`` after
+    ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not done():
+        if time.monotonic() > deadline:
+            msg = f"{what} not done within {timeout:g} s"
+            raise SystemExit(msg)
+        spin_once(timeout_sec=0.05)
 
 
 def _qos(kind: QosKind) -> Any:
