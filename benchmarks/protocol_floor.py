@@ -24,7 +24,6 @@ scenario and the payload bag its parent wrote there).
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import signal
 import struct
@@ -59,6 +58,7 @@ from fwds_bringup.node_params import (
     robot_names,
     topics,
 )
+from fwds_bringup.replay import message_class
 from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.sim_bag import write_sim_bag
 from fwds_kinematics.batch import simulate
@@ -122,11 +122,6 @@ def read_payloads(bag: Path) -> dict[str, bytes]:
     return found
 
 
-def _message_class(msgtype: str) -> Any:
-    package, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
-
-
 class StandIn:
     """One stand-in node: its node's publishers and raw subscriptions, the gate, and what to
     do with each message (``on_message(topic, raw)``) and at the start (``on_start()``)."""
@@ -148,14 +143,14 @@ class StandIn:
         self.publishers: dict[str, Any] = {}
         self._waits: list[tuple[Callable[[], int], int]] = []
         for topic in endpoints.publishes:
-            pub = self.node.create_publisher(_message_class(kinds[topic].msgtype), topic,
+            pub = self.node.create_publisher(message_class(kinds[topic].msgtype), topic,
                                              _qos(kinds[topic].qos))
             self.publishers[topic] = pub
             readers = sum(topic in e.subscribes for e in everyone)
             self._waits.append((pub.get_subscription_count, readers))
         for topic in endpoints.subscribes:
             sub = self.node.create_subscription(
-                _message_class(kinds[topic].msgtype), topic, self._handler(topic),
+                message_class(kinds[topic].msgtype), topic, self._handler(topic),
                 _qos(kinds[topic].qos), raw=True)
             writers = sum(topic in e.publishes for e in everyone)
             self._waits.append((sub.get_publisher_count, writers))

@@ -45,6 +45,7 @@ from fwds_kinematics.contract import (
 )
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
+from fwds_sim.node_support import CLOCK_QOS, DATA_QOS
 from tests.support.bringup_support import mixed_formation
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -127,9 +128,10 @@ def test_topics_offer_the_qos_the_live_nodes_offer(bag: Path) -> None:
         meta = entry["topic_metadata"]
         assert meta["serialization_format"] == "cdr"
         (qos,) = meta["offered_qos_profiles"]
-        depth = 10 if meta["name"] == CLOCK_TOPIC else 100
+        live = CLOCK_QOS if meta["name"] == CLOCK_TOPIC else DATA_QOS
         assert (qos["reliability"], qos["durability"], qos["history"], qos["depth"]) == (
-            "reliable", "volatile", "keep_last", depth), meta["name"]
+            live.reliability.name.lower(), live.durability.name.lower(),
+            live.history.name.lower(), live.depth), meta["name"]
 
 
 def test_odometry_decodes_to_the_simulated_front_point_and_twist(

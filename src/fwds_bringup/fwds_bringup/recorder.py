@@ -27,7 +27,6 @@ it directly).
 
 from __future__ import annotations
 
-import importlib
 import struct
 import sys
 import time
@@ -63,6 +62,7 @@ from fwds_bringup.node_params import (
     RunMode,
     Topic,
 )
+from fwds_bringup.replay import message_class
 from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.contract import (
     CLOCK_TOPIC,
@@ -309,7 +309,7 @@ class BagRecorder:
             self._executor = EventsExecutor(context=self._context)
             self._executor.add_node(self.node)
             self.subscriptions = {topic.name: self.node.create_subscription(
-                _message_class(topic.msgtype), topic.name, self._handler(topic),
+                message_class(topic.msgtype), topic.name, self._handler(topic),
                 _QOS[topic.qos], raw=True) for topic in topics}
             self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
             for key, value in (custom_data or {}).items():
@@ -550,13 +550,6 @@ class Recorder:
         if self._realtime:
             return time.monotonic() - self.started_at >= self.plan.duration
         return self.lockstep.finished
-
-
-def _message_class(msgtype: str) -> type:
-    """The rclpy message class of ``pkg/msg/Name``."""
-    package, _, name = msgtype.split("/")
-    cls: type = getattr(importlib.import_module(f"{package}.msg"), name)
-    return cls
 
 
 def _time(nanoseconds: int) -> Time:

@@ -54,6 +54,10 @@ DEFAULT_DEPTH = 100
 MATCH_TIMEOUT = 3.0
 """Longest wait (s) for the publishers to match subscribers before the first message:
 discovery takes 0.1 s or about 2 s here (DESIGN.md)."""
+MATCH_SETTLE = 0.5
+"""Wait (s) after the publishers have matched, before the first message. A reader drops what
+a writer sends before the reader's own side of the match is done, and that side cannot be
+seen from here; the start gate measured it trailing by up to 0.3 s (docs/dds_stack.md)."""
 ACK_TIMEOUT = 1.0
 """Longest wait (s), after the last message, for the subscribers to acknowledge what was
 published (all publishers together)."""
@@ -431,13 +435,15 @@ def play(plan: ReplayPlan, loop: bool, domain_id: int) -> ReplayResult:
 
 def _await_subscribers(node: Any, publishers: dict[str, Any], stop: list[int]) -> None:
     """Until every publisher has matched the subscribers the graph shows on its topic, and
-    the graph shows one at least, or :data:`MATCH_TIMEOUT` (s): a reader drops what a writer
-    it has not matched yet sends, so a waiting recorder would miss the first messages."""
+    the graph shows one at least, then :data:`MATCH_SETTLE` more, or :data:`MATCH_TIMEOUT`
+    (s): a reader drops what a writer it has not matched yet sends, so a waiting recorder
+    would miss the first messages."""
     end = time.monotonic() + MATCH_TIMEOUT
     while not stop and time.monotonic() < end:
         present = {name: node.count_subscribers(name) for name in publishers}
         if any(present.values()) and all(
                 publisher.get_subscription_count() >= present[name]
                 for name, publisher in publishers.items()):
+            time.sleep(MATCH_SETTLE)
             return
         time.sleep(SLICE)
