@@ -11,7 +11,8 @@ Prints, all measured in this one invocation, each DDS run in a domain of its own
 - the protocol's floor (:mod:`protocol_floor`): steps/s of stand-in nodes that carry the same
   messages between the same processes and do nothing else, as shipped and with the driver
   paced by ``/clock`` alone;
-- realtime command latency p50/p99 (recorder's receive time of ``cmd_drive`` minus its stamp).
+- realtime command latency p50/p99 (recorder's receive time of ``cmd_drive`` minus its stamp);
+- CPU per step of each process (:mod:`process_cpu`), real and floor, leader + 2.
 
     ./fwds-env python benchmarks/bench_dds.py [--steps N] [--realtime-seconds S]
 """
@@ -19,29 +20,31 @@ Prints, all measured in this one invocation, each DDS run in a domain of its own
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 import yaml
+from process_cpu import RECORDER, measured, per_step
 from protocol_floor import floor_rate, spin_until
 from rclpy import init
-from rclpy.executors import ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-from rclpy.utilities import ok, try_shutdown
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
 
 from fwds_bringup.dds_env import check_confined, child_environment, free_domain
 from fwds_bringup.node_params import RunMode
-from fwds_bringup.run import Status, run
+from fwds_bringup.outputs import analyse
+from fwds_bringup.run import RunResult, Status, run
 from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.scenarios import resolve
 from fwds_sim.node_support import DATA_QOS
@@ -70,11 +73,35 @@ def scenario(followers: int, steps: int) -> Scenario:
 
 def lockstep_rate(followers: int, steps: int, folder: Path) -> float:
     """Lockstep steps/s of a run with ``followers`` followers."""
-    result = run(scenario(followers, steps), folder / f"lockstep_{followers}", RunMode.LOCKSTEP)
-    if result.status is not Status.OK or result.recording is None:
-        msg = f"the lockstep run with {followers} followers ended {result.status.value}"
-        raise SystemExit(msg)
+    result = _lockstep(scenario(followers, steps), folder / f"lockstep_{followers}")
+    assert result.recording is not None  # checked by _lockstep
     return steps / result.recording.run_seconds
+
+
+def _lockstep(run_scenario: Scenario, out: Path) -> RunResult:
+    result = run(run_scenario, out, RunMode.LOCKSTEP)
+    if result.status is not Status.OK or result.recording is None:
+        msg = f"the lockstep run {run_scenario.name} ended {result.status.value}"
+        raise SystemExit(msg)
+    return result
+
+
+def lockstep_cpu(steps: int, folder: Path) -> dict[str, float]:
+    """CPU seconds per process of a leader + 2 lockstep run of ``steps`` steps; the
+    recorder's without the bag's analysis after the run (done again on the same bag, measured,
+    and taken off)."""
+    run_scenario = scenario(2, steps)
+    result, cpu = measured(lambda: _lockstep(run_scenario, folder / "run"))
+    assert result.recording is not None  # checked by _lockstep
+    bag, analysis = result.recording.bag, _empty(folder, "analysis")
+    _, again = measured(lambda: analyse(bag, analysis, run_scenario.convergence_threshold))
+    cpu[RECORDER] -= again[RECORDER]
+    return cpu
+
+
+def floor_cpu(steps: int, folder: Path) -> dict[str, float]:
+    """CPU seconds per process of the protocol floor for leader + 2 over ``steps`` steps."""
+    return measured(lambda: floor_rate(scenario(2, steps), folder))[1]
 
 
 def realtime_latency(seconds: float, folder: Path) -> dict[str, object]:
@@ -103,7 +130,8 @@ class _Forwarder:
     (a raw subscription): two of them, crossed, bounce one message back and forth."""
 
     def __init__(self, name: str, listen: str, answer: str) -> None:
-        init()
+        # Not rclpy's SIGINT handler: it shuts the context down under a publishing callback.
+        init(signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(name)
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
@@ -127,13 +155,15 @@ class _Forwarder:
 
 
 def echo() -> None:
-    """The child's side: bounce pings back until SIGINT (rclpy then shuts the context down)."""
+    """The child's side: bounce pings back until SIGINT."""
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
     forwarder = _Forwarder("bench_echo", PING, PONG)
     forwarder.spin_until(forwarder.matched, timeout=30.0)
     print("matched", flush=True)
-    with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
-        while ok():
-            forwarder.executor.spin_once(timeout_sec=0.05)
+    while not stop.is_set():
+        forwarder.executor.spin_once(timeout_sec=0.05)
+    try_shutdown()
 
 
 def ping_pong_rate(seconds: float) -> float:
@@ -161,10 +191,30 @@ def ping_pong_rate(seconds: float) -> float:
         try_shutdown()
 
 
-def _empty(folder: Path, followers: int, paced: bool) -> Path:
-    path = folder / f"floor_{followers}{'_paced' if paced else ''}"
+def cpu_per_step(steps: int, folder: Path) -> dict[str, dict[str, float]]:
+    """µs of CPU per step of each process, ``"real"`` and ``"floor"``, leader + 2: a run of
+    ``steps`` minus one of a tenth as many, so start-up and teardown cancel."""
+    short = steps // 10
+    return {"real": per_step(lockstep_cpu(steps, _empty(folder, "cpu_long")),
+                             lockstep_cpu(short, _empty(folder, "cpu_short")), steps - short),
+            "floor": per_step(floor_cpu(steps, _empty(folder, "floor_cpu_long")),
+                              floor_cpu(short, _empty(folder, "floor_cpu_short")),
+                              steps - short)}
+
+
+def _empty(folder: Path, name: str) -> Path:
+    path = folder / name
     path.mkdir()
     return path
+
+
+def _print_cpu(cpu: dict[str, dict[str, float]], steps: int) -> None:
+    print(f"\nCPU per step, leader + 2 (a {steps}-step run minus a {steps // 10}-step one; "
+          "the recorder without the analysis after the run):")
+    print(f"{'process':<28} {'floor (us)':>12} {'real (us)':>12}")
+    for name in sorted(cpu["real"], key=lambda n: -cpu["real"][n]):
+        print(f"{name:<28} {cpu['floor'].get(name, 0.0):>12,.0f} {cpu['real'][name]:>12,.0f}")
+    print(f"{'all':<28} {sum(cpu['floor'].values()):>12,.0f} {sum(cpu['real'].values()):>12,.0f}")
 
 
 def main() -> None:
@@ -183,8 +233,10 @@ def main() -> None:
         two = lockstep_rate(2, args.steps, folder)
         five = lockstep_rate(5, args.steps, folder)
         latency = realtime_latency(args.realtime_seconds, folder)
-        floors = {(n, paced): floor_rate(scenario(n, args.steps), _empty(folder, n, paced), paced)
+        floors = {(n, paced): floor_rate(scenario(n, args.steps),
+                                         _empty(folder, f"floor_{n}_{paced}"), paced)
                   for n in (2, 5) for paced in (False, True)}
+        cpu = cpu_per_step(args.steps, folder)
     trips = ping_pong_rate(args.ping_seconds)
     print(f"\n{'case':<44} {'rate':>12}")
     print(f"{'lockstep, leader + 2 followers (steps/s)':<44} {two:>12,.0f}")
@@ -202,6 +254,7 @@ def main() -> None:
           f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, "
           f"{latency['samples']} commands, {latency['missed_deadlines']} later than "
           f"{latency['deadline_ms']:.0f} ms")
+    _print_cpu(cpu, args.steps)
 
 
 if __name__ == "__main__":
