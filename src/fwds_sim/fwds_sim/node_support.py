@@ -22,7 +22,7 @@ from typing import Generic, TypeGuard, TypeVar
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -462,6 +462,7 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     rclpy.init(args=None if args is None else list(args),
                signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
+    executor: Executor | None = None
     try:
         node = node_factory()
         executor = EventsExecutor()
@@ -476,6 +477,10 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # The executor lets go of the node's entities before they are destroyed: destroying
+        # them while it holds their event callbacks is the crash of ros2/rclpy#1644.
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()  # type: ignore[no-untyped-call]
         try_shutdown()
