@@ -127,3 +127,31 @@ def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(
     log_times = [m.log_ns for m in bag.messages]
     assert all(a <= b for a, b in zip(sent, log_times, strict=True))
     assert all(b < a for a, b in zip([*sent[1:], received], log_times, strict=True))
+
+
+def test_a_bag_recorder_puts_what_it_received_into_the_file_before_it_closes(
+        ros_domain: RosDomain, probe: Probe, tmp_path: Path) -> None:
+    from fwds_bringup.recorder import FLUSH_PERIOD, BagRecorder
+    from fwds_bringup.run_data import McapTopic, scan_mcap
+    from fwds_sim.node_support import GATE_QOS
+
+    topic = Topic("/some/notes", "std_msgs/msg/String", QosKind.GATE)
+    publisher = probe.publisher(String, topic.name, GATE_QOS)
+    with BagRecorder([topic], tmp_path / "bag", ros_domain.domain_id,
+                     node_name="flushing_recorder") as recorder:
+        assert recorder.spin_until(
+            lambda: recorder.subscriptions[topic.name].get_publisher_count() >= 1, 10.0)
+        for text in ("one", "two", "three"):
+            publisher.publish(String(data=text))
+        assert recorder.spin_until(lambda: recorder.messages >= 3, 10.0)
+        before = time.monotonic()
+        recorder.spin_until(lambda: time.monotonic() - before > 2 * FLUSH_PERIOD, 10.0)
+        on_disk: list[str] = []
+
+        def take(channel: McapTopic, _log_ns: int, _raw: bytes) -> None:
+            on_disk.append(channel.topic)
+
+        (file,) = (tmp_path / "bag").glob("*.mcap")
+        scan = scan_mcap(file, take)
+        assert scan.truncation is not None  # no footer yet: the bag is still open
+        assert on_disk == [topic.name] * 3

@@ -52,6 +52,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
@@ -84,6 +85,10 @@ DRAIN_LIMIT = 3.0
 """... but no longer than this (s), so in-flight messages of the last step are recorded."""
 SLICE = 0.05
 """Longest time (s) spent inside the executor between two checks of the shell."""
+FLUSH_PERIOD = 0.2
+"""Longest wall time (s) a received message waits in memory before it is in the bag file: the
+MCAP writer collects messages into chunks of 1 MiB (about 0.5 s of a lockstep run, 1.6 s of a
+realtime one), and a recorder that dies (SIGKILL, a crash in rclpy) loses its open chunk."""
 CHECK_PERIOD = 0.05
 """Shortest time (s) between two looks at the children, for a stall and at the progress line.
 Each slice handles one arrival; a ``waitpid`` per child per arrival cost the recorder, the
@@ -301,6 +306,7 @@ class BagRecorder:
         for topic in topics:
             self._definition(topic.msgtype)
         self._closed = False
+        self._flush_at = self.created_at + FLUSH_PERIOD
         self._context = Context()
         rclpy.init(context=self._context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -340,10 +346,24 @@ class BagRecorder:
             self._context.try_shutdown()
 
     def spin(self, seconds: float) -> None:
-        """Handle what arrives for up to ``seconds`` (s)."""
+        """Handle what arrives for up to ``seconds`` (s); at most every :data:`FLUSH_PERIOD`,
+        put what has been written into the file."""
         if self._pending:
             self._connect_matched()
         self._executor.spin_once(timeout_sec=seconds)
+        if time.monotonic() >= self._flush_at:
+            self.flush()
+
+    def flush(self) -> None:
+        """Close the MCAP chunk being collected and hand the file's buffer to the OS: what was
+        written so far survives this process's death (a bag cut short is read up to its last
+        whole chunk)."""
+        self._flush_at = time.monotonic() + FLUSH_PERIOD
+        storage = self._writer.storage
+        assert isinstance(storage, McapWriter)  # the MCAP storage plugin, opened
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
 
     def _connect_matched(self) -> None:
         for name, (topic, count) in list(self._pending.items()):
