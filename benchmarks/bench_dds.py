@@ -9,8 +9,7 @@ Prints, all measured in this one invocation, each DDS run in a domain of its own
   lockstep step, which takes several such hops;
 - the ratio of the two;
 - the protocol's floor (:mod:`protocol_floor`): steps/s of stand-in nodes that carry the same
-  messages between the same processes and do nothing else, as shipped and with the driver
-  paced by ``/clock`` alone;
+  messages between the same processes and do nothing else;
 - realtime command latency p50/p99 (recorder's receive time of ``cmd_drive`` minus its stamp);
 - CPU per step of each process (:mod:`process_cpu`), real and floor, leader + 2.
 
@@ -233,9 +232,8 @@ def main() -> None:
         two = lockstep_rate(2, args.steps, folder)
         five = lockstep_rate(5, args.steps, folder)
         latency = realtime_latency(args.realtime_seconds, folder)
-        floors = {(n, paced): floor_rate(scenario(n, args.steps),
-                                         _empty(folder, f"floor_{n}_{paced}"), paced)
-                  for n in (2, 5) for paced in (False, True)}
+        floors = {n: floor_rate(scenario(n, args.steps), _empty(folder, f"floor_{n}"))
+                  for n in (2, 5)}
         cpu = cpu_per_step(args.steps, folder)
     trips = ping_pong_rate(args.ping_seconds)
     print(f"\n{'case':<44} {'rate':>12}")
@@ -245,9 +243,8 @@ def main() -> None:
     print(f"{'ratio: round trips per lockstep step (+2)':<44} {trips / two:>12.1f}")
     print(f"{'ratio: round trips per lockstep step (+5)':<44} {trips / five:>12.1f}")
     for n, rate in ((2, two), (5, five)):
-        floor, paced = floors[(n, False)], floors[(n, True)]
+        floor = floors[n]
         print(f"{f'protocol floor, leader + {n} (steps/s)':<44} {floor:>12,.0f}")
-        print(f"{'  with the driver paced by /clock alone':<44} {paced:>12,.0f}")
         print(f"{f'ratio: floor / lockstep (+{n})':<44} {floor / rate:>12.1f}")
         print(f"{f'ratio: round trips per floor step (+{n})':<44} {trips / floor:>12.1f}")
     print(f"realtime command latency over {args.realtime_seconds:g} s: "

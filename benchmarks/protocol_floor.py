@@ -6,8 +6,8 @@ QoS, and answers in the protocol's order (docs/dds_stack.md, "Lockstep"):
 
 - a car answers the command of its step with its next state (``odom``, ``joint_states``), and
   its status every 10th step;
-- the driver answers once it has every state it subscribes and ``/clock`` of the step: the
-  leader's command and posture, and on every 10th step its status and the markers;
+- the driver answers once it has the leader's state and ``/clock`` of the step: the leader's
+  command and posture, and on every 10th step its status and the markers;
 - a controller answers the posture and its car's state with a command and a status;
 - the recorder (this process) takes every message and publishes ``/clock`` once it has every
   car's state of the step.
@@ -77,16 +77,6 @@ READY, START = "/protocol_floor/ready", "/protocol_floor/start"
 SCENARIO_FILE, PAYLOADS_BAG = "scenario.yaml", "payloads"
 EVERY = 10
 """Statuses and markers every 10th step: the default 0.1 s at dt = 0.01 s."""
-
-
-def clock_paced(endpoints: Sequence[Endpoints], scenario: Scenario) -> tuple[Endpoints, ...]:
-    """``endpoints`` without the driver's subscriptions to the followers' states: the driver
-    then waits for ``/clock`` alone, which the recorder holds back until every car's state."""
-    followers = {t for r in robot_names(scenario)[1:]
-                 for t in (odom_topic(r), joint_states_topic(r))}
-    return tuple(Endpoints(e.node, e.publishes, tuple(t for t in e.subscribes
-                                                      if t not in followers))
-                 if e.node == LEADER_NODE else e for e in endpoints)
 
 
 def _step_of(raw: bytes) -> int:
@@ -257,10 +247,10 @@ def _driver(node: StandIn, leader: str, states: int) -> None:
     node.on_message, node.on_start = on_message, answer
 
 
-def _serve(name: str, folder: Path, paced: bool) -> None:
+def _serve(name: str, folder: Path) -> None:
     """A stand-in child: match, report ready, serve until SIGINT."""
     scenario = parse_scenario((folder / SCENARIO_FILE).read_text(), SCENARIO_FILE)
-    everyone = _endpoints(scenario, paced)
+    everyone = graph(scenario, RunMode.LOCKSTEP)
     node = StandIn(name, everyone, scenario, read_payloads(folder / PAYLOADS_BAG))
     mine = next(e for e in everyone if e.node == name)
     robots = robot_names(scenario)
@@ -280,25 +270,18 @@ def _serve(name: str, folder: Path, paced: bool) -> None:
     try_shutdown()
 
 
-def _endpoints(scenario: Scenario, paced: bool) -> tuple[Endpoints, ...]:
-    endpoints = graph(scenario, RunMode.LOCKSTEP)
-    return clock_paced(endpoints, scenario) if paced else endpoints
-
-
-def floor_rate(scenario: Scenario, folder: Path, paced: bool = False) -> float:
-    """Lockstep steps/s of stand-ins for ``scenario``'s nodes (``paced``: the driver paced by
-    ``/clock`` alone, :func:`clock_paced`), this process being the recorder; ``folder`` (empty)
-    holds what the children read."""
+def floor_rate(scenario: Scenario, folder: Path) -> float:
+    """Lockstep steps/s of stand-ins for ``scenario``'s nodes, this process being the recorder;
+    ``folder`` (empty) holds what the children read."""
     env = child_environment(os.environ, free_domain(participants=len(graph(
         scenario, RunMode.LOCKSTEP))))
     check_confined(env)
     os.environ.update(env)
     (folder / SCENARIO_FILE).write_text(scenario.text)
     write_payloads(scenario, folder / PAYLOADS_BAG)
-    endpoints = _endpoints(scenario, paced)
+    endpoints = graph(scenario, RunMode.LOCKSTEP)
     children = [subprocess.Popen(
-        [sys.executable, __file__, "--node", e.node, "--folder", str(folder)]
-        + (["--clock-paced"] if paced else []), env=env)
+        [sys.executable, __file__, "--node", e.node, "--folder", str(folder)], env=env)
         for e in endpoints if e.node != RECORDER]
     try:
         node = StandIn(RECORDER, endpoints, scenario, read_payloads(folder / PAYLOADS_BAG))
@@ -352,9 +335,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--node", required=True)
     parser.add_argument("--folder", type=Path, required=True)
-    parser.add_argument("--clock-paced", action="store_true")
     args = parser.parse_args()
-    _serve(args.node, args.folder, args.clock_paced)
+    _serve(args.node, args.folder)
 
 
 if __name__ == "__main__":

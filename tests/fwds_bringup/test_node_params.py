@@ -60,7 +60,7 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
                                       "steps", "command_timeout"}
     driver = COMMON_KEYS | ROBOT_KEYS | {f"profile.{k}" for k in (
         "kind", "duration", "nu", "omega", "speed", "radius", "turn", "period")} | {
-        "robots", "wheelbases", "marker_period", "stale_timeout", "wait_for_clock"}
+        "robots", "wheelbases", "marker_period", "stale_timeout"}
     controller = COMMON_KEYS | ROBOT_KEYS | {
         "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
@@ -93,24 +93,22 @@ def test_values_come_from_the_scenario_in_si_units() -> None:
     assert driver["profile.duration"] == [math.inf]
     assert driver["profile.turn"] == ["left"]
     assert driver["robots"] == ["leader", "follower1", "follower2"]
-    assert driver["wait_for_clock"] is True
 
 
 def test_realtime_controllers_step_by_their_period() -> None:
     nodes = _by_name(node_specs(_default(), RunMode.REALTIME))
     assert nodes["controller_follower1"].parameters["control_dt"] == pytest.approx(1 / 50)
     assert nodes["controller_follower1"].parameters["mode"] == "realtime"
-    assert nodes[LEADER_NODE].parameters["wait_for_clock"] is False
 
 
 def test_subscriber_counts_include_every_subscription_and_the_recorder() -> None:
     nodes = _by_name(node_specs(_default(), RunMode.LOCKSTEP))
-    # Leader odometry: the driver and the recorder; a follower's: its controller as well.
-    # /diagnostics: the driver (targets) and the recorder.
+    # Leader odometry: the driver and the recorder; a follower's: its controller and the
+    # recorder. /diagnostics: the driver (the followers' states and targets) and the recorder.
     assert _counts(nodes["car_leader"]) == {
         "/leader/odom": 2, "/leader/joint_states": 2, "/diagnostics": 2}
     assert _counts(nodes["car_follower2"]) == {
-        "/follower2/odom": 3, "/follower2/joint_states": 3, "/diagnostics": 2}
+        "/follower2/odom": 2, "/follower2/joint_states": 2, "/diagnostics": 2}
     assert _counts(nodes[LEADER_NODE]) == {
         "/leader/cmd_drive": 2, "/formation/leader_posture": 3, "/formation/markers": 1,
         "/diagnostics": 2}
@@ -126,7 +124,8 @@ def test_publisher_counts_cover_every_subscription() -> None:
     # clock the driver waits for in lockstep.
     assert driver["/diagnostics"] == 6
     assert driver["/clock"] == 1
-    assert driver["/follower2/odom"] == 1
+    assert driver["/leader/odom"] == 1
+    assert "/follower2/odom" not in driver  # the markers take the followers' statuses
     assert _counts(nodes["controller_follower2"], "publishers") == {
         "/formation/leader_posture": 1, "/follower2/odom": 1, "/follower2/joint_states": 1}
     realtime = _by_name(node_specs(_default(), RunMode.REALTIME))[LEADER_NODE]

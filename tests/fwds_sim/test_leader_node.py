@@ -1,5 +1,6 @@
 """The leader driver over DDS, in a process of its own: parameters, the lockstep answer (equal
-to leader.drive), its wait for every robot, markers; realtime answers and markers."""
+to leader.drive), its wait for the leader's state and the clock, markers from the followers'
+statuses; realtime answers and markers."""
 
 from __future__ import annotations
 
@@ -10,10 +11,12 @@ from typing import Any
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from fwds_kinematics.contract import (
+    CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
@@ -25,7 +28,7 @@ from fwds_kinematics.contract import (
 from fwds_kinematics.leader import Circle, Profile, Straight, Turn, drive
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 from fwds_sim import messages as msgs
-from fwds_sim.node_support import EXIT_BAD_PARAMETER
+from fwds_sim.node_support import CLOCK_QOS, EXIT_BAD_PARAMETER
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least
 
 pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds
@@ -42,10 +45,11 @@ def _parameters(**changes: object) -> dict[str, object]:
     return {"robot": "lead", "mode": "lockstep", "dt": DT, "rate_hz": 50.0,
             "subscribers": [f"{cmd_drive_topic('lead')}=1", f"{LEADER_POSTURE_TOPIC}=1",
                             f"{MARKERS_TOPIC}=1"],
-            # The probe's states and statuses; /diagnostics: the driver's own status too.
-            "publishers": [*(f"{topic(robot)}=1" for robot in ("lead", "f1")
-                             for topic in (odom_topic, joint_states_topic)),
-                           f"{DIAGNOSTICS_TOPIC}=2"],
+            # The probe's leader state, statuses and clock; /diagnostics: the driver's own
+            # status too. (Realtime has no /clock: the entry is dropped there.)
+            "publishers": [f"{odom_topic('lead')}=1", f"{joint_states_topic('lead')}=1",
+                           f"{DIAGNOSTICS_TOPIC}=2",
+                           *([f"{CLOCK_TOPIC}=1"] if changes.get("mode") != "realtime" else [])],
             "model": "fwds", "wheelbase": LEADER.wheelbase, "wheel_radius": LEADER.wheel_radius,
             "limits.max_speed": limits.max_speed, "limits.max_steer_rate": limits.max_steer_rate,
             "limits.max_steer": limits.max_steer, "limits.jam_angle": limits.jam_angle,
@@ -68,28 +72,30 @@ class _Driver:
         # An infinite requested deadline matches the realtime driver's offered one.
         self.postures: list[Any] = probe.collect(JointState, LEADER_POSTURE_TOPIC)
         self.markers: list[Any] = probe.collect(MarkerArray, MARKERS_TOPIC)
-        self.states = {robot: (probe.publisher(Odometry, odom_topic(robot)),
-                               probe.publisher(JointState, joint_states_topic(robot)))
-                       for robot in ("lead", "f1")}
+        self.odom = probe.publisher(Odometry, odom_topic("lead"))
+        self.joints = probe.publisher(JointState, joint_states_topic("lead"))
         self.diagnostics = probe.publisher(DiagnosticArray, DIAGNOSTICS_TOPIC)
+        self.publishers = [self.odom, self.joints, self.diagnostics]
+        if changes.get("mode") != "realtime":
+            self.clock_pub = probe.publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+            self.publishers.append(self.clock_pub)
 
     def start(self) -> None:
         self.probe.start("leader_driver")
-        for odom, joints in self.states.values():
-            self.probe.wait_for_subscribers(odom, 1)
-            self.probe.wait_for_subscribers(joints, 1)
-        self.probe.wait_for_subscribers(self.diagnostics, 1)
+        for publisher in self.publishers:
+            self.probe.wait_for_subscribers(publisher, 1)
 
-    def state(self, robot: str, stamp_ns: int, posture: Posture, wheel_angle: float = 0.0
-              ) -> None:
-        params = LEADER if robot == "lead" else FOLLOWER
+    def state(self, stamp_ns: int, posture: Posture, wheel_angle: float = 0.0) -> None:
         state = msgs.CarState(posture, DriveInput.of(0.0, 0.0), False, wheel_angle)
-        odom, joints = self.states[robot]
-        odom.publish(msgs.odometry(robot, params, stamp_ns, state))
-        joints.publish(msgs.joint_states(params, stamp_ns, state))
+        self.odom.publish(msgs.odometry("lead", LEADER, stamp_ns, state))
+        self.joints.publish(msgs.joint_states(LEADER, stamp_ns, state))
 
-    def target(self, stamp_ns: int, x: float, y: float) -> None:
-        status = msgs.ControllerStatus("f1", 0.1, 0.0, Posture.of(x, y, 0.0, 0.0),
+    def clock(self, stamp_ns: int) -> None:
+        self.clock_pub.publish(msgs.clock(stamp_ns))
+
+    def status(self, stamp_ns: int, state: Posture, target: tuple[float, float]) -> None:
+        """f1's controller status: its state and its target."""
+        status = msgs.ControllerStatus("f1", 0.1, 0.0, Posture.of(*target, 0.0, 0.0), state,
                                        Mode.TRACKING, 0, False, False, False, False, False)
         self.diagnostics.publish(msgs.diagnostic_array(stamp_ns,
                                                        [msgs.controller_status(status)]))
@@ -100,7 +106,9 @@ def test_an_invalid_profile_exits_2_naming_the_parameter(
     cases: list[tuple[dict[str, object], str]] = [
         ({"profile.nu": [0.0]}, "profile.nu"),
         ({"profile.kind": ["straight", "spiral"]}, "profile.kind"),
-        ({"robots": ["f1", "f2"]}, "robots"), ({"publishers": ["/clock=1"]}, "publishers")]
+        ({"robots": ["f1", "f2"]}, "robots"),
+        # It does not subscribe the followers' states (the markers take their statuses).
+        ({"publishers": [f"{odom_topic('f1')}=1"]}, "publishers")]
     drivers = [NodeProcess(MODULE, f"leader_driver{i}", _parameters(**changes), ros_domain,
                            tmp_path) for i, (changes, _) in enumerate(cases)]
     for driver, (_, named) in zip(drivers, cases, strict=True):
@@ -108,17 +116,17 @@ def test_an_invalid_profile_exits_2_naming_the_parameter(
         assert f": {named}: expected " in driver.output()
 
 
-def test_lockstep_answers_each_step_with_leader_drive_once_every_robot_is_in(
+def test_lockstep_answers_each_step_with_leader_drive_once_its_state_and_the_clock_are_in(
         probe: Probe, ros_domain: RosDomain, tmp_path: Path) -> None:
     driver = _Driver(probe, ros_domain, tmp_path)
     driver.start()
     leader = [Posture.of(1.0, 2.0, 0.5, 0.1), Posture.of(1.01, 2.0, 0.5 - 2 * math.pi, -0.2)]
     for k, posture in enumerate(leader):
         stamp_ns = msgs.nanoseconds(k * DT)
-        driver.state("lead", stamp_ns, posture, wheel_angle=3.0 * k)
+        driver.state(stamp_ns, posture, wheel_angle=3.0 * k)
         probe.spin_for(0.2)
-        assert len(driver.commands) == k  # still waiting for f1's state of step k
-        driver.state("f1", stamp_ns, Posture.of(0.0, 0.0, 0.0, 0.0))
+        assert len(driver.commands) == k  # still waiting for the clock of step k
+        driver.clock(stamp_ns)
         assert probe.spin_until(at_least(driver.commands, k + 1), TIMEOUT)
         assert probe.spin_until(at_least(driver.postures, k + 1), TIMEOUT)
         # The command depends on phi (exact in joint states) and t only.
@@ -140,22 +148,26 @@ def test_lockstep_answers_each_step_with_leader_drive_once_every_robot_is_in(
     assert float(expected.command.nu) == 1.0  # step 1 is on the circle (after 0.01 s)
 
 
-def test_lockstep_markers_wait_for_the_followers_targets(
+def test_lockstep_markers_wait_for_the_followers_statuses_and_show_their_states_and_targets(
         probe: Probe, ros_domain: RosDomain, tmp_path: Path) -> None:
     driver = _Driver(probe, ros_domain, tmp_path)
     driver.start()
-    driver.state("lead", 0, Posture.of(1.0, 2.0, 0.5, 0.1))
-    driver.state("f1", 0, Posture.of(0.0, 0.0, 0.0, 0.0))
+    driver.state(0, Posture.of(1.0, 2.0, 0.5, 0.1))
+    driver.clock(0)
     assert probe.spin_until(lambda: len(driver.commands) == 1, TIMEOUT)
     probe.spin_for(0.2)
     assert driver.markers == []
-    driver.target(0, 7.0, 8.0)
+    driver.status(0, Posture.of(-3.0, 4.0, 0.0, 0.0), (7.0, 8.0))
     assert probe.spin_until(lambda: len(driver.markers) == 1, TIMEOUT)
     shown = {(m.ns, m.id): m for m in driver.markers[0].markers}
     assert set(shown) == {("lead", 0), ("lead", 1), ("lead", 2),
                           ("f1", 0), ("f1", 1), ("f1", 2), ("f1", 3)}
     assert (shown["f1", 3].pose.position.x, shown["f1", 3].pose.position.y) == (7.0, 8.0)
+    assert (shown["f1", 0].pose.position.x, shown["f1", 0].pose.position.y) == (-3.0, 4.0)
     assert shown["lead", 0].pose.position.x == 1.0
+    driver.status(msgs.nanoseconds(DT), Posture.of(9.0, 9.0, 0.0, 0.0), (9.0, 9.0))
+    probe.spin_for(0.2)
+    assert len(driver.markers) == 1  # step 1 is no marker step: its statuses are skipped
 
 
 def test_realtime_answers_each_leader_state_and_draws_markers_on_a_timer(
@@ -166,13 +178,13 @@ def test_realtime_answers_each_leader_state_and_draws_markers_on_a_timer(
     stamps = []
     for i in range(20):
         stamps.append(clock.now().nanoseconds)
-        driver.state("lead", stamps[-1], Posture.of(0.01 * i, 0.0, 0.0, 0.0))
-        driver.state("f1", stamps[-1], Posture.of(-1.0, 0.0, 0.0, 0.0))
+        driver.state(stamps[-1], Posture.of(0.01 * i, 0.0, 0.0, 0.0))
+        driver.status(stamps[-1], Posture.of(-1.0, 0.0, 0.0, 0.0), (-0.5, 0.0))
         probe.spin_for(0.02)
     assert probe.spin_until(lambda: len(driver.postures) == len(stamps), TIMEOUT)
     assert [msgs.from_time(m.header.stamp) for m in driver.commands] == stamps
     assert len(driver.markers) >= 4  # 0.4 s at one array every 0.05 s
     stale = clock.now().nanoseconds - 2 * 10**9
-    driver.state("lead", stale, Posture.of(0.0, 0.0, 0.0, 0.0))
+    driver.state(stale, Posture.of(0.0, 0.0, 0.0, 0.0))
     probe.spin_for(0.2)
     assert len(driver.commands) == len(stamps)  # older than stale_timeout: rejected

@@ -1,7 +1,8 @@
 """A whole formation in lockstep over DDS equals the batch simulator (DESIGN.md: to 1e-9 m).
 
 Every node class runs in this one process (they take their parameters as overrides, and
-several share a process and an executor); the probe is the start gate's authority. Leader and
+several share a process and an executor); the probe is the start gate's and the clock's
+authority, as the recorder is in a run. Leader and
 two followers (an FWDS car and a conventional one, on two laws, the law every second step).
 """
 
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -17,12 +19,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
+from fwds_bringup.recorder import Lockstep
 from fwds_controller.controller_node import FollowerControllerNode
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, SimResult, Timing, simulate
 from fwds_kinematics.contract import (
+    CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
@@ -41,6 +46,7 @@ from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim import messages as msgs
 from fwds_sim.car_node import CarNode
 from fwds_sim.leader_node import LeaderDriverNode
+from fwds_sim.node_support import CLOCK_QOS, DATA_QOS
 from tests.support.ros_support import Probe, RosDomain, statuses, values
 
 pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds
@@ -81,7 +87,7 @@ def _nodes(domain: RosDomain) -> list[Node]:
     cars: list[tuple[LeaderSpec | FollowerSpec, Posture]] = [
         (lead, INITIAL.leader), *zip(followers, INITIAL.followers, strict=True)]
     for spec, posture in cars:
-        readers = 3 if spec.name != lead.name else 2  # driver, probe, own controller
+        readers = 2  # the probe, and the driver (the leader's) or the own controller
         nodes.append(CarNode(f"car_{spec.name}", context=domain.context, parameter_overrides=(
             _overrides({**common, "robot": spec.name, **_robot(spec.robot), "steps": STEPS,
                         "initial.x": float(posture.x), "initial.y": float(posture.y),
@@ -103,9 +109,8 @@ def _nodes(domain: RosDomain) -> list[Node]:
         "subscribers": [f"{cmd_drive_topic(lead.name)}=2", f"{LEADER_POSTURE_TOPIC}=3",
                         f"{MARKERS_TOPIC}=1", f"{DIAGNOSTICS_TOPIC}=2"],
         # /diagnostics: 3 cars, 2 controllers and the driver itself.
-        "publishers": [*(f"{topic(r)}=1" for r in ROBOTS
-                         for topic in (odom_topic, joint_states_topic)),
-                       f"{DIAGNOSTICS_TOPIC}=6"]})))
+        "publishers": [f"{odom_topic(lead.name)}=1", f"{joint_states_topic(lead.name)}=1",
+                       f"{DIAGNOSTICS_TOPIC}=6", f"{CLOCK_TOPIC}=1"]})))
     for spec in followers:
         gains = {f"gains.{f.name}": float(getattr(spec.controller.gains, f.name))
                  for f in dataclasses.fields(spec.controller.gains)}
@@ -131,7 +136,20 @@ def _batch() -> SimResult:
 
 def test_a_lockstep_run_over_dds_equals_the_batch_run(probe: Probe, ros_domain: RosDomain
                                                       ) -> None:
-    odom = {r: probe.collect(Odometry, odom_topic(r)) for r in ROBOTS}
+    clock = probe.publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+    authority = Lockstep(ROBOTS, DT, STEPS)
+    odom: dict[str, list[Any]] = {r: [] for r in ROBOTS}
+
+    def tick(robot: str) -> Callable[[Odometry], None]:
+        def take(msg: Odometry) -> None:
+            odom[robot].append(msg)
+            for k in authority.odometry(robot, msgs.from_time(msg.header.stamp)):
+                clock.publish(msgs.clock(msgs.nanoseconds(k * DT)))
+
+        return take
+
+    for robot in ROBOTS:
+        probe.node.create_subscription(Odometry, odom_topic(robot), tick(robot), DATA_QOS)
     joints = {r: probe.collect(JointState, joint_states_topic(r)) for r in ROBOTS}
     commands = {r: probe.collect(JointState, cmd_drive_topic(r)) for r in ROBOTS}
     probe.collect(JointState, LEADER_POSTURE_TOPIC)
@@ -140,6 +158,7 @@ def test_a_lockstep_run_over_dds_equals_the_batch_run(probe: Probe, ros_domain: 
     nodes = _nodes(ros_domain)
     for node in nodes:
         probe.add(node)
+    probe.wait_for_subscribers(clock, 1)
     probe.start(*(node.get_name() for node in nodes))
     assert probe.spin_until(lambda: all(len(c) == STEPS + 1 for c in commands.values()), 60.0), (
         {r: len(c) for r, c in commands.items()})
@@ -172,6 +191,10 @@ def test_a_lockstep_run_over_dds_equals_the_batch_run(probe: Probe, ros_domain: 
         assert len(reported) == STEPS + 1
         np.testing.assert_allclose([float(v[ControllerKey.POSITION_ERROR]) for v in reported],
                                    follower.position_error, rtol=0, atol=1e-9)
+        for key, batch_values in ((ControllerKey.STATE_X, follower.car.posture.x),
+                                  (ControllerKey.STATE_PHI, follower.car.posture.phi)):
+            np.testing.assert_allclose([float(v[key]) for v in reported], batch_values,
+                                       rtol=0, atol=1e-9)
         assert [v[ControllerKey.SATURATED] == "true" for v in reported] == (
             follower.car.saturated.tolist())
         assert [int(v[ControllerKey.FRAME_SWITCHES]) for v in reported] == (

@@ -135,7 +135,8 @@ def test_serialized_messages_deserialize_to_equal_messages() -> None:
 
 def _controller_status(**changes: object) -> msgs.ControllerStatus:
     base = msgs.ControllerStatus("f1", 0.25, -0.125, Posture.of(1.0, 2.0, 3.0, 0.1),
-                                 Mode.TRACKING, 3, False, False, False, False, False)
+                                 Posture.of(-1.5, 0.5, -0.25, 0.75), Mode.TRACKING, 3, False,
+                                 False, False, False, False)
     return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
 
 
@@ -152,6 +153,7 @@ def test_a_controller_status_round_trips_with_every_key_and_its_level() -> None:
     assert {kv.key: kv.value for kv in msg.values}[ControllerKey.REJECTED] == "2"
     assert (back.position_error, back.heading_error, back.frame_switches) == (0.25, -0.125, 3)
     assert float(back.reference.theta) == 3.0
+    assert back.state == status.state
     assert msgs.controller_status(_controller_status(saturated=True)).level == msg.WARN
     assert msgs.controller_status(_controller_status(mode=Mode.STALE_INPUT)).level == msg.WARN
     assert msgs.controller_status(_controller_status(diverged=True)).level == msg.ERROR

@@ -155,8 +155,7 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     driver = Endpoints(
         LEADER_NODE,
         (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
-        (*(t for r in robots for t in (odom_topic(r), joint_states_topic(r))),
-         DIAGNOSTICS_TOPIC, *clock))
+        (odom_topic(leader), joint_states_topic(leader), DIAGNOSTICS_TOPIC, *clock))
     controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
                              (LEADER_POSTURE_TOPIC, odom_topic(f.name),
                               joint_states_topic(f.name)))
@@ -263,8 +262,8 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "command_timeout": COMMAND_TIMEOUT,
     }) for name in robot_names(scenario)]
     # The driver answers each leader state, so it runs at the car's rate. In lockstep it
-    # answers step k only once the recorder's /clock has reached t_k: that holds the run to
-    # the recorder's pace (docs/dds_stack.md, "Lockstep").
+    # answers step k only once the recorder's /clock has reached t_k: that holds every car,
+    # and the run, to the recorder's pace (docs/dds_stack.md, "Lockstep").
     driver = NodeSpec(LEADER_NODE, LEADER_MODULE, {
         **common(leader.name, LEADER_NODE, rates.car_hz),
         **_robot(leader.robot),
@@ -273,7 +272,6 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "wheelbases": [float(robots[name].wheelbase) for name in robot_names(scenario)],
         "marker_period": MARKER_PERIOD,
         "stale_timeout": STALE_TIMEOUT,
-        "wait_for_clock": mode is RunMode.LOCKSTEP,
     })
     # Realtime controllers run on their own timers: their step is their period.
     control_dt = (timing.dt * timing.control_every if mode is RunMode.LOCKSTEP

@@ -121,11 +121,12 @@ def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
 
 
 def _controller_status(trace: FollowerTrace, k: int) -> msgs.ControllerStatus:
-    ref, diverged = trace.reference, bool(trace.diverged[k])
+    ref, own, diverged = trace.reference, trace.car.posture, bool(trace.diverged[k])
     return msgs.ControllerStatus(
         robot=trace.car.name, position_error=float(trace.position_error[k]),
         heading_error=float(trace.heading_error[k]),
         reference=Posture(ref.x[k], ref.y[k], ref.theta[k], ref.phi[k]),
+        state=Posture(own.x[k], own.y[k], own.theta[k], own.phi[k]),
         mode=Mode.STOPPED if diverged else Mode.TRACKING,
         frame_switches=int(trace.frame_switches[k]), saturated=bool(trace.car.saturated[k]),
         guarded=bool(trace.guarded[k]), blown_up=bool(trace.blown_up[k]),

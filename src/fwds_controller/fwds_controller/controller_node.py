@@ -185,6 +185,8 @@ class FollowerControllerNode(Node):
         self._leader: msgs.PostureReading | None = None
         self._state: tuple[int, Posture] | None = None
         """Realtime: the latest posture of the leader, and of the own car (with its stamp)."""
+        self._answered = _NAN_POSTURE
+        """The own car's posture the last command answered (the status reports it)."""
         self._deadline_missed = False
         self._memory: FollowerMemory | None = None
         self._report: FollowerReport | None = None
@@ -277,6 +279,7 @@ class FollowerControllerNode(Node):
         # What the car's own limits will do to the (possibly held) command over its step.
         car_cut = bool(saturate(self._command, inputs.posture.phi, c.spec.robot.limits,
                                 c.common.dt).saturated)
+        self._answered = inputs.posture
         self._publish(inputs.stamp_ns, self._mode(False), car_cut)
         self._step += 1
 
@@ -298,6 +301,7 @@ class FollowerControllerNode(Node):
             self._control(_Inputs(stamp_ns, leader, posture))
         car_cut = bool(saturate(self._command, posture.phi, c.spec.robot.limits,
                                 c.common.period).saturated)
+        self._answered = posture
         self._publish(stamp_ns, self._mode(stale), car_cut)
 
     def _control(self, inputs: _Inputs) -> None:
@@ -327,11 +331,11 @@ class FollowerControllerNode(Node):
         robot, report, memory = self.config.common.robot, self._report, self._memory
         if report is None or memory is None:
             # No leader posture yet: nothing to measure the errors against.
-            status = msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE, mode, 0,
-                                           car_cut, False, False, False, False,
-                                           self._rejections.counts())
+            status = msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE,
+                                           self._answered, mode, 0, car_cut, False, False,
+                                           False, False, self._rejections.counts())
         else:
-            status = msgs.ControllerStatus.of(robot, report, memory, mode,
+            status = msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
                                               bool(report.saturated) or car_cut,
                                               self._rejections.counts())
         self._status_pub.publish(msgs.diagnostic_array(stamp_ns,

@@ -1,15 +1,16 @@
 """The leader's driver (docs/dds_stack.md): ``leader.drive`` on each leader state.
 
 Publishes ``/<leader>/cmd_drive``, ``/formation/leader_posture``, ``/formation/markers`` and its
-status on ``/diagnostics``; subscribes every robot's ``odom`` and ``joint_states`` (the
-leader's to drive it, all for the markers) and ``/diagnostics`` (the followers' targets).
+status on ``/diagnostics``; subscribes the leader's ``odom`` and ``joint_states`` (to drive it),
+``/diagnostics`` (each follower's controller status: its state and target, for the markers) and,
+in lockstep, ``/clock``.
 
-- lockstep: step ``k`` is answered once every robot's state stamped ``t_k`` is in (and, with
-  ``wait_for_clock``, ``/clock`` has reached ``t_k``), so no robot runs ahead of the others and
-  no topic has more than one message of the run in flight. Markers every ``marker_period``
-  of sim time, once the followers' statuses of that step are in too. Off the marker steps
-  only the stamps of the other robots' states are read, and the statuses are skipped: their
-  subscriptions are raw, so those messages are not deserialized.
+- lockstep: step ``k`` is answered once the leader's state stamped ``t_k`` is in and ``/clock``
+  has reached ``t_k``: the recorder publishes it once every car's state of the step is in, so
+  no robot runs ahead of the others and no topic has more than one message of the run in
+  flight. Markers every ``marker_period`` of sim time, once every follower's status of that
+  step is in too; off the marker steps the statuses are skipped by their stamp (the
+  subscription is raw, so they are not deserialized).
 - realtime: each leader state is answered as it comes, at profile time ``stamp - start``;
   markers and status on a wall-clock timer every ``marker_period``. The posture publisher
   offers a QoS deadline of ``stale_timeout``, which must not exceed any follower's.
@@ -22,13 +23,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -143,8 +143,6 @@ class DriverConfig:
     marker_period: float
     stale_timeout: float
     """Realtime (s): older leader states are rejected; the posture's offered QoS deadline."""
-    wait_for_clock: bool
-    """Lockstep: answer step k only once ``/clock`` has reached ``t_k``."""
 
     @staticmethod
     def read(p: Parameters) -> DriverConfig:
@@ -166,17 +164,23 @@ class DriverConfig:
         stale_timeout = p.number("stale_timeout", "realtime: older leader states are "
                                  "rejected; the posture's offered QoS deadline (s)", 0.5,
                                  POSITIVE)
-        wait_for_clock = p.flag("wait_for_clock", "lockstep: answer step k only once /clock "
-                                "has reached t_k", False)
-        clock = [CLOCK_TOPIC] if wait_for_clock and common.mode is RunMode.LOCKSTEP else []
+        clock = [CLOCK_TOPIC] if common.mode is RunMode.LOCKSTEP else []
         common.check_topics(
             p, [cmd_drive_topic(common.robot), LEADER_POSTURE_TOPIC, MARKERS_TOPIC,
                 DIAGNOSTICS_TOPIC],
-            [t for r in robots for t in (odom_topic(r), joint_states_topic(r))]
-            + [DIAGNOSTICS_TOPIC, *clock])
+            [odom_topic(common.robot), joint_states_topic(common.robot), DIAGNOSTICS_TOPIC,
+             *clock])
         p.reject_unknown()
         return DriverConfig(common, robot, profile, robots, wheelbases, marker_period,
-                            stale_timeout, wait_for_clock)
+                            stale_timeout)
+
+
+@dataclass(frozen=True)
+class _FollowerView:
+    """What a follower's controller status shows the markers: its state and its target (m)."""
+
+    state: Posture
+    target: tuple[float, float]
 
 
 class LeaderDriverNode(Node):
@@ -202,16 +206,14 @@ class LeaderDriverNode(Node):
         self._theta: float | None = None
         """The leader's heading at its last state, to unwrap the quaternion's (rad)."""
         self._last: LeaderStep | None = None
-        self._robot_states = {r: StampPairing[Reading | None](("odom", "joints"))
-                              for r in c.robots}
-        self._step_states: dict[str, Posture | None] = {}
-        """Lockstep: the robots' postures of the step waited for (another robot's only on
-        marker steps, ``None`` off them)."""
+        self._state = StampPairing[Reading](("odom", "joints"))
+        self._posture: Posture | None = None
+        """Lockstep: the leader's posture of the step waited for, once in; realtime: its
+        latest."""
         self._wheel_angle = 0.0
-        self._latest: dict[str, Posture] = {}
-        self._targets: dict[str, tuple[float, float]] = {}
-        self._marker_inputs = StampPairing[Posture | tuple[float, float]](
-            [f"posture:{r}" for r in c.robots] + [f"target:{f}" for f in self._followers])
+        self._seen: dict[str, _FollowerView] = {}
+        """Realtime: each follower's latest status."""
+        self._marker_inputs = StampPairing[Posture | _FollowerView]([leader, *self._followers])
         self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
 
@@ -220,11 +222,13 @@ class LeaderDriverNode(Node):
         self._posture_pub = self.create_publisher(JointState, LEADER_POSTURE_TOPIC, posture_qos)
         self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
-        self._subs = [self._state_subscription(r, kind) for r in c.robots
-                      for kind in ("odom", "joints")]
-        self._subs.append(self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                   self._on_diagnostics, DATA_QOS, raw=True))
-        if self._lockstep and c.wait_for_clock:
+        self._subs = [
+            self.create_subscription(Odometry, odom_topic(leader), self._on_odom, DATA_QOS),
+            self.create_subscription(JointState, joint_states_topic(leader), self._on_joints,
+                                     DATA_QOS),
+            self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                     DATA_QOS, raw=True)]
+        if self._lockstep:
             self._subs.append(self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
                                                        CLOCK_QOS))
         self._gate = StartGate(self, [self._cmd_pub, self._posture_pub, self._markers_pub,
@@ -232,75 +236,33 @@ class LeaderDriverNode(Node):
 
     # --- inputs ------------------------------------------------------------------------------
 
-    def _state_subscription(self, robot: str, kind: str) -> Subscription:
-        """``robot``'s odometry (``kind`` "odom") or joint states ("joints") subscription.
+    def _on_odom(self, msg: Odometry) -> None:
+        leader = self.config.common.robot
+        self._take(odom_topic(leader), "odom", lambda: msgs.parse_odometry(msg, leader))
 
-        The leader's state is read in full every step. Another robot's is only needed for the
-        markers, so its subscription is raw: in lockstep, off the marker steps, only its stamp
-        is read (the driver still waits for it) and the message is not deserialized.
-        """
-        leader = robot == self.config.common.robot
-        # Only the leader's model is known: another robot's drive joint may be either.
-        model = self.config.robot.model if leader else None
-        msgtype: type[Odometry | JointState]
-        if kind == "odom":
-            msgtype, topic = Odometry, odom_topic(robot)
+    def _on_joints(self, msg: JointState) -> None:
+        self._take(joint_states_topic(self.config.common.robot), "joints",
+                   lambda: msgs.parse_joint_states(msg, self.config.robot.model))
 
-            def parse(msg: Any) -> Reading:
-                return msgs.parse_odometry(msg, robot)
-        else:
-            msgtype, topic = JointState, joint_states_topic(robot)
-
-            def parse(msg: Any) -> Reading:
-                return msgs.parse_joint_states(msg, model)
-
-        if leader:
-            return self.create_subscription(
-                msgtype, topic, lambda msg: self._take(robot, kind, lambda: parse(msg)), DATA_QOS)
-
-        def take_raw(raw: bytes) -> None:
-            stamp_ns = msgs.header_stamp_ns(raw)
-            if (self._lockstep and stamp_ns == self._step_ns(self._step)
-                    and self._step % self._marker_every != 0):
-                self._arrive(robot, kind, stamp_ns, None)
-            else:
-                self._take(robot, kind, lambda: parse(deserialize_message(raw, msgtype)))
-
-        return self.create_subscription(msgtype, topic, take_raw, DATA_QOS, raw=True)
-
-    def _take(self, robot: str, kind: str, parse: Callable[[], Reading]) -> None:
-        topic = odom_topic(robot) if kind == "odom" else joint_states_topic(robot)
+    def _take(self, topic: str, kind: str, parse: Callable[[], Reading]) -> None:
         try:
             reading = parse()
             self._check_stamp(reading.stamp_ns)
         except msgs.BadMessageError as error:
             self._reject(topic, error)
             return
-        self._arrive(robot, kind, reading.stamp_ns, reading)
-
-    def _arrive(self, robot: str, kind: str, stamp_ns: int, reading: Reading | None) -> None:
-        """``robot``'s ``kind`` stamped ``stamp_ns`` is in: ``reading``, or ``None`` for
-        another robot's state off the marker steps (lockstep), of which only the stamp counts."""
-        state = self._robot_states[robot].put(kind, stamp_ns, reading)
+        state = self._state.put(kind, reading.stamp_ns, reading)
         if state is None:
             return
         odom, joints = state["odom"], state["joints"]
-        if not isinstance(odom, msgs.OdomReading) or not isinstance(joints, msgs.JointReading):
-            self._step_states[robot] = None
-            self._lockstep_answer()
-            return
-        posture = msgs.car_posture(odom, joints)
-        if robot == self.config.common.robot:
-            posture = self._unwrapped(posture)
-            self._wheel_angle = joints.wheel_angle
+        assert isinstance(odom, msgs.OdomReading) and isinstance(joints, msgs.JointReading)
+        self._posture = self._unwrapped(msgs.car_posture(odom, joints))
+        self._wheel_angle = joints.wheel_angle
         if self._lockstep:
-            self._step_states[robot] = posture
             self._lockstep_answer()
-        else:
-            self._latest[robot] = posture
-            if robot == self.config.common.robot and self._gate.started:
-                self._answer(odom.stamp_ns, (odom.stamp_ns - self._start_ns) / 1e9,
-                             self.config.common.period, posture)
+        elif self._gate.started:
+            self._answer(odom.stamp_ns, (odom.stamp_ns - self._start_ns) / 1e9,
+                         self.config.common.period, self._posture)
 
     def _check_stamp(self, stamp_ns: int) -> None:
         if not self._lockstep:
@@ -322,7 +284,7 @@ class LeaderDriverNode(Node):
     def _on_diagnostics(self, raw: bytes) -> None:
         stamp_ns = msgs.header_stamp_ns(raw)
         if self._lockstep and not self._is_marker_step(stamp_ns):
-            return  # lockstep takes the followers' targets only for the markers
+            return  # lockstep takes the followers' statuses only for the markers
         msg = deserialize_message(raw, DiagnosticArray)
         for status in msg.status:
             follower = next((f for f in self._followers
@@ -330,14 +292,18 @@ class LeaderDriverNode(Node):
             if follower is None:
                 continue
             try:
-                ref = msgs.parse_controller_status(status).reference
+                parsed = msgs.parse_controller_status(status)
             except msgs.BadMessageError as error:
                 self._reject(DIAGNOSTICS_TOPIC, error)
                 continue
-            target = (float(ref.x), float(ref.y))
-            self._targets[follower] = target
-            if self._lockstep and self._is_marker_step(stamp_ns):
-                self._marker_put(f"target:{follower}", stamp_ns, target)
+            state, ref = parsed.state, parsed.reference
+            if not all(math.isfinite(float(v)) for v in (state.x, state.y, state.theta)):
+                continue  # no state answered yet: nothing to draw
+            view = _FollowerView(state, (float(ref.x), float(ref.y)))
+            if self._lockstep:
+                self._marker_put(follower, stamp_ns, view)
+            else:
+                self._seen[follower] = view
 
     def _on_clock(self, msg: Clock) -> None:
         self._clock_ns = msgs.parse_clock(msg)
@@ -359,21 +325,16 @@ class LeaderDriverNode(Node):
         self.create_timer(self.config.marker_period, self._realtime_markers)
 
     def _lockstep_answer(self) -> None:
-        """Answer step k if every robot's state of it is in (and the clock allows)."""
+        """Answer step k if the leader's state of it is in and the clock has reached it."""
         c = self.config
         stamp_ns = self._step_ns(self._step)
-        if (not self._gate.started or len(self._step_states) < len(c.robots)
-                or (c.wait_for_clock and self._clock_ns < stamp_ns)):
+        if not self._gate.started or self._posture is None or self._clock_ns < stamp_ns:
             return
-        postures, self._step_states = self._step_states, {}
-        leader = postures[c.common.robot]
-        assert leader is not None  # the leader's state is read in full every step
-        self._answer(stamp_ns, self._step * c.common.dt, c.common.dt, leader)
+        posture, self._posture = self._posture, None
+        self._answer(stamp_ns, self._step * c.common.dt, c.common.dt, posture)
         if self._step % self._marker_every == 0:
             self._publish_status(stamp_ns)
-            for robot, posture in postures.items():
-                assert posture is not None  # every state is read in full on a marker step
-                self._marker_put(f"posture:{robot}", stamp_ns, posture)
+            self._marker_put(c.common.robot, stamp_ns, posture)
         self._step += 1
 
     def _answer(self, stamp_ns: int, t: float, dt: float, posture: Posture) -> None:
@@ -391,24 +352,27 @@ class LeaderDriverNode(Node):
         k = round(stamp_ns / (self.config.common.dt * 1e9))
         return self._step_ns(k) == stamp_ns and k % self._marker_every == 0
 
-    def _marker_put(self, key: str, stamp_ns: int, value: Posture | tuple[float, float]) -> None:
+    def _marker_put(self, key: str, stamp_ns: int, value: Posture | _FollowerView) -> None:
         inputs = self._marker_inputs.put(key, stamp_ns, value)
         if inputs is None:
             return
-        postures = {r: inputs[f"posture:{r}"] for r in self.config.robots}
-        targets = {f: inputs[f"target:{f}"] for f in self._followers}
-        self._publish_markers(stamp_ns, postures, targets)
+        leader = inputs[self.config.common.robot]
+        views = {f: inputs[f] for f in self._followers}
+        assert isinstance(leader, Posture)
+        assert all(isinstance(v, _FollowerView) for v in views.values())
+        self._publish_markers(stamp_ns, leader, cast(dict[str, _FollowerView], views))
 
     def _realtime_markers(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
         self._publish_status(now_ns)
-        if len(self._latest) == len(self.config.robots):
-            self._publish_markers(now_ns, dict(self._latest), dict(self._targets))
+        if self._posture is not None and len(self._seen) == len(self._followers):
+            self._publish_markers(now_ns, self._posture, dict(self._seen))
 
-    def _publish_markers(self, stamp_ns: int, postures: dict[str, Any],
-                         targets: dict[str, Any]) -> None:
-        shown = [m for robot in self.config.robots for m in self._artists[robot].markers(
-            stamp_ns, postures[robot], targets.get(robot))]
+    def _publish_markers(self, stamp_ns: int, leader: Posture,
+                         followers: dict[str, _FollowerView]) -> None:
+        shown = self._artists[self.config.common.robot].markers(stamp_ns, leader, None)
+        for robot, view in followers.items():
+            shown += self._artists[robot].markers(stamp_ns, view.state, view.target)
         self._markers_pub.publish(msgs.marker_array(shown))
 
     def _publish_status(self, stamp_ns: int) -> None:

@@ -412,7 +412,8 @@ def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> Dia
 class ControllerStatus:
     """A follower controller's status (``fwds/<robot>/controller``), one control sample.
 
-    Errors in m and rad (heading error wrapped), the reference posture, the mode
+    Errors in m and rad (heading error wrapped), the reference posture, the follower's own
+    posture the sample answers (``state``; the driver's markers show it), the mode
     (:class:`fwds_kinematics.contract.Mode`), the frame switches so far, whether a limit cut the
     command (in the controller or, with the same limits and step, in the car), the law's
     guard, blow-up and infeasibility flags, the latched divergence, and the rejected inputs.
@@ -422,6 +423,7 @@ class ControllerStatus:
     position_error: float
     heading_error: float
     reference: Posture
+    state: Posture
     mode: str
     frame_switches: int
     saturated: bool
@@ -432,12 +434,13 @@ class ControllerStatus:
     rejected: Rejections = field(default_factory=dict)
 
     @staticmethod
-    def of(robot: str, report: FollowerReport, memory: FollowerMemory, mode: str,
-           saturated: bool, rejected: Rejections) -> ControllerStatus:
-        """From one :func:`fwds_kinematics.follower.control` step (scalar fields)."""
+    def of(robot: str, report: FollowerReport, memory: FollowerMemory, state: Posture,
+           mode: str, saturated: bool, rejected: Rejections) -> ControllerStatus:
+        """From one :func:`fwds_kinematics.follower.control` step (scalar fields) answering
+        the follower's ``state``."""
         return ControllerStatus(
             robot, float(report.position_error), float(report.heading_error), report.reference,
-            mode, int(memory.frame_switches), saturated, bool(report.guarded),
+            state, mode, int(memory.frame_switches), saturated, bool(report.guarded),
             bool(report.blown_up), bool(report.infeasible), bool(memory.diverged),
             dict(rejected))
 
@@ -445,7 +448,7 @@ class ControllerStatus:
 def controller_status(status: ControllerStatus) -> DiagnosticStatus:
     """ERROR once diverged; WARN while a limit, guard, blow-up or infeasible target shows, or
     the mode is not tracking; OK otherwise. The message is the mode."""
-    ref = status.reference
+    ref, state = status.reference, status.state
     warn = (status.saturated or status.guarded or status.infeasible or status.blown_up
             or status.mode != Mode.TRACKING)
     level = (DiagnosticStatus.ERROR if status.diverged
@@ -458,6 +461,10 @@ def controller_status(status: ControllerStatus) -> DiagnosticStatus:
         (k.REFERENCE_Y, repr(float(ref.y))),
         (k.REFERENCE_THETA, repr(float(ref.theta))),
         (k.REFERENCE_PHI, repr(float(ref.phi))),
+        (k.STATE_X, repr(float(state.x))),
+        (k.STATE_Y, repr(float(state.y))),
+        (k.STATE_THETA, repr(float(state.theta))),
+        (k.STATE_PHI, repr(float(state.phi))),
         (k.MODE, status.mode),
         (k.FRAME_SWITCHES, str(status.frame_switches)),
         (k.SATURATED, _flag(status.saturated)),
@@ -475,11 +482,12 @@ def parse_controller_status(status: DiagnosticStatus) -> ControllerStatus:
     """Read a controller status back (raises :class:`BadMessageError` on a missing or bad value)."""
     values, k = _values(status), ControllerKey
     try:
-        ref = Posture.of(*(float(_lookup(values, key)) for key in (
-            k.REFERENCE_X, k.REFERENCE_Y, k.REFERENCE_THETA, k.REFERENCE_PHI)))
+        ref, state = (Posture.of(*(float(_lookup(values, key)) for key in keys)) for keys in (
+            (k.REFERENCE_X, k.REFERENCE_Y, k.REFERENCE_THETA, k.REFERENCE_PHI),
+            (k.STATE_X, k.STATE_Y, k.STATE_THETA, k.STATE_PHI)))
         return ControllerStatus(
             status.hardware_id, float(_lookup(values, k.POSITION_ERROR)),
-            float(_lookup(values, k.HEADING_ERROR)), ref, _lookup(values, k.MODE),
+            float(_lookup(values, k.HEADING_ERROR)), ref, state, _lookup(values, k.MODE),
             int(_lookup(values, k.FRAME_SWITCHES)), _parse_flag(_lookup(values, k.SATURATED)),
             _parse_flag(_lookup(values, k.GUARDED)), _parse_flag(_lookup(values, k.BLOWN_UP)),
             _parse_flag(_lookup(values, k.INFEASIBLE)), _parse_flag(_lookup(values, k.DIVERGED)),
