@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
-from tests.support.bringup_support import short_scenario
+from tests.support.bringup_support import diverging_scenario, short_scenario
 
 
 def test_sim_writes_a_bag_metrics_figure4_and_the_steering_panel(tmp_path: Path) -> None:
@@ -37,10 +37,7 @@ def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,
 
 
 def test_a_diverging_follower_makes_sim_exit_1(tmp_path: Path) -> None:
-    scenario = short_scenario(tmp_path, "straight_line", 3.0)
-    document = yaml.safe_load(scenario.read_text())
-    document["timing"]["divergence_distance"] = 1.0
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = diverging_scenario(tmp_path)
     out = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(out), "--controller", "paper"]) == EXIT_FAILED
     assert json.loads((out / "metrics.json").read_text())["any_diverged"] is True

@@ -20,11 +20,11 @@ from fwds_bringup.dds_env import (
     loopback_profile,
 )
 from fwds_kinematics.errors import ConfigError
+from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import (
     environment_of,
     finish,
     processes_naming,
-    short_scenario,
     start_run,
     wait_for_line,
 )
@@ -133,7 +133,7 @@ def test_every_child_of_a_run_has_dds_confined_to_loopback(tmp_path: Path) -> No
     out = tmp_path / "run"
     # Without the profile variable: the run must supply it to every child.
     env = {k: v for k, v in os.environ.items() if k != "FASTRTPS_DEFAULT_PROFILES_FILE"}
-    run = start_run(short_scenario(tmp_path, 3.0), out, env=env)
+    run = start_run(short_scenario(tmp_path, "default", 3.0), out, env=env)
     try:
         wait_for_line(run, "nodes ready", timeout=60)
         pids = processes_naming(str(out / "params"))

@@ -16,24 +16,18 @@ from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from fwds_bringup.info import bag_info
 from fwds_kinematics.contract import LEADER_POSTURE_TOPIC, odom_topic
 from tests.support.bag_support import chunks, cut_bag, mcap_file
-from tests.support.bringup_support import short_scenario
+from tests.support.bringup_support import run_sim
 
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("info")
-    scenario = short_scenario(folder, "straight_line", 1.0)
-    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
-    return folder / "run" / "bag"
+    return run_sim(tmp_path_factory.mktemp("info"), "straight_line", 1.0) / "bag"
 
 
 @pytest.fixture(scope="module")
 def long_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A bag of more than one chunk (1 MiB each), so a cut can leave whole chunks."""
-    folder = tmp_path_factory.mktemp("info_long")
-    scenario = short_scenario(folder, "default", 3.0)
-    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
-    bag = folder / "run" / "bag"
+    bag = run_sim(tmp_path_factory.mktemp("info_long"), "default", 3.0) / "bag"
     assert len(chunks(mcap_file(bag))) >= 2
     return bag
 

@@ -62,8 +62,8 @@ from fwds_kinematics.controllers import (
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.reference import ReferenceKind
-from tests.support.bringup_support import short_scenario
-from tests.support.dds_support import domain, finish, processes_naming, wait_for_line
+from tests.support.bringup_support import run_sim, short_scenario
+from tests.support.dds_support import domain, finish, kill_node, processes_naming, wait_for_line
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -106,10 +106,7 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def long_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 20 s ``fwds sim`` bag: 2,001 steps, a few seconds to drive."""
-    folder = tmp_path_factory.mktemp("long")
-    assert main(["sim", str(short_scenario(folder, "default", 20.0)), "--out",
-                 str(folder / "run")]) == EXIT_OK
-    return folder / "run" / "bag"
+    return run_sim(tmp_path_factory.mktemp("long"), "default", 20.0) / "bag"
 
 
 def _scenario(run_dir: Path) -> Scenario:
@@ -469,13 +466,7 @@ def test_ctrl_c_exits_130_with_the_bag_closed_and_the_controller_stopped(
 def test_a_controller_that_dies_fails_the_run_naming_it(long_bag: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     process = _start(long_bag, out)
-    try:
-        wait_for_line(process, "driving", timeout=60)
-        time.sleep(0.3)
-        (victim,) = processes_naming(str(out / "params" / "controller_follower1.yaml"))
-        os.kill(victim, signal.SIGKILL)
-    finally:
-        output = finish(process, timeout=60)
+    output = kill_node(process, "driving", 0.3, out / "params" / "controller_follower1.yaml")
     assert process.returncode == EXIT_FAILED, output
     assert "node controller_follower1 was killed by signal 9" in output
     assert 0 < len(_commands_so_far(out)) < 2001

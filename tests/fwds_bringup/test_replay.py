@@ -28,7 +28,7 @@ from fwds_bringup.replay import (
 from fwds_bringup.sim_bag import SCENARIO_KEY
 from fwds_kinematics.contract import CLOCK_TOPIC, odom_topic
 from fwds_kinematics.errors import ConfigError
-from tests.support.bringup_support import short_scenario
+from tests.support.bringup_support import run_sim, short_scenario
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
@@ -57,10 +57,7 @@ SPAN_TOLERANCE = 0.05
 
 @pytest.fixture(scope="module")
 def bag_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("replay")
-    scenario = short_scenario(folder, "straight_line", 1.0)
-    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
-    return folder / "run" / "bag"
+    return run_sim(tmp_path_factory.mktemp("replay"), "straight_line", 1.0) / "bag"
 
 
 @pytest.fixture(scope="module")

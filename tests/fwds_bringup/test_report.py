@@ -29,7 +29,7 @@ from tests.support.bag_support import (
     killed_recording,
     mcap_file,
 )
-from tests.support.bringup_support import short_scenario
+from tests.support.bringup_support import diverging_scenario, run_sim
 
 FIGURES = ["fig4a_trajectories.png", "fig4b_velocities.png", "fig4c_position_error.png",
            "fig4d_heading_error.png", "fig_steering.png"]
@@ -44,19 +44,13 @@ TABLE_KEYS = ("converged", "convergence_time_s", "rms_position_error_m",
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The default formation for 4 s (two 1 MiB chunks in its bag), threshold 10 cm."""
-    folder = tmp_path_factory.mktemp("report")
-    scenario = short_scenario(folder, "default", 4.0, convergence_threshold=0.1)
-    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
-    return folder / "run"
+    return run_sim(tmp_path_factory.mktemp("report"), "default", 4.0, convergence_threshold=0.1)
 
 
 @pytest.fixture(scope="module")
 def jam_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """jamming_comparison for 20 s: its conventional follower jams at 18.6 s."""
-    folder = tmp_path_factory.mktemp("report_jam")
-    scenario = short_scenario(folder, "jamming_comparison", 20.0)
-    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
-    return folder / "run"
+    return run_sim(tmp_path_factory.mktemp("report_jam"), "jamming_comparison", 20.0)
 
 
 class _Tables(HTMLParser):
@@ -331,10 +325,7 @@ def test_report_on_a_bag_lacking_topics_it_needs_exits_2_naming_them(
 
 
 def test_report_on_a_diverged_run_exits_1(tmp_path: Path) -> None:
-    scenario = short_scenario(tmp_path, "straight_line", 3.0)
-    document = yaml.safe_load(scenario.read_text())
-    document["timing"]["divergence_distance"] = 1.0
-    scenario.write_text(yaml.safe_dump(document))
+    scenario = diverging_scenario(tmp_path)
     run = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(run), "--controller", "paper"]) == (
         EXIT_FAILED)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import signal
 import time
 from pathlib import Path
@@ -28,13 +27,14 @@ from fwds_bringup.run_data import RUN_SCENARIO_FILE, read_run
 from fwds_bringup.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.contract import LEADER_POSTURE_TOPIC, cmd_drive_topic, odom_topic
+from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import (
     domain,
     finish,
+    kill_node,
     processes_naming,
     read_with_mcap,
     read_with_rosbags,
-    short_scenario,
     start_run,
     wait_for_line,
 )
@@ -44,7 +44,7 @@ ROBOTS = ("leader", "follower1", "follower2")
 
 @pytest.mark.timeout(120)
 def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> None:
-    scenario = load_scenario(short_scenario(tmp_path, 5.0))
+    scenario = load_scenario(short_scenario(tmp_path, "default", 5.0))
     out = tmp_path / "run"
     result = run(scenario, out, RunMode.LOCKSTEP, domain())
     assert result.status is Status.OK
@@ -84,7 +84,7 @@ def _report_and_info_read_the_bag_as_the_run_did(run_dir: Path, report_dir: Path
 @pytest.mark.timeout(120)
 def test_a_short_realtime_run_converges_and_reports_latency(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    process = start_run(short_scenario(tmp_path, 8.0), out, "--mode", "realtime")
+    process = start_run(short_scenario(tmp_path, "default", 8.0), out, "--mode", "realtime")
     output = finish(process, timeout=100)
     assert process.returncode == 0, output
     metrics = json.loads((out / "metrics.json").read_text())
@@ -105,7 +105,7 @@ def _steps(contents: dict[str, list[int | None]], topic: str, dt: float) -> list
 def test_sigint_mid_run_leaves_a_bag_with_every_message_up_to_the_stop(tmp_path: Path) -> None:
     out = tmp_path / "run"
     # Long enough not to end by itself in the two seconds before the interrupt.
-    process = start_run(short_scenario(tmp_path, 120.0), out)
+    process = start_run(short_scenario(tmp_path, "default", 120.0), out)
     try:
         wait_for_line(process, "nodes ready", timeout=60)
         time.sleep(2.0)
@@ -143,14 +143,8 @@ def test_sigint_mid_run_leaves_a_bag_with_every_message_up_to_the_stop(tmp_path:
 def test_a_node_that_dies_mid_run_fails_it_by_name_and_the_bag_stays_readable(
         tmp_path: Path) -> None:
     out = tmp_path / "run"
-    process = start_run(short_scenario(tmp_path, 120.0), out)
-    try:
-        wait_for_line(process, "nodes ready", timeout=60)
-        time.sleep(1.0)
-        (victim,) = processes_naming(str(out / "params" / "car_follower2.yaml"))
-        os.kill(victim, signal.SIGKILL)
-    finally:
-        output = finish(process, timeout=60)
+    process = start_run(short_scenario(tmp_path, "default", 120.0), out)
+    output = kill_node(process, "nodes ready", 1.0, out / "params" / "car_follower2.yaml")
     assert process.returncode == 1, output
     assert "node car_follower2 was killed by signal 9" in output
     assert processes_naming(str(out / "params")) == []
@@ -161,7 +155,7 @@ def test_a_node_that_dies_mid_run_fails_it_by_name_and_the_bag_stays_readable(
 @pytest.mark.timeout(60)
 def test_a_node_refusing_its_parameters_fails_the_run_naming_it(
         tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
-    scenario = load_scenario(short_scenario(tmp_path, 2.0))
+    scenario = load_scenario(short_scenario(tmp_path, "default", 2.0))
     nodes = [dataclasses.replace(spec, parameters={**spec.parameters, "gains.k_x": -1.0})
              if spec.name == "controller_follower1" else spec
              for spec in node_specs(scenario, RunMode.LOCKSTEP)]

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.scenarios import resolve
 from fwds_kinematics.batch import Formation, LeaderSpec
 from fwds_kinematics.controllers import LAWS, CascadeGains, ControllerName
@@ -39,3 +40,21 @@ def short_scenario(folder: Path, name: str, duration: float, **changes: object) 
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(document))
     return path
+
+
+def run_sim(folder: Path, name: str, duration: float, **changes: object) -> Path:
+    """``fwds sim`` of :func:`short_scenario` (``name``, ``duration``, ``changes``) into
+    ``folder / "run"``, which it returns (bag/, metrics.json, the figures)."""
+    scenario = short_scenario(folder, name, duration, **changes)
+    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
+    return folder / "run"
+
+
+def diverging_scenario(folder: Path) -> Path:
+    """straight_line for 3 s with a divergence distance of 1 m, written to ``folder``: the
+    paper's printed law diverges on it."""
+    scenario = short_scenario(folder, "straight_line", 3.0)
+    document = yaml.safe_load(scenario.read_text())
+    document["timing"]["divergence_distance"] = 1.0
+    scenario.write_text(yaml.safe_dump(document))
+    return scenario

@@ -1,5 +1,5 @@
-"""What the tests over DDS (tests/fwds_bringup) share: short scenarios, a free domain per run,
-finding a run's node processes, and reading a bag back with both readers.
+"""What the tests over DDS (tests/fwds_bringup) share: a free domain per run, finding a run's
+node processes (and killing one), and reading a bag back with both readers.
 
 Every run a test starts picks its own ROS_DOMAIN_ID and stays on loopback (``fwds run``
 checks it); every wait here is bounded.
@@ -16,7 +16,6 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
@@ -24,19 +23,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.dds_env import free_domain
 from fwds_bringup.recorder import stamp_ns
-from fwds_bringup.scenarios import resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-def short_scenario(folder: Path, duration: float, name: str = "default") -> Path:
-    """A shipped scenario cut to ``duration`` (s), written to ``folder``."""
-    document = yaml.safe_load(resolve(name).read_text())
-    document["timing"]["duration"] = duration
-    path = folder / f"{name}_{duration:g}s.yaml"
-    path.write_text(yaml.safe_dump(document))
-    return path
 
 
 def domain() -> int:
@@ -96,6 +85,20 @@ def processes_naming(text: str) -> list[int]:
             if text in cmdline:
                 pids.append(int(entry.name))
     return pids
+
+
+def kill_node(run: subprocess.Popen[str], after: str, settle: float, params: Path) -> str:
+    """Once ``run`` (a ``fwds`` command) has printed a line with ``after`` and ``settle`` s more
+    have passed, SIGKILL the one node process started with the params file ``params``; the
+    command's output once it has ended."""
+    try:
+        wait_for_line(run, after, timeout=60)
+        time.sleep(settle)
+        (victim,) = processes_naming(str(params))
+        os.kill(victim, signal.SIGKILL)
+    finally:
+        output = finish(run, timeout=60)
+    return output
 
 
 def environment_of(pid: int) -> dict[str, str]:
