@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
@@ -176,11 +176,11 @@ class DriverConfig:
 
 
 @dataclass(frozen=True)
-class _FollowerView:
-    """What a follower's controller status shows the markers: its state and its target (m)."""
+class _Shown:
+    """What the markers show of one robot: its posture and, for a follower, its target (m)."""
 
-    state: Posture
-    target: tuple[float, float]
+    posture: Posture
+    target: tuple[float, float] | None
 
 
 class LeaderDriverNode(Node):
@@ -211,9 +211,9 @@ class LeaderDriverNode(Node):
         """Lockstep: the leader's posture of the step waited for, once in; realtime: its
         latest."""
         self._wheel_angle = 0.0
-        self._seen: dict[str, _FollowerView] = {}
+        self._seen: dict[str, _Shown] = {}
         """Realtime: each follower's latest status."""
-        self._marker_inputs = StampPairing[Posture | _FollowerView]([leader, *self._followers])
+        self._marker_inputs = StampPairing[_Shown](c.robots)
         self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
 
@@ -299,11 +299,11 @@ class LeaderDriverNode(Node):
             state, ref = parsed.state, parsed.reference
             if not all(math.isfinite(float(v)) for v in (state.x, state.y, state.theta)):
                 continue  # no state answered yet: nothing to draw
-            view = _FollowerView(state, (float(ref.x), float(ref.y)))
+            shown = _Shown(state, (float(ref.x), float(ref.y)))
             if self._lockstep:
-                self._marker_put(follower, stamp_ns, view)
+                self._marker_put(follower, stamp_ns, shown)
             else:
-                self._seen[follower] = view
+                self._seen[follower] = shown
 
     def _on_clock(self, msg: Clock) -> None:
         self._clock_ns = msgs.parse_clock(msg)
@@ -334,7 +334,7 @@ class LeaderDriverNode(Node):
         self._answer(stamp_ns, self._step * c.common.dt, c.common.dt, posture)
         if self._step % self._marker_every == 0:
             self._publish_status(stamp_ns)
-            self._marker_put(c.common.robot, stamp_ns, posture)
+            self._marker_put(c.common.robot, stamp_ns, _Shown(posture, None))
         self._step += 1
 
     def _answer(self, stamp_ns: int, t: float, dt: float, posture: Posture) -> None:
@@ -352,28 +352,22 @@ class LeaderDriverNode(Node):
         k = round(stamp_ns / (self.config.common.dt * 1e9))
         return self._step_ns(k) == stamp_ns and k % self._marker_every == 0
 
-    def _marker_put(self, key: str, stamp_ns: int, value: Posture | _FollowerView) -> None:
-        inputs = self._marker_inputs.put(key, stamp_ns, value)
-        if inputs is None:
-            return
-        leader = inputs[self.config.common.robot]
-        views = {f: inputs[f] for f in self._followers}
-        assert isinstance(leader, Posture)
-        assert all(isinstance(v, _FollowerView) for v in views.values())
-        self._publish_markers(stamp_ns, leader, cast(dict[str, _FollowerView], views))
+    def _marker_put(self, robot: str, stamp_ns: int, shown: _Shown) -> None:
+        inputs = self._marker_inputs.put(robot, stamp_ns, shown)
+        if inputs is not None:
+            self._publish_markers(stamp_ns, inputs)
 
     def _realtime_markers(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
         self._publish_status(now_ns)
         if self._posture is not None and len(self._seen) == len(self._followers):
-            self._publish_markers(now_ns, self._posture, dict(self._seen))
+            leader = {self.config.common.robot: _Shown(self._posture, None)}
+            self._publish_markers(now_ns, {**leader, **self._seen})
 
-    def _publish_markers(self, stamp_ns: int, leader: Posture,
-                         followers: dict[str, _FollowerView]) -> None:
-        shown = self._artists[self.config.common.robot].markers(stamp_ns, leader, None)
-        for robot, view in followers.items():
-            shown += self._artists[robot].markers(stamp_ns, view.state, view.target)
-        self._markers_pub.publish(msgs.marker_array(shown))
+    def _publish_markers(self, stamp_ns: int, shown: dict[str, _Shown]) -> None:
+        markers = [m for robot in self.config.robots for m in self._artists[robot].markers(
+            stamp_ns, shown[robot].posture, shown[robot].target)]
+        self._markers_pub.publish(msgs.marker_array(markers))
 
     def _publish_status(self, stamp_ns: int) -> None:
         last = self._last
