@@ -21,7 +21,7 @@ from std_msgs.msg import Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fwds_bringup.node_params import QosKind, Topic
-from fwds_bringup.recorder import Lockstep, offered_qos, stamp_ns, step_of, step_stamp
+from fwds_bringup.recorder import Every, Lockstep, offered_qos, stamp_ns, step_of, step_stamp
 from fwds_bringup.replay import read_bag
 
 if TYPE_CHECKING:
@@ -90,6 +90,22 @@ def test_a_missing_state_is_named() -> None:
     lock = Lockstep(("a", "b"), 0.5, steps=4)
     lock.odometry("a", 0)
     assert lock.waiting_for() == "odometry of step 0 (t = 0 s) from b"
+
+
+def test_every_is_due_once_per_period_counted_from_the_last_time_it_was(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = [100.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    later, now = Every(0.5), Every(0.5, now=True)
+    assert (later.due(), now.due(), now.due()) == (False, True, False)
+    clock[0] = 100.4
+    assert (later.due(), now.due()) == (False, False)
+    clock[0] = 100.5
+    assert (later.due(), later.due(), now.due()) == (True, False, True)
+    clock[0] = 100.9
+    assert later.due() is False  # 0.5 s from 100.5, when it was last due
+    clock[0] = 101.0
+    assert later.due() is True
 
 
 def test_offered_qos_is_recorded_as_rosbag2_spells_it() -> None:

@@ -98,6 +98,23 @@ _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _NS = 1_000_000_000
 
 
+class Every:
+    """Due at most once every ``period`` (s) of monotonic time; first after ``period`` or, with
+    ``now``, at once."""
+
+    def __init__(self, period: float, *, now: bool = False) -> None:
+        self._period = period
+        self._next = time.monotonic() + (0.0 if now else period)
+
+    def due(self) -> bool:
+        """Whether the period is up; if so, the next one starts now."""
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + self._period
+        return True
+
+
 def _profile(depth: int, durability: DurabilityPolicy) -> QoSProfile:
     return QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves __init__ untyped
         history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
@@ -306,7 +323,7 @@ class BagRecorder:
         for topic in topics:
             self._definition(topic.msgtype)
         self._closed = False
-        self._flush_at = self.created_at + FLUSH_PERIOD
+        self._flush = Every(FLUSH_PERIOD)
         self._context = Context()
         rclpy.init(context=self._context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -351,14 +368,13 @@ class BagRecorder:
         if self._pending:
             self._connect_matched()
         self._executor.spin_once(timeout_sec=seconds)
-        if time.monotonic() >= self._flush_at:
+        if self._flush.due():
             self.flush()
 
     def flush(self) -> None:
         """Close the MCAP chunk being collected and hand the file's buffer to the OS: what was
         written so far survives this process's death (a bag cut short is read up to its last
         whole chunk)."""
-        self._flush_at = time.monotonic() + FLUSH_PERIOD
         storage = self._writer.storage
         assert isinstance(storage, McapWriter)  # the MCAP storage plugin, opened
         if storage.chunk.bio.tell():
@@ -583,12 +599,10 @@ class _Progress:
     def __init__(self, total: float, mode: RunMode) -> None:
         self._total, self._mode = total, mode
         self._shown = sys.stderr.isatty()
-        self._next = 0.0
+        self._redraw = Every(0.2, now=True)
 
     def show(self, t: float, force: bool = False) -> None:
-        now = time.monotonic()
-        if self._shown and (force or now >= self._next):
-            self._next = now + 0.2
+        if self._shown and (self._redraw.due() or force):
             sys.stderr.write(f"\r{self._mode.value}: t = {t:7.2f} / {self._total:.2f} s")
             sys.stderr.flush()
 
@@ -634,13 +648,11 @@ def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None
 def _until(recorder: Recorder, done: Callable[[], bool], check: Callable[[], None],
            stop: StopRequest, failure: Callable[[], str | None],
            progress: _Progress | None) -> None:
-    next_check = time.monotonic()
+    looks = Every(CHECK_PERIOD, now=True)
     while not done() and stop.signal is None:
         recorder.spin(SLICE)
-        now = time.monotonic()
-        if now < next_check:
+        if not looks.due():
             continue
-        next_check = now + CHECK_PERIOD
         check()
         problem = failure()
         if problem is not None:
