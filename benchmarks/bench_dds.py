@@ -43,7 +43,8 @@ from sensor_msgs.msg import JointState
 from fwds_bringup.dds_env import check_confined, child_environment, free_domain
 from fwds_bringup.node_params import RunMode
 from fwds_bringup.outputs import analyse
-from fwds_bringup.run import RunResult, Status, run
+from fwds_bringup.recorder import Recording
+from fwds_bringup.run import Status, run
 from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.scenarios import resolve
 from fwds_sim.node_support import DATA_QOS
@@ -72,17 +73,17 @@ def scenario(followers: int, steps: int) -> Scenario:
 
 def lockstep_rate(followers: int, steps: int, folder: Path) -> float:
     """Lockstep steps/s of a run with ``followers`` followers."""
-    result = _lockstep(scenario(followers, steps), folder / f"lockstep_{followers}")
-    assert result.recording is not None  # checked by _lockstep
-    return steps / result.recording.run_seconds
+    recording = _lockstep(scenario(followers, steps), folder / f"lockstep_{followers}")
+    return steps / recording.run_seconds
 
 
-def _lockstep(run_scenario: Scenario, out: Path) -> RunResult:
+def _lockstep(run_scenario: Scenario, out: Path) -> Recording:
+    """The recording of a lockstep run that ended well."""
     result = run(run_scenario, out, RunMode.LOCKSTEP)
     if result.status is not Status.OK or result.recording is None:
         msg = f"the lockstep run {run_scenario.name} ended {result.status.value}"
         raise SystemExit(msg)
-    return result
+    return result.recording
 
 
 def lockstep_cpu(steps: int, folder: Path) -> dict[str, float]:
@@ -90,10 +91,10 @@ def lockstep_cpu(steps: int, folder: Path) -> dict[str, float]:
     recorder's without the bag's analysis after the run (done again on the same bag, measured,
     and taken off)."""
     run_scenario = scenario(2, steps)
-    result, cpu = measured(lambda: _lockstep(run_scenario, folder / "run"))
-    assert result.recording is not None  # checked by _lockstep
-    bag, analysis = result.recording.bag, _empty(folder, "analysis")
-    _, again = measured(lambda: analyse(bag, analysis, run_scenario.convergence_threshold))
+    recording, cpu = measured(lambda: _lockstep(run_scenario, folder / "run"))
+    analysis = _empty(folder, "analysis")
+    _, again = measured(lambda: analyse(recording.bag, analysis,
+                                        run_scenario.convergence_threshold))
     cpu[RECORDER] -= again[RECORDER]
     return cpu
 

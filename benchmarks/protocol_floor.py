@@ -58,6 +58,7 @@ from fwds_bringup.node_params import (
     robot_names,
     topics,
 )
+from fwds_bringup.recorder import Lockstep
 from fwds_bringup.replay import message_class
 from fwds_bringup.scenario import Scenario, parse_scenario
 from fwds_bringup.sim_bag import write_sim_bag
@@ -71,6 +72,7 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.messages import NS_PER_S
 from fwds_sim.node_support import CLOCK_QOS, DATA_QOS, GATE_QOS
 
 READY, START = "/protocol_floor/ready", "/protocol_floor/start"
@@ -304,21 +306,18 @@ def _record(node: StandIn, scenario: Scenario, children: int) -> float:
 
     node.node.create_subscription(String, READY, on_ready, GATE_QOS)
     kept: list[bytes] = []
-    states: Counter[int] = Counter()
-    answered: Counter[int] = Counter()
-    odometry = {odom_topic(r) for r in robots}
-    commands = {cmd_drive_topic(r) for r in robots}
+    # The recorder's own clock authority, on the stand-ins' stamps: step k is stamped k s.
+    lockstep = Lockstep(robots, 1.0, steps)
+    odometry = {odom_topic(r): r for r in robots}
+    commands = {cmd_drive_topic(r): r for r in robots}
 
     def on_message(topic: str, raw: bytes) -> None:
         kept.append(raw)
         if topic in odometry:
-            step = _step_of(raw)
-            states[step] += 1
-            if states[step] == len(robots):
-                del states[step]
+            for step in lockstep.odometry(odometry[topic], _step_of(raw) * NS_PER_S):
                 node.publish(CLOCK_TOPIC, step)
         elif topic in commands:
-            answered[_step_of(raw)] += 1
+            lockstep.command(commands[topic], _step_of(raw) * NS_PER_S)
 
     node.on_message = on_message
     start_pub = node.node.create_publisher(String, START, GATE_QOS)
@@ -326,7 +325,7 @@ def _record(node: StandIn, scenario: Scenario, children: int) -> float:
                              and start_pub.get_subscription_count() >= children), 120.0)
     begin = time.perf_counter()
     start_pub.publish(String(data="start"))
-    node.spin_until(lambda: answered[steps] == len(robots), timeout=600.0)
+    node.spin_until(lambda: lockstep.finished, timeout=600.0)
     return steps / (time.perf_counter() - begin)
 
 
