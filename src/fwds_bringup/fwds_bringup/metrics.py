@@ -68,18 +68,20 @@ def convergence_threshold(run: RunData) -> float:
     return DEFAULT_THRESHOLD if scenario is None else scenario.convergence_threshold
 
 
-def _number(value: SupportsFloat) -> float | None:
+def finite(value: SupportsFloat) -> float | None:
     """A finite float, or None (JSON has no NaN)."""
     number = float(value)
     return number if math.isfinite(number) else None
 
 
-def _max_abs(values: FloatArray) -> float | None:
-    return _number(np.max(np.abs(values))) if values.size else None
+def max_abs(values: FloatArray) -> float | None:
+    """The largest magnitude in ``values`` (None: empty, or not finite)."""
+    return finite(np.max(np.abs(values))) if values.size else None
 
 
-def _rms(values: FloatArray) -> float | None:
-    return _number(np.sqrt(np.mean(values**2))) if values.size else None
+def rms(values: FloatArray) -> float | None:
+    """The root mean square of ``values`` (None: empty, or not finite)."""
+    return finite(np.sqrt(np.mean(values**2))) if values.size else None
 
 
 def held_time(time: FloatArray, flag: BoolArray) -> float:
@@ -87,7 +89,8 @@ def held_time(time: FloatArray, flag: BoolArray) -> float:
     return float(np.sum(np.diff(time)[flag[:-1]]))
 
 
-def _first_time(time: FloatArray, flag: BoolArray) -> float | None:
+def first_time(time: FloatArray, flag: BoolArray) -> float | None:
+    """The time of the first sample with ``flag`` true (None: never)."""
     hits = np.flatnonzero(flag)
     return float(time[hits[0]]) if hits.size else None
 
@@ -111,24 +114,24 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> dict
     return {
         "converged": start is not None,
         "convergence_time_s": None if start is None else float(c.time[start]),
-        "rms_position_error_m": _rms(c.position_error),
-        "rms_position_error_after_convergence_m": _rms(c.position_error[settled]),
-        "final_position_error_m": _number(c.position_error[-1]),
-        "max_abs_nu": _max_abs(robot.speed),
-        "max_abs_omega": _max_abs(robot.cmd_omega),
-        "max_abs_phi_deg": _max_abs(np.rad2deg(robot.phi)),
-        "max_abs_heading_error_after_convergence_deg": _max_abs(
+        "rms_position_error_m": rms(c.position_error),
+        "rms_position_error_after_convergence_m": rms(c.position_error[settled]),
+        "final_position_error_m": finite(c.position_error[-1]),
+        "max_abs_nu": max_abs(robot.speed),
+        "max_abs_omega": max_abs(robot.cmd_omega),
+        "max_abs_phi_deg": max_abs(np.rad2deg(robot.phi)),
+        "max_abs_heading_error_after_convergence_deg": max_abs(
             np.rad2deg(c.heading_error[settled])),
-        "final_heading_error_deg": _number(np.rad2deg(c.heading_error[-1])),
+        "final_heading_error_deg": finite(np.rad2deg(c.heading_error[-1])),
         "frame_switches": int(c.frame_switches[-1]),
         "saturation_time_s": held_time(c.time, c.saturated),
         "guarded_samples": int(np.count_nonzero(c.guarded)),
         "blown_up": bool(np.any(c.blown_up)),
-        "first_blow_up_time_s": _first_time(c.time, c.blown_up),
+        "first_blow_up_time_s": first_time(c.time, c.blown_up),
         "jam_events": int(car.jam_events[-1]) if car.time.size else None,
         "jammed_time_s": held_time(car.time, car.jammed) if car.time.size else None,
         "diverged": bool(np.any(c.diverged)),
-        "diverged_time_s": _first_time(c.time, c.diverged),
+        "diverged_time_s": first_time(c.time, c.diverged),
     }
 
 

@@ -40,7 +40,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_bringup.metrics import held_time
+from fwds_bringup.metrics import held_time, max_abs, rms
 from fwds_bringup.node_params import (
     CONTROLLER_MODULE,
     NodeSpec,
@@ -274,12 +274,6 @@ def _velocities(raws: Mapping[int, bytes], stamps: Sequence[int]) -> dict[str, l
     return columns
 
 
-def _finite(value: np.floating[Any]) -> float | None:
-    """A finite float, or None (JSON has no NaN: a law that blew up)."""
-    number = float(value)
-    return number if math.isfinite(number) else None
-
-
 def _saturation_time(samples: Sequence[StatusSample]) -> float:
     """Time (s) saturated, each status held until the next (as metrics.json measures it)."""
     return held_time(np.array([s.stamp_ns for s in samples], dtype=np.float64) / 1e9,
@@ -302,10 +296,10 @@ def compare(plan: Plan, commands: Mapping[int, bytes],
     joints = {}
     for name, values in new.items():
         difference = np.asarray(values) - np.asarray(old[name])
-        joints[name] = {"max_abs_difference": _finite(np.max(np.abs(difference))),
-                        "rms_difference": _finite(np.sqrt(np.mean(difference**2))),
-                        "max_abs_recorded": _finite(np.max(np.abs(old[name]))),
-                        "max_abs_new": _finite(np.max(np.abs(values)))}
+        joints[name] = {"max_abs_difference": max_abs(difference),
+                        "rms_difference": rms(difference),
+                        "max_abs_recorded": max_abs(np.asarray(old[name])),
+                        "max_abs_new": max_abs(np.asarray(values))}
     last = stamps[-1] if stamps else -1
     return {
         "bag": str(plan.bag),

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from fwds_bringup.metrics import first_time
 from fwds_bringup.paper_data import (
     STATED_EXPERIMENT_NU,
     STATED_EXPERIMENT_OMEGA,
@@ -288,11 +289,10 @@ def controller_rows(run: Run) -> tuple[ControllerRow, ...]:
     rows = []
     for name, m in run.metrics["followers"].items():
         series = run.data.followers[name]
-        within = np.flatnonzero(series.position_error < threshold)
         rows.append(ControllerRow(
             spec.name.value, run.spec.controller is None, gains, duration, name,
             bool(m["converged"]), m["convergence_time_s"], m["final_position_error_m"],
-            m["rms_position_error_m"], float(series.time[within[0]]) if within.size else None,
+            m["rms_position_error_m"], first_time(series.time, series.position_error < threshold),
             m["first_blow_up_time_s"], m["diverged_time_s"]))
     return tuple(rows)
 
@@ -311,7 +311,6 @@ def spiral_facts(run: Run) -> SpiralFacts:
     """The leader's spiral and the printed law's blow-ups, from the simulation as stated."""
     leader = run.data.robots[run.data.leader]
     psi = _psi_deg(leader.theta, leader.phi)
-    past = np.flatnonzero(np.abs(psi) >= 90.0)
     blow_ups = []
     for name, series in run.data.followers.items():
         hits = np.flatnonzero(series.blown_up)
@@ -328,7 +327,7 @@ def spiral_facts(run: Run) -> SpiralFacts:
         leader_phi_start=float(np.rad2deg(leader.phi[0])),
         leader_phi_end=float(np.rad2deg(leader.phi[-1])),
         leader_radius_end=float(d / abs(math.sin(leader.phi[-1]))),
-        leader_psi_90_time=float(leader.time[past[0]]) if past.size else None,
+        leader_psi_90_time=first_time(leader.time, np.abs(psi) >= 90.0),
         blow_ups=tuple(blow_ups),
     )
 
@@ -427,14 +426,13 @@ def jam_rows(run: Run) -> tuple[JamRow, ...]:
         robot = run.data.robots[spec.name]
         metrics = run.metrics["followers"][spec.name]
         car = robot.car
-        jams = np.flatnonzero(np.diff(car.jam_events, prepend=0) > 0)
         rows.append(JamRow(
             follower=spec.name,
             model=spec.robot.model.value,
             jam_angle=float(np.rad2deg(spec.robot.limits.jam_angle)),
             jam_events=int(metrics["jam_events"]),
             jammed_time=float(metrics["jammed_time_s"]),
-            first_jam=float(car.time[jams[0]]) if jams.size else None,
+            first_jam=first_time(car.time, np.diff(car.jam_events, prepend=0) > 0),
             max_abs_phi=float(metrics["max_abs_phi_deg"]),
             max_abs_yaw_rate=float(np.max(np.abs(robot.yaw_rate))),
             convergence_time=metrics["convergence_time_s"],
