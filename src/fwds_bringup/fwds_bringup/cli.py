@@ -16,12 +16,11 @@ from fwds_bringup.info import bag_info
 from fwds_bringup.node_params import RunMode
 from fwds_bringup.replay import ReplayOptions
 from fwds_bringup.run_data import BagError
-from fwds_bringup.scenario import Scenario, load_scenario
+from fwds_bringup.scenario import Scenario, default_controller, load_scenario
 from fwds_bringup.scenarios import resolve, shipped_names
 from fwds_kinematics.batch import simulate
-from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.errors import ConfigError, FwdsError
-from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.reference import ReferenceKind
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -31,10 +30,7 @@ def _scenario(argument: str, controller: str | None) -> Scenario:
     scenario = load_scenario(resolve(argument))
     if controller is None:
         return scenario
-    name = ControllerName(controller)
-    law = LAWS[name]
-    return scenario.with_controller(
-        ControllerSpec(name, law.gains_type(), law.default_reference))
+    return scenario.with_controller(default_controller(ControllerName(controller)))
 
 
 def sim(scenario_arg: str, out: Path, controller: str | None, overwrite: bool) -> int:

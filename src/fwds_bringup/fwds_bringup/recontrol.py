@@ -56,7 +56,13 @@ from fwds_bringup.recorder import GATE_TIMEOUT, BagRecorder, StopRequest, stamp_
 from fwds_bringup.replay import Bag, read_bag
 from fwds_bringup.run import Status, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.run_data import BagError
-from fwds_bringup.scenario import Scenario, controller_document, parse_scenario
+from fwds_bringup.scenario import (
+    Scenario,
+    controller_document,
+    default_controller,
+    gains_of,
+    parse_scenario,
+)
 from fwds_bringup.sim_bag import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.contract import (
     DIAGNOSTICS_TOPIC,
@@ -142,11 +148,9 @@ def override(recorded: ControllerSpec, controller: ControllerName | None,
     """The new controller: ``controller`` at its default gains and reference (as ``fwds run
     --controller`` gives it), else the recorded one; then ``gains`` (name, value text) and
     ``reference`` over it. A :class:`ConfigError` names a gain the law lacks or a bad value."""
-    spec = recorded
-    if controller is not None:
-        law = LAWS[controller]
-        spec = ControllerSpec(controller, law.gains_type(), law.default_reference)
-    names = [f.name for f in dataclasses.fields(spec.gains)]
+    spec = recorded if controller is None else default_controller(controller)
+    current = gains_of(spec)
+    names = list(current)
     values: dict[str, float] = {}
     for name, text in gains:
         if name not in names:
@@ -159,7 +163,6 @@ def override(recorded: ControllerSpec, controller: ControllerName | None,
         if not (math.isfinite(value) and value > 0):
             raise ConfigError("--gain", name, "a finite number > 0", text)
         values[name] = value
-    current = {f.name: getattr(spec.gains, f.name) for f in dataclasses.fields(spec.gains)}
     return ControllerSpec(spec.name, LAWS[spec.name].gains_type(**{**current, **values}),
                           reference if reference is not None else spec.reference)
 

@@ -34,17 +34,17 @@ from fwds_bringup.reproduction_facts import (
     Findings,
     Run,
     RunSpec,
+    controller_of,
     figure_paths,
     summarise,
 )
 from fwds_bringup.reproduction_text import render
 from fwds_bringup.run_data import read_run
-from fwds_bringup.scenario import Scenario, load_scenario
+from fwds_bringup.scenario import Scenario, default_controller, load_scenario
 from fwds_bringup.scenarios import resolve
 from fwds_bringup.sim_bag import write_sim_bag
 from fwds_kinematics.batch import simulate
-from fwds_kinematics.controllers import LAWS, ControllerName
-from fwds_kinematics.follower import ControllerSpec
+from fwds_kinematics.controllers import ControllerName
 
 DOCUMENT = "reproduction.md"
 """The document's file name in DOCS_DIR."""
@@ -65,17 +65,6 @@ class Reproduction:
     markdown: str
 
 
-def default_spec(name: ControllerName) -> ControllerSpec:
-    """The law ``name`` at its default gains, on its own reference."""
-    law = LAWS[name]
-    return ControllerSpec(name, law.gains_type(), law.default_reference)
-
-
-def stated_controller(scenario: Scenario) -> ControllerSpec:
-    """The controller the scenario file states (its first follower's)."""
-    return scenario.formation.followers[0].controller
-
-
 def plan() -> tuple[RunSpec, ...]:
     """Every run of the document, the longest first (so two workers finish together).
 
@@ -86,7 +75,7 @@ def plan() -> tuple[RunSpec, ...]:
     """
     runs = []
     for scenario_name, span in ((EXPERIMENT, TABLE1[-1].time), (SIMULATION, None)):
-        stated = stated_controller(load_scenario(resolve(scenario_name))).name
+        stated = controller_of(load_scenario(resolve(scenario_name))).name
         runs.append(RunSpec(scenario_name, None, _bound(stated, span)))
         runs.extend(RunSpec(scenario_name, name, _bound(name, span))
                     for name in ControllerName if name is not stated)
@@ -103,7 +92,7 @@ def scenario_of(spec: RunSpec) -> Scenario:
     """The shipped scenario of ``spec`` with its controller and its run length applied."""
     scenario = load_scenario(resolve(spec.scenario))
     if spec.controller is not None:
-        scenario = scenario.with_controller(default_spec(spec.controller))
+        scenario = scenario.with_controller(default_controller(spec.controller))
     if spec.duration is not None and spec.duration < scenario.timing.duration:
         scenario = dataclasses.replace(
             scenario, timing=dataclasses.replace(scenario.timing, duration=spec.duration))

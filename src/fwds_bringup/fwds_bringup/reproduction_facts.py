@@ -9,7 +9,6 @@ leader, and the jamming comparison. Every number the document states comes from 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -27,7 +26,7 @@ from fwds_bringup.paper_data import (
     TableRow,
 )
 from fwds_bringup.run_data import RobotSeries, RunData
-from fwds_bringup.scenario import Scenario
+from fwds_bringup.scenario import Scenario, gains_of
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.follower import ControllerSpec
@@ -271,19 +270,18 @@ def as_stated(runs: Mapping[RunSpec, Run], scenario: str) -> Run:
 
 def law_run(runs: Mapping[RunSpec, Run], scenario: str, name: ControllerName) -> Run:
     """The run of ``scenario`` on the law ``name`` (as stated if the file states it)."""
-    return next(run for run in runs_of(runs, scenario) if controller_of(run).name is name)
+    return next(run for run in runs_of(runs, scenario) if controller_of(run.scenario).name is name)
 
 
-def controller_of(run: Run) -> ControllerSpec:
-    """The controller spec of a run's first follower (every follower's, in these scenarios)."""
-    return run.scenario.formation.followers[0].controller
+def controller_of(scenario: Scenario) -> ControllerSpec:
+    """The controller of a scenario's first follower (every follower's, in these scenarios)."""
+    return scenario.formation.followers[0].controller
 
 
 def controller_rows(run: Run) -> tuple[ControllerRow, ...]:
     """One row per follower of ``run``, from its metrics."""
-    spec = controller_of(run)
-    gains = tuple((f.name, float(getattr(spec.gains, f.name)))
-                  for f in dataclasses.fields(spec.gains))
+    spec = controller_of(run.scenario)
+    gains = tuple(gains_of(spec).items())
     duration = float(run.metrics["duration_s"])
     threshold = run.scenario.convergence_threshold
     rows = []

@@ -60,7 +60,7 @@ def simulation_errors(runs: tuple[Run, ...], path: Path) -> None:
             series = run.data.followers[name]
             # A blown-up law's error can be 0 or not finite at a sample: log axes skip those.
             error = np.where(series.position_error > 0, series.position_error, np.nan)
-            label = controller_of(run).name.value + (" (as stated)" if run.spec.controller
+            label = controller_of(run.scenario).name.value + (" (as stated)" if run.spec.controller
                                                      is None else "")
             ax.semilogy(series.time, error, color=f"C{i}", linewidth=1.1, label=label)
             hits = np.flatnonzero(series.blown_up)

@@ -11,7 +11,6 @@ from the paper's own data (:mod:`fwds_bringup.paper_data`).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 
@@ -24,7 +23,7 @@ from fwds_bringup.reproduction_facts import (
     Findings,
     JamRow,
 )
-from fwds_bringup.scenario import Scenario
+from fwds_bringup.scenario import Scenario, gains_of
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.follower import BLOW_UP_FACTOR
 from fwds_kinematics.frame import SWITCH_WINDOW
@@ -91,8 +90,7 @@ def setup(scenario: Scenario) -> list[str]:
     ]
     for spec, posture in zip(formation.followers, initial.followers, strict=True):
         law = spec.controller
-        gains = _gains((f.name, float(getattr(law.gains, f.name)))
-                       for f in dataclasses.fields(law.gains))
+        gains = _gains(gains_of(law).items())
         limits = spec.robot.limits
         lines.append(
             f"- follower `{spec.name}` ({spec.robot.model.value}, d = "

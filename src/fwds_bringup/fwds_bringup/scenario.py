@@ -100,11 +100,22 @@ class Scenario:
             text=yaml.safe_dump(document, sort_keys=False))
 
 
+def default_controller(name: ControllerName) -> ControllerSpec:
+    """The law ``name`` at its default gains, on its own reference (what ``--controller``
+    gives)."""
+    law = LAWS[name]
+    return ControllerSpec(name, law.gains_type(), law.default_reference)
+
+
+def gains_of(spec: ControllerSpec) -> dict[str, float]:
+    """``spec``'s gains by name, in the law's order."""
+    return {f.name: float(getattr(spec.gains, f.name)) for f in dataclasses.fields(spec.gains)}
+
+
 def controller_document(spec: ControllerSpec) -> dict[str, Any]:
     """``spec`` as a scenario file writes a controller."""
     return {"name": spec.name.value, "reference": spec.reference.value,
-            "gains": {f.name: float(getattr(spec.gains, f.name))
-                      for f in dataclasses.fields(spec.gains)}}
+            "gains": gains_of(spec)}
 
 
 def load_scenario(path: Path) -> Scenario:
