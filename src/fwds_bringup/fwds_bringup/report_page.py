@@ -14,7 +14,7 @@ from __future__ import annotations
 import base64
 import html
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -140,9 +140,7 @@ def html_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: Path
             *_html_table(_BAG_HEADINGS, bag_rows, "bags"), "<h2>Metrics</h2>",
             *_html_table(("bag", "follower", *(h for _, h in METRIC_COLUMNS)), metric_rows,
                          "metrics")]
-    sections = ([("Comparison", list(comparison))] if comparison else []) + [
-        (run.label, list(run.figures)) for run in runs]
-    for heading, paths in sections:
+    for heading, paths in _sections(runs, comparison):
         body.append(f"<h2>{html.escape(heading)}</h2>")
         body += [_img(images[path], _caption(path, out_dir)) for path in paths]
     return "\n".join([
@@ -166,11 +164,18 @@ def _md_code(text: str) -> str:
     return f"{fence} {text} {fence}".replace("|", "\\|")
 
 
-def _md_table(headings: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+def markdown_table(headings: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
+    """A Markdown table's lines: ``headings`` escaped, ``rows`` as given (already cell text)."""
     lines = ["| " + " | ".join(_md_text(h) for h in headings) + " |",
              "|" + "---|" * len(headings)]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return lines
+
+
+def _sections(runs: Sequence[PageRun], comparison: Sequence[Path]) -> list[tuple[str, list[Path]]]:
+    """The pages' figure sections: the comparison (several bags), then each bag's figures."""
+    return ([("Comparison", list(comparison))] if comparison else []) + [
+        (run.label, list(run.figures)) for run in runs]
 
 
 def markdown_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: Path) -> str:
@@ -179,12 +184,10 @@ def markdown_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: 
                  for i, text in enumerate(_bag_row(run))] for run in runs]
     metric_rows = [[_md_text(label), _md_text(name), *(text for _, text in cells)]
                    for label, name, cells in _metric_rows(runs)]
-    lines = [f"# {TITLE}", "", "## Bags", "", *_md_table(_BAG_HEADINGS, bag_rows), "",
+    lines = [f"# {TITLE}", "", "## Bags", "", *markdown_table(_BAG_HEADINGS, bag_rows), "",
              "## Metrics", "",
-             *_md_table(("bag", "follower", *(h for _, h in METRIC_COLUMNS)), metric_rows)]
-    sections = ([("Comparison", list(comparison))] if comparison else []) + [
-        (run.label, list(run.figures)) for run in runs]
-    for heading, paths in sections:
+             *markdown_table(("bag", "follower", *(h for _, h in METRIC_COLUMNS)), metric_rows)]
+    for heading, paths in _sections(runs, comparison):
         lines += ["", f"## {_md_text(heading)}", ""]
         lines += [f"![{_md_text(_caption(path, out_dir))}]"
                   f"(<{path.relative_to(out_dir).as_posix()}>)" for path in paths]

@@ -8,7 +8,7 @@ matplotlib's object API on the Agg canvas, as :mod:`fwds_bringup.figures` draws.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,7 @@ from fwds_bringup.reproduction_facts import (
     Findings,
     Run,
     RunSpec,
+    Table1Line,
     as_stated,
     controller_of,
     law_run,
@@ -76,9 +77,9 @@ def simulation_errors(runs: tuple[Run, ...], path: Path) -> None:
     _save(figure, path)
 
 
-def table1_overlay(run: Run, path: Path) -> None:
+def table1_overlay(run: Run, lines: Sequence[Table1Line], path: Path) -> None:
     """Our experiment run's front-point paths up to Table 1's last time, with the table's
-    points (circles, labelled with T) joined to our position at the same time."""
+    points (circles, labelled with T) joined to our position at the same time (``lines``)."""
     figure, (ax,) = _figure(1, 6.0)
     data = run.data
     names = (data.leader, *TABLE1_FOLLOWERS)
@@ -89,15 +90,14 @@ def table1_overlay(run: Run, path: Path) -> None:
         span = robot.time <= end
         ax.plot(robot.x[span], robot.y[span], color=colours[name], linewidth=1.2,
                 label=f"{name} (ours)")
-    for row in TABLE1:
-        points = dict(zip(names, (row.leader, row.follower1, row.follower2), strict=True))
-        for name, point in points.items():
-            robot = data.robots[name]
-            x, y = np.interp(row.time, robot.time, robot.x), np.interp(row.time, robot.time,
-                                                                       robot.y)
-            ax.plot([point.x, x], [point.y, y], color=colours[name], linewidth=0.8, alpha=0.6)
+    for line in lines:
+        row, ours = line.paper, line.ours
+        for name, point, at in zip(names, (row.leader, row.follower1, row.follower2),
+                                   (ours.leader, ours.follower1, ours.follower2), strict=True):
+            ax.plot([point.x, at.x], [point.y, at.y], color=colours[name], linewidth=0.8,
+                    alpha=0.6)
             ax.plot(point.x, point.y, "o", color=colours[name], markerfacecolor="none")
-            ax.plot(x, y, ".", color=colours[name])
+            ax.plot(at.x, at.y, ".", color=colours[name])
         ax.annotate(f"{row.time:g}", (row.leader.x, row.leader.y), textcoords="offset points",
                     xytext=(4, 4), fontsize="x-small")
     ax.plot([], [], "o", color="0.4", markerfacecolor="none", linestyle="none",
@@ -154,7 +154,7 @@ def write_all(runs: Mapping[RunSpec, Run], findings: Findings, docs: Path) -> No
         folder = docs / Path(panels[0]).parent
         write_figure4(run.data, folder, threshold=run.scenario.convergence_threshold)
         write_steering(run.data, folder)
-    table1_overlay(as_stated(runs, EXPERIMENT), docs / paths.table1)
+    table1_overlay(as_stated(runs, EXPERIMENT), findings.experiment.lines, docs / paths.table1)
     jamming = as_stated(runs, JAMMING)
     write_steering(jamming.data, docs / Path(paths.jamming_steering).parent)
     jamming_yaw(jamming, docs / paths.jamming_yaw)

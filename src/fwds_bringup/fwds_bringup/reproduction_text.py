@@ -15,6 +15,7 @@ import math
 from collections.abc import Iterable, Sequence
 
 from fwds_bringup.paper_data import STATED_SIMULATION_BEARING_DEG, Point
+from fwds_bringup.report_page import markdown_table
 from fwds_bringup.reproduction_facts import (
     EXPERIMENT,
     JAMMING,
@@ -50,12 +51,6 @@ def _point(point: Point, digits: int = 2) -> str:
 
 def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
-
-
-def _table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines.extend("| " + " | ".join(row) + " |" for row in rows)
-    return lines
 
 
 def _segment(segment: Segment) -> str:
@@ -113,7 +108,7 @@ def controller_table(rows: Sequence[ControllerRow]) -> list[str]:
     """One line per controller and follower."""
     header = ("controller", "gains", "run (s)", "follower", "converged", "t_conv (s)",
               "final error (m)", "RMS error (m)", "first blow-up (s)", "diverged (s)")
-    return _table(header, (
+    return markdown_table(header, (
         (f"`{r.controller}`" + (" (as stated)" if r.as_stated else ""), _gains(r.gains),
          num(r.duration), r.follower, _yes(r.converged), num(r.convergence_time),
          num(r.final_error, _error_digits(r)), num(r.rms_error, _error_digits(r)),
@@ -270,7 +265,7 @@ def simulation(findings: Findings) -> list[str]:
 def _table1_rows(findings: Findings) -> list[str]:
     header = ("T (s)", "leader: Table 1", "leader: ours", "Δ (m)", "follower1: Table 1",
               "follower1: ours", "Δ (m)", "follower2: Table 1", "follower2: ours", "Δ (m)")
-    return _table(header, (
+    return markdown_table(header, (
         (num(line.paper.time, 0), _point(line.paper.leader), _point(line.ours.leader, 3),
          num(line.leader_diff, 3), _point(line.paper.follower1), _point(line.ours.follower1, 3),
          num(line.follower1_diff, 3), _point(line.paper.follower2),
@@ -368,7 +363,7 @@ def experiment(findings: Findings) -> list[str]:
 def _jam_table(rows: Sequence[JamRow]) -> list[str]:
     header = ("follower", "model", "jams past (°)", "jam events", "time jammed (s)",
               "first jam (s)", "max abs φ (°)", "max abs yaw rate (rad/s)", "t_conv (s)")
-    return _table(header, (
+    return markdown_table(header, (
         (f"`{r.follower}`", r.model,
          num(r.jam_angle, 1) if r.model == ModelKind.CONVENTIONAL.value else "never",
          str(r.jam_events),
