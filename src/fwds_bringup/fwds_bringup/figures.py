@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from fwds_bringup.metrics import DEFAULT_THRESHOLD, convergence_threshold
-from fwds_bringup.run_data import IntArray, RobotSeries, RunData, scenario_of
+from fwds_bringup.run_data import IntArray, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.state import ModelKind
 
@@ -203,7 +203,7 @@ def heading_error_figure(run: RunData) -> Figure:
 def _limit_lines(axes: Axes, run: RunData) -> None:
     """The steering limits and, for conventional cars, the jam angles the scenario states:
     one pair of lines per distinct angle (deg)."""
-    scenario = scenario_of(run)
+    scenario = run.scenario
     if scenario is None:
         return
     robots = [(scenario.formation.leader.name, scenario.formation.leader.robot)] + [

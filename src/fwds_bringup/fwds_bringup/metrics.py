@@ -54,7 +54,7 @@ from typing import SupportsFloat
 
 import numpy as np
 
-from fwds_bringup.run_data import ControllerSeries, IntArray, RobotSeries, RunData, scenario_of
+from fwds_bringup.run_data import ControllerSeries, IntArray, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 
 DEFAULT_THRESHOLD = 0.05
@@ -64,7 +64,7 @@ DEFAULT_THRESHOLD = 0.05
 def convergence_threshold(run: RunData) -> float:
     """The convergence threshold (m) of the scenario the bag carries, else
     :data:`DEFAULT_THRESHOLD` (a bag cut short, or one from another tool, carries none)."""
-    scenario = scenario_of(run)
+    scenario = run.scenario
     return DEFAULT_THRESHOLD if scenario is None else scenario.convergence_threshold
 
 
@@ -163,7 +163,7 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> dict[
         "followers": followers,
     }
     if run.command_delays_ns is not None:
-        scenario = scenario_of(run)
+        scenario = run.scenario
         deadline = None if scenario is None else 1.0 / scenario.rates.controller_hz
         metrics.update(latency_metrics(run.command_delays_ns, deadline))
     return metrics

@@ -17,7 +17,7 @@ from typing import Any
 from fwds_bringup.figures import write_comparison, write_figure4, write_steering
 from fwds_bringup.metrics import compute_metrics, convergence_threshold, write_metrics
 from fwds_bringup.report_page import PageRun, write_pages
-from fwds_bringup.run_data import RunData, read_run, scenario_of
+from fwds_bringup.run_data import RunData, read_run
 from fwds_bringup.scenario import Scenario
 from fwds_bringup.sim_bag import write_sim_bag
 from fwds_kinematics.batch import SimResult
@@ -138,7 +138,7 @@ def check_labels(labels: Sequence[str], bags: Sequence[Path]) -> None:
 
 def _controllers(run: RunData) -> str:
     """The followers' controllers as the bag's scenario states them."""
-    scenario = scenario_of(run)
+    scenario = run.scenario
     if scenario is None:
         return "unknown"
     names = {f.name: f.controller.name.value for f in scenario.formation.followers}
@@ -149,7 +149,7 @@ def _controllers(run: RunData) -> str:
 
 def _robots(run: RunData) -> str:
     """Every robot with its car model, as the bag's scenario states them (else names only)."""
-    scenario = scenario_of(run)
+    scenario = run.scenario
     if scenario is None:
         return ", ".join(run.robots)
     formation = scenario.formation

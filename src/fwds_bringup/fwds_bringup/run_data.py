@@ -18,6 +18,7 @@ stops at the last stamp all of them reach, so the run is analysed as if it had e
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import re
 import struct
@@ -262,19 +263,19 @@ class RunData:
     each command's receive time minus its stamp, the state time it answers (ns). None for
     lockstep and batch bags, whose log times are sim time."""
 
+    @functools.cached_property
+    def scenario(self) -> Scenario | None:
+        """The scenario the bag carries, validated (once); None if it has none (a bag cut
+        short, or one from another tool) or its text is not a valid scenario."""
+        try:
+            return parse_scenario(self.scenario_yaml, f"{self.bag} ({SCENARIO_KEY})")
+        except ConfigError:
+            return None
+
     @property
     def end_time(self) -> float:
         """The last odometry stamp of any robot (s): where the run's data ends."""
         return max(float(robot.time[-1]) for robot in self.robots.values())
-
-
-def scenario_of(run: RunData) -> Scenario | None:
-    """The scenario the bag carries, validated; None if it has none (a bag cut short, or one
-    from another tool) or its text is not a valid scenario."""
-    try:
-        return parse_scenario(run.scenario_yaml, f"{run.bag} ({SCENARIO_KEY})")
-    except ConfigError:
-        return None
 
 
 def _nanoseconds(stamp: Time) -> int:
