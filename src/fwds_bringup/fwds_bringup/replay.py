@@ -19,7 +19,6 @@ import importlib
 import itertools
 import os
 import select
-import signal
 import sys
 import termios
 import time
@@ -27,8 +26,8 @@ import tty
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import FrameType, TracebackType
-from typing import Any
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
 
 import yaml
 from mcap.exceptions import McapError
@@ -43,10 +42,13 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import Stores, get_typestore
 
-from fwds_bringup.dds_env import MAX_DOMAIN_ID, check_confined, child_environment
+from fwds_bringup.dds_env import MAX_DOMAIN_ID, check_confined
 from fwds_bringup.run_data import BagError
 from fwds_kinematics.contract import CLOCK_TOPIC
 from fwds_kinematics.errors import ConfigError
+
+if TYPE_CHECKING:
+    from fwds_bringup.recorder import StopRequest
 
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 DEFAULT_DEPTH = 100
@@ -373,73 +375,71 @@ def play(plan: ReplayPlan, loop: bool, domain_id: int) -> ReplayResult:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
 
-    check_confined(child_environment(os.environ, domain_id))
+    # Here too: the runner imports the recorder, which imports this module.
+    from fwds_bringup.recorder import StopRequest
+    from fwds_bringup.run import stop_on_signals
+
     check_confined({**os.environ, "ROS_DOMAIN_ID": str(domain_id)})
     classes = {t.name: message_class(t.msgtype) for t in plan.topics}
-    stop: list[int] = []
-
-    def ask_stop(signum: int, _: FrameType | None) -> None:
-        stop.append(signum)
-
-    previous = {s: signal.signal(s, ask_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    stop = StopRequest()
     context = Context()
-    rclpy.init(context=context, domain_id=domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
     published = 0
-    try:
-        node = rclpy.create_node("fwds_replay", context=context)
-        publishers = {}
-        for topic in plan.topics:
-            qos = QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves it untyped
-                history=HistoryPolicy.KEEP_LAST, depth=topic.qos.depth,
-                reliability=(ReliabilityPolicy.RELIABLE if topic.qos.reliable
-                             else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if topic.qos.transient_local
-                            else DurabilityPolicy.VOLATILE))
-            publishers[topic.name] = node.create_publisher(classes[topic.name], topic.name, qos)
-        _await_subscribers(node, publishers, stop)
-        with _Keys() as keys:
-            origin = time.monotonic()
-            paused_at: float | None = None
-            for message in timeline(plan, None if loop else 1):
-                while not stop:
-                    if " " in keys.pressed():
-                        if paused_at is None:
-                            paused_at = time.monotonic()
-                            print("fwds replay: paused (space resumes)", file=sys.stderr)
-                        else:
-                            origin += time.monotonic() - paused_at
-                            paused_at = None
-                            print("fwds replay: resumed", file=sys.stderr)
-                    wait = origin + message.at - time.monotonic()
-                    if paused_at is None and wait <= 0:
+    with stop_on_signals(stop):
+        rclpy.init(context=context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = rclpy.create_node("fwds_replay", context=context)
+            publishers = {}
+            for topic in plan.topics:
+                qos = QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves it untyped
+                    history=HistoryPolicy.KEEP_LAST, depth=topic.qos.depth,
+                    reliability=(ReliabilityPolicy.RELIABLE if topic.qos.reliable
+                                 else ReliabilityPolicy.BEST_EFFORT),
+                    durability=(DurabilityPolicy.TRANSIENT_LOCAL if topic.qos.transient_local
+                                else DurabilityPolicy.VOLATILE))
+                publishers[topic.name] = node.create_publisher(classes[topic.name], topic.name,
+                                                               qos)
+            _await_subscribers(node, publishers, stop)
+            with _Keys() as keys:
+                origin = time.monotonic()
+                paused_at: float | None = None
+                for message in timeline(plan, None if loop else 1):
+                    while stop.signal is None:
+                        if " " in keys.pressed():
+                            if paused_at is None:
+                                paused_at = time.monotonic()
+                                print("fwds replay: paused (space resumes)", file=sys.stderr)
+                            else:
+                                origin += time.monotonic() - paused_at
+                                paused_at = None
+                                print("fwds replay: resumed", file=sys.stderr)
+                        wait = origin + message.at - time.monotonic()
+                        if paused_at is None and wait <= 0:
+                            break
+                        time.sleep(SLICE if paused_at is not None else min(wait, SLICE))
+                    if stop.signal is not None:
                         break
-                    time.sleep(SLICE if paused_at is not None else min(wait, SLICE))
-                if stop:
-                    break
-                publishers[message.topic].publish(message.raw)
-                published += 1
-        # A writer destroyed with unacknowledged samples drops them: the last messages would
-        # never arrive.
-        acked_by = time.monotonic() + ACK_TIMEOUT
-        for publisher in publishers.values():
-            left = max(acked_by - time.monotonic(), 0.0)
-            publisher.wait_for_all_acked(Duration(nanoseconds=round(left * _NS)))
-        node.destroy_node()  # type: ignore[no-untyped-call]
-    finally:
-        context.try_shutdown()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-    return ReplayResult(published, stop[0] if stop else None)
+                    publishers[message.topic].publish(message.raw)
+                    published += 1
+            # A writer destroyed with unacknowledged samples drops them: the last messages would
+            # never arrive.
+            acked_by = time.monotonic() + ACK_TIMEOUT
+            for publisher in publishers.values():
+                left = max(acked_by - time.monotonic(), 0.0)
+                publisher.wait_for_all_acked(Duration(nanoseconds=round(left * _NS)))
+            node.destroy_node()  # type: ignore[no-untyped-call]
+        finally:
+            context.try_shutdown()
+    return ReplayResult(published, stop.signal)
 
 
-def _await_subscribers(node: Any, publishers: dict[str, Any], stop: list[int]) -> None:
+def _await_subscribers(node: Any, publishers: dict[str, Any], stop: StopRequest) -> None:
     """Until every publisher has matched the subscribers the graph shows on its topic, and
     the graph shows one at least, then :data:`MATCH_SETTLE` more, or :data:`MATCH_TIMEOUT`
     (s): a reader drops what a writer it has not matched yet sends, so a waiting recorder
     would miss the first messages."""
     end = time.monotonic() + MATCH_TIMEOUT
-    while not stop and time.monotonic() < end:
+    while stop.signal is None and time.monotonic() < end:
         present = {name: node.count_subscribers(name) for name in publishers}
         if any(present.values()) and all(
                 publisher.get_subscription_count() >= present[name]
