@@ -134,11 +134,14 @@ def _mcap_info(path: Path) -> BagInfo:
 def _scanned_info(path: Path, files: list[Path]) -> BagInfo:
     """The summary of MCAP ``files`` read record by record, up to where one was cut short."""
     counts: Counter[McapTopic] = Counter()
-    times: list[int] = []
+    first: int | None = None
+    last = 0
 
     def count(topic: McapTopic, log_ns: int, _: bytes) -> None:
+        nonlocal first, last
         counts[topic] += 1
-        times.append(log_ns)
+        first = log_ns if first is None else min(first, log_ns)
+        last = max(last, log_ns)
 
     truncation = None
     declared: set[McapTopic] = set()
@@ -152,5 +155,5 @@ def _scanned_info(path: Path, files: list[Path]) -> BagInfo:
     topics = tuple(sorted((TopicInfo(t.topic, t.msgtype, counts[t], t.encoding)
                            for t in declared), key=lambda t: t.name))
     names, size = _files(path) if path.is_dir() else ((path.name,), path.stat().st_size)
-    return BagInfo(path, names, size, "mcap", min(times, default=0), max(times, default=0),
-                   len(times), topics, truncation)
+    return BagInfo(path, names, size, "mcap", first or 0, last, sum(counts.values()), topics,
+                   truncation)
