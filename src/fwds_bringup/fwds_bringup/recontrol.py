@@ -42,19 +42,23 @@ from std_msgs.msg import Header
 
 from fwds_bringup.metrics import held_time, max_abs, rms
 from fwds_bringup.node_params import (
-    CONTROLLER_MODULE,
     NodeSpec,
     QosKind,
     RunMode,
     Topic,
     controller_node,
     node_specs,
-    write_params,
 )
-from fwds_bringup.processes import ChildExitedError, Children, ChildSpec, log_tail, node_command
+from fwds_bringup.processes import ChildExitedError, Children, log_tail
 from fwds_bringup.recorder import GATE_TIMEOUT, BagRecorder, StopRequest, stamp_ns, step_stamp
 from fwds_bringup.replay import Bag, read_bag
-from fwds_bringup.run import Status, confined, prepare_run_directory, stop_on_signals
+from fwds_bringup.run import (
+    Status,
+    confined,
+    node_child,
+    prepare_run_directory,
+    stop_on_signals,
+)
 from fwds_bringup.run_data import BagError
 from fwds_bringup.scenario import (
     Scenario,
@@ -485,10 +489,8 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
     """Run ``plan`` into ``out`` (see the module docstring); ``domain_id`` default: a free
     one. Prints the summary; the comparison is in the result and ``out/comparison.json``."""
     domain, env = prepare_run_directory(out, overwrite, domain_id, 2, "comparison.json")
-    node = plan.node
-    log = out / "logs" / f"{node.name}.log"
-    child = ChildSpec(node.name, node_command(CONTROLLER_MODULE, node.name,
-                                              write_params(node, out / "params")), log)
+    child = node_child(plan.node, out)
+    log = child.log
     bag = out / "bag"
     stop = StopRequest()
     print(f"fwds recontrol: {plan.follower} of {plan.bag} on {plan.controller.name.value}, "

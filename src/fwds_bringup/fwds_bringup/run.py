@@ -100,6 +100,14 @@ def stop_on_signals(stop: StopRequest) -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+def node_child(spec: NodeSpec, out: Path) -> ChildSpec:
+    """``spec`` as a child process of a run in ``out``: its params file written to
+    ``out/params``, its output to ``out/logs/<node>.log``."""
+    return ChildSpec(spec.name, node_command(spec.module, spec.name,
+                                             write_params(spec, out / "params")),
+                     out / "logs" / f"{spec.name}.log")
+
+
 @contextmanager
 def confined(env: Mapping[str, str]) -> Iterator[None]:
     """This process's own DDS settings from ``env`` (restored after)."""
@@ -142,10 +150,7 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
                                         "metrics.json")
     # The bag gets the scenario only when it closes; a run killed before then keeps it here.
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
-    children = [ChildSpec(spec.name,
-                          node_command(spec.module, spec.name,
-                                       write_params(spec, out / "params")),
-                          out / "logs" / f"{spec.name}.log") for spec in specs]
+    children = [node_child(spec, out) for spec in specs]
     plan = record_plan(scenario, mode, specs)
     bag = out / "bag"
     stop = StopRequest()
