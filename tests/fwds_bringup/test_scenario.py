@@ -158,3 +158,12 @@ def test_a_controller_override_is_written_into_the_scenario_text_the_bag_keeps()
     reread = parse_scenario(overridden.text, "reread.yaml")
     assert reread.formation == overridden.formation
     assert [f.controller for f in reread.formation.followers] == [spec]
+
+
+def test_a_shorter_run_is_written_into_the_scenario_text_the_bag_keeps() -> None:
+    scenario = parse_scenario(yaml.safe_dump(MINIMAL), "test.yaml")
+    shorter = scenario.with_duration(scenario.timing.duration / 2)
+    reread = parse_scenario(shorter.text, "reread.yaml")
+    assert shorter.timing.duration == scenario.timing.duration / 2
+    assert reread.timing == shorter.timing
+    assert (reread.formation, reread.initial) == (scenario.formation, scenario.initial)

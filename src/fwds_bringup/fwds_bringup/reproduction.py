@@ -11,7 +11,6 @@ write the bag, read the run back from the bag and compute its metrics. The findi
 
 from __future__ import annotations
 
-import dataclasses
 import importlib.metadata
 import multiprocessing
 import os
@@ -94,8 +93,7 @@ def scenario_of(spec: RunSpec) -> Scenario:
     if spec.controller is not None:
         scenario = scenario.with_controller(default_controller(spec.controller))
     if spec.duration is not None and spec.duration < scenario.timing.duration:
-        scenario = dataclasses.replace(
-            scenario, timing=dataclasses.replace(scenario.timing, duration=spec.duration))
+        scenario = scenario.with_duration(spec.duration)
     return scenario
 
 

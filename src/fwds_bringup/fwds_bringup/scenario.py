@@ -82,12 +82,7 @@ class Scenario:
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:
-        """The same scenario with ``follower`` (default: every follower) on ``controller``.
-        Its text says so too, since bags carry the text as the record of what ran (comments are
-        not kept)."""
-        followers = tuple(dataclasses.replace(f, controller=controller)
-                          if follower in (None, f.name) else f
-                          for f in self.formation.followers)
+        """The same scenario with ``follower`` (default: every follower) on ``controller``."""
         document = yaml.safe_load(self.text)
         if follower is None:
             for robot in document["robots"].values():
@@ -95,9 +90,19 @@ class Scenario:
             document["controller"] = controller_document(controller)
         else:
             document["robots"][follower]["controller"] = controller_document(controller)
-        return dataclasses.replace(
-            self, formation=dataclasses.replace(self.formation, followers=followers),
-            text=yaml.safe_dump(document, sort_keys=False))
+        return self._rewritten(document)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """The same scenario run for ``duration`` (s)."""
+        document = yaml.safe_load(self.text)
+        document["timing"]["duration"] = duration
+        return self._rewritten(document)
+
+    def _rewritten(self, document: dict[str, Any]) -> Scenario:
+        """The scenario of the edited ``document``, validated again from its text: bags carry
+        the text as the record of what ran, so it and the scenario cannot drift apart
+        (comments are not kept)."""
+        return parse_scenario(yaml.safe_dump(document, sort_keys=False), self.source, self.name)
 
 
 def default_controller(name: ControllerName) -> ControllerSpec:
