@@ -122,8 +122,11 @@ def _legend(axes: Axes) -> None:
         axes.legend(loc="best", fontsize="small")
 
 
-def _save(figure: Figure, path: Path) -> Path:
-    figure.savefig(path, dpi=_DPI)
+def save_figure(figure: Figure, path: Path, dpi: int = _DPI) -> Path:
+    """Write ``figure`` as a PNG at ``path`` (its folder made if need be), without metadata:
+    the file's bytes depend on the drawing only, not on the matplotlib version."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=dpi, metadata={"Software": None})
     return path
 
 
@@ -275,17 +278,17 @@ def write_figure4(run: RunData, out_dir: Path, *,
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     return [
-        _save(trajectories_figure(run), out_dir / TRAJECTORIES),
-        _save(velocities_figure(run), out_dir / VELOCITIES),
-        _save(position_error_figure(run, threshold), out_dir / POSITION_ERROR),
-        _save(heading_error_figure(run), out_dir / HEADING_ERROR),
+        save_figure(trajectories_figure(run), out_dir / TRAJECTORIES),
+        save_figure(velocities_figure(run), out_dir / VELOCITIES),
+        save_figure(position_error_figure(run, threshold), out_dir / POSITION_ERROR),
+        save_figure(heading_error_figure(run), out_dir / HEADING_ERROR),
     ]
 
 
 def write_steering(run: RunData, out_dir: Path) -> Path:
     """Write :func:`steering_figure` into ``out_dir`` (created) as ``STEERING``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return _save(steering_figure(run), out_dir / STEERING)
+    return save_figure(steering_figure(run), out_dir / STEERING)
 
 
 def _grid(count: int) -> tuple[int, int]:
@@ -348,8 +351,8 @@ def write_comparison(runs: Labelled, out_dir: Path) -> list[Path]:
     position error, heading error, steering; returns their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     return [
-        _save(comparison_trajectories_figure(runs), out_dir / COMPARE_TRAJECTORIES),
-        _save(comparison_position_error_figure(runs), out_dir / COMPARE_POSITION_ERROR),
-        _save(comparison_heading_error_figure(runs), out_dir / COMPARE_HEADING_ERROR),
-        _save(comparison_steering_figure(runs), out_dir / COMPARE_STEERING),
+        save_figure(comparison_trajectories_figure(runs), out_dir / COMPARE_TRAJECTORIES),
+        save_figure(comparison_position_error_figure(runs), out_dir / COMPARE_POSITION_ERROR),
+        save_figure(comparison_heading_error_figure(runs), out_dir / COMPARE_HEADING_ERROR),
+        save_figure(comparison_steering_figure(runs), out_dir / COMPARE_STEERING),
     ]

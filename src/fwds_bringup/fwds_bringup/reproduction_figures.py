@@ -16,7 +16,13 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from fwds_bringup.figures import held_intervals, increase_times, write_figure4, write_steering
+from fwds_bringup.figures import (
+    held_intervals,
+    increase_times,
+    save_figure,
+    write_figure4,
+    write_steering,
+)
 from fwds_bringup.paper_data import TABLE1, TABLE1_FOLLOWERS
 from fwds_bringup.reproduction_facts import (
     EXPERIMENT,
@@ -45,12 +51,6 @@ def _figure(rows: int, height: float) -> tuple[Figure, list[Axes]]:
     return figure, list(axes)
 
 
-def _save(figure: Figure, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # No metadata: the PNG's bytes depend on the drawing only.
-    figure.savefig(path, dpi=_DPI, metadata={"Software": None})
-
-
 def simulation_errors(runs: tuple[Run, ...], path: Path) -> None:
     """Each follower's position error (m, log scale) against time under every law, the
     convergence threshold, and a cross at each law's first blow-up."""
@@ -74,7 +74,7 @@ def simulation_errors(runs: tuple[Run, ...], path: Path) -> None:
         ax.set_ylabel("position error (m)")
         ax.legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("time (s)")
-    _save(figure, path)
+    save_figure(figure, path, _DPI)
 
 
 def table1_overlay(run: Run, lines: Sequence[Table1Line], path: Path) -> None:
@@ -108,7 +108,7 @@ def table1_overlay(run: Run, lines: Sequence[Table1Line], path: Path) -> None:
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="best", fontsize="small")
-    _save(figure, path)
+    save_figure(figure, path, _DPI)
 
 
 def jamming_yaw(run: Run, path: Path) -> None:
@@ -140,7 +140,7 @@ def jamming_yaw(run: Run, path: Path) -> None:
     error.set_ylabel("position error (m)")
     error.set_xlabel("time (s)")
     error.legend(loc="best", fontsize="small")
-    _save(figure, path)
+    save_figure(figure, path, _DPI)
 
 
 def write_all(runs: Mapping[RunSpec, Run], findings: Findings, docs: Path) -> None:
