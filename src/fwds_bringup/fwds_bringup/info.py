@@ -21,7 +21,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader, ReaderError
 
-from fwds_bringup.run_data import BagError, McapTopic, Truncation, scan_mcap
+from fwds_bringup.run_data import BagError, McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_kinematics.errors import ConfigError
 
 
@@ -80,7 +80,8 @@ def bag_info(path: Path) -> BagInfo:
     """Summarise the bag at ``path``; a missing or unreadable bag is a :class:`ConfigError`."""
     if path.is_file() and path.suffix == ".mcap":
         return _mcap_info(path)
-    files = sorted(path.glob("*.mcap")) if path.is_dir() else []
+    # In the reader's order (bag_2 before bag_10) when metadata.yaml cannot give it.
+    files = mcap_files(path, None) if path.is_dir() else []
     if not (path / "metadata.yaml").is_file():
         if files:  # a recording whose writer was killed before it wrote metadata.yaml
             return _scanned_info(path, files)

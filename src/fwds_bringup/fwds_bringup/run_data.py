@@ -503,7 +503,7 @@ def _natural(name: str) -> list[int | str]:
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", name)]
 
 
-def _mcap_files(bag_dir: Path, info: dict[str, Any] | None) -> list[Path]:
+def mcap_files(bag_dir: Path, info: dict[str, Any] | None) -> list[Path]:
     """The bag's MCAP files, in order: metadata.yaml's list, else every ``*.mcap`` there."""
     if info is not None:
         names = [Path(str(name)).name for name in info.get("relative_file_paths") or []]
@@ -589,7 +589,7 @@ def read_run(bag: Path) -> RunData:
         info = _metadata(bag)
         if info is not None:
             scenario = _scenario_keys(bag, info)
-        files = _mcap_files(bag, info)
+        files = mcap_files(bag, info)
         if info is None and not files:
             raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")
         unreadable = "no metadata.yaml" if info is None else _read_rosbag2(bag, seen)
