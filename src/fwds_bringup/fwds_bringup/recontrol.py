@@ -50,7 +50,14 @@ from fwds_bringup.node_params import (
     node_specs,
 )
 from fwds_bringup.processes import ChildExitedError, Children, log_tail
-from fwds_bringup.recorder import GATE_TIMEOUT, BagRecorder, StopRequest, stamp_ns, step_stamp
+from fwds_bringup.recorder import (
+    GATE_TIMEOUT,
+    SLICE,
+    BagRecorder,
+    StopRequest,
+    stamp_ns,
+    step_stamp,
+)
 from fwds_bringup.replay import Bag, read_bag
 from fwds_bringup.run import (
     Status,
@@ -89,8 +96,6 @@ SOURCE_KEY = "fwds.recontrol.source"
 """``custom_data`` key of the new bag: the path of the bag its inputs came from."""
 STEP_TIMEOUT = 10.0
 """Wall time (s) the controller has to answer one step before the run fails."""
-SLICE = 0.05
-"""Longest time (s) spent inside the executor between two checks of the shell."""
 OPEN_LOOP = ("open loop: the follower's states are the recorded ones; the new commands do not "
              "move it")
 
