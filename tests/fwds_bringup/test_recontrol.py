@@ -13,10 +13,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any, cast
 
@@ -63,7 +61,12 @@ from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.reference import ReferenceKind
 from tests.support.bringup_support import run_sim, short_scenario
-from tests.support.dds_support import domain, finish, kill_node, processes_naming, wait_for_line
+from tests.support.dds_support import (
+    domain,
+    interrupt,
+    kill_node,
+    processes_naming,
+)
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -447,12 +450,7 @@ def test_ctrl_c_exits_130_with_the_bag_closed_and_the_controller_stopped(
         long_bag: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     process = _start(long_bag, out)
-    try:
-        wait_for_line(process, "driving", timeout=60)
-        time.sleep(0.3)
-        process.send_signal(signal.SIGINT)
-    finally:
-        output = finish(process, timeout=60)
+    output = interrupt(process, "driving", 0.3)
     assert process.returncode == 130, output
     assert "stopped by SIGINT" in output
     assert processes_naming(str(out / "params")) == []

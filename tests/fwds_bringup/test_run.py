@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import signal
-import time
 from pathlib import Path
 
 import numpy as np
@@ -31,12 +30,12 @@ from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import (
     domain,
     finish,
+    interrupt,
     kill_node,
     processes_naming,
     read_with_mcap,
     read_with_rosbags,
     start_run,
-    wait_for_line,
 )
 
 ROBOTS = ("leader", "follower1", "follower2")
@@ -106,12 +105,7 @@ def test_sigint_mid_run_leaves_a_bag_with_every_message_up_to_the_stop(tmp_path:
     out = tmp_path / "run"
     # Long enough not to end by itself in the two seconds before the interrupt.
     process = start_run(short_scenario(tmp_path, "default", 120.0), out)
-    try:
-        wait_for_line(process, "nodes ready", timeout=60)
-        time.sleep(2.0)
-        process.send_signal(signal.SIGINT)
-    finally:
-        output = finish(process, timeout=60)
+    output = interrupt(process, "nodes ready", 2.0)
     assert process.returncode == 128 + signal.SIGINT, output
     assert "stopped by SIGINT" in output
     assert processes_naming(str(out / "params")) == [], "the nodes outlived the run"

@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,18 +88,32 @@ def processes_naming(text: str) -> list[int]:
     return pids
 
 
-def kill_node(run: subprocess.Popen[str], after: str, settle: float, params: Path) -> str:
-    """Once ``run`` (a ``fwds`` command) has printed a line with ``after`` and ``settle`` s more
-    have passed, SIGKILL the one node process started with the params file ``params``; the
-    command's output once it has ended."""
+def after_line(run: subprocess.Popen[str], text: str, settle: float,
+               then: Callable[[], None]) -> str:
+    """Once ``run`` (a ``fwds`` command) has printed a line with ``text`` and ``settle`` s more
+    have passed, call ``then``; the command's output once it has ended."""
     try:
-        wait_for_line(run, after, timeout=60)
+        wait_for_line(run, text, timeout=60)
         time.sleep(settle)
-        (victim,) = processes_naming(str(params))
-        os.kill(victim, signal.SIGKILL)
+        then()
     finally:
         output = finish(run, timeout=60)
     return output
+
+
+def interrupt(run: subprocess.Popen[str], after: str, settle: float) -> str:
+    """:func:`after_line`: SIGINT the command (Ctrl-C)."""
+    return after_line(run, after, settle, lambda: run.send_signal(signal.SIGINT))
+
+
+def kill_node(run: subprocess.Popen[str], after: str, settle: float, params: Path) -> str:
+    """:func:`after_line`: SIGKILL the one node process started with the params file
+    ``params``."""
+    def kill() -> None:
+        (victim,) = processes_naming(str(params))
+        os.kill(victim, signal.SIGKILL)
+
+    return after_line(run, after, settle, kill)
 
 
 def environment_of(pid: int) -> dict[str, str]:
