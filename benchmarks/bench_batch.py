@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from fwds_bringup.scenario import Scenario, load_scenario
-from fwds_bringup.scenarios import resolve
+from fwds_bringup.scenario.scenario import Scenario, load_scenario
+from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import InitialState, Timing, simulate
 from fwds_kinematics.state import Posture
 

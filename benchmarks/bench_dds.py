@@ -40,14 +40,14 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
 
-from fwds_bringup.dds_env import check_confined, child_environment, free_domain
-from fwds_bringup.node_params import RunMode
-from fwds_bringup.outputs import analyse
-from fwds_bringup.recorder import Recording
-from fwds_bringup.run import Status, run
-from fwds_bringup.scenario import Scenario, parse_scenario
-from fwds_bringup.scenarios import resolve
-from fwds_sim.node_support import DATA_QOS
+from fwds_bringup.analysis.pipeline import analyse
+from fwds_bringup.dds.env import check_confined, child_environment, free_domain
+from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.dds.recorder import Recording
+from fwds_bringup.launch.graph import RunMode
+from fwds_bringup.scenario.scenario import Scenario, parse_scenario
+from fwds_bringup.scenario.shipped import resolve
+from fwds_sim.ros.qos import DATA_QOS
 
 PING, PONG = "/bench/ping", "/bench/pong"
 # Three more followers round the default two: further back, and straight behind.

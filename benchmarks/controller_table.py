@@ -16,9 +16,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from fwds_bringup.outputs import write_all
-from fwds_bringup.scenario import load_scenario
-from fwds_bringup.scenarios import resolve
+from fwds_bringup.analysis.pipeline import write_all
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec

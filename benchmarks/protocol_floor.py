@@ -45,8 +45,11 @@ from rclpy.utilities import try_shutdown
 from rosbags.rosbag2 import Reader
 from std_msgs.msg import String
 
-from fwds_bringup.dds_env import check_confined, child_environment, free_domain
-from fwds_bringup.node_params import (
+from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.dds.env import check_confined, child_environment, free_domain
+from fwds_bringup.dds.lockstep import Lockstep
+from fwds_bringup.dds.session import message_class
+from fwds_bringup.launch.graph import (
     LEADER_NODE,
     RECORDER,
     Endpoints,
@@ -58,12 +61,10 @@ from fwds_bringup.node_params import (
     robot_names,
     topics,
 )
-from fwds_bringup.recorder import Lockstep
-from fwds_bringup.replay import message_class
-from fwds_bringup.scenario import Scenario, parse_scenario
-from fwds_bringup.sim_bag import write_sim_bag
+from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_kinematics.batch import simulate
-from fwds_kinematics.contract import (
+from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS, GATE_QOS
+from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
@@ -72,8 +73,7 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.messages import NS_PER_S
-from fwds_sim.node_support import CLOCK_QOS, DATA_QOS, GATE_QOS
+from fwds_sim.wire.messages import NS_PER_S
 
 READY, START = "/protocol_floor/ready", "/protocol_floor/start"
 SCENARIO_FILE, PAYLOADS_BAG = "scenario.yaml", "payloads"

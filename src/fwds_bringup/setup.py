@@ -12,7 +12,7 @@ setup(
     packages=find_packages(exclude=["test", "test.*"]),
     # package_data, not data_files, so importlib.resources finds scenarios and configs in the
     # package itself, in a plain and in a symlink install alike.
-    package_data={PACKAGE: ["scenarios/*.yaml", "config/*.xml"]},
+    package_data={PACKAGE: ["scenario/shipped/*.yaml", "config/*.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

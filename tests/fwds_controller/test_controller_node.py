@@ -14,7 +14,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from fwds_kinematics.contract import (
+from fwds_kinematics.controllers import ControllerName, FrontPointGains
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec, control, start
+from fwds_kinematics.formation import LeaderMotion, Slot
+from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from fwds_sim.ros.qos import DATA_QOS, deadline_qos
+from fwds_sim.ros.spin import EXIT_BAD_PARAMETER
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     ControllerKey,
@@ -24,13 +32,6 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.controllers import ControllerName, FrontPointGains
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec, control, start
-from fwds_kinematics.formation import LeaderMotion, Slot
-from fwds_kinematics.reference import ReferenceKind
-from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import DATA_QOS, EXIT_BAD_PARAMETER, deadline_qos
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least, statuses, values
 
 pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds

@@ -13,7 +13,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from fwds_kinematics.contract import (
+from fwds_kinematics.integrate import advance
+from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from fwds_sim.ros.spin import EXIT_BAD_PARAMETER
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     CarKey,
     car_status_name,
@@ -21,10 +25,6 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.integrate import advance
-from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import EXIT_BAD_PARAMETER
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, statuses, values
 
 pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds

@@ -15,7 +15,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from fwds_kinematics.contract import (
+from fwds_kinematics.leader import Circle, Profile, Straight, Turn, drive
+from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from fwds_sim.ros.qos import CLOCK_QOS
+from fwds_sim.ros.spin import EXIT_BAD_PARAMETER
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
@@ -25,10 +30,6 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.leader import Circle, Profile, Straight, Turn, drive
-from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import CLOCK_QOS, EXIT_BAD_PARAMETER
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least
 
 pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds

@@ -23,10 +23,20 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from fwds_bringup.recorder import Lockstep
+from fwds_bringup.dds.lockstep import Lockstep
 from fwds_controller.controller_node import FollowerControllerNode
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, SimResult, Timing, simulate
-from fwds_kinematics.contract import (
+from fwds_kinematics.controllers import CascadeGains, ControllerName, FrontPointGains
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.leader import Circle, Profile
+from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
+from fwds_sim.car_node import CarNode
+from fwds_sim.leader_node import LeaderDriverNode
+from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
@@ -37,16 +47,6 @@ from fwds_kinematics.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_kinematics.controllers import CascadeGains, ControllerName, FrontPointGains
-from fwds_kinematics.follower import ControllerSpec, FollowerSpec
-from fwds_kinematics.formation import Slot
-from fwds_kinematics.leader import Circle, Profile
-from fwds_kinematics.reference import ReferenceKind
-from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
-from fwds_sim import messages as msgs
-from fwds_sim.car_node import CarNode
-from fwds_sim.leader_node import LeaderDriverNode
-from fwds_sim.node_support import CLOCK_QOS, DATA_QOS
 from tests.support.ros_support import Probe, RosDomain, statuses, values
 
 pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds

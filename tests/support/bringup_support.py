@@ -8,7 +8,7 @@ import numpy as np
 import yaml
 
 from fwds_bringup.cli import EXIT_OK, main
-from fwds_bringup.scenarios import resolve
+from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import Formation, LeaderSpec
 from fwds_kinematics.controllers import LAWS, CascadeGains, ControllerName
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec

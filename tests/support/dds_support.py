@@ -22,8 +22,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from fwds_bringup.dds_env import free_domain
-from fwds_bringup.recorder import stamp_ns
+from fwds_bringup.dds.env import free_domain
+from fwds_bringup.dds.recorder import stamp_ns
 
 ROOT = Path(__file__).resolve().parents[2]
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

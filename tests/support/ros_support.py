@@ -1,7 +1,7 @@
 """What the tests over DDS share: a ROS domain per test, node processes, an in-test node.
 
 Every test that starts DDS gets its own ``ROS_DOMAIN_ID`` (:func:`next_domain`), checked
-free on 127.0.0.1 and confined to loopback (:func:`fwds_bringup.dds_env.check_confined`) before
+free on 127.0.0.1 and confined to loopback (:func:`fwds_bringup.dds.env.check_confined`) before
 any participant exists. Node processes (:class:`NodeProcess`) get the test's environment with
 that domain; the test drives them from a :class:`Probe` in its own rclpy context.
 
@@ -28,10 +28,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header, String
 
-from fwds_bringup.dds_env import check_confined, child_environment, free_domain
-from fwds_kinematics.contract import READY_TOPIC, START_TOPIC
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import DATA_QOS, GATE_QOS
+from fwds_bringup.dds.env import check_confined, child_environment, free_domain
+from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import READY_TOPIC, START_TOPIC
 
 DOMAIN_IDS = range(50, 100)
 """Domains for these tests; a run of ``fwds`` picks its own among 20..100 if free."""

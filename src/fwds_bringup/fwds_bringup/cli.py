@@ -10,14 +10,15 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from fwds_bringup import outputs
-from fwds_bringup.dds_env import MAX_DOMAIN_ID
-from fwds_bringup.info import bag_info
-from fwds_bringup.node_params import RunMode
-from fwds_bringup.replay import ReplayOptions
-from fwds_bringup.run_data import BagError
-from fwds_bringup.scenario import Scenario, default_controller, load_scenario
-from fwds_bringup.scenarios import resolve, shipped_names
+from fwds_bringup.analysis import pipeline as outputs
+from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.info import bag_info
+from fwds_bringup.bag.reader import read_bag
+from fwds_bringup.bag.schedule import ReplayOptions, plan_replay
+from fwds_bringup.dds.env import MAX_DOMAIN_ID
+from fwds_bringup.launch.graph import RunMode
+from fwds_bringup.scenario.scenario import Scenario, default_controller, load_scenario
+from fwds_bringup.scenario.shipped import resolve, shipped_names
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.errors import ConfigError, FwdsError
@@ -51,7 +52,7 @@ def run_command(scenario_arg: str, out: Path, mode: str, domain_id: int | None,
                 controller: str | None, overwrite: bool) -> int:
     """``fwds run``: the scenario over DDS, one process per node, recorded and analysed."""
     # Here, not at the top: only this subcommand needs rclpy (and its libraries) loaded.
-    from fwds_bringup.run import Status, run
+    from fwds_bringup.dds.orchestrator import Status, run
 
     result = run(_scenario(scenario_arg, controller), out, RunMode(mode), domain_id,
                  overwrite=overwrite)
@@ -107,8 +108,8 @@ def recontrol(bag: Path, follower: str, out: Path, controller: str | None,
               gains: Sequence[tuple[str, str]], reference: str | None, domain_id: int | None,
               overwrite: bool) -> int:
     """``fwds recontrol``: a bag's recorded inputs into a fresh controller (open loop)."""
-    from fwds_bringup import recontrol as rc
-    from fwds_bringup.run import Status
+    from fwds_bringup.dds import recontrol as rc
+    from fwds_bringup.dds.orchestrator import Status
 
     try:
         plan = rc.plan(bag, follower, None if controller is None else ControllerName(controller),
@@ -125,10 +126,10 @@ def recontrol(bag: Path, follower: str, out: Path, controller: str | None,
 
 def replay(bag: Path, options: ReplayOptions, domain_id: int | None) -> int:
     """``fwds replay``: re-publish a bag over loopback DDS with its original timing."""
-    from fwds_bringup import replay as player
+    from fwds_bringup.dds import player
 
     try:
-        plan = player.plan_replay(player.read_bag(bag), options)
+        plan = plan_replay(read_bag(bag), options)
     except BagError as error:
         print(f"fwds: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -142,7 +143,7 @@ def replay(bag: Path, options: ReplayOptions, domain_id: int | None) -> int:
 
 def reproduce(docs: Path) -> int:
     """``fwds reproduce``: DOCS/reproduction.md and its figures, from the shipped scenarios."""
-    from fwds_bringup import reproduction
+    from fwds_bringup.reproduction import runner as reproduction
 
     if docs.exists() and not docs.is_dir():
         raise ConfigError(str(docs), "--out", "a directory (made if missing)", "a file")

@@ -30,14 +30,6 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_kinematics.contract import (
-    DIAGNOSTICS_TOPIC,
-    LEADER_POSTURE_TOPIC,
-    Mode,
-    cmd_drive_topic,
-    joint_states_topic,
-    odom_topic,
-)
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import (
@@ -52,23 +44,28 @@ from fwds_kinematics.formation import Slot
 from fwds_kinematics.integrate import saturate
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import (
-    DATA_QOS,
+from fwds_sim.ros.gate import StartGate
+from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_realtime_stamp
+from fwds_sim.ros.params import (
     POSITIVE,
     ROS_NAME,
     Common,
     Parameters,
     Range,
-    RejectionCounter,
     RunMode,
-    StampPairing,
-    StartGate,
-    check_realtime_stamp,
-    deadline_qos,
     read_common,
     read_robot,
-    run,
+)
+from fwds_sim.ros.qos import DATA_QOS, deadline_qos
+from fwds_sim.ros.spin import run
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    Mode,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
 )
 
 STEP_TOLERANCE = 1e-9

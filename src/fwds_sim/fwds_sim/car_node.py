@@ -25,29 +25,28 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_kinematics.contract import (
-    DIAGNOSTICS_TOPIC,
-    cmd_drive_topic,
-    joint_states_topic,
-    odom_topic,
-)
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.integrate import CarStep, advance
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import (
-    DATA_QOS,
+from fwds_sim.ros.gate import StartGate
+from fwds_sim.ros.inputs import RejectionCounter, check_realtime_stamp
+from fwds_sim.ros.params import (
     POSITIVE,
     Common,
     Parameters,
     Range,
-    RejectionCounter,
     RunMode,
-    StartGate,
-    check_realtime_stamp,
     read_common,
     read_robot,
-    run,
+)
+from fwds_sim.ros.qos import DATA_QOS
+from fwds_sim.ros.spin import run
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
+    DIAGNOSTICS_TOPIC,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
 )
 
 MAX_REALTIME_STEP = 10

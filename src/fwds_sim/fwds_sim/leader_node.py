@@ -34,16 +34,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
-from fwds_kinematics.contract import (
-    CLOCK_TOPIC,
-    DIAGNOSTICS_TOPIC,
-    LEADER_POSTURE_TOPIC,
-    MARKERS_TOPIC,
-    cmd_drive_topic,
-    controller_status_name,
-    joint_states_topic,
-    odom_topic,
-)
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.leader import (
     Circle,
@@ -57,26 +47,32 @@ from fwds_kinematics.leader import (
     drive,
 )
 from fwds_kinematics.state import Posture, RobotParams
-from fwds_sim import messages as msgs
-from fwds_sim.node_support import (
+from fwds_sim.ros.gate import StartGate
+from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_realtime_stamp
+from fwds_sim.ros.params import (
     ANY,
-    CLOCK_QOS,
-    DATA_QOS,
     NON_NEGATIVE,
     POSITIVE,
     ROS_NAME,
     Common,
     Parameters,
     Range,
-    RejectionCounter,
     RunMode,
-    StampPairing,
-    StartGate,
-    check_realtime_stamp,
-    deadline_qos,
     read_common,
     read_robot,
-    run,
+)
+from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS, deadline_qos
+from fwds_sim.ros.spin import run
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    MARKERS_TOPIC,
+    cmd_drive_topic,
+    controller_status_name,
+    joint_states_topic,
+    odom_topic,
 )
 
 SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")

@@ -1,0 +1,176 @@
+"""A run's metrics (DIR/metrics.json), computed from its
+:class:`~fwds_bringup.analysis.run_data.RunData`.
+
+Schema (every number is a finite float or int, or ``null`` where it is undefined or was not
+finite; times in s from the start of sim time, lengths in m)::
+
+    {
+      "scenario": str,              # the scenario's name
+      "duration_s": float,          # last minus first leader odometry stamp
+      "samples": int,               # leader odometry messages
+      "threshold_m": float,         # the convergence threshold on the position error
+      "all_converged": bool,        # every follower converged (true with no followers)
+      "any_diverged": bool,         # some follower's controller diverged (and stopped)
+      "followers": {
+        "<name>": {
+          "converged": bool,                    # convergence_time_s is not null
+          "convergence_time_s": float | null,   # first stamp from which the position error
+                                                # stays below threshold_m to the end
+          "rms_position_error_m": float | null, # over the whole run
+          "rms_position_error_after_convergence_m": float | null,
+          "final_position_error_m": float | null,
+          "max_abs_nu": float | null,           # front-point speed |V| (m/s), from odometry
+          "max_abs_omega": float | null,        # commanded steering rate |omega| (rad/s)
+          "max_abs_phi_deg": float | null,      # steering angle |phi| (deg)
+          "max_abs_heading_error_after_convergence_deg": float | null,
+          "final_heading_error_deg": float | null,  # signed
+          "frame_switches": int,                # final count
+          "saturation_time_s": float,           # time with a limit cutting the command
+          "guarded_samples": int,               # controller samples with a guard active
+          "blown_up": bool,                     # a raw command was huge or not finite
+          "first_blow_up_time_s": float | null,
+          "jam_events": int | null,             # null without car status in the bag
+          "jammed_time_s": float | null,
+          "diverged": bool,
+          "diverged_time_s": float | null       # first stamp with the controller diverged
+        }
+      },
+      # realtime bags only (receive times as log times):
+      "latency": {"p50_ms": float | null, "p99_ms": float | null, "samples": int,
+                  "deadline_ms": float | null},  # a command's receive time minus its stamp
+      "missed_deadlines": int | null  # commands later than one controller period
+    }
+
+A flag's time is the sum of the intervals that start at a sample where it is true (the value
+holds until the next sample).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import SupportsFloat
+
+import numpy as np
+
+from fwds_bringup.analysis.run_data import ControllerSeries, IntArray, RobotSeries, RunData
+from fwds_kinematics.arrays import BoolArray, FloatArray
+
+DEFAULT_THRESHOLD = 0.05
+"""Convergence threshold on the position error (m): 5 cm (DESIGN.md)."""
+
+
+def convergence_threshold(run: RunData) -> float:
+    """The convergence threshold (m) of the scenario the bag carries, else
+    :data:`DEFAULT_THRESHOLD` (a bag cut short, or one from another tool, carries none)."""
+    scenario = run.scenario
+    return DEFAULT_THRESHOLD if scenario is None else scenario.convergence_threshold
+
+
+def finite(value: SupportsFloat) -> float | None:
+    """A finite float, or None (JSON has no NaN)."""
+    number = float(value)
+    return number if math.isfinite(number) else None
+
+
+def max_abs(values: FloatArray) -> float | None:
+    """The largest magnitude in ``values`` (None: empty, or not finite)."""
+    return finite(np.max(np.abs(values))) if values.size else None
+
+
+def rms(values: FloatArray) -> float | None:
+    """The root mean square of ``values`` (None: empty, or not finite)."""
+    return finite(np.sqrt(np.mean(values**2))) if values.size else None
+
+
+def held_time(time: FloatArray, flag: BoolArray) -> float:
+    """Time (s) with ``flag`` true, each sample's value held until the next sample."""
+    return float(np.sum(np.diff(time)[flag[:-1]]))
+
+
+def first_time(time: FloatArray, flag: BoolArray) -> float | None:
+    """The time of the first sample with ``flag`` true (None: never)."""
+    hits = np.flatnonzero(flag)
+    return float(time[hits[0]]) if hits.size else None
+
+
+def convergence_index(error: FloatArray, threshold: float) -> int | None:
+    """The first sample from which ``error`` stays below ``threshold`` to the end, or None.
+
+    A non-finite error counts as above the threshold.
+    """
+    above = np.flatnonzero(~(error < threshold))
+    if not above.size:
+        return 0 if error.size else None
+    last = int(above[-1])
+    return last + 1 if last + 1 < error.size else None
+
+
+def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> dict[str, object]:
+    start = convergence_index(c.position_error, threshold)
+    settled = slice(start, None) if start is not None else slice(0, 0)
+    car = robot.car
+    return {
+        "converged": start is not None,
+        "convergence_time_s": None if start is None else float(c.time[start]),
+        "rms_position_error_m": rms(c.position_error),
+        "rms_position_error_after_convergence_m": rms(c.position_error[settled]),
+        "final_position_error_m": finite(c.position_error[-1]),
+        "max_abs_nu": max_abs(robot.speed),
+        "max_abs_omega": max_abs(robot.cmd_omega),
+        "max_abs_phi_deg": max_abs(np.rad2deg(robot.phi)),
+        "max_abs_heading_error_after_convergence_deg": max_abs(
+            np.rad2deg(c.heading_error[settled])),
+        "final_heading_error_deg": finite(np.rad2deg(c.heading_error[-1])),
+        "frame_switches": int(c.frame_switches[-1]),
+        "saturation_time_s": held_time(c.time, c.saturated),
+        "guarded_samples": int(np.count_nonzero(c.guarded)),
+        "blown_up": bool(np.any(c.blown_up)),
+        "first_blow_up_time_s": first_time(c.time, c.blown_up),
+        "jam_events": int(car.jam_events[-1]) if car.time.size else None,
+        "jammed_time_s": held_time(car.time, car.jammed) if car.time.size else None,
+        "diverged": bool(np.any(c.diverged)),
+        "diverged_time_s": first_time(c.time, c.diverged),
+    }
+
+
+def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | None
+                    ) -> dict[str, object]:
+    """metrics.json's ``latency`` (p50, p99 in ms, sample count, the deadline in ms) and
+    ``missed_deadlines``: commands whose latency exceeded ``deadline`` (s; None: unknown)."""
+    values = np.asarray(latencies_ns, dtype=np.float64) / 1e6
+    p50, p99 = ((float(v) for v in np.percentile(values, [50.0, 99.0])) if values.size
+                else (None, None))
+    return {"latency": {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
+                        "deadline_ms": None if deadline is None else deadline * 1e3},
+            "missed_deadlines": None if deadline is None else int(
+                np.count_nonzero(values > deadline * 1e3))}
+
+
+def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> dict[str, object]:
+    """The run's metrics (schema in the module docstring); ``threshold`` in m."""
+    followers = {name: _follower(series, run.robots[name], threshold)
+                 for name, series in run.followers.items()}
+    leader_time = run.robots[run.leader].time
+    metrics: dict[str, object] = {
+        "scenario": run.scenario_name,
+        "duration_s": float(leader_time[-1] - leader_time[0]),
+        "samples": int(leader_time.size),
+        "threshold_m": float(threshold),
+        "all_converged": all(entry["converged"] for entry in followers.values()),
+        "any_diverged": any(entry["diverged"] for entry in followers.values()),
+        "followers": followers,
+    }
+    if run.command_delays_ns is not None:
+        scenario = run.scenario
+        deadline = None if scenario is None else 1.0 / scenario.rates.controller_hz
+        metrics.update(latency_metrics(run.command_delays_ns, deadline))
+    return metrics
+
+
+def write_metrics(metrics: dict[str, object], path: Path) -> None:
+    """Write ``metrics`` as JSON to ``path`` (parents created); refuses NaN and infinities."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")

@@ -1,0 +1,217 @@
+"""What every run leaves in its output directory: DIR/bag, DIR/metrics.json, DIR/fig4*.png,
+DIR/fig_steering.png; and what ``fwds report`` writes from one or several bags.
+
+The batch run writes its bag first and then computes metrics and figures *from the bag*, the
+same way a run over DDS does, so both are analysed by one path (:func:`analyse`).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fwds_bringup.analysis.figures import write_comparison, write_figure4, write_steering
+from fwds_bringup.analysis.metrics import compute_metrics, convergence_threshold, write_metrics
+from fwds_bringup.analysis.report_page import PageRun, write_pages
+from fwds_bringup.analysis.run_data import RunData, read_run
+from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.batch import SimResult
+from fwds_kinematics.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """Where a run's outputs are and what its metrics say."""
+
+    bag: Path
+    metrics_file: Path
+    figures: list[Path]
+    metrics: dict[str, Any]
+
+    @property
+    def any_diverged(self) -> bool:
+        """Whether any follower diverged."""
+        return bool(self.metrics["any_diverged"])
+
+    def table(self) -> str:
+        """One line per follower: converged, convergence time, final error, peaks."""
+        lines = [f"{'follower':<12} {'converged':<9} {'t_conv[s]':>9} {'final[m]':>10} "
+                 f"{'max|nu|':>8} {'max|w|':>8} {'diverged':>8}"]
+        for name, entry in self.metrics["followers"].items():
+            t_conv = entry["convergence_time_s"]
+            lines.append(
+                f"{name:<12} {('yes' if entry['converged'] else 'no'):<9} "
+                f"{'-' if t_conv is None else f'{t_conv:.2f}':>9} "
+                f"{entry['final_position_error_m']:>10.2e} {entry['max_abs_nu']:>8.3f} "
+                f"{entry['max_abs_omega']:>8.3f} {('yes' if entry['diverged'] else 'no'):>8}")
+        return "\n".join(lines)
+
+
+def prepare(out: Path, overwrite: bool) -> None:
+    """Make ``out``; refuse to write over an earlier run's bag unless told to."""
+    bag = out / "bag"
+    if bag.exists():
+        if not overwrite:
+            raise ConfigError(str(out), "--out", "a directory without a bag (or --overwrite)",
+                              str(bag))
+        shutil.rmtree(bag)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def analyse(bag: Path, out: Path, threshold: float) -> RunSummary:
+    """Metrics and figures from a recorded bag."""
+    return _analysed(read_run(bag), bag, out, threshold)
+
+
+def _analysed(run: RunData, bag: Path, out: Path, threshold: float) -> RunSummary:
+    metrics = compute_metrics(run, threshold)
+    metrics_file = out / "metrics.json"
+    write_metrics(metrics, metrics_file)
+    figures = [*write_figure4(run, out, threshold=threshold), write_steering(run, out)]
+    return RunSummary(bag, metrics_file, figures, metrics)
+
+
+LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+"""What a report label may be: it names a directory of the report."""
+
+
+@dataclass(frozen=True)
+class ReportSummary:
+    """What ``fwds report`` wrote: each bag's run summary by label (its outputs in DIR with
+    one bag, in DIR/<label> with several), the comparison figures (several bags), the pages,
+    and warnings (bags cut short, bags without their scenario)."""
+
+    runs: dict[str, RunSummary]
+    comparison: list[Path]
+    pages: list[Path]
+    warnings: list[str]
+
+    @property
+    def any_diverged(self) -> bool:
+        """Whether any follower of any bag diverged."""
+        return any(summary.any_diverged for summary in self.runs.values())
+
+    def table(self) -> str:
+        """Each bag's :meth:`RunSummary.table`, under its label when there are several."""
+        if len(self.runs) == 1:
+            return next(iter(self.runs.values())).table()
+        return "\n\n".join(f"{label}:\n{summary.table()}"
+                            for label, summary in self.runs.items())
+
+
+def default_labels(bags: Sequence[Path]) -> list[str]:
+    """A label per bag: the run directory's name for a bag ``<run>/bag`` (as ``fwds sim`` and
+    ``fwds run`` write it), else the bag's own name without ``.mcap``; characters a directory
+    name should not have become ``_``, and repeats get ``-2``, ``-3``, ... ."""
+    labels: list[str] = []
+    for bag in bags:
+        path = bag.resolve()
+        name = path.parent.name if path.name == "bag" and path.parent.name else path.stem
+        label = re.sub(r"[^A-Za-z0-9._-]", "_", name).lstrip("._-") or "bag"
+        unique, n = label, 1
+        while unique in labels:
+            n += 1
+            unique = f"{label}-{n}"
+        labels.append(unique)
+    return labels
+
+
+def check_labels(labels: Sequence[str], bags: Sequence[Path]) -> None:
+    """Refuse ``--label`` values that do not match the bags one to one or cannot name a
+    directory (:data:`LABEL`), with a :class:`ConfigError` naming the option."""
+    if len(labels) != len(bags):
+        raise ConfigError("fwds report", "--label", f"one label per bag ({len(bags)})",
+                          list(labels))
+    for label in labels:
+        if not LABEL.fullmatch(label):
+            raise ConfigError("fwds report", "--label",
+                              "letters, digits, '.', '_' or '-', starting with a letter or "
+                              "digit", label)
+    if len(set(labels)) != len(labels):
+        raise ConfigError("fwds report", "--label", "distinct labels", list(labels))
+
+
+def _controllers(run: RunData) -> str:
+    """The followers' controllers as the bag's scenario states them."""
+    scenario = run.scenario
+    if scenario is None:
+        return "unknown"
+    names = {f.name: f.controller.name.value for f in scenario.formation.followers}
+    if len(set(names.values())) == 1:
+        return next(iter(names.values()))
+    return ", ".join(f"{robot}: {law}" for robot, law in names.items())
+
+
+def _robots(run: RunData) -> str:
+    """Every robot with its car model, as the bag's scenario states them (else names only)."""
+    scenario = run.scenario
+    if scenario is None:
+        return ", ".join(run.robots)
+    formation = scenario.formation
+    cars = [(formation.leader.name, formation.leader.robot),
+            *((f.name, f.robot) for f in formation.followers)]
+    return ", ".join(f"{name} ({robot.model.value})" for name, robot in cars)
+
+
+def _warnings(run: RunData) -> list[str]:
+    lines = []
+    if run.truncation is not None:
+        lines.append(f"{run.bag}: {run.truncation.text()}; reported up to t = "
+                     f"{run.end_time:.3f} s")
+    if not run.scenario_name:
+        lines.append(f"{run.bag}: the bag carries no scenario (no metadata.yaml): convergence "
+                     f"threshold {convergence_threshold(run):g} m, limits unknown")
+    return lines
+
+
+def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None = None
+           ) -> ReportSummary:
+    """Metrics and figures from bags alone, each at the threshold of the scenario it carries,
+    and the report pages; with several bags each one's outputs go to ``out/<label>`` and the
+    comparison figures to ``out``. Every bag is read before anything is written.
+
+    Raises :class:`~fwds_bringup.bag.errors.BagError` for a missing, damaged or incomplete bag
+    and :class:`ConfigError` for bad ``labels``.
+    """
+    labels = list(labels) if labels is not None else default_labels(bags)
+    check_labels(labels, bags)
+    runs = [read_run(bag) for bag in bags]
+    out.mkdir(parents=True, exist_ok=True)
+    single = len(runs) == 1
+    summaries = {label: _analysed(run, run.bag, out if single else out / label,
+                                  convergence_threshold(run))
+                 for label, run in zip(labels, runs, strict=True)}
+    comparison = [] if single else write_comparison(list(zip(labels, runs, strict=True)), out)
+    page_runs = [PageRun(label, run.bag, run.scenario_name, _controllers(run), _robots(run),
+                         summary.metrics,
+                         "" if run.truncation is None else run.truncation.text(),
+                         summary.figures)
+                 for (label, summary), run in zip(summaries.items(), runs, strict=True)]
+    warnings = [line for run in runs for line in _warnings(run)]
+    return ReportSummary(summaries, comparison, write_pages(page_runs, comparison, out),
+                         warnings)
+
+
+def feasibility_warnings(result: SimResult) -> list[str]:
+    """One line per follower whose reference was infeasible somewhere: what, and for how long."""
+    dt = float(result.time[1] - result.time[0]) if result.time.size > 1 else 0.0
+    lines = []
+    for follower in result.followers:
+        problems = follower.feasibility.problems()
+        if problems:
+            seconds = float(follower.infeasible.sum()) * dt
+            lines.append(f"{follower.car.name}: {'; '.join(problems)} "
+                         f"(infeasible for {seconds:.2f} s)")
+    return lines
+
+
+def write_all(scenario: Scenario, result: SimResult, out: Path) -> RunSummary:
+    """Record a batch result as a bag, then analyse the bag."""
+    bag = out / "bag"
+    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
+    return analyse(bag, out, scenario.convergence_threshold)

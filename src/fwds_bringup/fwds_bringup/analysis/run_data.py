@@ -1,0 +1,560 @@
+"""Read a run's bag back into typed time series: the one input of metrics and figures.
+
+Works on any bag with the topic contract (DESIGN.md, "Topics"; names from
+:mod:`fwds_sim.wire.contract`): one written by :func:`fwds_bringup.bag.batch_writer.write_sim_bag`
+or one recorded over DDS, as a rosbag2 directory or a bare ``.mcap`` file. Every series is on
+its messages' ``header.stamp`` (s), sorted by it, measured from the run's start: a bag recorded
+by ``fwds run`` holds ``/fwds/start``, whose stamp (0 in lockstep, the start's wall time in
+realtime) is subtracted; a batch bag starts at 0. The robots are those with an odometry topic;
+the followers are those with a controller status on ``/diagnostics``; the leader is the one
+robot without.
+
+A bag cut short (its writer killed: an MCAP file without its footer and summary, and often no
+``metadata.yaml``) is read linearly with the mcap library up to its last complete record
+(:func:`scan_mcap`); :attr:`RunData.truncation` says where the file ends, and every series
+stops at the last stamp all of them reach, so the run is analysed as if it had ended there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import struct
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar, cast
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.stores.ros2_jazzy import (
+    builtin_interfaces__msg__Time as Time,
+)
+from rosbags.typesys.stores.ros2_jazzy import (
+    diagnostic_msgs__msg__DiagnosticArray as DiagnosticArray,
+)
+from rosbags.typesys.stores.ros2_jazzy import (
+    nav_msgs__msg__Odometry as Odometry,
+)
+from rosbags.typesys.stores.ros2_jazzy import (
+    sensor_msgs__msg__JointState as JointState,
+)
+from rosbags.typesys.stores.ros2_jazzy import (
+    std_msgs__msg__Header as StartHeader,
+)
+
+from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
+from fwds_bringup.scenario.scenario import Scenario, parse_scenario
+from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.errors import ConfigError
+from fwds_sim.wire.contract import (
+    DIAGNOSTICS_TOPIC,
+    DRIVE_JOINTS,
+    START_TOPIC,
+    STEER_JOINT,
+    CarKey,
+    ControllerKey,
+    car_status_name,
+    cmd_drive_topic,
+    controller_status_name,
+    joint_states_topic,
+    odom_topic,
+)
+
+IntArray = npt.NDArray[np.int64]
+
+
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+_DRIVE_JOINT_NAMES = frozenset(DRIVE_JOINTS.values())
+
+
+_T = TypeVar("_T")
+
+
+_ROSBAG2_METADATA = "rosbag2"
+"""Name of the MCAP metadata record holding the bag's metadata.yaml text (at the file's end)."""
+
+
+@dataclass(frozen=True)
+class CarSeries:
+    """A car's status (``car_status_name``) at its own, sparser stamps ``time`` (s)."""
+
+    time: FloatArray
+    jammed: BoolArray
+    jam_events: IntArray
+    """Cumulative count of jams so far."""
+    saturated: BoolArray
+    rejected: IntArray
+    """Cumulative count of commands the car refused."""
+
+
+@dataclass(frozen=True)
+class RobotSeries:
+    """One robot's motion and commands.
+
+    At the odometry stamps ``time`` (s): front point ``x``, ``y`` (m), heading ``theta`` (rad,
+    unwrapped from the quaternion's yaw), steering angle ``phi`` (rad, from joint states),
+    front-point speed ``speed`` (m/s, signed: negative when driving backwards) and
+    ``yaw_rate`` (rad/s). At the command stamps ``cmd_time`` (s): the drive wheel's commanded
+    rate ``cmd_wheel_rate`` (rad/s, the wheel radius is not in the bag) and the steering rate
+    ``cmd_omega`` (rad/s).
+    """
+
+    name: str
+    time: FloatArray
+    x: FloatArray
+    y: FloatArray
+    theta: FloatArray
+    phi: FloatArray
+    speed: FloatArray
+    yaw_rate: FloatArray
+    cmd_time: FloatArray
+    cmd_wheel_rate: FloatArray
+    cmd_omega: FloatArray
+    car: CarSeries
+
+
+@dataclass(frozen=True)
+class ControllerSeries:
+    """A follower controller's status (``controller_status_name``) at its stamps ``time`` (s).
+
+    Errors in m and rad, the reference posture (m, m, rad, rad), the mode string, and the
+    flags and counters of :class:`fwds_sim.wire.contract.ControllerKey`.
+    """
+
+    time: FloatArray
+    position_error: FloatArray
+    heading_error: FloatArray
+    reference_x: FloatArray
+    reference_y: FloatArray
+    reference_theta: FloatArray
+    reference_phi: FloatArray
+    mode: tuple[str, ...]
+    frame_switches: IntArray
+    saturated: BoolArray
+    guarded: BoolArray
+    blown_up: BoolArray
+    infeasible: BoolArray
+    diverged: BoolArray
+    rejected: IntArray
+
+
+@dataclass(frozen=True)
+class RunData:
+    """Everything the analysis reads from one bag.
+
+    ``scenario_name`` and ``scenario_yaml`` are empty for a bag cut short that lost its
+    metadata; ``truncation`` says where such a bag ends (None for a whole bag).
+    """
+
+    bag: Path
+    scenario_name: str
+    scenario_yaml: str
+    leader: str
+    robots: dict[str, RobotSeries]
+    """Every robot, the leader included, by name."""
+    followers: dict[str, ControllerSeries]
+    """Each follower's controller, by name, in the scenario's order."""
+    truncation: Truncation | None = None
+    command_delays_ns: IntArray | None = None
+    """A realtime run's bag (log time = receive time; its start stamp is wall time, not 0):
+    each command's receive time minus its stamp, the state time it answers (ns). None for
+    lockstep and batch bags, whose log times are sim time."""
+
+    @functools.cached_property
+    def scenario(self) -> Scenario | None:
+        """The scenario the bag carries, validated (once); None if it has none (a bag cut
+        short, or one from another tool) or its text is not a valid scenario."""
+        try:
+            return parse_scenario(self.scenario_yaml, f"{self.bag} ({SCENARIO_KEY})")
+        except ConfigError:
+            return None
+
+    @property
+    def end_time(self) -> float:
+        """The last odometry stamp of any robot (s): where the run's data ends."""
+        return max(float(robot.time[-1]) for robot in self.robots.values())
+
+
+def _nanoseconds(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _metadata(bag_dir: Path) -> dict[str, Any] | None:
+    """The ``rosbag2_bagfile_information`` of the bag's metadata.yaml; None if it has none."""
+    meta = bag_dir / "metadata.yaml"
+    try:
+        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+    except FileNotFoundError:
+        return None
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise BagError(bag_dir, f"unreadable metadata.yaml: {exc}") from exc
+    if not isinstance(info, dict):
+        raise BagError(bag_dir, "unreadable metadata.yaml: no rosbag2_bagfile_information")
+    return info
+
+
+def _scenario_keys(bag: Path, info: dict[str, Any]) -> tuple[str, str]:
+    """The scenario's name and text from a bag's metadata (``custom_data``)."""
+    custom = info.get("custom_data") or {}
+    missing = [key for key in (SCENARIO_KEY, SCENARIO_NAME_KEY) if key not in custom]
+    if missing:
+        raise BagError(bag, f"metadata.yaml custom_data lacks {missing} (the scenario)")
+    return str(custom[SCENARIO_NAME_KEY]), str(custom[SCENARIO_KEY])
+
+
+def _scenario_robots(scenario_yaml: str) -> list[str]:
+    """The robot names of the scenario text, in its order ([] if it has none)."""
+    try:
+        robots = yaml.safe_load(scenario_yaml).get("robots")
+    except (yaml.YAMLError, AttributeError):
+        return []
+    return [str(name) for name in robots] if isinstance(robots, dict) else []
+
+
+def _robot_of(topic: str, make: Callable[[str], str]) -> str | None:
+    """The robot whose contract topic ``make(robot)`` is ``topic``, if it is one."""
+    robot = topic.strip("/").rpartition("/")[0]
+    return robot if robot and make(robot) == topic else None
+
+
+def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
+    """What the analysis reads from a topic of this type: ``(kind, robot)``, or None."""
+    if topic == DIAGNOSTICS_TOPIC and msgtype == DiagnosticArray.__msgtype__:
+        return "diagnostics", ""
+    if topic == START_TOPIC and msgtype == StartHeader.__msgtype__:
+        return "start", ""
+    if msgtype == Odometry.__msgtype__ and (robot := _robot_of(topic, odom_topic)):
+        return "odom", robot
+    if msgtype == JointState.__msgtype__:
+        if robot := _robot_of(topic, joint_states_topic):
+            return "joints", robot
+        if robot := _robot_of(topic, cmd_drive_topic):
+            return "cmd", robot
+    return None
+
+
+_Row = tuple[int, tuple[float, ...]]
+"""A message's stamp (ns, not yet from the run's start) and its values."""
+
+
+class _Collector:
+    """Per-topic rows of plain values, filled while the bag streams past."""
+
+    def __init__(self, bag: Path) -> None:
+        self._bag = bag
+        self.kinds: dict[str, tuple[str, str] | None] = {}
+        """Every topic seen, with what it is to the analysis."""
+        self.start_ns: int | None = None
+        self.rows: dict[tuple[str, str], list[_Row]] = defaultdict(list)
+        """(kind, robot) -> rows, for the odometry, joint states and commands."""
+        self.statuses: dict[str, list[tuple[int, dict[str, str]]]] = defaultdict(list)
+        self.command_delays: list[tuple[int, int]] = []
+        """(stamp, log time - stamp) of every command (ns), in the bag's order."""
+
+    def wants(self, topic: str, msgtype: str) -> bool:
+        """Whether the analysis reads this topic (remembering every topic seen)."""
+        if topic not in self.kinds:
+            self.kinds[topic] = _kind(topic, msgtype)
+        return self.kinds[topic] is not None
+
+    def take(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
+        """Deserialize one message of a wanted topic and keep what the analysis reads."""
+        try:
+            self._take(topic, _TYPESTORE.deserialize_cdr(raw, msgtype), log_ns)
+        except (ValueError, IndexError, KeyError, struct.error) as exc:
+            raise BagError(self._bag, f"damaged or unexpected message at {topic} "
+                                      f"t={log_ns} ns: {exc!r}") from exc
+
+    def _take(self, topic: str, message: object, log_ns: int) -> None:
+        kind, robot = cast(tuple[str, str], self.kinds[topic])
+        if kind == "diagnostics":
+            array = cast(DiagnosticArray, message)
+            t = _nanoseconds(array.header.stamp)
+            for status in array.status:
+                self.statuses[status.name].append((t, {kv.key: kv.value for kv in status.values}))
+        elif kind == "start":
+            if self.start_ns is None:
+                self.start_ns = _nanoseconds(cast(StartHeader, message).stamp)
+        elif kind == "odom":
+            odom = cast(Odometry, message)
+            q, v = odom.pose.pose.orientation, odom.twist.twist
+            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+            self.rows[kind, robot].append((_nanoseconds(odom.header.stamp), (
+                odom.pose.pose.position.x, odom.pose.pose.position.y, yaw, v.linear.x,
+                v.linear.y, v.angular.z)))
+        else:
+            joints = cast(JointState, message)
+            t = _nanoseconds(joints.header.stamp)
+            steer = joints.name.index(STEER_JOINT)
+            if kind == "joints":
+                self.rows[kind, robot].append((t, (float(joints.position[steer]),)))
+                return
+            drive = next((i for i, name in enumerate(joints.name)
+                          if name in _DRIVE_JOINT_NAMES), None)
+            if drive is None:
+                msg = f"no drive joint ({sorted(_DRIVE_JOINT_NAMES)}) among {joints.name}"
+                raise ValueError(msg)
+            self.rows[kind, robot].append(
+                (t, (float(joints.velocity[drive]), float(joints.velocity[steer]))))
+            self.command_delays.append((t, log_ns - t))
+
+    def robots_with(self, kind: str) -> list[str]:
+        """The robots with a topic of ``kind`` (``odom``, ``joints``, ``cmd``), in the order
+        the bag declares them."""
+        return [seen[1] for seen in self.kinds.values() if seen is not None and seen[0] == kind]
+
+    def clip(self, horizon_ns: int) -> None:
+        """Drop every row stamped after ``horizon_ns``."""
+        for key, rows in self.rows.items():
+            self.rows[key] = [row for row in rows if row[0] <= horizon_ns]
+        for name, statuses in self.statuses.items():
+            self.statuses[name] = [row for row in statuses if row[0] <= horizon_ns]
+        self.command_delays = [row for row in self.command_delays if row[0] <= horizon_ns]
+
+
+def _columns(rows: list[_Row], width: int, origin_ns: int) -> list[FloatArray]:
+    """Rows sorted by stamp, as the stamp (s from ``origin_ns``) and ``width`` value columns."""
+    rows = sorted(rows, key=lambda row: row[0])
+    # In integer ns first: a wall-clock stamp as float seconds keeps only ~0.2 us.
+    stamps = np.array([row[0] for row in rows], dtype=np.int64) - origin_ns
+    values = np.array([row[1] for row in rows], dtype=np.float64).reshape(-1, width)
+    return [stamps / 1e9, *(values[:, i] for i in range(width))]
+
+
+class _Statuses:
+    """One status name's key-value rows, parsed column by column."""
+
+    def __init__(self, bag: Path, name: str, rows: list[tuple[int, dict[str, str]]],
+                 origin_ns: int) -> None:
+        self._bag, self._name = bag, name
+        self._rows = sorted(rows, key=lambda row: row[0])
+        self.time = (np.array([t for t, _ in self._rows], dtype=np.int64) - origin_ns) / 1e9
+
+    def _values(self, key: str) -> list[str]:
+        try:
+            return [values[key] for _, values in self._rows]
+        except KeyError:
+            raise BagError(self._bag, f"status {self._name!r} lacks key {key!r}") from None
+
+    def _parse(self, key: str, parse: Callable[[str], _T]) -> list[_T]:
+        try:
+            return [parse(value) for value in self._values(key)]
+        except (ValueError, KeyError) as exc:
+            raise BagError(self._bag, f"status {self._name!r}: bad {key!r}: {exc}") from None
+
+    def floats(self, key: str) -> FloatArray:
+        return np.array(self._parse(key, float), dtype=np.float64)
+
+    def ints(self, key: str) -> IntArray:
+        return np.array(self._parse(key, int), dtype=np.int64)
+
+    def flags(self, key: str) -> BoolArray:
+        return np.array(self._parse(key, {"true": True, "false": False}.__getitem__),
+                        dtype=np.bool_)
+
+    def strings(self, key: str) -> tuple[str, ...]:
+        return tuple(self._values(key))
+
+
+def _controller_series(s: _Statuses) -> ControllerSeries:
+    k = ControllerKey
+    return ControllerSeries(
+        time=s.time, position_error=s.floats(k.POSITION_ERROR),
+        heading_error=s.floats(k.HEADING_ERROR), reference_x=s.floats(k.REFERENCE_X),
+        reference_y=s.floats(k.REFERENCE_Y), reference_theta=s.floats(k.REFERENCE_THETA),
+        reference_phi=s.floats(k.REFERENCE_PHI), mode=s.strings(k.MODE),
+        frame_switches=s.ints(k.FRAME_SWITCHES), saturated=s.flags(k.SATURATED),
+        guarded=s.flags(k.GUARDED), blown_up=s.flags(k.BLOWN_UP),
+        infeasible=s.flags(k.INFEASIBLE), diverged=s.flags(k.DIVERGED), rejected=s.ints(k.REJECTED))
+
+
+def _car_series(s: _Statuses) -> CarSeries:
+    return CarSeries(time=s.time, jammed=s.flags(CarKey.JAMMED),
+                     jam_events=s.ints(CarKey.JAM_EVENTS), saturated=s.flags(CarKey.SATURATED),
+                     rejected=s.ints(CarKey.REJECTED))
+
+
+def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries,
+                  origin_ns: int) -> RobotSeries:
+    for kind, topic in (("odom", odom_topic(robot)), ("joints", joint_states_topic(robot))):
+        if not seen.rows[kind, robot]:
+            raise BagError(bag, f"no messages on {topic}")
+    time, x, y, yaw, vx, vy, yaw_rate = _columns(seen.rows["odom", robot], 6, origin_ns)
+    joint_time, steer = _columns(seen.rows["joints", robot], 1, origin_ns)
+    # Exact where the stamps coincide (np.interp returns the sample itself at a knot).
+    phi = np.interp(time, joint_time, steer)
+    # linear = V (cos phi, sin phi) in the body frame: V's sign is that of the projection.
+    speed = np.hypot(vx, vy) * np.sign(vx * np.cos(phi) + vy * np.sin(phi))
+    cmd_time, wheel_rate, omega = _columns(seen.rows["cmd", robot], 2, origin_ns)
+    return RobotSeries(robot, time, x, y, np.unwrap(yaw), phi, speed, yaw_rate, cmd_time,
+                       wheel_rate, omega, car)
+
+
+def _empty_car() -> CarSeries:
+    return CarSeries(np.zeros(0), np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64),
+                     np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64))
+
+
+def _read_linearly(files: list[Path], seen: _Collector) -> tuple[Truncation | None,
+                                                                 tuple[str, str] | None]:
+    """Stream MCAP files into ``seen`` record by record; where one was cut short, and the
+    scenario from the rosbag2 metadata a whole file carries at its end (if any)."""
+    truncation: Truncation | None = None
+    scenario: tuple[str, str] | None = None
+
+    def take(channel: McapTopic, log_ns: int, raw: bytes) -> None:
+        if seen.wants(channel.topic, channel.msgtype):
+            seen.take(channel.topic, channel.msgtype, log_ns, raw)
+
+    for file in files:
+        scan = scan_mcap(file, take)
+        for channel in scan.channels.values():
+            seen.wants(channel.topic, channel.msgtype)
+        truncation = scan.truncation or truncation
+        text = scan.metadata.get(_ROSBAG2_METADATA, {}).get("serialized_metadata")
+        if text is not None:
+            # metadata.yaml's rosbag2_bagfile_information, as the file's writer had it; a
+            # whole file without our scenario is analysed without one.
+            with contextlib.suppress(yaml.YAMLError, AttributeError, BagError):
+                scenario = _scenario_keys(file, yaml.safe_load(text))
+    return truncation, scenario
+
+
+def _read_rosbag2(bag_dir: Path, seen: _Collector) -> str | None:
+    """Stream a whole rosbag2 directory into ``seen`` with rosbags; why its storage cannot be
+    opened (an MCAP file without its footer, say: nothing is read then), or None."""
+    try:
+        reader = Reader(bag_dir)
+        reader.open()
+    except (ReaderError, OSError) as exc:
+        return str(exc)
+    try:
+        wanted = [c for c in reader.connections if seen.wants(c.topic, c.msgtype)]
+        if not wanted:
+            return None  # (no connections would mean every message to reader.messages)
+        try:
+            for connection, timestamp, raw in reader.messages(connections=wanted):
+                seen.take(connection.topic, connection.msgtype, timestamp, raw)
+        except (ReaderError, ValueError, IndexError, struct.error) as exc:
+            raise BagError(bag_dir, f"damaged bag: {exc!r}") from exc
+    finally:
+        reader.close()
+    return None
+
+
+RUN_SCENARIO_FILE = "scenario.yaml"
+"""What ``fwds run`` writes beside ``DIR/bag`` before it starts: the scenario it runs."""
+
+
+def _run_directory_scenario(bag_dir: Path) -> tuple[str, str] | None:
+    """The name and text of the scenario ``fwds run`` left beside ``bag_dir``, for a bag whose
+    recorder died before writing its metadata; None if there is none or it is not valid."""
+    try:
+        text = (bag_dir.parent / RUN_SCENARIO_FILE).read_text(encoding="utf-8")
+        return parse_scenario(text, str(bag_dir.parent / RUN_SCENARIO_FILE)).name, text
+    except (OSError, ConfigError):
+        return None
+
+
+def read_run(bag: Path) -> RunData:
+    """Read the run recorded in ``bag``: a rosbag2 directory or a bare ``.mcap`` file.
+
+    A bag whose MCAP file was cut short is read up to where it ends (see the module
+    docstring). Raises :class:`BagError` if the bag is missing or damaged before any record,
+    lacks the scenario in its metadata, a robot's odometry, joint states or command topic,
+    the controller statuses, a leader, or a status key.
+    """
+    seen = _Collector(bag)
+    truncation: Truncation | None = None
+    scenario: tuple[str, str] | None = None
+    if bag.is_file() and bag.suffix == ".mcap":
+        truncation, scenario = _read_linearly([bag], seen)
+    elif bag.is_dir():
+        info = _metadata(bag)
+        if info is not None:
+            scenario = _scenario_keys(bag, info)
+        files = mcap_files(bag, info)
+        if info is None and not files:
+            raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")
+        unreadable = "no metadata.yaml" if info is None else _read_rosbag2(bag, seen)
+        if unreadable is not None:
+            if not files:
+                raise BagError(bag, f"cannot open the bag: {unreadable}")
+            truncation, embedded = _read_linearly(files, seen)
+            scenario = scenario or embedded or _run_directory_scenario(bag)
+    else:
+        raise BagError(bag, "not a rosbag2 directory nor an .mcap file" if bag.exists()
+                       else "no such bag (a rosbag2 directory or an .mcap file)")
+    try:
+        return _run_data(bag, seen, scenario or ("", ""), truncation)
+    except BagError as exc:
+        if truncation is None:
+            raise
+        raise BagError(bag, f"{exc.problem}; {truncation.text()}") from exc
+
+
+def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
+              truncation: Truncation | None) -> RunData:
+    scenario_name, scenario_yaml = scenario
+    odometry = seen.robots_with("odom")
+    if not odometry:
+        raise BagError(bag, f"no robot odometry topic (/<robot>/odom, {Odometry.__msgtype__}) "
+                            f"in the bag: a report needs one per robot")
+    # The scenario's order, not the order topics first appeared (which DDS decides).
+    order = _scenario_robots(scenario_yaml)
+    robots = sorted(odometry, key=lambda r: order.index(r) if r in order else len(order))
+    joints, commands = seen.robots_with("joints"), seen.robots_with("cmd")
+    # A robot with joint states or commands but no odometry is missing too, not ignored.
+    named = robots + [r for r in dict.fromkeys(joints + commands) if r not in robots]
+    missing = [make(robot) for robot in named
+               for present, make in ((odometry, odom_topic), (joints, joint_states_topic),
+                                     (commands, cmd_drive_topic))
+               if robot not in present]
+    if DIAGNOSTICS_TOPIC not in seen.kinds:
+        missing.append(DIAGNOSTICS_TOPIC)
+    if missing:
+        raise BagError(bag, f"the bag lacks topics a report needs: {', '.join(missing)}")
+    if not any(controller_status_name(robot) in seen.statuses for robot in robots):
+        raise BagError(bag, f"no controller status ({controller_status_name('<robot>')}) on "
+                            f"{DIAGNOSTICS_TOPIC}: a report needs one per follower")
+    if truncation is not None:
+        # The last stamp every robot topic and controller reached: a common end to analyse to.
+        stamps = [[t for t, _ in seen.rows[kind, robot]]
+                  for robot in robots for kind in ("odom", "joints", "cmd")]
+        stamps += [[t for t, _ in seen.statuses.get(controller_status_name(robot), [])]
+                   for robot in robots]
+        seen.clip(min(max(series) for series in stamps if series))
+    origin_ns = seen.start_ns or 0
+    followers = {robot: _controller_series(_Statuses(bag, name, seen.statuses[name], origin_ns))
+                 for robot in robots
+                 if (name := controller_status_name(robot)) in seen.statuses}
+    leaders = [robot for robot in robots if robot not in followers]
+    if len(leaders) != 1:
+        raise BagError(bag, f"expected one robot without a controller status (the "
+                            f"leader), found {leaders}")
+    cars = {robot: _car_series(_Statuses(bag, name, seen.statuses[name], origin_ns))
+            if (name := car_status_name(robot)) in seen.statuses else _empty_car()
+            for robot in robots}
+    return RunData(
+        bag=bag,
+        scenario_name=scenario_name,
+        scenario_yaml=scenario_yaml,
+        leader=leaders[0],
+        robots={robot: _robot_series(bag, robot, seen, cars[robot], origin_ns)
+                for robot in robots},
+        followers=followers,
+        truncation=truncation,
+        command_delays_ns=np.array([delay for _, delay in seen.command_delays], dtype=np.int64)
+        if seen.start_ns else None,
+    )

@@ -1,0 +1,230 @@
+"""Write a batch run (:class:`~fwds_kinematics.batch.SimResult`) as a rosbag2 bag.
+
+The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
+:mod:`fwds_sim.wire.contract`), built by the nodes' own message builders
+(:mod:`fwds_sim.wire.messages`) and serialized by rclpy, so reports, replay and Foxglove treat a
+batch run and a run recorded over DDS alike. Format: a rosbag2 directory, version 9, MCAP
+storage, CDR, no compression; the scenario's YAML text and name in the metadata's
+``custom_data`` (:data:`SCENARIO_KEY`, :data:`SCENARIO_NAME_KEY`). Time is sim time from 0:
+sample ``k`` at ``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
+
+Per sample: ``/clock``; per robot odometry, joint states and the command answering that
+sample; the leader's broadcast posture; one controller status per follower. Every
+``status_period`` one car status per robot, every ``marker_period`` the markers.
+
+A sample's odometry and joint velocities are those of the command answering it (the input the
+car holds from ``t_k`` on); a live car, which publishes state ``k`` before that command exists,
+reports the command it held up to ``t_k`` (docs/dds_stack.md, "Lockstep").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rclpy.serialization import serialize_message
+from rosbags.interfaces import (
+    Connection,
+    Qos,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from sensor_msgs.msg import JointState
+
+from fwds_bringup.bag.format import _TYPESTORE, CLOCK_QOS, DATA_QOS, SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
+from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.state import DriveInput, Posture, RobotParams
+from fwds_sim.wire import messages as msgs
+from fwds_sim.wire.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    MARKERS_TOPIC,
+    Mode,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
+)
+
+_ODOMETRY = "nav_msgs/msg/Odometry"
+
+
+_JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+_MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+
+
+def _cdr(message: object, msgtype: str) -> bytes:
+    """rclpy's CDR bytes of ``message`` as another process receives them over DDS: ending
+    where the message ends, then zero-padded to a multiple of 4 bytes, as Fast DDS pads them.
+
+    rmw_fastrtps_cpp's ``rmw_serialize`` returns its size estimate, which for a JointState with
+    an empty sequence of doubles runs 4 to 8 bytes past the end (the bytes past it undefined);
+    rosbags refuses more than 3 trailing bytes. Measured here, every other type of the contract
+    comes out exact.
+    """
+    raw = serialize_message(message)
+    if msgtype == _JOINT_STATE:
+        msgdef = _TYPESTORE.get_msgdef(msgtype)
+        decode = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+        _, end = decode(raw[4:], 0, msgdef.cls, _TYPESTORE)
+        raw = raw[:4 + end]
+    return raw + bytes(-len(raw) % 4)
+
+
+@dataclass(frozen=True)
+class _Car:
+    """One robot's trace and car, with what the per-sample messages need beyond the trace."""
+
+    name: str
+    robot: RobotParams
+    trace: RobotTrace
+    wheel_angle: FloatArray
+    """The drive wheel's angle (rad) at each sample: the sum of the earlier steps."""
+    jam_events: list[int]
+    """Jams so far (rising edges of ``jammed``) at each sample."""
+
+    def state(self, k: int) -> msgs.CarState:
+        p, c = self.trace.posture, self.trace.command
+        return msgs.CarState(Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
+                             DriveInput(c.nu[k], c.omega[k]), bool(self.trace.jammed[k]),
+                             float(self.wheel_angle[k]))
+
+
+def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
+    wheel_rate = trace.command.nu / robot.wheel_radius
+    # Sample k's command is applied over [t_k, t_k+1): the angle at t_k sums the earlier steps.
+    wheel_angle = np.concatenate(([0.0], np.cumsum(wheel_rate[:-1] * np.diff(time))))
+    jammed: BoolArray = trace.jammed
+    rising = jammed & ~np.concatenate(([False], jammed[:-1]))
+    return _Car(trace.name, robot, trace, wheel_angle, np.cumsum(rising).tolist())
+
+
+def _controller_status(trace: FollowerTrace, k: int) -> msgs.ControllerStatus:
+    ref, own, diverged = trace.reference, trace.car.posture, bool(trace.diverged[k])
+    return msgs.ControllerStatus(
+        robot=trace.car.name, position_error=float(trace.position_error[k]),
+        heading_error=float(trace.heading_error[k]),
+        reference=Posture(ref.x[k], ref.y[k], ref.theta[k], ref.phi[k]),
+        state=Posture(own.x[k], own.y[k], own.theta[k], own.phi[k]),
+        mode=Mode.STOPPED if diverged else Mode.TRACKING,
+        frame_switches=int(trace.frame_switches[k]), saturated=bool(trace.car.saturated[k]),
+        guarded=bool(trace.guarded[k]), blown_up=bool(trace.blown_up[k]),
+        infeasible=bool(trace.infeasible[k]), diverged=diverged)
+
+
+def _car_status(car: _Car, k: int) -> msgs.CarStatus:
+    return msgs.CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
+                          jam_events=car.jam_events[k],
+                          saturated=bool(car.trace.saturated[k]))
+
+
+def _leader_posture(car: _Car, k: int, stamp_ns: int) -> JointState:
+    state = car.state(k)
+    speed = msgs.front_speed(car.robot, state.command, float(state.posture.phi), state.jammed)
+    motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
+                          car.robot.wheelbase, car.robot.model)
+    return msgs.leader_posture(car.robot, stamp_ns, motion, state.command, state.wheel_angle)
+
+
+def _stride(period: float, dt: float, what: str) -> int:
+    if not period > 0.0:
+        msg = f"{what} must be positive (s), got {period!r}"
+        raise ValueError(msg)
+    return max(1, round(period / dt))
+
+
+def _check(result: SimResult, formation: Formation) -> None:
+    if np.ndim(result.leader.posture.x) != 1:
+        msg = f"a bag holds one scenario; got a batch of shape {np.shape(result.leader.posture.x)}"
+        raise ValueError(msg)
+    names = [f.car.name for f in result.followers]
+    expected = [f.name for f in formation.followers]
+    if result.leader.name != formation.leader.name or names != expected:
+        msg = (f"result robots {[result.leader.name, *names]} do not match the formation's "
+               f"{[formation.leader.name, *expected]}")
+        raise ValueError(msg)
+
+
+def write_sim_bag(
+    result: SimResult,
+    formation: Formation,
+    scenario_name: str,
+    scenario_yaml: str,
+    bag_dir: Path,
+    *,
+    marker_period: float = 0.1,
+    status_period: float = 0.1,
+) -> None:
+    """Write ``result`` (a single scenario of ``formation``) as a bag at ``bag_dir``.
+
+    ``bag_dir`` must not exist. ``marker_period`` and ``status_period`` (s) are rounded to whole
+    samples. Messages are written as they are built and the writer is closed even on failure,
+    so an interrupted write still leaves a readable bag of what was written. Raises
+    ``ValueError`` for a batch result or one that does not belong to ``formation``, and
+    ``rosbags.rosbag2.WriterError`` if ``bag_dir`` exists.
+    """
+    _check(result, formation)
+    time = result.time
+    dt = float(time[1] - time[0]) if len(time) > 1 else 1.0
+    marker_stride = _stride(marker_period, dt, "marker_period")
+    status_stride = _stride(status_period, dt, "status_period")
+    cars = [_car(result.leader, formation.leader.robot, time)] + [
+        _car(f.car, spec.robot, time)
+        for f, spec in zip(result.followers, formation.followers, strict=True)]
+    artists = [msgs.Artist(car.name, car.robot.wheelbase, rgb)
+               for car, rgb in zip(cars, msgs.robot_colours(len(result.followers)), strict=True)]
+    targets: list[FollowerTrace | None] = [None, *result.followers]
+    leader = cars[0]
+
+    writer = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_custom_data(SCENARIO_KEY, scenario_yaml)
+    writer.set_custom_data(SCENARIO_NAME_KEY, scenario_name)
+    writer.open()
+    try:
+        def connect(topic: str, msgtype: str, qos: Qos = DATA_QOS) -> Connection:
+            return writer.add_connection(topic, msgtype, typestore=_TYPESTORE,
+                                         offered_qos_profiles=[qos])
+
+        clock = connect(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", CLOCK_QOS)
+        per_car = [(connect(odom_topic(c.name), _ODOMETRY),
+                    connect(joint_states_topic(c.name), _JOINT_STATE),
+                    connect(cmd_drive_topic(c.name), _JOINT_STATE)) for c in cars]
+        posture = connect(LEADER_POSTURE_TOPIC, _JOINT_STATE)
+        diagnostics = connect(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
+        markers = connect(MARKERS_TOPIC, _MARKER_ARRAY)
+
+        def put(connection: Connection, ns: int, message: object) -> None:
+            writer.write(connection, ns, _cdr(message, connection.msgtype))
+
+        for k, ns in enumerate(_nanoseconds(time)):
+            put(clock, ns, msgs.clock(ns))
+            for car, (odom, joints, cmd) in zip(cars, per_car, strict=True):
+                state = car.state(k)
+                put(odom, ns, msgs.odometry(car.name, car.robot, ns, state))
+                put(joints, ns, msgs.joint_states(car.robot, ns, state))
+                put(cmd, ns, msgs.cmd_drive(car.robot, ns, state.command))
+            put(posture, ns, _leader_posture(leader, k, ns))
+            for follower in result.followers:
+                status = msgs.controller_status(_controller_status(follower, k))
+                put(diagnostics, ns, msgs.diagnostic_array(ns, [status]))
+            if k % status_stride == 0:
+                put(diagnostics, ns, msgs.diagnostic_array(
+                    ns, [msgs.car_status(_car_status(car, k)) for car in cars]))
+            if k % marker_stride == 0:
+                shown = [m for car, artist, target in zip(cars, artists, targets, strict=True)
+                         for m in artist.markers(ns, car.state(k).posture, None if target is None
+                                                 else (float(target.reference.x[k]),
+                                                       float(target.reference.y[k])))]
+                put(markers, ns, msgs.marker_array(shown))
+    finally:
+        writer.close()
+
+
+def _nanoseconds(time: FloatArray) -> Iterator[int]:
+    """Sample times (s) as integer nanoseconds, ``round(t * 1e9)``."""
+    return iter(np.rint(time * 1e9).astype(np.int64).tolist())

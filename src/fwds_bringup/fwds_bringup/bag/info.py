@@ -1,0 +1,161 @@
+"""``fwds info BAG``: what a bag holds, like ``ros2 bag info``.
+
+A rosbag2 directory (``metadata.yaml`` + storage files, as this project writes) is read with
+rosbags; a bare ``.mcap`` file (from any ROS 2 tool) with the mcap library's summary, so a file
+without its metadata.yaml can still be inspected. A bag cut short (an MCAP file without its
+footer and summary, its writer killed; often no metadata.yaml either) is read record by record
+up to where it ends (:func:`fwds_bringup.bag.mcap_scan.scan_mcap`): what is there is listed, and the
+summary says where it is truncated.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import Counter
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from rosbags.rosbag2 import Reader, ReaderError
+
+from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
+from fwds_kinematics.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic: name, message type, message count, serialization format."""
+
+    name: str
+    msgtype: str
+    count: int
+    serialization: str
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """A bag's summary; times in integer nanoseconds."""
+
+    path: Path
+    files: tuple[str, ...]
+    size_bytes: int
+    storage: str
+    start_ns: int
+    end_ns: int
+    messages: int
+    topics: tuple[TopicInfo, ...]
+    truncation: Truncation | None = None
+    """Where the bag was cut short; None for a whole bag."""
+
+    def text(self) -> str:
+        """The summary as ``ros2 bag info`` lays it out."""
+        width = max((len(t.name) for t in self.topics), default=0)
+        type_width = max((len(t.msgtype) for t in self.topics), default=0)
+        lines = [
+            f"Files:             {', '.join(self.files)}",
+            f"Bag size:          {self.size_bytes / 2**20:.1f} MiB",
+            f"Storage id:        {self.storage}",
+            f"Duration:          {(self.end_ns - self.start_ns) / 1e9:.9f} s",
+            f"Start:             {_when(self.start_ns)}",
+            f"End:               {_when(self.end_ns)}",
+            f"Messages:          {self.messages}",
+        ]
+        if self.truncation is not None:
+            lines.append(f"Truncated:         {self.truncation.text()}")
+        lines.append("Topic information:")
+        lines += [f"  {t.name:<{width}}  {t.msgtype:<{type_width}}  {t.count:>8}  {t.serialization}"
+                  for t in self.topics]
+        return "\n".join(lines)
+
+
+def _when(ns: int) -> str:
+    stamp = datetime.fromtimestamp(ns / 1e9, tz=UTC).strftime("%Y-%m-%d %H:%M:%S")
+    return f"{stamp}.{ns % 10**9:09d} UTC ({ns / 1e9:.9f})"
+
+
+def bag_info(path: Path) -> BagInfo:
+    """Summarise the bag at ``path``; a missing or unreadable bag is a :class:`ConfigError`."""
+    if path.is_file() and path.suffix == ".mcap":
+        return _mcap_info(path)
+    # In the reader's order (bag_2 before bag_10) when metadata.yaml cannot give it.
+    files = mcap_files(path, None) if path.is_dir() else []
+    if not (path / "metadata.yaml").is_file():
+        if files:  # a recording whose writer was killed before it wrote metadata.yaml
+            return _scanned_info(path, files)
+        raise ConfigError(str(path), "BAG", "a rosbag2 directory (with metadata.yaml) or an "
+                          ".mcap file", "no such bag" if not path.exists() else "no metadata.yaml")
+    try:
+        with Reader(path) as reader:
+            topics = tuple(
+                TopicInfo(c.topic, c.msgtype, c.msgcount,
+                          getattr(c.ext, "serialization_format", "cdr"))
+                for c in sorted(reader.connections, key=lambda c: c.topic))
+            # rosbags' end time is exclusive: one nanosecond past the last message.
+            end = reader.end_time - 1 if reader.message_count else reader.start_time
+            metadata = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+            storage = str(metadata["rosbag2_bagfile_information"]["storage_identifier"])
+            names, size = _files(path)
+            return BagInfo(path, names, size, storage, reader.start_time, end,
+                           reader.message_count, topics)
+    except ReaderError as error:
+        if files:  # an MCAP file without its footer: rosbags needs the summary
+            return _scanned_info(path, files)
+        raise ConfigError(str(path), "BAG", "a readable rosbag2 bag", str(error)) from error
+    except (KeyError, TypeError, yaml.YAMLError) as error:
+        raise ConfigError(str(path), "BAG", "a readable rosbag2 bag", str(error)) from error
+
+
+def _files(bag_dir: Path) -> tuple[tuple[str, ...], int]:
+    """The storage files of a bag directory (all but metadata.yaml) and their total size."""
+    names = tuple(sorted(p.name for p in bag_dir.iterdir() if p.name != "metadata.yaml"))
+    return names, sum((bag_dir / name).stat().st_size for name in names)
+
+
+def _mcap_info(path: Path) -> BagInfo:
+    try:
+        with path.open("rb") as stream:
+            summary = make_reader(stream).get_summary()
+    except (McapError, OSError, ValueError, struct.error):
+        summary = None  # no footer, or a damaged one: read it record by record
+    if summary is None or summary.statistics is None:
+        return _scanned_info(path, [path])
+    stats = summary.statistics
+    topics = tuple(sorted(
+        (TopicInfo(channel.topic, summary.schemas[channel.schema_id].name,
+                   stats.channel_message_counts.get(channel_id, 0), channel.message_encoding)
+         for channel_id, channel in summary.channels.items()),
+        key=lambda t: t.name))
+    return BagInfo(path, (path.name,), path.stat().st_size, "mcap", stats.message_start_time,
+                   stats.message_end_time, stats.message_count, topics)
+
+
+def _scanned_info(path: Path, files: list[Path]) -> BagInfo:
+    """The summary of MCAP ``files`` read record by record, up to where one was cut short."""
+    counts: Counter[McapTopic] = Counter()
+    first: int | None = None
+    last = 0
+
+    def count(topic: McapTopic, log_ns: int, _: bytes) -> None:
+        nonlocal first, last
+        counts[topic] += 1
+        first = log_ns if first is None else min(first, log_ns)
+        last = max(last, log_ns)
+
+    truncation = None
+    declared: set[McapTopic] = set()
+    for file in files:
+        try:
+            scan = scan_mcap(file, count)
+        except BagError as error:
+            raise ConfigError(str(path), "BAG", "a readable MCAP file", error.problem) from error
+        declared.update(scan.channels.values())
+        truncation = scan.truncation or truncation
+    topics = tuple(sorted((TopicInfo(t.topic, t.msgtype, counts[t], t.encoding)
+                           for t in declared), key=lambda t: t.name))
+    names, size = _files(path) if path.is_dir() else ((path.name,), path.stat().st_size)
+    return BagInfo(path, names, size, "mcap", first or 0, last, sum(counts.values()), topics,
+                   truncation)

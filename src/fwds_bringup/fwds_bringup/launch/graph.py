@@ -1,0 +1,173 @@
+"""The nodes of a ``fwds run`` and their ROS parameters, from a scenario (pure).
+
+One node per car, one leader driver, one controller per follower, exactly as
+docs/dds_stack.md ("Nodes", "Parameters") fixes them. Who publishes and subscribes what is
+written down once here (:func:`graph`), and each publisher's ``subscribers`` count is derived
+from it, the orchestrator's recorder included, so the start gate cannot be miscounted by hand.
+:func:`params_document` gives a node's ROS params file (``<node>: {ros__parameters: ...}``),
+usable by hand: ``python -m <module> --ros-args --params-file FILE -r __node:=<node>``.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from fwds_bringup.scenario.scenario import Scenario
+from fwds_sim.wire.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    MARKERS_TOPIC,
+    READY_TOPIC,
+    START_TOPIC,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
+)
+
+CAR_MODULE = "fwds_sim.car_node"
+
+
+LEADER_MODULE = "fwds_sim.leader_node"
+
+
+CONTROLLER_MODULE = "fwds_controller.controller_node"
+
+
+LEADER_NODE = "leader_driver"
+"""The one leader driver's node name."""
+
+
+ParamValue = bool | int | float | str | list[str] | list[float]
+
+
+class RunMode(enum.Enum):
+    """How the nodes keep time (docs/dds_stack.md, "Lockstep" and "Realtime")."""
+
+    LOCKSTEP = "lockstep"
+    REALTIME = "realtime"
+
+
+class QosKind(enum.Enum):
+    """The QoS classes of docs/dds_stack.md, "QoS"."""
+
+    DATA = "data"
+    """Reliable, volatile, keep last 100."""
+    CLOCK = "clock"
+    """Reliable, volatile, keep last 10."""
+    GATE = "gate"
+    """Reliable, transient local, keep last 100."""
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A topic of the run: its name, ROS type (``pkg/msg/Name``) and QoS class."""
+
+    name: str
+    msgtype: str
+    qos: QosKind
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node process: its ROS node name, Python module, and parameters (flat, dotted
+    names as the node declares them)."""
+
+    name: str
+    module: str
+    parameters: Mapping[str, ParamValue]
+
+
+@dataclass(frozen=True)
+class Endpoints:
+    """The topics one node publishes and subscribes (one subscription per topic)."""
+
+    node: str
+    publishes: tuple[str, ...]
+    subscribes: tuple[str, ...]
+
+
+RECORDER = "fwds_recorder"
+"""The orchestrator's own node: records every topic, runs the start gate and the clock."""
+
+
+_ODOMETRY = "nav_msgs/msg/Odometry"
+
+
+_JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+def car_node(robot: str) -> str:
+    """The node name of ``robot``'s simulated car."""
+    return f"car_{robot}"
+
+
+def controller_node(robot: str) -> str:
+    """The node name of follower ``robot``'s controller."""
+    return f"controller_{robot}"
+
+
+def robot_names(scenario: Scenario) -> tuple[str, ...]:
+    """The leader first, then the followers in the scenario's order."""
+    formation = scenario.formation
+    return (formation.leader.name, *(f.name for f in formation.followers))
+
+
+def topics(scenario: Scenario) -> tuple[Topic, ...]:
+    """Every topic of a run of ``scenario``: the contract's, ``/clock`` and the start gate's."""
+    per_robot = [Topic(make(robot), msgtype, QosKind.DATA)
+                 for robot in robot_names(scenario)
+                 for make, msgtype in ((odom_topic, _ODOMETRY),
+                                       (joint_states_topic, _JOINT_STATE),
+                                       (cmd_drive_topic, _JOINT_STATE))]
+    return (*per_robot,
+            Topic(LEADER_POSTURE_TOPIC, _JOINT_STATE, QosKind.DATA),
+            Topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", QosKind.DATA),
+            Topic(MARKERS_TOPIC, "visualization_msgs/msg/MarkerArray", QosKind.DATA),
+            Topic(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", QosKind.CLOCK),
+            Topic(READY_TOPIC, "std_msgs/msg/String", QosKind.GATE),
+            Topic(START_TOPIC, "std_msgs/msg/Header", QosKind.GATE))
+
+
+def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
+    """Who publishes and subscribes what (docs/dds_stack.md, "Nodes"), the recorder last.
+
+    Only the data topics and ``/clock`` (which the driver follows in lockstep): every node also
+    publishes ``/fwds/ready`` and subscribes ``/fwds/start``, which are transient local and
+    need no matching before use.
+    """
+    leader = scenario.formation.leader.name
+    robots = robot_names(scenario)
+    clock = (CLOCK_TOPIC,) if mode is RunMode.LOCKSTEP else ()
+    cars = [Endpoints(car_node(r), (odom_topic(r), joint_states_topic(r), DIAGNOSTICS_TOPIC),
+                      (cmd_drive_topic(r),)) for r in robots]
+    driver = Endpoints(
+        LEADER_NODE,
+        (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
+        (odom_topic(leader), joint_states_topic(leader), DIAGNOSTICS_TOPIC, *clock))
+    controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
+                             (LEADER_POSTURE_TOPIC, odom_topic(f.name),
+                              joint_states_topic(f.name)))
+                   for f in scenario.formation.followers]
+    recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
+    recorder = Endpoints(RECORDER, clock, recorded)
+    return (*cars, driver, *controllers, recorder)
+
+
+def publisher_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:
+    """For each topic of :func:`graph`, how many publishers it has: what each of its
+    subscriptions must have matched before the run starts."""
+    return dict(Counter(topic for e in graph(scenario, mode) for topic in e.publishes))
+
+
+def subscription_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:
+    """For each topic of :func:`graph`, how many subscriptions it has (one per node, the
+    recorder's included): what each of its publishers must have matched before the start."""
+    return dict(Counter(topic for e in graph(scenario, mode) for topic in e.subscribes))
+
+
+def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
+    return [f"{topic}={counts.get(topic, 0)}" for topic in topics]

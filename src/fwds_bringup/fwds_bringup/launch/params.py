@@ -1,0 +1,187 @@
+"""The nodes of a ``fwds run`` and their ROS parameters, from a scenario (pure).
+
+One node per car, one leader driver, one controller per follower, exactly as
+docs/dds_stack.md ("Nodes", "Parameters") fixes them. Who publishes and subscribes what is
+written down once here (:func:`graph`), and each publisher's ``subscribers`` count is derived
+from it, the orchestrator's recorder included, so the start gate cannot be miscounted by hand.
+:func:`params_document` gives a node's ROS params file (``<node>: {ros__parameters: ...}``),
+usable by hand: ``python -m <module> --ros-args --params-file FILE -r __node:=<node>``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import yaml
+
+from fwds_bringup.launch.graph import (
+    CAR_MODULE,
+    CONTROLLER_MODULE,
+    LEADER_MODULE,
+    LEADER_NODE,
+    NodeSpec,
+    ParamValue,
+    RunMode,
+    _counts,
+    car_node,
+    controller_node,
+    graph,
+    publisher_counts,
+    robot_names,
+    subscription_counts,
+)
+from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.follower import FollowerSpec
+from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
+from fwds_kinematics.state import RobotParams
+
+MARKER_PERIOD = 0.1
+"""Markers every 0.1 s of the run's time (10 Hz, as the batch bag has them)."""
+
+
+COMMAND_TIMEOUT = 0.5
+"""Realtime: a car whose latest command is older than this (s) stops, and says so."""
+
+
+STALE_TIMEOUT = 0.5
+"""Realtime: a follower without a leader posture for this long (s) slows to a stop; the
+driver offers it as the posture's QoS deadline and rejects older leader states."""
+
+
+STOP_TIME = 1.0
+"""Realtime: a stopping follower brakes from its top speed to rest in this long (s)."""
+
+
+def _robot(robot: RobotParams) -> dict[str, ParamValue]:
+    limits = robot.limits
+    return {
+        "model": robot.model.value,
+        "wheelbase": float(robot.wheelbase),
+        "wheel_radius": float(robot.wheel_radius),
+        "limits.max_speed": float(limits.max_speed),
+        "limits.max_steer_rate": float(limits.max_steer_rate),
+        "limits.max_steer": float(limits.max_steer),
+        "limits.jam_angle": float(limits.jam_angle),
+    }
+
+
+def _profile(profile: Profile) -> dict[str, ParamValue]:
+    """The profile as parallel arrays, one entry a segment; unused entries 0.0 or ""."""
+    columns: dict[str, list[float]] = {key: [] for key in (
+        "duration", "nu", "omega", "speed", "radius", "period")}
+    kinds: list[str] = []
+    turns: list[str] = []
+    for segment in profile.segments:
+        row = dict.fromkeys(columns, 0.0)
+        row["duration"] = float(segment.duration)
+        turn = ""
+        if isinstance(segment, ConstantInputs):
+            kind, row["nu"], row["omega"] = "constant", segment.nu, segment.omega
+        elif isinstance(segment, Circle):
+            kind, row["speed"], row["radius"] = "circle", segment.speed, segment.radius
+            turn = segment.turn.value
+        elif isinstance(segment, Straight):
+            kind, row["speed"] = "straight", segment.speed
+        else:
+            assert isinstance(segment, FigureEight)
+            kind, row["speed"], row["period"] = "figure_eight", segment.speed, segment.period
+        kinds.append(kind)
+        turns.append(turn)
+        for key, value in row.items():
+            columns[key].append(float(value))
+    params: dict[str, ParamValue] = {"profile.kind": kinds}
+    params.update({f"profile.{key}": values for key, values in columns.items()})
+    params["profile.turn"] = turns
+    return params
+
+
+def _controller(spec: FollowerSpec) -> dict[str, ParamValue]:
+    controller = spec.controller
+    params: dict[str, ParamValue] = {"controller": controller.name.value,
+                                     "reference": controller.reference.value}
+    params.update({f"gains.{field.name}": float(getattr(controller.gains, field.name))
+                   for field in dataclasses.fields(controller.gains)})
+    return params
+
+
+def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
+    """Every node of a run of ``scenario`` in ``mode``: the cars (leader first), the leader
+    driver, then one controller per follower."""
+    formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
+    leader = formation.leader
+    endpoints = {e.node: e for e in graph(scenario, mode)}
+    subscriptions = subscription_counts(scenario, mode)
+    publishers = publisher_counts(scenario, mode)
+
+    def common(robot: str, node: str, rate_hz: float) -> dict[str, ParamValue]:
+        return {"robot": robot, "mode": mode.value, "dt": float(timing.dt),
+                "rate_hz": float(rate_hz),
+                "subscribers": _counts(endpoints[node].publishes, subscriptions),
+                "publishers": _counts(endpoints[node].subscribes, publishers)}
+
+    initial = {leader.name: scenario.initial.leader} | {
+        f.name: p for f, p in zip(formation.followers, scenario.initial.followers, strict=True)}
+    robots = {leader.name: leader.robot} | {f.name: f.robot for f in formation.followers}
+    cars = [NodeSpec(car_node(name), CAR_MODULE, {
+        **common(name, car_node(name), rates.car_hz),
+        **_robot(robots[name]),
+        "initial.x": float(initial[name].x),
+        "initial.y": float(initial[name].y),
+        "initial.theta": float(initial[name].theta),
+        "initial.phi": float(initial[name].phi),
+        "steps": timing.steps,
+        "command_timeout": COMMAND_TIMEOUT,
+    }) for name in robot_names(scenario)]
+    # The driver answers each leader state, so it runs at the car's rate. In lockstep it
+    # answers step k only once the recorder's /clock has reached t_k: that holds every car,
+    # and the run, to the recorder's pace (docs/dds_stack.md, "Lockstep").
+    driver = NodeSpec(LEADER_NODE, LEADER_MODULE, {
+        **common(leader.name, LEADER_NODE, rates.car_hz),
+        **_robot(leader.robot),
+        **_profile(leader.profile),
+        "robots": list(robot_names(scenario)),
+        "wheelbases": [float(robots[name].wheelbase) for name in robot_names(scenario)],
+        "marker_period": MARKER_PERIOD,
+        "stale_timeout": STALE_TIMEOUT,
+    })
+    # Realtime controllers run on their own timers: their step is their period.
+    control_dt = (timing.dt * timing.control_every if mode is RunMode.LOCKSTEP
+                  else 1.0 / rates.controller_hz)
+    controllers = [NodeSpec(controller_node(f.name), CONTROLLER_MODULE, {
+        **common(f.name, controller_node(f.name), rates.controller_hz),
+        **_robot(f.robot),
+        "leader": leader.name,
+        "leader_wheelbase": float(leader.robot.wheelbase),
+        "slot.distance": float(f.slot.distance),
+        "slot.bearing": float(f.slot.bearing),
+        **_controller(f),
+        "control_dt": float(control_dt),
+        "divergence_distance": float(timing.divergence_distance),
+        "stale_timeout": STALE_TIMEOUT,
+        "max_decel": float(f.robot.limits.max_speed) / STOP_TIME,
+    }) for f in formation.followers]
+    return (*cars, driver, *controllers)
+
+
+def params_document(spec: NodeSpec) -> str:
+    """``spec``'s ROS params file: ``<node>: {ros__parameters: {...}}``, dotted names nested."""
+    nested: dict[str, object] = {}
+    for name, value in spec.parameters.items():
+        *parents, leaf = name.split(".")
+        level = nested
+        for parent in parents:
+            child = level.setdefault(parent, {})
+            assert isinstance(child, dict)
+            level = child
+        level[leaf] = value
+    return yaml.safe_dump({spec.name: {"ros__parameters": nested}}, sort_keys=False,
+                          default_flow_style=None, width=100)
+
+
+def write_params(spec: NodeSpec, folder: Path) -> Path:
+    """Write ``spec``'s params file as ``folder/<node>.yaml`` and return its path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{spec.name}.yaml"
+    path.write_text(params_document(spec), encoding="utf-8")
+    return path

@@ -1,0 +1,301 @@
+"""Scenario files: YAML describing robots, formation, controller, leader profile and timing.
+
+A scenario is validated once, here, into typed library objects; an unknown key, a wrong type
+or an impossible value raises :class:`ConfigError` naming the file, the field and what is
+allowed. Layout (angles in degrees in the file, radians inside; SI units otherwise)::
+
+    name: triangle_circle                  # optional, defaults to the file's stem
+    description: free text                 # optional
+    defaults:                              # optional, merged under every robot
+      model: fwds                          # fwds | conventional
+      wheelbase: 0.5                       # m, > 0 (rear axle to front point)
+      wheel_radius: 0.05                   # m, > 0
+      limits: {max_speed: 2.0, max_steer_rate: 2.0, max_steer_deg: 89, jam_angle_deg: 85}
+    robots:                                # exactly one robot has no `follows`: the leader
+      leader: {initial: {x: 0, y: 0, theta_deg: 0, phi_deg: 0}}
+      follower1:
+        initial: {x: -1.5, y: 0.5, theta_deg: -15, phi_deg: 45}
+        follows: leader
+        slot: {distance: 1.9, bearing_deg: -45}
+        controller: {...}                  # optional, overrides the top-level controller
+    leader_profile:                        # one segment or a list, driven in order
+      - {kind: circle, speed: 1.0, radius: 5.0, turn: left}   # duration: s (not on the last)
+    controller: {name: front_point, reference: feasible, gains: {k_x: 1.0, ...}}
+    timing: {dt: 0.01, duration: 60, control_every: 1, divergence_distance: 50}
+    realtime: {car_rate_hz: 100, controller_rate_hz: 50}
+    convergence_threshold: 0.05            # m
+
+Segment kinds: ``constant`` (nu, omega), ``circle`` (speed, radius, turn: left|right),
+``straight`` (speed), ``figure_eight`` (speed, period).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from fwds_bringup.scenario.schema import ROS_NAME, Section
+from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
+from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.leader import (
+    Circle,
+    ConstantInputs,
+    FigureEight,
+    Profile,
+    Segment,
+    Straight,
+    Turn,
+)
+from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Wall-clock rates (Hz) for realtime runs over DDS."""
+
+    car_hz: float
+    controller_hz: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario and the text it came from."""
+
+    name: str
+    description: str
+    formation: Formation
+    initial: InitialState
+    timing: Timing
+    rates: Rates
+    convergence_threshold: float
+    source: str
+    text: str
+
+    def with_controller(self, controller: ControllerSpec, follower: str | None = None
+                        ) -> Scenario:
+        """The same scenario with ``follower`` (default: every follower) on ``controller``."""
+        document = yaml.safe_load(self.text)
+        if follower is None:
+            for robot in document["robots"].values():
+                robot.pop("controller", None)
+            document["controller"] = controller_document(controller)
+        else:
+            document["robots"][follower]["controller"] = controller_document(controller)
+        return self._rewritten(document)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """The same scenario run for ``duration`` (s)."""
+        document = yaml.safe_load(self.text)
+        document["timing"]["duration"] = duration
+        return self._rewritten(document)
+
+    def _rewritten(self, document: dict[str, Any]) -> Scenario:
+        """The scenario of the edited ``document``, validated again from its text: bags carry
+        the text as the record of what ran, so it and the scenario cannot drift apart
+        (comments are not kept)."""
+        return parse_scenario(yaml.safe_dump(document, sort_keys=False), self.source, self.name)
+
+
+def default_controller(name: ControllerName) -> ControllerSpec:
+    """The law ``name`` at its default gains, on its own reference (what ``--controller``
+    gives)."""
+    law = LAWS[name]
+    return ControllerSpec(name, law.gains_type(), law.default_reference)
+
+
+def gains_of(spec: ControllerSpec) -> dict[str, float]:
+    """``spec``'s gains by name, in the law's order."""
+    return {f.name: float(getattr(spec.gains, f.name)) for f in dataclasses.fields(spec.gains)}
+
+
+def controller_document(spec: ControllerSpec) -> dict[str, Any]:
+    """``spec`` as a scenario file writes a controller."""
+    return {"name": spec.name.value, "reference": spec.reference.value,
+            "gains": gains_of(spec)}
+
+
+def load_scenario(path: Path) -> Scenario:
+    """Read and validate a scenario file."""
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError(source, "(file)", "a readable YAML file", error.strerror) from error
+    return parse_scenario(text, source, default_name=path.stem)
+
+
+def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Scenario:
+    """Validate scenario YAML ``text``; ``source`` names it in errors."""
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ConfigError(source, "(document)", "valid YAML", str(error)) from error
+    root = Section(source, "", document)
+    name = root.string("name", default_name)
+    if not ROS_NAME.match(name):
+        raise root.error("name", "letters, digits and underscores, starting with a letter", name)
+    description = root.string("description", "")
+    defaults_section = root.section("defaults", {})
+    defaults = _robot_params(defaults_section, BUILTIN_ROBOT)
+    defaults_section.close()
+    controller = _controller(root.section("controller"))
+    leader, followers = _robots(root.section("robots"), defaults, controller)
+    profile_sections = root.sections("leader_profile")
+    profile = Profile(tuple(_segment(s, last=i == len(profile_sections) - 1)
+                            for i, s in enumerate(profile_sections)))
+    timing = _timing(root.section("timing"))
+    rates_section = root.section("realtime", {})
+    rates = Rates(rates_section.number("car_rate_hz", 100.0, positive=True),
+                  rates_section.number("controller_rate_hz", 50.0, positive=True))
+    rates_section.close()
+    threshold = root.number("convergence_threshold", 0.05, positive=True)
+    root.close()
+    leader_name, leader_robot, leader_initial = leader
+    formation = Formation(LeaderSpec(leader_name, leader_robot, profile),
+                          tuple(spec for spec, _ in followers))
+    initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
+    return Scenario(name, description, formation, initial, timing, rates, threshold, source,
+                    text)
+
+
+BUILTIN_ROBOT = RobotParams(ModelKind.FWDS, wheelbase=0.5, wheel_radius=0.05, limits=Limits())
+"""What a robot is when neither it nor ``defaults`` says otherwise."""
+
+MODEL_NAMES = tuple(kind.value for kind in ModelKind)
+
+
+def _robot_params(section: Section, fallback: RobotParams) -> RobotParams:
+    """Model, wheelbase, wheel radius and limits; missing values come from ``fallback``."""
+    model = ModelKind(section.string("model", fallback.model.value, choices=MODEL_NAMES))
+    wheelbase = section.number("wheelbase", fallback.wheelbase, positive=True)
+    wheel_radius = section.number("wheel_radius", fallback.wheel_radius, positive=True)
+    old = fallback.limits
+    limits_section = section.section("limits", {})
+    limits = Limits(
+        max_speed=limits_section.number("max_speed", old.max_speed, positive=True),
+        max_steer_rate=limits_section.number("max_steer_rate", old.max_steer_rate,
+                                             positive=True),
+        max_steer=math.radians(limits_section.number(
+            "max_steer_deg", math.degrees(old.max_steer), positive=True, maximum=90.0)),
+        jam_angle=math.radians(limits_section.number(
+            "jam_angle_deg", math.degrees(old.jam_angle), positive=True, maximum=90.0)),
+    )
+    limits_section.close()
+    return RobotParams(model, wheelbase, wheel_radius, limits)
+
+
+def _posture(section: Section) -> Posture:
+    posture = Posture.of(section.number("x"), section.number("y"),
+                         math.radians(section.number("theta_deg")),
+                         math.radians(section.number("phi_deg", minimum=-90.0, maximum=90.0)))
+    section.close()
+    return posture
+
+
+def _robots(
+    robots: Section, defaults: RobotParams, controller: ControllerSpec
+) -> tuple[tuple[str, RobotParams, Posture], list[tuple[FollowerSpec, Posture]]]:
+    names = robots.keys()
+    leaders = [n for n in names if not robots.section(n).has("follows")]
+    if len(leaders) != 1:
+        raise robots.error("(leader)", "exactly one robot without `follows` (the leader)",
+                           leaders)
+    leader_name = leaders[0]
+    leader: tuple[str, RobotParams, Posture] | None = None
+    followers = []
+    for name in names:
+        section = robots.section(name)
+        if not ROS_NAME.match(name):
+            raise robots.error(name, "a robot name of letters, digits and underscores, "
+                               "starting with a letter", name)
+        params = _robot_params(section, defaults)
+        posture = _posture(section.section("initial"))
+        if name == leader_name:
+            leader = (name, params, posture)
+        else:
+            follows = section.string("follows")
+            if follows != leader_name:
+                raise section.error("follows", f"the leader's name ({leader_name})", follows)
+            slot_section = section.section("slot")
+            slot = Slot(slot_section.number("distance", positive=True),
+                        math.radians(slot_section.number("bearing_deg", minimum=-180.0,
+                                                         maximum=180.0)))
+            slot_section.close()
+            own = _controller(section.section("controller")) if section.has(
+                "controller") else controller
+            followers.append((FollowerSpec(name, params, slot, own), posture))
+        section.close()
+    if not followers:
+        raise robots.error("(followers)", "at least one robot with `follows`", names)
+    assert leader is not None
+    return leader, followers
+
+
+CONTROLLER_NAMES = tuple(name.value for name in ControllerName)
+REFERENCE_NAMES = tuple(kind.value for kind in ReferenceKind)
+
+
+def _controller(section: Section) -> ControllerSpec:
+    name = ControllerName(section.string("name", choices=CONTROLLER_NAMES))
+    law = LAWS[name]
+    reference = ReferenceKind(section.string("reference", law.default_reference.value,
+                                             choices=REFERENCE_NAMES))
+    gains_section = section.section("gains", {})
+    defaults = law.gains_type()
+    values: dict[str, Any] = {
+        field.name: gains_section.number(field.name, getattr(defaults, field.name),
+                                         positive=True)
+        for field in dataclasses.fields(defaults)
+    }
+    gains_section.close()
+    section.close()
+    return ControllerSpec(name, law.gains_type(**values), reference)
+
+
+SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")
+
+
+def _segment(section: Section, *, last: bool) -> Segment:
+    kind = section.string("kind", choices=SEGMENT_KINDS)
+    if last:
+        if section.has("duration"):
+            raise section.error("duration", "no duration on the last segment (it lasts until "
+                                "the run ends)", section.number("duration"))
+        duration = math.inf
+    else:
+        duration = section.number("duration", positive=True)
+    segment: Segment
+    if kind == "constant":
+        segment = ConstantInputs(section.number("nu"), section.number("omega"), duration)
+    elif kind == "circle":
+        turn = Turn(section.string("turn", Turn.LEFT.value,
+                                   choices=tuple(t.value for t in Turn)))
+        segment = Circle(section.number("speed"), section.number("radius", positive=True), turn,
+                         duration)
+    elif kind == "straight":
+        segment = Straight(section.number("speed"), duration)
+    else:
+        segment = FigureEight(section.number("speed"), section.number("period", positive=True),
+                              duration)
+    section.close()
+    return segment
+
+
+def _timing(section: Section) -> Timing:
+    dt = section.number("dt", positive=True, maximum=1.0)
+    duration = section.number("duration", positive=True)
+    if duration < dt:
+        raise section.error("duration", f"at least one step (>= dt = {dt:g} s)", duration)
+    timing = Timing(dt, duration, section.integer("control_every", 1, minimum=1),
+                    section.number("divergence_distance", 50.0, positive=True))
+    section.close()
+    return timing

@@ -1,0 +1,75 @@
+"""Input pairing and rejection: a node's inputs matched by stamp, its rejected messages counted
+by reason, and realtime stamps checked against the node's clock.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable
+from typing import Generic, TypeVar
+
+from rclpy.node import Node
+
+from fwds_sim.wire.messages import BadMessageError, Rejections, RejectReason
+
+FUTURE_TOLERANCE = 0.5
+"""Realtime: a stamp more than this (s) ahead of the node's clock is rejected."""
+
+
+T = TypeVar("T")
+
+
+class StampPairing(Generic[T]):
+    """The latest message per input, per stamp; a stamp is complete when every input has one.
+
+    :meth:`put` returns the complete set (and forgets it); at most ``capacity`` incomplete
+    stamps are held, the oldest dropped first (counted in :attr:`dropped`).
+    """
+
+    def __init__(self, inputs: Iterable[str], capacity: int = 8) -> None:
+        self._inputs = frozenset(inputs)
+        self._capacity = capacity
+        self._slots: dict[int, dict[str, T]] = {}
+        self.dropped = 0
+
+    def put(self, key: str, stamp_ns: int, value: T) -> dict[str, T] | None:
+        """Hold ``value`` as input ``key`` at ``stamp_ns``; the inputs if that completes it."""
+        if key not in self._inputs:
+            msg = f"{key!r} is not one of the inputs {sorted(self._inputs)}"
+            raise KeyError(msg)
+        slot = self._slots.setdefault(stamp_ns, {})
+        slot[key] = value
+        if len(slot) == len(self._inputs):
+            return self._slots.pop(stamp_ns)
+        while len(self._slots) > self._capacity:
+            del self._slots[min(self._slots)]
+            self.dropped += 1
+        return None
+
+
+class RejectionCounter:
+    """Rejected messages per reason; each rejection is logged (throttled)."""
+
+    def __init__(self, node: Node) -> None:
+        self._logger = node.get_logger()  # type: ignore[no-untyped-call]
+        self._counts: Counter[RejectReason] = Counter()
+
+    def reject(self, what: str, error: BadMessageError) -> None:
+        """Count ``error`` for the message ``what`` (a topic name)."""
+        self._counts[error.reason] += 1
+        self._logger.warning(f"rejected {what}: {error}", throttle_duration_sec=1.0)
+
+    def counts(self) -> Rejections:
+        """A copy of the counts so far."""
+        return dict(self._counts)
+
+
+def check_realtime_stamp(stamp_ns: int, now_ns: int, max_age: float) -> None:
+    """Realtime: refuse a stamp more than :data:`FUTURE_TOLERANCE` ahead of ``now_ns`` or more
+    than ``max_age`` (s) behind it."""
+    if stamp_ns - now_ns > FUTURE_TOLERANCE * 1e9:
+        raise BadMessageError(RejectReason.FUTURE_STAMP,
+                              f"{(stamp_ns - now_ns) / 1e9:.3f} s ahead of the clock")
+    if now_ns - stamp_ns > max_age * 1e9:
+        raise BadMessageError(RejectReason.STALE_STAMP,
+                              f"{(now_ns - stamp_ns) / 1e9:.3f} s old (limit {max_age:g} s)")

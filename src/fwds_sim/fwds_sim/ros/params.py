@@ -1,0 +1,271 @@
+"""Node parameters: declared with their ranges, read once, and refused with a message naming the
+parameter and what is allowed.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TypeGuard
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.state import Limits, ModelKind, RobotParams
+
+ROS_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+"""A robot name: one ROS name token (it becomes a topic namespace)."""
+
+
+class RunMode(enum.Enum):
+    """How a run keeps time (docs/dds_stack.md)."""
+
+    LOCKSTEP = "lockstep"
+    """Sim time ``t_k = k dt``; a node acts on the inputs stamped with the step it waits for."""
+    REALTIME = "realtime"
+    """Wall-clock timers; stamps are wall time."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """The numbers a parameter allows: from ``low`` to ``high``, a bound excluded when its
+    ``*_open`` is set."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+
+    def __contains__(self, value: float) -> bool:
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+    def describe(self, infinite: bool) -> str:
+        """What the range allows, for an error message."""
+        kind = "a number" if infinite else "a finite number"
+        low, high = math.isfinite(self.low), math.isfinite(self.high)
+        if low and high:
+            return (f"{kind} in {'(' if self.low_open else '['}{self.low:g}, "
+                    f"{self.high:g}{')' if self.high_open else ']'}")
+        if low:
+            return f"{kind} {'>' if self.low_open else '>='} {self.low:g}"
+        if high:
+            return f"{kind} {'<' if self.high_open else '<='} {self.high:g}"
+        return kind
+
+
+ANY = Range()
+
+
+POSITIVE = Range(0.0, low_open=True)
+
+
+NON_NEGATIVE = Range(0.0)
+
+
+STEER_ANGLE = Range(0.0, 0.5 * math.pi, low_open=True)
+"""A steering limit (rad): (0, pi/2]."""
+
+
+class Parameters:
+    """Declares a node's parameters (with descriptors) and reads them typed and validated.
+
+    Every parameter is declared read-only with dynamic typing, so a wrong type reaches the
+    checks here and is reported as a :class:`ConfigError` naming the parameter, what it allows
+    and what it found (rclpy would raise its own exception instead). An integer is accepted
+    where a number is expected. ``default=None`` makes a parameter required.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._declared: list[str] = []
+
+    def error(self, name: str, allowed: str, found: object) -> ConfigError:
+        """The error for parameter ``name``."""
+        return ConfigError(self._node.get_name(), name, allowed, found)
+
+    def _value(self, name: str, description: str, default: object, allowed: str) -> object:
+        """Declare ``name`` and return its value (``None``: not set, nor defaulted)."""
+        descriptor = ParameterDescriptor(description=description,
+                                         additional_constraints=allowed,
+                                         dynamic_typing=True, read_only=True)
+        self._declared.append(name)
+        return self._node.declare_parameter(name, default, descriptor).value
+
+    def _declare(self, name: str, description: str, default: object, allowed: str) -> object:
+        value = self._value(name, description, default, allowed)
+        if value is None:
+            raise self.error(name, f"{allowed} (required)", None)
+        return value
+
+    def string(self, name: str, description: str, default: str | None = None, *,
+               choices: Sequence[str] | None = None,
+               pattern: re.Pattern[str] | None = None, allowed: str = "a string") -> str:
+        """A string; ``choices`` or ``pattern`` restrict it."""
+        if choices is not None:
+            allowed = "one of " + ", ".join(choices)
+        value = self._declare(name, description, default, allowed)
+        if (not isinstance(value, str) or (choices is not None and value not in choices)
+                or (pattern is not None and not pattern.match(value))):
+            raise self.error(name, allowed, value)
+        return value
+
+    def number(self, name: str, description: str, default: float | None = None,
+               valid: Range = ANY, *, infinite: bool = False) -> float:
+        """A float in ``valid``; infinities only when ``infinite``."""
+        allowed = valid.describe(infinite)
+        value = self._declare(name, description, default, allowed)
+        if not _is_number(value):
+            raise self.error(name, allowed, value)
+        number = float(value)
+        if math.isnan(number) or (math.isinf(number) and not infinite) or number not in valid:
+            raise self.error(name, allowed, value)
+        return number
+
+    def integer(self, name: str, description: str, default: int | None = None, *,
+                minimum: int = 0) -> int:
+        """An integer >= ``minimum``."""
+        allowed = f"an integer >= {minimum}"
+        value = self._declare(name, description, default, allowed)
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.error(name, allowed, value)
+        return value
+
+    def flag(self, name: str, description: str, default: bool) -> bool:
+        """A boolean."""
+        value = self._declare(name, description, default, "true or false")
+        if not isinstance(value, bool):
+            raise self.error(name, "true or false", value)
+        return value
+
+    def strings(self, name: str, description: str,
+                default: Sequence[str] | None = None) -> tuple[str, ...]:
+        """A string array; an empty one may come as unset, and then is the default."""
+        allowed = "an array of strings"
+        value = self._declare_array(name, description, default, allowed)
+        if not all(isinstance(v, str) for v in value):
+            raise self.error(name, allowed, value)
+        return tuple(str(v) for v in value)
+
+    def numbers(self, name: str, description: str, valid: Range = ANY, *,
+                infinite: bool = False) -> tuple[float, ...]:
+        """A required array of numbers, each in ``valid``."""
+        allowed = f"an array of numbers, each {valid.describe(infinite)}"
+        value = self._declare_array(name, description, None, allowed)
+        numbers = [float(v) for v in value if _is_number(v)]
+        if len(numbers) != len(value) or not all(
+                not math.isnan(v) and (infinite or math.isfinite(v)) and v in valid
+                for v in numbers):
+            raise self.error(name, allowed, value)
+        return tuple(numbers)
+
+    def _declare_array(self, name: str, description: str, default: Sequence[object] | None,
+                       allowed: str) -> list[object]:
+        # rcl reads an empty YAML list as "not set": then the default applies (if any).
+        value = self._value(name, description, None, allowed)
+        if value is None:
+            if default is None:
+                raise self.error(name, f"{allowed} (required)", None)
+            return list(default)
+        if isinstance(value, str) or not isinstance(value, Sequence):
+            raise self.error(name, allowed, value)
+        return list(value)
+
+    def reject_unknown(self) -> None:
+        """Refuse overrides (``-p`` or a params file) of parameters the node did not declare:
+        a misspelt name would otherwise be ignored silently and its default used."""
+        # rclpy keeps the overrides given to a node in this attribute (rclpy 7), no accessor.
+        overrides = self._node._parameter_overrides
+        unknown = sorted(name for name in overrides if not self._node.has_parameter(name))
+        if unknown:
+            raise self.error(unknown[0], "one of the declared parameters "
+                             + ", ".join(sorted(self._declared)), overrides[unknown[0]].value)
+
+
+def _is_number(value: object) -> TypeGuard[int | float]:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def read_robot(p: Parameters) -> RobotParams:
+    """The robot description: ``model``, ``wheelbase``, ``wheel_radius``, ``limits.*``."""
+    default = Limits()
+    model = p.string("model", "car model: fwds (eq. 4) or conventional (eq. 2)", "fwds",
+                     choices=[kind.value for kind in ModelKind])
+    return RobotParams(
+        ModelKind(model),
+        p.number("wheelbase", "rear axle to front point d (m)", 0.5, POSITIVE),
+        p.number("wheel_radius", "drive wheel radius r (m)", 0.05, POSITIVE),
+        Limits(
+            max_speed=p.number("limits.max_speed", "bound on |nu| (m/s)", default.max_speed,
+                               POSITIVE),
+            max_steer_rate=p.number("limits.max_steer_rate", "bound on |omega| (rad/s)",
+                                    default.max_steer_rate, POSITIVE),
+            max_steer=p.number("limits.max_steer", "bound on |phi| (rad), at most pi/2",
+                               default.max_steer, STEER_ANGLE),
+            jam_angle=p.number("limits.jam_angle",
+                               "|phi| where a conventional car jams under drive (rad)",
+                               default.jam_angle, STEER_ANGLE),
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class Common:
+    """The parameters every node has (docs/dds_stack.md, "Parameters")."""
+
+    robot: str
+    mode: RunMode
+    dt: float
+    """Lockstep integration step (s)."""
+    rate_hz: float
+    """Realtime rate (Hz)."""
+    subscribers: dict[str, int]
+    """Per published topic, the subscriptions to match before reporting ready (start gate)."""
+    publishers: dict[str, int]
+    """Per subscribed topic, the publishers to match before reporting ready (start gate)."""
+
+    @property
+    def period(self) -> float:
+        """Realtime period ``1 / rate_hz`` (s)."""
+        return 1.0 / self.rate_hz
+
+    def check_topics(self, p: Parameters, published: Sequence[str],
+                     subscribed: Sequence[str]) -> None:
+        """Refuse gate counts for topics the node does not publish (``subscribers``) or
+        subscribe (``publishers``): a misspelt topic would never be waited for."""
+        for name, counts, topics in (("subscribers", self.subscribers, published),
+                                     ("publishers", self.publishers, subscribed)):
+            unknown = [topic for topic in counts if topic not in topics]
+            if unknown:
+                raise p.error(name, "topics among " + ", ".join(topics), unknown)
+
+
+def _gate_counts(p: Parameters, name: str, description: str) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for entry in p.strings(name, description, default=()):
+        topic, _, count = entry.rpartition("=")
+        if not topic.startswith("/") or topic in counts or not count.isdigit():
+            raise p.error(name, 'distinct entries "<topic>=<count>", count >= 0', entry)
+        counts[topic] = int(count)
+    return counts
+
+
+def read_common(p: Parameters) -> Common:
+    """``robot``, ``mode``, ``dt``, ``rate_hz``, ``subscribers``, ``publishers``. The node
+    checks the gate's topics (:meth:`Common.check_topics`) once it knows its own."""
+    robot = p.string("robot", "the robot's name (its topic namespace)", pattern=ROS_NAME,
+                     allowed="a name of letters, digits and underscores, starting with a letter")
+    mode = RunMode(p.string("mode", "lockstep (sim time, deterministic) or realtime",
+                            RunMode.LOCKSTEP.value, choices=[m.value for m in RunMode]))
+    dt = p.number("dt", "lockstep integration step (s)", 0.01, POSITIVE)
+    rate_hz = p.number("rate_hz", "realtime rate (Hz)", 100.0, POSITIVE)
+    subscribers = _gate_counts(p, "subscribers", "start gate: subscriptions each published "
+                               "topic must have matched, as <topic>=<count>")
+    publishers = _gate_counts(p, "publishers", "start gate: publishers each subscribed topic "
+                              "must have matched, as <topic>=<count>")
+    return Common(robot, mode, dt, rate_hz, subscribers, publishers)

@@ -1,0 +1,68 @@
+"""A node process's ``main``: rclpy set-up, the EventsExecutor spun in short slices, and a clean
+exit on Ctrl-C, on an external shutdown and on bad parameters (exit code 2).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import ok, try_shutdown
+
+from fwds_kinematics.errors import ConfigError
+
+EXIT_BAD_PARAMETER = 2
+"""A node that refuses its parameters exits with this code (DESIGN.md: 2 = bad input)."""
+
+
+SPIN_SLICE = 0.1
+"""Longest wait (s) in one ``spin_once``: how soon :func:`run` notices a shutdown."""
+
+
+def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """The body of every node's ``main()``: init, make the node, spin it with the
+    EventsExecutor until SIGINT (Ctrl-C) or SIGTERM, clean up. Returns the exit code:
+    :data:`EXIT_BAD_PARAMETER` if the node refused its parameters (the reason on stderr).
+
+    The executor is spun in :data:`SPIN_SLICE` slices: rclpy 7.1.6's ``EventsExecutor.spin()``
+    does not return when the context shuts down, ``spin_once`` does. The signals only ask for
+    the stop, which happens between two slices: rclpy's own handlers would shut the context
+    down while a callback may be publishing (which then raises), and Python's SIGINT handler
+    would raise KeyboardInterrupt inside whichever callback runs.
+    """
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda signum, frame: stop.set())
+    rclpy.init(args=None if args is None else list(args),
+               signal_handler_options=SignalHandlerOptions.NO)
+    node: Node | None = None
+    executor: Executor | None = None
+    try:
+        node = node_factory()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        node.get_logger().info(  # type: ignore[no-untyped-call]
+            "spinning with the EventsExecutor")
+        while ok() and not stop.is_set():
+            executor.spin_once(timeout_sec=SPIN_SLICE)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_BAD_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        # The executor lets go of the node's entities before they are destroyed: destroying
+        # them while it holds their event callbacks is the crash of ros2/rclpy#1644.
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()  # type: ignore[no-untyped-call]
+        try_shutdown()
+    return 0

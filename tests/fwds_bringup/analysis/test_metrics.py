@@ -1,0 +1,178 @@
+"""Metrics on hand-made runs whose answers are known."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import pytest
+
+from fwds_bringup.analysis.metrics import (
+    compute_metrics,
+    convergence_index,
+    latency_metrics,
+    write_metrics,
+)
+from fwds_bringup.analysis.run_data import CarSeries, ControllerSeries, RobotSeries, RunData
+from fwds_kinematics.arrays import BoolArray, FloatArray
+
+DT = 0.01
+TIME: FloatArray = np.arange(1001, dtype=np.float64) * DT  # 0 .. 10 s
+
+
+def _off() -> BoolArray:
+    return np.zeros(TIME.size, dtype=np.bool_)
+
+
+def _controller(error: FloatArray, *, heading: FloatArray | None = None,
+                saturated: BoolArray | None = None, diverged: BoolArray | None = None,
+                blown_up: BoolArray | None = None) -> ControllerSeries:
+    zeros, counts = np.zeros(TIME.size), np.zeros(TIME.size, dtype=np.int64)
+    return ControllerSeries(
+        time=TIME, position_error=error, heading_error=zeros if heading is None else heading,
+        reference_x=zeros, reference_y=zeros, reference_theta=zeros, reference_phi=zeros,
+        mode=("tracking",) * TIME.size, frame_switches=counts + 3,
+        saturated=_off() if saturated is None else saturated, guarded=_off(),
+        blown_up=_off() if blown_up is None else blown_up, infeasible=_off(),
+        diverged=_off() if diverged is None else diverged, rejected=counts)
+
+
+def _robot(name: str, *, speed: float = 1.0, jammed: BoolArray | None = None) -> RobotSeries:
+    zeros = np.zeros(TIME.size)
+    status = slice(None, None, 10)
+    jam = _off() if jammed is None else jammed
+    rising = jam & ~np.concatenate(([False], jam[:-1]))
+    events = np.cumsum(rising, dtype=np.int64)
+    car = CarSeries(TIME[status], jam[status], events[status], _off()[status],
+                    np.zeros(TIME[status].size, dtype=np.int64))
+    phi = np.full(TIME.size, np.deg2rad(30.0))
+    return RobotSeries(name, TIME, zeros, zeros, zeros, phi, zeros + speed, zeros, TIME,
+                       zeros, zeros - 0.5, car)
+
+
+def _run(controller: ControllerSeries, follower: RobotSeries | None = None) -> RunData:
+    return RunData(Path("bag"), "synthetic", "", "leader",
+                   {"leader": _robot("leader"), "f1": follower or _robot("f1")},
+                   {"f1": controller})
+
+
+def _follower(metrics: dict[str, object]) -> dict[str, Any]:
+    return cast(dict[str, Any], cast(dict[str, Any], metrics["followers"])["f1"])
+
+
+def test_an_exponential_decay_converges_at_its_first_sample_below_the_threshold() -> None:
+    # 1 m * exp(-t / 1 s) crosses 5 cm at t = ln 20 = 2.9957 s; the next sample is t = 3.00 s.
+    metrics = compute_metrics(_run(_controller(np.exp(-TIME))), threshold=0.05)
+    follower = _follower(metrics)
+    assert follower["converged"] is True
+    assert follower["convergence_time_s"] == pytest.approx(3.00, abs=1e-9)
+    assert follower["final_position_error_m"] == pytest.approx(math.exp(-10.0))
+    assert follower["rms_position_error_after_convergence_m"] < 0.05
+    assert metrics["all_converged"] is True
+
+
+def test_an_error_that_exceeds_the_threshold_again_and_stays_is_not_converged() -> None:
+    error = np.exp(-TIME)
+    error[TIME >= 6.0] = 0.2
+    follower = _follower(compute_metrics(_run(_controller(error))))
+    assert follower["converged"] is False
+    assert follower["convergence_time_s"] is None
+    assert follower["rms_position_error_after_convergence_m"] is None
+    assert follower["max_abs_heading_error_after_convergence_deg"] is None
+
+
+def test_an_excursion_above_the_threshold_moves_the_convergence_time_after_it() -> None:
+    error = np.exp(-TIME)
+    error[(TIME >= 6.0) & (TIME < 7.0)] = 0.2
+    follower = _follower(compute_metrics(_run(_controller(error))))
+    assert follower["converged"] is True
+    assert follower["convergence_time_s"] == pytest.approx(7.0, abs=1e-9)
+
+
+def test_the_final_sample_alone_above_the_threshold_means_no_convergence() -> None:
+    assert convergence_index(np.array([0.01, 0.01, 0.06]), 0.05) is None
+    assert convergence_index(np.array([0.01, 0.01, 0.01]), 0.05) == 0
+    assert convergence_index(np.array([0.06, np.nan, 0.01]), 0.05) == 2
+
+
+def test_rms_and_peaks_are_over_the_whole_run() -> None:
+    error = np.full(TIME.size, 0.3)
+    heading = np.deg2rad(np.where(TIME < 5.0, -20.0, 2.0))
+    follower = _follower(compute_metrics(_run(_controller(error, heading=heading))))
+    assert follower["rms_position_error_m"] == pytest.approx(0.3)
+    assert follower["final_heading_error_deg"] == pytest.approx(2.0)
+    assert follower["max_abs_nu"] == pytest.approx(1.0)
+    assert follower["max_abs_omega"] == pytest.approx(0.5)
+    assert follower["max_abs_phi_deg"] == pytest.approx(30.0)
+    assert follower["frame_switches"] == 3
+
+
+def test_flag_times_count_the_held_intervals() -> None:
+    saturated, jammed = _off(), _off()
+    saturated[100:200] = True  # 1 s from t = 1 s
+    jammed[300:500] = jammed[700:710] = True  # two jams; the status sees 2 s + 0.1 s
+    follower = _follower(compute_metrics(_run(_controller(np.exp(-TIME), saturated=saturated),
+                                              _robot("f1", jammed=jammed))))
+    assert follower["saturation_time_s"] == pytest.approx(1.0)
+    assert follower["jam_events"] == 2
+    assert follower["jammed_time_s"] == pytest.approx(2.1)
+
+
+def test_divergence_and_blow_up_report_when_they_first_happened() -> None:
+    diverged, blown_up = _off(), _off()
+    diverged[400:] = True
+    blown_up[[250, 400]] = True
+    metrics = compute_metrics(_run(_controller(np.exp(-TIME), diverged=diverged,
+                                               blown_up=blown_up)))
+    follower = _follower(metrics)
+    assert metrics["any_diverged"] is True
+    assert (follower["diverged"], follower["diverged_time_s"]) == (True, pytest.approx(4.0))
+    assert (follower["blown_up"], follower["first_blow_up_time_s"]) == (True,
+                                                                         pytest.approx(2.5))
+
+
+def test_metrics_json_has_no_nan_even_when_the_errors_are_not_finite(tmp_path: Path) -> None:
+    error = np.exp(-TIME)
+    error[-1] = np.nan
+    heading = np.full(TIME.size, np.inf)
+    metrics = compute_metrics(_run(_controller(error, heading=heading)))
+    path = tmp_path / "out" / "metrics.json"
+    write_metrics(metrics, path)
+    text = path.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    follower = json.loads(text)["followers"]["f1"]
+    assert follower["final_position_error_m"] is None
+    assert follower["rms_position_error_m"] is None
+    assert follower["final_heading_error_deg"] is None
+    assert follower["converged"] is False
+
+
+def test_write_metrics_refuses_a_nan() -> None:
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        write_metrics({"x": float("nan")}, Path("unused.json"))
+
+
+def test_the_top_level_describes_the_run() -> None:
+    metrics = compute_metrics(_run(_controller(np.exp(-TIME))), threshold=0.1)
+    assert {k: metrics[k] for k in ("scenario", "duration_s", "samples", "threshold_m")} == {
+        "scenario": "synthetic", "duration_s": pytest.approx(10.0), "samples": TIME.size,
+        "threshold_m": 0.1}
+    assert metrics["any_diverged"] is False
+
+
+def test_latency_percentiles_and_missed_deadlines() -> None:
+    latencies = [int(v * 1e6) for v in (1.0, 2.0, 3.0, 4.0, 30.0)]  # ms -> ns
+    metrics = latency_metrics(latencies, deadline=0.02)
+    latency = metrics["latency"]
+    assert isinstance(latency, dict)
+    assert latency["p50_ms"] == pytest.approx(3.0)
+    assert latency["samples"] == 5
+    assert latency["deadline_ms"] == pytest.approx(20.0)
+    assert metrics["missed_deadlines"] == 1
+    empty = latency_metrics([], deadline=0.02)["latency"]
+    assert isinstance(empty, dict)
+    assert empty["p50_ms"] is None
+    assert math.isclose(float(latency["p99_ms"]), 30.0 - 0.04 * 26.0)

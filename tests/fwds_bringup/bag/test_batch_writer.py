@@ -1,0 +1,304 @@
+"""A batch run written as a bag: format, metadata, topics, counts and decoded values."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_kinematics.angles import wrap
+from fwds_kinematics.batch import (
+    Formation,
+    InitialState,
+    SimResult,
+    Timing,
+    simulate,
+)
+from fwds_kinematics.models import MODELS
+from fwds_kinematics.state import Posture
+from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
+from fwds_sim.wire.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    DRIVE_JOINTS,
+    LEADER_POSTURE_TOPIC,
+    MARKERS_TOPIC,
+    POSTURE_JOINTS,
+    STEER_JOINT,
+    WORLD_FRAME,
+    CarKey,
+    ControllerKey,
+    Mode,
+    base_frame,
+    car_status_name,
+    cmd_drive_topic,
+    controller_status_name,
+    joint_states_topic,
+    odom_topic,
+)
+from tests.support.bringup_support import mixed_formation
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+DT, DURATION = 0.01, 2.0
+SAMPLES = round(DURATION / DT) + 1
+PERIOD_SAMPLES = 10  # the default marker and status period, 0.1 s
+SCENARIO_YAML = "name: two-followers\nleader: {profile: circle}\n"
+
+
+def _simulate(formation: Formation) -> SimResult:
+    initial = InitialState(Posture.of(0.0, 0.0, 0.0, np.arcsin(0.05)), (
+        Posture.of(-1.5, 0.5, np.deg2rad(-15.0), np.deg2rad(45.0)),
+        Posture.of(-0.5, -0.5, np.deg2rad(-15.0), np.deg2rad(-45.0))))
+    return simulate(formation, initial, Timing(DT, DURATION))
+
+
+@pytest.fixture(scope="module")
+def formation() -> Formation:
+    return mixed_formation()
+
+
+@pytest.fixture(scope="module")
+def result(formation: Formation) -> SimResult:
+    return _simulate(formation)
+
+
+@pytest.fixture(scope="module")
+def bag(result: SimResult, formation: Formation, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("sim_bag") / "bag"
+    write_sim_bag(result, formation, "two-followers", SCENARIO_YAML, path)
+    return path
+
+
+def _messages(bag: Path, topic: str) -> list[tuple[int, Any]]:
+    """(log time ns, decoded message) of every message on ``topic``, decoded by rosbags."""
+    with Reader(bag) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        return [(ns, TYPESTORE.deserialize_cdr(raw, c.msgtype))
+                for c, ns, raw in reader.messages(connections=connections)]
+
+
+def _statuses(bag: Path, name: str) -> list[Any]:
+    return [s for _, array in _messages(bag, DIAGNOSTICS_TOPIC) for s in array.status
+            if s.name == name]
+
+
+def _metadata(bag: Path) -> dict[str, Any]:
+    return cast(dict[str, Any],
+                yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"])
+
+
+def test_the_bag_is_rosbag2_version_9_in_mcap_without_compression(bag: Path) -> None:
+    meta = _metadata(bag)
+    assert meta["version"] == 9
+    assert meta["storage_identifier"] == "mcap"
+    assert meta["compression_mode"] == ""
+    assert [p.suffix for p in bag.iterdir() if p.name != "metadata.yaml"] == [".mcap"]
+
+
+def test_custom_data_carries_the_scenario_text_and_name(bag: Path) -> None:
+    custom = _metadata(bag)["custom_data"]
+    assert custom[SCENARIO_KEY] == SCENARIO_YAML
+    assert custom[SCENARIO_NAME_KEY] == "two-followers"
+
+
+def test_every_topic_has_its_expected_message_count(bag: Path) -> None:
+    every_period = math.ceil(SAMPLES / PERIOD_SAMPLES)
+    expected = {CLOCK_TOPIC: SAMPLES, LEADER_POSTURE_TOPIC: SAMPLES,
+                DIAGNOSTICS_TOPIC: 2 * SAMPLES + every_period, MARKERS_TOPIC: every_period}
+    for robot in ("leader", "f1", "f2"):
+        for topic in (odom_topic(robot), joint_states_topic(robot), cmd_drive_topic(robot)):
+            expected[topic] = SAMPLES
+    with Reader(bag) as reader:
+        counts = {topic: info.msgcount for topic, info in reader.topics.items()}
+    assert counts == expected
+
+
+def test_topics_offer_the_qos_the_live_nodes_offer(bag: Path) -> None:
+    for entry in _metadata(bag)["topics_with_message_count"]:
+        meta = entry["topic_metadata"]
+        assert meta["serialization_format"] == "cdr"
+        (qos,) = meta["offered_qos_profiles"]
+        live = CLOCK_QOS if meta["name"] == CLOCK_TOPIC else DATA_QOS
+        assert (qos["reliability"], qos["durability"], qos["history"], qos["depth"]) == (
+            live.reliability.name.lower(), live.durability.name.lower(),
+            live.history.name.lower(), live.depth), meta["name"]
+
+
+def test_odometry_decodes_to_the_simulated_front_point_and_twist(
+        bag: Path, result: SimResult, formation: Formation) -> None:
+    robots = [(result.leader, formation.leader.robot)] + [
+        (f.car, spec.robot) for f, spec in zip(result.followers, formation.followers,
+                                               strict=True)]
+    for trace, robot in robots:
+        messages = _messages(bag, odom_topic(trace.name))
+        ns = np.array([n for n, _ in messages])
+        odom = [m for _, m in messages]
+        p = trace.posture
+        speed = MODELS[robot.model].front_speed(trace.command.nu, p.phi)
+        assert np.array_equal(ns, np.rint(result.time * 1e9).astype(np.int64))
+        assert [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in odom] == ns.tolist()
+        assert {(m.header.frame_id, m.child_frame_id) for m in odom} == {
+            (WORLD_FRAME, base_frame(trace.name))}
+        x = np.array([m.pose.pose.position.x for m in odom])
+        y = np.array([m.pose.pose.position.y for m in odom])
+        yaw = np.array([2.0 * math.atan2(m.pose.pose.orientation.z, m.pose.pose.orientation.w)
+                        for m in odom])
+        twist = np.array([(m.twist.twist.linear.x, m.twist.twist.linear.y,
+                           m.twist.twist.angular.z) for m in odom])
+        np.testing.assert_allclose(x, p.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(y, p.y, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(wrap(yaw - p.theta), 0.0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(twist[:, 0], speed * np.cos(p.phi), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(twist[:, 1], speed * np.sin(p.phi), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(twist[:, 2], speed * np.sin(p.phi) / robot.wheelbase,
+                                   rtol=0, atol=1e-12)
+
+
+def test_commands_decode_to_the_simulated_wheel_rate_and_steering_rate(
+        bag: Path, result: SimResult, formation: Formation) -> None:
+    robots = [(result.leader, formation.leader.robot)] + [
+        (f.car, spec.robot) for f, spec in zip(result.followers, formation.followers,
+                                               strict=True)]
+    for trace, robot in robots:
+        cmds = [m for _, m in _messages(bag, cmd_drive_topic(trace.name))]
+        assert {tuple(m.name) for m in cmds} == {(DRIVE_JOINTS[robot.model], STEER_JOINT)}
+        velocity = np.array([m.velocity for m in cmds])
+        np.testing.assert_allclose(velocity[:, 0], trace.command.nu / robot.wheel_radius,
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(velocity[:, 1], trace.command.omega, rtol=0, atol=1e-12)
+
+
+def test_joint_states_carry_steering_and_the_integrated_wheel_angle(
+        bag: Path, result: SimResult, formation: Formation) -> None:
+    follower, robot = result.followers[1].car, formation.followers[1].robot
+    states = [m for _, m in _messages(bag, joint_states_topic(follower.name))]
+    assert tuple(states[0].name) == (STEER_JOINT, "rear_wheel")
+    position = np.array([m.position for m in states])
+    velocity = np.array([m.velocity for m in states])
+    wheel_rate = follower.command.nu / robot.wheel_radius
+    np.testing.assert_allclose(position[:, 0], follower.posture.phi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(velocity[:, 0], follower.command.omega, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(velocity[:, 1], wheel_rate, rtol=0, atol=1e-12)
+    assert position[0, 1] == 0.0
+    np.testing.assert_allclose(np.diff(position[:, 1]), wheel_rate[:-1] * DT, rtol=0,
+                               atol=1e-12)
+
+
+def test_leader_posture_is_one_joint_state_with_the_planar_joint(
+        bag: Path, result: SimResult) -> None:
+    postures = [m for _, m in _messages(bag, LEADER_POSTURE_TOPIC)]
+    assert tuple(postures[0].name) == (*POSTURE_JOINTS, STEER_JOINT, "front_wheel")
+    p, nu = result.leader.posture, result.leader.command.nu
+    position = np.array([m.position for m in postures])
+    velocity = np.array([m.velocity for m in postures])
+    np.testing.assert_allclose(position[:, :4], np.column_stack((p.x, p.y, p.theta, p.phi)),
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(velocity[:, 0], nu * np.cos(p.theta + p.phi), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(velocity[:, 3], result.leader.command.omega, rtol=0, atol=1e-12)
+
+
+def test_controller_status_carries_every_controller_key(bag: Path, result: SimResult) -> None:
+    follower = result.followers[0]
+    statuses = _statuses(bag, controller_status_name("f1"))
+    assert len(statuses) == SAMPLES
+    keys = {v for k, v in vars(ControllerKey).items() if k.isupper()}
+    values = [{kv.key: kv.value for kv in s.values} for s in statuses]
+    assert {frozenset(v) for v in values} == {frozenset(keys)}
+    assert {s.hardware_id for s in statuses} == {"f1"}
+    assert {s.message for s in statuses} == {Mode.TRACKING}
+    errors = np.array([float(v[ControllerKey.POSITION_ERROR]) for v in values])
+    assert np.array_equal(errors, follower.position_error)  # repr round-trips exactly
+    assert [v[ControllerKey.SATURATED] for v in values] == [
+        "true" if s else "false" for s in follower.car.saturated]
+    assert {v[ControllerKey.REJECTED] for v in values} == {"0"}
+
+
+def test_car_status_is_sent_every_status_period_for_every_robot(bag: Path) -> None:
+    for robot in ("leader", "f1", "f2"):
+        statuses = _statuses(bag, car_status_name(robot))
+        assert len(statuses) == math.ceil(SAMPLES / PERIOD_SAMPLES)
+        assert {frozenset(kv.key for kv in s.values) for s in statuses} == {frozenset(
+            {CarKey.JAMMED, CarKey.JAM_EVENTS, CarKey.SATURATED, CarKey.REJECTED})}
+
+
+def test_markers_draw_body_wheel_trail_per_robot_and_a_target_per_follower(bag: Path) -> None:
+    arrays = [m for _, m in _messages(bag, MARKERS_TOPIC)]
+    last = arrays[-1].markers
+    kinds = {(m.ns, m.id): m.type for m in last}
+    line, arrow, sphere = 4, 0, 2  # visualization_msgs/Marker LINE_STRIP, ARROW, SPHERE
+    assert kinds == {("leader", 0): line, ("leader", 1): arrow, ("leader", 2): line,
+                     ("f1", 0): line, ("f1", 1): arrow, ("f1", 2): line, ("f1", 3): sphere,
+                     ("f2", 0): line, ("f2", 1): arrow, ("f2", 2): line, ("f2", 3): sphere}
+    assert {m.header.frame_id for m in last} == {WORLD_FRAME}
+    trail = next(m for m in last if (m.ns, m.id) == ("f1", 2))
+    assert len(trail.points) == len(arrays)  # fewer than 200 periods: the whole run so far
+
+
+def test_mcap_with_the_ros2_decoder_reads_every_message(bag: Path, result: SimResult) -> None:
+    (mcap_file,) = bag.glob("*.mcap")
+    with mcap_file.open("rb") as stream:
+        decoded = list(make_reader(stream, decoder_factories=[DecoderFactory()])
+                       .iter_decoded_messages())
+    assert len(decoded) == _metadata(bag)["message_count"]
+    odom = [m for _, channel, _, m in decoded if channel.topic == odom_topic("f1")]
+    np.testing.assert_allclose([m.pose.pose.position.x for m in odom],
+                               result.followers[0].car.posture.x, rtol=0, atol=1e-12)
+
+
+def test_a_jammed_car_reports_no_motion_and_counts_each_jam_once(
+        result: SimResult, formation: Formation, tmp_path: Path) -> None:
+    follower = result.followers[1]
+    jammed = np.zeros(SAMPLES, dtype=np.bool_)
+    jammed[20:40] = jammed[60:61] = True
+    car = dataclasses.replace(follower.car, jammed=jammed)
+    jam_result = dataclasses.replace(
+        result, followers=(result.followers[0], dataclasses.replace(follower, car=car)))
+    write_sim_bag(jam_result, formation, "jam", "", tmp_path / "bag")
+    odom = [m for _, m in _messages(tmp_path / "bag", odom_topic("f2"))]
+    speed = np.array([m.twist.twist.linear.x for m in odom])
+    assert np.all(speed[jammed] == 0.0) and np.all(speed[~jammed] != 0.0)
+    events = [{kv.key: kv.value for kv in s.values}[CarKey.JAM_EVENTS]
+              for s in _statuses(tmp_path / "bag", car_status_name("f2"))]
+    assert events[:8] == ["0", "0", "1", "1", "1", "1", "2", "2"]
+
+
+def test_a_failure_mid_write_leaves_a_readable_bag_of_what_was_written(
+        result: SimResult, formation: Formation, tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    written = 0
+    real_write = Writer.write
+
+    def failing_write(self: Writer, connection: Any, timestamp: int, data: Any) -> None:
+        nonlocal written
+        if written == 500:
+            raise OSError("disk full")
+        real_write(self, connection, timestamp, data)
+        written += 1
+
+    monkeypatch.setattr(Writer, "write", failing_write)
+    with pytest.raises(OSError, match="disk full"):
+        write_sim_bag(result, formation, "fails", "", tmp_path / "bag")
+    monkeypatch.undo()
+    with Reader(tmp_path / "bag") as reader:
+        assert reader.message_count == 500
+        assert sum(1 for _ in reader.messages()) == 500
+    assert _messages(tmp_path / "bag", odom_topic("leader"))
+
+
+def test_a_batch_of_scenarios_is_refused(formation: Formation, tmp_path: Path) -> None:
+    two = Posture.of(np.zeros(2), 0.0, 0.0, 0.0)
+    initial = InitialState(two, (two, two))
+    batch = simulate(formation, initial, Timing(DT, 0.05))
+    with pytest.raises(ValueError, match="one scenario"):
+        write_sim_bag(batch, formation, "batch", "", tmp_path / "bag")

@@ -1,0 +1,471 @@
+"""``fwds recontrol``: a bag's recorded inputs into a fresh controller, open loop.
+
+The plan and the bad inputs need no DDS. Over DDS (a domain of each run's own, on loopback):
+the recorded controller reproduces the recorded commands from a lockstep ``fwds run`` bag and
+from a ``fwds sim`` bag; another law or other gains run to the end and differ by what
+comparison.json says; a controller that does not answer, dies or is interrupted ends the run
+with its exit code, the bag closed. The 2 s scenario mixes an FWDS follower on the cascade law
+and a conventional one on front_point, with the law every second step (held in between).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+import pytest
+import yaml
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from fwds_bringup.bag.format import SCENARIO_KEY
+from fwds_bringup.bag.reader import Bag, read_bag
+from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
+from fwds_bringup.dds.orchestrator import Status
+from fwds_bringup.dds.recontrol import (
+    controller_params,
+    override,
+    plan,
+    read_scenario,
+    recontrol,
+    summary_table,
+)
+from fwds_bringup.dds.recorder import stamp_ns
+from fwds_bringup.launch.graph import RunMode
+from fwds_bringup.launch.params import node_specs
+from fwds_bringup.scenario.scenario import Scenario, load_scenario
+from fwds_kinematics.controllers import (
+    LAWS,
+    CascadeGains,
+    ControllerName,
+    FrontPointGains,
+)
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.follower import ControllerSpec
+from fwds_kinematics.reference import ReferenceKind
+from fwds_sim.wire.contract import (
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    cmd_drive_topic,
+    joint_states_topic,
+    odom_topic,
+)
+from tests.support.bringup_support import run_sim, short_scenario
+from tests.support.dds_support import (
+    domain,
+    interrupt,
+    kill_node,
+    processes_naming,
+)
+
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_JOINT_STATE = "sensor_msgs/msg/JointState"
+STEPS = 201
+"""Steps 0 .. 200 of the 2 s scenario at dt = 0.01 s."""
+REPRODUCED = 1e-9
+"""Largest |new - recorded| (rad/s) allowed with the recorded controller."""
+DRIVE_JOINT = {"follower1": "front_wheel", "follower2": "rear_wheel"}
+
+
+def _scenario_file(folder: Path, duration: float) -> Path:
+    path = short_scenario(folder, "default", duration)
+    document = yaml.safe_load(path.read_text())
+    document["timing"]["control_every"] = 2
+    document["robots"]["follower1"]["controller"] = {"name": "cascade"}
+    document["robots"]["follower2"].update(model="conventional", wheel_radius=0.08)
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A ``fwds sim`` run's directory (bag/, metrics.json)."""
+    folder = tmp_path_factory.mktemp("sim")
+    assert main(["sim", str(_scenario_file(folder, 2.0)), "--out", str(folder / "run")]) == 0
+    return folder / "run"
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A lockstep ``fwds run``'s directory (bag/, metrics.json)."""
+    from fwds_bringup.dds.orchestrator import run
+
+    folder = tmp_path_factory.mktemp("live")
+    scenario = load_scenario(_scenario_file(folder, 2.0))
+    assert run(scenario, folder / "run", RunMode.LOCKSTEP, domain()).status is Status.OK
+    return folder / "run"
+
+
+@pytest.fixture(scope="module")
+def long_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 20 s ``fwds sim`` bag: 2,001 steps, a few seconds to drive."""
+    return run_sim(tmp_path_factory.mktemp("long"), "default", 20.0) / "bag"
+
+
+def _scenario(run_dir: Path) -> Scenario:
+    return read_scenario(read_bag(run_dir / "bag"))
+
+
+def _velocities(bag: Bag, topic: str) -> dict[str, list[float]]:
+    columns: dict[str, list[float]] = {}
+    for message in bag.messages:
+        if message.topic == topic:
+            joints = cast(Any, _TYPESTORE.deserialize_cdr(message.raw, _JOINT_STATE))
+            for name, value in zip(joints.name, joints.velocity, strict=True):
+                columns.setdefault(str(name), []).append(float(value))
+    return columns
+
+
+def _raws(bag: Bag, topic: str) -> list[bytes]:
+    return [m.raw for m in bag.messages if m.topic == topic]
+
+
+# --- the plan (no DDS) -----------------------------------------------------------------------
+
+
+def test_without_changes_the_new_controller_is_the_recorded_one(sim_run: Path) -> None:
+    recorded = _scenario(sim_run).formation.followers[0].controller
+    assert override(recorded, None, (), None) == recorded
+    assert recorded.name is ControllerName.CASCADE
+
+
+def test_another_law_comes_at_its_defaults_and_gains_and_reference_go_over_it() -> None:
+    recorded = ControllerSpec(ControllerName.CASCADE, CascadeGains(k0=2.0),
+                              ReferenceKind.FEASIBLE)
+    law = LAWS[ControllerName.FRONT_POINT]
+    assert override(recorded, ControllerName.FRONT_POINT, (), None) == ControllerSpec(
+        ControllerName.FRONT_POINT, FrontPointGains(), law.default_reference)
+    changed = override(recorded, None, (("lam", "3.5"),), ReferenceKind.EQ11)
+    assert changed == ControllerSpec(ControllerName.CASCADE, CascadeGains(k0=2.0, lam=3.5),
+                                     ReferenceKind.EQ11)
+
+
+@pytest.mark.parametrize(("gain", "named", "allowed"), [
+    (("k_q", "1"), "k_q", "a gain of cascade: k0, lam"),
+    (("k0", "-1"), "k0", "a finite number > 0"),
+    (("k0", "nan"), "k0", "a finite number > 0"),
+    (("lam", "fast"), "lam", "a finite number > 0"),
+])
+def test_a_bad_gain_is_refused_naming_it_and_what_the_law_allows(
+        gain: tuple[str, str], named: str, allowed: str) -> None:
+    recorded = ControllerSpec(ControllerName.CASCADE, CascadeGains(), ReferenceKind.FEASIBLE)
+    with pytest.raises(ConfigError) as caught:
+        override(recorded, None, (gain,), None)
+    assert (caught.value.source, caught.value.field, caught.value.allowed) == (
+        "--gain", named, allowed)
+
+
+def test_the_scenario_text_carries_the_override_and_nothing_else_changes(sim_run: Path) -> None:
+    scenario = _scenario(sim_run)
+    spec = ControllerSpec(ControllerName.FRONT_POINT, FrontPointGains(k_y=7.25),
+                          ReferenceKind.EQ11)
+    changed = scenario.with_controller(spec, "follower1")
+    assert changed.formation.followers[0].controller == spec
+    assert changed.formation.followers[1] == scenario.formation.followers[1]
+    assert dataclasses.replace(changed.formation.followers[0],
+                               controller=scenario.formation.followers[0].controller) == (
+        scenario.formation.followers[0])
+    assert (changed.name, changed.timing, changed.initial, changed.formation.leader) == (
+        scenario.name, scenario.timing, scenario.initial, scenario.formation.leader)
+    assert "7.25" in changed.text
+
+
+def test_the_controller_gets_the_parameters_fwds_run_gives_it_with_this_graphs_gate(
+        sim_run: Path) -> None:
+    scenario = _scenario(sim_run)
+    node = controller_params(scenario, "follower2")
+    (run_node,) = [s for s in node_specs(scenario, RunMode.LOCKSTEP)
+                   if s.name == "controller_follower2"]
+    gate = {"subscribers", "publishers"}
+    assert {k: v for k, v in node.parameters.items() if k not in gate} == {
+        k: v for k, v in run_node.parameters.items() if k not in gate}
+    assert node.parameters["control_dt"] == pytest.approx(0.02)  # control_every 2
+    assert node.parameters["subscribers"] == ["/follower2/cmd_drive=1", "/diagnostics=1"]
+    assert node.parameters["publishers"] == [
+        "/formation/leader_posture=1", "/follower2/odom=1", "/follower2/joint_states=1"]
+
+
+def test_the_plan_holds_every_step_of_the_bag(sim_run: Path) -> None:
+    planned = plan(sim_run / "bag", "follower1")
+    assert [s.k for s in planned.steps] == list(range(STEPS))
+    assert [s.stamp_ns for s in planned.steps] == [k * 10_000_000 for k in range(STEPS)]
+    assert len(planned.recorded_commands) == len(planned.recorded_statuses) == STEPS
+
+
+def test_the_summary_shows_a_dash_for_what_was_not_finite(sim_run: Path) -> None:
+    entry = {"name": "paper", "reference": "eq11", "gains": {}, "saturation_time_s": 1.5,
+             "frame_switches": 3}
+    table = summary_table({"follower": "f1", "steps": 2, "loop": "open loop",
+                           "recorded": entry, "new": entry,
+                           "commands": {"front_wheel": {
+                               "max_abs_difference": None, "rms_difference": None,
+                               "max_abs_recorded": 2.0, "max_abs_new": None}}})
+    (row,) = [line for line in table.splitlines() if line.startswith("front_wheel")]
+    assert row.split() == ["front_wheel", "-", "-", "2.000", "-"]
+    assert "1.500" in table and " 3" in table
+
+
+@pytest.mark.parametrize("follower", ["follower1", "follower2"])
+def test_sim_and_live_bags_differ_in_the_state_velocities_not_in_what_the_controller_reads(
+        follower: str, sim_run: Path, live_run: Path) -> None:
+    # docs/dds_stack.md: a live car's sample k carries the command it held up to t_k, the batch
+    # bag's the command answering t_k. The controller reads only the car's position, heading
+    # and steering angle and the leader's posture, so both bags reproduce its commands
+    # (test_the_recorded_controller_reproduces_the_recorded_commands).
+    sim, live = read_bag(sim_run / "bag"), read_bag(live_run / "bag")
+    topic = joint_states_topic(follower)
+    sim_joints, live_joints = _velocities(sim, topic), _velocities(live, topic)
+    steer_sim, steer_live = (np.asarray(v["front_steer"]) for v in (sim_joints, live_joints))
+    assert np.max(np.abs(steer_live - steer_sim)) > 0.1
+    np.testing.assert_allclose(steer_live[1:], steer_sim[:-1], rtol=0, atol=1e-12)
+    assert steer_live[0] == 0.0
+
+    def positions(bag: Bag, topic: str, msgtype: str) -> np.ndarray[Any, Any]:
+        return np.array([list(cast(Any, _TYPESTORE.deserialize_cdr(m.raw, msgtype)).position)
+                         for m in bag.messages if m.topic == topic])
+
+    for name, msgtype in ((topic, _JOINT_STATE), (LEADER_POSTURE_TOPIC, _JOINT_STATE)):
+        np.testing.assert_allclose(positions(live, name, msgtype), positions(sim, name, msgtype),
+                                   rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.asarray(_velocities(live, LEADER_POSTURE_TOPIC)["front_steer"]),
+                               np.asarray(_velocities(sim, LEADER_POSTURE_TOPIC)["front_steer"]),
+                               rtol=0, atol=1e-9)
+
+
+# --- bad input: exit 2, nothing started (no DDS) -------------------------------------------
+
+
+def _write_bag(path: Path, messages: list[tuple[str, str, int, bytes]],
+               custom: dict[str, str]) -> None:
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    for key, value in custom.items():
+        writer.set_custom_data(key, value)
+    writer.open()
+    connections: dict[str, Any] = {}
+    for topic, msgtype, log_ns, raw in messages:
+        if topic not in connections:
+            connections[topic] = writer.add_connection(topic, msgtype, typestore=_TYPESTORE)
+        writer.write(connections[topic], log_ns, raw)
+    writer.close()
+
+
+def _stamped(msgtype: str, stamp_ns: int) -> bytes:
+    """A message of ``msgtype`` (Odometry or JointState) stamped ``stamp_ns``, serialized."""
+    header = Header(stamp=Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
+                    frame_id="world")
+    if msgtype == "nav_msgs/msg/Odometry":
+        return bytes(serialize_message(Odometry(header=header)))
+    return bytes(serialize_message(JointState(header=header, name=["front_steer"],
+                                              position=[0.0], velocity=[0.0])))
+
+
+def _bad(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    assert main(argv) == EXIT_BAD_INPUT
+    return capsys.readouterr().err
+
+
+def test_a_bag_without_the_scenario_exits_2_naming_the_bag_and_what_is_missing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "foreign"
+    _write_bag(bag, [(LEADER_POSTURE_TOPIC, "sensor_msgs/msg/JointState", 0,
+                      _stamped("sensor_msgs/msg/JointState", 0))], {})
+    err = _bad(["recontrol", str(bag), "--follower", "follower1", "--out",
+                str(tmp_path / "out")], capsys)
+    assert str(bag) in err and SCENARIO_KEY in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_realtime_bag_exits_2_saying_recontrol_needs_lockstep_stamps(
+        sim_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = read_bag(sim_run / "bag").custom_data[SCENARIO_KEY]
+    wall = 1_790_000_000_123_000_000  # realtime stamps are wall-clock times
+    bag = tmp_path / "realtime"
+    _write_bag(bag, [(topic, msgtype, wall + k * 10**7, _stamped(msgtype, wall + k * 10**7))
+                     for k in range(3)
+                     for topic, msgtype in ((LEADER_POSTURE_TOPIC, "sensor_msgs/msg/JointState"),
+                                            (odom_topic("follower1"), "nav_msgs/msg/Odometry"),
+                                            (joint_states_topic("follower1"),
+                                             "sensor_msgs/msg/JointState"))],
+               {SCENARIO_KEY: text})
+    err = _bad(["recontrol", str(bag), "--follower", "follower1", "--out",
+                str(tmp_path / "out")], capsys)
+    assert str(bag) in err and "lockstep" in err and str(wall) in err
+
+
+def test_an_unknown_follower_exits_2_listing_the_bags_followers(
+        sim_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    err = _bad(["recontrol", str(sim_run / "bag"), "--follower", "leader", "--out",
+                str(tmp_path / "out")], capsys)
+    assert "--follower" in err and "follower1, follower2" in err and "'leader'" in err
+
+
+@pytest.mark.parametrize(("argv", "expected"), [
+    (["--gain", "k_y=2"], "--gain: k_y: expected a gain of cascade: k0, lam"),
+    (["--controller", "front_point", "--gain", "k0=2"],
+     "--gain: k0: expected a gain of front_point: k_x, k_y, k_psi"),
+    (["--gain", "lam=0"], "--gain: lam: expected a finite number > 0, found '0'"),
+    (["--gain", "lam"], "expected NAME=VALUE, found 'lam'"),
+])
+def test_a_bad_gain_exits_2_naming_it_and_what_the_law_allows(
+        argv: list[str], expected: str, sim_run: Path, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    command = ["recontrol", str(sim_run / "bag"), "--follower", "follower1", "--out",
+               str(tmp_path / "out"), *argv]
+    if "=" not in argv[-1]:  # argparse's own refusal
+        with pytest.raises(SystemExit) as exited:
+            main(command)
+        assert exited.value.code == EXIT_BAD_INPUT
+        err = capsys.readouterr().err
+    else:
+        err = _bad(command, capsys)
+    assert expected in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_missing_bag_exits_2_naming_it(tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    err = _bad(["recontrol", str(tmp_path / "nothing"), "--follower", "f", "--out",
+                str(tmp_path / "out")], capsys)
+    assert "nothing" in err
+
+
+# --- over DDS --------------------------------------------------------------------------------
+
+
+def _recontrol(run_dir: Path, follower: str, out: Path, *args: str) -> dict[str, Any]:
+    argv = ["recontrol", str(run_dir / "bag"), "--follower", follower, "--out", str(out),
+            "--domain-id", str(domain()), *args]
+    assert main(argv) == EXIT_OK
+    comparison: dict[str, Any] = json.loads((out / "comparison.json").read_text())
+    return comparison
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("source", ["live_run", "sim_run"])
+@pytest.mark.parametrize("follower", ["follower1", "follower2"])
+def test_the_recorded_controller_reproduces_the_recorded_commands(
+        source: str, follower: str, request: pytest.FixtureRequest, tmp_path: Path) -> None:
+    run_dir: Path = request.getfixturevalue(source)
+    out = tmp_path / "recontrol"
+    comparison = _recontrol(run_dir, follower, out)
+    assert comparison["steps"] == comparison["steps_in_scenario"] == STEPS
+    commands = comparison["commands"]
+    assert set(commands) == {DRIVE_JOINT[follower], "front_steer"}
+    print(f"{source} {follower}: max |new - recorded| " + ", ".join(
+        f"{joint} {entry['max_abs_difference']:.3g} rad/s" for joint, entry in commands.items()))
+    assert all(entry["max_abs_difference"] <= REPRODUCED for entry in commands.values())
+    assert any(entry["max_abs_recorded"] > 0.1 for entry in commands.values())
+    metrics = json.loads((run_dir / "metrics.json").read_text())["followers"][follower]
+    for side in ("recorded", "new"):
+        assert comparison[side]["saturation_time_s"] == pytest.approx(
+            metrics["saturation_time_s"], abs=1e-9)
+        assert comparison[side]["frame_switches"] == metrics["frame_switches"]
+
+    source_bag, new_bag = read_bag(run_dir / "bag"), read_bag(out / "bag")
+    for topic in (LEADER_POSTURE_TOPIC, odom_topic(follower), joint_states_topic(follower)):
+        assert _raws(new_bag, topic) == _raws(source_bag, topic)
+    assert [m.log_ns for m in new_bag.messages if m.topic == cmd_drive_topic(follower)] == [
+        k * 10_000_000 for k in range(STEPS)]
+    assert len(_raws(new_bag, DIAGNOSTICS_TOPIC)) >= STEPS
+    assert read_scenario(new_bag).formation == read_scenario(source_bag).formation
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize(("args", "controller"), [
+    (["--controller", "front_point"],
+     {"name": "front_point", "reference": "feasible",
+      "gains": {"k_x": 1.0, "k_y": 4.0, "k_psi": 4.0}}),
+    (["--gain", "k0=3.0", "--reference", "eq11"],
+     {"name": "cascade", "reference": "eq11", "gains": {"k0": 3.0, "lam": 2.0}}),
+])
+def test_another_controller_or_gains_runs_to_the_end_and_says_how_far_its_commands_are(
+        args: list[str], controller: dict[str, Any], live_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "recontrol"
+    comparison = _recontrol(live_run, "follower1", out, *args)
+    assert comparison["steps"] == STEPS
+    new = comparison["new"]
+    assert {key: new[key] for key in ("name", "reference", "gains")} == controller
+    assert comparison["recorded"]["name"] == "cascade"
+    # What comparison.json says, recomputed from the two bags.
+    recorded = _velocities(read_bag(live_run / "bag"), cmd_drive_topic("follower1"))
+    answered = _velocities(read_bag(out / "bag"), cmd_drive_topic("follower1"))
+    for joint, entry in comparison["commands"].items():
+        difference = np.subtract(answered[joint], recorded[joint])
+        assert entry["max_abs_difference"] == pytest.approx(np.max(np.abs(difference)))
+        assert entry["rms_difference"] == pytest.approx(np.sqrt(np.mean(difference**2)))
+    assert max(e["max_abs_difference"] for e in comparison["commands"].values()) > 0.1
+    changed = read_scenario(read_bag(out / "bag"))
+    spec = changed.formation.followers[0].controller
+    assert (spec.name.value, spec.reference.value) == (controller["name"],
+                                                         controller["reference"])
+    assert changed.formation.followers[1] == _scenario(live_run).formation.followers[1]
+
+
+@pytest.mark.timeout(60)
+def test_a_step_the_controller_does_not_answer_fails_the_run_naming_the_step(
+        sim_run: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    planned = plan(sim_run / "bag", "follower1")
+    leader_odom = {stamp_ns(m.raw, "nav_msgs/msg/Odometry"): m.raw
+                   for m in read_bag(sim_run / "bag").messages
+                   if m.topic == odom_topic("leader")}
+    # Step 5's odometry replaced by the leader's of the same stamp: the wrong child frame.
+    wrong = leader_odom[planned.steps[5].stamp_ns]
+    steps = [*planned.steps[:5], dataclasses.replace(planned.steps[5], odom=wrong),
+             *planned.steps[6:10]]
+    result = recontrol(dataclasses.replace(planned, steps=tuple(steps)), tmp_path / "out",
+                       domain(), step_timeout=2.0)
+    assert result.status is Status.FAILED
+    err = capfd.readouterr().err
+    assert "controller_follower1 did not answer step 5 (t = 0.05 s) within 2 s" in err
+    assert "rejected /follower1/odom" in err  # the controller's own log line
+    assert processes_naming(str(tmp_path / "out" / "params")) == []
+    assert len(_raws(read_bag(tmp_path / "out" / "bag"), cmd_drive_topic("follower1"))) == 5
+
+
+def _start(bag: Path, out: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "fwds_bringup.cli", "recontrol", str(bag), "--follower",
+         "follower1", "--out", str(out), "--domain-id", str(domain())],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
+
+
+def _commands_so_far(out: Path) -> list[int]:
+    bag = read_bag(out / "bag")
+    return [m.log_ns // 10_000_000 for m in bag.messages if m.topic == cmd_drive_topic(
+        "follower1")]
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_exits_130_with_the_bag_closed_and_the_controller_stopped(
+        long_bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    process = _start(long_bag, out)
+    output = interrupt(process, "driving", 0.3)
+    assert process.returncode == 130, output
+    assert "stopped by SIGINT" in output
+    assert processes_naming(str(out / "params")) == []
+    steps = _commands_so_far(out)
+    assert 0 < len(steps) < 2001
+    assert steps == list(range(len(steps)))
+    assert not (out / "comparison.json").exists()
+
+
+@pytest.mark.timeout(120)
+def test_a_controller_that_dies_fails_the_run_naming_it(long_bag: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    process = _start(long_bag, out)
+    output = kill_node(process, "driving", 0.3, out / "params" / "controller_follower1.yaml")
+    assert process.returncode == EXIT_FAILED, output
+    assert "node controller_follower1 was killed by signal 9" in output
+    assert 0 < len(_commands_so_far(out)) < 2001

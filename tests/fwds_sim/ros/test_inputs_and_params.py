@@ -1,0 +1,51 @@
+"""The nodes' plumbing that needs no DDS: pairing by stamp, ranges, realtime stamp checks."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from fwds_sim.ros.inputs import StampPairing, check_realtime_stamp
+from fwds_sim.ros.params import POSITIVE, STEER_ANGLE, Range
+from fwds_sim.wire.messages import BadMessageError, RejectReason
+
+
+def test_inputs_pair_by_stamp_whatever_the_order_and_the_latest_counts() -> None:
+    pairing = StampPairing[str](("odom", "joints"))
+    assert pairing.put("odom", 20, "odom 20") is None
+    assert pairing.put("odom", 10, "odom 10, first") is None
+    assert pairing.put("odom", 10, "odom 10, again") is None
+    assert pairing.put("joints", 20, "joints 20") == {"odom": "odom 20", "joints": "joints 20"}
+    assert pairing.put("joints", 10, "joints 10") == {"odom": "odom 10, again",
+                                                      "joints": "joints 10"}
+    with pytest.raises(KeyError):
+        pairing.put("posture", 10, "not an input")
+
+
+def test_the_pairing_keeps_at_most_its_capacity_dropping_the_oldest() -> None:
+    pairing = StampPairing[int](("a", "b"), capacity=3)
+    for stamp in (5, 1, 4, 2):
+        pairing.put("a", stamp, stamp)
+    assert pairing.dropped == 1
+    assert pairing.put("b", 1, 1) is None  # 1 was the oldest: gone
+    assert pairing.put("b", 2, 2) == {"a": 2, "b": 2}
+
+
+def test_ranges_check_and_say_what_they_allow() -> None:
+    assert 1e-9 in POSITIVE and 0.0 not in POSITIVE
+    assert math.pi / 2 in STEER_ANGLE and 1.6 not in STEER_ANGLE
+    assert STEER_ANGLE.describe(infinite=False) == "a finite number in (0, 1.5708]"
+    assert POSITIVE.describe(infinite=True) == "a number > 0"
+    assert Range(high=1.0, high_open=True).describe(infinite=False) == "a finite number < 1"
+
+
+def test_realtime_stamps_too_far_ahead_or_too_old_are_refused() -> None:
+    now = 100 * 10**9
+    check_realtime_stamp(now - 10**8, now, max_age=0.5)
+    check_realtime_stamp(now + 4 * 10**8, now, max_age=0.5)
+    for stamp, reason in ((now + 6 * 10**8, RejectReason.FUTURE_STAMP),
+                          (now - 6 * 10**8, RejectReason.STALE_STAMP)):
+        with pytest.raises(BadMessageError) as caught:
+            check_realtime_stamp(stamp, now, max_age=0.5)
+        assert caught.value.reason is reason
