@@ -10,9 +10,11 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    # package_data, not data_files, so importlib.resources finds scenarios and configs in the
-    # package itself, in a plain and in a symlink install alike.
-    package_data={PACKAGE: ["scenario/shipped/*.yaml", "config/*.xml"]},
+    # package_data, not data_files, so importlib.resources (and Jinja2's PackageLoader) find
+    # scenarios, configs and page templates in the package itself, in a plain and in a symlink
+    # install alike.
+    package_data={PACKAGE: ["scenario/shipped/*.yaml", "config/*.xml", "analysis/templates/*.j2",
+                            "reproduction/templates/*.j2"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -13,10 +13,12 @@ from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
 
+import jinja2
 import numpy as np
 import pytest
 import yaml
 
+from fwds_bringup.analysis import report_page
 from fwds_bringup.analysis.figures import steering_figure
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, compute_metrics
 from fwds_bringup.analysis.pipeline import default_labels
@@ -108,6 +110,59 @@ def _assert_page_shows(out: Path, labelled: dict[str, Path]) -> None:
             _assert_row_shows(rows[label, name], entry)
             expected.add((label, name))
     assert set(rows) == expected
+
+
+_HOSTILE = "<script>alert('x')</script> & \"q\" | `c` \\"
+"""Text a label, scenario or note may hold that neither page may pass through raw."""
+
+
+def _hostile_page_run(out: Path) -> report_page.PageRun:
+    """A bag whose every text field is hostile, with one follower and one figure (its bytes
+    are not read: the pages take them as given)."""
+    entry = {key: None for key in TABLE_KEYS}
+    figure = out / "x" / 'a"b<i>.png'  # no caption of its own: the name is the caption
+    return report_page.PageRun(
+        label=_HOSTILE, bag=Path("/runs/a|b`c/bag"), scenario=_HOSTILE, controllers="paper",
+        robots="leader (fwds)", note=_HOSTILE, figures=[figure],
+        metrics={"duration_s": 1.5, "samples": 151, "threshold_m": 0.05,
+                 "followers": {_HOSTILE: entry}})
+
+
+def test_the_html_page_escapes_every_text_it_shows(tmp_path: Path) -> None:
+    run = _hostile_page_run(tmp_path)
+    page = report_page.html_page([run], [], tmp_path, {run.figures[0]: b"png"})
+    assert "<script" not in page
+    escaped = "&lt;script&gt;alert(&#x27;x&#x27;)&lt;/script&gt; &amp; &quot;q&quot; | `c` \\"
+    assert f'<td class="text" data-key="follower">{escaped}</td>' in page
+    assert f"<h2>{escaped}</h2>" in page  # the label as a section heading
+    caption = "a&quot;b&lt;i&gt; (x/a&quot;b&lt;i&gt;.png)"
+    assert f'alt="{caption}"><figcaption>{caption}</figcaption>' in page
+    assert '<td class="text">/runs/a|b`c/bag</td>' in page
+    tables = _Tables()
+    tables.feed(page)
+    (row,) = [row for row in tables.rows if "follower" in row]
+    assert (row["label"], row["follower"]) == (_HOSTILE, _HOSTILE)  # as a browser reads it
+
+
+def test_the_markdown_page_escapes_pipes_and_fences_the_bag_path(tmp_path: Path) -> None:
+    page = report_page.markdown_page([_hostile_page_run(tmp_path)], [], tmp_path)
+    text = "<script>alert('x')</script> & \"q\" \\| `c` \\\\"
+    assert f"| {text} | {text} | - |" in page  # label and follower, then the first metric
+    assert "| `` /runs/a\\|b`c/bag `` |" in page  # a longer fence than the path's backticks
+    assert f"\n## {text}\n" in page
+    assert page.endswith('\n![a"b<i> (x/a"b<i>.png)](<x/a"b<i>.png>)\n')
+
+
+def test_a_markdown_table_is_its_heading_separator_and_row_lines() -> None:
+    assert report_page.markdown_table(["a|b", "c"], [["1", "2"], ["3", "4"]]) == [
+        "| a\\|b | c |", "|---|---|", "| 1 | 2 |", "| 3 | 4 |"]
+    assert report_page.markdown_table(["a"], []) == ["| a |", "|---|"]
+
+
+def test_a_page_template_given_too_few_values_fails_instead_of_printing_nothing() -> None:
+    template = report_page._environment().get_template("report.md.j2")
+    with pytest.raises(jinja2.UndefinedError, match="bag_rows"):
+        template.render(title="t", bag_headings=[])
 
 
 def test_report_on_a_bag_gives_the_metrics_the_run_wrote(run_dir: Path, tmp_path: Path) -> None:

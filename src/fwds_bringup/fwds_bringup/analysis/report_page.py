@@ -5,19 +5,25 @@ inline), so the one file can be mailed; ``report.md`` links the same PNGs by rel
 (for a repository). Both hold a table of the bags (path, scenario, controllers, robots,
 duration) and the metrics table: per bag, per follower, the numbers of its metrics.json
 (:mod:`fwds_bringup.analysis.metrics`; times in s, lengths in m, |nu| in m/s, |omega| in rad/s,
-|phi| in deg). Pages are built as strings by pure functions; text is escaped (``html.escape``
-for HTML, pipes and code spans for Markdown).
+|phi| in deg). The cells are chosen and formatted here; the pages' structure and text are the
+Jinja2 templates in ``templates/`` (``report.html.j2``, ``report.md.j2``). HTML is autoescaped
+(with :func:`html.escape`'s entities); Markdown text is escaped by :func:`_md_text` and
+:func:`_md_code` (in the templates, the ``md_text`` and ``md_code`` filters).
 """
 
 from __future__ import annotations
 
 import base64
+import functools
 import html
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import jinja2
+from markupsafe import Markup
 
 from fwds_bringup.analysis import figures
 
@@ -56,12 +62,6 @@ METRIC_COLUMNS = (
 
 _BAG_HEADINGS = ("label", "bag", "scenario", "controllers", "robots", "duration (s)",
                  "samples", "threshold (m)", "note")
-_STYLE = """body { font-family: sans-serif; margin: 2em; max-width: 80em; }
-table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
-th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
-th { background: #eee; } td.text { text-align: left; }
-figure { display: inline-block; margin: 0.5em; } img { max-width: 40em; }
-figcaption { font-size: 0.85em; color: #444; }"""
 
 
 @dataclass(frozen=True)
@@ -78,6 +78,33 @@ class PageRun:
     metrics: Mapping[str, Any]
     note: str
     figures: Sequence[Path]
+
+
+@jinja2.pass_eval_context
+def _escape_as_html_module(context: jinja2.nodes.EvalContext, value: object) -> object:
+    """Autoescaped output with :func:`html.escape`'s entities (``&quot;``, ``&#x27;``), which
+    the pages had before they were templates, rather than markupsafe's (``&#34;``, ``&#39;``)."""
+    if context.autoescape and not hasattr(value, "__html__"):
+        return Markup(html.escape(str(value)))
+    return value
+
+
+@functools.cache
+def _environment() -> jinja2.Environment:
+    """The templates' environment, made on first use: autoescaped for HTML only, an undefined
+    variable an error, and the whitespace as written (block tags' own lines dropped)."""
+    environment = jinja2.Environment(
+        loader=jinja2.PackageLoader("fwds_bringup.analysis", "templates"),
+        autoescape=jinja2.select_autoescape(enabled_extensions=("html.j2",),
+                                            default_for_string=False),
+        undefined=jinja2.StrictUndefined, finalize=_escape_as_html_module,
+        keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    environment.filters.update(md_text=_md_text, md_code=_md_code)
+    return environment
+
+
+def _metric_headings() -> tuple[str, ...]:
+    return ("bag", "follower", *(heading for _, heading in METRIC_COLUMNS))
 
 
 def cell(value: object) -> str:
@@ -105,48 +132,27 @@ def _metric_rows(runs: Sequence[PageRun]) -> list[tuple[str, str, list[tuple[str
             for run in runs for name, entry in run.metrics["followers"].items()]
 
 
-def _img(png: bytes, caption: str) -> str:
-    data = base64.b64encode(png).decode("ascii")
-    text = html.escape(caption)
-    return (f'<figure><img src="data:image/png;base64,{data}" alt="{text}">'
-            f"<figcaption>{text}</figcaption></figure>")
-
-
-def _td(text: str, key: str, left: bool) -> str:
-    """A cell; ``key`` (the metrics.json key, if any) goes in ``data-key`` for scripts."""
-    attributes = (' class="text"' if left else "") + (
-        f' data-key="{html.escape(key)}"' if key else "")
-    return f"<td{attributes}>{html.escape(text)}</td>"
-
-
-def _html_table(headings: Sequence[str], rows: Sequence[Sequence[tuple[str, str, bool]]],
-                css: str) -> list[str]:
-    """A table; each cell is (text, data-key, left-aligned)."""
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in headings)
-    return [f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>',
-            *(f"<tr>{''.join(_td(*cell_) for cell_ in row)}</tr>" for row in rows),
-            "</tbody></table>"]
+def _figure_cells(paths: Sequence[Path], out_dir: Path,
+                  images: Mapping[Path, bytes]) -> list[tuple[str, str]]:
+    """(caption, base64 PNG) for each figure of the HTML page."""
+    return [(_caption(path, out_dir), base64.b64encode(images[path]).decode("ascii"))
+            for path in paths]
 
 
 def html_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: Path,
               images: Mapping[Path, bytes]) -> str:
     """The self-contained HTML page; ``images`` holds every figure's PNG bytes by path, and
     figure paths are shown relative to ``out_dir``."""
+    # Each cell is (text, data-key for scripts or "", left-aligned).
     bag_rows = [[(text, "", True) for text in _bag_row(run)] for run in runs]
     metric_rows = [[(label, "label", True), (name, "follower", True),
                     *((text, key, False) for key, text in cells)]
                    for label, name, cells in _metric_rows(runs)]
-    body = [f"<h1>{html.escape(TITLE)}</h1>", "<h2>Bags</h2>",
-            *_html_table(_BAG_HEADINGS, bag_rows, "bags"), "<h2>Metrics</h2>",
-            *_html_table(("bag", "follower", *(h for _, h in METRIC_COLUMNS)), metric_rows,
-                         "metrics")]
-    for heading, paths in _sections(runs, comparison):
-        body.append(f"<h2>{html.escape(heading)}</h2>")
-        body += [_img(images[path], _caption(path, out_dir)) for path in paths]
-    return "\n".join([
-        "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-        f"<title>{html.escape(TITLE)}</title>", f"<style>\n{_STYLE}\n</style>", "</head>",
-        "<body>", *body, "</body>", "</html>", ""])
+    return _environment().get_template("report.html.j2").render(
+        title=TITLE, bag_headings=_BAG_HEADINGS, bag_rows=bag_rows,
+        metric_headings=_metric_headings(), metric_rows=metric_rows,
+        sections=[(heading, _figure_cells(paths, out_dir, images))
+                  for heading, paths in _sections(runs, comparison)])
 
 
 def _caption(path: Path, out_dir: Path) -> str:
@@ -166,10 +172,9 @@ def _md_code(text: str) -> str:
 
 def markdown_table(headings: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
     """A Markdown table's lines: ``headings`` escaped, ``rows`` as given (already cell text)."""
-    lines = ["| " + " | ".join(_md_text(h) for h in headings) + " |",
-             "|" + "---|" * len(headings)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return lines
+    table = _environment().get_template("markdown_table.md.j2").module
+    text: str = table.markdown_table(headings, list(rows))  # type: ignore[attr-defined]
+    return text.split("\n")
 
 
 def _sections(runs: Sequence[PageRun], comparison: Sequence[Path]) -> list[tuple[str, list[Path]]]:
@@ -184,14 +189,12 @@ def markdown_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: 
                  for i, text in enumerate(_bag_row(run))] for run in runs]
     metric_rows = [[_md_text(label), _md_text(name), *(text for _, text in cells)]
                    for label, name, cells in _metric_rows(runs)]
-    lines = [f"# {TITLE}", "", "## Bags", "", *markdown_table(_BAG_HEADINGS, bag_rows), "",
-             "## Metrics", "",
-             *markdown_table(("bag", "follower", *(h for _, h in METRIC_COLUMNS)), metric_rows)]
-    for heading, paths in _sections(runs, comparison):
-        lines += ["", f"## {_md_text(heading)}", ""]
-        lines += [f"![{_md_text(_caption(path, out_dir))}]"
-                  f"(<{path.relative_to(out_dir).as_posix()}>)" for path in paths]
-    return "\n".join(lines) + "\n"
+    sections = [(heading, [(_caption(path, out_dir), path.relative_to(out_dir).as_posix())
+                           for path in paths])
+                for heading, paths in _sections(runs, comparison)]
+    return _environment().get_template("report.md.j2").render(
+        title=TITLE, bag_headings=_BAG_HEADINGS, bag_rows=bag_rows,
+        metric_headings=_metric_headings(), metric_rows=metric_rows, sections=sections)
 
 
 def write_pages(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: Path) -> list[Path]:
