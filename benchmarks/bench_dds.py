@@ -44,10 +44,10 @@ from fwds_bringup.analysis.pipeline import analyse
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.dds.recorder import Recording
-from fwds_bringup.launch.graph import RunMode
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_sim.ros.qos import DATA_QOS
+from fwds_sim.wire.contract import RunMode
 
 PING, PONG = "/bench/ping", "/bench/pong"
 # Three more followers round the default two: further back, and straight behind.

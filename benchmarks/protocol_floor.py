@@ -53,8 +53,6 @@ from fwds_bringup.launch.graph import (
     LEADER_NODE,
     RECORDER,
     Endpoints,
-    QosKind,
-    RunMode,
     car_node,
     controller_node,
     graph,
@@ -69,11 +67,13 @@ from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
+    RunMode,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.wire.messages import NS_PER_S
+from fwds_sim.wire.qos import QosKind
+from fwds_sim.wire.time import NS_PER_S
 
 READY, START = "/protocol_floor/ready", "/protocol_floor/start"
 SCENARIO_FILE, PAYLOADS_BAG = "scenario.yaml", "payloads"

@@ -19,9 +19,9 @@ from fwds_kinematics.follower import ControllerSpec, FollowerSpec, control, star
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import EXIT_BAD_PARAMETER
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
@@ -34,7 +34,7 @@ from fwds_sim.wire.contract import (
 )
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least, statuses, values
 
-pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 MODULE = "fwds_controller.controller_node"
 ROBOT = RobotParams(ModelKind.FWDS, 0.5, 0.05, Limits(3.0, 3.0, 1.5, 1.4))
 GAINS = FrontPointGains(k_x=1.5, k_y=4.0, k_psi=3.0)

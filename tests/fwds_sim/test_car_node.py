@@ -15,8 +15,8 @@ from sensor_msgs.msg import JointState
 
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.spin import EXIT_BAD_PARAMETER
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     CarKey,
@@ -27,7 +27,7 @@ from fwds_sim.wire.contract import (
 )
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, statuses, values
 
-pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 MODULE = "fwds_sim.car_node"
 ROBOT = RobotParams(ModelKind.CONVENTIONAL, 0.4, 0.08, Limits(2.0, 1.5, 1.2, 1.1))
 INITIAL = Posture.of(1.0, -0.5, 0.3, 0.2)

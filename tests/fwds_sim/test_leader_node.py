@@ -17,9 +17,9 @@ from visualization_msgs.msg import MarkerArray
 
 from fwds_kinematics.leader import Circle, Profile, Straight, Turn, drive
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import CLOCK_QOS
 from fwds_sim.ros.spin import EXIT_BAD_PARAMETER
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -32,7 +32,7 @@ from fwds_sim.wire.contract import (
 )
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least
 
-pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 MODULE = "fwds_sim.leader_node"
 LEADER = RobotParams(ModelKind.FWDS, 0.5, 0.05, Limits(3.0, 3.0, 1.5, 1.4))
 FOLLOWER = RobotParams(ModelKind.CONVENTIONAL, 0.4, 0.08)

@@ -34,8 +34,8 @@ from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.car_node import CarNode
 from fwds_sim.leader_node import LeaderDriverNode
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -49,7 +49,7 @@ from fwds_sim.wire.contract import (
 )
 from tests.support.ros_support import Probe, RosDomain, statuses, values
 
-pytestmark = pytest.mark.timeout(60)  # each test; they take a few seconds
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 DT, STEPS, CONTROL_EVERY = 0.01, 300, 2
 LIMITS = Limits(3.0, 3.0, math.radians(89.0), math.radians(85.0))
 FWDS = RobotParams(ModelKind.FWDS, 0.5, 0.05, LIMITS)

@@ -23,7 +23,8 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.dds.env import free_domain
-from fwds_bringup.dds.recorder import stamp_ns
+from fwds_sim.wire.time import first_stamp_ns
+from tests.support.dds_guard import refuse_unmarked
 
 ROOT = Path(__file__).resolve().parents[2]
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -31,6 +32,7 @@ _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 def domain() -> int:
     """A domain whose ports are free now, for one run of up to 10 participants."""
+    refuse_unmarked()
     return free_domain(participants=10)
 
 
@@ -139,7 +141,7 @@ def read_with_rosbags(bag: Path) -> BagContents:
     with Reader(bag) as reader:
         for connection, _, raw in reader.messages():
             _TYPESTORE.deserialize_cdr(raw, connection.msgtype)
-            stamps[connection.topic].append(stamp_ns(raw, connection.msgtype))
+            stamps[connection.topic].append(first_stamp_ns(raw, connection.msgtype))
     return BagContents(dict(stamps))
 
 
@@ -152,5 +154,5 @@ def read_with_mcap(bag: Path) -> BagContents:
         for schema, channel, message, decoded in reader.iter_decoded_messages():
             assert schema is not None
             assert decoded is not None
-            stamps[channel.topic].append(stamp_ns(message.data, schema.name))
+            stamps[channel.topic].append(first_stamp_ns(message.data, schema.name))
     return BagContents(dict(stamps))

@@ -29,9 +29,10 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import Header, String
 
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import READY_TOPIC, START_TOPIC
+from tests.support.dds_guard import refuse_unmarked
 
 DOMAIN_IDS = range(50, 100)
 """Domains for these tests; a run of ``fwds`` picks its own among 20..100 if free."""
@@ -48,6 +49,7 @@ _CANDIDATES = itertools.cycle(
 
 def next_domain() -> int:
     """The next domain id of the sequence whose DDS ports on 127.0.0.1 are free."""
+    refuse_unmarked()
     return free_domain(PARTICIPANTS, (next(_CANDIDATES) for _ in DOMAIN_IDS))
 
 
@@ -99,6 +101,7 @@ class NodeProcess:
 
     def __init__(self, module: str, name: str, parameters: Mapping[str, object],
                  domain: RosDomain, folder: Path) -> None:
+        refuse_unmarked()
         folder.mkdir(parents=True, exist_ok=True)
         params = folder / f"{name}.yaml"
         params.write_text(yaml.safe_dump({"/**": {"ros__parameters": nested(parameters)}}))

@@ -44,25 +44,18 @@ from fwds_kinematics.formation import Slot
 from fwds_kinematics.integrate import saturate
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_realtime_stamp
-from fwds_sim.ros.params import (
-    POSITIVE,
-    ROS_NAME,
-    Common,
-    Parameters,
-    Range,
-    RunMode,
-    read_common,
-    read_robot,
-)
+from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
+    ROS_NAME,
     Mode,
+    RunMode,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,

@@ -28,22 +28,15 @@ from std_msgs.msg import Header
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.integrate import CarStep, advance
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, check_realtime_stamp
-from fwds_sim.ros.params import (
-    POSITIVE,
-    Common,
-    Parameters,
-    Range,
-    RunMode,
-    read_common,
-    read_robot,
-)
+from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS
 from fwds_sim.ros.spin import run
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
+    RunMode,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,

@@ -47,28 +47,28 @@ from fwds_kinematics.leader import (
     drive,
 )
 from fwds_kinematics.state import Posture, RobotParams
+from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_realtime_stamp
 from fwds_sim.ros.params import (
     ANY,
     NON_NEGATIVE,
     POSITIVE,
-    ROS_NAME,
     Common,
     Parameters,
     Range,
-    RunMode,
     read_common,
     read_robot,
 )
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
+    ROS_NAME,
+    RunMode,
     cmd_drive_topic,
     controller_status_name,
     joint_states_topic,
@@ -210,7 +210,7 @@ class LeaderDriverNode(Node):
         self._seen: dict[str, _Shown] = {}
         """Realtime: each follower's latest status."""
         self._marker_inputs = StampPairing[_Shown](c.robots)
-        self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
+        self._artists = {r: msgs.artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
 
         posture_qos = DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout)

@@ -22,11 +22,10 @@ from fwds_bringup.bag.info import bag_info
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.lockstep import step_of
 from fwds_bringup.dds.orchestrator import Status, run
-from fwds_bringup.launch.graph import RunMode
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
-from fwds_sim.wire.contract import LEADER_POSTURE_TOPIC, cmd_drive_topic, odom_topic
+from fwds_sim.wire.contract import LEADER_POSTURE_TOPIC, RunMode, cmd_drive_topic, odom_topic
 from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import (
     domain,
@@ -38,6 +37,8 @@ from tests.support.dds_support import (
     read_with_rosbags,
     start_run,
 )
+
+pytestmark = pytest.mark.dds  # every test runs fwds run
 
 ROBOTS = ("leader", "follower1", "follower2")
 

@@ -41,8 +41,6 @@ from fwds_bringup.dds.recontrol import (
     recontrol,
     summary_table,
 )
-from fwds_bringup.dds.recorder import stamp_ns
-from fwds_bringup.launch.graph import RunMode
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_kinematics.controllers import (
@@ -57,10 +55,12 @@ from fwds_kinematics.reference import ReferenceKind
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
+    RunMode,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.time import first_stamp_ns
 from tests.support.bringup_support import run_sim, short_scenario
 from tests.support.dds_support import (
     domain,
@@ -351,6 +351,7 @@ def _recontrol(run_dir: Path, follower: str, out: Path, *args: str) -> dict[str,
     return comparison
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("source", ["live_run", "sim_run"])
 @pytest.mark.parametrize("follower", ["follower1", "follower2"])
@@ -381,6 +382,7 @@ def test_the_recorded_controller_reproduces_the_recorded_commands(
     assert read_scenario(new_bag).formation == read_scenario(source_bag).formation
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize(("args", "controller"), [
     (["--controller", "front_point"],
@@ -412,11 +414,12 @@ def test_another_controller_or_gains_runs_to_the_end_and_says_how_far_its_comman
     assert changed.formation.followers[1] == _scenario(live_run).formation.followers[1]
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(60)
 def test_a_step_the_controller_does_not_answer_fails_the_run_naming_the_step(
         sim_run: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     planned = plan(sim_run / "bag", "follower1")
-    leader_odom = {stamp_ns(m.raw, "nav_msgs/msg/Odometry"): m.raw
+    leader_odom = {first_stamp_ns(m.raw, "nav_msgs/msg/Odometry"): m.raw
                    for m in read_bag(sim_run / "bag").messages
                    if m.topic == odom_topic("leader")}
     # Step 5's odometry replaced by the leader's of the same stamp: the wrong child frame.
@@ -446,6 +449,7 @@ def _commands_so_far(out: Path) -> list[int]:
         "follower1")]
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(120)
 def test_ctrl_c_exits_130_with_the_bag_closed_and_the_controller_stopped(
         long_bag: Path, tmp_path: Path) -> None:
@@ -461,6 +465,7 @@ def test_ctrl_c_exits_130_with_the_bag_closed_and_the_controller_stopped(
     assert not (out / "comparison.json").exists()
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(120)
 def test_a_controller_that_dies_fails_the_run_naming_it(long_bag: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"

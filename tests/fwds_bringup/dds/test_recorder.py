@@ -22,8 +22,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from fwds_bringup.bag.reader import read_bag
 from fwds_bringup.dds.lockstep import Lockstep, step_of, step_stamp
-from fwds_bringup.dds.recorder import Every, offered_qos, stamp_ns
-from fwds_bringup.launch.graph import QosKind, Topic
+from fwds_bringup.dds.recorder import Every, offered_qos
+from fwds_bringup.launch.graph import Topic
+from fwds_sim.wire.qos import QosKind
+from fwds_sim.wire.time import first_stamp_ns
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
@@ -43,12 +45,14 @@ STAMP_NS = 1_797_000_123_456_789_012
      "visualization_msgs/msg/MarkerArray"),
 ])
 def test_the_stamp_is_read_from_the_cdr_bytes(message: object, msgtype: str) -> None:
-    assert stamp_ns(serialize_message(message), msgtype) == STAMP_NS
+    assert first_stamp_ns(serialize_message(message), msgtype) == STAMP_NS
 
 
 def test_messages_without_a_stamp_have_none() -> None:
-    assert stamp_ns(serialize_message(String(data="car_leader")), "std_msgs/msg/String") is None
-    assert stamp_ns(serialize_message(MarkerArray()), "visualization_msgs/msg/MarkerArray") is None
+    assert first_stamp_ns(serialize_message(String(data="car_leader")),
+                          "std_msgs/msg/String") is None
+    assert first_stamp_ns(serialize_message(MarkerArray()),
+                          "visualization_msgs/msg/MarkerArray") is None
 
 
 def test_steps_and_their_stamps_round_trip() -> None:
@@ -120,6 +124,7 @@ def test_offered_qos_is_recorded_as_rosbag2_spells_it() -> None:
     assert (qos.deadline.sec, qos.deadline.nsec) == (0, 500_000_000)
 
 
+@pytest.mark.dds
 def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(
         ros_domain: RosDomain, probe: Probe, tmp_path: Path) -> None:
     from fwds_bringup.dds.recorder import BagRecorder
@@ -146,6 +151,7 @@ def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(
     assert all(b < a for a, b in zip([*sent[1:], received], log_times, strict=True))
 
 
+@pytest.mark.dds
 def test_a_bag_recorder_puts_what_it_received_into_the_file_before_it_closes(
         ros_domain: RosDomain, probe: Probe, tmp_path: Path) -> None:
     from fwds_bringup.bag.mcap_scan import McapTopic, scan_mcap

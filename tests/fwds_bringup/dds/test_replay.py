@@ -17,11 +17,12 @@ from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.bag.format import SCENARIO_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
-from fwds_bringup.bag.schedule import CLOCK_TYPE, ReplayOptions, plan_replay, timeline
+from fwds_bringup.bag.schedule import ReplayOptions, plan_replay, timeline
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
-from fwds_bringup.launch.graph import QosKind, RunMode, Topic
+from fwds_bringup.launch.graph import Topic
 from fwds_kinematics.errors import ConfigError
-from fwds_sim.wire.contract import CLOCK_TOPIC, odom_topic
+from fwds_sim.wire.contract import CLOCK_TOPIC, CLOCK_TYPE, RunMode, odom_topic
+from fwds_sim.wire.qos import QosKind
 from tests.support.bringup_support import run_sim, short_scenario
 
 if TYPE_CHECKING:
@@ -137,6 +138,7 @@ def test_a_missing_or_damaged_bag_exits_2_naming_it(
     assert "cut.mcap" in capsys.readouterr().err
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_replay_over_dds_keeps_order_content_and_timing(
         rate: float, bag: Bag, bag_dir: Path, ros_domain: RosDomain, probe: Probe) -> None:
@@ -213,6 +215,7 @@ def _log_times(original: Bag, again: Bag
     return topics, np.array(before, dtype=np.int64), np.array(after, dtype=np.int64)
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(90)
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_record_replay_and_record_again_gives_the_same_messages_in_order_at_scaled_times(

@@ -15,7 +15,6 @@ from fwds_bringup.launch.graph import (
     LEADER_NODE,
     RECORDER,
     NodeSpec,
-    RunMode,
     graph,
     publisher_counts,
     subscription_counts,
@@ -24,6 +23,7 @@ from fwds_bringup.launch.graph import (
 from fwds_bringup.launch.params import node_specs, params_document, write_params
 from fwds_bringup.scenario.scenario import Scenario, load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
+from fwds_sim.wire.contract import RunMode
 
 ROBOT_KEYS = {"model", "wheelbase", "wheel_radius", "limits.max_speed",
               "limits.max_steer_rate", "limits.max_steer", "limits.jam_angle"}

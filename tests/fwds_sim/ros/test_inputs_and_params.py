@@ -8,7 +8,7 @@ import pytest
 
 from fwds_sim.ros.inputs import StampPairing, check_realtime_stamp
 from fwds_sim.ros.params import POSITIVE, STEER_ANGLE, Range
-from fwds_sim.wire.messages import BadMessageError, RejectReason
+from fwds_sim.wire.errors import BadMessageError, RejectReason
 
 
 def test_inputs_pair_by_stamp_whatever_the_order_and_the_latest_counts() -> None:

@@ -15,7 +15,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
-from fwds_sim.wire import messages as msgs
+from fwds_sim.ros import messages as msgs
+from fwds_sim.ros.messages import BadMessageError, RejectReason
 from fwds_sim.wire.contract import (
     POSTURE_JOINTS,
     STEER_JOINT,
@@ -26,7 +27,6 @@ from fwds_sim.wire.contract import (
     car_status_name,
     controller_status_name,
 )
-from fwds_sim.wire.messages import BadMessageError, RejectReason
 
 FWDS = RobotParams(ModelKind.FWDS, 0.5, 0.05)
 CONVENTIONAL = RobotParams(ModelKind.CONVENTIONAL, 0.4, 0.08, Limits())
@@ -175,7 +175,7 @@ def test_a_car_status_says_why_it_warns_and_round_trips() -> None:
 
 
 def test_markers_draw_body_wheel_trail_and_target_and_the_trail_is_bounded() -> None:
-    artist = msgs.Artist("f1", 0.5, (0.1, 0.2, 0.3))
+    artist = msgs.artist("f1", 0.5, (0.1, 0.2, 0.3))
     for k in range(msgs.TRAIL_LENGTH + 5):
         markers = artist.markers(k, Posture.of(0.01 * k, 0.0, 0.0, 0.3), (1.0, 2.0))
     kinds = {m.id: m.type for m in markers}

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import math
 import struct
 from collections import defaultdict
 from collections.abc import Callable
@@ -32,53 +31,41 @@ import numpy.typing as npt
 import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
-from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.stores.ros2_jazzy import (
-    builtin_interfaces__msg__Time as Time,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    diagnostic_msgs__msg__DiagnosticArray as DiagnosticArray,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    nav_msgs__msg__Odometry as Odometry,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    sensor_msgs__msg__JointState as JointState,
-)
-from rosbags.typesys.stores.ros2_jazzy import (
-    std_msgs__msg__Header as StartHeader,
-)
 
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.errors import ConfigError
 from fwds_sim.wire.contract import (
+    DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
-    DRIVE_JOINTS,
+    HEADER_TYPE,
+    JOINT_STATE_TYPE,
+    ODOMETRY_TYPE,
     START_TOPIC,
     STEER_JOINT,
-    CarKey,
-    ControllerKey,
     car_status_name,
     cmd_drive_topic,
     controller_status_name,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.decode import DRIVE_JOINT_NAMES, yaw_of
+from fwds_sim.wire.errors import BadMessageError
+from fwds_sim.wire.status import (
+    CarStatus,
+    ControllerStatus,
+    parse_car_status,
+    parse_controller_status,
+)
+from fwds_sim.wire.time import NS_PER_S, from_time
 
 IntArray = npt.NDArray[np.int64]
 
 
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
-
-_DRIVE_JOINT_NAMES = frozenset(DRIVE_JOINTS.values())
-
-
-_T = TypeVar("_T")
 
 
 _ROSBAG2_METADATA = "rosbag2"
@@ -186,9 +173,6 @@ class RunData:
         return max(float(robot.time[-1]) for robot in self.robots.values())
 
 
-def _nanoseconds(stamp: Time) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
 
 def _metadata(bag_dir: Path) -> dict[str, Any] | None:
     """The ``rosbag2_bagfile_information`` of the bag's metadata.yaml; None if it has none."""
@@ -230,13 +214,13 @@ def _robot_of(topic: str, make: Callable[[str], str]) -> str | None:
 
 def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
     """What the analysis reads from a topic of this type: ``(kind, robot)``, or None."""
-    if topic == DIAGNOSTICS_TOPIC and msgtype == DiagnosticArray.__msgtype__:
+    if topic == DIAGNOSTICS_TOPIC and msgtype == DIAGNOSTIC_ARRAY_TYPE:
         return "diagnostics", ""
-    if topic == START_TOPIC and msgtype == StartHeader.__msgtype__:
+    if topic == START_TOPIC and msgtype == HEADER_TYPE:
         return "start", ""
-    if msgtype == Odometry.__msgtype__ and (robot := _robot_of(topic, odom_topic)):
+    if msgtype == ODOMETRY_TYPE and (robot := _robot_of(topic, odom_topic)):
         return "odom", robot
-    if msgtype == JointState.__msgtype__:
+    if msgtype == JOINT_STATE_TYPE:
         if robot := _robot_of(topic, joint_states_topic):
             return "joints", robot
         if robot := _robot_of(topic, cmd_drive_topic):
@@ -258,7 +242,8 @@ class _Collector:
         self.start_ns: int | None = None
         self.rows: dict[tuple[str, str], list[_Row]] = defaultdict(list)
         """(kind, robot) -> rows, for the odometry, joint states and commands."""
-        self.statuses: dict[str, list[tuple[int, dict[str, str]]]] = defaultdict(list)
+        self.statuses: dict[str, list[tuple[int, Any]]] = defaultdict(list)
+        """Status name -> (stamp, ``DiagnosticStatus``) of every status on ``/diagnostics``."""
         self.command_delays: list[tuple[int, int]] = []
         """(stamp, log time - stamp) of every command (ns), in the bag's order."""
 
@@ -271,7 +256,7 @@ class _Collector:
     def take(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
         """Deserialize one message of a wanted topic and keep what the analysis reads."""
         try:
-            self._take(topic, _TYPESTORE.deserialize_cdr(raw, msgtype), log_ns)
+            self._take(topic, TYPESTORE.deserialize_cdr(raw, msgtype), log_ns)
         except (ValueError, IndexError, KeyError, struct.error) as exc:
             raise BagError(self._bag, f"damaged or unexpected message at {topic} "
                                       f"t={log_ns} ns: {exc!r}") from exc
@@ -279,31 +264,31 @@ class _Collector:
     def _take(self, topic: str, message: object, log_ns: int) -> None:
         kind, robot = cast(tuple[str, str], self.kinds[topic])
         if kind == "diagnostics":
-            array = cast(DiagnosticArray, message)
-            t = _nanoseconds(array.header.stamp)
+            array = cast(Any, message)
+            t = from_time(array.header.stamp)
             for status in array.status:
-                self.statuses[status.name].append((t, {kv.key: kv.value for kv in status.values}))
+                self.statuses[status.name].append((t, status))
         elif kind == "start":
             if self.start_ns is None:
-                self.start_ns = _nanoseconds(cast(StartHeader, message).stamp)
+                self.start_ns = from_time(cast(Any, message).stamp)
         elif kind == "odom":
-            odom = cast(Odometry, message)
-            q, v = odom.pose.pose.orientation, odom.twist.twist
-            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-            self.rows[kind, robot].append((_nanoseconds(odom.header.stamp), (
+            odom = cast(Any, message)
+            v = odom.twist.twist
+            yaw = yaw_of(odom.pose.pose.orientation)
+            self.rows[kind, robot].append((from_time(odom.header.stamp), (
                 odom.pose.pose.position.x, odom.pose.pose.position.y, yaw, v.linear.x,
                 v.linear.y, v.angular.z)))
         else:
-            joints = cast(JointState, message)
-            t = _nanoseconds(joints.header.stamp)
+            joints = cast(Any, message)
+            t = from_time(joints.header.stamp)
             steer = joints.name.index(STEER_JOINT)
             if kind == "joints":
                 self.rows[kind, robot].append((t, (float(joints.position[steer]),)))
                 return
             drive = next((i for i, name in enumerate(joints.name)
-                          if name in _DRIVE_JOINT_NAMES), None)
+                          if name in DRIVE_JOINT_NAMES), None)
             if drive is None:
-                msg = f"no drive joint ({sorted(_DRIVE_JOINT_NAMES)}) among {joints.name}"
+                msg = f"no drive joint ({sorted(DRIVE_JOINT_NAMES)}) among {joints.name}"
                 raise ValueError(msg)
             self.rows[kind, robot].append(
                 (t, (float(joints.velocity[drive]), float(joints.velocity[steer]))))
@@ -332,57 +317,52 @@ def _columns(rows: list[_Row], width: int, origin_ns: int) -> list[FloatArray]:
     return [stamps / 1e9, *(values[:, i] for i in range(width))]
 
 
-class _Statuses:
-    """One status name's key-value rows, parsed column by column."""
-
-    def __init__(self, bag: Path, name: str, rows: list[tuple[int, dict[str, str]]],
-                 origin_ns: int) -> None:
-        self._bag, self._name = bag, name
-        self._rows = sorted(rows, key=lambda row: row[0])
-        self.time = (np.array([t for t, _ in self._rows], dtype=np.int64) - origin_ns) / 1e9
-
-    def _values(self, key: str) -> list[str]:
-        try:
-            return [values[key] for _, values in self._rows]
-        except KeyError:
-            raise BagError(self._bag, f"status {self._name!r} lacks key {key!r}") from None
-
-    def _parse(self, key: str, parse: Callable[[str], _T]) -> list[_T]:
-        try:
-            return [parse(value) for value in self._values(key)]
-        except (ValueError, KeyError) as exc:
-            raise BagError(self._bag, f"status {self._name!r}: bad {key!r}: {exc}") from None
-
-    def floats(self, key: str) -> FloatArray:
-        return np.array(self._parse(key, float), dtype=np.float64)
-
-    def ints(self, key: str) -> IntArray:
-        return np.array(self._parse(key, int), dtype=np.int64)
-
-    def flags(self, key: str) -> BoolArray:
-        return np.array(self._parse(key, {"true": True, "false": False}.__getitem__),
-                        dtype=np.bool_)
-
-    def strings(self, key: str) -> tuple[str, ...]:
-        return tuple(self._values(key))
+_Status = TypeVar("_Status", ControllerStatus, CarStatus)
 
 
-def _controller_series(s: _Statuses) -> ControllerSeries:
-    k = ControllerKey
+def _parsed(bag: Path, name: str, rows: list[tuple[int, Any]], origin_ns: int,
+            parse: Callable[[Any], _Status]) -> tuple[FloatArray, list[_Status]]:
+    """One status name's samples, sorted by stamp: the times (s from ``origin_ns``) and the
+    records, read by the wire's own parser."""
+    rows = sorted(rows, key=lambda row: row[0])
+    time = (np.array([t for t, _ in rows], dtype=np.int64) - origin_ns) / NS_PER_S
+    try:
+        return time, [parse(status) for _, status in rows]
+    except BadMessageError as error:
+        raise BagError(bag, f"status {name!r}: {error.detail}") from None
+
+
+def _controller_series(bag: Path, name: str, rows: list[tuple[int, Any]],
+                       origin_ns: int) -> ControllerSeries:
+    time, samples = _parsed(bag, name, rows, origin_ns, parse_controller_status)
+
+    def floats(values: list[float]) -> FloatArray:
+        return np.array(values, dtype=np.float64)
+
     return ControllerSeries(
-        time=s.time, position_error=s.floats(k.POSITION_ERROR),
-        heading_error=s.floats(k.HEADING_ERROR), reference_x=s.floats(k.REFERENCE_X),
-        reference_y=s.floats(k.REFERENCE_Y), reference_theta=s.floats(k.REFERENCE_THETA),
-        reference_phi=s.floats(k.REFERENCE_PHI), mode=s.strings(k.MODE),
-        frame_switches=s.ints(k.FRAME_SWITCHES), saturated=s.flags(k.SATURATED),
-        guarded=s.flags(k.GUARDED), blown_up=s.flags(k.BLOWN_UP),
-        infeasible=s.flags(k.INFEASIBLE), diverged=s.flags(k.DIVERGED), rejected=s.ints(k.REJECTED))
+        time=time, position_error=floats([s.position_error for s in samples]),
+        heading_error=floats([s.heading_error for s in samples]),
+        reference_x=floats([float(s.reference.x) for s in samples]),
+        reference_y=floats([float(s.reference.y) for s in samples]),
+        reference_theta=floats([float(s.reference.theta) for s in samples]),
+        reference_phi=floats([float(s.reference.phi) for s in samples]),
+        mode=tuple(s.mode for s in samples),
+        frame_switches=np.array([s.frame_switches for s in samples], dtype=np.int64),
+        saturated=np.array([s.saturated for s in samples], dtype=np.bool_),
+        guarded=np.array([s.guarded for s in samples], dtype=np.bool_),
+        blown_up=np.array([s.blown_up for s in samples], dtype=np.bool_),
+        infeasible=np.array([s.infeasible for s in samples], dtype=np.bool_),
+        diverged=np.array([s.diverged for s in samples], dtype=np.bool_),
+        rejected=np.array([sum(s.rejected.values()) for s in samples], dtype=np.int64))
 
 
-def _car_series(s: _Statuses) -> CarSeries:
-    return CarSeries(time=s.time, jammed=s.flags(CarKey.JAMMED),
-                     jam_events=s.ints(CarKey.JAM_EVENTS), saturated=s.flags(CarKey.SATURATED),
-                     rejected=s.ints(CarKey.REJECTED))
+def _car_series(bag: Path, name: str, rows: list[tuple[int, Any]], origin_ns: int) -> CarSeries:
+    time, samples = _parsed(bag, name, rows, origin_ns, parse_car_status)
+    return CarSeries(time=time, jammed=np.array([s.jammed for s in samples], dtype=np.bool_),
+                     jam_events=np.array([s.jam_events for s in samples], dtype=np.int64),
+                     saturated=np.array([s.saturated for s in samples], dtype=np.bool_),
+                     rejected=np.array([sum(s.rejected.values()) for s in samples],
+                                       dtype=np.int64))
 
 
 def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries,
@@ -509,7 +489,7 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
     scenario_name, scenario_yaml = scenario
     odometry = seen.robots_with("odom")
     if not odometry:
-        raise BagError(bag, f"no robot odometry topic (/<robot>/odom, {Odometry.__msgtype__}) "
+        raise BagError(bag, f"no robot odometry topic (/<robot>/odom, {ODOMETRY_TYPE}) "
                             f"in the bag: a report needs one per robot")
     # The scenario's order, not the order topics first appeared (which DDS decides).
     order = _scenario_robots(scenario_yaml)
@@ -536,14 +516,14 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
                    for robot in robots]
         seen.clip(min(max(series) for series in stamps if series))
     origin_ns = seen.start_ns or 0
-    followers = {robot: _controller_series(_Statuses(bag, name, seen.statuses[name], origin_ns))
+    followers = {robot: _controller_series(bag, name, seen.statuses[name], origin_ns)
                  for robot in robots
                  if (name := controller_status_name(robot)) in seen.statuses}
     leaders = [robot for robot in robots if robot not in followers]
     if len(leaders) != 1:
         raise BagError(bag, f"expected one robot without a controller status (the "
                             f"leader), found {leaders}")
-    cars = {robot: _car_series(_Statuses(bag, name, seen.statuses[name], origin_ns))
+    cars = {robot: _car_series(bag, name, seen.statuses[name], origin_ns)
             if (name := car_status_name(robot)) in seen.statuses else _empty_car()
             for robot in robots}
     return RunData(

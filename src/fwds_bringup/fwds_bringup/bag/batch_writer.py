@@ -2,8 +2,9 @@
 
 The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
 :mod:`fwds_sim.wire.contract`), built by the nodes' own message builders
-(:mod:`fwds_sim.wire.messages`) and serialized by rclpy, so reports, replay and Foxglove treat a
-batch run and a run recorded over DDS alike. Format: a rosbag2 directory, version 9, MCAP
+(:mod:`fwds_sim.wire.encode`, over the rosbags kit of :mod:`fwds_bringup.bag.format`) and
+serialized by rosbags, without rclpy, so reports, replay and Foxglove treat a batch run and a
+run recorded over DDS alike. Format: a rosbag2 directory, version 9, MCAP
 storage, CDR, no compression; the scenario's YAML text and name in the metadata's
 ``custom_data`` (:data:`SCENARIO_KEY`, :data:`SCENARIO_NAME_KEY`). Time is sim time from 0:
 sample ``k`` at ``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
@@ -22,58 +23,48 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from rclpy.serialization import serialize_message
-from rosbags.interfaces import (
-    Connection,
-    Qos,
-)
+from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
-from sensor_msgs.msg import JointState
 
-from fwds_bringup.bag.format import _TYPESTORE, CLOCK_QOS, DATA_QOS, SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.format import (
+    ROSBAGS_KIT,
+    SCENARIO_KEY,
+    SCENARIO_NAME_KEY,
+    TYPESTORE,
+    offered,
+    serialize,
+)
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
-from fwds_sim.wire import messages as msgs
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
+    CLOCK_TYPE,
+    DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
+    JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
+    MARKER_ARRAY_TYPE,
     MARKERS_TOPIC,
+    ODOMETRY_TYPE,
     Mode,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.encode import CarState, Encoder, front_speed
+from fwds_sim.wire.markers import Artist, marker_array, robot_colours
+from fwds_sim.wire.qos import QOS, QosKind
+from fwds_sim.wire.status import CarStatus, ControllerStatus
 
-_ODOMETRY = "nav_msgs/msg/Odometry"
+_ENCODE = Encoder(ROSBAGS_KIT)
+_DATA_QOS = offered(QOS[QosKind.DATA])
+_CLOCK_QOS = offered(QOS[QosKind.CLOCK])
 
-
-_JOINT_STATE = "sensor_msgs/msg/JointState"
-
-
-_MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
-
-
-def _cdr(message: object, msgtype: str) -> bytes:
-    """rclpy's CDR bytes of ``message`` as another process receives them over DDS: ending
-    where the message ends, then zero-padded to a multiple of 4 bytes, as Fast DDS pads them.
-
-    rmw_fastrtps_cpp's ``rmw_serialize`` returns its size estimate, which for a JointState with
-    an empty sequence of doubles runs 4 to 8 bytes past the end (the bytes past it undefined);
-    rosbags refuses more than 3 trailing bytes. Measured here, every other type of the contract
-    comes out exact.
-    """
-    raw = serialize_message(message)
-    if msgtype == _JOINT_STATE:
-        msgdef = _TYPESTORE.get_msgdef(msgtype)
-        decode = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
-        _, end = decode(raw[4:], 0, msgdef.cls, _TYPESTORE)
-        raw = raw[:4 + end]
-    return raw + bytes(-len(raw) % 4)
 
 
 @dataclass(frozen=True)
@@ -88,9 +79,9 @@ class _Car:
     jam_events: list[int]
     """Jams so far (rising edges of ``jammed``) at each sample."""
 
-    def state(self, k: int) -> msgs.CarState:
+    def state(self, k: int) -> CarState:
         p, c = self.trace.posture, self.trace.command
-        return msgs.CarState(Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
+        return CarState(Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
                              DriveInput(c.nu[k], c.omega[k]), bool(self.trace.jammed[k]),
                              float(self.wheel_angle[k]))
 
@@ -104,9 +95,9 @@ def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
     return _Car(trace.name, robot, trace, wheel_angle, np.cumsum(rising).tolist())
 
 
-def _controller_status(trace: FollowerTrace, k: int) -> msgs.ControllerStatus:
+def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
     ref, own, diverged = trace.reference, trace.car.posture, bool(trace.diverged[k])
-    return msgs.ControllerStatus(
+    return ControllerStatus(
         robot=trace.car.name, position_error=float(trace.position_error[k]),
         heading_error=float(trace.heading_error[k]),
         reference=Posture(ref.x[k], ref.y[k], ref.theta[k], ref.phi[k]),
@@ -117,18 +108,18 @@ def _controller_status(trace: FollowerTrace, k: int) -> msgs.ControllerStatus:
         infeasible=bool(trace.infeasible[k]), diverged=diverged)
 
 
-def _car_status(car: _Car, k: int) -> msgs.CarStatus:
-    return msgs.CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
+def _car_status(car: _Car, k: int) -> CarStatus:
+    return CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
                           jam_events=car.jam_events[k],
                           saturated=bool(car.trace.saturated[k]))
 
 
-def _leader_posture(car: _Car, k: int, stamp_ns: int) -> JointState:
+def _leader_posture(car: _Car, k: int, stamp_ns: int) -> Any:
     state = car.state(k)
-    speed = msgs.front_speed(car.robot, state.command, float(state.posture.phi), state.jammed)
+    speed = front_speed(car.robot, state.command, float(state.posture.phi), state.jammed)
     motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
                           car.robot.wheelbase, car.robot.model)
-    return msgs.leader_posture(car.robot, stamp_ns, motion, state.command, state.wheel_angle)
+    return _ENCODE.leader_posture(car.robot, stamp_ns, motion, state.command, state.wheel_angle)
 
 
 def _stride(period: float, dt: float, what: str) -> int:
@@ -176,8 +167,8 @@ def write_sim_bag(
     cars = [_car(result.leader, formation.leader.robot, time)] + [
         _car(f.car, spec.robot, time)
         for f, spec in zip(result.followers, formation.followers, strict=True)]
-    artists = [msgs.Artist(car.name, car.robot.wheelbase, rgb)
-               for car, rgb in zip(cars, msgs.robot_colours(len(result.followers)), strict=True)]
+    artists = [Artist(_ENCODE, car.name, car.robot.wheelbase, rgb)
+               for car, rgb in zip(cars, robot_colours(len(result.followers)), strict=True)]
     targets: list[FollowerTrace | None] = [None, *result.followers]
     leader = cars[0]
 
@@ -186,41 +177,41 @@ def write_sim_bag(
     writer.set_custom_data(SCENARIO_NAME_KEY, scenario_name)
     writer.open()
     try:
-        def connect(topic: str, msgtype: str, qos: Qos = DATA_QOS) -> Connection:
-            return writer.add_connection(topic, msgtype, typestore=_TYPESTORE,
+        def connect(topic: str, msgtype: str, qos: Qos = _DATA_QOS) -> Connection:
+            return writer.add_connection(topic, msgtype, typestore=TYPESTORE,
                                          offered_qos_profiles=[qos])
 
-        clock = connect(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", CLOCK_QOS)
-        per_car = [(connect(odom_topic(c.name), _ODOMETRY),
-                    connect(joint_states_topic(c.name), _JOINT_STATE),
-                    connect(cmd_drive_topic(c.name), _JOINT_STATE)) for c in cars]
-        posture = connect(LEADER_POSTURE_TOPIC, _JOINT_STATE)
-        diagnostics = connect(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
-        markers = connect(MARKERS_TOPIC, _MARKER_ARRAY)
+        clock = connect(CLOCK_TOPIC, CLOCK_TYPE, _CLOCK_QOS)
+        per_car = [(connect(odom_topic(c.name), ODOMETRY_TYPE),
+                    connect(joint_states_topic(c.name), JOINT_STATE_TYPE),
+                    connect(cmd_drive_topic(c.name), JOINT_STATE_TYPE)) for c in cars]
+        posture = connect(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE)
+        diagnostics = connect(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE)
+        markers = connect(MARKERS_TOPIC, MARKER_ARRAY_TYPE)
 
         def put(connection: Connection, ns: int, message: object) -> None:
-            writer.write(connection, ns, _cdr(message, connection.msgtype))
+            writer.write(connection, ns, serialize(message))
 
         for k, ns in enumerate(_nanoseconds(time)):
-            put(clock, ns, msgs.clock(ns))
+            put(clock, ns, _ENCODE.clock(ns))
             for car, (odom, joints, cmd) in zip(cars, per_car, strict=True):
                 state = car.state(k)
-                put(odom, ns, msgs.odometry(car.name, car.robot, ns, state))
-                put(joints, ns, msgs.joint_states(car.robot, ns, state))
-                put(cmd, ns, msgs.cmd_drive(car.robot, ns, state.command))
+                put(odom, ns, _ENCODE.odometry(car.name, car.robot, ns, state))
+                put(joints, ns, _ENCODE.joint_states(car.robot, ns, state))
+                put(cmd, ns, _ENCODE.cmd_drive(car.robot, ns, state.command))
             put(posture, ns, _leader_posture(leader, k, ns))
             for follower in result.followers:
-                status = msgs.controller_status(_controller_status(follower, k))
-                put(diagnostics, ns, msgs.diagnostic_array(ns, [status]))
+                status = _ENCODE.controller_status(_controller_status(follower, k))
+                put(diagnostics, ns, _ENCODE.diagnostic_array(ns, [status]))
             if k % status_stride == 0:
-                put(diagnostics, ns, msgs.diagnostic_array(
-                    ns, [msgs.car_status(_car_status(car, k)) for car in cars]))
+                put(diagnostics, ns, _ENCODE.diagnostic_array(
+                    ns, [_ENCODE.car_status(_car_status(car, k)) for car in cars]))
             if k % marker_stride == 0:
                 shown = [m for car, artist, target in zip(cars, artists, targets, strict=True)
                          for m in artist.markers(ns, car.state(k).posture, None if target is None
                                                  else (float(target.reference.x[k]),
                                                        float(target.reference.y[k])))]
-                put(markers, ns, msgs.marker_array(shown))
+                put(markers, ns, marker_array(_ENCODE, shown))
     finally:
         writer.close()
 

@@ -1,10 +1,17 @@
 """The rosbag2 format as this project writes and reads it, without rclpy: the ``custom_data``
-keys, the typestore, and the QoS offered on each topic as rosbag2 metadata records it.
+keys, the typestore, the rosbags message kit and the QoS offered on each topic as rosbag2
+metadata records it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import cache
+from typing import Any
+
+import numpy as np
 from rosbags.interfaces import (
+    Nodetype,
     Qos,
     QosDurability,
     QosHistory,
@@ -14,26 +21,91 @@ from rosbags.interfaces import (
 )
 from rosbags.typesys import Stores, get_typestore
 
+from fwds_sim.wire.qos import QosSpec
+
 SCENARIO_KEY = "fwds.scenario"
 """``custom_data`` key of the scenario's YAML text."""
-
-
 SCENARIO_NAME_KEY = "fwds.scenario_name"
 """``custom_data`` key of the scenario's name."""
 
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+"""The message types of ROS 2 Jazzy, for (de)serializing and for connections' definitions."""
 
 _UNSPECIFIED = QosTime(sec=0, nsec=0)  # rmw's "unspecified": the default (infinite) duration
 
 
-DATA_QOS = Qos(QosHistory.KEEP_LAST, 100, QosReliability.RELIABLE, QosDurability.VOLATILE,
+def offered(spec: QosSpec) -> Qos:
+    """A QoS class as the offered QoS of rosbag2 metadata (the deadline left unspecified, as
+    the project's publishers offer it outside realtime)."""
+    return Qos(QosHistory.KEEP_LAST, spec.depth,
+               QosReliability.RELIABLE if spec.reliable else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if spec.transient_local else QosDurability.VOLATILE,
                _UNSPECIFIED, _UNSPECIFIED, QosLiveliness.AUTOMATIC, _UNSPECIFIED, False)
-"""Offered QoS of the data topics, as the nodes offer them: reliable, volatile, keep last 100."""
 
 
-CLOCK_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
-                _UNSPECIFIED, _UNSPECIFIED, QosLiveliness.AUTOMATIC, _UNSPECIFIED, False)
-"""Offered QoS of ``/clock``, as the recorder offers it: reliable, keep last 10."""
+# Defaults that ROS message definitions give other than zero, for the fields left unset.
+_ROS_DEFAULTS = {"geometry_msgs/msg/Quaternion": {"w": 1.0}}
+_DTYPES = {"bool": np.bool_, "byte": np.uint8, "char": np.uint8, "octet": np.uint8,
+           "float32": np.float32, "float64": np.float64, "int8": np.int8, "uint8": np.uint8,
+           "int16": np.int16, "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32,
+           "int64": np.int64, "uint64": np.uint64}
+
+_Field = tuple[str, Callable[[], Any], Callable[[Any], Any]]
+"""A field's name, its default's factory, and the conversion of a given value."""
 
 
-# For the connections' message definitions and _cdr's check; the messages are rclpy's.
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+def _same(value: Any) -> Any:
+    return value
+
+
+def _base_default(kind: str) -> Callable[[], Any]:
+    if kind == "string":
+        return str
+    if kind == "bool":
+        return bool
+    return float if kind.startswith("float") else int
+
+
+def _field(name: str, node: tuple[Any, Any]) -> _Field:
+    nodetype, spec = node
+    if nodetype == Nodetype.BASE:
+        return name, _base_default(spec[0]), _same
+    if nodetype == Nodetype.NAME:
+        return name, lambda: ROSBAGS_KIT.make(spec), _same
+    (inner_type, inner), length = spec
+    if inner_type == Nodetype.BASE and inner[0] != "string":
+        dtype = _DTYPES[inner[0]]
+        size = length if nodetype == Nodetype.ARRAY else 0
+        return name, lambda: np.zeros(size, dtype=dtype), lambda v: np.asarray(v, dtype=dtype)
+    if nodetype == Nodetype.ARRAY:
+        element = _field(name, (inner_type, inner))[1]
+        return name, lambda: [element() for _ in range(length)], list
+    return name, list, list
+
+
+class RosbagsKit:
+    """Builds rosbags message objects (:class:`fwds_sim.wire.kit.MessageKit`): unset fields get
+    the ROS defaults, numeric sequences become the numpy arrays rosbags serializes."""
+
+    @staticmethod
+    @cache
+    def _fields(msgtype: str) -> tuple[type[Any], tuple[_Field, ...]]:
+        _, fields = TYPESTORE.fielddefs[msgtype]
+        return TYPESTORE.types[msgtype], tuple(_field(name, node) for name, node in fields)
+
+    def make(self, msgtype: str, /, **fields: Any) -> Any:
+        cls, definition = self._fields(msgtype)
+        defaults = _ROS_DEFAULTS.get(msgtype, {})
+        return cls(**{
+            name: convert(fields[name]) if name in fields
+            else defaults[name] if name in defaults else default()
+            for name, default, convert in definition})
+
+
+ROSBAGS_KIT = RosbagsKit()
+"""The one rosbags kit (its field tables are cached per type)."""
+
+
+def serialize(message: Any) -> bytes:
+    """A rosbags message's CDR bytes (little endian)."""
+    return bytes(TYPESTORE.serialize_cdr(message, message.__msgtype__))

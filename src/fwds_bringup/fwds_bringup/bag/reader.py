@@ -20,24 +20,9 @@ from rosbags.interfaces import (
     QosReliability,
 )
 from rosbags.rosbag2 import Reader, ReaderError
-from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.bag.errors import BagError
-
-DEFAULT_DEPTH = 100
-"""Keep-last depth of a topic whose recorded QoS gives none (the project's data QoS)."""
-
-
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-@dataclass(frozen=True)
-class TopicQos:
-    """The QoS a replayed topic's publisher offers."""
-
-    reliable: bool = True
-    transient_local: bool = False
-    depth: int = DEFAULT_DEPTH
+from fwds_sim.wire.qos import QOS, QosKind, QosSpec
 
 
 @dataclass(frozen=True)
@@ -46,7 +31,7 @@ class BagTopic:
 
     name: str
     msgtype: str
-    qos: TopicQos
+    qos: QosSpec
     count: int
 
 
@@ -73,7 +58,7 @@ class Bag:
     """The metadata's ``custom_data`` (the scenario of a bag of ``fwds``, see sim_bag)."""
 
 
-def _qos(connections: Sequence[Connection]) -> TopicQos:
+def _qos(connections: Sequence[Connection]) -> QosSpec:
     """The QoS to offer for a topic recorded from ``connections``' publishers.
 
     The strongest any of them offered: a reliable, transient-local writer also matches
@@ -82,12 +67,12 @@ def _qos(connections: Sequence[Connection]) -> TopicQos:
     profiles = [p for c in connections if isinstance(c.ext, ConnectionExtRosbag2)
                 for p in c.ext.offered_qos_profiles]
     if not profiles:
-        return TopicQos()
+        return QOS[QosKind.DATA]
     depths = [p.depth for p in profiles if p.history is QosHistory.KEEP_LAST and p.depth > 0]
-    return TopicQos(
+    return QosSpec(
+        depth=max(depths, default=QOS[QosKind.DATA].depth),
         reliable=any(p.reliability is not QosReliability.BEST_EFFORT for p in profiles),
-        transient_local=any(p.durability is QosDurability.TRANSIENT_LOCAL for p in profiles),
-        depth=max(depths, default=DEFAULT_DEPTH))
+        transient_local=any(p.durability is QosDurability.TRANSIENT_LOCAL for p in profiles))
 
 
 def _information(document: object) -> Mapping[str, Any]:

@@ -14,12 +14,13 @@ import itertools
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
-from fwds_bringup.bag.reader import _TYPESTORE, Bag, BagTopic, TopicQos
+from fwds_bringup.bag.format import ROSBAGS_KIT, serialize
+from fwds_bringup.bag.reader import Bag, BagTopic
 from fwds_kinematics.errors import ConfigError
-from fwds_sim.wire.contract import CLOCK_TOPIC
+from fwds_sim.wire.contract import CLOCK_TOPIC, CLOCK_TYPE
+from fwds_sim.wire.encode import Encoder
+from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.time import NS_PER_S
-
-CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
 
 @dataclass(frozen=True)
@@ -61,13 +62,11 @@ class ReplayPlan:
     period: float
     """Wall time (s) of one pass: from the start to the last message."""
 
+_ENCODE = Encoder(ROSBAGS_KIT)
+
 
 def _clock_cdr(bag_ns: int) -> bytes:
-    sec, nanosec = divmod(bag_ns, NS_PER_S)
-    clock_type = _TYPESTORE.types[CLOCK_TYPE]
-    time_type = _TYPESTORE.types["builtin_interfaces/msg/Time"]
-    message = clock_type(clock=time_type(sec=sec, nanosec=nanosec))
-    return bytes(_TYPESTORE.serialize_cdr(message, CLOCK_TYPE))
+    return serialize(_ENCODE.clock(bag_ns))
 
 
 def _check_names(bag: Bag, names: Sequence[str], option: str) -> None:
@@ -103,7 +102,7 @@ def plan_replay(bag: Bag, options: ReplayOptions) -> ReplayPlan:
                                   name)
             published[name] = BagTopic(name, topic.msgtype, topic.qos, topic.count)
     if options.clock:
-        published[CLOCK_TOPIC] = BagTopic(CLOCK_TOPIC, CLOCK_TYPE, TopicQos(depth=10), 0)
+        published[CLOCK_TOPIC] = BagTopic(CLOCK_TOPIC, CLOCK_TYPE, QOS[QosKind.CLOCK], 0)
 
     start_ns = bag.start_ns + round(options.start_offset * NS_PER_S)
 

@@ -20,12 +20,12 @@ from pathlib import Path
 from fwds_bringup.analysis import pipeline as outputs
 from fwds_bringup.analysis.pipeline import RunSummary
 from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE
-from fwds_bringup.dds.processes import ChildExitedError, Children, ChildSpec, node_command
-from fwds_bringup.dds.recorder import Recording, RecordPlan, RunFailedError, record
+from fwds_bringup.dds.errors import ChildExitedError, RunFailedError
+from fwds_bringup.dds.processes import Children, ChildSpec, node_command
+from fwds_bringup.dds.recorder import Recording, RecordPlan, record
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.launch.graph import (
     NodeSpec,
-    RunMode,
     publisher_counts,
     robot_names,
     subscription_counts,
@@ -33,7 +33,7 @@ from fwds_bringup.launch.graph import (
 )
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
-from fwds_sim.wire.contract import CLOCK_TOPIC
+from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode
 
 
 class Status(enum.Enum):

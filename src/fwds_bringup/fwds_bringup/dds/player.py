@@ -19,13 +19,13 @@ from typing import Any
 import rclpy
 from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from fwds_bringup.bag.schedule import ReplayPlan, timeline
 from fwds_bringup.dds.env import MAX_DOMAIN_ID, check_confined
 from fwds_bringup.dds.session import StopRequest, message_class, stop_on_signals
 from fwds_kinematics.errors import ConfigError
+from fwds_sim.ros.qos import profile
 from fwds_sim.wire.time import NS_PER_S
 
 MATCH_TIMEOUT = 3.0
@@ -105,16 +105,10 @@ def play(plan: ReplayPlan, loop: bool, domain_id: int) -> ReplayResult:
                    signal_handler_options=SignalHandlerOptions.NO)
         try:
             node = rclpy.create_node("fwds_replay", context=context)
-            publishers = {}
-            for topic in plan.topics:
-                qos = QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves it untyped
-                    history=HistoryPolicy.KEEP_LAST, depth=topic.qos.depth,
-                    reliability=(ReliabilityPolicy.RELIABLE if topic.qos.reliable
-                                 else ReliabilityPolicy.BEST_EFFORT),
-                    durability=(DurabilityPolicy.TRANSIENT_LOCAL if topic.qos.transient_local
-                                else DurabilityPolicy.VOLATILE))
-                publishers[topic.name] = node.create_publisher(classes[topic.name], topic.name,
-                                                               qos)
+            publishers = {
+                topic.name: node.create_publisher(classes[topic.name], topic.name,
+                                                  profile(topic.qos))
+                for topic in plan.topics}
             _await_subscribers(node, publishers, stop)
             with _Keys() as keys:
                 origin = time.monotonic()

@@ -36,20 +36,20 @@ from typing import Any, cast
 import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
-from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from fwds_bringup.analysis.metrics import held_time, max_abs, rms
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
 from fwds_bringup.bag.reader import Bag, read_bag
+from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError
 from fwds_bringup.dds.lockstep import step_stamp
 from fwds_bringup.dds.orchestrator import Status, node_child
-from fwds_bringup.dds.processes import ChildExitedError, Children, log_tail
-from fwds_bringup.dds.recorder import GATE_TIMEOUT, SLICE, BagRecorder, stamp_ns
+from fwds_bringup.dds.processes import Children, log_tail
+from fwds_bringup.dds.recorder import GATE_TIMEOUT, SLICE, BagRecorder
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
-from fwds_bringup.launch.graph import NodeSpec, QosKind, RunMode, Topic, controller_node
+from fwds_bringup.launch.graph import NodeSpec, Topic, controller_node
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import (
     Scenario,
@@ -59,21 +59,27 @@ from fwds_bringup.scenario.scenario import (
     parse_scenario,
 )
 from fwds_kinematics.controllers import LAWS, ControllerName
-from fwds_kinematics.errors import ConfigError, FwdsError
+from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.reference import ReferenceKind
 from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
 from fwds_sim.wire.contract import (
+    DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
+    JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
     READY_TOPIC,
     START_TOPIC,
-    ControllerKey,
+    STRING_TYPE,
+    RunMode,
     cmd_drive_topic,
     controller_status_name,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.qos import QosKind
+from fwds_sim.wire.status import parse_controller_status
+from fwds_sim.wire.time import first_stamp_ns, from_time
 
 SOURCE_KEY = "fwds.recontrol.source"
 """``custom_data`` key of the new bag: the path of the bag its inputs came from."""
@@ -82,13 +88,6 @@ STEP_TIMEOUT = 10.0
 OPEN_LOOP = ("open loop: the follower's states are the recorded ones; the new commands do not "
              "move it")
 
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-_JOINT_STATE = "sensor_msgs/msg/JointState"
-_DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
-
-
-class RecontrolFailedError(FwdsError):
-    """The controller did not answer a step in time, or the gate did not open."""
 
 
 # --- the plan (pure) -------------------------------------------------------------------------
@@ -179,7 +178,7 @@ def _by_stamp(bag: Bag, topic: str, msgtype: str) -> dict[int, bytes]:
     found: dict[int, bytes] = {}
     for message in bag.messages:
         if message.topic == topic:
-            stamp = stamp_ns(message.raw, msgtype)
+            stamp = first_stamp_ns(message.raw, msgtype)
             assert stamp is not None  # every type read here has a header
             found.setdefault(stamp, message.raw)
     return found
@@ -189,9 +188,9 @@ def lockstep_steps(bag: Bag, follower: str, dt: float) -> tuple[Step, ...]:
     """The steps k = 0, 1, ... whose three inputs the bag holds at ``t_k``, up to the first
     missing one. A :class:`BagError` if step 0 is not there: the stamps are not ``k dt``
     (a realtime bag) or the bag is empty of them."""
-    postures = _by_stamp(bag, LEADER_POSTURE_TOPIC, _JOINT_STATE)
+    postures = _by_stamp(bag, LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE)
     odometry = _by_stamp(bag, odom_topic(follower), "nav_msgs/msg/Odometry")
-    joints = _by_stamp(bag, joint_states_topic(follower), _JOINT_STATE)
+    joints = _by_stamp(bag, joint_states_topic(follower), JOINT_STATE_TYPE)
     steps = []
     for k in range(len(postures)):
         stamp = step_stamp(k, dt)
@@ -211,13 +210,12 @@ def statuses(raws: Sequence[bytes], follower: str) -> tuple[StatusSample, ...]:
     name = controller_status_name(follower)
     found = []
     for raw in raws:
-        array = cast(Any, _TYPESTORE.deserialize_cdr(raw, _DIAGNOSTICS))
-        stamp = int(array.header.stamp.sec) * 1_000_000_000 + int(array.header.stamp.nanosec)
+        array = cast(Any, TYPESTORE.deserialize_cdr(raw, DIAGNOSTIC_ARRAY_TYPE))
+        stamp = from_time(array.header.stamp)
         for status in array.status:
             if status.name == name:
-                values = {kv.key: kv.value for kv in status.values}
-                found.append(StatusSample(stamp, values[ControllerKey.SATURATED] == "true",
-                                          int(values[ControllerKey.FRAME_SWITCHES])))
+                parsed = parse_controller_status(status)
+                found.append(StatusSample(stamp, parsed.saturated, parsed.frame_switches))
     return tuple(sorted(found, key=lambda s: s.stamp_ns))
 
 
@@ -253,7 +251,7 @@ def plan(bag_path: Path, follower: str, controller: ControllerName | None = None
                        f"{DIAGNOSTICS_TOPIC} cannot be read: {error!r}") from error
     return Plan(bag_path, follower, recorded, spec, changed, controller_params(changed, follower),
                 lockstep_steps(bag, follower, timing.dt), timing.steps + 1,
-                _by_stamp(bag, cmd_drive_topic(follower), _JOINT_STATE), recorded_statuses)
+                _by_stamp(bag, cmd_drive_topic(follower), JOINT_STATE_TYPE), recorded_statuses)
 
 
 # --- the comparison (pure) -------------------------------------------------------------------
@@ -263,7 +261,7 @@ def _velocities(raws: Mapping[int, bytes], stamps: Sequence[int]) -> dict[str, l
     """Each joint's velocity (rad/s) in the commands at ``stamps``, by joint name."""
     columns: dict[str, list[float]] = {}
     for stamp in stamps:
-        message = cast(Any, _TYPESTORE.deserialize_cdr(raws[stamp], _JOINT_STATE))
+        message = cast(Any, TYPESTORE.deserialize_cdr(raws[stamp], JOINT_STATE_TYPE))
         for name, velocity in zip(message.name, message.velocity, strict=True):
             columns.setdefault(str(name), []).append(float(velocity))
     return columns
@@ -363,14 +361,14 @@ class _Driver:
         self.diagnostics: list[bytes] = []
         self.ready = False
         self._step_ns = 0
-        self._cmd = Topic(cmd_drive_topic(follower), _JOINT_STATE, QosKind.DATA)
-        self._inputs = (Topic(LEADER_POSTURE_TOPIC, _JOINT_STATE, QosKind.DATA),
+        self._cmd = Topic(cmd_drive_topic(follower), JOINT_STATE_TYPE, QosKind.DATA)
+        self._inputs = (Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
                         Topic(odom_topic(follower), "nav_msgs/msg/Odometry", QosKind.DATA),
-                        Topic(joint_states_topic(follower), _JOINT_STATE, QosKind.DATA))
+                        Topic(joint_states_topic(follower), JOINT_STATE_TYPE, QosKind.DATA))
         self._start_topic = Topic(START_TOPIC, "std_msgs/msg/Header", QosKind.GATE)
         self.recorder = BagRecorder(
-            (self._cmd, Topic(DIAGNOSTICS_TOPIC, _DIAGNOSTICS, QosKind.DATA),
-             Topic(READY_TOPIC, "std_msgs/msg/String", QosKind.GATE)),
+            (self._cmd, Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
+             Topic(READY_TOPIC, STRING_TYPE, QosKind.GATE)),
             bag, domain_id, node_name="fwds_recontrol",
             custom_data={SCENARIO_KEY: plan.scenario.text,
                          SCENARIO_NAME_KEY: plan.scenario.name, SOURCE_KEY: str(plan.bag)},
@@ -390,15 +388,15 @@ class _Driver:
         self.recorder.close()
 
     def _log_time(self, topic: Topic, raw: bytes, _received: int) -> int:
-        stamp = stamp_ns(raw, topic.msgtype)
+        stamp = first_stamp_ns(raw, topic.msgtype)
         return self._step_ns if stamp is None else stamp
 
     def _on_message(self, topic: Topic, raw: bytes, _received: int) -> None:
         if topic.name == READY_TOPIC:
-            name = cast(Any, _TYPESTORE.deserialize_cdr(raw, "std_msgs/msg/String")).data
+            name = cast(Any, TYPESTORE.deserialize_cdr(raw, STRING_TYPE)).data
             self.ready = self.ready or name == self.node_name
         elif topic.name == self._cmd.name:
-            stamp = stamp_ns(raw, topic.msgtype)
+            stamp = first_stamp_ns(raw, topic.msgtype)
             assert stamp is not None
             self.commands[stamp] = raw
         else:

@@ -28,7 +28,6 @@ it directly).
 
 from __future__ import annotations
 
-import struct
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -40,7 +39,7 @@ from builtin_interfaces.msg import Time
 from rclpy.context import Context
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import (
@@ -54,23 +53,25 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
-from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
 
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
+from fwds_bringup.dds.errors import RunFailedError
 from fwds_bringup.dds.lockstep import Lockstep, step_stamp
 from fwds_bringup.dds.session import StopRequest, message_class
-from fwds_bringup.launch.graph import RECORDER, QosKind, RunMode, Topic
-from fwds_kinematics.errors import FwdsError
+from fwds_bringup.launch.graph import RECORDER, Topic
+from fwds_sim.ros.qos import PROFILES
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     READY_TOPIC,
     START_TOPIC,
+    RunMode,
     cmd_drive_topic,
     odom_topic,
 )
-from fwds_sim.wire.time import NS_PER_S
+from fwds_sim.wire.qos import QosKind
+from fwds_sim.wire.time import NS_PER_S, first_stamp_ns
 
 GATE_TIMEOUT = 60.0
 """Wall time (s) without progress at the start gate (no node newly ready, nothing received)
@@ -105,8 +106,6 @@ Each slice handles one arrival; a ``waitpid`` per child per arrival cost the rec
 run's busiest process, about a seventh of its time."""
 
 
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
 
 class Every:
     """Due at most once every ``period`` (s) of monotonic time; first after ``period`` or, with
@@ -123,32 +122,6 @@ class Every:
             return False
         self._next = now + self._period
         return True
-
-
-def _profile(depth: int, durability: DurabilityPolicy) -> QoSProfile:
-    return QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves __init__ untyped
-        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-        durability=durability)
-
-
-_QOS = {QosKind.DATA: _profile(100, DurabilityPolicy.VOLATILE),
-        QosKind.CLOCK: _profile(10, DurabilityPolicy.VOLATILE),
-        QosKind.GATE: _profile(100, DurabilityPolicy.TRANSIENT_LOCAL)}
-
-
-# Where a message's stamp (builtin_interfaces/Time) starts in its CDR bytes, after the 4-byte
-# encapsulation header: a leading std_msgs/Header or Time is at 4; a MarkerArray's first
-# marker's header after the sequence length, at 8.
-_STAMP_AT = {"nav_msgs/msg/Odometry": 4, "sensor_msgs/msg/JointState": 4,
-             "diagnostic_msgs/msg/DiagnosticArray": 4, "std_msgs/msg/Header": 4,
-             "rosgraph_msgs/msg/Clock": 4}
-
-
-_MARKERS = "visualization_msgs/msg/MarkerArray"
-
-
-class RunFailedError(FwdsError):
-    """The run could not go on: the gate did not open, it stalled, or data went missing."""
 
 
 @dataclass(frozen=True)
@@ -188,19 +161,6 @@ class Recording:
     """Wall time (s) from the recorder's start to the run's start (every node ready)."""
     run_seconds: float
     """Wall time (s) from the run's start to its end (or to the stop)."""
-
-
-def stamp_ns(raw: bytes, msgtype: str) -> int | None:
-    """The stamp (ns) a message carries first, from its CDR bytes, or None if it has none."""
-    at = _STAMP_AT.get(msgtype)
-    endian = "<" if raw[1] == 1 else ">"  # encapsulation kind: 0x0001 CDR_LE, 0x0000 CDR_BE
-    if msgtype == _MARKERS:
-        (count,) = struct.unpack_from(f"{endian}I", raw, 4)
-        at = 8 if count else None
-    if at is None:
-        return None
-    sec, nanosec = struct.unpack_from(f"{endian}iI", raw, at)
-    return int(sec) * NS_PER_S + int(nanosec)
 
 
 def _qos_time(nanoseconds: int) -> QosTime:
@@ -272,7 +232,7 @@ class BagRecorder:
             self._executor.add_node(self.node)
             self.subscriptions = {topic.name: self.node.create_subscription(
                 message_class(topic.msgtype), topic.name, self._handler(topic),
-                _QOS[topic.qos], raw=True) for topic in topics}
+                PROFILES[topic.qos], raw=True) for topic in topics}
             self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
             for key, value in (custom_data or {}).items():
                 self._writer.set_custom_data(key, value)
@@ -364,8 +324,8 @@ class BagRecorder:
         """``msgtype``'s message definition and type hash (RIHS01), as the bag records them."""
         definition = self._definitions.get(msgtype)
         if definition is None:
-            msgdef, _ = _TYPESTORE.generate_msgdef(msgtype, ros_version=2)
-            definition = (msgdef, _TYPESTORE.hash_rihs01(msgtype))
+            msgdef, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+            definition = (msgdef, TYPESTORE.hash_rihs01(msgtype))
             self._definitions[msgtype] = definition
         return definition
 
@@ -405,8 +365,8 @@ class Recorder:
         try:
             node = self._recorder.node
             self._clock = (None if self._realtime else
-                           node.create_publisher(Clock, CLOCK_TOPIC, _QOS[QosKind.CLOCK]))
-            self._start = node.create_publisher(Header, START_TOPIC, _QOS[QosKind.GATE])
+                           node.create_publisher(Clock, CLOCK_TOPIC, PROFILES[QosKind.CLOCK]))
+            self._start = node.create_publisher(Header, START_TOPIC, PROFILES[QosKind.GATE])
         except BaseException:
             self._recorder.close()
             raise
@@ -477,7 +437,7 @@ class Recorder:
         return max(self.lockstep.clock_step, 0) * self.plan.dt
 
     def _sim_log_time(self, topic: Topic, raw: bytes, _received: int) -> int:
-        stamp = stamp_ns(raw, topic.msgtype)
+        stamp = first_stamp_ns(raw, topic.msgtype)
         return self._sim_ns if stamp is None else stamp
 
     def _on_message(self, topic: Topic, raw: bytes, _received: int) -> None:
@@ -486,7 +446,7 @@ class Recorder:
             return
         if self._realtime:
             return  # the clock and the end are lockstep's; realtime ends by wall time
-        stamp = stamp_ns(raw, topic.msgtype)
+        stamp = first_stamp_ns(raw, topic.msgtype)
         if stamp is None:
             return
         if topic.name in self._robot_of_odom:

@@ -10,7 +10,6 @@ usable by hand: ``python -m <module> --ros-args --params-file FILE -r __node:=<n
 
 from __future__ import annotations
 
-import enum
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -18,15 +17,24 @@ from dataclasses import dataclass
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
+    CLOCK_TYPE,
+    DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
+    HEADER_TYPE,
+    JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
+    MARKER_ARRAY_TYPE,
     MARKERS_TOPIC,
+    ODOMETRY_TYPE,
     READY_TOPIC,
     START_TOPIC,
+    STRING_TYPE,
+    RunMode,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.qos import QosKind
 
 CAR_MODULE = "fwds_sim.car_node"
 
@@ -42,24 +50,6 @@ LEADER_NODE = "leader_driver"
 
 
 ParamValue = bool | int | float | str | list[str] | list[float]
-
-
-class RunMode(enum.Enum):
-    """How the nodes keep time (docs/dds_stack.md, "Lockstep" and "Realtime")."""
-
-    LOCKSTEP = "lockstep"
-    REALTIME = "realtime"
-
-
-class QosKind(enum.Enum):
-    """The QoS classes of docs/dds_stack.md, "QoS"."""
-
-    DATA = "data"
-    """Reliable, volatile, keep last 100."""
-    CLOCK = "clock"
-    """Reliable, volatile, keep last 10."""
-    GATE = "gate"
-    """Reliable, transient local, keep last 100."""
 
 
 @dataclass(frozen=True)
@@ -94,10 +84,8 @@ RECORDER = "fwds_recorder"
 """The orchestrator's own node: records every topic, runs the start gate and the clock."""
 
 
-_ODOMETRY = "nav_msgs/msg/Odometry"
 
 
-_JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 def car_node(robot: str) -> str:
@@ -120,16 +108,16 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
     """Every topic of a run of ``scenario``: the contract's, ``/clock`` and the start gate's."""
     per_robot = [Topic(make(robot), msgtype, QosKind.DATA)
                  for robot in robot_names(scenario)
-                 for make, msgtype in ((odom_topic, _ODOMETRY),
-                                       (joint_states_topic, _JOINT_STATE),
-                                       (cmd_drive_topic, _JOINT_STATE))]
+                 for make, msgtype in ((odom_topic, ODOMETRY_TYPE),
+                                       (joint_states_topic, JOINT_STATE_TYPE),
+                                       (cmd_drive_topic, JOINT_STATE_TYPE))]
     return (*per_robot,
-            Topic(LEADER_POSTURE_TOPIC, _JOINT_STATE, QosKind.DATA),
-            Topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", QosKind.DATA),
-            Topic(MARKERS_TOPIC, "visualization_msgs/msg/MarkerArray", QosKind.DATA),
-            Topic(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", QosKind.CLOCK),
-            Topic(READY_TOPIC, "std_msgs/msg/String", QosKind.GATE),
-            Topic(START_TOPIC, "std_msgs/msg/Header", QosKind.GATE))
+            Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
+            Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
+            Topic(MARKERS_TOPIC, MARKER_ARRAY_TYPE, QosKind.DATA),
+            Topic(CLOCK_TOPIC, CLOCK_TYPE, QosKind.CLOCK),
+            Topic(READY_TOPIC, STRING_TYPE, QosKind.GATE),
+            Topic(START_TOPIC, HEADER_TYPE, QosKind.GATE))
 
 
 def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:

@@ -22,7 +22,6 @@ from fwds_bringup.launch.graph import (
     LEADER_NODE,
     NodeSpec,
     ParamValue,
-    RunMode,
     _counts,
     car_node,
     controller_node,
@@ -35,6 +34,7 @@ from fwds_bringup.scenario.scenario import Scenario
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.state import RobotParams
+from fwds_sim.wire.contract import RunMode
 
 MARKER_PERIOD = 0.1
 """Markers every 0.1 s of the run's time (10 Hz, as the batch bag has them)."""

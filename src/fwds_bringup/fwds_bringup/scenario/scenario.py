@@ -39,7 +39,7 @@ from typing import Any
 
 import yaml
 
-from fwds_bringup.scenario.schema import ROS_NAME, Section
+from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.errors import ConfigError
@@ -56,6 +56,7 @@ from fwds_kinematics.leader import (
 )
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
+from fwds_sim.wire.contract import ROS_NAME
 
 
 @dataclass(frozen=True)

@@ -8,13 +8,11 @@ scenario is an error, not a silently ignored value.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from typing import Any
 
 from fwds_kinematics.errors import ConfigError
 
-ROS_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 """A name usable as a ROS namespace component."""
 
 

@@ -10,7 +10,7 @@ from typing import Generic, TypeVar
 
 from rclpy.node import Node
 
-from fwds_sim.wire.messages import BadMessageError, Rejections, RejectReason
+from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason
 
 FUTURE_TOLERANCE = 0.5
 """Realtime: a stamp more than this (s) ahead of the node's clock is rejected."""

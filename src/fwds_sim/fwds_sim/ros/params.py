@@ -4,7 +4,6 @@ parameter and what is allowed.
 
 from __future__ import annotations
 
-import enum
 import math
 import re
 from collections.abc import Sequence
@@ -16,18 +15,7 @@ from rclpy.node import Node
 
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.state import Limits, ModelKind, RobotParams
-
-ROS_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-"""A robot name: one ROS name token (it becomes a topic namespace)."""
-
-
-class RunMode(enum.Enum):
-    """How a run keeps time (docs/dds_stack.md)."""
-
-    LOCKSTEP = "lockstep"
-    """Sim time ``t_k = k dt``; a node acts on the inputs stamped with the step it waits for."""
-    REALTIME = "realtime"
-    """Wall-clock timers; stamps are wall time."""
+from fwds_sim.wire.contract import ROS_NAME, RunMode
 
 
 @dataclass(frozen=True)

@@ -1,38 +1,36 @@
-"""The QoS profiles of docs/dds_stack.md, "QoS", as rclpy profiles.
-"""
+"""The QoS table (:mod:`fwds_sim.wire.qos`) as rclpy profiles."""
 
 from __future__ import annotations
 
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-
-def _reliable(depth: int, durability: DurabilityPolicy,
-              deadline: Duration | None = None) -> QoSProfile:
-    profile = QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves __init__ untyped
-        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-        durability=durability)
-    if deadline is not None:
-        profile.deadline = deadline
-    return profile
+from fwds_sim.wire.qos import QOS, QosKind, QosSpec, with_deadline
+from fwds_sim.wire.time import nanoseconds
 
 
-DATA_QOS = _reliable(100, DurabilityPolicy.VOLATILE)
+def profile(spec: QosSpec) -> QoSProfile:
+    """The rclpy profile of one QoS class."""
+    qos = QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves __init__ untyped
+        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
+                    else DurabilityPolicy.VOLATILE))
+    if spec.deadline is not None:
+        qos.deadline = Duration(nanoseconds=nanoseconds(spec.deadline))
+    return qos
+
+
+PROFILES = {kind: profile(spec) for kind, spec in QOS.items()}
+"""Each QoS class's rclpy profile."""
+DATA_QOS = PROFILES[QosKind.DATA]
 """Data topics: reliable, volatile, keep last 100."""
-
-
-CLOCK_QOS = _reliable(10, DurabilityPolicy.VOLATILE)
+CLOCK_QOS = PROFILES[QosKind.CLOCK]
 """``/clock``: reliable, volatile, keep last 10."""
-
-
-GATE_QOS = _reliable(100, DurabilityPolicy.TRANSIENT_LOCAL)
+GATE_QOS = PROFILES[QosKind.GATE]
 """``/fwds/ready`` and ``/fwds/start``: reliable, transient local, keep last 100."""
 
 
 def deadline_qos(seconds: float) -> QoSProfile:
-    """A data topic with a QoS deadline of ``seconds``.
-
-    A subscription's requested deadline only matches publishers offering one no longer, so the
-    publisher of a topic with a deadline (the leader posture in realtime) must offer one too.
-    """
-    return _reliable(100, DurabilityPolicy.VOLATILE, Duration(nanoseconds=round(seconds * 1e9)))
+    """A data topic with a QoS deadline of ``seconds`` (the leader posture in realtime)."""
+    return profile(with_deadline(QosKind.DATA, seconds))

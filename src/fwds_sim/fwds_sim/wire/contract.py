@@ -2,12 +2,42 @@
 
 Everything that writes or reads the topics (the nodes, the batch run's bag writer, the bag
 reader behind metrics and reports) takes its names from here, so they cannot drift apart.
-No message types are imported: this stays a pure library.
+No message library is imported: this stays pure.
 """
 
 from __future__ import annotations
 
+import enum
+import re
+
 from fwds_kinematics.state import ModelKind
+
+
+class RunMode(enum.Enum):
+    """How a run keeps time (docs/dds_stack.md, "Lockstep" and "Realtime")."""
+
+    LOCKSTEP = "lockstep"
+    """Sim time ``t_k = k dt``; a node acts on the inputs stamped with the step it waits for."""
+    REALTIME = "realtime"
+    """Wall-clock timers; stamps are wall time."""
+
+
+ROS_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+"""A robot name: one ROS name token (it becomes a topic namespace)."""
+
+# Message types (``pkg/msg/Name``) of the contract's topics.
+ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+DIAGNOSTIC_ARRAY_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+MARKER_ARRAY_TYPE = "visualization_msgs/msg/MarkerArray"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+HEADER_TYPE = "std_msgs/msg/Header"
+STRING_TYPE = "std_msgs/msg/String"
+
+STAMP_OFFSET = {ODOMETRY_TYPE: 4, JOINT_STATE_TYPE: 4, DIAGNOSTIC_ARRAY_TYPE: 4, HEADER_TYPE: 4,
+                CLOCK_TYPE: 4}
+"""Byte offset in the CDR of each type whose first field is a stamp (right after the 4-byte
+encapsulation header); a marker array's first stamp is its first marker's."""
 
 WORLD_FRAME = "world"
 LEADER_POSTURE_TOPIC = "/formation/leader_posture"

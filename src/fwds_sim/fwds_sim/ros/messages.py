@@ -1,0 +1,104 @@
+"""The wire layer bound to rclpy: the contract's encoders building rclpy messages, and the
+wire's readers and records, under one name for the nodes (``from fwds_sim.ros import
+messages as msgs``)."""
+
+from __future__ import annotations
+
+import importlib
+from functools import cache
+from typing import Any
+
+from fwds_sim.wire.decode import (
+    CommandReading,
+    JointReading,
+    OdomReading,
+    PostureReading,
+    car_posture,
+    parse_clock,
+    parse_cmd_drive,
+    parse_joint_states,
+    parse_leader_posture,
+    parse_odometry,
+)
+from fwds_sim.wire.encode import CarState, Encoder, front_speed
+from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
+from fwds_sim.wire.markers import (
+    BODY_ID,
+    TARGET_ID,
+    TRAIL_ID,
+    TRAIL_LENGTH,
+    WHEEL_ID,
+    Artist,
+    Rgb,
+    robot_colours,
+)
+from fwds_sim.wire.markers import marker_array as _marker_array
+from fwds_sim.wire.status import (
+    CarStatus,
+    ControllerStatus,
+    DriverStatus,
+    parse_car_status,
+    parse_controller_status,
+)
+from fwds_sim.wire.time import from_time, header_stamp_ns, nanoseconds
+
+
+@cache
+def message_class(msgtype: str) -> Any:
+    """The rclpy class of ``pkg/msg/Type``; ImportError or AttributeError if not installed."""
+    package, _, name = msgtype.rpartition("/")
+    return getattr(importlib.import_module(package.replace("/", ".")), name)
+
+
+@cache
+def _octet_fields(msgtype: str) -> frozenset[str]:
+    types: dict[str, str] = message_class(msgtype).get_fields_and_field_types()
+    return frozenset(name for name, kind in types.items() if kind == "octet")
+
+
+class RclpyKit:
+    """Builds rclpy messages (:class:`fwds_sim.wire.kit.MessageKit`); a ``byte`` field given
+    an int gets the one byte rclpy stores."""
+
+    def make(self, msgtype: str, /, **fields: Any) -> Any:
+        for name in _octet_fields(msgtype) & fields.keys():
+            fields[name] = bytes((fields[name],))
+        return message_class(msgtype)(**fields)
+
+
+ENCODE = Encoder(RclpyKit())
+"""The contract's encoders, building rclpy messages."""
+
+clock = ENCODE.clock
+odometry = ENCODE.odometry
+joint_states = ENCODE.joint_states
+cmd_drive = ENCODE.cmd_drive
+leader_posture = ENCODE.leader_posture
+controller_status = ENCODE.controller_status
+car_status = ENCODE.car_status
+driver_status = ENCODE.driver_status
+diagnostic_array = ENCODE.diagnostic_array
+to_time = ENCODE.time
+
+
+def artist(name: str, wheelbase: float, rgb: Rgb) -> Artist:
+    """One robot's marker artist, drawing rclpy messages."""
+    return Artist(ENCODE, name, wheelbase, rgb)
+
+
+def marker_array(markers: list[Any]) -> Any:
+    """``/formation/markers`` as an rclpy message."""
+    return _marker_array(ENCODE, markers)
+
+
+__all__ = [
+    "BODY_ID", "ENCODE", "TARGET_ID", "TRAIL_ID", "TRAIL_LENGTH", "WHEEL_ID", "Artist",
+    "BadMessageError", "CarState", "CarStatus", "CommandReading", "ControllerStatus",
+    "DriverStatus", "JointReading", "OdomReading", "PostureReading", "RclpyKit", "RejectReason",
+    "Rejections", "artist", "car_posture", "car_status", "clock", "cmd_drive",
+    "controller_status", "diagnostic_array", "driver_status", "from_time", "front_speed",
+    "header_stamp_ns", "joint_states", "leader_posture", "marker_array", "message_class",
+    "nanoseconds", "odometry", "parse_car_status", "parse_clock", "parse_cmd_drive",
+    "parse_controller_status", "parse_joint_states", "parse_leader_posture", "parse_odometry",
+    "reason_key", "robot_colours",
+]

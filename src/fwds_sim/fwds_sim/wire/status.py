@@ -1,0 +1,226 @@
+"""The nodes' statuses on ``/diagnostics``: typed records, their key-value form, and back.
+
+A record (:class:`ControllerStatus`, :class:`CarStatus`, :class:`DriverStatus`) becomes
+:class:`StatusFields` (level, name, message, hardware id, key-value pairs; keys from
+:mod:`fwds_sim.wire.contract`), which the encoders turn into a ``DiagnosticStatus``; the
+parsers read a ``DiagnosticStatus`` of either message library back into the record, so the
+nodes, the bag analysis and ``fwds recontrol`` decode statuses one way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from fwds_kinematics.follower import FollowerMemory, FollowerReport
+from fwds_kinematics.state import Posture
+from fwds_sim.wire.contract import (
+    CarKey,
+    ControllerKey,
+    DriverKey,
+    Mode,
+    car_status_name,
+    controller_status_name,
+    driver_status_name,
+)
+from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
+
+OK, WARN, ERROR = 0, 1, 2
+"""``diagnostic_msgs/DiagnosticStatus`` levels."""
+
+DiagnosticStatus = Any
+"""A ``diagnostic_msgs/DiagnosticStatus`` of either message library, read by field name."""
+
+
+def _flag(value: bool) -> str:
+    return "true" if value else "false"
+
+
+def _parse_flag(value: str) -> bool:
+    if value not in ("true", "false"):
+        raise BadMessageError(RejectReason.MALFORMED, f"flag {value!r} is neither true nor false")
+    return value == "true"
+
+
+def _rejection_values(total_key: str, rejected: Rejections) -> list[tuple[str, str]]:
+    """The total, then one key per reason seen (absent reasons have no key, so a clean run's
+    status has exactly the contract's keys)."""
+    return [(total_key, str(sum(rejected.values())))] + [
+        (reason_key(r), str(n)) for r in RejectReason if (n := rejected.get(r, 0))]
+
+
+def _parse_rejections(values: Mapping[str, str]) -> dict[RejectReason, int]:
+    return {r: int(values[reason_key(r)]) for r in RejectReason if reason_key(r) in values}
+
+
+@dataclass(frozen=True)
+class StatusFields:
+    """A ``diagnostic_msgs/DiagnosticStatus`` as plain values (the encoders build the message)."""
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: Sequence[tuple[str, str]]
+
+
+def _values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _lookup(values: Mapping[str, str], key: str) -> str:
+    try:
+        return values[key]
+    except KeyError:
+        raise BadMessageError(RejectReason.MALFORMED, f"status lacks key {key!r}") from None
+
+
+@dataclass(frozen=True)
+class ControllerStatus:
+    """A follower controller's status (``fwds/<robot>/controller``), one control sample.
+
+    Errors in m and rad (heading error wrapped), the reference posture, the follower's own
+    posture the sample answers (``state``; the driver's markers show it), the mode
+    (:class:`fwds_sim.wire.contract.Mode`), the frame switches so far, whether a limit cut the
+    command (in the controller or, with the same limits and step, in the car), the law's
+    guard, blow-up and infeasibility flags, the latched divergence, and the rejected inputs.
+    """
+
+    robot: str
+    position_error: float
+    heading_error: float
+    reference: Posture
+    state: Posture
+    mode: str
+    frame_switches: int
+    saturated: bool
+    guarded: bool
+    blown_up: bool
+    infeasible: bool
+    diverged: bool
+    rejected: Rejections = field(default_factory=dict)
+
+    @staticmethod
+    def of(robot: str, report: FollowerReport, memory: FollowerMemory, state: Posture,
+           mode: str, saturated: bool, rejected: Rejections) -> ControllerStatus:
+        """From one :func:`fwds_kinematics.follower.control` step (scalar fields) answering
+        the follower's ``state``."""
+        return ControllerStatus(
+            robot, float(report.position_error), float(report.heading_error), report.reference,
+            state, mode, int(memory.frame_switches), saturated, bool(report.guarded),
+            bool(report.blown_up), bool(report.infeasible), bool(memory.diverged),
+            dict(rejected))
+
+
+def controller_fields(status: ControllerStatus) -> StatusFields:
+    """ERROR once diverged; WARN while a limit, guard, blow-up or infeasible target shows, or
+    the mode is not tracking; OK otherwise. The message is the mode."""
+    ref, state = status.reference, status.state
+    warn = (status.saturated or status.guarded or status.infeasible or status.blown_up
+            or status.mode != Mode.TRACKING)
+    level = (ERROR if status.diverged
+             else WARN if warn else OK)
+    k = ControllerKey
+    values = [
+        (k.POSITION_ERROR, repr(status.position_error)),
+        (k.HEADING_ERROR, repr(status.heading_error)),
+        (k.REFERENCE_X, repr(float(ref.x))),
+        (k.REFERENCE_Y, repr(float(ref.y))),
+        (k.REFERENCE_THETA, repr(float(ref.theta))),
+        (k.REFERENCE_PHI, repr(float(ref.phi))),
+        (k.STATE_X, repr(float(state.x))),
+        (k.STATE_Y, repr(float(state.y))),
+        (k.STATE_THETA, repr(float(state.theta))),
+        (k.STATE_PHI, repr(float(state.phi))),
+        (k.MODE, status.mode),
+        (k.FRAME_SWITCHES, str(status.frame_switches)),
+        (k.SATURATED, _flag(status.saturated)),
+        (k.GUARDED, _flag(status.guarded)),
+        (k.BLOWN_UP, _flag(status.blown_up)),
+        (k.INFEASIBLE, _flag(status.infeasible)),
+        (k.DIVERGED, _flag(status.diverged)),
+        *_rejection_values(k.REJECTED, status.rejected),
+    ]
+    return StatusFields(level, controller_status_name(status.robot), status.mode, status.robot,
+                   values)
+
+
+def parse_controller_status(status: DiagnosticStatus) -> ControllerStatus:
+    """Read a controller status back (raises :class:`BadMessageError` on a missing or bad value)."""
+    values, k = _values(status), ControllerKey
+    try:
+        ref, state = (Posture.of(*(float(_lookup(values, key)) for key in keys)) for keys in (
+            (k.REFERENCE_X, k.REFERENCE_Y, k.REFERENCE_THETA, k.REFERENCE_PHI),
+            (k.STATE_X, k.STATE_Y, k.STATE_THETA, k.STATE_PHI)))
+        return ControllerStatus(
+            status.hardware_id, float(_lookup(values, k.POSITION_ERROR)),
+            float(_lookup(values, k.HEADING_ERROR)), ref, state, _lookup(values, k.MODE),
+            int(_lookup(values, k.FRAME_SWITCHES)), _parse_flag(_lookup(values, k.SATURATED)),
+            _parse_flag(_lookup(values, k.GUARDED)), _parse_flag(_lookup(values, k.BLOWN_UP)),
+            _parse_flag(_lookup(values, k.INFEASIBLE)), _parse_flag(_lookup(values, k.DIVERGED)),
+            _parse_rejections(values))
+    except ValueError as error:
+        raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
+
+
+@dataclass(frozen=True)
+class CarStatus:
+    """A simulated car's status (``fwds/<robot>/car``): jammed now, jams so far (rising
+    edges), whether a limit cut its last command, whether it stopped because its command is
+    older than its timeout (realtime), and the commands it rejected."""
+
+    robot: str
+    jammed: bool
+    jam_events: int
+    saturated: bool
+    timed_out: bool = False
+    rejected: Rejections = field(default_factory=dict)
+
+
+def car_fields(status: CarStatus) -> StatusFields:
+    """WARN when timed out, jammed or saturated (the message says which), OK otherwise."""
+    message = ("command timeout: stopped" if status.timed_out else "jammed" if status.jammed
+               else "saturated" if status.saturated else "ok")
+    level = OK if message == "ok" else WARN
+    return StatusFields(level, car_status_name(status.robot), message, status.robot, [
+        (CarKey.JAMMED, _flag(status.jammed)),
+        (CarKey.JAM_EVENTS, str(status.jam_events)),
+        (CarKey.SATURATED, _flag(status.saturated)),
+        *_rejection_values(CarKey.REJECTED, status.rejected),
+    ])
+
+
+def parse_car_status(status: DiagnosticStatus) -> CarStatus:
+    """Read a car status back."""
+    values = _values(status)
+    try:
+        return CarStatus(status.hardware_id, _parse_flag(_lookup(values, CarKey.JAMMED)),
+                         int(_lookup(values, CarKey.JAM_EVENTS)),
+                         _parse_flag(_lookup(values, CarKey.SATURATED)),
+                         status.message.startswith("command timeout"),
+                         _parse_rejections(values))
+    except ValueError as error:
+        raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
+
+
+@dataclass(frozen=True)
+class DriverStatus:
+    """The leader driver's status (``fwds/<leader>/driver``): whether a limit cut its last
+    command, whether the leader is jammed, and the inputs it rejected."""
+
+    robot: str
+    saturated: bool
+    jammed: bool
+    rejected: Rejections = field(default_factory=dict)
+
+
+def driver_fields(status: DriverStatus) -> StatusFields:
+    """WARN when jammed or saturated, OK otherwise."""
+    message = "jammed" if status.jammed else "saturated" if status.saturated else "ok"
+    level = OK if message == "ok" else WARN
+    return StatusFields(level, driver_status_name(status.robot), message, status.robot, [
+        (DriverKey.SATURATED, _flag(status.saturated)),
+        (DriverKey.JAMMED, _flag(status.jammed)),
+        *_rejection_values(DriverKey.REJECTED, status.rejected),
+    ])
