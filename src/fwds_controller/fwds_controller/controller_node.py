@@ -46,7 +46,7 @@ from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
-from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_realtime_stamp
+from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
 from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
@@ -60,6 +60,7 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.time import NS_PER_S
 
 STEP_TOLERANCE = 1e-9
 """Lockstep: how close (relative) ``control_dt`` must be to a whole number of steps."""
@@ -235,13 +236,9 @@ class FollowerControllerNode(Node):
                 self._state = (reading.stamp_ns, _car_posture(own))
 
     def _check_stamp(self, stamp_ns: int) -> None:
-        if not self._lockstep:
-            check_realtime_stamp(stamp_ns, self.get_clock().now().nanoseconds,
-                                 self.config.stale_timeout)
-        elif stamp_ns != self._step_ns(self._step):
-            raise msgs.BadMessageError(msgs.RejectReason.WRONG_STAMP,
-                                       f"stamp {stamp_ns} ns, waiting for step {self._step} "
-                                       f"({self._step_ns(self._step)} ns)")
+        expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
+        check_input_stamp(stamp_ns, expected, self.get_clock().now().nanoseconds,
+                          self.config.stale_timeout)
 
     def _on_deadline_missed(self, info: QoSRequestedDeadlineMissedInfo) -> None:
         if not self._deadline_missed:
@@ -282,7 +279,7 @@ class FollowerControllerNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         leader = self._leader
         stale = (leader is None or self._deadline_missed
-                 or now_ns - leader.stamp_ns > c.stale_timeout * 1e9)
+                 or now_ns - leader.stamp_ns > c.stale_timeout * NS_PER_S)
         if leader is None or stale:
             nu = float(self._command.nu)
             slowed = max(abs(nu) - c.max_decel * c.common.period, 0.0)

@@ -41,6 +41,7 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.time import NS_PER_S
 
 MAX_REALTIME_STEP = 10
 """Realtime: at most this many periods are integrated at once (after a stall of the node)."""
@@ -179,12 +180,12 @@ class CarNode(Node):
         """Realtime: integrate the wall time since the last tick under the held command."""
         c = self.config
         now_ns = self._now_ns()
-        elapsed = min((now_ns - self._since_ns) / 1e9, MAX_REALTIME_STEP * c.common.period)
+        elapsed = min((now_ns - self._since_ns) / NS_PER_S, MAX_REALTIME_STEP * c.common.period)
         if elapsed <= 0.0:
             return
         # Before the first command the car waits at rest; it times out as if started by one.
         issued_ns = self._latest.stamp_ns if self._latest is not None else self._start_ns
-        timed_out = now_ns - issued_ns > c.command_timeout * 1e9
+        timed_out = now_ns - issued_ns > c.command_timeout * NS_PER_S
         if timed_out != self._timed_out:
             self._timed_out = timed_out
             if timed_out:

@@ -49,7 +49,7 @@ from fwds_kinematics.leader import (
 from fwds_kinematics.state import Posture, RobotParams
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
-from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_realtime_stamp
+from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
 from fwds_sim.ros.params import (
     ANY,
     NON_NEGATIVE,
@@ -74,6 +74,7 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.time import NS_PER_S
 
 SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")
 
@@ -257,17 +258,13 @@ class LeaderDriverNode(Node):
         if self._lockstep:
             self._lockstep_answer()
         elif self._gate.started:
-            self._answer(odom.stamp_ns, (odom.stamp_ns - self._start_ns) / 1e9,
+            self._answer(odom.stamp_ns, (odom.stamp_ns - self._start_ns) / NS_PER_S,
                          self.config.common.period, self._posture)
 
     def _check_stamp(self, stamp_ns: int) -> None:
-        if not self._lockstep:
-            check_realtime_stamp(stamp_ns, self.get_clock().now().nanoseconds,
-                                 self.config.stale_timeout)
-        elif stamp_ns != self._step_ns(self._step):
-            raise msgs.BadMessageError(msgs.RejectReason.WRONG_STAMP,
-                                       f"stamp {stamp_ns} ns, waiting for step {self._step} "
-                                       f"({self._step_ns(self._step)} ns)")
+        expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
+        check_input_stamp(stamp_ns, expected, self.get_clock().now().nanoseconds,
+                          self.config.stale_timeout)
 
     def _unwrapped(self, posture: Posture) -> Posture:
         """The leader's heading continued from its last state (the quaternion wraps it)."""
@@ -345,7 +342,7 @@ class LeaderDriverNode(Node):
     # --- markers and status --------------------------------------------------------------------
 
     def _is_marker_step(self, stamp_ns: int) -> bool:
-        k = round(stamp_ns / (self.config.common.dt * 1e9))
+        k = round(stamp_ns / (self.config.common.dt * NS_PER_S))
         return self._step_ns(k) == stamp_ns and k % self._marker_every == 0
 
     def _marker_put(self, robot: str, stamp_ns: int, shown: _Shown) -> None:

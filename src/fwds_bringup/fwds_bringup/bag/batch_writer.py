@@ -60,6 +60,7 @@ from fwds_sim.wire.encode import CarState, Encoder, front_speed
 from fwds_sim.wire.markers import Artist, marker_array, robot_colours
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import CarStatus, ControllerStatus
+from fwds_sim.wire.time import NS_PER_S
 
 _ENCODE = Encoder(ROSBAGS_KIT)
 _DATA_QOS = offered(QOS[QosKind.DATA])
@@ -218,4 +219,4 @@ def write_sim_bag(
 
 def _nanoseconds(time: FloatArray) -> Iterator[int]:
     """Sample times (s) as integer nanoseconds, ``round(t * 1e9)``."""
-    return iter(np.rint(time * 1e9).astype(np.int64).tolist())
+    return iter(np.rint(time * NS_PER_S).astype(np.int64).tolist())

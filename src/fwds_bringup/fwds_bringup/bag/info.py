@@ -23,7 +23,7 @@ from rosbags.rosbag2 import Reader, ReaderError
 
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
-from fwds_kinematics.errors import ConfigError
+from fwds_sim.wire.time import NS_PER_S
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class BagInfo:
             f"Files:             {', '.join(self.files)}",
             f"Bag size:          {self.size_bytes / 2**20:.1f} MiB",
             f"Storage id:        {self.storage}",
-            f"Duration:          {(self.end_ns - self.start_ns) / 1e9:.9f} s",
+            f"Duration:          {(self.end_ns - self.start_ns) / NS_PER_S:.9f} s",
             f"Start:             {_when(self.start_ns)}",
             f"End:               {_when(self.end_ns)}",
             f"Messages:          {self.messages}",
@@ -73,21 +73,25 @@ class BagInfo:
 
 
 def _when(ns: int) -> str:
-    stamp = datetime.fromtimestamp(ns / 1e9, tz=UTC).strftime("%Y-%m-%d %H:%M:%S")
-    return f"{stamp}.{ns % 10**9:09d} UTC ({ns / 1e9:.9f})"
+    stamp = datetime.fromtimestamp(ns / NS_PER_S, tz=UTC).strftime("%Y-%m-%d %H:%M:%S")
+    return f"{stamp}.{ns % 10**9:09d} UTC ({ns / NS_PER_S:.9f})"
 
 
 def bag_info(path: Path) -> BagInfo:
-    """Summarise the bag at ``path``; a missing or unreadable bag is a :class:`ConfigError`."""
+    """Summarise the bag at ``path``; a missing, damaged or unreadable bag is a
+    :class:`BagError`, as it is for every verb that reads a bag."""
     if path.is_file() and path.suffix == ".mcap":
         return _mcap_info(path)
+    if not path.is_dir():
+        raise BagError(path, "no such bag" if not path.exists()
+                       else "expected a rosbag2 directory or an .mcap file")
     # In the reader's order (bag_2 before bag_10) when metadata.yaml cannot give it.
-    files = mcap_files(path, None) if path.is_dir() else []
+    files = mcap_files(path, None)
     if not (path / "metadata.yaml").is_file():
         if files:  # a recording whose writer was killed before it wrote metadata.yaml
             return _scanned_info(path, files)
-        raise ConfigError(str(path), "BAG", "a rosbag2 directory (with metadata.yaml) or an "
-                          ".mcap file", "no such bag" if not path.exists() else "no metadata.yaml")
+        raise BagError(path, "no metadata.yaml: not a rosbag2 bag, or its writer was killed "
+                             "before closing it")
     try:
         with Reader(path) as reader:
             topics = tuple(
@@ -101,12 +105,13 @@ def bag_info(path: Path) -> BagInfo:
             names, size = _files(path)
             return BagInfo(path, names, size, storage, reader.start_time, end,
                            reader.message_count, topics)
-    except ReaderError as error:
+    # OSError and ValueError too: rosbags lets an unreadable or non-UTF-8 metadata.yaml through.
+    except (ReaderError, OSError, ValueError) as error:
         if files:  # an MCAP file without its footer: rosbags needs the summary
             return _scanned_info(path, files)
-        raise ConfigError(str(path), "BAG", "a readable rosbag2 bag", str(error)) from error
+        raise BagError(path, f"cannot read the bag: {error}") from error
     except (KeyError, TypeError, yaml.YAMLError) as error:
-        raise ConfigError(str(path), "BAG", "a readable rosbag2 bag", str(error)) from error
+        raise BagError(path, f"cannot read the bag's metadata: {error}") from error
 
 
 def _files(bag_dir: Path) -> tuple[tuple[str, ...], int]:
@@ -148,10 +153,7 @@ def _scanned_info(path: Path, files: list[Path]) -> BagInfo:
     truncation = None
     declared: set[McapTopic] = set()
     for file in files:
-        try:
-            scan = scan_mcap(file, count)
-        except BagError as error:
-            raise ConfigError(str(path), "BAG", "a readable MCAP file", error.problem) from error
+        scan = scan_mcap(file, count)  # a BagError naming the file (in the bag) if damaged
         declared.update(scan.channels.values())
         truncation = scan.truncation or truncation
     topics = tuple(sorted((TopicInfo(t.topic, t.msgtype, counts[t], t.encoding)

@@ -66,8 +66,10 @@ from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
 from fwds_sim.wire.contract import (
     DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
+    HEADER_TYPE,
     JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
+    ODOMETRY_TYPE,
     READY_TOPIC,
     START_TOPIC,
     STRING_TYPE,
@@ -79,7 +81,7 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.qos import QosKind
 from fwds_sim.wire.status import parse_controller_status
-from fwds_sim.wire.time import first_stamp_ns, from_time
+from fwds_sim.wire.time import NS_PER_S, first_stamp_ns, from_time
 
 SOURCE_KEY = "fwds.recontrol.source"
 """``custom_data`` key of the new bag: the path of the bag its inputs came from."""
@@ -189,7 +191,7 @@ def lockstep_steps(bag: Bag, follower: str, dt: float) -> tuple[Step, ...]:
     missing one. A :class:`BagError` if step 0 is not there: the stamps are not ``k dt``
     (a realtime bag) or the bag is empty of them."""
     postures = _by_stamp(bag, LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE)
-    odometry = _by_stamp(bag, odom_topic(follower), "nav_msgs/msg/Odometry")
+    odometry = _by_stamp(bag, odom_topic(follower), ODOMETRY_TYPE)
     joints = _by_stamp(bag, joint_states_topic(follower), JOINT_STATE_TYPE)
     steps = []
     for k in range(len(postures)):
@@ -269,7 +271,7 @@ def _velocities(raws: Mapping[int, bytes], stamps: Sequence[int]) -> dict[str, l
 
 def _saturation_time(samples: Sequence[StatusSample]) -> float:
     """Time (s) saturated, each status held until the next (as metrics.json measures it)."""
-    return held_time(np.array([s.stamp_ns for s in samples], dtype=np.float64) / 1e9,
+    return held_time(np.array([s.stamp_ns for s in samples], dtype=np.float64) / NS_PER_S,
                      np.array([s.saturated for s in samples], dtype=np.bool_))
 
 
@@ -363,9 +365,9 @@ class _Driver:
         self._step_ns = 0
         self._cmd = Topic(cmd_drive_topic(follower), JOINT_STATE_TYPE, QosKind.DATA)
         self._inputs = (Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
-                        Topic(odom_topic(follower), "nav_msgs/msg/Odometry", QosKind.DATA),
+                        Topic(odom_topic(follower), ODOMETRY_TYPE, QosKind.DATA),
                         Topic(joint_states_topic(follower), JOINT_STATE_TYPE, QosKind.DATA))
-        self._start_topic = Topic(START_TOPIC, "std_msgs/msg/Header", QosKind.GATE)
+        self._start_topic = Topic(START_TOPIC, HEADER_TYPE, QosKind.GATE)
         self.recorder = BagRecorder(
             (self._cmd, Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
              Topic(READY_TOPIC, STRING_TYPE, QosKind.GATE)),
@@ -458,7 +460,7 @@ def _drive(plan: Plan, bag: Path, domain: int, children: Children, log: Path,
             driver.publish(step)
             _wait(driver, functools.partial(driver.answered, step.stamp_ns), children, stop,
                   step_timeout, f"{plan.node.name} did not answer step {step.k} (t = "
-                  f"{step.stamp_ns / 1e9:g} s) within {step_timeout:g} s", log)
+                  f"{step.stamp_ns / NS_PER_S:g} s) within {step_timeout:g} s", log)
         if stop.signal is None:
             seconds = time.monotonic() - started
             print(f"fwds recontrol: {len(plan.steps)} steps in {seconds:.2f} s "

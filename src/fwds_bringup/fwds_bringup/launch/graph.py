@@ -1,11 +1,10 @@
-"""The nodes of a ``fwds run`` and their ROS parameters, from a scenario (pure).
+"""The node graph of a ``fwds run``, from a scenario (pure): the topics of the run, the nodes
+(one per car, one leader driver, one controller per follower, as docs/dds_stack.md "Nodes"
+fixes them) and who publishes and subscribes what.
 
-One node per car, one leader driver, one controller per follower, exactly as
-docs/dds_stack.md ("Nodes", "Parameters") fixes them. Who publishes and subscribes what is
-written down once here (:func:`graph`), and each publisher's ``subscribers`` count is derived
-from it, the orchestrator's recorder included, so the start gate cannot be miscounted by hand.
-:func:`params_document` gives a node's ROS params file (``<node>: {ros__parameters: ...}``),
-usable by hand: ``python -m <module> --ros-args --params-file FILE -r __node:=<node>``.
+Written down once here (:func:`graph`), the publisher and subscription counts of every topic
+are derived from it, the orchestrator's recorder included, so the start gate cannot be
+miscounted by hand.
 """
 
 from __future__ import annotations
@@ -155,7 +154,3 @@ def subscription_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:
     """For each topic of :func:`graph`, how many subscriptions it has (one per node, the
     recorder's included): what each of its publishers must have matched before the start."""
     return dict(Counter(topic for e in graph(scenario, mode) for topic in e.subscribes))
-
-
-def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
-    return [f"{topic}={counts.get(topic, 0)}" for topic in topics]

@@ -1,16 +1,16 @@
-"""The nodes of a ``fwds run`` and their ROS parameters, from a scenario (pure).
+"""The ROS parameters of a ``fwds run``'s nodes, from a scenario (pure).
 
-One node per car, one leader driver, one controller per follower, exactly as
-docs/dds_stack.md ("Nodes", "Parameters") fixes them. Who publishes and subscribes what is
-written down once here (:func:`graph`), and each publisher's ``subscribers`` count is derived
-from it, the orchestrator's recorder included, so the start gate cannot be miscounted by hand.
-:func:`params_document` gives a node's ROS params file (``<node>: {ros__parameters: ...}``),
+:func:`node_specs` gives one node per car, one leader driver and one controller per follower
+(docs/dds_stack.md, "Parameters"), each publisher's gate count taken from the graph of
+:mod:`fwds_bringup.launch.graph`. :func:`params_document` gives a node's ROS params file
+(``<node>: {ros__parameters: ...}``),
 usable by hand: ``python -m <module> --ros-args --params-file FILE -r __node:=<node>``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from pathlib import Path
 
 import yaml
@@ -22,7 +22,6 @@ from fwds_bringup.launch.graph import (
     LEADER_NODE,
     NodeSpec,
     ParamValue,
-    _counts,
     car_node,
     controller_node,
     graph,
@@ -52,6 +51,10 @@ driver offers it as the posture's QoS deadline and rejects older leader states."
 STOP_TIME = 1.0
 """Realtime: a stopping follower brakes from its top speed to rest in this long (s)."""
 
+
+def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
+    """``topic=N`` for each of ``topics``: how a node's gate parameters list its counts."""
+    return [f"{topic}={counts.get(topic, 0)}" for topic in topics]
 
 def _robot(robot: RobotParams) -> dict[str, ParamValue]:
     limits = robot.limits

@@ -11,6 +11,7 @@ from typing import Generic, TypeVar
 from rclpy.node import Node
 
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason
+from fwds_sim.wire.time import NS_PER_S
 
 FUTURE_TOLERANCE = 0.5
 """Realtime: a stamp more than this (s) ahead of the node's clock is rejected."""
@@ -67,9 +68,21 @@ class RejectionCounter:
 def check_realtime_stamp(stamp_ns: int, now_ns: int, max_age: float) -> None:
     """Realtime: refuse a stamp more than :data:`FUTURE_TOLERANCE` ahead of ``now_ns`` or more
     than ``max_age`` (s) behind it."""
-    if stamp_ns - now_ns > FUTURE_TOLERANCE * 1e9:
+    if stamp_ns - now_ns > FUTURE_TOLERANCE * NS_PER_S:
         raise BadMessageError(RejectReason.FUTURE_STAMP,
-                              f"{(stamp_ns - now_ns) / 1e9:.3f} s ahead of the clock")
-    if now_ns - stamp_ns > max_age * 1e9:
+                              f"{(stamp_ns - now_ns) / NS_PER_S:.3f} s ahead of the clock")
+    if now_ns - stamp_ns > max_age * NS_PER_S:
         raise BadMessageError(RejectReason.STALE_STAMP,
-                              f"{(now_ns - stamp_ns) / 1e9:.3f} s old (limit {max_age:g} s)")
+                              f"{(now_ns - stamp_ns) / NS_PER_S:.3f} s old (limit {max_age:g} s)")
+
+
+def check_input_stamp(stamp_ns: int, expected: tuple[int, int] | None, now_ns: int,
+                      max_age: float) -> None:
+    """An input's stamp: in lockstep ``expected`` is ``(step, its stamp in ns)`` and only that
+    stamp passes; in realtime (None) it must be fresh (:func:`check_realtime_stamp`)."""
+    if expected is None:
+        check_realtime_stamp(stamp_ns, now_ns, max_age)
+    elif stamp_ns != expected[1]:
+        raise BadMessageError(RejectReason.WRONG_STAMP,
+                              f"stamp {stamp_ns} ns, waiting for step {expected[0]} "
+                              f"({expected[1]} ns)")
