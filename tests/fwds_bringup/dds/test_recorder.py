@@ -21,8 +21,8 @@ from std_msgs.msg import Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fwds_bringup.bag.reader import read_bag
+from fwds_bringup.dds.bag_recorder import Every, offered_qos
 from fwds_bringup.dds.lockstep import Lockstep, step_of, step_stamp
-from fwds_bringup.dds.recorder import Every, offered_qos
 from fwds_bringup.launch.graph import Topic
 from fwds_sim.wire.qos import QosKind
 from fwds_sim.wire.time import first_stamp_ns
@@ -127,7 +127,7 @@ def test_offered_qos_is_recorded_as_rosbag2_spells_it() -> None:
 @pytest.mark.dds
 def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(
         ros_domain: RosDomain, probe: Probe, tmp_path: Path) -> None:
-    from fwds_bringup.dds.recorder import BagRecorder
+    from fwds_bringup.dds.bag_recorder import BagRecorder
     from fwds_sim.ros.qos import GATE_QOS
 
     topic = Topic("/some/notes", "std_msgs/msg/String", QosKind.GATE)
@@ -155,7 +155,7 @@ def test_a_bag_recorder_records_any_topic_at_receive_times_with_the_offered_qos(
 def test_a_bag_recorder_puts_what_it_received_into_the_file_before_it_closes(
         ros_domain: RosDomain, probe: Probe, tmp_path: Path) -> None:
     from fwds_bringup.bag.mcap_scan import McapTopic, scan_mcap
-    from fwds_bringup.dds.recorder import FLUSH_PERIOD, BagRecorder
+    from fwds_bringup.dds.bag_recorder import FLUSH_PERIOD, BagRecorder
     from fwds_sim.ros.qos import GATE_QOS
 
     topic = Topic("/some/notes", "std_msgs/msg/String", QosKind.GATE)

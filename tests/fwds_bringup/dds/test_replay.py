@@ -220,7 +220,7 @@ def _log_times(original: Bag, again: Bag
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_record_replay_and_record_again_gives_the_same_messages_in_order_at_scaled_times(
         rate: float, run_bag: Path, ros_domain: RosDomain, tmp_path: Path) -> None:
-    from fwds_bringup.dds.recorder import BagRecorder
+    from fwds_bringup.dds.bag_recorder import BagRecorder
 
     original = read_bag(run_bag)
     topics = [Topic(t.name, t.msgtype, QosKind.GATE if t.qos.transient_local else QosKind.DATA)

@@ -43,11 +43,12 @@ from fwds_bringup.analysis.metrics import held_time, max_abs, rms
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
 from fwds_bringup.bag.reader import Bag, read_bag
+from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError
 from fwds_bringup.dds.lockstep import step_stamp
 from fwds_bringup.dds.orchestrator import Status, node_child
 from fwds_bringup.dds.processes import Children, log_tail
-from fwds_bringup.dds.recorder import GATE_TIMEOUT, SLICE, BagRecorder
+from fwds_bringup.dds.recorder import GATE_TIMEOUT
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.launch.graph import NodeSpec, Topic, controller_node
 from fwds_bringup.launch.params import node_specs

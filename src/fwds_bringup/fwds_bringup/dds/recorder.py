@@ -21,46 +21,29 @@ Everything runs in the calling thread (:func:`record`): rclpy's EventsExecutor i
 short slices, between which children, signals, stalls and progress are checked. The bag is
 closed on every way out, so a run cut short leaves a readable bag of all it received.
 
-The recording itself, without the gate or the clock, is :class:`BagRecorder`: any list of
-topics into a bag, at receive times by default (``fwds recontrol`` and the replay tests use
-it directly).
+The recording itself, without the gate or the clock, is
+:class:`~fwds_bringup.dds.bag_recorder.BagRecorder`.
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.context import Context
-from rclpy.experimental.events_executor import EventsExecutor
-from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
-from rosbags.interfaces import (
-    Connection,
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
-)
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.rosbag2.storage_mcap import McapWriter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
 
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder, Every, receive_time
 from fwds_bringup.dds.errors import RunFailedError
 from fwds_bringup.dds.lockstep import Lockstep, step_stamp
-from fwds_bringup.dds.session import StopRequest, message_class
-from fwds_bringup.launch.graph import RECORDER, Topic
+from fwds_bringup.dds.session import StopRequest
+from fwds_bringup.launch.graph import Topic
 from fwds_sim.ros.qos import PROFILES
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
@@ -82,46 +65,14 @@ STALL_TIMEOUT = 20.0
 """Wall time (s) without any message, once started, after which the run has failed."""
 
 
-QUIET_TIME = 0.3
-"""Lockstep: after the last command, wait until nothing has arrived for this long (s) ..."""
 
 
-DRAIN_LIMIT = 3.0
-"""... but no longer than this (s), so in-flight messages of the last step are recorded."""
-
-
-SLICE = 0.05
-"""Longest time (s) spent inside the executor between two checks of the shell."""
-
-
-FLUSH_PERIOD = 0.2
-"""Longest wall time (s) a received message waits in memory before it is in the bag file: the
-MCAP writer collects messages into chunks of 1 MiB (about 0.5 s of a lockstep run, 1.6 s of a
-realtime one), and a recorder that dies (SIGKILL, a crash in rclpy) loses its open chunk."""
 
 
 CHECK_PERIOD = 0.05
 """Shortest time (s) between two looks at the children, for a stall and at the progress line.
 Each slice handles one arrival; a ``waitpid`` per child per arrival cost the recorder, the
 run's busiest process, about a seventh of its time."""
-
-
-
-class Every:
-    """Due at most once every ``period`` (s) of monotonic time; first after ``period`` or, with
-    ``now``, at once."""
-
-    def __init__(self, period: float, *, now: bool = False) -> None:
-        self._period = period
-        self._next = time.monotonic() + (0.0 if now else period)
-
-    def due(self) -> bool:
-        """Whether the period is up; if so, the next one starts now."""
-        now = time.monotonic()
-        if now < self._next:
-            return False
-        self._next = now + self._period
-        return True
 
 
 @dataclass(frozen=True)
@@ -161,183 +112,6 @@ class Recording:
     """Wall time (s) from the recorder's start to the run's start (every node ready)."""
     run_seconds: float
     """Wall time (s) from the run's start to its end (or to the stop)."""
-
-
-def _qos_time(nanoseconds: int) -> QosTime:
-    sec, nsec = divmod(nanoseconds, NS_PER_S)
-    return QosTime(sec=sec, nsec=nsec)
-
-
-def offered_qos(profile: QoSProfile) -> Qos:
-    """A publisher's QoS as rosbag2 metadata records it."""
-    return Qos(QosHistory[profile.history.name], profile.depth,
-               QosReliability[profile.reliability.name], QosDurability[profile.durability.name],
-               _qos_time(profile.deadline.nanoseconds), _qos_time(profile.lifespan.nanoseconds),
-               QosLiveliness[profile.liveliness.name],
-               _qos_time(profile.liveliness_lease_duration.nanoseconds),
-               profile.avoid_ros_namespace_conventions)
-
-
-LogTime = Callable[[Topic, bytes, int], int]
-"""A message's log time (ns) from its topic, CDR bytes and receive time (ns since the epoch)."""
-
-
-OnMessage = Callable[[Topic, bytes, int], None]
-"""Called with each message (topic, CDR bytes, receive time in ns) once it is written."""
-
-
-def receive_time(_topic: Topic, _raw: bytes, received_ns: int) -> int:
-    """The default log time: when the message arrived (ns since the epoch)."""
-    return received_ns
-
-
-class BagRecorder:
-    """A node of its own (own rclpy context in ``domain_id``) recording ``topics`` into a new
-    bag (rosbag2 version 9, MCAP): one raw subscription per topic, the CDR bytes written as
-    they arrive at ``log_time``, each topic with the QoS its publishers offer. Use as a context
-    manager: leaving it leaves DDS and closes the bag.
-
-    A topic's bag connection (with the offered QoS) is made between two spins once its
-    subscription has matched ``publishers[topic]`` publishers (default 1), else at its first
-    message: made at the first message it cost about 2 ms, during which the messages behind
-    it waited, and at receive times that showed as 20-30 ms of lag over a replay's first
-    messages. The message definitions are generated up front for the same reason."""
-
-    def __init__(self, topics: Sequence[Topic], bag: Path, domain_id: int, *,
-                 node_name: str = RECORDER, custom_data: Mapping[str, str] | None = None,
-                 log_time: LogTime = receive_time, on_message: OnMessage | None = None,
-                 publishers: Mapping[str, int] | None = None) -> None:
-        self.bag = bag
-        self._pending = {topic.name: (topic, max((publishers or {}).get(topic.name, 1), 1))
-                         for topic in topics}
-        """Topics without a connection yet, with the publishers to wait for."""
-        self.messages = 0
-        self.created_at = time.monotonic()
-        self.last_arrival = self.created_at
-        """Monotonic time (s) of the last message received (or of the creation)."""
-        self._log_time = log_time
-        self._on_message = on_message
-        self._connections: dict[str, Connection] = {}
-        self._definitions: dict[str, tuple[str, str]] = {}
-        for topic in topics:
-            self._definition(topic.msgtype)
-        self._closed = False
-        self._flush = Every(FLUSH_PERIOD)
-        self._context = Context()
-        rclpy.init(context=self._context, domain_id=domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            self.node = Node(node_name, context=self._context)
-            self._executor = EventsExecutor(context=self._context)
-            self._executor.add_node(self.node)
-            self.subscriptions = {topic.name: self.node.create_subscription(
-                message_class(topic.msgtype), topic.name, self._handler(topic),
-                PROFILES[topic.qos], raw=True) for topic in topics}
-            self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
-            for key, value in (custom_data or {}).items():
-                self._writer.set_custom_data(key, value)
-            self._writer.open()
-        except BaseException:
-            self._context.try_shutdown()
-            raise
-
-    def __enter__(self) -> BagRecorder:
-        return self
-
-    def __exit__(self, *_: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Leave DDS and close the bag (idempotent)."""
-        if self._closed:
-            return
-        self._closed = True
-        # The bag first: tearing DDS down can crash the process (rclpy's EventsExecutor, seen
-        # once in some twenty runs as a segfault in destroy_node), and must not cost the bag.
-        try:
-            self._writer.close()
-        finally:
-            self._executor.shutdown()
-            self.node.destroy_node()  # type: ignore[no-untyped-call]
-            self._context.try_shutdown()
-
-    def spin(self, seconds: float) -> None:
-        """Handle what arrives for up to ``seconds`` (s); at most every :data:`FLUSH_PERIOD`,
-        put what has been written into the file."""
-        if self._pending:
-            self._connect_matched()
-        self._executor.spin_once(timeout_sec=seconds)
-        if self._flush.due():
-            self.flush()
-
-    def flush(self) -> None:
-        """Close the MCAP chunk being collected and hand the file's buffer to the OS: what was
-        written so far survives this process's death (a bag cut short is read up to its last
-        whole chunk)."""
-        storage = self._writer.storage
-        assert isinstance(storage, McapWriter)  # the MCAP storage plugin, opened
-        if storage.chunk.bio.tell():
-            storage.close_chunk()
-            storage.bio.flush()
-
-    def _connect_matched(self) -> None:
-        for name, (topic, count) in list(self._pending.items()):
-            if self.subscriptions[name].get_publisher_count() >= count:
-                self._connection(topic)
-
-    def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
-        """Spin in :data:`SLICE` slices until ``done()`` or ``timeout`` (s); whether done."""
-        end = time.monotonic() + timeout
-        while not done():
-            if time.monotonic() >= end:
-                return False
-            self.spin(SLICE)
-        return True
-
-    def drain(self, quiet: float = QUIET_TIME, limit: float = DRAIN_LIMIT) -> None:
-        """Record what is still in flight: until nothing has arrived for ``quiet`` (s), but
-        no longer than ``limit`` (s)."""
-        end = time.monotonic() + limit
-        while time.monotonic() < end and time.monotonic() - self.last_arrival < quiet:
-            self.spin(SLICE)
-
-    def write(self, topic: Topic, log_ns: int, raw: bytes) -> None:
-        """Write ``raw`` on ``topic`` at ``log_ns`` (also for what this process publishes)."""
-        self._writer.write(self._connection(topic), log_ns, raw)
-        self.messages += 1
-
-    def _connection(self, topic: Topic) -> Connection:
-        connection = self._connections.get(topic.name)
-        if connection is None:
-            # Asked once per topic, once its publishers are matched (or at its first message).
-            offered = [offered_qos(info.qos_profile)
-                       for info in self.node.get_publishers_info_by_topic(topic.name)]
-            msgdef, digest = self._definition(topic.msgtype)
-            connection = self._writer.add_connection(topic.name, topic.msgtype, msgdef=msgdef,
-                                                     rihs01=digest,
-                                                     offered_qos_profiles=offered)
-            self._connections[topic.name] = connection
-            self._pending.pop(topic.name, None)
-        return connection
-
-    def _definition(self, msgtype: str) -> tuple[str, str]:
-        """``msgtype``'s message definition and type hash (RIHS01), as the bag records them."""
-        definition = self._definitions.get(msgtype)
-        if definition is None:
-            msgdef, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
-            definition = (msgdef, TYPESTORE.hash_rihs01(msgtype))
-            self._definitions[msgtype] = definition
-        return definition
-
-    def _handler(self, topic: Topic) -> Callable[[bytes], None]:
-        def on_message(raw: bytes) -> None:
-            received = time.time_ns()
-            self.last_arrival = time.monotonic()
-            self.write(topic, self._log_time(topic, raw, received), raw)
-            if self._on_message is not None:
-                self._on_message(topic, raw, received)
-
-        return on_message
 
 
 class Recorder:
