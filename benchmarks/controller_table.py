@@ -14,8 +14,8 @@ import argparse
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
 
+from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.pipeline import write_all
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -28,7 +28,7 @@ SCENARIOS = ("paper_simulation", "paper_experiment", "circle_10m_5ms", "circle_1
 AS_STATED = "as stated"
 
 
-def run(scenario_name: str, controller: str) -> dict[str, Any]:
+def run(scenario_name: str, controller: str) -> Metrics:
     """Metrics of one scenario under one controller (or as its file states)."""
     scenario = load_scenario(resolve(scenario_name))
     if controller != AS_STATED:
@@ -41,18 +41,23 @@ def run(scenario_name: str, controller: str) -> dict[str, Any]:
         return write_all(scenario, result, Path(out)).metrics
 
 
-def row(scenario: str, controller: str, metrics: dict[str, Any]) -> str:
+def _peak(values: list[float | None]) -> str:
+    """The largest of ``values`` to two decimals; "-" if one is null (it was not finite)."""
+    known = [value for value in values if value is not None]
+    return f"{max(known):.2f}" if known and len(known) == len(values) else "-"
+
+
+def row(scenario: str, controller: str, metrics: Metrics) -> str:
     """One Markdown table row."""
     followers = metrics["followers"].values()
-    times = [f["convergence_time_s"] for f in followers]
     converged = all(f["converged"] for f in followers)
-    slowest = f"{max(times):.2f}" if converged else "-"
-    nu = max(f["max_abs_nu"] for f in followers)
-    omega = max(f["max_abs_omega"] for f in followers)
-    blow_ups = [f["first_blow_up_time_s"] for f in followers if f["blown_up"]]
+    slowest = _peak([f["convergence_time_s"] for f in followers]) if converged else "-"
+    nu = _peak([f["max_abs_nu"] for f in followers])
+    omega = _peak([f["max_abs_omega"] for f in followers])
+    blow_ups = [t for f in followers if (t := f["first_blow_up_time_s"]) is not None]
     blow = f"at {min(blow_ups):.2f} s" if blow_ups else "no"
     return (f"| {scenario} | {controller} | {'yes' if converged else 'no'} | {slowest} | "
-            f"{nu:.2f} | {omega:.2f} | {blow} |")
+            f"{nu} | {omega} | {blow} |")
 
 
 def main() -> None:

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import math
 from pathlib import Path
-from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -16,8 +15,10 @@ from fwds_bringup.analysis.metrics import (
     latency_metrics,
     write_metrics,
 )
+from fwds_bringup.analysis.metrics_model import FollowerMetrics, Metrics
 from fwds_bringup.analysis.run_data import CarSeries, ControllerSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
+from tests.support.metrics_support import valid_metrics
 
 DT = 0.01
 TIME: FloatArray = np.arange(1001, dtype=np.float64) * DT  # 0 .. 10 s
@@ -41,6 +42,8 @@ def _controller(error: FloatArray, *, heading: FloatArray | None = None,
 
 
 def _robot(name: str, *, speed: float = 1.0, jammed: BoolArray | None = None) -> RobotSeries:
+    """A car driving at ``speed`` (m/s, wheel rate 20 rad/s) that stands still where
+    ``jammed``; its car status, every 10th step, counts the jams."""
     zeros = np.zeros(TIME.size)
     status = slice(None, None, 10)
     jam = _off() if jammed is None else jammed
@@ -49,8 +52,8 @@ def _robot(name: str, *, speed: float = 1.0, jammed: BoolArray | None = None) ->
     car = CarSeries(TIME[status], jam[status], events[status], _off()[status],
                     np.zeros(TIME[status].size, dtype=np.int64))
     phi = np.full(TIME.size, np.deg2rad(30.0))
-    return RobotSeries(name, TIME, zeros, zeros, zeros, phi, zeros + speed, zeros, TIME,
-                       zeros, zeros - 0.5, car)
+    return RobotSeries(name, TIME, zeros, zeros, zeros, phi, np.where(jam, 0.0, speed), zeros,
+                       TIME, zeros + 20.0, zeros - 0.5, car, zeros + 20.0)
 
 
 def _run(controller: ControllerSeries, follower: RobotSeries | None = None) -> RunData:
@@ -59,8 +62,13 @@ def _run(controller: ControllerSeries, follower: RobotSeries | None = None) -> R
                    {"f1": controller})
 
 
-def _follower(metrics: dict[str, object]) -> dict[str, Any]:
-    return cast(dict[str, Any], cast(dict[str, Any], metrics["followers"])["f1"])
+def _follower(metrics: Metrics) -> FollowerMetrics:
+    return metrics["followers"]["f1"]
+
+
+def _number(value: float | None) -> float:
+    assert value is not None
+    return value
 
 
 def test_an_exponential_decay_converges_at_its_first_sample_below_the_threshold() -> None:
@@ -70,7 +78,7 @@ def test_an_exponential_decay_converges_at_its_first_sample_below_the_threshold(
     assert follower["converged"] is True
     assert follower["convergence_time_s"] == pytest.approx(3.00, abs=1e-9)
     assert follower["final_position_error_m"] == pytest.approx(math.exp(-10.0))
-    assert follower["rms_position_error_after_convergence_m"] < 0.05
+    assert _number(follower["rms_position_error_after_convergence_m"]) < 0.05
     assert metrics["all_converged"] is True
 
 
@@ -121,6 +129,36 @@ def test_flag_times_count_the_held_intervals() -> None:
     assert follower["jammed_time_s"] == pytest.approx(2.1)
 
 
+def test_short_jams_between_two_car_statuses_count_every_step_standing_still() -> None:
+    # 12 jams of 3 or 2 steps (34 steps: 0.34 s), none at a status (every 10th step).
+    jammed = _off()
+    for i, steps in enumerate([3] * 10 + [2] * 2):
+        start = 45 + 40 * i
+        jammed[start:start + steps] = True
+    follower = _follower(compute_metrics(_run(_controller(np.exp(-TIME)),
+                                              _robot("f1", jammed=jammed))))
+    assert follower["jam_events"] == 12
+    assert follower["jammed_time_s"] == pytest.approx(0.34)
+
+
+def test_a_car_that_stands_still_without_a_drive_command_is_not_jammed() -> None:
+    standing = _robot("f1", speed=0.0)
+    idle = dataclasses.replace(standing, wheel_rate=np.zeros(TIME.size))
+    unknown = dataclasses.replace(standing, wheel_rate=np.full(TIME.size, np.nan))
+    for robot, jammed_time in ((standing, 10.0), (idle, 0.0), (unknown, 0.0)):
+        follower = _follower(compute_metrics(_run(_controller(np.exp(-TIME)), robot)))
+        assert follower["jammed_time_s"] == pytest.approx(jammed_time)
+
+
+def test_a_follower_stopped_by_the_divergence_guard_is_not_saturated_after_it() -> None:
+    # The controller's limits still flag the raw command; the command it sends is zero.
+    saturated, diverged = ~_off(), _off()
+    diverged[400:] = True
+    follower = _follower(compute_metrics(_run(_controller(np.exp(-TIME), saturated=saturated,
+                                                          diverged=diverged))))
+    assert follower["saturation_time_s"] == pytest.approx(4.0)
+
+
 def test_divergence_and_blow_up_report_when_they_first_happened() -> None:
     diverged, blown_up = _off(), _off()
     diverged[400:] = True
@@ -129,9 +167,10 @@ def test_divergence_and_blow_up_report_when_they_first_happened() -> None:
                                                blown_up=blown_up)))
     follower = _follower(metrics)
     assert metrics["any_diverged"] is True
-    assert (follower["diverged"], follower["diverged_time_s"]) == (True, pytest.approx(4.0))
-    assert (follower["blown_up"], follower["first_blow_up_time_s"]) == (True,
-                                                                         pytest.approx(2.5))
+    assert follower["diverged"] is True
+    assert follower["diverged_time_s"] == pytest.approx(4.0)
+    assert follower["blown_up"] is True
+    assert follower["first_blow_up_time_s"] == pytest.approx(2.5)
 
 
 def test_metrics_json_has_no_nan_even_when_the_errors_are_not_finite(tmp_path: Path) -> None:
@@ -143,16 +182,31 @@ def test_metrics_json_has_no_nan_even_when_the_errors_are_not_finite(tmp_path: P
     write_metrics(metrics, path)
     text = path.read_text()
     assert "NaN" not in text and "Infinity" not in text
-    follower = json.loads(text)["followers"]["f1"]
+    follower = valid_metrics(path)["followers"]["f1"]
     assert follower["final_position_error_m"] is None
     assert follower["rms_position_error_m"] is None
     assert follower["final_heading_error_deg"] is None
     assert follower["converged"] is False
 
 
-def test_write_metrics_refuses_a_nan() -> None:
+def test_write_metrics_refuses_a_nan(tmp_path: Path) -> None:
+    metrics = compute_metrics(_run(_controller(np.exp(-TIME))))
+    metrics["duration_s"] = float("nan")
     with pytest.raises(ValueError, match="not JSON compliant"):
-        write_metrics({"x": float("nan")}, Path("unused.json"))
+        write_metrics(metrics, tmp_path / "metrics.json")
+    assert not (tmp_path / "metrics.json").exists()
+
+
+def test_write_metrics_writes_the_keys_in_the_documented_order(tmp_path: Path) -> None:
+    metrics = compute_metrics(dataclasses.replace(
+        _run(_controller(np.exp(-TIME))), command_delays_ns=np.array([1_000_000])))
+    write_metrics(metrics, tmp_path / "metrics.json")
+    written = valid_metrics(tmp_path / "metrics.json")
+    assert list(written) == ["scenario", "duration_s", "samples", "threshold_m",
+                             "all_converged", "any_diverged", "followers", "latency",
+                             "missed_deadlines"]
+    assert list(written["followers"]["f1"]) == list(FollowerMetrics.__annotations__)
+    assert written["missed_deadlines"] is None  # no scenario: no controller period
 
 
 def test_the_top_level_describes_the_run() -> None:
@@ -167,12 +221,10 @@ def test_latency_percentiles_and_missed_deadlines() -> None:
     latencies = [int(v * 1e6) for v in (1.0, 2.0, 3.0, 4.0, 30.0)]  # ms -> ns
     metrics = latency_metrics(latencies, deadline=0.02)
     latency = metrics["latency"]
-    assert isinstance(latency, dict)
     assert latency["p50_ms"] == pytest.approx(3.0)
     assert latency["samples"] == 5
     assert latency["deadline_ms"] == pytest.approx(20.0)
     assert metrics["missed_deadlines"] == 1
     empty = latency_metrics([], deadline=0.02)["latency"]
-    assert isinstance(empty, dict)
     assert empty["p50_ms"] is None
-    assert math.isclose(float(latency["p99_ms"]), 30.0 - 0.04 * 26.0)
+    assert math.isclose(_number(latency["p99_ms"]), 30.0 - 0.04 * 26.0)

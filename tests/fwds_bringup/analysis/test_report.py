@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import base64
 import dataclasses
-import json
 import re
 import shutil
 from html.parser import HTMLParser
@@ -32,6 +31,7 @@ from tests.support.bag_support import (
     mcap_file,
 )
 from tests.support.bringup_support import diverging_scenario, run_sim
+from tests.support.metrics_support import valid_document
 
 FIGURES = ["fig4a_trajectories.png", "fig4b_velocities.png", "fig4c_position_error.png",
            "fig4d_heading_error.png", "fig_steering.png"]
@@ -106,7 +106,7 @@ def _assert_page_shows(out: Path, labelled: dict[str, Path]) -> None:
     rows = {(row["label"], row["follower"]): row for row in _page(out).rows if "label" in row}
     expected = set()
     for label, metrics_file in labelled.items():
-        for name, entry in json.loads(metrics_file.read_text())["followers"].items():
+        for name, entry in valid_document(metrics_file)["followers"].items():
             _assert_row_shows(rows[label, name], entry)
             expected.add((label, name))
     assert set(rows) == expected
@@ -168,8 +168,8 @@ def test_a_page_template_given_too_few_values_fails_instead_of_printing_nothing(
 def test_report_on_a_bag_gives_the_metrics_the_run_wrote(run_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "report"
     assert main(["report", str(run_dir / "bag"), "--out", str(out)]) == EXIT_OK
-    written = json.loads((run_dir / "metrics.json").read_text())
-    reported = json.loads((out / "metrics.json").read_text())
+    written = valid_document(run_dir / "metrics.json")
+    reported = valid_document(out / "metrics.json")
     assert reported == written
     assert reported["threshold_m"] == 0.1
     assert sorted(p.name for p in out.glob("*.png")) == FIGURES
@@ -210,7 +210,7 @@ def test_the_markdown_page_links_every_figure_by_a_relative_path(
     text = (out / "report.md").read_text(encoding="utf-8")
     links = re.findall(r"!\[[^\]]*\]\(<([^>]+)>\)", text)
     assert sorted(links) == FIGURES
-    for name in json.loads((out / "metrics.json").read_text())["followers"]:
+    for name in valid_document(out / "metrics.json")["followers"]:
         assert f"| run | {name} | yes |" in text
 
 
@@ -219,12 +219,12 @@ def test_several_bags_each_get_the_single_bag_report_and_a_comparison(
     singles = {}
     for label, bag in (("default", run_dir / "bag"), ("jam", jam_dir / "bag")):
         assert main(["report", str(bag), "--out", str(tmp_path / label)]) == EXIT_OK
-        singles[label] = json.loads((tmp_path / label / "metrics.json").read_text())
+        singles[label] = valid_document(tmp_path / label / "metrics.json")
     out = tmp_path / "both"
     assert main(["report", str(run_dir / "bag"), str(jam_dir / "bag"), "--out", str(out),
                  "--label", "default", "jam"]) == EXIT_OK
     for label, single in singles.items():
-        assert json.loads((out / label / "metrics.json").read_text()) == single
+        assert valid_document(out / label / "metrics.json") == single
         assert sorted(p.name for p in (out / label).glob("*.png")) == FIGURES
     assert sorted(p.name for p in out.glob("*.png")) == COMPARISON
     assert not (out / "metrics.json").exists()  # no bag's metrics stand for the others
@@ -236,7 +236,7 @@ def test_several_bags_each_get_the_single_bag_report_and_a_comparison(
 
 def test_the_conventional_cars_jam_is_counted_and_marked_on_its_steering_panel(
         jam_dir: Path) -> None:
-    metrics = json.loads((jam_dir / "metrics.json").read_text())["followers"]
+    metrics = valid_document(jam_dir / "metrics.json")["followers"]
     assert metrics["conventional"]["jam_events"] >= 1
     assert metrics["fwds"]["jam_events"] == 0
     (axes,) = steering_figure(read_run(jam_dir / "bag")).axes
@@ -292,7 +292,7 @@ def test_a_bag_cut_short_is_reported_up_to_where_it_ends(
     assert main(["report", str(cut), "--out", str(out)]) == EXIT_OK
     err = capsys.readouterr().err
     assert "bag.mcap is truncated" in err
-    reported = json.loads((out / "metrics.json").read_text())
+    reported = valid_document(out / "metrics.json")
     end = reported["duration_s"]
     assert f"reported up to t = {end:.3f} s" in err
     # The whole first chunk (to its last sample, or the one before), nothing after it.
@@ -314,7 +314,7 @@ def test_a_recording_killed_mid_run_is_reported_up_to_its_last_whole_chunk(
     assert main(["report", str(bag), "--out", str(out)]) == EXIT_OK
     assert "bag.mcap is truncated" in capsys.readouterr().err
     # The chunk being filled when the process died is lost; the first one is whole.
-    end = json.loads((out / "metrics.json").read_text())["duration_s"]
+    end = valid_document(out / "metrics.json")["duration_s"]
     assert first.last_ns / 1e9 - 0.01 - 1e-9 <= end <= first.last_ns / 1e9
 
 
@@ -323,7 +323,7 @@ def test_a_cut_bag_that_kept_its_metadata_is_reported_with_its_scenario(
     second = chunks(mcap_file(run_dir / "bag"))[1]
     cut = cut_bag(run_dir / "bag", tmp_path / "bag", second.start + 100, keep_metadata=True)
     assert main(["report", str(cut), "--out", str(tmp_path / "out")]) == EXIT_OK
-    reported = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    reported = valid_document(tmp_path / "out" / "metrics.json")
     assert (reported["scenario"], reported["threshold_m"]) == ("default", 0.1)
 
 
@@ -334,7 +334,7 @@ def test_a_cut_bag_without_metadata_takes_the_scenario_fwds_run_left_beside_it(
     scenario_text = yaml.safe_dump(yaml.safe_load(read_run(run_dir / "bag").scenario_yaml))
     (tmp_path / "crashed" / RUN_SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
     assert main(["report", str(cut), "--out", str(tmp_path / "out")]) == EXIT_OK
-    reported = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    reported = valid_document(tmp_path / "out" / "metrics.json")
     assert (reported["scenario"], reported["threshold_m"]) == ("default", 0.1)
 
 

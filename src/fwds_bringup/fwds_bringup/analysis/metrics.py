@@ -1,45 +1,9 @@
 """A run's metrics (DIR/metrics.json), computed from its
 :class:`~fwds_bringup.analysis.run_data.RunData`.
 
-Schema (every number is a finite float or int, or ``null`` where it is undefined or was not
-finite; times in s from the start of sim time, lengths in m)::
-
-    {
-      "scenario": str,              # the scenario's name
-      "duration_s": float,          # last minus first leader odometry stamp
-      "samples": int,               # leader odometry messages
-      "threshold_m": float,         # the convergence threshold on the position error
-      "all_converged": bool,        # every follower converged (true with no followers)
-      "any_diverged": bool,         # some follower's controller diverged (and stopped)
-      "followers": {
-        "<name>": {
-          "converged": bool,                    # convergence_time_s is not null
-          "convergence_time_s": float | null,   # first stamp from which the position error
-                                                # stays below threshold_m to the end
-          "rms_position_error_m": float | null, # over the whole run
-          "rms_position_error_after_convergence_m": float | null,
-          "final_position_error_m": float | null,
-          "max_abs_nu": float | null,           # front-point speed |V| (m/s), from odometry
-          "max_abs_omega": float | null,        # commanded steering rate |omega| (rad/s)
-          "max_abs_phi_deg": float | null,      # steering angle |phi| (deg)
-          "max_abs_heading_error_after_convergence_deg": float | null,
-          "final_heading_error_deg": float | null,  # signed
-          "frame_switches": int,                # final count
-          "saturation_time_s": float,           # time with a limit cutting the command
-          "guarded_samples": int,               # controller samples with a guard active
-          "blown_up": bool,                     # a raw command was huge or not finite
-          "first_blow_up_time_s": float | null,
-          "jam_events": int | null,             # null without car status in the bag
-          "jammed_time_s": float | null,
-          "diverged": bool,
-          "diverged_time_s": float | null       # first stamp with the controller diverged
-        }
-      },
-      # realtime bags only (receive times as log times):
-      "latency": {"p50_ms": float | null, "p99_ms": float | null, "samples": int,
-                  "deadline_ms": float | null},  # a command's receive time minus its stamp
-      "missed_deadlines": int | null  # commands later than one controller period
-    }
+The schema is :class:`~fwds_bringup.analysis.metrics_model.Metrics` (a TypedDict per object,
+each key documented with its unit) and, as JSON Schema, docs/metrics.schema.json; times in s
+from the start of sim time, lengths in m.
 
 A flag's time is the sum of the intervals that start at a sample where it is true (the value
 holds until the next sample).
@@ -55,6 +19,12 @@ from typing import SupportsFloat
 
 import numpy as np
 
+from fwds_bringup.analysis.metrics_model import (
+    FollowerMetrics,
+    LatencyMetrics,
+    Metrics,
+    RealtimeMetrics,
+)
 from fwds_bringup.analysis.run_data import ControllerSeries, IntArray, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 
@@ -108,7 +78,15 @@ def convergence_index(error: FloatArray, threshold: float) -> int | None:
     return last + 1 if last + 1 < error.size else None
 
 
-def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> dict[str, object]:
+def driving_stuck(robot: RobotSeries) -> BoolArray:
+    """At each odometry sample: the car holds a drive (joint states) yet does not move, which
+    is how a car jams (conventional_model.jammed: drive with the wheel turned past the jam
+    angle; the car then stops) and how a bag shows it at every step, not only at each car
+    status. Where the held rate is unknown (NaN) the car is not counted as stuck."""
+    return np.asarray((np.abs(robot.wheel_rate) > 0.0) & (robot.speed == 0.0))
+
+
+def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> FollowerMetrics:
     start = convergence_index(c.position_error, threshold)
     settled = slice(start, None) if start is not None else slice(0, 0)
     car = robot.car
@@ -125,36 +103,40 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> dict
             np.rad2deg(c.heading_error[settled])),
         "final_heading_error_deg": finite(np.rad2deg(c.heading_error[-1])),
         "frame_switches": int(c.frame_switches[-1]),
-        "saturation_time_s": held_time(c.time, c.saturated),
+        # Stopped by the guard the command is zero: the limits' flag is of the raw command.
+        "saturation_time_s": held_time(c.time, c.saturated & ~c.diverged),
         "guarded_samples": int(np.count_nonzero(c.guarded)),
         "blown_up": bool(np.any(c.blown_up)),
         "first_blow_up_time_s": first_time(c.time, c.blown_up),
         "jam_events": int(car.jam_events[-1]) if car.time.size else None,
-        "jammed_time_s": held_time(car.time, car.jammed) if car.time.size else None,
+        "jammed_time_s": held_time(robot.time, driving_stuck(robot)) if car.time.size
+        else None,
         "diverged": bool(np.any(c.diverged)),
         "diverged_time_s": first_time(c.time, c.diverged),
     }
 
 
 def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | None
-                    ) -> dict[str, object]:
+                    ) -> RealtimeMetrics:
     """metrics.json's ``latency`` (p50, p99 in ms, sample count, the deadline in ms) and
     ``missed_deadlines``: commands whose latency exceeded ``deadline`` (s; None: unknown)."""
     values = np.asarray(latencies_ns, dtype=np.float64) / 1e6
     p50, p99 = ((float(v) for v in np.percentile(values, [50.0, 99.0])) if values.size
                 else (None, None))
-    return {"latency": {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
-                        "deadline_ms": None if deadline is None else deadline * 1e3},
+    latency: LatencyMetrics = {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
+                               "deadline_ms": None if deadline is None else deadline * 1e3}
+    return {"latency": latency,
             "missed_deadlines": None if deadline is None else int(
                 np.count_nonzero(values > deadline * 1e3))}
 
 
-def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> dict[str, object]:
-    """The run's metrics (schema in the module docstring); ``threshold`` in m."""
+def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metrics:
+    """The run's metrics (:class:`~fwds_bringup.analysis.metrics_model.Metrics`); ``threshold``
+    in m."""
     followers = {name: _follower(series, run.robots[name], threshold)
                  for name, series in run.followers.items()}
     leader_time = run.robots[run.leader].time
-    metrics: dict[str, object] = {
+    metrics: Metrics = {
         "scenario": run.scenario_name,
         "duration_s": float(leader_time[-1] - leader_time[0]),
         "samples": int(leader_time.size),
@@ -166,11 +148,14 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> dict[
     if run.command_delays_ns is not None:
         scenario = run.scenario
         deadline = None if scenario is None else 1.0 / scenario.rates.controller_hz
-        metrics.update(latency_metrics(run.command_delays_ns, deadline))
+        realtime = latency_metrics(run.command_delays_ns, deadline)
+        # After the closed keys, in this order: metrics.json's key order.
+        metrics["latency"] = realtime["latency"]
+        metrics["missed_deadlines"] = realtime["missed_deadlines"]
     return metrics
 
 
-def write_metrics(metrics: dict[str, object], path: Path) -> None:
+def write_metrics(metrics: Metrics, path: Path) -> None:
     """Write ``metrics`` as JSON to ``path`` (parents created); refuses NaN and infinities."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")

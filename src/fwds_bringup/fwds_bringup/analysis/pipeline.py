@@ -12,10 +12,17 @@ import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+
+import numpy as np
 
 from fwds_bringup.analysis.figures import write_comparison, write_figure4, write_steering
-from fwds_bringup.analysis.metrics import compute_metrics, convergence_threshold, write_metrics
+from fwds_bringup.analysis.metrics import (
+    compute_metrics,
+    convergence_threshold,
+    held_time,
+    write_metrics,
+)
+from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.report_page import PageRun, write_pages
 from fwds_bringup.analysis.run_data import RunData, read_run
 from fwds_bringup.bag.batch_writer import write_sim_bag
@@ -31,12 +38,12 @@ class RunSummary:
     bag: Path
     metrics_file: Path
     figures: list[Path]
-    metrics: dict[str, Any]
+    metrics: Metrics
 
     @property
     def any_diverged(self) -> bool:
         """Whether any follower diverged."""
-        return bool(self.metrics["any_diverged"])
+        return self.metrics["any_diverged"]
 
     def table(self) -> str:
         """One line per follower: converged, convergence time, final error, peaks."""
@@ -198,15 +205,19 @@ def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None = None
 
 
 def feasibility_warnings(result: SimResult) -> list[str]:
-    """One line per follower whose reference was infeasible somewhere: what, and for how long."""
-    dt = float(result.time[1] - result.time[0]) if result.time.size > 1 else 0.0
+    """One line per follower whose reference was infeasible or stalled somewhere: what, and for
+    how long (s) each, as metrics.json times a flag (:func:`held_time`: the last sample holds
+    for no time)."""
     lines = []
     for follower in result.followers:
         problems = follower.feasibility.problems()
         if problems:
-            seconds = float(follower.infeasible.sum()) * dt
-            lines.append(f"{follower.car.name}: {'; '.join(problems)} "
-                         f"(infeasible for {seconds:.2f} s)")
+            # A stall is no infeasibility (the follower can hold still) but has its own time.
+            spans = [f"{what} for {held_time(result.time, flag):.2f} s"
+                     for what, flag in (("infeasible", follower.infeasible),
+                                        ("stalled", follower.feasibility.stalled))
+                     if np.any(flag)]
+            lines.append(f"{follower.car.name}: {'; '.join(problems)} ({', '.join(spans)})")
     return lines
 
 

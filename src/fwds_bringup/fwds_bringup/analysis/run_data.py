@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import struct
 from collections import defaultdict
 from collections.abc import Callable
@@ -94,7 +95,8 @@ class RobotSeries:
     front-point speed ``speed`` (m/s, signed: negative when driving backwards) and
     ``yaw_rate`` (rad/s). At the command stamps ``cmd_time`` (s): the drive wheel's commanded
     rate ``cmd_wheel_rate`` (rad/s, the wheel radius is not in the bag) and the steering rate
-    ``cmd_omega`` (rad/s).
+    ``cmd_omega`` (rad/s). At the odometry stamps again, from joint states: the drive wheel's
+    rate ``wheel_rate`` (rad/s) the car holds (NaN where joint states name no drive joint).
     """
 
     name: str
@@ -109,6 +111,7 @@ class RobotSeries:
     cmd_wheel_rate: FloatArray
     cmd_omega: FloatArray
     car: CarSeries
+    wheel_rate: FloatArray
 
 
 @dataclass(frozen=True)
@@ -282,11 +285,12 @@ class _Collector:
             joints = cast(Any, message)
             t = from_time(joints.header.stamp)
             steer = joints.name.index(STEER_JOINT)
-            if kind == "joints":
-                self.rows[kind, robot].append((t, (float(joints.position[steer]),)))
-                return
             drive = next((i for i, name in enumerate(joints.name)
                           if name in DRIVE_JOINT_NAMES), None)
+            if kind == "joints":
+                held = math.nan if drive is None else float(joints.velocity[drive])
+                self.rows[kind, robot].append((t, (float(joints.position[steer]), held)))
+                return
             if drive is None:
                 msg = f"no drive joint ({sorted(DRIVE_JOINT_NAMES)}) among {joints.name}"
                 raise ValueError(msg)
@@ -371,14 +375,14 @@ def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries,
         if not seen.rows[kind, robot]:
             raise BagError(bag, f"no messages on {topic}")
     time, x, y, yaw, vx, vy, yaw_rate = _columns(seen.rows["odom", robot], 6, origin_ns)
-    joint_time, steer = _columns(seen.rows["joints", robot], 1, origin_ns)
+    joint_time, steer, held_rate = _columns(seen.rows["joints", robot], 2, origin_ns)
     # Exact where the stamps coincide (np.interp returns the sample itself at a knot).
     phi = np.interp(time, joint_time, steer)
     # linear = V (cos phi, sin phi) in the body frame: V's sign is that of the projection.
     speed = np.hypot(vx, vy) * np.sign(vx * np.cos(phi) + vy * np.sin(phi))
     cmd_time, wheel_rate, omega = _columns(seen.rows["cmd", robot], 2, origin_ns)
     return RobotSeries(robot, time, x, y, np.unwrap(yaw), phi, speed, yaw_rate, cmd_time,
-                       wheel_rate, omega, car)
+                       wheel_rate, omega, car, np.interp(time, joint_time, held_rate))
 
 
 def _empty_car() -> CarSeries:

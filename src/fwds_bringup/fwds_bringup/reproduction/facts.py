@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TypeVar
 
 import numpy as np
 
 from fwds_bringup.analysis.metrics import first_time
+from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.run_data import RobotSeries, RunData
 from fwds_bringup.reproduction.paper_data import (
     STATED_EXPERIMENT_NU,
@@ -32,6 +33,8 @@ from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.leader import ConstantInputs
+
+_N = TypeVar("_N", int, float)
 
 SIMULATION = "paper_simulation"
 EXPERIMENT = "paper_experiment"
@@ -57,7 +60,7 @@ class Run:
     spec: RunSpec
     scenario: Scenario
     data: RunData
-    metrics: Mapping[str, Any]
+    metrics: Metrics
 
 
 @dataclass(frozen=True)
@@ -418,6 +421,15 @@ def experiment_facts(run: Run) -> ExperimentFacts:
     )
 
 
+def _stated(value: _N | None, follower: str, key: str) -> _N:
+    """A metric the jamming comparison needs (a batch bag always has it: car status, finite
+    angles); a null one is a broken run, said with the follower and key."""
+    if value is None:
+        msg = f"{follower}: metrics.json has null {key!r}"
+        raise ValueError(msg)
+    return value
+
+
 def jam_rows(run: Run) -> tuple[JamRow, ...]:
     """One row per follower of the jamming comparison."""
     rows = []
@@ -429,10 +441,10 @@ def jam_rows(run: Run) -> tuple[JamRow, ...]:
             follower=spec.name,
             model=spec.robot.model.value,
             jam_angle=float(np.rad2deg(spec.robot.limits.jam_angle)),
-            jam_events=int(metrics["jam_events"]),
-            jammed_time=float(metrics["jammed_time_s"]),
+            jam_events=_stated(metrics["jam_events"], spec.name, "jam_events"),
+            jammed_time=_stated(metrics["jammed_time_s"], spec.name, "jammed_time_s"),
             first_jam=first_time(car.time, np.diff(car.jam_events, prepend=0) > 0),
-            max_abs_phi=float(metrics["max_abs_phi_deg"]),
+            max_abs_phi=_stated(metrics["max_abs_phi_deg"], spec.name, "max_abs_phi_deg"),
             max_abs_yaw_rate=float(np.max(np.abs(robot.yaw_rate))),
             convergence_time=metrics["convergence_time_s"],
         ))

@@ -1,0 +1,103 @@
+"""The typed model of metrics.json: what :func:`~fwds_bringup.analysis.metrics.compute_metrics`
+returns and :func:`read_metrics` reads back, key for key (docs/metrics.schema.json states the
+same as a JSON Schema, and a test keeps the two equal).
+
+Every number is a finite float or int, or ``None`` (JSON ``null``) where it is undefined or
+was not finite; times in s from the start of sim time, lengths in m, angles in deg. The key
+order of each TypedDict is the order metrics.json writes.
+
+No ``from __future__ import annotations`` here: TypedDict tells ``NotRequired`` keys apart at
+run time only from evaluated annotations, and the schema test reads them.
+"""
+
+import json
+from pathlib import Path
+from typing import NotRequired, TypedDict, cast
+
+
+class FollowerMetrics(TypedDict):
+    """One follower's entry of ``followers``."""
+
+    converged: bool
+    """``convergence_time_s`` is not null."""
+    convergence_time_s: float | None
+    """First stamp (s) from which the position error stays below ``threshold_m`` to the end."""
+    rms_position_error_m: float | None
+    """Over the whole run (m)."""
+    rms_position_error_after_convergence_m: float | None
+    final_position_error_m: float | None
+    max_abs_nu: float | None
+    """Front-point speed |V| (m/s), from odometry."""
+    max_abs_omega: float | None
+    """Commanded steering rate |omega| (rad/s)."""
+    max_abs_phi_deg: float | None
+    """Steering angle |phi| (deg)."""
+    max_abs_heading_error_after_convergence_deg: float | None
+    final_heading_error_deg: float | None
+    """Signed (deg)."""
+    frame_switches: int
+    """Final count."""
+    saturation_time_s: float
+    """Time (s) with a limit cutting a non-zero command (not while stopped by the guard)."""
+    guarded_samples: int
+    """Controller samples with a guard active."""
+    blown_up: bool
+    """A raw command was huge or not finite."""
+    first_blow_up_time_s: float | None
+    jam_events: int | None
+    """Jams so far at the end; null without car status in the bag."""
+    jammed_time_s: float | None
+    """Time (s) driving without moving, at every odometry sample; null without car status."""
+    diverged: bool
+    diverged_time_s: float | None
+    """First stamp (s) with the controller diverged (and stopped)."""
+
+
+class LatencyMetrics(TypedDict):
+    """``latency`` of a realtime bag: a command's receive time minus its stamp."""
+
+    p50_ms: float | None
+    p99_ms: float | None
+    samples: int
+    """Commands measured."""
+    deadline_ms: float | None
+    """One controller period (ms); null without the scenario."""
+
+
+class RealtimeMetrics(TypedDict):
+    """The realtime-only keys, as :func:`~fwds_bringup.analysis.metrics.latency_metrics`
+    computes them."""
+
+    latency: LatencyMetrics
+    missed_deadlines: int | None
+    """Commands later than one controller period; null without the scenario."""
+
+
+class Metrics(TypedDict):
+    """The whole of metrics.json."""
+
+    scenario: str
+    """The scenario's name ("" for a bag without one)."""
+    duration_s: float
+    """Last minus first leader odometry stamp (s)."""
+    samples: int
+    """Leader odometry messages."""
+    threshold_m: float
+    """The convergence threshold on the position error (m)."""
+    all_converged: bool
+    """Every follower converged (true with no followers)."""
+    any_diverged: bool
+    """Some follower's controller diverged (and stopped)."""
+    followers: dict[str, FollowerMetrics]
+    """By name, in the scenario's order."""
+    latency: NotRequired[LatencyMetrics]
+    """Realtime bags only (receive times as log times)."""
+    missed_deadlines: NotRequired[int | None]
+    """Realtime bags only."""
+
+
+def read_metrics(path: Path) -> Metrics:
+    """metrics.json at ``path`` as written by
+    :func:`~fwds_bringup.analysis.metrics.write_metrics` (trusted, not validated: the tests
+    validate what the project writes against docs/metrics.schema.json)."""
+    return cast(Metrics, json.loads(path.read_text(encoding="utf-8")))
