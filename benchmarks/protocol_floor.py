@@ -1,7 +1,7 @@
 """The lockstep protocol's floor: a run's topic graph over DDS with stand-in nodes that do no work.
 
 One process per node, as ``fwds run`` starts them. Each stand-in publishes and subscribes what
-its node does (``node_params.graph``, the graph the start gate is counted from), with the nodes'
+its node does (``launch.graph.graph``, the graph the start gate is counted from), with the nodes'
 QoS, and answers in the protocol's order (docs/dds_stack.md, "Lockstep"):
 
 - a car answers the command of its step with its next state (``odom``, ``joint_states``), and

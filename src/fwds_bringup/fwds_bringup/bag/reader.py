@@ -55,7 +55,7 @@ class Bag:
     end_ns: int
     """Log time of the last message."""
     custom_data: Mapping[str, str] = field(default_factory=dict)
-    """The metadata's ``custom_data`` (the scenario of a bag of ``fwds``, see sim_bag)."""
+    """The metadata's ``custom_data`` (the scenario of a bag of ``fwds``, see bag.format)."""
 
 
 def _qos(connections: Sequence[Connection]) -> QosSpec:
