@@ -13,9 +13,12 @@ import yaml
 from fwds_bringup.analysis.metrics import held_time
 from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.pipeline import feasibility_warnings, write_all
+from fwds_bringup.bag.reader import read_bag
+from fwds_bringup.dds.recontrol import statuses
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import SimResult, simulate
+from fwds_sim.wire.contract import DIAGNOSTICS_TOPIC
 from tests.support.metrics_support import valid_metrics
 
 
@@ -63,12 +66,18 @@ def test_a_follower_stopped_by_the_guard_from_the_start_is_never_saturated(
     scenario = _scenario("straight_line",
                          timing={"dt": 0.01, "duration": 3.0, "divergence_distance": 0.1})
     result, metrics = _sim(scenario, tmp_path)
+    raws = [m.raw for m in read_bag(tmp_path / "bag").messages if m.topic == DIAGNOSTICS_TOPIC]
     for trace in result.followers:
         assert trace.diverged.all()
         assert not np.any(trace.car.command.nu)
+        assert trace.car.saturated.any()  # the limits' flag, of the raw command
         entry = metrics["followers"][trace.car.name]
         assert (entry["diverged"], entry["diverged_time_s"]) == (True, 0.0)
         assert entry["saturation_time_s"] == 0.0
+        # recontrol's comparison times saturation as metrics.json does.
+        samples = statuses(raws, trace.car.name)
+        assert len(samples) == result.time.size
+        assert not any(sample.saturated for sample in samples)
 
 
 def test_the_time_jammed_is_measured_at_every_step_not_at_the_car_status_rate(

@@ -109,7 +109,8 @@ class Step:
 
 @dataclass(frozen=True)
 class StatusSample:
-    """What the comparison reads from one controller status: stamp (ns), flag, counter."""
+    """What the comparison reads from one controller status: stamp (ns), whether a limit cut
+    a command it sent (not while stopped by the divergence guard), frame switches so far."""
 
     stamp_ns: int
     saturated: bool
@@ -218,7 +219,9 @@ def statuses(raws: Sequence[bytes], follower: str) -> tuple[StatusSample, ...]:
         for status in array.status:
             if status.name == name:
                 parsed = parse_controller_status(status)
-                found.append(StatusSample(stamp, parsed.saturated, parsed.frame_switches))
+                # Stopped by the guard the command is zero: not saturated (as metrics.json).
+                found.append(StatusSample(stamp, parsed.saturated and not parsed.diverged,
+                                          parsed.frame_switches))
     return tuple(sorted(found, key=lambda s: s.stamp_ns))
 
 
