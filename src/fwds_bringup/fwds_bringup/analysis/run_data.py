@@ -318,7 +318,7 @@ def _columns(rows: list[_Row], width: int, origin_ns: int) -> list[FloatArray]:
     # In integer ns first: a wall-clock stamp as float seconds keeps only ~0.2 us.
     stamps = np.array([row[0] for row in rows], dtype=np.int64) - origin_ns
     values = np.array([row[1] for row in rows], dtype=np.float64).reshape(-1, width)
-    return [stamps / 1e9, *(values[:, i] for i in range(width))]
+    return [stamps / NS_PER_S, *(values[:, i] for i in range(width))]
 
 
 _Status = TypeVar("_Status", ControllerStatus, CarStatus)
