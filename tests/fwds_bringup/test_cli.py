@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import re
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import yaml
 
-from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
+from fwds_bringup.bag.errors import BagError
+from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, VERBS, build_parser, main
+from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError, RunError, RunFailedError
+from fwds_bringup.verbs import info as info_verb
+from fwds_kinematics.errors import ConfigError
 from tests.support.bringup_support import diverging_scenario, short_scenario
 
 
@@ -75,3 +82,68 @@ def test_sim_warns_when_a_target_turns_inside_the_followers_turning_radius(
     err = capsys.readouterr().err
     assert "follower1: target path turns inside the follower's minimum turning radius" in err
     assert "follower2" not in err
+
+
+def test_fwds_help_says_what_the_tool_does_its_verbs_outputs_and_exit_codes(
+    capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exited:
+        main(["--help"])
+    assert exited.value.code == EXIT_OK
+    out = capsys.readouterr().out
+    for words in ("formation control", "FWDS", "ROS 2 DDS", "rosbag2", "MCAP", "metrics.json",
+                  "bag/", ".png", "exit codes:", "130"):
+        assert words in out
+    for name, verb in VERBS.items():
+        assert re.search(rf"^  {name} +{re.escape(verb.HELP)}$", out, re.MULTILINE), name
+
+
+def test_every_verbs_help_line_is_short() -> None:
+    assert all(len(verb.HELP) <= 64 for verb in VERBS.values())
+
+
+def test_a_verbs_help_shows_its_own_options(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["sim", "--help"])
+    assert "--controller {paper,backstepping,cascade,front_point}" in capsys.readouterr().out
+
+
+def test_the_full_parser_knows_every_verbs_options() -> None:
+    args = build_parser().parse_args(["replay", "b.mcap", "--rate", "2", "--remap", "/a:=/b"])
+    assert (args.rate, args.remap) == (2.0, [("/a", "/b")])
+
+
+def _raise(error: BaseException) -> Callable[[argparse.Namespace], int]:
+    def verb_main(args: argparse.Namespace) -> int:
+        raise error
+    return verb_main
+
+
+@pytest.mark.parametrize(("error", "code", "prefix"), [
+    (ConfigError("s.yaml", "timing.dt", "a finite number > 0", -1), EXIT_BAD_INPUT, "error"),
+    (BagError(Path("b.mcap"), "damaged"), EXIT_BAD_INPUT, "error"),
+    (RunFailedError("the start gate did not open"), EXIT_FAILED, "failed"),
+    (RecontrolFailedError("no answer to step 5"), EXIT_FAILED, "failed"),
+    (ChildExitedError("car_leader", -9, Path("car_leader.log"), "last line"), EXIT_FAILED,
+     "failed"),
+], ids=lambda value: type(value).__name__ if isinstance(value, Exception) else None)
+def test_main_turns_each_layers_error_into_its_exit_code_and_message(
+    error: Exception, code: int, prefix: str, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr(info_verb, "main", _raise(error))
+    assert main(["info", "b.mcap"]) == code
+    assert capsys.readouterr().err == f"fwds: {prefix}: {error}\n"
+
+
+def test_ctrl_c_in_any_verb_exits_130(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(info_verb, "main", _raise(KeyboardInterrupt()))
+    assert main(["info", "b.mcap"]) == 130
+
+
+def test_every_run_failure_is_a_run_error_and_says_how_a_node_ended() -> None:
+    killed = ChildExitedError("car_leader", -9, Path("car_leader.log"), "last line")
+    assert isinstance(killed, RunError)
+    assert issubclass(RunFailedError, RunError) and issubclass(RecontrolFailedError, RunError)
+    assert "was killed by signal 9" in str(killed) and str(killed).endswith("last line")
+    assert "exited with code 3" in str(ChildExitedError("c", 3, Path("c.log"), ""))

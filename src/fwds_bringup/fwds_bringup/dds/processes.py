@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from fwds_kinematics.errors import FwdsError
+from fwds_bringup.dds.errors import ChildExitedError
 
 LOG_TAIL_LINES = 15
 """How many of a failed child's last log lines its error shows."""
@@ -53,19 +53,6 @@ def log_tail(path: Path, lines: int = LOG_TAIL_LINES) -> str:
         return ""
 
 
-class ChildExitedError(FwdsError):
-    """A child exited while the run needed it: its name, exit code and last log lines."""
-
-    def __init__(self, name: str, returncode: int, log: Path) -> None:
-        self.name = name
-        self.returncode = returncode
-        self.log = log
-        self.tail = log_tail(log)
-        how = (f"was killed by signal {-returncode}" if returncode < 0
-               else f"exited with code {returncode}")
-        super().__init__(f"node {name} {how} (log: {log}); its last lines:\n{self.tail}")
-
-
 def _die_with_parent() -> None:
     # Runs in the child between fork and exec: only the pre-resolved libc call, no Python
     # machinery that could take a lock held by another thread at fork time.
@@ -97,7 +84,7 @@ class Children:
         for spec, process in self._running:
             code = process.poll()
             if code is not None:
-                raise ChildExitedError(spec.name, code, spec.log)
+                raise ChildExitedError(spec.name, code, spec.log, log_tail(spec.log))
 
     def stop(self, interrupt_wait: float = 5.0, terminate_wait: float = 2.0) -> dict[str, int]:
         """Stop every child: SIGINT (a node's clean shutdown), then SIGTERM after

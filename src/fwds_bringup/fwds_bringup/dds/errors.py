@@ -1,0 +1,37 @@
+"""The DDS layer's errors: :class:`RunError` and one subclass per way a run over DDS fails
+(the ``fwds`` command maps them all to exit code 1).
+
+Only the standard library and :mod:`fwds_kinematics.errors` here, so the command can name
+these classes without loading rclpy.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fwds_kinematics.errors import FwdsError
+
+
+class RunError(FwdsError):
+    """A run over DDS (``fwds run``, ``fwds recontrol``) started but could not finish."""
+
+
+class RunFailedError(RunError):
+    """The run could not go on: the gate did not open, it stalled, or data went missing."""
+
+
+class ChildExitedError(RunError):
+    """A child exited while the run needed it: its name, exit code and last log lines."""
+
+    def __init__(self, name: str, returncode: int, log: Path, tail: str) -> None:
+        self.name = name
+        self.returncode = returncode
+        self.log = log
+        self.tail = tail
+        how = (f"was killed by signal {-returncode}" if returncode < 0
+               else f"exited with code {returncode}")
+        super().__init__(f"node {name} {how} (log: {log}); its last lines:\n{tail}")
+
+
+class RecontrolFailedError(RunError):
+    """The controller did not answer a step in time, or the gate did not open."""

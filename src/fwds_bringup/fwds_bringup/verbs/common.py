@@ -1,0 +1,84 @@
+"""What several verbs share: exit codes, argument types and loading a scenario."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from fwds_bringup.dds.orchestrator import Status
+    from fwds_bringup.scenario.scenario import Scenario
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+"""DESIGN.md: 0 success, 1 the run failed or a follower diverged, 2 bad input."""
+
+
+def controller_choices() -> list[str]:
+    """The names ``--controller`` accepts."""
+    from fwds_kinematics.controllers import ControllerName
+
+    return [name.value for name in ControllerName]
+
+
+def load(argument: str, controller: str | None) -> Scenario:
+    """The scenario file or shipped name ``argument``, every follower on ``controller`` at its
+    default gains if one is given."""
+    from fwds_bringup.scenario.scenario import default_controller, load_scenario
+    from fwds_bringup.scenario.shipped import resolve
+    from fwds_kinematics.controllers import ControllerName
+
+    scenario = load_scenario(resolve(argument))
+    if controller is None:
+        return scenario
+    return scenario.with_controller(default_controller(ControllerName(controller)))
+
+
+def run_exit_code(status: Status, signal: int | None) -> int:
+    """The exit code of a run over DDS that ended with ``status``."""
+    from fwds_bringup.dds.orchestrator import Status
+
+    if status is Status.INTERRUPTED:
+        assert signal is not None
+        return 128 + signal  # the shell's convention for "ended by this signal"
+    return EXIT_OK if status is Status.OK else EXIT_FAILED
+
+
+def domain_id(text: str) -> int:
+    """An argument type: a ROS_DOMAIN_ID this project may use."""
+    from fwds_bringup.dds.env import MAX_DOMAIN_ID
+
+    value = int(text)
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        msg = f"expected 0..{MAX_DOMAIN_ID}, found {value}"
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def positive(text: str) -> float:
+    """An argument type: a finite number > 0."""
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        msg = f"expected a finite number > 0, found {text}"
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def non_negative(text: str) -> float:
+    """An argument type: a finite number >= 0."""
+    value = float(text)
+    if not 0 <= value < float("inf"):
+        msg = f"expected a finite number >= 0, found {text}"
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def pair(separator: str, form: str) -> Callable[[str], tuple[str, str]]:
+    """An argument type for ``LEFT<separator>RIGHT``, both sides non-empty; ``form`` shows it."""
+    def parse(text: str) -> tuple[str, str]:
+        left, sep, right = text.partition(separator)
+        if not sep or not left or not right:
+            msg = f"expected {form}, found {text!r}"
+            raise argparse.ArgumentTypeError(msg)
+        return left, right
+    return parse

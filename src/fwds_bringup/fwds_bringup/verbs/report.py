@@ -1,0 +1,37 @@
+"""``fwds report BAG... --out DIR``: metrics.json, the figures and the report page from recorded
+bags (several: each in ``DIR/<label>``, plus comparison figures); a bag cut short is reported
+up to where it ends, with a warning."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK
+
+HELP = "metrics, figures and a report page from one or several bags"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", type=Path, nargs="+",
+                        help="rosbag2 directory or .mcap file of a run")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--label", nargs="+", metavar="NAME",
+                        help="one name per bag (default: each bag's run directory)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from fwds_bringup.analysis import pipeline as outputs
+
+    summary = outputs.report(args.bag, args.out, args.label)
+    for warning in summary.warnings:
+        print(f"fwds: warning: {warning}", file=sys.stderr)
+    print(summary.table())
+    for label, run in summary.runs.items():
+        print(f"{label}: metrics {run.metrics_file}; figures "
+              + ", ".join(str(p) for p in run.figures))
+    if summary.comparison:
+        print("comparison: " + ", ".join(str(p) for p in summary.comparison))
+    print("report: " + ", ".join(str(p) for p in summary.pages))
+    return EXIT_FAILED if summary.any_diverged else EXIT_OK

@@ -1,0 +1,38 @@
+"""``fwds run SCENARIO --out DIR``: the scenario over DDS, one process per node, recorded and
+analysed."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from fwds_bringup.verbs.common import controller_choices, domain_id, load, run_exit_code
+
+HELP = "one process per node over DDS, recorded"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from fwds_sim.wire.contract import RunMode
+
+    parser.add_argument("scenario", help="scenario file or shipped name")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--mode", choices=[m.value for m in RunMode],
+                        default=RunMode.LOCKSTEP.value,
+                        help="lockstep: sim time, deterministic (default); realtime: "
+                             "wall-clock rates")
+    parser.add_argument("--domain-id", type=domain_id, metavar="N",
+                        help="ROS_DOMAIN_ID of the run (default: a free one)")
+    parser.add_argument("--controller", choices=controller_choices(),
+                        help="run every follower on this controller, default gains")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing run in --out")
+
+
+def main(args: argparse.Namespace) -> int:
+    # Here, not at the top: only the DDS verbs need rclpy (and its libraries) loaded.
+    from fwds_bringup.dds.orchestrator import run
+    from fwds_sim.wire.contract import RunMode
+
+    result = run(load(args.scenario, args.controller), args.out, RunMode(args.mode),
+                 args.domain_id, overwrite=args.overwrite)
+    return run_exit_code(result.status, result.signal)

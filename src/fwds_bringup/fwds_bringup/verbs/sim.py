@@ -1,0 +1,36 @@
+"""``fwds sim SCENARIO --out DIR``: the in-process batch run, recorded as a DDS run would be."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK, controller_choices, load
+
+HELP = "in-process batch run (no DDS)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario file or shipped name")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--controller", choices=controller_choices(),
+                        help="run every follower on this controller, default gains")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing bag in --out")
+
+
+def main(args: argparse.Namespace) -> int:
+    from fwds_bringup.analysis import pipeline as outputs
+    from fwds_kinematics.batch import simulate
+
+    scenario = load(args.scenario, args.controller)
+    outputs.prepare(args.out, args.overwrite)
+    result = simulate(scenario.formation, scenario.initial, scenario.timing)
+    summary = outputs.write_all(scenario, result, args.out)
+    for warning in outputs.feasibility_warnings(result):
+        print(f"fwds: warning: {warning}", file=sys.stderr)
+    print(summary.table())
+    print(f"bag:     {summary.bag}\nmetrics: {summary.metrics_file}")
+    print("figures: " + ", ".join(str(p) for p in summary.figures))
+    return EXIT_FAILED if summary.any_diverged else EXIT_OK
