@@ -24,7 +24,8 @@ from fwds_bringup.analysis.figures import (
     write_figure4,
     write_steering,
 )
-from fwds_bringup.analysis.run_data import RunData, read_run
+from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.arrays import FloatArray

@@ -16,7 +16,7 @@ from fwds_bringup.analysis.metrics import (
     write_metrics,
 )
 from fwds_bringup.analysis.metrics_model import FollowerMetrics, Metrics
-from fwds_bringup.analysis.run_data import CarSeries, ControllerSeries, RobotSeries, RunData
+from fwds_bringup.analysis.series import CarSeries, ControllerSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from tests.support.metrics_support import valid_metrics
 

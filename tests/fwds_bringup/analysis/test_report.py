@@ -21,7 +21,8 @@ from fwds_bringup.analysis import report_page
 from fwds_bringup.analysis.figures import steering_figure
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, compute_metrics
 from fwds_bringup.analysis.pipeline import default_labels
-from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE, RunData, read_run
+from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE, read_run
+from fwds_bringup.analysis.series import RunData
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
 from tests.support.bag_support import (
     chunks,

@@ -13,7 +13,8 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
 from rosbags.typesys.stores.ros2_jazzy import rosgraph_msgs__msg__Clock as Clock
 
-from fwds_bringup.analysis.run_data import RunData, read_run
+from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY

@@ -1,4 +1,4 @@
-"""A run's figures from its :class:`~fwds_bringup.analysis.run_data.RunData`: the paper's
+"""A run's figures from its :class:`~fwds_bringup.analysis.series.RunData`: the paper's
 Figure 4 as
 four PNGs (trajectories, speeds, position and heading errors), the steering angles, and the
 same panels for several runs side by side.
@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, convergence_threshold
-from fwds_bringup.analysis.run_data import IntArray, RobotSeries, RunData
+from fwds_bringup.analysis.series import IntArray, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.state import ModelKind
 

@@ -1,5 +1,5 @@
 """A run's metrics (DIR/metrics.json), computed from its
-:class:`~fwds_bringup.analysis.run_data.RunData`.
+:class:`~fwds_bringup.analysis.series.RunData`.
 
 The schema is :class:`~fwds_bringup.analysis.metrics_model.Metrics` (a TypedDict per object,
 each key documented with its unit) and, as JSON Schema, docs/metrics.schema.json; times in s
@@ -25,7 +25,7 @@ from fwds_bringup.analysis.metrics_model import (
     Metrics,
     RealtimeMetrics,
 )
-from fwds_bringup.analysis.run_data import ControllerSeries, IntArray, RobotSeries, RunData
+from fwds_bringup.analysis.series import ControllerSeries, IntArray, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 
 DEFAULT_THRESHOLD = 0.05

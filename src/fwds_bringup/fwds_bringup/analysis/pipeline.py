@@ -24,7 +24,8 @@ from fwds_bringup.analysis.metrics import (
 )
 from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.report_page import PageRun, write_pages
-from fwds_bringup.analysis.run_data import RunData, read_run
+from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_kinematics.batch import SimResult

@@ -19,7 +19,7 @@ import numpy as np
 
 from fwds_bringup.analysis.metrics import first_time
 from fwds_bringup.analysis.metrics_model import Metrics
-from fwds_bringup.analysis.run_data import RobotSeries, RunData
+from fwds_bringup.analysis.series import RobotSeries, RunData
 from fwds_bringup.reproduction.paper_data import (
     STATED_EXPERIMENT_NU,
     STATED_EXPERIMENT_OMEGA,
