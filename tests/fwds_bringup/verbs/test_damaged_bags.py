@@ -47,13 +47,7 @@ VERBS: dict[str, Callable[[Path, Path], list[str]]] = {
 }
 
 
-# analysis.run_data._metadata lets a non-UTF-8 metadata.yaml's UnicodeDecodeError out. Strict:
-# once that is fixed this fails until the mark goes.
-_REPORT_BUG = pytest.mark.xfail(strict=True, raises=UnicodeDecodeError,
-                                reason="run_data._metadata does not catch UnicodeDecodeError")
-
-CASES = [pytest.param(verb, damage, id=f"{verb}: {damage}",
-                      marks=[_REPORT_BUG] if verb == "report" and "UTF-8" in damage else [])
+CASES = [pytest.param(verb, damage, id=f"{verb}: {damage}")
          for verb in VERBS for damage in DAMAGED]
 
 

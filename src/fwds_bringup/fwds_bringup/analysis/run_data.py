@@ -72,7 +72,7 @@ def _metadata(bag_dir: Path) -> dict[str, Any] | None:
         info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
     except FileNotFoundError:
         return None
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError) as exc:
         raise BagError(bag_dir, f"unreadable metadata.yaml: {exc}") from exc
     if not isinstance(info, dict):
         raise BagError(bag_dir, "unreadable metadata.yaml: no rosbag2_bagfile_information")
