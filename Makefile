@@ -21,7 +21,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
-.PHONY: setup demo test bench reproduction clean distclean
+.PHONY: setup demo test test-fast bench reproduction clean distclean
 
 setup: $(BUILD_STAMP)
 
@@ -49,6 +49,11 @@ demo: setup
 
 test: setup
 	cd "$(ROOT)" && ./fwds-env pytest
+
+# The tests that start no DDS and run no whole-scenario batch (markers in pyproject.toml):
+# under a minute, for the edit-test loop; `make test` still runs everything.
+test-fast: setup
+	cd "$(ROOT)" && ./fwds-env pytest -m "not dds and not slow"
 
 bench: setup
 	cd "$(ROOT)" && ./fwds-env python benchmarks/bench_batch.py

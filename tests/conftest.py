@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 import sys
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -17,8 +18,33 @@ _REPOSITORY_ROOT = str(Path(__file__).resolve().parents[1])
 if _REPOSITORY_ROOT not in sys.path:
     sys.path.append(_REPOSITORY_ROOT)
 
+from tests.support.dds_guard import NO_DDS, UnmarkedDdsError  # noqa: E402 (needs the path)
+
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None
+                            ) -> Generator[None, None, None]:
+    """A test without the ``dds`` marker may not start DDS: the test-support helpers refuse
+    (tests.support.dds_guard) and so does an rclpy context in this process. Around the whole
+    protocol, not a fixture, so that module-scoped fixtures set up for the test are covered."""
+    if item.get_closest_marker("dds") is not None:
+        yield
+        return
+    message = f"{item.nodeid} starts DDS but is not marked @pytest.mark.dds"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(NO_DDS, message)
+        if importlib.util.find_spec("rclpy") is not None:
+            from rclpy.context import Context
+
+            def refuse(*_args: object, **_kwargs: object) -> None:
+                raise UnmarkedDdsError(message)
+
+            # rclpy.init goes through Context.init too.
+            patch.setattr(Context, "init", refuse)
+        yield
 
 
 @pytest.fixture

@@ -128,6 +128,7 @@ def test_free_domain_asks_about_every_port_of_every_participant() -> None:
     assert asked == discovery_ports(60, 4) + discovery_ports(61, 4)
 
 
+@pytest.mark.dds
 @pytest.mark.timeout(120)
 def test_every_child_of_a_run_has_dds_confined_to_loopback(tmp_path: Path) -> None:
     out = tmp_path / "run"

@@ -216,6 +216,7 @@ def test_the_summary_shows_a_dash_for_what_was_not_finite(sim_run: Path) -> None
     assert "1.500" in table and " 3" in table
 
 
+@pytest.mark.dds  # live_run is a fwds run
 @pytest.mark.parametrize("follower", ["follower1", "follower2"])
 def test_sim_and_live_bags_differ_in_the_state_velocities_not_in_what_the_controller_reads(
         follower: str, sim_run: Path, live_run: Path) -> None:

@@ -39,7 +39,8 @@ _LINK = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
 
 @pytest.fixture(scope="module")
 def made(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Reproduction]:
-    """One regeneration into a temporary DOCS directory (about a minute on two cores)."""
+    """One regeneration into a temporary DOCS directory (about a minute on two cores): the
+    tests that take it are marked slow."""
     out = tmp_path_factory.mktemp("docs")
     return out, regenerate(out)
 
@@ -54,6 +55,7 @@ def _converged(run: Run) -> list[bool]:
             for series in run.data.followers.values()]
 
 
+@pytest.mark.slow
 def test_the_checked_in_document_is_what_the_command_makes(
         made: tuple[Path, Reproduction]) -> None:
     out, reproduction = made
@@ -65,12 +67,14 @@ def test_the_checked_in_document_is_what_the_command_makes(
     assert checked_in == written, f"docs/reproduction.md is stale: run `make reproduction`\n{diff}"
 
 
+@pytest.mark.slow
 def test_the_markdown_is_a_function_of_the_findings_alone(
         made: tuple[Path, Reproduction]) -> None:
     _, reproduction = made
     assert render(reproduction.findings) == reproduction.markdown
 
 
+@pytest.mark.slow
 def test_every_figure_the_document_links_exists_in_both_places(
         made: tuple[Path, Reproduction]) -> None:
     out, reproduction = made
@@ -84,6 +88,7 @@ def test_every_figure_the_document_links_exists_in_both_places(
     assert made_pngs == sorted(links)
 
 
+@pytest.mark.slow
 def test_the_conventional_follower_jams_and_the_fwds_follower_does_not(
         made: tuple[Path, Reproduction]) -> None:
     run = as_stated(made[1].runs, JAMMING)
@@ -98,6 +103,7 @@ def test_the_conventional_follower_jams_and_the_fwds_follower_does_not(
     assert "**The conventional car jams near ±90°, the FWDS car does not.**" in made[1].markdown
 
 
+@pytest.mark.slow
 def test_the_printed_law_fails_on_the_paper_simulation_while_front_point_converges(
         made: tuple[Path, Reproduction]) -> None:
     runs = made[1].runs
@@ -105,6 +111,7 @@ def test_the_printed_law_fails_on_the_paper_simulation_while_front_point_converg
     assert all(_converged(law_run(runs, SIMULATION, ControllerName.FRONT_POINT)))
 
 
+@pytest.mark.slow
 def test_the_printed_law_runs_for_no_longer_than_its_bound(
         made: tuple[Path, Reproduction]) -> None:
     for scenario in (SIMULATION, EXPERIMENT):
@@ -113,6 +120,7 @@ def test_the_printed_law_runs_for_no_longer_than_its_bound(
         assert leader.time[-1] <= PRINTED_LAW_BOUND_S + 1e-9
 
 
+@pytest.mark.slow
 def test_our_leader_passes_within_10_cm_of_every_table1_leader_position(
         made: tuple[Path, Reproduction]) -> None:
     run = as_stated(made[1].runs, EXPERIMENT)
@@ -125,6 +133,7 @@ def test_our_leader_passes_within_10_cm_of_every_table1_leader_position(
     assert f"largest difference {num(float(np.max(gaps)), 3)} m" in made[1].markdown
 
 
+@pytest.mark.slow
 def test_the_table1_rows_in_the_text_are_the_papers_numbers(
         made: tuple[Path, Reproduction]) -> None:
     markdown = made[1].markdown
@@ -142,6 +151,7 @@ def test_the_table1_rows_in_the_text_are_the_papers_numbers(
             assert (float(match[1]), float(match[2])) == (point.x, point.y)
 
 
+@pytest.mark.slow
 def test_every_law_is_compared_on_the_simulation_and_the_experiment(
         made: tuple[Path, Reproduction]) -> None:
     for scenario in (SIMULATION, EXPERIMENT):

@@ -12,6 +12,8 @@ from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.state import ModelKind
 
+pytestmark = pytest.mark.slow  # each test simulates whole shipped scenarios
+
 THRESHOLD = 0.05
 
 
