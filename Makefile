@@ -52,8 +52,9 @@ test: setup
 
 # The tests that start no DDS and run no whole-scenario batch (markers in pyproject.toml):
 # under a minute, for the edit-test loop; `make test` still runs everything.
+# Two workers: the fast tests are independent of each other and start no DDS.
 test-fast: setup
-	cd "$(ROOT)" && ./fwds-env pytest -m "not dds and not slow"
+	cd "$(ROOT)" && ./fwds-env pytest -m "not dds and not slow" -n 2
 
 bench: setup
 	cd "$(ROOT)" && ./fwds-env python benchmarks/bench_batch.py

@@ -24,6 +24,12 @@ if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The lint tests first: mypy is the longest single test, and started last it would keep
+    one of ``make test-fast``'s two workers busy alone at the end."""
+    items.sort(key=lambda item: item.path.name != "test_code_quality.py")
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None
                             ) -> Generator[None, None, None]:

@@ -78,14 +78,13 @@ def sim_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run_sim(tmp_path_factory.mktemp("architecture"), "straight_line", 1.0)
 
 
-@pytest.mark.parametrize("verb", ["info", "report", "reproduce", "sim"])
+# `fwds sim` takes the reproduction's path (a batch run, its bag, its analysis), checked there.
+@pytest.mark.parametrize("verb", ["info", "report", "reproduce"])
 def test_the_analysis_verbs_on_a_real_bag_load_neither_rclpy_nor_a_message_package(
         verb: str, sim_dir: Path, tmp_path: Path) -> None:
     argv = {"info": ["info", str(sim_dir / "bag")],
             "report": ["report", str(sim_dir / "bag"), "--out", str(tmp_path / "report")],
-            "reproduce": ["execute-one-run"],
-            "sim": ["sim", str(sim_dir.parent / "straight_line.yaml"), "--out",
-                    str(tmp_path / "sim")]}[verb]
+            "reproduce": ["execute-one-run"]}[verb]
     result = tmp_path / "result.json"
     done = subprocess.run([sys.executable, "-c", _DRIVER, str(result), *argv], cwd=ROOT,
                           capture_output=True, text=True, timeout=120, check=False)

@@ -46,6 +46,7 @@ def test_a_leader_standing_still_warns_of_the_stall_for_as_long_as_it_stands() -
         for name in ("follower1", "follower2")]
 
 
+@pytest.mark.slow  # a whole batch run and report: seconds
 def test_a_follower_infeasible_throughout_a_60_s_run_is_infeasible_for_60_s() -> None:
     # A steering limit of 80 deg under a target that needs 86.4 deg from the first sample.
     limits = {"max_speed": 1.0, "max_steer_rate": 2.0, "max_steer_deg": 80.0,
@@ -80,6 +81,7 @@ def test_a_follower_stopped_by_the_guard_from_the_start_is_never_saturated(
         assert not any(sample.saturated for sample in samples)
 
 
+@pytest.mark.slow  # a whole batch run and report: seconds
 def test_the_time_jammed_is_measured_at_every_step_not_at_the_car_status_rate(
         tmp_path: Path) -> None:
     # The conventional follower jams at 18.60 s for 0.72 s: a status every 0.1 s sees 0.80 s.

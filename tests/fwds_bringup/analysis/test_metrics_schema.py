@@ -87,6 +87,7 @@ def test_the_metrics_json_fwds_sim_writes_matches_the_schema(sim_dir: Path) -> N
     assert "latency" not in metrics  # a batch bag is not a realtime one
 
 
+@pytest.mark.slow  # a whole batch run and report: seconds
 def test_the_metrics_json_fwds_report_writes_matches_the_schema(sim_dir: Path,
                                                                   tmp_path: Path) -> None:
     report([sim_dir / "bag"], tmp_path / "one")

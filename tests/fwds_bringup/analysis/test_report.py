@@ -51,6 +51,15 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def reported(run_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``fwds report`` of :func:`run_dir`'s bag, labelled ``demo``: the output directory."""
+    out = tmp_path_factory.mktemp("reported") / "report"
+    assert main(["report", str(run_dir / "bag"), "--out", str(out), "--label", "demo"]) == (
+        EXIT_OK)
+    return out
+
+
+@pytest.fixture(scope="module")
 def jam_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """jamming_comparison for 20 s: its conventional follower jams at 18.6 s."""
     return run_sim(tmp_path_factory.mktemp("report_jam"), "jamming_comparison", 20.0)
@@ -166,21 +175,17 @@ def test_a_page_template_given_too_few_values_fails_instead_of_printing_nothing(
         template.render(title="t", bag_headings=[])
 
 
-def test_report_on_a_bag_gives_the_metrics_the_run_wrote(run_dir: Path, tmp_path: Path) -> None:
-    out = tmp_path / "report"
-    assert main(["report", str(run_dir / "bag"), "--out", str(out)]) == EXIT_OK
+def test_report_on_a_bag_gives_the_metrics_the_run_wrote(run_dir: Path, reported: Path) -> None:
     written = valid_document(run_dir / "metrics.json")
-    reported = valid_document(out / "metrics.json")
-    assert reported == written
-    assert reported["threshold_m"] == 0.1
-    assert sorted(p.name for p in out.glob("*.png")) == FIGURES
+    again = valid_document(reported / "metrics.json")
+    assert again == written
+    assert again["threshold_m"] == 0.1
+    assert sorted(p.name for p in reported.glob("*.png")) == FIGURES
     assert sorted(p.name for p in run_dir.glob("*.png")) == FIGURES  # as the run wrote them
 
 
-def test_the_report_page_is_self_contained_with_every_figure_embedded(
-        run_dir: Path, tmp_path: Path) -> None:
-    out = tmp_path / "report"
-    assert main(["report", str(run_dir / "bag"), "--out", str(out)]) == EXIT_OK
+def test_the_report_page_is_self_contained_with_every_figure_embedded(reported: Path) -> None:
+    out = reported
     page = (out / "report.html").read_text(encoding="utf-8")
     references = _page(out).references
     assert {(tag, name) for tag, name, _ in references} == {("img", "src")}
@@ -193,10 +198,8 @@ def test_the_report_page_is_self_contained_with_every_figure_embedded(
 
 
 def test_the_report_page_has_every_followers_row_with_the_numbers_of_metrics_json(
-        run_dir: Path, tmp_path: Path) -> None:
-    out = tmp_path / "report"
-    assert main(["report", str(run_dir / "bag"), "--out", str(out), "--label", "demo"]) == (
-        EXIT_OK)
+        run_dir: Path, reported: Path) -> None:
+    out = reported
     _assert_page_shows(out, {"demo": out / "metrics.json"})
     page = (out / "report.html").read_text(encoding="utf-8")
     assert str(run_dir / "bag") in page  # the bag, its scenario and controller
@@ -204,17 +207,15 @@ def test_the_report_page_has_every_followers_row_with_the_numbers_of_metrics_jso
     assert "front_point" in page
 
 
-def test_the_markdown_page_links_every_figure_by_a_relative_path(
-        run_dir: Path, tmp_path: Path) -> None:
-    out = tmp_path / "report"
-    assert main(["report", str(run_dir / "bag"), "--out", str(out)]) == EXIT_OK
-    text = (out / "report.md").read_text(encoding="utf-8")
+def test_the_markdown_page_links_every_figure_by_a_relative_path(reported: Path) -> None:
+    text = (reported / "report.md").read_text(encoding="utf-8")
     links = re.findall(r"!\[[^\]]*\]\(<([^>]+)>\)", text)
     assert sorted(links) == FIGURES
-    for name in valid_document(out / "metrics.json")["followers"]:
-        assert f"| run | {name} | yes |" in text
+    for name in valid_document(reported / "metrics.json")["followers"]:
+        assert f"| demo | {name} | yes |" in text
 
 
+@pytest.mark.slow  # a whole batch run and report: seconds
 def test_several_bags_each_get_the_single_bag_report_and_a_comparison(
         run_dir: Path, jam_dir: Path, tmp_path: Path) -> None:
     singles = {}
@@ -235,6 +236,7 @@ def test_several_bags_each_get_the_single_bag_report_and_a_comparison(
                                                  for name in FIGURES])
 
 
+@pytest.mark.slow  # a 20 s batch run
 def test_the_conventional_cars_jam_is_counted_and_marked_on_its_steering_panel(
         jam_dir: Path) -> None:
     metrics = valid_document(jam_dir / "metrics.json")["followers"]

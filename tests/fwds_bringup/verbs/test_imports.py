@@ -38,18 +38,6 @@ def test_help_and_a_mistyped_verb_load_neither_numpy_matplotlib_nor_rclpy() -> N
     assert loaded.isdisjoint({"numpy", "matplotlib", "rclpy", "yaml", "rosbags", "mcap"})
 
 
-def test_info_report_and_reproduce_load_no_ros_library(tmp_path: Path) -> None:
-    # Each one's main does all its imports, then stops at the bad input.
-    garbage = tmp_path / "x.mcap"
-    garbage.write_bytes(b"garbage")
-    a_file = tmp_path / "docs"
-    a_file.write_text("")
-    loaded = _loaded(["info", str(garbage)], ["report", str(garbage), "--out", str(tmp_path)],
-                     ["reproduce", "--out", str(a_file)])
-    assert {"matplotlib", "fwds_bringup"} <= loaded  # the verbs did run
-    assert _ros(loaded) == set()
-
-
 def test_recontrol_does_load_rclpy_so_the_probe_would_see_it(tmp_path: Path) -> None:
     garbage = tmp_path / "x.mcap"
     garbage.write_bytes(b"garbage")
