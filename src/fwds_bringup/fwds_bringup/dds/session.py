@@ -5,7 +5,6 @@ message classes by type name.
 
 from __future__ import annotations
 
-import importlib
 import os
 import shutil
 import signal
@@ -19,13 +18,13 @@ from typing import Any
 from fwds_bringup.analysis import pipeline as outputs
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
 from fwds_kinematics.errors import ConfigError
+from fwds_sim.ros.messages import message_class as rclpy_message_class
 
 
 def message_class(msgtype: str) -> Any:
     """The rclpy message class of ``pkg/msg/Type``; a :class:`ConfigError` if not installed."""
-    package, _, name = msgtype.rpartition("/")
     try:
-        return getattr(importlib.import_module(package.replace("/", ".")), name)
+        return rclpy_message_class(msgtype)
     except (ImportError, AttributeError, ValueError):
         raise ConfigError(msgtype, "type", "a message type installed here",
                           "not found") from None
