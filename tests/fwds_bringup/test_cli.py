@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import subprocess
 from collections.abc import Callable
@@ -12,12 +11,17 @@ from pathlib import Path
 import pytest
 import yaml
 
+from fwds_bringup.analysis.pipeline import analyse
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, VERBS, build_parser, main
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError, RunError, RunFailedError
 from fwds_bringup.verbs import info as info_verb
+from fwds_bringup.verbs.common import CONTROLLERS, RUN_MODES
+from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.errors import ConfigError
+from fwds_sim.wire.contract import RunMode
 from tests.support.bringup_support import diverging_scenario, short_scenario
+from tests.support.metrics_support import valid_document
 
 
 def test_sim_writes_a_bag_metrics_figure4_and_the_steering_panel(tmp_path: Path) -> None:
@@ -25,12 +29,63 @@ def test_sim_writes_a_bag_metrics_figure4_and_the_steering_panel(tmp_path: Path)
     out = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_OK
     assert (out / "bag" / "metadata.yaml").is_file()
-    metrics = json.loads((out / "metrics.json").read_text())
+    metrics = valid_document(out / "metrics.json")
     assert metrics["all_converged"] is True
     assert set(metrics["followers"]) == {"follower1", "follower2"}
     for panel in ("a_trajectories", "b_velocities", "c_position_error", "d_heading_error"):
         assert (out / f"fig4{panel}.png").stat().st_size > 1000
     assert (out / "fig_steering.png").stat().st_size > 1000
+
+
+def test_sim_with_no_figures_writes_the_bag_and_metrics_and_lists_no_figures(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = short_scenario(tmp_path, "straight_line", 0.5)
+    out = tmp_path / "run"
+    assert main(["sim", str(scenario), "--out", str(out), "--no-figures"]) == EXIT_OK
+    assert (out / "bag" / "metadata.yaml").is_file()
+    assert valid_document(out / "metrics.json")["followers"]
+    assert not list(out.glob("*.png"))
+    printed = capsys.readouterr().out
+    assert "metrics:" in printed
+    assert ".png" not in printed
+
+
+def test_report_with_no_figures_writes_metrics_and_pages_holding_no_figure(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run_dir = tmp_path / "run"
+    assert main(["sim", str(short_scenario(tmp_path, "straight_line", 0.5)), "--out",
+                 str(run_dir), "--no-figures"]) == EXIT_OK
+    capsys.readouterr()
+    out = tmp_path / "report"
+    assert main(["report", str(run_dir / "bag"), "--out", str(out), "--no-figures"]) == EXIT_OK
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "report.html",
+                                                     "report.md"]
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "follower1" in page
+    assert "<img" not in page
+    assert "![" not in (out / "report.md").read_text(encoding="utf-8")
+    printed = capsys.readouterr().out
+    assert "report.html" in printed
+    assert ".png" not in printed
+
+
+def test_the_analysis_of_a_run_over_dds_draws_no_figures_when_told_not_to(
+        tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    assert main(["sim", str(short_scenario(tmp_path, "straight_line", 0.5)), "--out",
+                 str(run_dir), "--no-figures"]) == EXIT_OK
+    out = tmp_path / "analysed"
+    summary = analyse(run_dir / "bag", out, 0.05, figures=False)
+    assert summary.figures == []
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json"]
+    assert build_parser(["run"]).parse_args(
+        ["run", "default", "--out", str(out), "--no-figures"]).figures is False
+
+
+def test_the_verbs_choice_lists_are_the_values_of_the_enums_they_name() -> None:
+    assert tuple(name.value for name in ControllerName) == CONTROLLERS
+    assert tuple(mode.value for mode in RunMode) == RUN_MODES
+    assert RUN_MODES[0] == RunMode.LOCKSTEP.value  # fwds run's default
 
 
 def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,
@@ -47,7 +102,7 @@ def test_a_diverging_follower_makes_sim_exit_1(tmp_path: Path) -> None:
     scenario = diverging_scenario(tmp_path)
     out = tmp_path / "run"
     assert main(["sim", str(scenario), "--out", str(out), "--controller", "paper"]) == EXIT_FAILED
-    assert json.loads((out / "metrics.json").read_text())["any_diverged"] is True
+    assert valid_document(out / "metrics.json")["any_diverged"] is True
 
 
 def test_a_bad_scenario_exits_2_naming_file_and_field(tmp_path: Path,

@@ -8,7 +8,6 @@ Scenarios are cut to a few seconds so the whole file stays around a minute.
 from __future__ import annotations
 
 import dataclasses
-import json
 import signal
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from tests.support.dds_support import (
     read_with_rosbags,
     start_run,
 )
+from tests.support.metrics_support import valid_document
 
 pytestmark = pytest.mark.dds  # every test runs fwds run
 
@@ -65,7 +65,7 @@ def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> No
     for name in ("params", "logs"):
         assert sorted(p.stem for p in (out / name).iterdir()) == sorted(
             s.name for s in node_specs(scenario, RunMode.LOCKSTEP))
-    metrics = json.loads((out / "metrics.json").read_text())
+    metrics = valid_document(out / "metrics.json")
     assert "latency" not in metrics  # lockstep has no wall-clock latency
     assert (out / RUN_SCENARIO_FILE).read_text(encoding="utf-8") == scenario.text
     _report_and_info_read_the_bag_as_the_run_did(out, tmp_path / "report")
@@ -75,8 +75,7 @@ def _report_and_info_read_the_bag_as_the_run_did(run_dir: Path, report_dir: Path
     """``fwds report`` on a run's bag writes the metrics the run wrote; ``fwds info`` counts
     what rosbags counts."""
     assert main(["report", str(run_dir / "bag"), "--out", str(report_dir)]) == EXIT_OK
-    assert json.loads((report_dir / "metrics.json").read_text()) == json.loads(
-        (run_dir / "metrics.json").read_text())
+    assert valid_document(report_dir / "metrics.json") == valid_document(run_dir / "metrics.json")
     with Reader(run_dir / "bag") as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert {t.name: t.count for t in bag_info(run_dir / "bag").topics} == counts
@@ -88,7 +87,7 @@ def test_a_short_realtime_run_converges_and_reports_latency(tmp_path: Path) -> N
     process = start_run(short_scenario(tmp_path, "default", 8.0), out, "--mode", "realtime")
     output = finish(process, timeout=100)
     assert process.returncode == 0, output
-    metrics = json.loads((out / "metrics.json").read_text())
+    metrics = valid_document(out / "metrics.json")
     assert metrics["all_converged"] is True, output
     assert 7.0 < metrics["duration_s"] <= 8.5
     latency = metrics["latency"]

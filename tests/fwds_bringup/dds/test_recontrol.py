@@ -68,6 +68,7 @@ from tests.support.dds_support import (
     kill_node,
     processes_naming,
 )
+from tests.support.metrics_support import valid_document
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -368,7 +369,7 @@ def test_the_recorded_controller_reproduces_the_recorded_commands(
         f"{joint} {entry['max_abs_difference']:.3g} rad/s" for joint, entry in commands.items()))
     assert all(entry["max_abs_difference"] <= REPRODUCED for entry in commands.values())
     assert any(entry["max_abs_recorded"] > 0.1 for entry in commands.values())
-    metrics = json.loads((run_dir / "metrics.json").read_text())["followers"][follower]
+    metrics = valid_document(run_dir / "metrics.json")["followers"][follower]
     for side in ("recorded", "new"):
         assert comparison[side]["saturation_time_s"] == pytest.approx(
             metrics["saturation_time_s"], abs=1e-9)
