@@ -4,6 +4,7 @@ panel (inspected through the Figure it draws, not its pixels), and the side-by-s
 from __future__ import annotations
 
 import dataclasses
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from fwds_bringup.analysis.figures import (
     steering_figure,
     write_comparison,
     write_figure4,
+    write_run_figures,
     write_steering,
 )
 from fwds_bringup.analysis.run_data import read_run
@@ -200,3 +202,31 @@ def test_the_comparison_is_written_as_four_pngs(run: RunData, tmp_path: Path) ->
                                        "compare_heading_error.png", "compare_steering.png"]
     for path in paths:
         assert path.read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_the_runs_pngs_drawn_in_forked_processes_are_the_bytes_drawn_in_one(
+        run: RunData, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Outside xdist, pytest-rerunfailures runs a server thread, which would prevent the fork.
+    monkeypatch.setattr(figures, "forkable", lambda: True)
+    serial = write_run_figures(run, tmp_path / "serial", threshold=0.1, jobs=1)
+    forked = write_run_figures(run, tmp_path / "forked", threshold=0.1, jobs=2)
+    assert [p.name for p in forked] == list(figures.RUN_FIGURES)
+    assert [p.read_bytes() for p in forked] == [p.read_bytes() for p in serial]
+
+
+def test_with_another_thread_running_the_runs_pngs_are_drawn_without_forking(
+        run: RunData, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("forked with a thread running")
+
+    monkeypatch.setattr(figures, "ProcessPoolExecutor", refuse)
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        paths = write_run_figures(run, tmp_path, jobs=2)
+    finally:
+        release.set()
+        other.join()
+    assert [p.name for p in paths] == list(figures.RUN_FIGURES)
+    assert all(p.read_bytes().startswith(PNG_SIGNATURE) for p in paths)

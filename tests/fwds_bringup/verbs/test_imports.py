@@ -1,5 +1,6 @@
-"""What each verb loads: ``fwds --help`` and argument errors none of numpy, matplotlib or
-rclpy; ``info``, ``report`` and ``reproduce`` never rclpy nor a message package."""
+"""What each verb loads: ``fwds --help`` and argument errors none of numpy, matplotlib, scipy
+or rclpy; ``fwds scenarios`` not the analysis; ``--no-figures`` no matplotlib; ``info``,
+``report`` and ``reproduce`` never rclpy nor a message package."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-# Runs ``main`` on each argv in a fresh interpreter, then prints the top-level modules loaded.
+from tests.support.bringup_support import short_scenario
+
+# Runs ``main`` on each argv in a fresh interpreter, then prints the modules loaded.
 _PROBE = """
 import json, sys
 from fwds_bringup.cli import main
@@ -18,14 +21,22 @@ for argv in json.loads(sys.argv[1]):
         main(argv)
     except SystemExit:
         pass
-print(json.dumps(sorted({name.split(".")[0] for name in sys.modules})))
+print(json.dumps(sorted(sys.modules)))
 """
 
+_HEAVY = {"numpy", "matplotlib", "scipy", "rclpy", "yaml", "rosbags", "mcap"}
 
-def _loaded(*argvs: Sequence[str]) -> set[str]:
+
+def _modules(*argvs: Sequence[str]) -> set[str]:
+    """Every module loaded by ``fwds`` run on each of ``argvs`` in turn, in one interpreter."""
     result = subprocess.run([sys.executable, "-c", _PROBE, json.dumps(argvs)],
                             capture_output=True, text=True, check=True, timeout=120)
     return set(json.loads(result.stdout.splitlines()[-1]))
+
+
+def _loaded(*argvs: Sequence[str]) -> set[str]:
+    """The top-level packages of :func:`_modules`."""
+    return {name.split(".")[0] for name in _modules(*argvs)}
 
 
 def _ros(modules: set[str]) -> set[str]:
@@ -33,9 +44,33 @@ def _ros(modules: set[str]) -> set[str]:
             or m in {"builtin_interfaces", "rcl_interfaces"}}
 
 
-def test_help_and_a_mistyped_verb_load_neither_numpy_matplotlib_nor_rclpy() -> None:
+def test_help_and_a_mistyped_verb_load_neither_numpy_matplotlib_scipy_nor_rclpy() -> None:
     loaded = _loaded(["--help"], ["infoo"], [])
-    assert loaded.isdisjoint({"numpy", "matplotlib", "rclpy", "yaml", "rosbags", "mcap"})
+    assert loaded.isdisjoint(_HEAVY)
+
+
+def test_argument_errors_of_the_verbs_load_neither_numpy_matplotlib_scipy_nor_rclpy() -> None:
+    loaded = _loaded(["sim"], ["sim", "x", "--out", "y", "--controller", "nope"],
+                     ["run", "x", "--out", "y", "--mode", "nope"], ["report"],
+                     ["run", "x", "--out", "y", "--controller", "nope"], ["sim", "--help"])
+    assert loaded.isdisjoint(_HEAVY)
+
+
+def test_scenarios_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
+    modules = _modules(["scenarios"])
+    assert not {m for m in modules if m.startswith("fwds_bringup.analysis")}
+    assert {m.split(".")[0] for m in modules}.isdisjoint({"matplotlib", "scipy", "rclpy"})
+    assert "fwds_bringup.scenario.scenario" in modules  # it did list the scenarios
+
+
+def test_sim_and_report_without_figures_do_not_load_matplotlib(tmp_path: Path) -> None:
+    scenario = short_scenario(tmp_path, "straight_line", 0.5)
+    run_dir, out = tmp_path / "run", tmp_path / "report"
+    modules = _modules(["sim", str(scenario), "--out", str(run_dir), "--no-figures"],
+                       ["report", str(run_dir / "bag"), "--out", str(out), "--no-figures"])
+    assert (out / "report.html").is_file()
+    assert "fwds_bringup.analysis.report_page" in modules
+    assert "matplotlib" not in {m.split(".")[0] for m in modules}
 
 
 def test_recontrol_does_load_rclpy_so_the_probe_would_see_it(tmp_path: Path) -> None:

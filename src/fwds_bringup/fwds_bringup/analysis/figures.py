@@ -8,25 +8,33 @@ other documents) and is written by ``write_*``. Drawn with matplotlib's object A
 canvas: no pyplot, so no global figure state and nothing to close; each figure is freed with
 its last reference. Artists that mark events carry a ``gid`` (``<kind>:<robot>``, kinds below)
 so they can be found in the figure and in an SVG export.
+
+matplotlib is imported by the first figure drawn, not with this module: the report page and
+``--no-figures`` runs use its names without paying for matplotlib (about 0.5 s).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+import multiprocessing
+import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.patches import Polygon
 
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, convergence_threshold
 from fwds_bringup.analysis.series import IntArray, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.state import ModelKind
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 TRAJECTORIES = "fig4a_trajectories.png"
 VELOCITIES = "fig4b_velocities.png"
@@ -99,6 +107,9 @@ def _colours(run: RunData) -> dict[str, str]:
 
 def _figure(rows: int = 1, columns: int = 1, *, sharex: bool = False) -> tuple[Figure,
                                                                                list[Axes]]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(_SIZE[0] * columns, _SIZE[1] * rows), layout="constrained")
     FigureCanvasAgg(figure)
     grid = figure.subplots(rows, columns, squeeze=False, sharex=sharex)
@@ -132,6 +143,8 @@ def save_figure(figure: Figure, path: Path, dpi: int = _DPI) -> Path:
 
 
 def _footprints(axes: Axes, robot: RobotSeries, colour: str) -> None:
+    from matplotlib.patches import Polygon
+
     d = estimated_wheelbase(robot)
     if d is None:
         return
@@ -290,6 +303,65 @@ def write_steering(run: RunData, out_dir: Path) -> Path:
     """Write :func:`steering_figure` into ``out_dir`` (created) as ``STEERING``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     return save_figure(steering_figure(run), out_dir / STEERING)
+
+
+RUN_FIGURES = (TRAJECTORIES, VELOCITIES, POSITION_ERROR, HEADING_ERROR, STEERING)
+"""The PNGs every run writes, in the order :func:`write_run_figures` returns them."""
+
+
+def run_figure(name: str, run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Figure:
+    """The panel of :data:`RUN_FIGURES` written as ``name``."""
+    if name == POSITION_ERROR:
+        return position_error_figure(run, threshold)
+    draw: dict[str, Callable[[RunData], Figure]] = {
+        TRAJECTORIES: trajectories_figure, VELOCITIES: velocities_figure,
+        HEADING_ERROR: heading_error_figure, STEERING: steering_figure}
+    return draw[name](run)
+
+
+_inherited: tuple[RunData, Path, float] | None = None
+"""A forked worker's job, set by its initializer: inherited with the fork, never pickled."""
+
+
+def _inherit(run: RunData, out_dir: Path, threshold: float) -> None:
+    global _inherited  # one job per worker process, set once
+    _inherited = (run, out_dir, threshold)
+
+
+def _write_inherited(name: str) -> Path:
+    assert _inherited is not None
+    run, out_dir, threshold = _inherited
+    return save_figure(run_figure(name, run, threshold), out_dir / name)
+
+
+def default_jobs() -> int:
+    """Processes drawing a run's figures: 2 where there are 2 cores (what was measured)."""
+    return min(2, os.cpu_count() or 1)
+
+
+def forkable() -> bool:
+    """Whether this process may fork workers: fork exists and no other thread runs (one could
+    hold a lock the child would then wait on forever)."""
+    return threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods()
+
+
+def write_run_figures(run: RunData, out_dir: Path, *, threshold: float = DEFAULT_THRESHOLD,
+                      jobs: int | None = None) -> list[Path]:
+    """Write :data:`RUN_FIGURES` into ``out_dir`` (created) and return their paths, drawn in
+    ``jobs`` forked processes (default :func:`default_jobs`), the same bytes as drawn here.
+
+    Serial where fork is unsafe (other threads running, e.g. rclpy's) or unavailable.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = default_jobs() if jobs is None else jobs
+    if jobs < 2 or not forkable():
+        return [save_figure(run_figure(name, run, threshold), out_dir / name)
+                for name in RUN_FIGURES]
+    # Imported before the fork, so no worker pays matplotlib's import again.
+    import matplotlib.backends.backend_agg  # noqa: F401
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"),
+                             initializer=_inherit, initargs=(run, out_dir, threshold)) as pool:
+        return list(pool.map(_write_inherited, RUN_FIGURES))
 
 
 def _grid(count: int) -> tuple[int, int]:

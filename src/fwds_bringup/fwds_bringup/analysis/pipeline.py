@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fwds_bringup.analysis.figures import write_comparison, write_figure4, write_steering
+from fwds_bringup.analysis.figures import write_comparison, write_run_figures
 from fwds_bringup.analysis.metrics import (
     compute_metrics,
     convergence_threshold,
@@ -39,6 +39,7 @@ class RunSummary:
     bag: Path
     metrics_file: Path
     figures: list[Path]
+    """Empty when figures were not asked for."""
     metrics: Metrics
 
     @property
@@ -71,17 +72,18 @@ def prepare(out: Path, overwrite: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def analyse(bag: Path, out: Path, threshold: float) -> RunSummary:
-    """Metrics and figures from a recorded bag."""
-    return _analysed(read_run(bag), bag, out, threshold)
+def analyse(bag: Path, out: Path, threshold: float, *, figures: bool = True) -> RunSummary:
+    """Metrics and (if ``figures``) figures from a recorded bag."""
+    return _analysed(read_run(bag), bag, out, threshold, figures)
 
 
-def _analysed(run: RunData, bag: Path, out: Path, threshold: float) -> RunSummary:
+def _analysed(run: RunData, bag: Path, out: Path, threshold: float,
+              figures: bool) -> RunSummary:
     metrics = compute_metrics(run, threshold)
     metrics_file = out / "metrics.json"
     write_metrics(metrics, metrics_file)
-    figures = [*write_figure4(run, out, threshold=threshold), write_steering(run, out)]
-    return RunSummary(bag, metrics_file, figures, metrics)
+    drawn = write_run_figures(run, out, threshold=threshold) if figures else []
+    return RunSummary(bag, metrics_file, drawn, metrics)
 
 
 LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -177,11 +179,12 @@ def _warnings(run: RunData) -> list[str]:
     return lines
 
 
-def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None = None
-           ) -> ReportSummary:
+def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None = None, *,
+           figures: bool = True) -> ReportSummary:
     """Metrics and figures from bags alone, each at the threshold of the scenario it carries,
     and the report pages; with several bags each one's outputs go to ``out/<label>`` and the
-    comparison figures to ``out``. Every bag is read before anything is written.
+    comparison figures to ``out``. Every bag is read before anything is written. Without
+    ``figures``, metrics and pages only (the pages then have no figure sections).
 
     Raises :class:`~fwds_bringup.bag.errors.BagError` for a missing, damaged or incomplete bag
     and :class:`ConfigError` for bad ``labels``.
@@ -192,9 +195,10 @@ def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None = None
     out.mkdir(parents=True, exist_ok=True)
     single = len(runs) == 1
     summaries = {label: _analysed(run, run.bag, out if single else out / label,
-                                  convergence_threshold(run))
+                                  convergence_threshold(run), figures)
                  for label, run in zip(labels, runs, strict=True)}
-    comparison = [] if single else write_comparison(list(zip(labels, runs, strict=True)), out)
+    labelled = list(zip(labels, runs, strict=True))
+    comparison = [] if single or not figures else write_comparison(labelled, out)
     page_runs = [PageRun(label, run.bag, run.scenario_name, _controllers(run), _robots(run),
                          summary.metrics,
                          "" if run.truncation is None else run.truncation.text(),
@@ -222,8 +226,9 @@ def feasibility_warnings(result: SimResult) -> list[str]:
     return lines
 
 
-def write_all(scenario: Scenario, result: SimResult, out: Path) -> RunSummary:
-    """Record a batch result as a bag, then analyse the bag."""
+def write_all(scenario: Scenario, result: SimResult, out: Path, *,
+              figures: bool = True) -> RunSummary:
+    """Record a batch result as a bag, then analyse the bag (figures if ``figures``)."""
     bag = out / "bag"
     write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
-    return analyse(bag, out, scenario.convergence_threshold)
+    return analyse(bag, out, scenario.convergence_threshold, figures=figures)

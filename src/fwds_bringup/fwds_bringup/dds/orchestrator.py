@@ -81,10 +81,11 @@ def node_child(spec: NodeSpec, out: Path) -> ChildSpec:
 
 def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         domain_id: int | None = None, *, overwrite: bool = False,
-        nodes: Sequence[NodeSpec] | None = None) -> RunResult:
+        nodes: Sequence[NodeSpec] | None = None, figures: bool = True) -> RunResult:
     """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
     one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
-    parameters). Raises :class:`ConfigError` for bad input, before anything starts."""
+    parameters); ``figures``: whether the analysis draws the PNGs. Raises
+    :class:`ConfigError` for bad input, before anything starts."""
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
                                         "metrics.json")
@@ -117,17 +118,20 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         mode is RunMode.LOCKSTEP) else ""
     print(f"fwds run: {recording.sim_time:.2f} s of run time in {recording.run_seconds:.2f} s"
           f"{steps}", flush=True)
-    summary = _analyse(scenario, mode, recording, out)
+    summary = _analyse(scenario, mode, recording, out, figures)
     print(summary.table())
     print(f"bag:     {bag} ({recording.messages} messages)\nmetrics: {summary.metrics_file}")
-    print("figures: " + ", ".join(str(p) for p in summary.figures))
+    if summary.figures:
+        print("figures: " + ", ".join(str(p) for p in summary.figures))
     print(f"params:  {out / 'params'}\nlogs:    {out / 'logs'}")
     return RunResult(Status.DIVERGED if summary.any_diverged else Status.OK, bag, recording,
                      summary=summary)
 
 
-def _analyse(scenario: Scenario, mode: RunMode, recording: Recording, out: Path) -> RunSummary:
-    summary = outputs.analyse(recording.bag, out, scenario.convergence_threshold)
+def _analyse(scenario: Scenario, mode: RunMode, recording: Recording, out: Path,
+             figures: bool) -> RunSummary:
+    summary = outputs.analyse(recording.bag, out, scenario.convergence_threshold,
+                              figures=figures)
     lat = summary.metrics.get("latency")
     if mode is RunMode.REALTIME and isinstance(lat, dict):
         print(f"command latency: p50 {_ms(lat['p50_ms'])}, p99 {_ms(lat['p99_ms'])} over "

@@ -14,11 +14,23 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 """DESIGN.md: 0 success, 1 the run failed or a follower diverged, 2 bad input."""
 
 
+CONTROLLERS = ("paper", "backstepping", "cascade", "front_point")
+"""``ControllerName``'s values (a test keeps them equal), spelled out so that parsing arguments
+does not import fwds_kinematics and numpy."""
+RUN_MODES = ("lockstep", "realtime")
+"""``RunMode``'s values (tested equal), for the same reason."""
+
+
 def controller_choices() -> list[str]:
     """The names ``--controller`` accepts."""
-    from fwds_kinematics.controllers import ControllerName
+    return list(CONTROLLERS)
 
-    return [name.value for name in ControllerName]
+
+def add_no_figures(parser: argparse.ArgumentParser) -> None:
+    """The ``--no-figures`` option: metrics and bag only, no PNGs (for scripts)."""
+    parser.add_argument("--no-figures", dest="figures", action="store_false",
+                        help="draw no PNGs (metrics.json, the bag and report pages "
+                             "still written): faster, for scripts")
 
 
 def load(argument: str, controller: str | None) -> Scenario:

@@ -8,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK
+from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK, add_no_figures
 
 HELP = "metrics, figures and a report page from one or several bags"
 
@@ -19,18 +19,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument("--label", nargs="+", metavar="NAME",
                         help="one name per bag (default: each bag's run directory)")
+    add_no_figures(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     from fwds_bringup.analysis import pipeline as outputs
 
-    summary = outputs.report(args.bag, args.out, args.label)
+    summary = outputs.report(args.bag, args.out, args.label, figures=args.figures)
     for warning in summary.warnings:
         print(f"fwds: warning: {warning}", file=sys.stderr)
     print(summary.table())
     for label, run in summary.runs.items():
-        print(f"{label}: metrics {run.metrics_file}; figures "
-              + ", ".join(str(p) for p in run.figures))
+        drawn = "; figures " + ", ".join(str(p) for p in run.figures) if run.figures else ""
+        print(f"{label}: metrics {run.metrics_file}{drawn}")
     if summary.comparison:
         print("comparison: " + ", ".join(str(p) for p in summary.comparison))
     print("report: " + ", ".join(str(p) for p in summary.pages))

@@ -6,18 +6,22 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fwds_bringup.verbs.common import controller_choices, domain_id, load, run_exit_code
+from fwds_bringup.verbs.common import (
+    RUN_MODES,
+    add_no_figures,
+    controller_choices,
+    domain_id,
+    load,
+    run_exit_code,
+)
 
 HELP = "one process per node over DDS, recorded"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from fwds_sim.wire.contract import RunMode
-
     parser.add_argument("scenario", help="scenario file or shipped name")
     parser.add_argument("--out", type=Path, required=True, help="output directory")
-    parser.add_argument("--mode", choices=[m.value for m in RunMode],
-                        default=RunMode.LOCKSTEP.value,
+    parser.add_argument("--mode", choices=RUN_MODES, default=RUN_MODES[0],
                         help="lockstep: sim time, deterministic (default); realtime: "
                              "wall-clock rates")
     parser.add_argument("--domain-id", type=domain_id, metavar="N",
@@ -26,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run every follower on this controller, default gains")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing run in --out")
+    add_no_figures(parser)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -34,5 +39,5 @@ def main(args: argparse.Namespace) -> int:
     from fwds_sim.wire.contract import RunMode
 
     result = run(load(args.scenario, args.controller), args.out, RunMode(args.mode),
-                 args.domain_id, overwrite=args.overwrite)
+                 args.domain_id, overwrite=args.overwrite, figures=args.figures)
     return run_exit_code(result.status, result.signal)

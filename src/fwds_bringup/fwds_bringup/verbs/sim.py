@@ -6,7 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK, controller_choices, load
+from fwds_bringup.verbs.common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_no_figures,
+    controller_choices,
+    load,
+)
 
 HELP = "in-process batch run (no DDS)"
 
@@ -18,6 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run every follower on this controller, default gains")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing bag in --out")
+    add_no_figures(parser)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -27,10 +34,11 @@ def main(args: argparse.Namespace) -> int:
     scenario = load(args.scenario, args.controller)
     outputs.prepare(args.out, args.overwrite)
     result = simulate(scenario.formation, scenario.initial, scenario.timing)
-    summary = outputs.write_all(scenario, result, args.out)
+    summary = outputs.write_all(scenario, result, args.out, figures=args.figures)
     for warning in outputs.feasibility_warnings(result):
         print(f"fwds: warning: {warning}", file=sys.stderr)
     print(summary.table())
     print(f"bag:     {summary.bag}\nmetrics: {summary.metrics_file}")
-    print("figures: " + ", ".join(str(p) for p in summary.figures))
+    if summary.figures:
+        print("figures: " + ", ".join(str(p) for p in summary.figures))
     return EXIT_FAILED if summary.any_diverged else EXIT_OK
