@@ -1,7 +1,9 @@
 """The matplotlib cost of a run's five PNGs (Figure 4 a-d and the steering panel), on the bag of
-``fwds sim default``: matplotlib's import, each figure's drawing and its savefig, and the five
-written one after the other (the old path) against forked processes (the path runs take), as
-medians of several repeats, with their ratio.
+``fwds sim default``: matplotlib's import, each figure's drawing and its savefig; the five
+written one after the other (the path runs take) against ``--jobs`` forked processes (the lever
+tried), in wall and CPU seconds; and ``fwds report`` of the bag with figures and with
+``--no-figures``, each in a fresh process. Medians of ``--repeats``, the two sides of each
+ratio alternated so that the machine's load weighs on both alike.
 
     ./fwds-env python benchmarks/bench_figures.py [--repeats N] [--jobs J]
 """
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import resource
 import statistics
 import subprocess
 import sys
@@ -35,14 +38,23 @@ print(time.perf_counter() - start)
 """
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its reaped children (the forked workers)."""
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF,
+                                                         resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def timed(action: Callable[[], object]) -> tuple[float, float]:
+    """Wall and CPU seconds of one call of ``action``."""
+    wall, cpu = time.perf_counter(), _cpu()
+    action()
+    return time.perf_counter() - wall, _cpu() - cpu
+
+
 def median_seconds(action: Callable[[], object], repeats: int) -> float:
     """The median wall time (s) of ``action`` over ``repeats`` calls."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        action()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    return statistics.median(timed(action)[0] for _ in range(repeats))
 
 
 def import_seconds(repeats: int) -> float:
@@ -56,10 +68,26 @@ def _draw(name: str, run: RunData, threshold: float) -> None:
     figures.run_figure(name, run, threshold).canvas.draw()
 
 
+def _report(bag: Path, out: Path, *options: str) -> None:
+    subprocess.run([sys.executable, "-m", "fwds_bringup.cli", "report", str(bag), "--out",
+                    str(out), *options], capture_output=True, check=True)
+
+
+def _pair(first: Callable[[], object], second: Callable[[], object],
+          repeats: int) -> list[tuple[float, float]]:
+    """Median (wall, CPU) seconds of ``first`` and of ``second``, called alternately."""
+    times: list[list[tuple[float, float]]] = [[], []]
+    for _ in range(repeats):
+        times[0].append(timed(first))
+        times[1].append(timed(second))
+    return [(statistics.median(t[0] for t in side), statistics.median(t[1] for t in side))
+            for side in times]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--jobs", type=int, default=figures.default_jobs())
+    parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     print(f"matplotlib import: {import_seconds(args.repeats):.3f} s")
     scenario = load_scenario(resolve("default"))
@@ -76,18 +104,19 @@ def main() -> None:
             save = median_seconds(functools.partial(figures.save_figure, panel, out / "x.png"),
                                   args.repeats)
             print(f"{name:<26} build+draw {draw:.3f} s   savefig {save:.3f} s")
-        # Alternated, so that the machine's load varies the same for both.
-        serial, forked = [], []
-        for _ in range(args.repeats):
-            serial.append(median_seconds(
-                lambda: figures.write_run_figures(run, out, threshold=threshold, jobs=1), 1))
-            forked.append(median_seconds(
-                lambda: figures.write_run_figures(run, out, threshold=threshold,
-                                                  jobs=args.jobs), 1))
-    old, new = statistics.median(serial), statistics.median(forked)
-    print(f"five PNGs, serial (old path): {old:.3f} s")
-    print(f"five PNGs, {args.jobs} forked processes: {new:.3f} s   "
-          f"serial / forked: {old / new:.2f}x")
+        (serial, serial_cpu), (forked, forked_cpu) = _pair(
+            functools.partial(figures.write_run_figures, run, out, threshold=threshold),
+            functools.partial(figures.write_run_figures, run, out, threshold=threshold,
+                              jobs=args.jobs), args.repeats)
+        print(f"five PNGs, serial: {serial:.3f} s ({serial_cpu:.3f} s CPU)")
+        print(f"five PNGs, {args.jobs} forked processes: {forked:.3f} s ({forked_cpu:.3f} s "
+              f"CPU)   serial / forked: {serial / forked:.2f}x wall, "
+              f"{serial_cpu / forked_cpu:.2f}x CPU")
+        (drawn, _), (bare, _) = _pair(
+            functools.partial(_report, out / "bag", out / "drawn"),
+            functools.partial(_report, out / "bag", out / "bare", "--no-figures"),
+            args.repeats)
+    print(f"fwds report: {drawn:.3f} s; --no-figures: {bare:.3f} s   ratio {drawn / bare:.2f}x")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ from __future__ import annotations
 import itertools
 import math
 import multiprocessing
-import os
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -334,11 +333,6 @@ def _write_inherited(name: str) -> Path:
     return save_figure(run_figure(name, run, threshold), out_dir / name)
 
 
-def default_jobs() -> int:
-    """Processes drawing a run's figures: 2 where there are 2 cores (what was measured)."""
-    return min(2, os.cpu_count() or 1)
-
-
 def forkable() -> bool:
     """Whether this process may fork workers: fork exists and no other thread runs (one could
     hold a lock the child would then wait on forever)."""
@@ -346,14 +340,14 @@ def forkable() -> bool:
 
 
 def write_run_figures(run: RunData, out_dir: Path, *, threshold: float = DEFAULT_THRESHOLD,
-                      jobs: int | None = None) -> list[Path]:
-    """Write :data:`RUN_FIGURES` into ``out_dir`` (created) and return their paths, drawn in
-    ``jobs`` forked processes (default :func:`default_jobs`), the same bytes as drawn here.
+                      jobs: int = 1) -> list[Path]:
+    """Write :data:`RUN_FIGURES` into ``out_dir`` (created) and return their paths; with
+    ``jobs`` > 1 drawn in that many forked processes (the same bytes), where fork is safe.
 
-    Serial where fork is unsafe (other threads running, e.g. rclpy's) or unavailable.
+    One by default: on the shared 2 cores the forked path was slower (0.85-1.12x) and took a
+    quarter more CPU time (benchmarks/bench_figures.py); it stays for an idle machine to try.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = default_jobs() if jobs is None else jobs
     if jobs < 2 or not forkable():
         return [save_figure(run_figure(name, run, threshold), out_dir / name)
                 for name in RUN_FIGURES]
