@@ -204,6 +204,7 @@ def test_the_comparison_is_written_as_four_pngs(run: RunData, tmp_path: Path) ->
         assert path.read_bytes().startswith(PNG_SIGNATURE)
 
 
+@pytest.mark.slow  # ten PNGs, for a path runs do not take by default
 def test_the_runs_pngs_drawn_in_forked_processes_are_the_bytes_drawn_in_one(
         run: RunData, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # Outside xdist, pytest-rerunfailures runs a server thread, which would prevent the fork.
@@ -214,6 +215,7 @@ def test_the_runs_pngs_drawn_in_forked_processes_are_the_bytes_drawn_in_one(
     assert [p.read_bytes() for p in forked] == [p.read_bytes() for p in serial]
 
 
+@pytest.mark.slow  # five PNGs, for a path runs do not take by default
 def test_with_another_thread_running_the_runs_pngs_are_drawn_without_forking(
         run: RunData, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*_args: object, **_kwargs: object) -> None:
