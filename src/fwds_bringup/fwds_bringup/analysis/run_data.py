@@ -22,6 +22,7 @@ import math
 import struct
 from collections import defaultdict
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
@@ -30,13 +31,20 @@ import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 
-from fwds_bringup.analysis.series import CarSeries, ControllerSeries, RobotSeries, RunData
+from fwds_bringup.analysis.series import (
+    CarSeries,
+    ControllerSeries,
+    IntArray,
+    RobotSeries,
+    RunData,
+)
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.errors import ConfigError
+from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (
     DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
@@ -119,20 +127,89 @@ def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
     return None
 
 
-_Row = tuple[int, tuple[float, ...]]
-"""A message's stamp (ns, not yet from the run's start) and its values."""
+_WIDTH = {"odom": 6, "joints": 2, "cmd": 2}
+"""Values per message of each fixed-layout kind: odometry ``(x, y, yaw, v_x, v_y, yaw rate)``,
+joint states ``(phi, held wheel rate)``, command ``(wheel rate, omega)``."""
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """One topic's messages in the bag's order: stamps (ns, not yet from the run's start),
+    values of shape (n, width), log times (ns) and positions in the bag's message order."""
+
+    stamps: IntArray
+    values: FloatArray
+    log: IntArray
+    order: IntArray
+
+    def __len__(self) -> int:
+        return len(self.stamps)
+
+    def clipped(self, horizon_ns: int) -> _Rows:
+        keep = self.stamps <= horizon_ns
+        return _Rows(self.stamps[keep], self.values[keep], self.log[keep], self.order[keep])
+
+
+def _layout_of(kind: str, message: Any) -> tuple[cdr.Layout, tuple[str, ...]] | None:
+    """The fixed layout of a topic whose first message is ``message``, and its joint names;
+    None for a message that no layout describes (it goes the per-message way)."""
+    try:
+        if kind == "odom":
+            return cdr.odometry_layout(message.header.frame_id, message.child_frame_id), ()
+        names = tuple(message.name)
+        return cdr.joint_state_layout(message.header.frame_id, names, len(message.position),
+                                      len(message.velocity), len(message.effort)), names
+    except (AttributeError, TypeError, UnicodeError):
+        return None
+
+
+def _each(function: Callable[[float, float], float], a: FloatArray,
+          b: FloatArray) -> FloatArray:
+    """``function`` (a ``math`` one) of each pair: the per-message path's exact floats."""
+    return np.fromiter(map(function, a.tolist(), b.tolist()), dtype=np.float64, count=len(a))
+
+
+def _extracted(kind: str, names: tuple[str, ...],
+               recs: cdr.Records) -> tuple[IntArray, FloatArray]:
+    """The stamps (ns) and values (:data:`_WIDTH`) of decoded records, as :meth:`_Collector.
+    _values` gives them one message at a time; ``ValueError`` or ``IndexError`` where it
+    would raise."""
+    stamps = recs["sec"].astype(np.int64) * NS_PER_S + recs["nanosec"].astype(np.int64)
+    if kind == "odom":
+        q = recs["orientation"]
+        yaw = 2.0 * _each(math.atan2, q[:, 2], q[:, 3])
+        position, linear = recs["position"], recs["linear"]
+        return stamps, np.column_stack((position[:, 0], position[:, 1], yaw, linear[:, 0],
+                                        linear[:, 1], recs["angular"][:, 2]))
+    steer = names.index(STEER_JOINT)
+    drive = next((i for i, name in enumerate(names) if name in DRIVE_JOINT_NAMES), None)
+    if kind == "joints":
+        held = (np.full(len(recs), math.nan) if drive is None
+                else np.asarray(recs["velocity"][:, drive], dtype=np.float64))
+        return stamps, np.column_stack((recs["position"][:, steer], held))
+    if drive is None:
+        msg = f"no drive joint ({sorted(DRIVE_JOINT_NAMES)}) among {list(names)}"
+        raise ValueError(msg)
+    return stamps, np.column_stack((recs["velocity"][:, drive], recs["velocity"][:, steer]))
 
 
 class _Collector:
-    """Per-topic rows of plain values, filled while the bag streams past."""
+    """What the analysis reads, filled while the bag streams past: the statuses and start at
+    once, the fixed-layout topics kept raw and decoded a whole topic at a time
+    (:mod:`fwds_sim.wire.cdr`) by :meth:`finish`, each message whose layout differs from its
+    topic's first through rosbags' per-message decoder."""
 
     def __init__(self, bag: Path) -> None:
         self._bag = bag
         self.kinds: dict[str, tuple[str, str] | None] = {}
         """Every topic seen, with what it is to the analysis."""
         self.start_ns: int | None = None
-        self.rows: dict[tuple[str, str], list[_Row]] = defaultdict(list)
-        """(kind, robot) -> rows, for the odometry, joint states and commands."""
+        self._raw: dict[str, tuple[str, list[int], list[int], list[bytes]]] = {}
+        """Topic -> (type, bag order, log times, payloads) of the odometry, joint states and
+        commands, until :meth:`finish`."""
+        self._taken = 0
+        self.rows: dict[tuple[str, str], _Rows] = {}
+        """(kind, robot) -> that topic's rows, after :meth:`finish`."""
         self.statuses: dict[str, list[tuple[int, Any]]] = defaultdict(list)
         """Status name -> (stamp, ``DiagnosticStatus``) of every status on ``/diagnostics``."""
         self.command_delays: list[tuple[int, int]] = []
@@ -145,46 +222,102 @@ class _Collector:
         return self.kinds[topic] is not None
 
     def take(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
-        """Deserialize one message of a wanted topic and keep what the analysis reads."""
-        try:
-            self._take(topic, TYPESTORE.deserialize_cdr(raw, msgtype), log_ns)
-        except (ValueError, IndexError, KeyError, struct.error) as exc:
-            raise BagError(self._bag, f"damaged or unexpected message at {topic} "
-                                      f"t={log_ns} ns: {exc!r}") from exc
-
-    def _take(self, topic: str, message: object, log_ns: int) -> None:
-        kind, robot = cast(tuple[str, str], self.kinds[topic])
+        """Keep one message of a wanted topic: a fixed-layout one raw, the others decoded."""
+        kind, _ = cast(tuple[str, str], self.kinds[topic])
+        if kind in _WIDTH:
+            _, order, log, payloads = self._raw.setdefault(topic, (msgtype, [], [], []))
+            order.append(self._taken)
+            log.append(log_ns)
+            payloads.append(raw)
+            self._taken += 1
+            return
+        message = self._decoded(topic, msgtype, log_ns, raw)
         if kind == "diagnostics":
             array = cast(Any, message)
             t = from_time(array.header.stamp)
             for status in array.status:
                 self.statuses[status.name].append((t, status))
-        elif kind == "start":
-            if self.start_ns is None:
-                self.start_ns = from_time(cast(Any, message).stamp)
-        elif kind == "odom":
-            odom = cast(Any, message)
-            v = odom.twist.twist
-            yaw = yaw_of(odom.pose.pose.orientation)
-            self.rows[kind, robot].append((from_time(odom.header.stamp), (
-                odom.pose.pose.position.x, odom.pose.pose.position.y, yaw, v.linear.x,
-                v.linear.y, v.angular.z)))
-        else:
-            joints = cast(Any, message)
-            t = from_time(joints.header.stamp)
-            steer = joints.name.index(STEER_JOINT)
-            drive = next((i for i, name in enumerate(joints.name)
+        elif self.start_ns is None:
+            self.start_ns = from_time(cast(Any, message).stamp)
+
+    def _decoded(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> object:
+        try:
+            return TYPESTORE.deserialize_cdr(raw, msgtype)
+        except (ValueError, IndexError, KeyError, struct.error) as exc:
+            raise BagError(self._bag, f"damaged or unexpected message at {topic} "
+                                      f"t={log_ns} ns: {exc!r}") from exc
+
+    def _values(self, topic: str, msgtype: str, log_ns: int,
+                raw: bytes) -> tuple[int, tuple[float, ...]]:
+        """One message's stamp (ns) and values (:data:`_WIDTH`), through rosbags."""
+        kind, _ = cast(tuple[str, str], self.kinds[topic])
+        message = cast(Any, self._decoded(topic, msgtype, log_ns, raw))
+        try:
+            if kind == "odom":
+                v = message.twist.twist
+                return from_time(message.header.stamp), (
+                    message.pose.pose.position.x, message.pose.pose.position.y,
+                    yaw_of(message.pose.pose.orientation), v.linear.x, v.linear.y,
+                    v.angular.z)
+            t = from_time(message.header.stamp)
+            steer = message.name.index(STEER_JOINT)
+            drive = next((i for i, name in enumerate(message.name)
                           if name in DRIVE_JOINT_NAMES), None)
             if kind == "joints":
-                held = math.nan if drive is None else float(joints.velocity[drive])
-                self.rows[kind, robot].append((t, (float(joints.position[steer]), held)))
-                return
+                held = math.nan if drive is None else float(message.velocity[drive])
+                return t, (float(message.position[steer]), held)
             if drive is None:
-                msg = f"no drive joint ({sorted(DRIVE_JOINT_NAMES)}) among {joints.name}"
+                msg = f"no drive joint ({sorted(DRIVE_JOINT_NAMES)}) among {message.name}"
                 raise ValueError(msg)
-            self.rows[kind, robot].append(
-                (t, (float(joints.velocity[drive]), float(joints.velocity[steer]))))
-            self.command_delays.append((t, log_ns - t))
+            return t, (float(message.velocity[drive]), float(message.velocity[steer]))
+        except (ValueError, IndexError) as exc:
+            raise BagError(self._bag, f"damaged or unexpected message at {topic} "
+                                      f"t={log_ns} ns: {exc!r}") from exc
+
+    def finish(self) -> None:
+        """Decode every fixed-layout topic kept raw into :attr:`rows` (once streamed)."""
+        delays: list[tuple[IntArray, IntArray, IntArray]] = []
+        for topic, (msgtype, order, log, payloads) in self._raw.items():
+            kind, robot = cast(tuple[str, str], self.kinds[topic])
+            rows = self._decode(topic, msgtype, kind, log, payloads)
+            self.rows[kind, robot] = _Rows(*rows, np.array(log, dtype=np.int64),
+                                           np.array(order, dtype=np.int64))
+            if kind == "cmd":
+                done = self.rows[kind, robot]
+                delays.append((done.order, done.stamps, done.log - done.stamps))
+        self._raw.clear()
+        if delays:
+            bag_order, stamps, delay = (np.concatenate(parts)
+                                        for parts in zip(*delays, strict=True))
+            by_bag = np.argsort(bag_order, kind="stable")
+            self.command_delays = list(zip(stamps[by_bag].tolist(), delay[by_bag].tolist(),
+                                           strict=True))
+
+    def _decode(self, topic: str, msgtype: str, kind: str, log: list[int],
+                payloads: list[bytes]) -> tuple[IntArray, FloatArray]:
+        count = len(payloads)
+        stamps = np.zeros(count, dtype=np.int64)
+        values = np.zeros((count, _WIDTH[kind]), dtype=np.float64)
+        matched = np.zeros(count, dtype=np.bool_)
+        try:
+            layout = _layout_of(kind, TYPESTORE.deserialize_cdr(payloads[0], msgtype))
+        except (ValueError, IndexError, KeyError, struct.error):
+            layout = None  # the per-message path below says what is wrong
+        if layout is not None:
+            recs, matched = cdr.unpack(layout[0], payloads)
+            try:
+                stamps[matched], values[matched] = _extracted(kind, layout[1], recs)
+            except (ValueError, IndexError):
+                matched[:] = False  # the per-message path says what is wrong, and where
+        for i in np.flatnonzero(~matched).tolist():
+            stamps[i], values[i] = self._values(topic, msgtype, log[i], payloads[i])
+        return stamps, values
+
+    def rows_of(self, kind: str, robot: str) -> _Rows:
+        """A robot's rows of ``kind`` (none if it has no messages)."""
+        empty = np.zeros(0, dtype=np.int64)
+        return self.rows.get((kind, robot), _Rows(empty, np.zeros((0, _WIDTH[kind])), empty,
+                                                  empty))
 
     def robots_with(self, kind: str) -> list[str]:
         """The robots with a topic of ``kind`` (``odom``, ``joints``, ``cmd``), in the order
@@ -194,18 +327,18 @@ class _Collector:
     def clip(self, horizon_ns: int) -> None:
         """Drop every row stamped after ``horizon_ns``."""
         for key, rows in self.rows.items():
-            self.rows[key] = [row for row in rows if row[0] <= horizon_ns]
+            self.rows[key] = rows.clipped(horizon_ns)
         for name, statuses in self.statuses.items():
             self.statuses[name] = [row for row in statuses if row[0] <= horizon_ns]
         self.command_delays = [row for row in self.command_delays if row[0] <= horizon_ns]
 
 
-def _columns(rows: list[_Row], width: int, origin_ns: int) -> list[FloatArray]:
+def _columns(rows: _Rows, width: int, origin_ns: int) -> list[FloatArray]:
     """Rows sorted by stamp, as the stamp (s from ``origin_ns``) and ``width`` value columns."""
-    rows = sorted(rows, key=lambda row: row[0])
+    by_stamp = np.argsort(rows.stamps, kind="stable")
     # In integer ns first: a wall-clock stamp as float seconds keeps only ~0.2 us.
-    stamps = np.array([row[0] for row in rows], dtype=np.int64) - origin_ns
-    values = np.array([row[1] for row in rows], dtype=np.float64).reshape(-1, width)
+    stamps = rows.stamps[by_stamp] - origin_ns
+    values = rows.values[by_stamp].reshape(-1, width)
     return [stamps / NS_PER_S, *(values[:, i] for i in range(width))]
 
 
@@ -260,15 +393,15 @@ def _car_series(bag: Path, name: str, rows: list[tuple[int, Any]], origin_ns: in
 def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries,
                   origin_ns: int) -> RobotSeries:
     for kind, topic in (("odom", odom_topic(robot)), ("joints", joint_states_topic(robot))):
-        if not seen.rows[kind, robot]:
+        if not len(seen.rows_of(kind, robot)):
             raise BagError(bag, f"no messages on {topic}")
-    time, x, y, yaw, vx, vy, yaw_rate = _columns(seen.rows["odom", robot], 6, origin_ns)
-    joint_time, steer, held_rate = _columns(seen.rows["joints", robot], 2, origin_ns)
+    time, x, y, yaw, vx, vy, yaw_rate = _columns(seen.rows_of("odom", robot), 6, origin_ns)
+    joint_time, steer, held_rate = _columns(seen.rows_of("joints", robot), 2, origin_ns)
     # Exact where the stamps coincide (np.interp returns the sample itself at a knot).
     phi = np.interp(time, joint_time, steer)
     # linear = V (cos phi, sin phi) in the body frame: V's sign is that of the projection.
     speed = np.hypot(vx, vy) * np.sign(vx * np.cos(phi) + vy * np.sin(phi))
-    cmd_time, wheel_rate, omega = _columns(seen.rows["cmd", robot], 2, origin_ns)
+    cmd_time, wheel_rate, omega = _columns(seen.rows_of("cmd", robot), 2, origin_ns)
     return RobotSeries(robot, time, x, y, np.unwrap(yaw), phi, speed, yaw_rate, cmd_time,
                        wheel_rate, omega, car, np.interp(time, joint_time, held_rate))
 
@@ -379,6 +512,7 @@ def read_run(bag: Path) -> RunData:
 def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
               truncation: Truncation | None) -> RunData:
     scenario_name, scenario_yaml = scenario
+    seen.finish()
     odometry = seen.robots_with("odom")
     if not odometry:
         raise BagError(bag, f"no robot odometry topic (/<robot>/odom, {ODOMETRY_TYPE}) "
@@ -402,7 +536,7 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
                             f"{DIAGNOSTICS_TOPIC}: a report needs one per follower")
     if truncation is not None:
         # The last stamp every robot topic and controller reached: a common end to analyse to.
-        stamps = [[t for t, _ in seen.rows[kind, robot]]
+        stamps = [seen.rows_of(kind, robot).stamps.tolist()
                   for robot in robots for kind in ("odom", "joints", "cmd")]
         stamps += [[t for t, _ in seen.statuses.get(controller_status_name(robot), [])]
                    for robot in robots]

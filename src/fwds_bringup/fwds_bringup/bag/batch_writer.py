@@ -1,11 +1,13 @@
 """Write a batch run (:class:`~fwds_kinematics.batch.SimResult`) as a rosbag2 bag.
 
 The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
-:mod:`fwds_sim.wire.contract`), built by the nodes' own message builders
-(:mod:`fwds_sim.wire.encode`, over the rosbags kit of :mod:`fwds_bringup.bag.format`) and
-serialized by rosbags, without rclpy, so reports, replay and Foxglove treat a batch run and a
-run recorded over DDS alike. Format: a rosbag2 directory, version 9, MCAP
-storage, CDR, no compression; the scenario's YAML text and name in the metadata's
+:mod:`fwds_sim.wire.contract`), without rclpy: the fixed-layout topics (clock, odometry, joint
+states, commands, leader posture) packed a whole topic at once by :mod:`fwds_sim.wire.cdr`
+into the bytes the nodes' message builders (:mod:`fwds_sim.wire.encode`) serialize to
+(tested), the diagnostics and markers built by those builders over the rosbags kit of
+:mod:`fwds_bringup.bag.format` and serialized by rosbags; so reports, replay and Foxglove
+treat a batch run and a run recorded over DDS alike. Format: a rosbag2 directory, version 9,
+MCAP storage, CDR, no compression; the scenario's YAML text and name in the metadata's
 ``custom_data`` (:data:`SCENARIO_KEY`, :data:`SCENARIO_NAME_KEY`). Time is sim time from 0:
 sample ``k`` at ``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
 
@@ -20,12 +22,13 @@ reports the command it held up to ``t_k`` (docs/dds_stack.md, "Lockstep").
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -39,24 +42,30 @@ from fwds_bringup.bag.format import (
 )
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
-from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
+from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
     DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
+    DRIVE_JOINTS,
     JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
     MARKER_ARRAY_TYPE,
     MARKERS_TOPIC,
     ODOMETRY_TYPE,
+    POSTURE_JOINTS,
+    STEER_JOINT,
+    WORLD_FRAME,
     Mode,
+    base_frame,
     cmd_drive_topic,
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.wire.encode import CarState, Encoder, front_speed
+from fwds_sim.wire.encode import CarState, Encoder
 from fwds_sim.wire.markers import Artist, marker_array, robot_colours
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import CarStatus, ControllerStatus
@@ -65,6 +74,8 @@ from fwds_sim.wire.time import NS_PER_S
 _ENCODE = Encoder(ROSBAGS_KIT)
 _DATA_QOS = offered(QOS[QosKind.DATA])
 _CLOCK_QOS = offered(QOS[QosKind.CLOCK])
+_CLOCK = cdr.clock_layout()
+IntArray = npt.NDArray[np.int64]
 
 
 
@@ -113,14 +124,6 @@ def _car_status(car: _Car, k: int) -> CarStatus:
     return CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
                           jam_events=car.jam_events[k],
                           saturated=bool(car.trace.saturated[k]))
-
-
-def _leader_posture(car: _Car, k: int, stamp_ns: int) -> Any:
-    state = car.state(k)
-    speed = front_speed(car.robot, state.command, float(state.posture.phi), state.jammed)
-    motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
-                          car.robot.wheelbase, car.robot.model)
-    return _ENCODE.leader_posture(car.robot, stamp_ns, motion, state.command, state.wheel_angle)
 
 
 def _stride(period: float, dt: float, what: str) -> int:
@@ -193,14 +196,18 @@ def write_sim_bag(
         def put(connection: Connection, ns: int, message: object) -> None:
             writer.write(connection, ns, serialize(message))
 
-        for k, ns in enumerate(_nanoseconds(time)):
-            put(clock, ns, _ENCODE.clock(ns))
-            for car, (odom, joints, cmd) in zip(cars, per_car, strict=True):
-                state = car.state(k)
-                put(odom, ns, _ENCODE.odometry(car.name, car.robot, ns, state))
-                put(joints, ns, _ENCODE.joint_states(car.robot, ns, state))
-                put(cmd, ns, _ENCODE.cmd_drive(car.robot, ns, state.command))
-            put(posture, ns, _leader_posture(leader, k, ns))
+        stamps = np.rint(time * NS_PER_S).astype(np.int64)
+        # The fixed layouts, packed a topic at a time (fwds_sim.wire.cdr); the rest per message.
+        packed = [(_odometry_cdr(car, stamps), _joint_states_cdr(car, stamps),
+                   _cmd_drive_cdr(car, stamps)) for car in cars]
+        clocks, postures = _clock_cdr(stamps), _leader_posture_cdr(leader, stamps)
+        for k, ns in enumerate(stamps.tolist()):
+            writer.write(clock, ns, clocks[k])
+            for (odom, joints, cmd), (odoms, states, cmds) in zip(per_car, packed, strict=True):
+                writer.write(odom, ns, odoms[k])
+                writer.write(joints, ns, states[k])
+                writer.write(cmd, ns, cmds[k])
+            writer.write(posture, ns, postures[k])
             for follower in result.followers:
                 status = _ENCODE.controller_status(_controller_status(follower, k))
                 put(diagnostics, ns, _ENCODE.diagnostic_array(ns, [status]))
@@ -217,6 +224,74 @@ def write_sim_bag(
         writer.close()
 
 
-def _nanoseconds(time: FloatArray) -> Iterator[int]:
-    """Sample times (s) as integer nanoseconds, ``round(t * 1e9)``."""
-    return iter(np.rint(time * NS_PER_S).astype(np.int64).tolist())
+def _each(function: Callable[[float], float], values: FloatArray) -> FloatArray:
+    """``function`` (a ``math`` one) of each value: the per-message encoders' exact floats."""
+    return np.fromiter(map(function, values.tolist()), dtype=np.float64, count=len(values))
+
+
+def _speed(car: _Car) -> FloatArray:
+    """The front point's speed (m/s) at each sample, 0 when jammed (as :func:`front_speed`)."""
+    p, c = car.trace.posture, car.trace.command
+    moving = np.asarray(MODELS[car.robot.model].front_speed(c.nu, p.phi), dtype=np.float64)
+    return np.where(car.trace.jammed, 0.0, moving)
+
+
+def _clock_cdr(stamps: IntArray) -> list[bytes]:
+    recs = cdr.records(_CLOCK, len(stamps))
+    cdr.stamp_fields(recs, stamps)
+    return cdr.pack(recs)
+
+
+def _odometry_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
+    """:meth:`Encoder.odometry` of every sample."""
+    p = car.trace.posture
+    speed = _speed(car)
+    recs = cdr.records(cdr.odometry_layout(WORLD_FRAME, base_frame(car.name)), len(stamps))
+    cdr.stamp_fields(recs, stamps)
+    recs["position"][:, 0], recs["position"][:, 1] = p.x, p.y
+    recs["orientation"][:, 2] = _each(math.sin, 0.5 * p.theta)
+    recs["orientation"][:, 3] = _each(math.cos, 0.5 * p.theta)
+    sin_phi = _each(math.sin, p.phi)
+    recs["linear"][:, 0] = speed * _each(math.cos, p.phi)
+    recs["linear"][:, 1] = speed * sin_phi
+    recs["angular"][:, 2] = speed * sin_phi / car.robot.wheelbase
+    return cdr.pack(recs)
+
+
+def _joint_states_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
+    """:meth:`Encoder.joint_states` of every sample."""
+    c = car.trace.command
+    recs = cdr.records(cdr.joint_state_layout(
+        "", [STEER_JOINT, DRIVE_JOINTS[car.robot.model]], 2, 2, 0), len(stamps))
+    cdr.stamp_fields(recs, stamps)
+    recs["position"][:, 0], recs["position"][:, 1] = car.trace.posture.phi, car.wheel_angle
+    recs["velocity"][:, 0], recs["velocity"][:, 1] = c.omega, c.nu / car.robot.wheel_radius
+    return cdr.pack(recs)
+
+
+def _cmd_drive_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
+    """:meth:`Encoder.cmd_drive` of every sample."""
+    c = car.trace.command
+    recs = cdr.records(cdr.joint_state_layout(
+        "", [DRIVE_JOINTS[car.robot.model], STEER_JOINT], 0, 2, 0), len(stamps))
+    cdr.stamp_fields(recs, stamps)
+    recs["velocity"][:, 0], recs["velocity"][:, 1] = c.nu / car.robot.wheel_radius, c.omega
+    return cdr.pack(recs)
+
+
+def _leader_posture_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
+    """:meth:`Encoder.leader_posture` of every sample."""
+    p, c = car.trace.posture, car.trace.command
+    speed, psi = _speed(car), p.theta + p.phi
+    recs = cdr.records(cdr.joint_state_layout(
+        "", [*POSTURE_JOINTS, STEER_JOINT, DRIVE_JOINTS[car.robot.model]], 5, 5, 0),
+        len(stamps))
+    cdr.stamp_fields(recs, stamps)
+    position, velocity = recs["position"], recs["velocity"]
+    position[:, 0], position[:, 1], position[:, 2], position[:, 3] = p.x, p.y, p.theta, p.phi
+    position[:, 4] = car.wheel_angle
+    velocity[:, 0] = speed * _each(math.cos, psi)
+    velocity[:, 1] = speed * _each(math.sin, psi)
+    velocity[:, 2] = speed * _each(math.sin, p.phi) / car.robot.wheelbase
+    velocity[:, 3], velocity[:, 4] = c.omega, c.nu / car.robot.wheel_radius
+    return cdr.pack(recs)
