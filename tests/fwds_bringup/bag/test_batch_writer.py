@@ -15,8 +15,9 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from fwds_bringup.bag import batch_writer
 from fwds_bringup.bag.batch_writer import write_sim_bag
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.format import ROSBAGS_KIT, SCENARIO_KEY, SCENARIO_NAME_KEY, serialize
 from fwds_kinematics.angles import wrap
 from fwds_kinematics.batch import (
     Formation,
@@ -25,6 +26,7 @@ from fwds_kinematics.batch import (
     Timing,
     simulate,
 )
+from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
@@ -47,6 +49,7 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.encode import Encoder, front_speed
 from tests.support.bringup_support import mixed_formation
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -302,3 +305,53 @@ def test_a_batch_of_scenarios_is_refused(formation: Formation, tmp_path: Path) -
     batch = simulate(formation, initial, Timing(DT, 0.05))
     with pytest.raises(ValueError, match="one scenario"):
         write_sim_bag(batch, formation, "batch", "", tmp_path / "bag")
+
+
+def _per_message_cdr(result: SimResult, formation: Formation) -> dict[str, list[bytes]]:
+    """The fixed-layout topics as the per-message path wrote them: each message built by the
+    nodes' encoders over the rosbags kit and serialized by rosbags."""
+    encode = Encoder(ROSBAGS_KIT)
+    specs = [formation.leader.robot, *(f.robot for f in formation.followers)]
+    traces = [result.leader, *(f.car for f in result.followers)]
+    cars = [batch_writer._car(trace, robot, result.time)
+            for trace, robot in zip(traces, specs, strict=True)]
+    out: dict[str, list[bytes]] = {}
+
+    def put(topic: str, message: Any) -> None:
+        out.setdefault(topic, []).append(serialize(message))
+
+    for k, ns in enumerate(np.rint(result.time * 1e9).astype(np.int64).tolist()):
+        put(CLOCK_TOPIC, encode.clock(ns))
+        for car in cars:
+            state = car.state(k)
+            put(odom_topic(car.name), encode.odometry(car.name, car.robot, ns, state))
+            put(joint_states_topic(car.name), encode.joint_states(car.robot, ns, state))
+            put(cmd_drive_topic(car.name), encode.cmd_drive(car.robot, ns, state.command))
+        state, robot = cars[0].state(k), cars[0].robot
+        speed = front_speed(robot, state.command, float(state.posture.phi), state.jammed)
+        motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
+                              robot.wheelbase, robot.model)
+        put(LEADER_POSTURE_TOPIC, encode.leader_posture(robot, ns, motion, state.command,
+                                                        state.wheel_angle))
+    return out
+
+
+def test_fixed_layout_topics_are_byte_for_byte_the_per_message_encoders_output(
+        result: SimResult, formation: Formation, tmp_path: Path) -> None:
+    # Both models, the leader, and a jammed conventional car (speed 0, a -0.0 twist).
+    follower = result.followers[1]
+    jammed = np.zeros(SAMPLES, dtype=np.bool_)
+    jammed[20:40] = True
+    car = dataclasses.replace(follower.car, jammed=jammed)
+    jam_result = dataclasses.replace(
+        result, followers=(result.followers[0], dataclasses.replace(follower, car=car)))
+    write_sim_bag(jam_result, formation, "jam", "", tmp_path / "bag")
+    expected = _per_message_cdr(jam_result, formation)
+    with Reader(tmp_path / "bag") as reader:
+        written: dict[str, list[bytes]] = {}
+        for connection, _, raw in reader.messages():
+            if connection.topic in expected:
+                written.setdefault(connection.topic, []).append(bytes(raw))
+    assert sorted(written) == sorted(expected)
+    for topic, payloads in expected.items():
+        assert written[topic] == payloads, topic
