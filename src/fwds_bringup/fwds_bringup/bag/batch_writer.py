@@ -168,13 +168,10 @@ def write_sim_bag(
     dt = float(time[1] - time[0]) if len(time) > 1 else 1.0
     marker_stride = _stride(marker_period, dt, "marker_period")
     status_stride = _stride(status_period, dt, "status_period")
-    cars = [_car(result.leader, formation.leader.robot, time)] + [
-        _car(f.car, spec.robot, time)
-        for f, spec in zip(result.followers, formation.followers, strict=True)]
+    cars = _cars(result, formation)
     artists = [Artist(_ENCODE, car.name, car.robot.wheelbase, rgb)
                for car, rgb in zip(cars, robot_colours(len(result.followers)), strict=True)]
     targets: list[FollowerTrace | None] = [None, *result.followers]
-    leader = cars[0]
 
     writer = Writer(bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_custom_data(SCENARIO_KEY, scenario_yaml)
@@ -196,18 +193,13 @@ def write_sim_bag(
         def put(connection: Connection, ns: int, message: object) -> None:
             writer.write(connection, ns, serialize(message))
 
-        stamps = np.rint(time * NS_PER_S).astype(np.int64)
         # The fixed layouts, packed a topic at a time (fwds_sim.wire.cdr); the rest per message.
-        packed = [(_odometry_cdr(car, stamps), _joint_states_cdr(car, stamps),
-                   _cmd_drive_cdr(car, stamps)) for car in cars]
-        clocks, postures = _clock_cdr(stamps), _leader_posture_cdr(leader, stamps)
-        for k, ns in enumerate(stamps.tolist()):
-            writer.write(clock, ns, clocks[k])
-            for (odom, joints, cmd), (odoms, states, cmds) in zip(per_car, packed, strict=True):
-                writer.write(odom, ns, odoms[k])
-                writer.write(joints, ns, states[k])
-                writer.write(cmd, ns, cmds[k])
-            writer.write(posture, ns, postures[k])
+        packed = _fixed_layout_cdr(cars, time)
+        fixed = [(connection, packed[connection.topic]) for connection in
+                 [clock, *(c for topics in per_car for c in topics), posture]]
+        for k, ns in enumerate(_nanoseconds(time).tolist()):
+            for connection, payloads in fixed:
+                writer.write(connection, ns, payloads[k])
             for follower in result.followers:
                 status = _ENCODE.controller_status(_controller_status(follower, k))
                 put(diagnostics, ns, _ENCODE.diagnostic_array(ns, [status]))
@@ -222,6 +214,36 @@ def write_sim_bag(
                 put(markers, ns, marker_array(_ENCODE, shown))
     finally:
         writer.close()
+
+
+def _nanoseconds(time: FloatArray) -> IntArray:
+    """Sample times (s) as integer nanoseconds, ``round(t * 1e9)``."""
+    return np.rint(time * NS_PER_S).astype(np.int64)
+
+
+def _cars(result: SimResult, formation: Formation) -> list[_Car]:
+    return [_car(result.leader, formation.leader.robot, result.time)] + [
+        _car(f.car, spec.robot, result.time)
+        for f, spec in zip(result.followers, formation.followers, strict=True)]
+
+
+def fixed_layout_cdr(result: SimResult, formation: Formation) -> dict[str, list[bytes]]:
+    """The CDR of every sample's message on each fixed-layout topic of the bag (clock; each
+    robot's odometry, joint states and command; the leader's posture), by topic name: the
+    bytes the nodes' encoders serialize to, packed a whole topic at a time."""
+    _check(result, formation)
+    return _fixed_layout_cdr(_cars(result, formation), result.time)
+
+
+def _fixed_layout_cdr(cars: list[_Car], time: FloatArray) -> dict[str, list[bytes]]:
+    stamps = _nanoseconds(time)
+    packed = {CLOCK_TOPIC: _clock_cdr(stamps)}
+    for car in cars:
+        packed[odom_topic(car.name)] = _odometry_cdr(car, stamps)
+        packed[joint_states_topic(car.name)] = _joint_states_cdr(car, stamps)
+        packed[cmd_drive_topic(car.name)] = _cmd_drive_cdr(car, stamps)
+    packed[LEADER_POSTURE_TOPIC] = _leader_posture_cdr(cars[0], stamps)
+    return packed
 
 
 def _each(function: Callable[[float], float], values: FloatArray) -> FloatArray:
