@@ -19,16 +19,14 @@ from fwds_bringup.analysis.series import RunData
 from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (
     HEADER_TYPE,
-    JOINT_STATE_TYPE,
-    ODOMETRY_TYPE,
     START_TOPIC,
     joint_states_topic,
     odom_topic,
 )
 from tests.support.bringup_support import run_sim
+from tests.support.cdr_support import assert_decodes_as_rosbags, fixed_layout_topics, layout_of
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-FIXED = (ODOMETRY_TYPE, JOINT_STATE_TYPE, "rosgraph_msgs/msg/Clock")
 
 
 @pytest.fixture(scope="module", params=["default", "jamming_comparison"])
@@ -36,54 +34,8 @@ def bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
     return run_sim(tmp_path_factory.mktemp(request.param), request.param, 0.5) / "bag"
 
 
-def _topics(bag: Path) -> dict[str, tuple[str, list[bytes]]]:
-    """Each fixed-layout topic's type and payloads, in the bag's order."""
-    topics: dict[str, tuple[str, list[bytes]]] = {}
-    with Reader(bag) as reader:
-        for connection, _, raw in reader.messages():
-            if connection.msgtype in FIXED:
-                topics.setdefault(connection.topic, (connection.msgtype, []))[1].append(
-                    bytes(raw))
-    return topics
-
-
-def _layout(msgtype: str, first: Any) -> cdr.Layout:
-    if msgtype == ODOMETRY_TYPE:
-        return cdr.odometry_layout(first.header.frame_id, first.child_frame_id)
-    if msgtype == JOINT_STATE_TYPE:
-        return cdr.joint_state_layout(first.header.frame_id, list(first.name),
-                                      len(first.position), len(first.velocity),
-                                      len(first.effort))
-    return cdr.clock_layout()
-
-
-def _flat(message: Any) -> list[float]:
-    """Every number of a rosbags clock, odometry or joint state, in CDR order."""
-    if hasattr(message, "clock"):
-        return [message.clock.sec, message.clock.nanosec]
-    head = [message.header.stamp.sec, message.header.stamp.nanosec]
-    if hasattr(message, "name"):
-        return [*head, *message.position, *message.velocity, *message.effort]
-    pose, twist = message.pose, message.twist
-    p, q = pose.pose.position, pose.pose.orientation
-    v, w = twist.twist.linear, twist.twist.angular
-    return [*head, p.x, p.y, p.z, q.x, q.y, q.z, q.w, *pose.covariance, v.x, v.y, v.z,
-            w.x, w.y, w.z, *twist.covariance]
-
-
 def test_every_fixed_layout_message_decodes_as_rosbags_decodes_it(bag: Path) -> None:
-    topics = _topics(bag)
-    assert len(topics) >= 1 + 3 * 3 + 1  # clock, three topics per robot, leader posture
-    for topic, (msgtype, payloads) in topics.items():
-        layout = _layout(msgtype, TYPESTORE.deserialize_cdr(payloads[0], msgtype))
-        recs, matched = cdr.unpack(layout, payloads)
-        assert matched.all(), topic
-        names = layout.dtype.names or ()
-        decoded = np.column_stack([np.asarray(recs[n], dtype=np.float64).reshape(len(recs), -1)
-                                   for n in names])
-        expected = np.array([_flat(TYPESTORE.deserialize_cdr(raw, msgtype))
-                             for raw in payloads], dtype=np.float64)
-        np.testing.assert_array_equal(decoded, expected, err_msg=topic)
+    assert_decodes_as_rosbags(bag)
 
 
 def _assert_same(a: object, b: object, where: str = "run") -> None:
@@ -176,10 +128,10 @@ def test_messages_of_another_layout_read_back_through_the_per_message_path(
     changed = _rewritten(bag, tmp_path / "changed", {(odom_topic(follower), 5): other_frame,
                                                      (joint_states_topic(run.leader), 7):
                                                      other_joints})
-    payloads = _topics(changed)
+    payloads = fixed_layout_topics(changed)
     for topic, index in ((odom_topic(follower), 5), (joint_states_topic(run.leader), 7)):
         msgtype, raws = payloads[topic]
-        _, matched = cdr.unpack(_layout(msgtype, TYPESTORE.deserialize_cdr(raws[0], msgtype)),
+        _, matched = cdr.unpack(layout_of(msgtype, TYPESTORE.deserialize_cdr(raws[0], msgtype)),
                                 raws)
         assert np.flatnonzero(~matched).tolist() == [index], topic
     back = read_run(changed)

@@ -27,6 +27,7 @@ from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_sim.wire.contract import LEADER_POSTURE_TOPIC, RunMode, cmd_drive_topic, odom_topic
 from tests.support.bringup_support import short_scenario
+from tests.support.cdr_support import assert_decodes_as_rosbags
 from tests.support.dds_support import (
     domain,
     finish,
@@ -55,6 +56,8 @@ def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> No
     batch = simulate(scenario.formation, scenario.initial, scenario.timing)
     recorded = read_run(out / "bag")
     assert list(recorded.followers) == ["follower1", "follower2"]  # the scenario's order
+    # rclpy's bytes (padding uninitialised) read a topic at a time, none left to the fallback.
+    assert_decodes_as_rosbags(out / "bag")
     for trace in (batch.leader, *(f.car for f in batch.followers)):
         series = recorded.robots[trace.name]
         np.testing.assert_array_equal(np.rint(series.time * 1e9), np.rint(batch.time * 1e9))
