@@ -1,9 +1,12 @@
-"""Batch simulator throughput, in robot-steps per second (a leader and 2 followers).
+"""Batch simulator throughput, in robot-steps per second (a leader and 2 followers), on the
+numpy reference and on the compiled (numba) engine, measured in the same run, with the ratio.
 
 Runs the default scenario's formation (front_point controller) for 1 scenario and for 1,000
-scenarios at once (initial follower positions spread at random), on the scalar path (one
-``simulate`` call per scenario, timed on a sample and extrapolated) and on the vectorised path
-(one call with arrays of shape (1000,)), and prints both with their ratio.
+scenarios at once (initial follower positions spread at random): the scalar path (one call per
+scenario; numpy timed on a sample and extrapolated) and the vectorised path (one call with
+arrays of shape (1000,); numba spreads them over the cores). Then the compiled engine's
+first-run cost: a fresh process with an empty kernel cache (it compiles), then one with the
+cache just written (it loads).
 
     ./fwds-env python benchmarks/bench_batch.py [--steps N] [--scenarios B]
 """
@@ -12,14 +15,38 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_bringup.scenario.shipped import resolve
-from fwds_kinematics.batch import InitialState, Timing, simulate
+from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
 from fwds_kinematics.state import Posture
+
+Simulator = Callable[[Formation, InitialState, Timing], SimResult]
+
+FIRST_RUN = """
+import time
+start = time.perf_counter()
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_bringup.scenario.shipped import resolve
+from fwds_kinematics.compiled.driver import simulate_compiled
+s = load_scenario(resolve("default")).with_duration(1.0)
+simulate_compiled(s.formation, s.initial, s.timing)
+from fwds_kinematics.batch import InitialState
+from fwds_kinematics.state import Posture
+import numpy as np
+batch = InitialState(s.initial.leader, tuple(
+    Posture.of(np.full(2, p.x), p.y, p.theta, p.phi) for p in s.initial.followers))
+simulate_compiled(s.formation, batch, s.timing)
+print(time.perf_counter() - start)
+"""
 
 
 def spread(scenario: Scenario, count: int, seed: int) -> InitialState:
@@ -32,14 +59,43 @@ def spread(scenario: Scenario, count: int, seed: int) -> InitialState:
     return InitialState(scenario.initial.leader, followers)
 
 
-def robot_steps_per_second(scenario: Scenario, initial: InitialState, timing: Timing,
-                           batch: int) -> float:
-    """Robot-steps/s of one ``simulate`` call on ``batch`` scenarios."""
-    start = time.perf_counter()
-    simulate(scenario.formation, initial, timing)
-    elapsed = time.perf_counter() - start
+def one_of(many: InitialState, i: int) -> InitialState:
+    """Scenario ``i`` of a batch, as scalars."""
+    return InitialState(many.leader, tuple(
+        Posture.of(p.x[i], p.y[i], p.theta[i], p.phi[i]) for p in many.followers))
+
+
+def robot_steps_per_second(run: Simulator, scenario: Scenario, initial: InitialState,
+                           timing: Timing, batch: int, repeat: int = 1) -> float:
+    """Robot-steps/s of ``run`` on ``batch`` scenarios (best of ``repeat`` calls)."""
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run(scenario.formation, initial, timing)
+        best = min(best, time.perf_counter() - start)
     robots = 1 + len(scenario.formation.followers)
-    return robots * batch * (timing.steps + 1) / elapsed
+    return robots * batch * (timing.steps + 1) / best
+
+
+def one_by_one(run: Simulator, scenario: Scenario, many: InitialState, timing: Timing,
+               count: int) -> float:
+    """Robot-steps/s of ``count`` scalar calls, one scenario each."""
+    start = time.perf_counter()
+    for i in range(count):
+        run(scenario.formation, one_of(many, i), timing)
+    robots = 1 + len(scenario.formation.followers)
+    return robots * count * (timing.steps + 1) / (time.perf_counter() - start)
+
+
+def first_run_seconds() -> tuple[float, float]:
+    """Seconds of a fresh process's first compiled runs (scalar and vectorised, import
+    included) with an empty kernel cache, then with the cache it wrote."""
+    with tempfile.TemporaryDirectory(prefix="fwds-numba-cache-") as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        times = [float(subprocess.run([sys.executable, "-c", FIRST_RUN], env=env, check=True,
+                                      capture_output=True, text=True).stdout)
+                 for _ in range(2)]
+    return times[0], times[1]
 
 
 def main() -> None:
@@ -48,26 +104,46 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=500, help="steps per run (dt = 0.01 s)")
     parser.add_argument("--scenarios", type=int, default=1000)
     parser.add_argument("--scalar-sample", type=int, default=10,
-                        help="scalar runs actually timed for the many-scenario scalar figure")
+                        help="numpy scalar runs actually timed for the many-scenario figure")
+    parser.add_argument("--no-first-run", action="store_true",
+                        help="skip the compile-cost measurement (two fresh processes)")
     args = parser.parse_args()
+    from fwds_kinematics.compiled.driver import simulate_compiled
+
     scenario = load_scenario(resolve("default"))
     timing = dataclasses.replace(scenario.timing, duration=args.steps * scenario.timing.dt)
-    single = robot_steps_per_second(scenario, scenario.initial, timing, 1)
     many = spread(scenario, args.scenarios, seed=1)
-    start = time.perf_counter()
-    for i in range(args.scalar_sample):
-        one = InitialState(many.leader, tuple(
-            Posture.of(p.x[i], p.y[i], p.theta[i], p.phi[i]) for p in many.followers))
-        simulate(scenario.formation, one, timing)
-    scalar_many = (1 + len(many.followers)) * args.scalar_sample * (timing.steps + 1) / (
-        time.perf_counter() - start)
-    vector_many = robot_steps_per_second(scenario, many, timing, args.scenarios)
-    print(f"batch throughput, leader + 2 followers, {timing.steps} steps of {timing.dt} s")
-    print(f"{'case':<34} {'robot-steps/s':>14}")
-    print(f"{'1 scenario, scalar':<34} {single:>14,.0f}")
-    print(f"{f'{args.scenarios} scenarios, scalar (one by one)':<34} {scalar_many:>14,.0f}")
-    print(f"{f'{args.scenarios} scenarios, vectorised':<34} {vector_many:>14,.0f}")
-    print(f"vectorised / scalar ratio: {vector_many / scalar_many:.0f}x")
+    simulate_compiled(scenario.formation, scenario.initial, timing)  # load the kernels
+    simulate_compiled(scenario.formation, one_of(many, 0), timing)
+    simulate_compiled(scenario.formation, many, timing)
+    rows = [
+        (f"1 scenario, scalar ({args.steps} steps)",
+         robot_steps_per_second(simulate, scenario, scenario.initial, timing, 1),
+         robot_steps_per_second(simulate_compiled, scenario, scenario.initial, timing, 1, 5)),
+        (f"1 scenario, scalar ({100 * args.steps} steps)",
+         None,
+         robot_steps_per_second(simulate_compiled, scenario, scenario.initial,
+                                dataclasses.replace(timing, duration=100 * timing.duration),
+                                1, 3)),
+        (f"{args.scenarios} scenarios, scalar (one by one)",
+         one_by_one(simulate, scenario, many, timing, args.scalar_sample),
+         one_by_one(simulate_compiled, scenario, many, timing, args.scenarios)),
+        (f"{args.scenarios} scenarios, vectorised",
+         robot_steps_per_second(simulate, scenario, many, timing, args.scenarios),
+         robot_steps_per_second(simulate_compiled, scenario, many, timing, args.scenarios, 3)),
+    ]
+    print(f"batch throughput, leader + 2 followers, dt {timing.dt} s, {os.cpu_count()} cores")
+    print(f"{'case':<40} {'numpy':>12} {'numba':>13} {'ratio':>7}")
+    for case, numpy_rate, numba_rate in rows:
+        reference = f"{numpy_rate:>12,.0f}" if numpy_rate is not None else f"{'-':>12}"
+        ratio = f"{numba_rate / numpy_rate:>6.0f}x" if numpy_rate is not None else f"{'-':>7}"
+        print(f"{case:<40} {reference} {numba_rate:>13,.0f} {ratio}")
+    print("(robot-steps/s; the numpy one-by-one figure is timed on "
+          f"{args.scalar_sample} runs)")
+    if not args.no_first_run:
+        cold, warm = first_run_seconds()
+        print(f"numba first run in a fresh process (import, scalar + vectorised, 1 s): "
+              f"{cold:.1f} s with an empty cache (compiles), {warm:.1f} s with it on disk")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,24 @@ def test_sim_writes_a_bag_metrics_figure4_and_the_steering_panel(tmp_path: Path)
     assert (out / "fig_steering.png").stat().st_size > 1000
 
 
+def test_sim_on_either_engine_writes_the_same_bag_and_metrics(tmp_path: Path) -> None:
+    scenario = short_scenario(tmp_path, "default", 2.0)
+    runs = {}
+    for engine in ("numba", "numpy"):
+        out = tmp_path / engine
+        assert main(["sim", str(scenario), "--out", str(out), "--engine", engine]) == EXIT_OK
+        runs[engine] = out
+    for name in ("bag/bag.mcap", "metrics.json"):
+        assert (runs["numba"] / name).read_bytes() == (runs["numpy"] / name).read_bytes()
+
+
+def test_sim_refuses_an_engine_it_does_not_have(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["sim", "default", "--out", "unused", "--engine", "jax"])
+    assert exit_info.value.code == EXIT_BAD_INPUT
+    assert "--engine" in capsys.readouterr().err
+
+
 def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
     scenario = short_scenario(tmp_path, "straight_line", 0.5)

@@ -43,7 +43,8 @@ from fwds_bringup.reproduction.paper_data import TABLE1
 from fwds_bringup.reproduction.text import render
 from fwds_bringup.scenario.scenario import Scenario, default_controller, load_scenario
 from fwds_bringup.scenario.shipped import resolve
-from fwds_kinematics.batch import simulate
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE
+from fwds_kinematics.compiled.engine import run as simulate_on
 from fwds_kinematics.controllers import ControllerName
 
 DOCUMENT = "reproduction.md"
@@ -102,7 +103,7 @@ def execute(spec: RunSpec) -> Run:
     """One run on ``fwds sim``'s path (batch, bag, analysis from the bag) in a temporary
     directory; the bag is gone afterwards, its contents are in the returned run."""
     scenario = scenario_of(spec)
-    result = simulate(scenario.formation, scenario.initial, scenario.timing)
+    result = simulate_on(DEFAULT_ENGINE, scenario.formation, scenario.initial, scenario.timing)
     with tempfile.TemporaryDirectory(prefix="fwds-reproduce-") as folder:
         bag = Path(folder) / "bag"
         write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)

@@ -18,15 +18,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run every follower on this controller, default gains")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing bag in --out")
+    from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
+
+    parser.add_argument("--engine", choices=[e.value for e in Engine],
+                        default=DEFAULT_ENGINE.value,
+                        help="batch simulator: numba (compiled, cached on disk) or numpy (the "
+                             f"reference the nodes run); default {DEFAULT_ENGINE.value}")
 
 
 def main(args: argparse.Namespace) -> int:
     from fwds_bringup.analysis import pipeline as outputs
-    from fwds_kinematics.batch import simulate
+    from fwds_kinematics.compiled.engine import Engine, run
 
     scenario = load(args.scenario, args.controller)
     outputs.prepare(args.out, args.overwrite)
-    result = simulate(scenario.formation, scenario.initial, scenario.timing)
+    result = run(Engine(args.engine), scenario.formation, scenario.initial, scenario.timing,
+                 lambda message: print(f"fwds: note: {message}", file=sys.stderr))
     summary = outputs.write_all(scenario, result, args.out)
     for warning in outputs.feasibility_warnings(result):
         print(f"fwds: warning: {warning}", file=sys.stderr)

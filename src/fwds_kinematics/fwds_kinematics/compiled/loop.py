@@ -1,0 +1,219 @@
+"""The compiled closed loop: the leader's driver, one follower control step and the batch
+simulator's step order, for one scenario or a batch of them over the cores.
+
+The same semantics as :func:`fwds_kinematics.batch.simulate` (its docstring gives the step
+order): step ``k`` at ``t = k dt``, the leader's driver commands from posture ``k``, each
+follower answers posture ``k`` every ``control_every`` steps, then every car advances by
+``dt`` (:func:`fwds_kinematics.compiled.kinematics.advance`).
+
+Inputs, all float64:
+
+- ``leader_car`` (CAR_FIELDS,) and ``segments`` (S, 5): ``(kind, a, b, c, duration)`` with kind
+  CONSTANT ``(nu, omega)``, CIRCLE ``(speed, radius, sign)``, STRAIGHT ``(speed)``, EIGHT
+  ``(speed, period)``;
+- ``followers`` (F, FOLLOWER_FIELDS): the car, then ``law``, ``reference`` (0 feasible, 1 eq11)
+  and four gains (:mod:`fwds_kinematics.compiled.laws`);
+- ``slots`` (F, 2): ``(l, varphi)`` (m, rad); ``leader0`` (4,) and ``followers0`` (F, 4):
+  initial postures (m, rad).
+
+Outputs: ``leader_out`` (K + 1, LEADER_CHANNELS) and ``follower_out`` (F, K + 1,
+FOLLOWER_CHANNELS), one row per sample, flags as 0.0 / 1.0 (channel names below).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.compiled.jit import kernel, parallel_kernel, prange
+from fwds_kinematics.compiled.kinematics import (
+    CAR_FIELDS,
+    MAX_SPEED,
+    MAX_STEER,
+    MAX_STEER_RATE,
+    MODEL,
+    WHEELBASE,
+    advance,
+    circular_mean,
+    drive_speed,
+    front_speed,
+    is_finite,
+    jammed,
+    saturate,
+    wrap,
+    yaw_rate_slope,
+)
+from fwds_kinematics.compiled.laws import BACKSTEPPING, CASCADE, run_law
+from fwds_kinematics.compiled.reference import (
+    choose_frame,
+    feasible_reference,
+    rotate,
+    start_trailer,
+    target_point,
+)
+from fwds_kinematics.follower import BLOW_UP_FACTOR
+from fwds_kinematics.leader import BESSEL_J0_FIRST_ZERO
+
+CONSTANT, CIRCLE, STRAIGHT, EIGHT = range(4)
+LAW, REFERENCE, GAINS = CAR_FIELDS, CAR_FIELDS + 1, CAR_FIELDS + 2
+FOLLOWER_FIELDS = CAR_FIELDS + 6
+FEASIBLE, EQ11 = range(2)
+
+CAR_CHANNELS = ("p_x", "p_y", "p_theta", "p_phi", "nu", "omega", "saturated", "jammed")
+FOLLOWER_CHANNELS = (*CAR_CHANNELS, "r_x", "r_y", "r_theta", "r_phi", "position_error",
+                     "heading_error", "frame_switches", "guarded", "blown_up",
+                     "f_inside_turning_radius", "f_steering_beyond_limit", "f_stalled",
+                     "diverged")
+LEADER_CHANNELS = len(CAR_CHANNELS)
+FOLLOWER_CHANNELS_COUNT = len(FOLLOWER_CHANNELS)
+
+
+@kernel
+def leader_input(segments: FloatArray, car: FloatArray, phi: float, t: float, dt: float,
+                 two: float, scalar: bool) -> tuple[float, float]:
+    """:func:`fwds_kinematics.leader.leader_input`: the profile's command at ``t`` (s)."""
+    start = 0.0
+    index = segments.shape[0] - 1
+    for j in range(segments.shape[0] - 1):
+        if t < start + segments[j, 4]:
+            index = j
+            break
+        start += segments[j, 4]
+    elapsed = t - start
+    kind = segments[index, 0]
+    if kind == CONSTANT:
+        return segments[index, 1], segments[index, 2]
+    speed = segments[index, 1]
+    if kind == CIRCLE:
+        psi_rate = segments[index, 3] * speed / segments[index, 2]
+    elif kind == STRAIGHT:
+        psi_rate = 0.0
+    else:
+        rate = 2.0 * math.pi / segments[index, 2]
+        psi_rate = BESSEL_J0_FIRST_ZERO * rate * math.sin(rate * elapsed)
+    nu = drive_speed(car, speed, phi)
+    slope = yaw_rate_slope(car, nu, phi, two, scalar)
+    return nu, (psi_rate - speed * math.sin(phi) / car[WHEELBASE]) / (1.0 + 0.5 * dt * slope)
+
+
+@kernel
+def simulate_one(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
+                 slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
+                 steps: int, control_every: int, divergence_distance: float,
+                 leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
+                 ) -> None:
+    """Run one scenario for ``steps`` steps, writing every sample into the outputs."""
+    count = followers.shape[0]
+    lx, ly, lth, lph = leader0[0], leader0[1], leader0[2], leader0[3]
+    pose = followers0.copy()
+    # Per follower: trailer (theta_d, psi_d), beta, frame switches, diverged, held command
+    # (nu, omega) and the held report (reference posture, errors, flags).
+    trailer = np.zeros((count, 2))
+    beta = np.zeros(count)
+    switches = np.zeros(count)
+    diverged = np.zeros(count, dtype=np.bool_)
+    command = np.zeros((count, 2))
+    report = np.zeros((count, 11))
+    held_saturated = np.zeros(count, dtype=np.bool_)
+    control_dt = dt * control_every
+    lmodel, ld = leader_car[MODEL], leader_car[WHEELBASE]
+    for k in range(steps + 1):
+        t = k * dt
+        wanted_nu, wanted_omega = leader_input(segments, leader_car, lph, t, dt, two, scalar)
+        cmd_nu, cmd_omega, cut = saturate(wanted_nu, wanted_omega, lph, leader_car, dt)
+        lead_jam = jammed(leader_car, lph, cmd_nu)
+        lspeed = 0.0 if lead_jam else front_speed(leader_car, cmd_nu, lph)
+        lomega = cmd_omega
+        nx, ny, nth, nph, anu, aomega, sat, jam = advance(leader_car, lx, ly, lth, lph, cmd_nu,
+                                                          cmd_omega, dt)
+        row = leader_out[k]
+        row[0], row[1], row[2], row[3], row[4], row[5] = lx, ly, lth, lph, anu, aomega
+        row[6] = 1.0 if (cut or sat) else 0.0
+        row[7] = 1.0 if jam else 0.0
+        for i in range(count):
+            spec = followers[i]
+            fd = spec[WHEELBASE]
+            distance, bearing = slots[i, 0], slots[i, 1]
+            x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
+            if k == 0:
+                if spec[REFERENCE] == FEASIBLE:
+                    trailer[i, 0], trailer[i, 1] = start_trailer(
+                        lth, lph, lspeed, lomega, ld, lmodel, distance, bearing, fd, two, scalar)
+                else:
+                    trailer[i, 0], trailer[i, 1] = lth, lth + lph
+                beta[i] = circular_mean(th, trailer[i, 0])
+            if k % control_every == 0:
+                law = int(spec[LAW])
+                if spec[REFERENCE] == FEASIBLE:
+                    (rx, ry, rth, rph, nu_d, omega_d, psi_rate_d, next_theta, next_psi,
+                     inside, beyond, stalled) = feasible_reference(
+                        lx, ly, lth, lph, lspeed, lomega, ld, lmodel, distance, bearing,
+                        trailer[i, 0], trailer[i, 1], fd, spec[MAX_STEER], control_dt,
+                        two, scalar)
+                    trailer[i, 0], trailer[i, 1] = next_theta, next_psi
+                else:
+                    rx, ry = target_point(lx, ly, lth, distance, bearing)
+                    rth, rph = lth, lph
+                    nu_d, omega_d = lspeed, lomega
+                    psi_rate_d = lspeed * math.sin(lph) / ld + lomega
+                    inside, beyond, stalled = False, False, False
+                switched = False
+                if law in (BACKSTEPPING, CASCADE):
+                    beta[i], switched = choose_frame(beta[i], th, rth)
+                    sx, sy, sth = rotate(x, y, th, beta[i])
+                    qx, qy, qth = rotate(rx, ry, rth, beta[i])
+                    speed, omega, guarded = run_law(law, sx, sy, sth, ph, qx, qy, qth, rph, nu_d,
+                                                    omega_d, psi_rate_d, fd, spec[GAINS:], two,
+                                                    scalar)
+                else:
+                    speed, omega, guarded = run_law(law, x, y, th, ph, rx, ry, rth, rph, nu_d,
+                                                    omega_d, psi_rate_d, fd, spec[GAINS:], two,
+                                                    scalar)
+                nu = drive_speed(spec, speed, ph)
+                not_finite = not is_finite(nu) or not is_finite(omega)
+                blown_up = (not_finite or abs(nu) > BLOW_UP_FACTOR * spec[MAX_SPEED]
+                            or abs(omega) > BLOW_UP_FACTOR * spec[MAX_STEER_RATE])
+                lim_nu, lim_omega, limited = saturate(nu, omega, ph, spec, control_dt)
+                error = math.hypot(x - rx, y - ry)
+                diverged[i] = diverged[i] or not_finite or error > divergence_distance
+                command[i, 0] = 0.0 if diverged[i] else lim_nu
+                command[i, 1] = 0.0 if diverged[i] else lim_omega
+                if switched:
+                    switches[i] += 1.0
+                held = report[i]
+                held[0], held[1], held[2], held[3] = rx, ry, rth, rph
+                held[4], held[5] = error, wrap(th - rth)
+                held[6] = 1.0 if guarded else 0.0
+                held[7] = 1.0 if blown_up else 0.0
+                held[8] = 1.0 if inside else 0.0
+                held[9] = 1.0 if beyond else 0.0
+                held[10] = 1.0 if stalled else 0.0
+                held_saturated[i] = limited
+            px, py, pth, pph, anu, aomega, sat, jam = advance(spec, x, y, th, ph, command[i, 0],
+                                                              command[i, 1], dt)
+            row = follower_out[i, k]
+            row[0], row[1], row[2], row[3], row[4], row[5] = x, y, th, ph, anu, aomega
+            row[6] = 1.0 if (sat or held_saturated[i]) else 0.0
+            row[7] = 1.0 if jam else 0.0
+            row[8:14] = report[i, 0:6]
+            row[14] = switches[i]
+            row[15:20] = report[i, 6:11]
+            row[20] = 1.0 if diverged[i] else 0.0
+            pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = px, py, pth, pph
+        lx, ly, lth, lph = nx, ny, nth, nph
+
+
+@parallel_kernel
+def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
+                  slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
+                  steps: int, control_every: int, divergence_distance: float,
+                  leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
+                  ) -> None:
+    """:func:`simulate_one` for each of B scenarios, spread over the cores: ``slots`` (B, F, 2),
+    ``leader0`` (B, 4), ``followers0`` (B, F, 4), the outputs with a leading axis B."""
+    for b in prange(leader0.shape[0]):
+        simulate_one(leader_car, segments, followers, slots[b], leader0[b], followers0[b], dt,
+                     steps, control_every, divergence_distance, leader_out[b], follower_out[b],
+                     two, scalar)
