@@ -201,7 +201,7 @@ def test_a_second_process_loads_the_compiled_kernels_from_the_disk_cache() -> No
             "from fwds_kinematics.compiled.driver import simulate_compiled\n"
             "s = load_scenario(resolve('default')).with_duration(0.1)\n"
             "simulate_compiled(s.formation, s.initial, s.timing)\n"
-            "stats = loop.simulate_one.stats\n"
+            "stats = loop.simulate_block.stats\n"
             "print(sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))\n")
     for _ in range(2):  # the first may compile (a cold cache); the second must not
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -129,8 +129,8 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
         followers0[:, i, :] = _pose_rows(initial.followers[i], shape, batch)
     leader0 = _pose_rows(initial.leader, shape, batch)
     samples = timing.steps + 1
-    leader_out = np.empty((batch, samples, loop.LEADER_CHANNELS))
-    follower_out = np.empty((batch, count, samples, loop.FOLLOWER_CHANNELS_COUNT))
+    leader_out = np.empty((loop.LEADER_CHANNELS, samples, batch))
+    follower_out = np.empty((count, loop.FOLLOWER_CHANNELS_COUNT, samples, batch))
     dt, steps = float(timing.dt), int(timing.steps)
     every, distance = int(timing.control_every), float(timing.divergence_distance)
     if shape:
@@ -139,13 +139,12 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
                            every, distance, leader_out, follower_out, 2.0, False)
     else:
         # and numpy scalars, one scenario's, through pow
-        loop.simulate_one(leader_car, segments, rows, slots[0], leader0[0], followers0[0], dt,
-                          steps, every, distance, leader_out[0], follower_out[0], 2.0, True)
+        loop.simulate_block(leader_car, segments, rows, slots, leader0, followers0, dt, steps,
+                            every, distance, leader_out, follower_out, 2.0, True)
 
     def series(out: FloatArray, channel: str, names: tuple[str, ...]) -> FloatArray:
-        values = out[..., names.index(channel)]
-        values = np.ascontiguousarray(values.T if shape else values[0])
-        return values
+        values: FloatArray = out[names.index(channel)]
+        return values if shape else values[:, 0]
 
     def car_trace(out: FloatArray, name: str, names: tuple[str, ...]) -> RobotTrace:
         def get(c: str) -> FloatArray:
@@ -156,7 +155,7 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
 
     traces = []
     for i, spec in enumerate(specs):
-        out = follower_out[:, i]
+        out = follower_out[i]
         names = loop.FOLLOWER_CHANNELS
 
         def get(c: str, out: FloatArray = out) -> FloatArray:

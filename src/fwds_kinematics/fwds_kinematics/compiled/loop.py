@@ -16,8 +16,9 @@ Inputs, all float64:
 - ``slots`` (F, 2): ``(l, varphi)`` (m, rad); ``leader0`` (4,) and ``followers0`` (F, 4):
   initial postures (m, rad).
 
-Outputs: ``leader_out`` (K + 1, LEADER_CHANNELS) and ``follower_out`` (F, K + 1,
-FOLLOWER_CHANNELS), one row per sample, flags as 0.0 / 1.0 (channel names below).
+Outputs: ``leader_out`` (LEADER_CHANNELS, K + 1, L) and ``follower_out`` (F,
+FOLLOWER_CHANNELS, K + 1, L) for L scenarios (lanes), one series per channel (names below),
+flags as 0.0 / 1.0.
 """
 
 from __future__ import annotations
@@ -99,110 +100,135 @@ def leader_input(segments: FloatArray, car: FloatArray, phi: float, t: float, dt
 
 
 @kernel
-def simulate_one(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-                 slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
-                 steps: int, control_every: int, divergence_distance: float,
-                 leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
-                 ) -> None:
-    """Run one scenario for ``steps`` steps, writing every sample into the outputs."""
-    count = followers.shape[0]
-    lx, ly, lth, lph = leader0[0], leader0[1], leader0[2], leader0[3]
+def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
+                   slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
+                   steps: int, control_every: int, divergence_distance: float,
+                   leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
+                   ) -> None:
+    """Run L independent scenarios (lanes) side by side for ``steps`` steps: ``slots``
+    (L, F, 2), ``leader0`` (L, 4), ``followers0`` (L, F, 4), the outputs with a trailing lane
+    axis, written sample by sample across the lanes."""
+    lanes, count = leader0.shape[0], followers.shape[0]
+    lead = leader0.copy()
     pose = followers0.copy()
-    # Per follower: trailer (theta_d, psi_d), beta, frame switches, diverged, held command
-    # (nu, omega) and the held report (reference posture, errors, flags).
-    trailer = np.zeros((count, 2))
-    beta = np.zeros(count)
-    switches = np.zeros(count)
-    diverged = np.zeros(count, dtype=np.bool_)
-    command = np.zeros((count, 2))
-    report = np.zeros((count, 11))
-    held_saturated = np.zeros(count, dtype=np.bool_)
+    # Per lane and follower: trailer (theta_d, psi_d), beta, frame switches, diverged, held
+    # command (nu, omega), held report (reference posture, errors, flags) and its saturation.
+    trailer = np.zeros((lanes, count, 2))
+    beta = np.zeros((lanes, count))
+    switches = np.zeros((lanes, count))
+    diverged = np.zeros((lanes, count), dtype=np.bool_)
+    command = np.zeros((lanes, count, 2))
+    report = np.zeros((lanes, count, 11))
+    held_saturated = np.zeros((lanes, count), dtype=np.bool_)
     control_dt = dt * control_every
     lmodel, ld = leader_car[MODEL], leader_car[WHEELBASE]
     for k in range(steps + 1):
         t = k * dt
-        wanted_nu, wanted_omega = leader_input(segments, leader_car, lph, t, dt, two, scalar)
-        cmd_nu, cmd_omega, cut = saturate(wanted_nu, wanted_omega, lph, leader_car, dt)
-        lead_jam = jammed(leader_car, lph, cmd_nu)
-        lspeed = 0.0 if lead_jam else front_speed(leader_car, cmd_nu, lph)
-        lomega = cmd_omega
-        nx, ny, nth, nph, anu, aomega, sat, jam = advance(leader_car, lx, ly, lth, lph, cmd_nu,
-                                                          cmd_omega, dt)
-        row = leader_out[k]
-        row[0], row[1], row[2], row[3], row[4], row[5] = lx, ly, lth, lph, anu, aomega
-        row[6] = 1.0 if (cut or sat) else 0.0
-        row[7] = 1.0 if jam else 0.0
-        for i in range(count):
-            spec = followers[i]
-            fd = spec[WHEELBASE]
-            distance, bearing = slots[i, 0], slots[i, 1]
-            x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
-            if k == 0:
-                if spec[REFERENCE] == FEASIBLE:
-                    trailer[i, 0], trailer[i, 1] = start_trailer(
-                        lth, lph, lspeed, lomega, ld, lmodel, distance, bearing, fd, two, scalar)
-                else:
-                    trailer[i, 0], trailer[i, 1] = lth, lth + lph
-                beta[i] = circular_mean(th, trailer[i, 0])
-            if k % control_every == 0:
-                law = int(spec[LAW])
-                if spec[REFERENCE] == FEASIBLE:
-                    (rx, ry, rth, rph, nu_d, omega_d, psi_rate_d, next_theta, next_psi,
-                     inside, beyond, stalled) = feasible_reference(
-                        lx, ly, lth, lph, lspeed, lomega, ld, lmodel, distance, bearing,
-                        trailer[i, 0], trailer[i, 1], fd, spec[MAX_STEER], control_dt,
-                        two, scalar)
-                    trailer[i, 0], trailer[i, 1] = next_theta, next_psi
-                else:
-                    rx, ry = target_point(lx, ly, lth, distance, bearing)
-                    rth, rph = lth, lph
-                    nu_d, omega_d = lspeed, lomega
-                    psi_rate_d = lspeed * math.sin(lph) / ld + lomega
-                    inside, beyond, stalled = False, False, False
-                switched = False
-                if law in (BACKSTEPPING, CASCADE):
-                    beta[i], switched = choose_frame(beta[i], th, rth)
-                    sx, sy, sth = rotate(x, y, th, beta[i])
-                    qx, qy, qth = rotate(rx, ry, rth, beta[i])
-                    speed, omega, guarded = run_law(law, sx, sy, sth, ph, qx, qy, qth, rph, nu_d,
-                                                    omega_d, psi_rate_d, fd, spec[GAINS:], two,
-                                                    scalar)
-                else:
-                    speed, omega, guarded = run_law(law, x, y, th, ph, rx, ry, rth, rph, nu_d,
-                                                    omega_d, psi_rate_d, fd, spec[GAINS:], two,
-                                                    scalar)
-                nu = drive_speed(spec, speed, ph)
-                not_finite = not is_finite(nu) or not is_finite(omega)
-                blown_up = (not_finite or abs(nu) > BLOW_UP_FACTOR * spec[MAX_SPEED]
-                            or abs(omega) > BLOW_UP_FACTOR * spec[MAX_STEER_RATE])
-                lim_nu, lim_omega, limited = saturate(nu, omega, ph, spec, control_dt)
-                error = math.hypot(x - rx, y - ry)
-                diverged[i] = diverged[i] or not_finite or error > divergence_distance
-                command[i, 0] = 0.0 if diverged[i] else lim_nu
-                command[i, 1] = 0.0 if diverged[i] else lim_omega
-                if switched:
-                    switches[i] += 1.0
-                held = report[i]
-                held[0], held[1], held[2], held[3] = rx, ry, rth, rph
-                held[4], held[5] = error, wrap(th - rth)
-                held[6] = 1.0 if guarded else 0.0
-                held[7] = 1.0 if blown_up else 0.0
-                held[8] = 1.0 if inside else 0.0
-                held[9] = 1.0 if beyond else 0.0
-                held[10] = 1.0 if stalled else 0.0
-                held_saturated[i] = limited
-            px, py, pth, pph, anu, aomega, sat, jam = advance(spec, x, y, th, ph, command[i, 0],
-                                                              command[i, 1], dt)
-            row = follower_out[i, k]
-            row[0], row[1], row[2], row[3], row[4], row[5] = x, y, th, ph, anu, aomega
-            row[6] = 1.0 if (sat or held_saturated[i]) else 0.0
-            row[7] = 1.0 if jam else 0.0
-            row[8:14] = report[i, 0:6]
-            row[14] = switches[i]
-            row[15:20] = report[i, 6:11]
-            row[20] = 1.0 if diverged[i] else 0.0
-            pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = px, py, pth, pph
-        lx, ly, lth, lph = nx, ny, nth, nph
+        for n in range(lanes):
+            _step(leader_car, segments, followers, slots[n], lead[n], pose[n], trailer[n],
+                  beta[n], switches[n], diverged[n], command[n], report[n], held_saturated[n],
+                  k, t, dt, control_dt, control_every, divergence_distance, lmodel, ld,
+                  leader_out, follower_out, n, count, two, scalar)
+
+
+@kernel
+def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
+          slots: FloatArray, lead: FloatArray, pose: FloatArray, trailer: FloatArray,
+          beta: FloatArray, switches: FloatArray, diverged: FloatArray, command: FloatArray,
+          report: FloatArray, held_saturated: FloatArray, k: int, t: float, dt: float,
+          control_dt: float, control_every: int, divergence_distance: float, lmodel: float,
+          ld: float, leader_out: FloatArray, follower_out: FloatArray, n: int, count: int,
+          two: float, scalar: bool) -> None:
+    """Step ``k`` of lane ``n``: the leader's driver, each follower's control, every car."""
+    lx, ly, lth, lph = lead[0], lead[1], lead[2], lead[3]
+    wanted_nu, wanted_omega = leader_input(segments, leader_car, lph, t, dt, two, scalar)
+    cmd_nu, cmd_omega, cut = saturate(wanted_nu, wanted_omega, lph, leader_car, dt)
+    lead_jam = jammed(leader_car, lph, cmd_nu)
+    lspeed = 0.0 if lead_jam else front_speed(leader_car, cmd_nu, lph)
+    lomega = cmd_omega
+    nx, ny, nth, nph, anu, aomega, sat, jam = advance(leader_car, lx, ly, lth, lph, cmd_nu,
+                                                      cmd_omega, dt)
+    leader_out[0, k, n], leader_out[1, k, n], leader_out[2, k, n] = lx, ly, lth
+    leader_out[3, k, n], leader_out[4, k, n], leader_out[5, k, n] = lph, anu, aomega
+    leader_out[6, k, n] = 1.0 if (cut or sat) else 0.0
+    leader_out[7, k, n] = 1.0 if jam else 0.0
+    for i in range(count):
+        spec = followers[i]
+        fd = spec[WHEELBASE]
+        distance, bearing = slots[i, 0], slots[i, 1]
+        x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
+        if k == 0:
+            if spec[REFERENCE] == FEASIBLE:
+                trailer[i, 0], trailer[i, 1] = start_trailer(
+                    lth, lph, lspeed, lomega, ld, lmodel, distance, bearing, fd, two, scalar)
+            else:
+                trailer[i, 0], trailer[i, 1] = lth, lth + lph
+            beta[i] = circular_mean(th, trailer[i, 0])
+        if k % control_every == 0:
+            law = int(spec[LAW])
+            if spec[REFERENCE] == FEASIBLE:
+                (rx, ry, rth, rph, nu_d, omega_d, psi_rate_d, next_theta, next_psi,
+                 inside, beyond, stalled) = feasible_reference(
+                    lx, ly, lth, lph, lspeed, lomega, ld, lmodel, distance, bearing,
+                    trailer[i, 0], trailer[i, 1], fd, spec[MAX_STEER], control_dt, two, scalar)
+                trailer[i, 0], trailer[i, 1] = next_theta, next_psi
+            else:
+                rx, ry = target_point(lx, ly, lth, distance, bearing)
+                rth, rph = lth, lph
+                nu_d, omega_d = lspeed, lomega
+                psi_rate_d = lspeed * math.sin(lph) / ld + lomega
+                inside, beyond, stalled = False, False, False
+            switched = False
+            if law in (BACKSTEPPING, CASCADE):
+                beta[i], switched = choose_frame(beta[i], th, rth)
+                sx, sy, sth = rotate(x, y, th, beta[i])
+                qx, qy, qth = rotate(rx, ry, rth, beta[i])
+                speed, omega, guarded = run_law(law, sx, sy, sth, ph, qx, qy, qth, rph, nu_d,
+                                                omega_d, psi_rate_d, fd, spec[GAINS:], two,
+                                                scalar)
+            else:
+                speed, omega, guarded = run_law(law, x, y, th, ph, rx, ry, rth, rph, nu_d,
+                                                omega_d, psi_rate_d, fd, spec[GAINS:], two,
+                                                scalar)
+            nu = drive_speed(spec, speed, ph)
+            not_finite = not is_finite(nu) or not is_finite(omega)
+            blown_up = (not_finite or abs(nu) > BLOW_UP_FACTOR * spec[MAX_SPEED]
+                        or abs(omega) > BLOW_UP_FACTOR * spec[MAX_STEER_RATE])
+            lim_nu, lim_omega, limited = saturate(nu, omega, ph, spec, control_dt)
+            error = math.hypot(x - rx, y - ry)
+            diverged[i] = diverged[i] or not_finite or error > divergence_distance
+            command[i, 0] = 0.0 if diverged[i] else lim_nu
+            command[i, 1] = 0.0 if diverged[i] else lim_omega
+            if switched:
+                switches[i] += 1.0
+            held = report[i]
+            held[0], held[1], held[2], held[3] = rx, ry, rth, rph
+            held[4], held[5] = error, wrap(th - rth)
+            held[6] = 1.0 if guarded else 0.0
+            held[7] = 1.0 if blown_up else 0.0
+            held[8] = 1.0 if inside else 0.0
+            held[9] = 1.0 if beyond else 0.0
+            held[10] = 1.0 if stalled else 0.0
+            held_saturated[i] = limited
+        px, py, pth, pph, fnu, fomega, fsat, fjam = advance(spec, x, y, th, ph, command[i, 0],
+                                                            command[i, 1], dt)
+        out = follower_out[i]
+        out[0, k, n], out[1, k, n], out[2, k, n], out[3, k, n] = x, y, th, ph
+        out[4, k, n], out[5, k, n] = fnu, fomega
+        out[6, k, n] = 1.0 if (fsat or held_saturated[i]) else 0.0
+        out[7, k, n] = 1.0 if fjam else 0.0
+        for c in range(6):
+            out[8 + c, k, n] = report[i, c]
+        out[14, k, n] = switches[i]
+        for c in range(5):
+            out[15 + c, k, n] = report[i, 6 + c]
+        out[20, k, n] = 1.0 if diverged[i] else 0.0
+        pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = px, py, pth, pph
+    lead[0], lead[1], lead[2], lead[3] = nx, ny, nth, nph
+
+
+BLOCK = 32
+"""Lanes per block in :func:`simulate_many`: a block's samples at one step share cache lines."""
 
 
 @parallel_kernel
@@ -211,9 +237,13 @@ def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: Float
                   steps: int, control_every: int, divergence_distance: float,
                   leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
                   ) -> None:
-    """:func:`simulate_one` for each of B scenarios, spread over the cores: ``slots`` (B, F, 2),
-    ``leader0`` (B, 4), ``followers0`` (B, F, 4), the outputs with a leading axis B."""
-    for b in prange(leader0.shape[0]):
-        simulate_one(leader_car, segments, followers, slots[b], leader0[b], followers0[b], dt,
-                     steps, control_every, divergence_distance, leader_out[b], follower_out[b],
-                     two, scalar)
+    """:func:`simulate_block` over blocks of BLOCK lanes, spread over the cores (the outputs'
+    trailing axis is the batch's, so each series is one contiguous (K + 1, B) block, as the
+    numpy path returns it)."""
+    total = leader0.shape[0]
+    blocks = (total + BLOCK - 1) // BLOCK
+    for j in prange(blocks):
+        lo, hi = j * BLOCK, min(total, (j + 1) * BLOCK)
+        simulate_block(leader_car, segments, followers, slots[lo:hi], leader0[lo:hi],
+                       followers0[lo:hi], dt, steps, control_every, divergence_distance,
+                       leader_out[:, :, lo:hi], follower_out[:, :, :, lo:hi], two, scalar)
