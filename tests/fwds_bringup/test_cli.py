@@ -16,7 +16,8 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, VERBS, build_parser, main
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError, RunError, RunFailedError
 from fwds_bringup.verbs import info as info_verb
-from fwds_bringup.verbs.common import CONTROLLERS, RUN_MODES
+from fwds_bringup.verbs.common import CONTROLLERS, ENGINES, RUN_MODES
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.errors import ConfigError
 from fwds_sim.wire.contract import RunMode
@@ -86,6 +87,26 @@ def test_the_verbs_choice_lists_are_the_values_of_the_enums_they_name() -> None:
     assert tuple(name.value for name in ControllerName) == CONTROLLERS
     assert tuple(mode.value for mode in RunMode) == RUN_MODES
     assert RUN_MODES[0] == RunMode.LOCKSTEP.value  # fwds run's default
+    assert set(ENGINES) == {engine.value for engine in Engine}
+    assert ENGINES[0] == DEFAULT_ENGINE.value  # fwds sim's default
+
+
+def test_sim_on_either_engine_writes_the_same_bag_and_metrics(tmp_path: Path) -> None:
+    scenario = short_scenario(tmp_path, "default", 2.0)
+    runs = {}
+    for engine in ("numba", "numpy"):
+        out = tmp_path / engine
+        assert main(["sim", str(scenario), "--out", str(out), "--engine", engine]) == EXIT_OK
+        runs[engine] = out
+    for name in ("bag/bag.mcap", "metrics.json"):
+        assert (runs["numba"] / name).read_bytes() == (runs["numpy"] / name).read_bytes()
+
+
+def test_sim_refuses_an_engine_it_does_not_have(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["sim", "default", "--out", "unused", "--engine", "jax"])
+    assert exit_info.value.code == EXIT_BAD_INPUT
+    assert "--engine" in capsys.readouterr().err
 
 
 def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,

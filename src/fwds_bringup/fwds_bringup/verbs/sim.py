@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from fwds_bringup.verbs.common import (
+    ENGINES,
     EXIT_FAILED,
     EXIT_OK,
     add_no_figures,
@@ -25,15 +26,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing bag in --out")
     add_no_figures(parser)
+    parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
+                        help="batch simulator: numba (compiled, cached on disk) or numpy (the "
+                             f"reference the nodes run); default {ENGINES[0]}")
 
 
 def main(args: argparse.Namespace) -> int:
     from fwds_bringup.analysis import pipeline as outputs
-    from fwds_kinematics.batch import simulate
+    from fwds_kinematics.compiled.engine import Engine, run
 
     scenario = load(args.scenario, args.controller)
     outputs.prepare(args.out, args.overwrite)
-    result = simulate(scenario.formation, scenario.initial, scenario.timing)
+    result = run(Engine(args.engine), scenario.formation, scenario.initial, scenario.timing,
+                 lambda message: print(f"fwds: note: {message}", file=sys.stderr))
     summary = outputs.write_all(scenario, result, args.out, figures=args.figures)
     for warning in outputs.feasibility_warnings(result):
         print(f"fwds: warning: {warning}", file=sys.stderr)
