@@ -16,10 +16,11 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, VERBS, build_parser, main
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError, RunError, RunFailedError
 from fwds_bringup.verbs import info as info_verb
-from fwds_bringup.verbs.common import CONTROLLERS, ENGINES, RUN_MODES
+from fwds_bringup.verbs.common import CONTROLLERS, ENGINES, REFERENCES, RUN_MODES
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.reference import ReferenceKind
 from fwds_sim.wire.contract import RunMode
 from tests.support.bringup_support import diverging_scenario, short_scenario
 from tests.support.metrics_support import valid_document
@@ -64,7 +65,11 @@ def test_report_with_no_figures_writes_metrics_and_pages_holding_no_figure(
     page = (out / "report.html").read_text(encoding="utf-8")
     assert "follower1" in page
     assert "<img" not in page
-    assert "![" not in (out / "report.md").read_text(encoding="utf-8")
+    markdown = (out / "report.md").read_text(encoding="utf-8")
+    assert "![" not in markdown
+    # No figure section, not even an empty heading: the bag's are the tables only.
+    assert [line for line in markdown.splitlines() if line.startswith("## ")] == [
+        "## Bags", "## Metrics"]
     printed = capsys.readouterr().out
     assert "report.html" in printed
     assert ".png" not in printed
@@ -87,6 +92,7 @@ def test_the_verbs_choice_lists_are_the_values_of_the_enums_they_name() -> None:
     assert tuple(name.value for name in ControllerName) == CONTROLLERS
     assert tuple(mode.value for mode in RunMode) == RUN_MODES
     assert RUN_MODES[0] == RunMode.LOCKSTEP.value  # fwds run's default
+    assert tuple(kind.value for kind in ReferenceKind) == REFERENCES
     assert set(ENGINES) == {engine.value for engine in Engine}
     assert ENGINES[0] == DEFAULT_ENGINE.value  # fwds sim's default
 

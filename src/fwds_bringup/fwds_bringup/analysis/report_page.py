@@ -178,9 +178,10 @@ def markdown_table(headings: Sequence[str], rows: Iterable[Sequence[str]]) -> li
 
 
 def _sections(runs: Sequence[PageRun], comparison: Sequence[Path]) -> list[tuple[str, list[Path]]]:
-    """The pages' figure sections: the comparison (several bags), then each bag's figures."""
+    """The pages' figure sections: the comparison (several bags), then each bag's figures (a
+    bag reported without figures has no section)."""
     return ([("Comparison", list(comparison))] if comparison else []) + [
-        (run.label, list(run.figures)) for run in runs]
+        (run.label, list(run.figures)) for run in runs if run.figures]
 
 
 def markdown_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: Path) -> str:

@@ -19,6 +19,8 @@ CONTROLLERS = ("paper", "backstepping", "cascade", "front_point")
 does not import fwds_kinematics and numpy."""
 RUN_MODES = ("lockstep", "realtime")
 """``RunMode``'s values (tested equal), for the same reason."""
+REFERENCES = ("feasible", "eq11")
+"""``ReferenceKind``'s values (tested equal), for the same reason."""
 ENGINES = ("numba", "numpy")
 """``fwds_kinematics.compiled.engine.Engine``'s values, the default (``DEFAULT_ENGINE``) first
 (tested equal), for the same reason."""

@@ -6,14 +6,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fwds_bringup.verbs.common import controller_choices, domain_id, pair, run_exit_code
+from fwds_bringup.verbs.common import (
+    REFERENCES,
+    controller_choices,
+    domain_id,
+    pair,
+    run_exit_code,
+)
 
 HELP = "a bag's inputs into a fresh controller, its commands compared"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from fwds_kinematics.reference import ReferenceKind
-
     parser.description = (
         "Drive one new follower controller in lockstep with a bag's recorded leader posture "
         "and follower states, record its commands and compare them with the recorded ones. "
@@ -28,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "recorded law, gains and reference)")
     parser.add_argument("--gain", type=pair("=", "NAME=VALUE"), nargs="+", default=[],
                         metavar="NAME=VALUE", help="gains of the law to change")
-    parser.add_argument("--reference", choices=[k.value for k in ReferenceKind],
+    parser.add_argument("--reference", choices=REFERENCES,
                         help="reference the law tracks")
     parser.add_argument("--domain-id", type=domain_id, metavar="N",
                         help="ROS_DOMAIN_ID (default: a free one)")
