@@ -1,4 +1,4 @@
-"""Array type used by every numeric function: a float64 ndarray of any shape.
+"""Array types used by every numeric function: float64 (and bool, int64) ndarrays of any shape.
 
 Every kinematic function is written once for arrays, so the same code steps one robot (shape
 ``()``) or thousands of scenarios at once (shape ``(B,)`` or ``(F, B)``).
@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
 
 
 def as_array(value: float | FloatArray) -> FloatArray:

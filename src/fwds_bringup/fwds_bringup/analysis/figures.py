@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, convergence_threshold
-from fwds_bringup.analysis.series import IntArray, RobotSeries, RunData
-from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_bringup.analysis.series import RobotSeries, RunData
+from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.state import ModelKind
 
 if TYPE_CHECKING:

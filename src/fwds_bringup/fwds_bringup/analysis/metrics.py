@@ -25,8 +25,8 @@ from fwds_bringup.analysis.metrics_model import (
     Metrics,
     RealtimeMetrics,
 )
-from fwds_bringup.analysis.series import ControllerSeries, IntArray, RobotSeries, RunData
-from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_bringup.analysis.series import ControllerSeries, RobotSeries, RunData
+from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 
 DEFAULT_THRESHOLD = 0.05
 """Convergence threshold on the position error (m): 5 cm (DESIGN.md)."""

@@ -34,7 +34,6 @@ from rosbags.rosbag2.errors import ReaderError
 from fwds_bringup.analysis.series import (
     CarSeries,
     ControllerSeries,
-    IntArray,
     RobotSeries,
     RunData,
 )
@@ -42,7 +41,7 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_bringup.scenario.scenario import parse_scenario
-from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
 from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (

@@ -10,16 +10,11 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import numpy.typing as npt
-
 from fwds_bringup.bag.format import SCENARIO_KEY
 from fwds_bringup.bag.mcap_scan import Truncation
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
-from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
-
-IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)

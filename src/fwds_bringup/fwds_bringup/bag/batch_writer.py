@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -40,7 +39,7 @@ from fwds_bringup.bag.format import (
     offered,
     serialize,
 )
-from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
@@ -75,7 +74,6 @@ _ENCODE = Encoder(ROSBAGS_KIT)
 _DATA_QOS = offered(QOS[QosKind.DATA])
 _CLOCK_QOS = offered(QOS[QosKind.CLOCK])
 _CLOCK = cdr.clock_layout()
-IntArray = npt.NDArray[np.int64]
 
 
 
@@ -94,8 +92,8 @@ class _Car:
     def state(self, k: int) -> CarState:
         p, c = self.trace.posture, self.trace.command
         return CarState(Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
-                             DriveInput(c.nu[k], c.omega[k]), bool(self.trace.jammed[k]),
-                             float(self.wheel_angle[k]))
+                        DriveInput(c.nu[k], c.omega[k]), bool(self.trace.jammed[k]),
+                        float(self.wheel_angle[k]))
 
 
 def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
@@ -122,8 +120,7 @@ def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
 
 def _car_status(car: _Car, k: int) -> CarStatus:
     return CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
-                          jam_events=car.jam_events[k],
-                          saturated=bool(car.trace.saturated[k]))
+                     jam_events=car.jam_events[k], saturated=bool(car.trace.saturated[k]))
 
 
 def _stride(period: float, dt: float, what: str) -> int:

@@ -20,8 +20,8 @@ from fwds_sim.wire.decode import (
     parse_leader_posture,
     parse_odometry,
 )
-from fwds_sim.wire.encode import CarState, Encoder, front_speed
-from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
+from fwds_sim.wire.encode import CarState, Encoder
+from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.markers import (
     BODY_ID,
     TARGET_ID,
@@ -95,10 +95,10 @@ __all__ = [
     "BODY_ID", "ENCODE", "TARGET_ID", "TRAIL_ID", "TRAIL_LENGTH", "WHEEL_ID", "Artist",
     "BadMessageError", "CarState", "CarStatus", "CommandReading", "ControllerStatus",
     "DriverStatus", "JointReading", "OdomReading", "PostureReading", "RclpyKit", "RejectReason",
-    "Rejections", "artist", "car_posture", "car_status", "clock", "cmd_drive",
-    "controller_status", "diagnostic_array", "driver_status", "from_time", "front_speed",
+    "artist", "car_posture", "car_status", "clock", "cmd_drive",
+    "controller_status", "diagnostic_array", "driver_status", "from_time",
     "header_stamp_ns", "joint_states", "leader_posture", "marker_array", "message_class",
     "nanoseconds", "odometry", "parse_car_status", "parse_clock", "parse_cmd_drive",
     "parse_controller_status", "parse_joint_states", "parse_leader_posture", "parse_odometry",
-    "reason_key", "robot_colours",
+    "robot_colours",
 ]
