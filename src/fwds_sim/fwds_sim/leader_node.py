@@ -28,7 +28,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -278,8 +277,12 @@ class LeaderDriverNode(Node):
         stamp_ns = msgs.header_stamp_ns(raw)
         if self._lockstep and not self._is_marker_step(stamp_ns):
             return  # lockstep takes the followers' statuses only for the markers
-        msg = deserialize_message(raw, DiagnosticArray)
-        for status in msg.status:
+        try:
+            _, statuses = msgs.parse_diagnostic_array(raw)
+        except msgs.BadMessageError as error:
+            self._reject(DIAGNOSTICS_TOPIC, error)
+            return
+        for status in statuses:
             follower = next((f for f in self._followers
                              if status.name == controller_status_name(f)), None)
             if follower is None:

@@ -148,7 +148,7 @@ def test_a_controller_status_round_trips_with_every_key_and_its_level() -> None:
     assert (msg.name, msg.message, msg.hardware_id) == (controller_status_name("f1"),
                                                         Mode.TRACKING, "f1")
     assert msg.level == msg.OK
-    back = msgs.parse_controller_status(msg)
+    back = msgs.parse_controller_status(msgs.fields_of(msg))
     assert back.rejected == {RejectReason.WRONG_STAMP: 2}
     assert {kv.key: kv.value for kv in msg.values}[ControllerKey.REJECTED] == "2"
     assert (back.position_error, back.heading_error, back.frame_switches) == (0.25, -0.125, 3)
@@ -171,7 +171,7 @@ def test_a_car_status_says_why_it_warns_and_round_trips() -> None:
                                rejected={RejectReason.NOT_FINITE: 1})
     msg = msgs.car_status(timed_out)
     assert (msg.level, msg.message) == (msg.WARN, "command timeout: stopped")
-    assert msgs.parse_car_status(msg) == timed_out
+    assert msgs.parse_car_status(msgs.fields_of(msg)) == timed_out
 
 
 def test_markers_draw_body_wheel_trail_and_target_and_the_trail_is_bounded() -> None:

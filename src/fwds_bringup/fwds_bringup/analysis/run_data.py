@@ -38,7 +38,13 @@ from fwds_bringup.analysis.series import (
     RunData,
 )
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
+from fwds_bringup.bag.format import (
+    DECODE_ERRORS,
+    SCENARIO_KEY,
+    SCENARIO_NAME_KEY,
+    TYPESTORE,
+    diagnostics,
+)
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
@@ -63,6 +69,7 @@ from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
+    StatusFields,
     parse_car_status,
     parse_controller_status,
 )
@@ -209,8 +216,8 @@ class _Collector:
         self._taken = 0
         self.rows: dict[tuple[str, str], _Rows] = {}
         """(kind, robot) -> that topic's rows, after :meth:`finish`."""
-        self.statuses: dict[str, list[tuple[int, Any]]] = defaultdict(list)
-        """Status name -> (stamp, ``DiagnosticStatus``) of every status on ``/diagnostics``."""
+        self.statuses: dict[str, list[tuple[int, StatusFields]]] = defaultdict(list)
+        """Status name -> (stamp, fields) of every status on ``/diagnostics``."""
         self.command_delays: list[tuple[int, int]] = []
         """(stamp, log time - stamp) of every command (ns), in the bag's order."""
 
@@ -230,19 +237,21 @@ class _Collector:
             payloads.append(raw)
             self._taken += 1
             return
-        message = self._decoded(topic, msgtype, log_ns, raw)
         if kind == "diagnostics":
-            array = cast(Any, message)
-            t = from_time(array.header.stamp)
-            for status in array.status:
+            try:
+                t, statuses = diagnostics(raw)
+            except BadMessageError as error:
+                raise BagError(self._bag, f"damaged or unexpected message at {topic} "
+                                          f"t={log_ns} ns: {error.detail}") from None
+            for status in statuses:
                 self.statuses[status.name].append((t, status))
         elif self.start_ns is None:
-            self.start_ns = from_time(cast(Any, message).stamp)
+            self.start_ns = from_time(cast(Any, self._decoded(topic, msgtype, log_ns, raw)).stamp)
 
     def _decoded(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> object:
         try:
             return TYPESTORE.deserialize_cdr(raw, msgtype)
-        except (ValueError, IndexError, KeyError, struct.error) as exc:
+        except DECODE_ERRORS as exc:
             raise BagError(self._bag, f"damaged or unexpected message at {topic} "
                                       f"t={log_ns} ns: {exc!r}") from exc
 
@@ -300,7 +309,7 @@ class _Collector:
         matched = np.zeros(count, dtype=np.bool_)
         try:
             layout = _layout_of(kind, TYPESTORE.deserialize_cdr(payloads[0], msgtype))
-        except (ValueError, IndexError, KeyError, struct.error):
+        except DECODE_ERRORS:
             layout = None  # the per-message path below says what is wrong
         if layout is not None:
             recs, matched = cdr.unpack(layout[0], payloads)
@@ -344,8 +353,8 @@ def _columns(rows: _Rows, width: int, origin_ns: int) -> list[FloatArray]:
 _Status = TypeVar("_Status", ControllerStatus, CarStatus)
 
 
-def _parsed(bag: Path, name: str, rows: list[tuple[int, Any]], origin_ns: int,
-            parse: Callable[[Any], _Status]) -> tuple[FloatArray, list[_Status]]:
+def _parsed(bag: Path, name: str, rows: list[tuple[int, StatusFields]], origin_ns: int,
+            parse: Callable[[StatusFields], _Status]) -> tuple[FloatArray, list[_Status]]:
     """One status name's samples, sorted by stamp: the times (s from ``origin_ns``) and the
     records, read by the wire's own parser."""
     rows = sorted(rows, key=lambda row: row[0])
@@ -356,7 +365,7 @@ def _parsed(bag: Path, name: str, rows: list[tuple[int, Any]], origin_ns: int,
         raise BagError(bag, f"status {name!r}: {error.detail}") from None
 
 
-def _controller_series(bag: Path, name: str, rows: list[tuple[int, Any]],
+def _controller_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
                        origin_ns: int) -> ControllerSeries:
     time, samples = _parsed(bag, name, rows, origin_ns, parse_controller_status)
 
@@ -380,7 +389,8 @@ def _controller_series(bag: Path, name: str, rows: list[tuple[int, Any]],
         rejected=np.array([sum(s.rejected.values()) for s in samples], dtype=np.int64))
 
 
-def _car_series(bag: Path, name: str, rows: list[tuple[int, Any]], origin_ns: int) -> CarSeries:
+def _car_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
+                origin_ns: int) -> CarSeries:
     time, samples = _parsed(bag, name, rows, origin_ns, parse_car_status)
     return CarSeries(time=time, jammed=np.array([s.jammed for s in samples], dtype=np.bool_),
                      jam_events=np.array([s.jam_events for s in samples], dtype=np.int64),

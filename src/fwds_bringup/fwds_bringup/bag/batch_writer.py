@@ -4,7 +4,8 @@ The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
 :mod:`fwds_sim.wire.contract`), without rclpy: the fixed-layout topics (clock, odometry, joint
 states, commands, leader posture) packed a whole topic at once by :mod:`fwds_sim.wire.cdr`
 into the bytes the nodes' message builders (:mod:`fwds_sim.wire.encode`) serialize to
-(tested), the diagnostics and markers built by those builders over the rosbags kit of
+(tested), the diagnostics written from their status fields by :mod:`fwds_sim.wire.status_cdr`
+(the same bytes, tested), the markers built by the nodes' builders over the rosbags kit of
 :mod:`fwds_bringup.bag.format` and serialized by rosbags; so reports, replay and Foxglove
 treat a batch run and a run recorded over DDS alike. Format: a rosbag2 directory, version 9,
 MCAP storage, CDR, no compression; the scenario's YAML text and name in the metadata's
@@ -67,7 +68,8 @@ from fwds_sim.wire.contract import (
 from fwds_sim.wire.encode import CarState, Encoder
 from fwds_sim.wire.markers import Artist, marker_array, robot_colours
 from fwds_sim.wire.qos import QOS, QosKind
-from fwds_sim.wire.status import CarStatus, ControllerStatus
+from fwds_sim.wire.status import CarStatus, ControllerStatus, car_fields, controller_fields
+from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 from fwds_sim.wire.time import NS_PER_S
 
 _ENCODE = Encoder(ROSBAGS_KIT)
@@ -187,9 +189,6 @@ def write_sim_bag(
         diagnostics = connect(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE)
         markers = connect(MARKERS_TOPIC, MARKER_ARRAY_TYPE)
 
-        def put(connection: Connection, ns: int, message: object) -> None:
-            writer.write(connection, ns, serialize(message))
-
         # The fixed layouts, packed a topic at a time (fwds_sim.wire.cdr); the rest per message.
         packed = _fixed_layout_cdr(cars, time)
         fixed = [(connection, packed[connection.topic]) for connection in
@@ -198,17 +197,17 @@ def write_sim_bag(
             for connection, payloads in fixed:
                 writer.write(connection, ns, payloads[k])
             for follower in result.followers:
-                status = _ENCODE.controller_status(_controller_status(follower, k))
-                put(diagnostics, ns, _ENCODE.diagnostic_array(ns, [status]))
+                writer.write(diagnostics, ns, diagnostic_array_cdr(
+                    ns, [controller_fields(_controller_status(follower, k))]))
             if k % status_stride == 0:
-                put(diagnostics, ns, _ENCODE.diagnostic_array(
-                    ns, [_ENCODE.car_status(_car_status(car, k)) for car in cars]))
+                writer.write(diagnostics, ns, diagnostic_array_cdr(
+                    ns, [car_fields(_car_status(car, k)) for car in cars]))
             if k % marker_stride == 0:
                 shown = [m for car, artist, target in zip(cars, artists, targets, strict=True)
                          for m in artist.markers(ns, car.state(k).posture, None if target is None
                                                  else (float(target.reference.x[k]),
                                                        float(target.reference.y[k])))]
-                put(markers, ns, marker_array(_ENCODE, shown))
+                writer.write(markers, ns, serialize(marker_array(_ENCODE, shown)))
     finally:
         writer.close()
 

@@ -1,10 +1,11 @@
 """The rosbag2 format as this project writes and reads it, without rclpy: the ``custom_data``
-keys, the typestore, the rosbags message kit and the QoS offered on each topic as rosbag2
-metadata records it.
+keys, the typestore, the rosbags message kit, the QoS offered on each topic as rosbag2
+metadata records it, and the reading of ``/diagnostics`` payloads.
 """
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
 from functools import cache
 from typing import Any
@@ -19,9 +20,15 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
+from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE
+from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.qos import QosSpec
+from fwds_sim.wire.status import StatusFields, fields_of
+from fwds_sim.wire.status_cdr import parse_diagnostic_array
+from fwds_sim.wire.time import NS_PER_S
 
 SCENARIO_KEY = "fwds.scenario"
 """``custom_data`` key of the scenario's YAML text."""
@@ -30,6 +37,10 @@ SCENARIO_NAME_KEY = "fwds.scenario_name"
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 """The message types of ROS 2 Jazzy, for (de)serializing and for connections' definitions."""
+
+DECODE_ERRORS = (SerdeError, ValueError, IndexError, KeyError, struct.error, UnicodeError)
+"""What rosbags' ``deserialize_cdr`` raises on a payload it cannot read (its own error
+wrapping the struct and Unicode ones, and those it lets through)."""
 
 _UNSPECIFIED = QosTime(sec=0, nsec=0)  # rmw's "unspecified": the default (infinite) duration
 
@@ -109,3 +120,18 @@ ROSBAGS_KIT = RosbagsKit()
 def serialize(message: Any) -> bytes:
     """A rosbags message's CDR bytes (little endian)."""
     return bytes(TYPESTORE.serialize_cdr(message, message.__msgtype__))
+
+
+def diagnostics(raw: bytes) -> tuple[int, list[StatusFields]]:
+    """A ``/diagnostics`` payload's stamp (ns) and statuses: read directly
+    (:mod:`fwds_sim.wire.status_cdr`), or by rosbags where that refuses it (another encoding,
+    from another tool). Raises :class:`BadMessageError` if neither can read it."""
+    try:
+        return parse_diagnostic_array(raw)
+    except BadMessageError as error:
+        try:
+            array: Any = TYPESTORE.deserialize_cdr(raw, DIAGNOSTIC_ARRAY_TYPE)
+        except DECODE_ERRORS:
+            raise error from None
+        stamp = array.header.stamp
+        return stamp.sec * NS_PER_S + stamp.nanosec, [fields_of(s) for s in array.status]

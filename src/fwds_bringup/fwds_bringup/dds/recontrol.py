@@ -41,7 +41,7 @@ from std_msgs.msg import Header
 
 from fwds_bringup.analysis.metrics import held_time, max_abs, rms
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE
+from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE, diagnostics
 from fwds_bringup.bag.reader import Bag, read_bag
 from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError
@@ -82,7 +82,7 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.qos import QosKind
 from fwds_sim.wire.status import parse_controller_status
-from fwds_sim.wire.time import NS_PER_S, first_stamp_ns, from_time
+from fwds_sim.wire.time import NS_PER_S, first_stamp_ns
 
 SOURCE_KEY = "fwds.recontrol.source"
 """``custom_data`` key of the new bag: the path of the bag its inputs came from."""
@@ -214,9 +214,8 @@ def statuses(raws: Sequence[bytes], follower: str) -> tuple[StatusSample, ...]:
     name = controller_status_name(follower)
     found = []
     for raw in raws:
-        array = cast(Any, TYPESTORE.deserialize_cdr(raw, DIAGNOSTIC_ARRAY_TYPE))
-        stamp = from_time(array.header.stamp)
-        for status in array.status:
+        stamp, array = diagnostics(raw)
+        for status in array:
             if status.name == name:
                 parsed = parse_controller_status(status)
                 # Stopped by the guard the command is zero: not saturated (as metrics.json).

@@ -37,9 +37,11 @@ from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
     DriverStatus,
+    fields_of,
     parse_car_status,
     parse_controller_status,
 )
+from fwds_sim.wire.status_cdr import parse_diagnostic_array
 from fwds_sim.wire.time import from_time, header_stamp_ns, nanoseconds
 
 
@@ -96,9 +98,9 @@ __all__ = [
     "BadMessageError", "CarState", "CarStatus", "CommandReading", "ControllerStatus",
     "DriverStatus", "JointReading", "OdomReading", "PostureReading", "RclpyKit", "RejectReason",
     "artist", "car_posture", "car_status", "clock", "cmd_drive",
-    "controller_status", "diagnostic_array", "driver_status", "from_time",
+    "controller_status", "diagnostic_array", "driver_status", "fields_of", "from_time",
     "header_stamp_ns", "joint_states", "leader_posture", "marker_array", "message_class",
     "nanoseconds", "odometry", "parse_car_status", "parse_clock", "parse_cmd_drive",
-    "parse_controller_status", "parse_joint_states", "parse_leader_posture", "parse_odometry",
-    "robot_colours",
+    "parse_controller_status", "parse_diagnostic_array", "parse_joint_states",
+    "parse_leader_posture", "parse_odometry", "robot_colours",
 ]

@@ -2,9 +2,10 @@
 
 A record (:class:`ControllerStatus`, :class:`CarStatus`, :class:`DriverStatus`) becomes
 :class:`StatusFields` (level, name, message, hardware id, key-value pairs; keys from
-:mod:`fwds_sim.wire.contract`), which the encoders turn into a ``DiagnosticStatus``; the
-parsers read a ``DiagnosticStatus`` of either message library back into the record, so the
-nodes, the bag analysis and ``fwds recontrol`` decode statuses one way.
+:mod:`fwds_sim.wire.contract`), which the encoders turn into a ``DiagnosticStatus`` and
+:mod:`fwds_sim.wire.status_cdr` into its bytes; the parsers read :class:`StatusFields` (from
+those bytes, or from a message of either library by :func:`fields_of`) back into the record,
+so the nodes, the bag analysis and ``fwds recontrol`` decode statuses one way.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from fwds_kinematics.follower import FollowerMemory, FollowerReport
 from fwds_kinematics.state import Posture
@@ -65,8 +68,17 @@ class StatusFields:
     values: Sequence[tuple[str, str]]
 
 
-def _values(status: DiagnosticStatus) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
+def fields_of(status: DiagnosticStatus) -> StatusFields:
+    """A ``DiagnosticStatus`` message of either library as plain fields (rclpy gives the
+    ``byte`` level as one byte of ``bytes``, rosbags as an int)."""
+    level = status.level
+    return StatusFields(level[0] if isinstance(level, bytes) else int(level), status.name,
+                        status.message, status.hardware_id,
+                        [(kv.key, kv.value) for kv in status.values])
+
+
+def _values(status: StatusFields) -> dict[str, str]:
+    return dict(status.values)
 
 
 def _lookup(values: Mapping[str, str], key: str) -> str:
@@ -146,11 +158,13 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
                    values)
 
 
-def parse_controller_status(status: DiagnosticStatus) -> ControllerStatus:
+def parse_controller_status(status: StatusFields) -> ControllerStatus:
     """Read a controller status back (raises :class:`BadMessageError` on a missing or bad value)."""
     values, k = _values(status), ControllerKey
     try:
-        ref, state = (Posture.of(*(float(_lookup(values, key)) for key in keys)) for keys in (
+        # Each field a 0-d array, as Posture.of gives, without its broadcasting (per sample).
+        ref, state = (Posture(*(np.asarray(float(_lookup(values, key))) for key in keys))
+                      for keys in (
             (k.REFERENCE_X, k.REFERENCE_Y, k.REFERENCE_THETA, k.REFERENCE_PHI),
             (k.STATE_X, k.STATE_Y, k.STATE_THETA, k.STATE_PHI)))
         return ControllerStatus(
@@ -191,7 +205,7 @@ def car_fields(status: CarStatus) -> StatusFields:
     ])
 
 
-def parse_car_status(status: DiagnosticStatus) -> CarStatus:
+def parse_car_status(status: StatusFields) -> CarStatus:
     """Read a car status back."""
     values = _values(status)
     try:

@@ -1,0 +1,118 @@
+"""The ``/diagnostics`` codec: the bytes rosbags and rclpy write, read back, and damage refused."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from rclpy.serialization import serialize_message
+
+from fwds_bringup.bag.format import ROSBAGS_KIT, TYPESTORE, diagnostics, serialize
+from fwds_kinematics.state import Posture
+from fwds_sim.ros import messages as msgs
+from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE, Mode
+from fwds_sim.wire.encode import Encoder
+from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.status import (
+    CarStatus,
+    ControllerStatus,
+    DriverStatus,
+    StatusFields,
+    car_fields,
+    controller_fields,
+    driver_fields,
+)
+from fwds_sim.wire.status_cdr import diagnostic_array_cdr, parse_diagnostic_array
+
+ROSBAGS = Encoder(ROSBAGS_KIT)
+STAMPS = [0, 10_000_000, 1_999_999_999, 1_765_000_000_123_456_789]
+
+_CONTROLLER = ControllerStatus(
+    "follower1", 0.123456789, -0.0012345, Posture.of(1.2345678, 2.3456, 0.3, 0.1),
+    Posture.of(1.1, 2.2, 0.31, 0.11), Mode.TRACKING, 3, True, False, False, False, False,
+    {RejectReason.NOT_FINITE: 2, RejectReason.WRONG_STAMP: 1})
+_CARS = [CarStatus("leader", True, 2, False), CarStatus("f_ü", False, 0, True, timed_out=True)]
+_DRIVER = DriverStatus("leader", saturated=True, jammed=False,
+                       rejected={RejectReason.MALFORMED: 4})
+
+# Each record with the encoder that builds it as a message, so both paths start from one value.
+ARRAYS: dict[str, list[tuple[Any, Any, StatusFields]]] = {
+    "one controller": [(_CONTROLLER, Encoder.controller_status, controller_fields(_CONTROLLER))],
+    "cars": [(car, Encoder.car_status, car_fields(car)) for car in _CARS],
+    "driver": [(_DRIVER, Encoder.driver_status, driver_fields(_DRIVER))],
+    "none": [],
+}
+
+
+def _message(encoder: Encoder, stamp: int, kind: str) -> Any:
+    return encoder.diagnostic_array(stamp, [build(encoder, record)
+                                            for record, build, _ in ARRAYS[kind]])
+
+
+def _fields(kind: str) -> list[StatusFields]:
+    return [fields for _, _, fields in ARRAYS[kind]]
+
+
+@pytest.mark.parametrize("kind", ARRAYS)
+@pytest.mark.parametrize("stamp", STAMPS)
+def test_the_bytes_are_those_rosbags_serializes_the_message_to(kind: str, stamp: int) -> None:
+    assert diagnostic_array_cdr(stamp, _fields(kind)) == serialize(
+        _message(ROSBAGS, stamp, kind))
+
+
+@pytest.mark.parametrize("kind", ARRAYS)
+def test_the_bytes_are_rclpys_but_for_the_padding_rclpy_leaves_uninitialised(kind: str) -> None:
+    stamp = STAMPS[2]
+    theirs, ours = serialize_message(_message(msgs.ENCODE, stamp, kind)), diagnostic_array_cdr(
+        stamp, _fields(kind))
+    assert len(theirs) == len(ours)
+    differ = [i for i, (a, b) in enumerate(zip(theirs, ours, strict=True)) if a != b]
+    # Padding is at most 3 bytes right before a 4-aligned count or length, and zero in ours.
+    for i in differ:
+        assert ours[i] == 0
+        assert any((i + gap) % 4 == 0 for gap in (1, 2, 3))
+    assert parse_diagnostic_array(theirs) == (stamp, _fields(kind))
+
+
+@pytest.mark.parametrize("kind", ARRAYS)
+def test_reading_gives_back_the_stamp_and_the_fields_written(kind: str) -> None:
+    for stamp in STAMPS:
+        assert parse_diagnostic_array(diagnostic_array_cdr(stamp, _fields(kind))) == (
+            stamp, _fields(kind))
+
+
+def test_reading_agrees_with_rosbags_on_every_field() -> None:
+    raw = diagnostic_array_cdr(STAMPS[3], _fields("cars"))
+    theirs: Any = TYPESTORE.deserialize_cdr(raw, DIAGNOSTIC_ARRAY_TYPE)
+    stamp, ours = parse_diagnostic_array(raw)
+    assert stamp == theirs.header.stamp.sec * 10**9 + theirs.header.stamp.nanosec
+    assert [(s.level, s.name, s.message, s.hardware_id, list(s.values)) for s in ours] == [
+        (s.level, s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+        for s in theirs.status]
+
+
+def test_a_payload_cut_anywhere_is_refused_as_malformed() -> None:
+    raw = diagnostic_array_cdr(STAMPS[1], _fields("one controller"))
+    for end in range(len(raw) - 1):
+        with pytest.raises(BadMessageError) as caught:
+            parse_diagnostic_array(raw[:end])
+        assert caught.value.reason is RejectReason.MALFORMED
+
+
+def test_a_string_without_its_nul_or_trailing_bytes_are_refused() -> None:
+    raw = bytearray(diagnostic_array_cdr(STAMPS[1], _fields("driver")))
+    with pytest.raises(BadMessageError, match="bytes after"):
+        parse_diagnostic_array(bytes(raw) + bytes(8))
+    raw[-1] = ord("x")  # the last value's NUL
+    with pytest.raises(BadMessageError, match="NUL"):
+        parse_diagnostic_array(bytes(raw))
+
+
+def test_a_big_endian_payload_is_refused_directly_and_read_through_rosbags() -> None:
+    message = _message(ROSBAGS, STAMPS[2], "cars")
+    big = bytes(TYPESTORE.serialize_cdr(message, DIAGNOSTIC_ARRAY_TYPE, little_endian=False))
+    with pytest.raises(BadMessageError, match="little endian"):
+        parse_diagnostic_array(big)
+    assert diagnostics(big) == (STAMPS[2], _fields("cars"))
+    with pytest.raises(BadMessageError):
+        diagnostics(big[:20])
