@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +59,21 @@ def diverging_scenario(folder: Path) -> Path:
     document["timing"]["divergence_distance"] = 1.0
     scenario.write_text(yaml.safe_dump(document))
     return scenario
+
+
+def assert_same_tree(a: object, b: object, where: str = "run") -> None:
+    """Exact equality of two trees of dataclasses, dicts and arrays (arrays bit for bit, of one
+    dtype, NaN equal to NaN); ``where`` names the first difference."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        for field in dataclasses.fields(a):
+            assert_same_tree(getattr(a, field.name), getattr(b, field.name),
+                             f"{where}.{field.name}")
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and list(a) == list(b), where
+        for key in a:
+            assert_same_tree(a[key], b[key], f"{where}[{key!r}]")
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.dtype == b.dtype, where
+        np.testing.assert_array_equal(a, b, err_msg=where, strict=True)
+    else:
+        assert a == b, where

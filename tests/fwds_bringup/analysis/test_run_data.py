@@ -13,11 +13,13 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
 from rosbags.typesys.stores.ros2_jazzy import rosgraph_msgs__msg__Clock as Clock
 
-from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.analysis.run_data import BatchTap, read_run
 from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_bringup.scenario.shipped import resolve, shipped_names
 from fwds_kinematics.angles import wrap
 from fwds_kinematics.batch import (
     Formation,
@@ -31,7 +33,7 @@ from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
 from fwds_sim.wire.contract import CLOCK_TOPIC, Mode
 from tests.support.bag_support import chunks, copy_without, cut_bag, mcap_file
-from tests.support.bringup_support import mixed_formation
+from tests.support.bringup_support import assert_same_tree, mixed_formation, short_scenario
 
 SCENARIO_YAML = "name: round-trip\n"
 ATOL = 1e-12
@@ -227,3 +229,18 @@ def test_a_bag_without_robots_raises_a_bag_error(tmp_path: Path) -> None:
     _clock_only_bag(tmp_path / "bag", {SCENARIO_NAME_KEY: "x", SCENARIO_KEY: ""})
     with pytest.raises(BagError, match="no robot odometry"):
         read_run(tmp_path / "bag")
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(name, marks=[] if name == "default" else [pytest.mark.slow])
+    for name in shipped_names()])
+def test_a_batch_run_collected_while_its_bag_is_written_equals_the_bag_read_back(
+        name: str, tmp_path: Path) -> None:
+    # The default scenario cut short for the fast tests; the others whole (slow).
+    path = short_scenario(tmp_path, name, 3.0) if name == "default" else resolve(name)
+    scenario = load_scenario(path)
+    result = simulate(scenario.formation, scenario.initial, scenario.timing)
+    tap = BatchTap(tmp_path / "bag")
+    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, tmp_path / "bag",
+                  tap=tap)
+    assert_same_tree(tap.run(scenario.name, scenario.text), read_run(tmp_path / "bag"))

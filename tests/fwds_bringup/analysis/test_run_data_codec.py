@@ -23,7 +23,7 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
-from tests.support.bringup_support import run_sim
+from tests.support.bringup_support import assert_same_tree, run_sim
 from tests.support.cdr_support import assert_decodes_as_rosbags, fixed_layout_topics, layout_of
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -36,22 +36,6 @@ def bag(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
 
 def test_every_fixed_layout_message_decodes_as_rosbags_decodes_it(bag: Path) -> None:
     assert_decodes_as_rosbags(bag)
-
-
-def _assert_same(a: object, b: object, where: str = "run") -> None:
-    """Exact equality of two run data trees (arrays bit for bit, NaN equal to NaN)."""
-    if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        for field in dataclasses.fields(a):
-            _assert_same(getattr(a, field.name), getattr(b, field.name), f"{where}.{field.name}")
-    elif isinstance(a, dict):
-        assert isinstance(b, dict) and list(a) == list(b), where
-        for key in a:
-            _assert_same(a[key], b[key], f"{where}[{key!r}]")
-    elif isinstance(a, np.ndarray):
-        assert isinstance(b, np.ndarray) and a.dtype == b.dtype, where
-        np.testing.assert_array_equal(a, b, err_msg=where, strict=True)
-    else:
-        assert a == b, where
 
 
 def _per_message(bag: Path, monkeypatch: pytest.MonkeyPatch) -> RunData:
@@ -97,7 +81,7 @@ def test_reading_a_topic_at_a_time_equals_reading_message_by_message(
     started = _rewritten(bag, tmp_path / "started", {}, start_ns=-1_000_000)
     vectorised = read_run(started)
     assert vectorised.command_delays_ns is not None and len(vectorised.command_delays_ns)
-    _assert_same(vectorised, _per_message(started, monkeypatch))
+    assert_same_tree(vectorised, _per_message(started, monkeypatch))
 
 
 def _message(bag: Path, topic: str, index: int) -> Any:
@@ -138,6 +122,6 @@ def test_messages_of_another_layout_read_back_through_the_per_message_path(
     expected_x = run.robots[follower].x.copy()
     expected_x[5] += 1.0
     np.testing.assert_array_equal(back.robots[follower].x, expected_x)
-    _assert_same(dataclasses.replace(back.robots[follower], x=run.robots[follower].x),
+    assert_same_tree(dataclasses.replace(back.robots[follower], x=run.robots[follower].x),
                  run.robots[follower])
-    _assert_same(back.robots[run.leader], run.robots[run.leader])
+    assert_same_tree(back.robots[run.leader], run.robots[run.leader])

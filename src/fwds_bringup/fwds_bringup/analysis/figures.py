@@ -18,6 +18,7 @@ from __future__ import annotations
 import itertools
 import math
 import multiprocessing
+import os
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -339,14 +340,17 @@ def forkable() -> bool:
     return threading.active_count() == 1 and "fork" in multiprocessing.get_all_start_methods()
 
 
+def figure_jobs() -> int:
+    """Processes to draw a run's figures in: one per core this process may use, at most one
+    per figure (on 2 idle cores the five took 0.59-0.77 s against 0.94-1.11 s one after the
+    other, benchmarks/bench_figures.py)."""
+    return max(1, min(len(RUN_FIGURES), len(os.sched_getaffinity(0))))
+
+
 def write_run_figures(run: RunData, out_dir: Path, *, threshold: float = DEFAULT_THRESHOLD,
                       jobs: int = 1) -> list[Path]:
     """Write :data:`RUN_FIGURES` into ``out_dir`` (created) and return their paths; with
-    ``jobs`` > 1 drawn in that many forked processes (the same bytes), where fork is safe.
-
-    One by default: on the shared 2 cores the forked path was slower (0.85-1.12x) and took a
-    quarter more CPU time (benchmarks/bench_figures.py); it stays for an idle machine to try.
-    """
+    ``jobs`` > 1 drawn in that many forked processes (the same bytes), where fork is safe."""
     out_dir.mkdir(parents=True, exist_ok=True)
     if jobs < 2 or not forkable():
         return [save_figure(run_figure(name, run, threshold), out_dir / name)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fwds_bringup.analysis.figures import write_comparison, write_run_figures
+from fwds_bringup.analysis.figures import figure_jobs, write_comparison, write_run_figures
 from fwds_bringup.analysis.metrics import (
     compute_metrics,
     convergence_threshold,
@@ -24,7 +24,7 @@ from fwds_bringup.analysis.metrics import (
 )
 from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.report_page import PageRun, write_pages
-from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.analysis.run_data import BatchTap, read_run
 from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.scenario.scenario import Scenario
@@ -82,7 +82,8 @@ def _analysed(run: RunData, bag: Path, out: Path, threshold: float,
     metrics = compute_metrics(run, threshold)
     metrics_file = out / "metrics.json"
     write_metrics(metrics, metrics_file)
-    drawn = write_run_figures(run, out, threshold=threshold) if figures else []
+    drawn = (write_run_figures(run, out, threshold=threshold, jobs=figure_jobs()) if figures
+             else [])
     return RunSummary(bag, metrics_file, drawn, metrics)
 
 
@@ -228,7 +229,10 @@ def feasibility_warnings(result: SimResult) -> list[str]:
 
 def write_all(scenario: Scenario, result: SimResult, out: Path, *,
               figures: bool = True) -> RunSummary:
-    """Record a batch result as a bag, then analyse the bag (figures if ``figures``)."""
+    """Record a batch result as a bag, then analyse what the bag holds (figures if
+    ``figures``), collected as it is written."""
     bag = out / "bag"
-    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
-    return analyse(bag, out, scenario.convergence_threshold, figures=figures)
+    tap = BatchTap(bag)
+    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag, tap=tap)
+    return _analysed(tap.run(scenario.name, scenario.text), bag, out,
+                     scenario.convergence_threshold, figures)

@@ -21,7 +21,7 @@ import contextlib
 import math
 import struct
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar, cast
@@ -239,14 +239,17 @@ class _Collector:
             return
         if kind == "diagnostics":
             try:
-                t, statuses = diagnostics(raw)
+                self.take_statuses(*diagnostics(raw))
             except BadMessageError as error:
                 raise BagError(self._bag, f"damaged or unexpected message at {topic} "
                                           f"t={log_ns} ns: {error.detail}") from None
-            for status in statuses:
-                self.statuses[status.name].append((t, status))
         elif self.start_ns is None:
             self.start_ns = from_time(cast(Any, self._decoded(topic, msgtype, log_ns, raw)).stamp)
+
+    def take_statuses(self, stamp_ns: int, statuses: Sequence[StatusFields]) -> None:
+        """Keep one ``/diagnostics`` message's statuses, stamped ``stamp_ns``."""
+        for status in statuses:
+            self.statuses[status.name].append((stamp_ns, status))
 
     def _decoded(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> object:
         try:
@@ -465,6 +468,30 @@ def _read_rosbag2(bag_dir: Path, seen: _Collector) -> str | None:
     finally:
         reader.close()
     return None
+
+
+class BatchTap:
+    """The run a batch bag holds, collected while :func:`fwds_bringup.bag.batch_writer.
+    write_sim_bag` writes it (its ``tap``): the same collection :func:`read_run` makes from
+    the bag, without reading the bag back (the two are equal, tested)."""
+
+    def __init__(self, bag: Path) -> None:
+        self._bag = bag
+        self._seen = _Collector(bag)
+
+    def message(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
+        """A message the writer wrote."""
+        if self._seen.wants(topic, msgtype):
+            self._seen.take(topic, msgtype, log_ns, raw)
+
+    def statuses(self, stamp_ns: int, statuses: Sequence[StatusFields]) -> None:
+        """A ``/diagnostics`` message the writer wrote, as its status fields."""
+        self._seen.wants(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE)
+        self._seen.take_statuses(stamp_ns, statuses)
+
+    def run(self, scenario_name: str, scenario_yaml: str) -> RunData:
+        """The run, once written, with the scenario the bag's metadata names."""
+        return _run_data(self._bag, self._seen, (scenario_name, scenario_yaml), None)
 
 
 RUN_SCENARIO_FILE = "scenario.yaml"

@@ -24,9 +24,10 @@ reports the command it held up to ``t_k`` (docs/dds_stack.md, "Lockstep").
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from rosbags.interfaces import Connection, Qos
@@ -68,7 +69,13 @@ from fwds_sim.wire.contract import (
 from fwds_sim.wire.encode import CarState, Encoder
 from fwds_sim.wire.markers import Artist, marker_array, robot_colours
 from fwds_sim.wire.qos import QOS, QosKind
-from fwds_sim.wire.status import CarStatus, ControllerStatus, car_fields, controller_fields
+from fwds_sim.wire.status import (
+    CarStatus,
+    ControllerStatus,
+    StatusFields,
+    car_fields,
+    controller_fields,
+)
 from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 from fwds_sim.wire.time import NS_PER_S
 
@@ -144,6 +151,18 @@ def _check(result: SimResult, formation: Formation) -> None:
         raise ValueError(msg)
 
 
+class Tap(Protocol):
+    """Sees what the writer writes, as it writes it: each message, but the ``/diagnostics``
+    ones as the status fields their bytes encode (:mod:`fwds_sim.wire.status_cdr` reads them
+    back equal), so a batch run is analysed without reading its bag back."""
+
+    def message(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
+        """A message on ``topic`` of ``msgtype``, logged at ``log_ns`` (ns)."""
+
+    def statuses(self, stamp_ns: int, statuses: Sequence[StatusFields]) -> None:
+        """One ``/diagnostics`` message, stamped and logged at ``stamp_ns`` (ns)."""
+
+
 def write_sim_bag(
     result: SimResult,
     formation: Formation,
@@ -153,8 +172,10 @@ def write_sim_bag(
     *,
     marker_period: float = 0.1,
     status_period: float = 0.1,
+    tap: Tap | None = None,
 ) -> None:
-    """Write ``result`` (a single scenario of ``formation``) as a bag at ``bag_dir``.
+    """Write ``result`` (a single scenario of ``formation``) as a bag at ``bag_dir``, showing
+    each message to ``tap`` too, if given.
 
     ``bag_dir`` must not exist. ``marker_period`` and ``status_period`` (s) are rounded to whole
     samples. Messages are written as they are built and the writer is closed even on failure,
@@ -189,25 +210,33 @@ def write_sim_bag(
         diagnostics = connect(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE)
         markers = connect(MARKERS_TOPIC, MARKER_ARRAY_TYPE)
 
+        def put(connection: Connection, ns: int, raw: bytes) -> None:
+            writer.write(connection, ns, raw)
+            if tap is not None:
+                tap.message(connection.topic, connection.msgtype, ns, raw)
+
+        def put_statuses(ns: int, statuses: list[StatusFields]) -> None:
+            writer.write(diagnostics, ns, diagnostic_array_cdr(ns, statuses))
+            if tap is not None:
+                tap.statuses(ns, statuses)
+
         # The fixed layouts, packed a topic at a time (fwds_sim.wire.cdr); the rest per message.
         packed = _fixed_layout_cdr(cars, time)
         fixed = [(connection, packed[connection.topic]) for connection in
                  [clock, *(c for topics in per_car for c in topics), posture]]
         for k, ns in enumerate(_nanoseconds(time).tolist()):
             for connection, payloads in fixed:
-                writer.write(connection, ns, payloads[k])
+                put(connection, ns, payloads[k])
             for follower in result.followers:
-                writer.write(diagnostics, ns, diagnostic_array_cdr(
-                    ns, [controller_fields(_controller_status(follower, k))]))
+                put_statuses(ns, [controller_fields(_controller_status(follower, k))])
             if k % status_stride == 0:
-                writer.write(diagnostics, ns, diagnostic_array_cdr(
-                    ns, [car_fields(_car_status(car, k)) for car in cars]))
+                put_statuses(ns, [car_fields(_car_status(car, k)) for car in cars])
             if k % marker_stride == 0:
                 shown = [m for car, artist, target in zip(cars, artists, targets, strict=True)
                          for m in artist.markers(ns, car.state(k).posture, None if target is None
                                                  else (float(target.reference.x[k]),
                                                        float(target.reference.y[k])))]
-                writer.write(markers, ns, serialize(marker_array(_ENCODE, shown)))
+                put(markers, ns, serialize(marker_array(_ENCODE, shown)))
     finally:
         writer.close()
 

@@ -53,8 +53,12 @@ def _rejection_values(total_key: str, rejected: Rejections) -> list[tuple[str, s
         (reason_key(r), str(n)) for r in RejectReason if (n := rejected.get(r, 0))]
 
 
+_REASON_KEYS = tuple((reason, reason_key(reason)) for reason in RejectReason)
+"""Each reason with its key, formatted once (a bag's analysis parses every sample's status)."""
+
+
 def _parse_rejections(values: Mapping[str, str]) -> dict[RejectReason, int]:
-    return {r: int(values[reason_key(r)]) for r in RejectReason if reason_key(r) in values}
+    return {r: int(values[key]) for r, key in _REASON_KEYS if key in values}
 
 
 @dataclass(frozen=True)
@@ -158,15 +162,21 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
                    values)
 
 
+_POSTURE_KEYS = (
+    (ControllerKey.REFERENCE_X, ControllerKey.REFERENCE_Y, ControllerKey.REFERENCE_THETA,
+     ControllerKey.REFERENCE_PHI),
+    (ControllerKey.STATE_X, ControllerKey.STATE_Y, ControllerKey.STATE_THETA,
+     ControllerKey.STATE_PHI))
+"""The keys of a controller status's reference and state postures, (x, y, theta, phi)."""
+
+
 def parse_controller_status(status: StatusFields) -> ControllerStatus:
     """Read a controller status back (raises :class:`BadMessageError` on a missing or bad value)."""
     values, k = _values(status), ControllerKey
     try:
         # Each field a 0-d array, as Posture.of gives, without its broadcasting (per sample).
         ref, state = (Posture(*(np.asarray(float(_lookup(values, key))) for key in keys))
-                      for keys in (
-            (k.REFERENCE_X, k.REFERENCE_Y, k.REFERENCE_THETA, k.REFERENCE_PHI),
-            (k.STATE_X, k.STATE_Y, k.STATE_THETA, k.STATE_PHI)))
+                      for keys in _POSTURE_KEYS)
         return ControllerStatus(
             status.hardware_id, float(_lookup(values, k.POSITION_ERROR)),
             float(_lookup(values, k.HEADING_ERROR)), ref, state, _lookup(values, k.MODE),
