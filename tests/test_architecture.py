@@ -79,7 +79,9 @@ def sim_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 # `fwds sim` takes the reproduction's path (a batch run, its bag, its analysis), checked there.
-@pytest.mark.parametrize("verb", ["info", "report", "reproduce"])
+@pytest.mark.parametrize("verb", [
+    "info", pytest.param("report", marks=pytest.mark.slow),  # seconds in a fresh interpreter
+    pytest.param("reproduce", marks=pytest.mark.slow)])
 def test_the_analysis_verbs_on_a_real_bag_load_neither_rclpy_nor_a_message_package(
         verb: str, sim_dir: Path, tmp_path: Path) -> None:
     argv = {"info": ["info", str(sim_dir / "bag")],

@@ -102,7 +102,8 @@ def test_sim_on_either_engine_writes_the_same_bag_and_metrics(tmp_path: Path) ->
     runs = {}
     for engine in ("numba", "numpy"):
         out = tmp_path / engine
-        assert main(["sim", str(scenario), "--out", str(out), "--engine", engine]) == EXIT_OK
+        assert main(["sim", str(scenario), "--out", str(out), "--engine", engine,
+                     "--no-figures"]) == EXIT_OK
         runs[engine] = out
     for name in ("bag/bag.mcap", "metrics.json"):
         assert (runs["numba"] / name).read_bytes() == (runs["numpy"] / name).read_bytes()
@@ -119,16 +120,18 @@ def test_sim_refuses_to_overwrite_a_bag_unless_told(tmp_path: Path,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
     scenario = short_scenario(tmp_path, "straight_line", 0.5)
     out = tmp_path / "run"
-    assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_OK
-    assert main(["sim", str(scenario), "--out", str(out)]) == EXIT_BAD_INPUT
+    assert main(["sim", str(scenario), "--out", str(out), "--no-figures"]) == EXIT_OK
+    assert main(["sim", str(scenario), "--out", str(out), "--no-figures"]) == EXIT_BAD_INPUT
     assert "--overwrite" in capsys.readouterr().err
-    assert main(["sim", str(scenario), "--out", str(out), "--overwrite"]) == EXIT_OK
+    assert main(["sim", str(scenario), "--out", str(out), "--overwrite",
+                 "--no-figures"]) == EXIT_OK
 
 
 def test_a_diverging_follower_makes_sim_exit_1(tmp_path: Path) -> None:
     scenario = diverging_scenario(tmp_path)
     out = tmp_path / "run"
-    assert main(["sim", str(scenario), "--out", str(out), "--controller", "paper"]) == EXIT_FAILED
+    assert main(["sim", str(scenario), "--out", str(out), "--controller", "paper",
+                 "--no-figures"]) == EXIT_FAILED
     assert valid_document(out / "metrics.json")["any_diverged"] is True
 
 
@@ -160,7 +163,8 @@ def test_sim_warns_when_a_target_turns_inside_the_followers_turning_radius(
     document = yaml.safe_load(scenario.read_text())
     document["robots"]["follower1"]["slot"]["distance"] = 0.6
     scenario.write_text(yaml.safe_dump(document))
-    assert main(["sim", str(scenario), "--out", str(tmp_path / "run")]) == EXIT_OK
+    assert main(["sim", str(scenario), "--out", str(tmp_path / "run"),
+                 "--no-figures"]) == EXIT_OK
     err = capsys.readouterr().err
     assert "follower1: target path turns inside the follower's minimum turning radius" in err
     assert "follower2" not in err

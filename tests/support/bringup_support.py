@@ -43,11 +43,14 @@ def short_scenario(folder: Path, name: str, duration: float, **changes: object) 
     return path
 
 
-def run_sim(folder: Path, name: str, duration: float, **changes: object) -> Path:
+def run_sim(folder: Path, name: str, duration: float, *, figures: bool = False,
+            **changes: object) -> Path:
     """``fwds sim`` of :func:`short_scenario` (``name``, ``duration``, ``changes``) into
-    ``folder / "run"``, which it returns (bag/, metrics.json, the figures)."""
+    ``folder / "run"``, which it returns (bag/, metrics.json and, if ``figures``, the
+    figures: most tests read only the bag, and drawing costs about a second)."""
     scenario = short_scenario(folder, name, duration, **changes)
-    assert main(["sim", str(scenario), "--out", str(folder / "run")]) == EXIT_OK
+    quiet = [] if figures else ["--no-figures"]
+    assert main(["sim", str(scenario), "--out", str(folder / "run"), *quiet]) == EXIT_OK
     return folder / "run"
 
 

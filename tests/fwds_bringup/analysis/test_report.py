@@ -47,7 +47,8 @@ TABLE_KEYS = ("converged", "convergence_time_s", "rms_position_error_m",
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The default formation for 4 s (two 1 MiB chunks in its bag), threshold 10 cm."""
-    return run_sim(tmp_path_factory.mktemp("report"), "default", 4.0, convergence_threshold=0.1)
+    return run_sim(tmp_path_factory.mktemp("report"), "default", 4.0, figures=True,
+                   convergence_threshold=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -385,6 +386,7 @@ def test_report_on_a_bag_lacking_topics_it_needs_exits_2_naming_them(
 def test_report_on_a_diverged_run_exits_1(tmp_path: Path) -> None:
     scenario = diverging_scenario(tmp_path)
     run = tmp_path / "run"
-    assert main(["sim", str(scenario), "--out", str(run), "--controller", "paper"]) == (
-        EXIT_FAILED)
-    assert main(["report", str(run / "bag"), "--out", str(tmp_path / "out")]) == EXIT_FAILED
+    assert main(["sim", str(scenario), "--out", str(run), "--controller", "paper",
+                 "--no-figures"]) == EXIT_FAILED
+    assert main(["report", str(run / "bag"), "--out", str(tmp_path / "out"),
+                 "--no-figures"]) == EXIT_FAILED

@@ -93,7 +93,8 @@ def _scenario_file(folder: Path, duration: float) -> Path:
 def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A ``fwds sim`` run's directory (bag/, metrics.json)."""
     folder = tmp_path_factory.mktemp("sim")
-    assert main(["sim", str(_scenario_file(folder, 2.0)), "--out", str(folder / "run")]) == 0
+    assert main(["sim", str(_scenario_file(folder, 2.0)), "--out", str(folder / "run"),
+                 "--no-figures"]) == 0
     return folder / "run"
 
 

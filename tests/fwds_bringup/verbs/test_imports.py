@@ -10,6 +10,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import pytest
+
 from tests.support.bringup_support import short_scenario
 
 # Runs ``main`` on each argv in a fresh interpreter, then prints the modules loaded.
@@ -63,6 +65,7 @@ def test_scenarios_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
     assert "fwds_bringup.scenario.scenario" in modules  # it did list the scenarios
 
 
+@pytest.mark.slow  # whole verbs in a fresh interpreter: seconds
 def test_sim_and_report_without_figures_do_not_load_matplotlib(tmp_path: Path) -> None:
     scenario = short_scenario(tmp_path, "straight_line", 0.5)
     run_dir, out = tmp_path / "run", tmp_path / "report"
@@ -73,6 +76,7 @@ def test_sim_and_report_without_figures_do_not_load_matplotlib(tmp_path: Path) -
     assert "matplotlib" not in {m.split(".")[0] for m in modules}
 
 
+@pytest.mark.slow  # whole verbs in a fresh interpreter: seconds
 def test_recontrol_does_load_rclpy_so_the_probe_would_see_it(tmp_path: Path) -> None:
     garbage = tmp_path / "x.mcap"
     garbage.write_bytes(b"garbage")

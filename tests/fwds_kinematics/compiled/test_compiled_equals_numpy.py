@@ -27,9 +27,9 @@ from fwds_kinematics.state import ModelKind, Posture
 from tests.support.kinematics_support import follower_spec, formation_behind
 
 TOLERANCE = 1e-12
-SCALAR_SECONDS = 10.0
+SCALAR_SECONDS = 4.0
 """Shipped scenarios are cut to this length for the fast set (the slow test runs them whole)."""
-BATCH_SECONDS = 5.0
+BATCH_SECONDS = 2.0
 BATCH = 4
 
 
@@ -132,7 +132,7 @@ def test_every_law_on_either_reference_runs_compiled_as_on_numpy_for_both_car_mo
     law: ControllerName, reference: ReferenceKind
 ) -> None:
     # jamming_comparison: a conventional follower (that jams) and an FWDS one.
-    base = shorter("jamming_comparison", 4.0)
+    base = shorter("jamming_comparison", 2.0)
     spec = dataclasses.replace(default_controller(law), reference=reference)
     scenario = base.with_controller(ControllerSpec(spec.name, spec.gains, spec.reference))
     kinds = {f.robot.model for f in scenario.formation.followers}
@@ -194,6 +194,7 @@ def test_choosing_an_engine_does_not_import_numba_until_the_compiled_one_runs() 
     assert done.stdout.strip() == "False"
 
 
+@pytest.mark.slow  # two fresh interpreters loading numba: seconds
 def test_a_second_process_loads_the_compiled_kernels_from_the_disk_cache() -> None:
     code = ("from fwds_bringup.scenario.scenario import load_scenario\n"
             "from fwds_bringup.scenario.shipped import resolve\n"
