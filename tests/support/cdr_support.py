@@ -1,4 +1,5 @@
-"""Checks of the vectorised CDR codec (:mod:`fwds_sim.wire.cdr`) on whole bags."""
+"""Checks of the CDR writers and readers (:mod:`fwds_sim.wire.cdr` and the ``*_cdr`` modules):
+on whole bags, and against rclpy's bytes."""
 
 from __future__ import annotations
 
@@ -67,3 +68,16 @@ def assert_decodes_as_rosbags(bag: Path) -> None:
         expected = np.array([_flat(TYPESTORE.deserialize_cdr(raw, msgtype))
                              for raw in payloads], dtype=np.float64)
         np.testing.assert_array_equal(decoded, expected, err_msg=topic)
+
+
+def assert_rclpy_bytes_but_for_padding(theirs: bytes, ours: bytes, widest: int) -> None:
+    """``theirs`` (rclpy's serialization, which leaves alignment padding uninitialised) equals
+    ``ours`` (padding zero) but where a byte of ours is padding: zero from there up to the next
+    offset aligned to 4 or 8 (no wider than ``widest``, the widest primitive, in bytes) counted
+    from the end of the 4-byte encapsulation header, and fewer than that many bytes before it."""
+    assert len(theirs) == len(ours)
+    widths = [w for w in (4, 8) if w <= widest]
+    for i in (i for i, (a, b) in enumerate(zip(theirs, ours, strict=True)) if a != b):
+        ends = [(w, i + 1 + (-(i + 1 - 4) % w)) for w in widths]
+        assert any(end - i < w and not any(ours[i:end]) for w, end in ends), (
+            f"byte {i}: {theirs[i]} against {ours[i]}, not alignment padding")

@@ -210,7 +210,7 @@ class LeaderDriverNode(Node):
         self._seen: dict[str, _Shown] = {}
         """Realtime: each follower's latest status."""
         self._marker_inputs = StampPairing[_Shown](c.robots)
-        self._artists = {r: msgs.artist(r, d, rgb) for r, d, rgb in zip(
+        self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
 
         posture_qos = DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout)
@@ -361,9 +361,9 @@ class LeaderDriverNode(Node):
             self._publish_markers(now_ns, {**leader, **self._seen})
 
     def _publish_markers(self, stamp_ns: int, shown: dict[str, _Shown]) -> None:
-        markers = [m for robot in self.config.robots for m in self._artists[robot].markers(
-            stamp_ns, shown[robot].posture, shown[robot].target)]
-        self._markers_pub.publish(msgs.marker_array(markers))
+        shapes = [s for robot in self.config.robots for s in self._artists[robot].shapes(
+            shown[robot].posture, shown[robot].target)]
+        self._markers_pub.publish(msgs.marker_array_cdr(stamp_ns, shapes))
 
     def _publish_status(self, stamp_ns: int) -> None:
         last = self._last

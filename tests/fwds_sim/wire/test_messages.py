@@ -174,19 +174,6 @@ def test_a_car_status_says_why_it_warns_and_round_trips() -> None:
     assert msgs.parse_car_status(msgs.fields_of(msg)) == timed_out
 
 
-def test_markers_draw_body_wheel_trail_and_target_and_the_trail_is_bounded() -> None:
-    artist = msgs.artist("f1", 0.5, (0.1, 0.2, 0.3))
-    for k in range(msgs.TRAIL_LENGTH + 5):
-        markers = artist.markers(k, Posture.of(0.01 * k, 0.0, 0.0, 0.3), (1.0, 2.0))
-    kinds = {m.id: m.type for m in markers}
-    assert kinds == {msgs.BODY_ID: markers[0].LINE_STRIP, msgs.WHEEL_ID: markers[0].ARROW,
-                     msgs.TRAIL_ID: markers[0].LINE_STRIP, msgs.TARGET_ID: markers[0].SPHERE}
-    assert len(markers[msgs.TRAIL_ID].points) == msgs.TRAIL_LENGTH
-    assert {m.header.frame_id for m in markers} == {WORLD_FRAME}
-    wheel = markers[msgs.WHEEL_ID].pose.orientation
-    assert 2.0 * math.atan2(wheel.z, wheel.w) == pytest.approx(0.3)
-
-
 def _odometry(x: float = 0.0) -> Any:
     msg = msgs.odometry("r", FWDS, 0, _state(Posture.of(0.0, 0.0, 0.0, 0.0)))
     msg.pose.pose.position.x = x

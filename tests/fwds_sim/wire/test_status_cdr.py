@@ -23,6 +23,7 @@ from fwds_sim.wire.status import (
     driver_fields,
 )
 from fwds_sim.wire.status_cdr import diagnostic_array_cdr, parse_diagnostic_array
+from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
 
 ROSBAGS = Encoder(ROSBAGS_KIT)
 STAMPS = [0, 10_000_000, 1_999_999_999, 1_765_000_000_123_456_789]
@@ -65,12 +66,7 @@ def test_the_bytes_are_rclpys_but_for_the_padding_rclpy_leaves_uninitialised(kin
     stamp = STAMPS[2]
     theirs, ours = serialize_message(_message(msgs.ENCODE, stamp, kind)), diagnostic_array_cdr(
         stamp, _fields(kind))
-    assert len(theirs) == len(ours)
-    differ = [i for i, (a, b) in enumerate(zip(theirs, ours, strict=True)) if a != b]
-    # Padding is at most 3 bytes right before a 4-aligned count or length, and zero in ours.
-    for i in differ:
-        assert ours[i] == 0
-        assert any((i + gap) % 4 == 0 for gap in (1, 2, 3))
+    assert_rclpy_bytes_but_for_padding(theirs, ours, 4)
     assert parse_diagnostic_array(theirs) == (stamp, _fields(kind))
 
 

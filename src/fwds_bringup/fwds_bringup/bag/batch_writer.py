@@ -5,9 +5,9 @@ The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
 states, commands, leader posture) packed a whole topic at once by :mod:`fwds_sim.wire.cdr`
 into the bytes the nodes' message builders (:mod:`fwds_sim.wire.encode`) serialize to
 (tested), the diagnostics written from their status fields by :mod:`fwds_sim.wire.status_cdr`
-(the same bytes, tested), the markers built by the nodes' builders over the rosbags kit of
-:mod:`fwds_bringup.bag.format` and serialized by rosbags; so reports, replay and Foxglove
-treat a batch run and a run recorded over DDS alike. Format: a rosbag2 directory, version 9,
+(the same bytes, tested), the markers by :mod:`fwds_sim.wire.markers_cdr` as the leader
+driver publishes them; so reports, replay and Foxglove treat a batch run and a run recorded
+over DDS alike. Format: a rosbag2 directory, version 9,
 MCAP storage, CDR, no compression; the scenario's YAML text and name in the metadata's
 ``custom_data`` (:data:`SCENARIO_KEY`, :data:`SCENARIO_NAME_KEY`). Time is sim time from 0:
 sample ``k`` at ``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
@@ -34,12 +34,10 @@ from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from fwds_bringup.bag.format import (
-    ROSBAGS_KIT,
     SCENARIO_KEY,
     SCENARIO_NAME_KEY,
     TYPESTORE,
     offered,
-    serialize,
 )
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
@@ -66,8 +64,9 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.wire.encode import CarState, Encoder
-from fwds_sim.wire.markers import Artist, marker_array, robot_colours
+from fwds_sim.wire.encode import CarState
+from fwds_sim.wire.markers import Artist, robot_colours
+from fwds_sim.wire.markers_cdr import marker_array_cdr
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import (
     CarStatus,
@@ -79,7 +78,6 @@ from fwds_sim.wire.status import (
 from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 from fwds_sim.wire.time import NS_PER_S
 
-_ENCODE = Encoder(ROSBAGS_KIT)
 _DATA_QOS = offered(QOS[QosKind.DATA])
 _CLOCK_QOS = offered(QOS[QosKind.CLOCK])
 _CLOCK = cdr.clock_layout()
@@ -189,7 +187,7 @@ def write_sim_bag(
     marker_stride = _stride(marker_period, dt, "marker_period")
     status_stride = _stride(status_period, dt, "status_period")
     cars = _cars(result, formation)
-    artists = [Artist(_ENCODE, car.name, car.robot.wheelbase, rgb)
+    artists = [Artist(car.name, car.robot.wheelbase, rgb)
                for car, rgb in zip(cars, robot_colours(len(result.followers)), strict=True)]
     targets: list[FollowerTrace | None] = [None, *result.followers]
 
@@ -232,11 +230,11 @@ def write_sim_bag(
             if k % status_stride == 0:
                 put_statuses(ns, [car_fields(_car_status(car, k)) for car in cars])
             if k % marker_stride == 0:
-                shown = [m for car, artist, target in zip(cars, artists, targets, strict=True)
-                         for m in artist.markers(ns, car.state(k).posture, None if target is None
-                                                 else (float(target.reference.x[k]),
-                                                       float(target.reference.y[k])))]
-                put(markers, ns, serialize(marker_array(_ENCODE, shown)))
+                shown = [s for car, artist, target in zip(cars, artists, targets, strict=True)
+                         for s in artist.shapes(car.state(k).posture, None if target is None
+                                                else (float(target.reference.x[k]),
+                                                      float(target.reference.y[k])))]
+                put(markers, ns, marker_array_cdr(ns, shown))
     finally:
         writer.close()
 

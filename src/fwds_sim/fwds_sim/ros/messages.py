@@ -29,10 +29,9 @@ from fwds_sim.wire.markers import (
     TRAIL_LENGTH,
     WHEEL_ID,
     Artist,
-    Rgb,
     robot_colours,
 )
-from fwds_sim.wire.markers import marker_array as _marker_array
+from fwds_sim.wire.markers_cdr import marker_array_cdr
 from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
@@ -83,23 +82,13 @@ diagnostic_array = ENCODE.diagnostic_array
 to_time = ENCODE.time
 
 
-def artist(name: str, wheelbase: float, rgb: Rgb) -> Artist:
-    """One robot's marker artist, drawing rclpy messages."""
-    return Artist(ENCODE, name, wheelbase, rgb)
-
-
-def marker_array(markers: list[Any]) -> Any:
-    """``/formation/markers`` as an rclpy message."""
-    return _marker_array(ENCODE, markers)
-
-
 __all__ = [
     "BODY_ID", "ENCODE", "TARGET_ID", "TRAIL_ID", "TRAIL_LENGTH", "WHEEL_ID", "Artist",
     "BadMessageError", "CarState", "CarStatus", "CommandReading", "ControllerStatus",
     "DriverStatus", "JointReading", "OdomReading", "PostureReading", "RclpyKit", "RejectReason",
-    "artist", "car_posture", "car_status", "clock", "cmd_drive",
+    "car_posture", "car_status", "clock", "cmd_drive",
     "controller_status", "diagnostic_array", "driver_status", "fields_of", "from_time",
-    "header_stamp_ns", "joint_states", "leader_posture", "marker_array", "message_class",
+    "header_stamp_ns", "joint_states", "leader_posture", "marker_array_cdr", "message_class",
     "nanoseconds", "odometry", "parse_car_status", "parse_clock", "parse_cmd_drive",
     "parse_controller_status", "parse_diagnostic_array", "parse_joint_states",
     "parse_leader_posture", "parse_odometry", "robot_colours",
