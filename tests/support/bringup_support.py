@@ -65,8 +65,8 @@ def diverging_scenario(folder: Path) -> Path:
 
 
 def assert_same_tree(a: object, b: object, where: str = "run") -> None:
-    """Exact equality of two trees of dataclasses, dicts and arrays (arrays bit for bit, of one
-    dtype, NaN equal to NaN); ``where`` names the first difference."""
+    """Exact equality of two trees of dataclasses, dicts, sequences and arrays (arrays bit for
+    bit, of one dtype, NaN equal to NaN); ``where`` names the first difference."""
     if dataclasses.is_dataclass(a) and not isinstance(a, type):
         for field in dataclasses.fields(a):
             assert_same_tree(getattr(a, field.name), getattr(b, field.name),
@@ -75,6 +75,10 @@ def assert_same_tree(a: object, b: object, where: str = "run") -> None:
         assert isinstance(b, dict) and list(a) == list(b), where
         for key in a:
             assert_same_tree(a[key], b[key], f"{where}[{key!r}]")
+    elif isinstance(a, tuple | list):
+        assert type(b) is type(a) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same_tree(x, y, f"{where}[{i}]")
     elif isinstance(a, np.ndarray):
         assert isinstance(b, np.ndarray) and a.dtype == b.dtype, where
         np.testing.assert_array_equal(a, b, err_msg=where, strict=True)

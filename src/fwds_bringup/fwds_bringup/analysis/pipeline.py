@@ -8,7 +8,6 @@ same way a run over DDS does, so both are analysed by one path (:func:`analyse`)
 from __future__ import annotations
 
 import re
-import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,15 +60,10 @@ class RunSummary:
         return "\n".join(lines)
 
 
-def prepare(out: Path, overwrite: bool) -> None:
-    """Make ``out``; refuse to write over an earlier run's bag unless told to."""
-    bag = out / "bag"
-    if bag.exists():
-        if not overwrite:
-            raise ConfigError(str(out), "--out", "a directory without a bag (or --overwrite)",
-                              str(bag))
-        shutil.rmtree(bag)
-    out.mkdir(parents=True, exist_ok=True)
+def preload_figures() -> None:
+    """Import matplotlib's backend now (while a forked simulation runs, say), not with the
+    first figure."""
+    import matplotlib.backends.backend_agg  # noqa: F401
 
 
 def analyse(bag: Path, out: Path, threshold: float, *, figures: bool = True) -> RunSummary:

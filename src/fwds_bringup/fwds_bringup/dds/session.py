@@ -15,7 +15,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from fwds_bringup.analysis import pipeline as outputs
+from fwds_bringup.bag.out_dir import prepare
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
 from fwds_kinematics.errors import ConfigError
 from fwds_sim.ros.messages import message_class as rclpy_message_class
@@ -79,7 +79,7 @@ def prepare_run_directory(out: Path, overwrite: bool, domain_id: int | None, par
     domain = domain_id if domain_id is not None else free_domain(participants=participants)
     env = child_environment(os.environ, domain)
     check_confined(env)
-    outputs.prepare(out, overwrite)
+    prepare(out, overwrite)
     # Past prepare(), anything an earlier run left here may go: it must not pass for this one's.
     (out / result_file).unlink(missing_ok=True)
     for folder in ("params", "logs"):

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from fwds_bringup.bag.out_dir import prepare
 from fwds_bringup.verbs.common import (
     ENGINES,
     EXIT_FAILED,
@@ -32,13 +33,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from fwds_bringup.analysis import pipeline as outputs
-    from fwds_kinematics.compiled.engine import Engine, run
+    from fwds_kinematics.compiled.engine import Engine, start
 
     scenario = load(args.scenario, args.controller)
-    outputs.prepare(args.out, args.overwrite)
-    result = run(Engine(args.engine), scenario.formation, scenario.initial, scenario.timing,
-                 lambda message: print(f"fwds: note: {message}", file=sys.stderr))
+    prepare(args.out, args.overwrite)
+    # Simulating in a forked process while this one loads the writer and the analysis.
+    simulation = start(Engine(args.engine), scenario.formation, scenario.initial, scenario.timing,
+                       lambda message: print(f"fwds: note: {message}", file=sys.stderr))
+    from fwds_bringup.analysis import pipeline as outputs
+
+    if args.figures:
+        outputs.preload_figures()
+    result = simulation()
     summary = outputs.write_all(scenario, result, args.out, figures=args.figures)
     for warning in outputs.feasibility_warnings(result):
         print(f"fwds: warning: {warning}", file=sys.stderr)
