@@ -28,8 +28,13 @@ def test_a_started_simulation_gives_exactly_what_running_it_here_gives() -> None
 def test_it_runs_in_another_process(monkeypatch: pytest.MonkeyPatch) -> None:
     s, parent = _scenario(), os.getpid()
     real_run = engine.run
-    monkeypatch.setattr(engine, "run", lambda *args: (os.getpid(), real_run(*args))[1]
-                        if os.getpid() != parent else pytest.fail("ran in the caller"))
+
+    def elsewhere(*args: object) -> object:
+        if os.getpid() == parent:
+            pytest.fail("ran in the caller")
+        return real_run(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(engine, "run", elsewhere)
     start(Engine.NUMPY, s.formation, s.initial, s.timing)()
 
 
@@ -57,8 +62,12 @@ def test_with_another_thread_running_it_simulates_here_since_forking_is_unsafe(
         monkeypatch: pytest.MonkeyPatch) -> None:
     ran_in: list[int] = []
     real_run = engine.run
-    monkeypatch.setattr(engine, "run", lambda *args: (ran_in.append(os.getpid()),
-                                                      real_run(*args))[1])
+
+    def recorded(*args: object) -> object:
+        ran_in.append(os.getpid())
+        return real_run(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(engine, "run", recorded)
     stop = threading.Event()
     other = threading.Thread(target=stop.wait)
     other.start()
