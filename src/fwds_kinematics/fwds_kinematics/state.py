@@ -11,21 +11,12 @@ Each field may be a float or an array: one robot, or a batch of robots stepped t
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
 
 import numpy as np
 
 from fwds_kinematics.arrays import FloatArray, as_array
-
-
-class ModelKind(enum.Enum):
-    """Which kinematic model a car obeys."""
-
-    FWDS = "fwds"
-    """Front-wheel driving and steering, eq. (4): ``nu`` is the front wheel's rolling speed."""
-    CONVENTIONAL = "conventional"
-    """Rear-wheel drive with passive steered front wheels, eq. (2): ``nu`` is the rear speed."""
+from fwds_kinematics.model_kind import ModelKind as ModelKind  # here with the state it types
 
 
 @dataclass(frozen=True)

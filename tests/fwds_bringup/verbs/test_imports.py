@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support.bringup_support import short_scenario
+from tests.support.bringup_support import run_sim, short_scenario
 
 # Runs ``main`` on each argv in a fresh interpreter, then prints the modules loaded.
 _PROBE = """
@@ -63,6 +63,13 @@ def test_scenarios_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
     assert not {m for m in modules if m.startswith("fwds_bringup.analysis")}
     assert {m.split(".")[0] for m in modules}.isdisjoint({"matplotlib", "scipy", "rclpy"})
     assert "fwds_bringup.scenario.scenario" in modules  # it did list the scenarios
+
+
+def test_info_on_a_bag_loads_neither_numpy_nor_matplotlib(tmp_path: Path) -> None:
+    bag = run_sim(tmp_path, "straight_line", 0.2) / "bag"
+    loaded = _loaded(["info", str(bag)])
+    assert "rosbags" in loaded  # it did read the bag
+    assert loaded.isdisjoint({"numpy", "matplotlib", "scipy", "rclpy"})
 
 
 @pytest.mark.slow  # whole verbs in a fresh interpreter: seconds

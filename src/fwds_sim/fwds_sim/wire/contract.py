@@ -10,7 +10,7 @@ from __future__ import annotations
 import enum
 import re
 
-from fwds_kinematics.state import ModelKind
+from fwds_kinematics.model_kind import ModelKind
 
 
 class RunMode(enum.Enum):
