@@ -220,3 +220,33 @@ def test_a_silent_leader_in_realtime_is_stale_input_a_stop_and_a_resume(
     output = controller.process.output()
     assert "deadline missed" in output  # the QoS event fired, not only the stamp check
     assert "spinning with the EventsExecutor" in output
+
+
+def test_in_realtime_a_duplicate_or_overtaken_posture_is_dropped_and_counted(
+        probe: Probe, ros_domain: RosDomain, tmp_path: Path) -> None:
+    controller = _Controller(probe, ros_domain, tmp_path, mode="realtime")
+    controller.start()
+    clock = probe.node.get_clock()
+    state = msgs.CarState(Posture.of(-1.0, 0.0, 0.0, 0.0), DriveInput.of(0.0, 0.0), False, 0.0)
+    newest = clock.now().nanoseconds
+    controller.posture.publish(msgs.leader_posture(ROBOT, newest, _leader(1.5),
+                                                   DriveInput.of(1.0, 0.05), 0.0))
+    # The same stamp again, then an older one that a link held back: neither is taken.
+    for stamp in (newest, newest - 20_000_000):
+        controller.posture.publish(msgs.leader_posture(ROBOT, stamp, _leader(9.0),
+                                                       DriveInput.of(1.0, 0.05), 0.0))
+
+    def tracked() -> bool:  # a status answering a state, after both rejections
+        now = clock.now().nanoseconds
+        controller.odom.publish(msgs.odometry("f1", ROBOT, now, state))
+        controller.joints.publish(msgs.joint_states(ROBOT, now, state))
+        probe.spin_for(0.02)
+        found = [values(s) for s in controller.statuses()]
+        return bool(found) and found[-1].get("rejected.out_of_order") == "1" and math.isfinite(
+            float(found[-1][ControllerKey.REFERENCE_X]))
+
+    assert probe.spin_until(tracked, TIMEOUT)
+    last = values(controller.statuses()[-1])
+    assert (last["rejected.duplicate"], last[ControllerKey.REJECTED]) == ("1", "2")
+    # It tracks the posture it took (x = 1.5), not the dropped ones' (x = 9.0).
+    assert float(last[ControllerKey.REFERENCE_X]) < 5.0

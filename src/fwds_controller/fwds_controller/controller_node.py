@@ -8,9 +8,11 @@ Publishes ``/<robot>/cmd_drive`` and its controller status on ``/diagnostics``; 
   dt`` steps, the held command republished in between), stamped ``t_k``. Inputs with another
   stamp are rejected and counted.
 - realtime: a timer at ``rate_hz`` answers the latest own state with the latest posture, with
-  the law's step ``1 / rate_hz``. No posture for ``stale_timeout`` (a QoS deadline event on the
-  posture subscription, or the posture's stamp that old) is mode "stale input": the drive speed
-  ``nu`` falls to 0 at ``max_decel`` and ``omega`` is 0; fresh postures resume tracking.
+  the law's step ``1 / rate_hz``. Postures are taken by stamp (:mod:`fwds_kinematics.
+  leader_input`): one not newer than the newest taken is a duplicate or out of order, rejected
+  and counted. No posture for ``stale_timeout`` (a QoS deadline event on the posture
+  subscription, or the newest posture's stamp that old) is mode "stale input": the drive
+  speed ``nu`` falls to 0 at ``max_decel`` and ``omega`` is 0; fresh postures resume tracking.
 
 Run by hand: ``python -m fwds_controller.controller_node --ros-args --params-file FILE``.
 """
@@ -42,6 +44,7 @@ from fwds_kinematics.follower import (
 )
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.integrate import saturate
+from fwds_kinematics.leader_input import Freshness, NewestInput, slow_to_stop
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
@@ -173,7 +176,7 @@ class FollowerControllerNode(Node):
         self._own = StampPairing[Reading](("odom", "joints"))
         self._held_inputs: _Inputs | None = None
         """Lockstep: a complete step that came before the start."""
-        self._leader: msgs.PostureReading | None = None
+        self._leader = NewestInput[msgs.PostureReading]()
         self._state: tuple[int, Posture] | None = None
         """Realtime: the latest posture of the leader, and of the own car (with its stamp)."""
         self._answered = _NAN_POSTURE
@@ -217,6 +220,8 @@ class FollowerControllerNode(Node):
         try:
             reading = parse()
             self._check_stamp(reading.stamp_ns)
+            if not self._lockstep and isinstance(reading, msgs.PostureReading):
+                _check_newer(self._leader.offer(reading.stamp_ns, reading), reading.stamp_ns)
         except msgs.BadMessageError as error:
             self._rejections.reject(topic, error)
             if self._gate.started:
@@ -229,7 +234,7 @@ class FollowerControllerNode(Node):
             if inputs is not None:
                 self._lockstep_answer(_inputs(reading.stamp_ns, inputs))
         elif isinstance(reading, msgs.PostureReading):
-            self._leader, self._deadline_missed = reading, False
+            self._deadline_missed = False
         else:
             own = self._own.put(key, reading.stamp_ns, reading)
             if own is not None:
@@ -277,13 +282,11 @@ class FollowerControllerNode(Node):
         c = self.config
         stamp_ns, posture = self._state
         now_ns = self.get_clock().now().nanoseconds
-        leader = self._leader
-        stale = (leader is None or self._deadline_missed
-                 or now_ns - leader.stamp_ns > c.stale_timeout * NS_PER_S)
+        leader = self._leader.value
+        stale = self._deadline_missed or self._leader.stale(now_ns,
+                                                            round(c.stale_timeout * NS_PER_S))
         if leader is None or stale:
-            nu = float(self._command.nu)
-            slowed = max(abs(nu) - c.max_decel * c.common.period, 0.0)
-            self._command = DriveInput.of(math.copysign(slowed, nu), 0.0)
+            self._command = slow_to_stop(self._command, c.max_decel, c.common.period)
         else:
             self._control(_Inputs(stamp_ns, leader, posture))
         car_cut = bool(saturate(self._command, posture.phi, c.spec.robot.limits,
@@ -330,6 +333,16 @@ class FollowerControllerNode(Node):
 
     def _step_ns(self, k: int) -> int:
         return msgs.nanoseconds(k * self.config.common.dt)
+
+
+_DROPPED = {Freshness.DUPLICATE: msgs.RejectReason.DUPLICATE,
+            Freshness.OUT_OF_ORDER: msgs.RejectReason.OUT_OF_ORDER}
+
+
+def _check_newer(freshness: Freshness, stamp_ns: int) -> None:
+    if freshness is not Freshness.NEWER:
+        raise msgs.BadMessageError(_DROPPED[freshness], f"leader posture stamped {stamp_ns} ns "
+                                   "is not newer than the newest taken")
 
 
 def _car_posture(readings: dict[str, Reading]) -> Posture:

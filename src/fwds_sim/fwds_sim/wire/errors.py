@@ -24,6 +24,10 @@ class RejectReason(enum.Enum):
     """Realtime: more than the allowed lead ahead of the node's clock."""
     STALE_STAMP = "stale_stamp"
     """Realtime: older than the node's stale (or command) timeout."""
+    DUPLICATE = "duplicate"
+    """Realtime: a leader posture stamped as the newest one taken (a link's duplicate)."""
+    OUT_OF_ORDER = "out_of_order"
+    """Realtime: a leader posture stamped before the newest one taken (overtaken on a link)."""
 
 
 def reason_key(reason: RejectReason) -> str:
