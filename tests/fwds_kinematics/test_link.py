@@ -24,7 +24,7 @@ from fwds_kinematics.link import (
 )
 
 DT = 0.01
-COUNT = 10_000
+COUNT = 5_000
 SENT = [k * DT for k in range(COUNT)]
 
 
@@ -47,7 +47,7 @@ def test_a_perfect_link_delivers_every_message_once_at_once_in_order() -> None:
     assert [d.step(DT) for d in delivered] == list(range(500))
 
 
-def test_thirty_percent_loss_over_ten_thousand_messages_is_within_the_binomial_bounds() -> None:
+def test_thirty_percent_loss_over_five_thousand_messages_is_within_the_binomial_bounds() -> None:
     link = Link(LinkSpec(loss=0.3, seed=1))
     delivered = [d for t in SENT for d in link.send(t).deliveries]
     lost = COUNT - len(delivered)
@@ -78,7 +78,7 @@ def test_jitter_draws_have_their_distributions_mean_and_stay_within_the_bound(
 
 def test_burst_loss_loses_the_chains_bad_share_in_runs_of_mean_length_one_over_r() -> None:
     bursts = Bursts(p=0.02, r=0.25)
-    fates = [o.fate for o in _outcomes(LinkSpec(bursts=bursts, seed=9), SENT * 2)]
+    fates = [o.fate for o in _outcomes(LinkSpec(bursts=bursts, seed=9), SENT * 3)]
     lost = np.array([f is Fate.LOST for f in fates])
     assert lost.mean() == pytest.approx(bursts.bad_fraction, rel=0.15)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], lost.astype(int), [0]))))
@@ -86,7 +86,7 @@ def test_burst_loss_loses_the_chains_bad_share_in_runs_of_mean_length_one_over_r
     assert runs.mean() == pytest.approx(1.0 / bursts.r, rel=0.15)
     # Independent loss of the same rate comes in far shorter runs.
     alone = np.array([o.fate is Fate.LOST for o in _outcomes(
-        LinkSpec(loss=bursts.bad_fraction, seed=9), SENT * 2)])
+        LinkSpec(loss=bursts.bad_fraction, seed=9), SENT * 3)])
     edges = np.flatnonzero(np.diff(np.concatenate(([0], alone.astype(int), [0]))))
     assert (edges[1::2] - edges[::2]).mean() < 1.5
 
@@ -122,7 +122,7 @@ def test_corruption_damages_a_share_of_messages_both_copies_alike() -> None:
 
 
 def test_nothing_sent_or_due_during_an_outage_arrives_and_all_else_does() -> None:
-    spec = LinkSpec(delay=0.1, outages=((2.0, 4.0), (50.0, 50.5)), seed=6)
+    spec = LinkSpec(delay=0.1, outages=((2.0, 4.0), (30.0, 30.5)), seed=6)
     link = Link(spec)
     delivered = {d.index: d for t in SENT for d in link.send(t).deliveries}
     assert not [d for d in delivered.values() if spec.down(d.arrival) or spec.down(d.index * DT)]

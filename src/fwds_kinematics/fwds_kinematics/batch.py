@@ -9,10 +9,16 @@ and broadcasts posture ``k`` with its applied inputs; each follower answers post
 
 Initial postures (and formation slots) may be arrays of shape ``(B,)``: B scenarios step at
 once through the same code, which is the vectorised path for sweeps. One scenario is ``B = ()``.
+
+A follower whose leader-posture link is impaired (``links``, :mod:`fwds_kinematics.link`)
+answers with the newest posture its link has delivered by then
+(:class:`fwds_kinematics.leader_input.LinkedLeader`), and on stale input slows to a stop as the
+controller node does; a perfect link is the plain loop above, unchanged.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -25,8 +31,11 @@ from fwds_kinematics.follower import (
     control,
     start,
 )
+from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Profile, drive
+from fwds_kinematics.leader_input import STALE_TIMEOUT, LinkedLeader, slow_to_stop, stop_decel
+from fwds_kinematics.link import LinkSpec
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
@@ -86,8 +95,24 @@ class RobotTrace:
 
 
 @dataclass(frozen=True)
+class LinkTrace:
+    """What a follower's impaired posture link (``spec``) did, at each sample: whether it was on
+    stale input (slowing to a stop), how old (s) the posture it used was (NaN before the
+    first), and so far the copies it dropped as duplicates or overtaken and refused as
+    corrupted."""
+
+    spec: LinkSpec
+    stale: BoolArray
+    posture_age: FloatArray
+    duplicates: FloatArray
+    out_of_order: FloatArray
+    corrupted: FloatArray
+
+
+@dataclass(frozen=True)
 class FollowerTrace:
-    """A follower's car trace plus its controller's view at each sample."""
+    """A follower's car trace plus its controller's view at each sample (and its link's, if
+    impaired)."""
 
     car: RobotTrace
     reference: Posture
@@ -98,6 +123,7 @@ class FollowerTrace:
     blown_up: BoolArray
     feasibility: Feasibility
     diverged: BoolArray
+    link: LinkTrace | None = None
 
     @property
     def infeasible(self) -> BoolArray:
@@ -143,8 +169,17 @@ def _car_trace(recorder: _Recorder, name: str) -> RobotTrace:
                       s["saturated"], s["jammed"])
 
 
-def simulate(formation: Formation, initial: InitialState, timing: Timing) -> SimResult:
-    """Run the closed loop for ``timing.steps`` steps and return every sample."""
+def _no_report(shape: tuple[int, ...]) -> FollowerReport:
+    """What a follower reports before its first leader posture: nothing to measure against."""
+    nan, clear = np.full(shape, np.nan), np.zeros(shape, dtype=np.bool_)
+    return FollowerReport(Posture(nan, nan, nan, nan), nan, nan, clear, clear, clear,
+                          Feasibility.none(shape), clear, clear)
+
+
+def simulate(formation: Formation, initial: InitialState, timing: Timing,
+             links: Mapping[str, LinkSpec] | None = None) -> SimResult:
+    """Run the closed loop for ``timing.steps`` steps and return every sample; ``links`` gives
+    followers' leader-posture links by name (a follower not named has a perfect one)."""
     leader = formation.leader
     shape = np.broadcast_shapes(
         *(np.shape(p.x) for p in (initial.leader, *initial.followers)),
@@ -156,10 +191,13 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
     follow_recs = [_Recorder(samples, shape) for _ in formation.followers]
     leader_posture = _broadcast(initial.leader, shape)
     postures = [_broadcast(p, shape) for p in initial.followers]
-    memories: list[FollowerMemory] = []
+    memories: list[FollowerMemory | None] = []
     commands: list[DriveInput] = []
     reports: list[FollowerReport] = []
     control_dt = timing.dt * timing.control_every
+    views = {i: LinkedLeader[LeaderMotion](links[spec.name], i, timing.dt)
+             for i, spec in enumerate(formation.followers)
+             if links is not None and spec.name in links and not links[spec.name].perfect}
 
     for k in range(samples):
         t = k * timing.dt
@@ -170,29 +208,58 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
         lead_rec.put(k, nu=applied.nu, omega=applied.omega,
                      saturated=driven.saturated | lead_step.saturated, jammed=lead_step.jammed)
         for i, spec in enumerate(formation.followers):
-            if k == 0:
-                memories.append(start(spec, motion, postures[i]))
-            if k % timing.control_every == 0:
-                command, memories[i], report = control(spec, memories[i], motion, postures[i],
-                                                       control_dt, timing.divergence_distance)
+            rec, view = follow_recs[i], views.get(i)
+            if view is None:
                 if k == 0:
-                    commands.append(command)
-                    reports.append(report)
-                else:
-                    commands[i], reports[i] = command, report
-            rec = follow_recs[i]
+                    memories.append(start(spec, motion, postures[i]))
+                if k % timing.control_every == 0:
+                    command, memory, report = control(spec, _started(memories[i]), motion,
+                                                      postures[i], control_dt,
+                                                      timing.divergence_distance)
+                    if k == 0:
+                        commands.append(command)
+                        reports.append(report)
+                    else:
+                        commands[i], reports[i] = command, report
+                    memories[i] = memory
+            else:
+                if k == 0:
+                    memories.append(None)
+                    commands.append(DriveInput(np.zeros(shape), np.zeros(shape)))
+                    reports.append(_no_report(shape))
+                view.broadcast(motion)
+                view.receive(k)
+                stale = view.stale(k, STALE_TIMEOUT)
+                if k % timing.control_every == 0:
+                    heard = view.newest.value
+                    if heard is None or stale:
+                        commands[i] = slow_to_stop(commands[i], stop_decel(spec.robot),
+                                                   control_dt)
+                    else:
+                        memory = memories[i] or start(spec, heard, postures[i])
+                        commands[i], memories[i], reports[i] = control(
+                            spec, memory, heard, postures[i], control_dt,
+                            timing.divergence_distance)
+                rec.put(k, link_stale=np.broadcast_to(stale, shape),
+                        link_age=np.full(shape, view.age(k)),
+                        link_duplicates=np.full(shape, float(view.duplicates)),
+                        link_out_of_order=np.full(shape, float(view.out_of_order)),
+                        link_corrupted=np.full(shape, float(view.corrupted)))
+            memory_now = memories[i]
             _record_posture(rec, k, "r_", reports[i].reference)
             rec.put(k, position_error=reports[i].position_error,
                     heading_error=reports[i].heading_error, guarded=reports[i].guarded,
                     blown_up=reports[i].blown_up,
-                    frame_switches=memories[i].frame_switches,
+                    frame_switches=np.zeros(shape) if memory_now is None
+                    else memory_now.frame_switches,
                     **{f"f_{f.name}": getattr(reports[i].feasibility, f.name)
                        for f in fields(Feasibility)})
             step = advance(spec.robot, postures[i], commands[i], timing.dt)
             _record_posture(rec, k, "p_", postures[i])
             rec.put(k, nu=step.applied.nu, omega=step.applied.omega,
                     saturated=step.saturated | reports[i].saturated, jammed=step.jammed,
-                    diverged=memories[i].diverged)
+                    diverged=np.zeros(shape, dtype=np.bool_) if memory_now is None
+                    else memory_now.diverged)
             postures[i] = step.posture
         leader_posture = lead_step.posture
 
@@ -207,11 +274,23 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing) -> Sim
             blown_up=rec.series["blown_up"],
             feasibility=Feasibility(*(rec.series[f"f_{f.name}"] for f in fields(Feasibility))),
             diverged=rec.series["diverged"],
+            link=_link_trace(rec, views[i].spec) if i in views else None,
         )
-        for spec, rec in zip(formation.followers, follow_recs, strict=True)
+        for i, (spec, rec) in enumerate(zip(formation.followers, follow_recs, strict=True))
     )
     time = np.arange(samples, dtype=np.float64) * timing.dt
     return SimResult(time, _car_trace(lead_rec, leader.name), follower_traces)
+
+
+def _started(memory: FollowerMemory | None) -> FollowerMemory:
+    assert memory is not None  # a follower on a perfect link starts at step 0
+    return memory
+
+
+def _link_trace(recorder: _Recorder, spec: LinkSpec) -> LinkTrace:
+    s = recorder.series
+    return LinkTrace(spec, s["link_stale"], s["link_age"], s["link_duplicates"],
+                     s["link_out_of_order"], s["link_corrupted"])
 
 
 def _broadcast(posture: Posture, shape: tuple[int, ...]) -> Posture:

@@ -1,22 +1,33 @@
 """What a follower makes of the leader postures that reach it over a link that may delay,
-duplicate or reorder them (:mod:`fwds_kinematics.link`).
+duplicate, reorder, corrupt or lose them (:mod:`fwds_kinematics.link`).
 
 Stamps decide, not arrival order: a posture is taken only if it is newer than the newest one
 taken; one with the same stamp is a duplicate and an older one is out of order, and both are
 dropped (the caller counts them). No posture for longer than the stale timeout is "stale
 input": the follower then slows to a stop (:func:`slow_to_stop`) and tracks again as soon as
-a fresh posture arrives. Stamps and ages in integer ns (the wire's), speeds in m/s.
+a fresh posture arrives. :class:`LinkedLeader` is that view in the batch simulator, step by
+step. Stamps and ages are integers (ns on the wire, steps in the batch), speeds in m/s.
 """
 
 from __future__ import annotations
 
 import enum
+import heapq
 import math
 from typing import Generic, TypeVar
 
-from fwds_kinematics.state import DriveInput
+import numpy as np
+
+from fwds_kinematics.link import Delivery, Link, LinkSpec
+from fwds_kinematics.state import DriveInput, RobotParams
 
 Value = TypeVar("Value")
+
+STALE_TIMEOUT = 0.5
+"""A follower without a leader posture younger than this (s) is on stale input; the leader
+driver offers it as the posture's QoS deadline and rejects older leader states."""
+STOP_TIME = 1.0
+"""A follower on stale input brakes from its top speed to rest in this long (s)."""
 
 
 class Freshness(enum.Enum):
@@ -45,7 +56,8 @@ class NewestInput(Generic[Value]):
         return Freshness.NEWER
 
     def age_ns(self, now_ns: int) -> int | None:
-        """How old the newest input is at ``now_ns`` (ns); None before the first."""
+        """How old the newest input is at ``now_ns`` (in the stamps' unit); None before the
+        first."""
         return None if self.stamp_ns is None else now_ns - self.stamp_ns
 
     def stale(self, now_ns: int, timeout_ns: int) -> bool:
@@ -54,8 +66,65 @@ class NewestInput(Generic[Value]):
         return age is None or age > timeout_ns
 
 
+def stop_decel(robot: RobotParams) -> float:
+    """How hard (m/s^2) ``robot`` brakes on stale input: from its top speed to rest in
+    :data:`STOP_TIME`."""
+    return float(robot.limits.max_speed) / STOP_TIME
+
+
 def slow_to_stop(command: DriveInput, max_decel: float, period: float) -> DriveInput:
     """The next command of a follower on stale input: the drive speed one ``period`` (s) of
-    ``max_decel`` (m/s^2) closer to 0, without changing sign, and no steering."""
-    nu = float(command.nu)
-    return DriveInput.of(math.copysign(max(abs(nu) - max_decel * period, 0.0), nu), 0.0)
+    ``max_decel`` (m/s^2) closer to 0, without changing sign, and no steering (fields may be
+    arrays)."""
+    nu = np.asarray(command.nu, dtype=np.float64)
+    return DriveInput(np.copysign(np.maximum(np.abs(nu) - max_decel * period, 0.0), nu),
+                      np.zeros_like(nu))
+
+
+class LinkedLeader(Generic[Value]):
+    """A follower's view of the leader's broadcast through one link, in the batch simulator:
+    the broadcast of step ``k`` is message ``k`` of the link's stream ``stream``, sent at
+    ``t_k = k dt``; at step ``k`` the follower receives every copy due by then (a copy arriving
+    at ``t`` is there from the first step at or after it), in the order they arrive, and keeps
+    the newest by stamp. Counts what it dropped: duplicates, overtaken copies and corrupted
+    ones (refused, as the node's validation refuses them: each :class:`CorruptionKind` is
+    made to be caught)."""
+
+    def __init__(self, spec: LinkSpec, stream: int, dt: float) -> None:
+        self.spec = spec
+        self._link = Link(spec, stream)
+        self._dt = dt
+        self._sent: list[Value] = []
+        self._due: list[tuple[int, float, int, int, Delivery]] = []
+        self.newest = NewestInput[Value]()
+        self.duplicates = 0
+        self.out_of_order = 0
+        self.corrupted = 0
+
+    def broadcast(self, value: Value) -> None:
+        """The leader's broadcast of the next step goes out over the link."""
+        index = len(self._sent)
+        self._sent.append(value)
+        for copy in self._link.send(index * self._dt).deliveries:
+            heapq.heappush(self._due, (copy.step(self._dt), copy.arrival, copy.index, copy.copy,
+                                       copy))
+
+    def receive(self, k: int) -> None:
+        """Take what has arrived by step ``k``."""
+        while self._due and self._due[0][0] <= k:
+            copy = heapq.heappop(self._due)[-1]
+            if copy.corrupted:
+                self.corrupted += 1
+                continue
+            freshness = self.newest.offer(copy.index, self._sent[copy.index])
+            self.duplicates += freshness is Freshness.DUPLICATE
+            self.out_of_order += freshness is Freshness.OUT_OF_ORDER
+
+    def stale(self, k: int, timeout: float) -> bool:
+        """Whether at step ``k`` the newest broadcast taken is older than ``timeout`` (s)."""
+        return self.newest.stale(k, math.floor(timeout / self._dt + 1e-9))
+
+    def age(self, k: int) -> float:
+        """How old (s) the newest broadcast taken is at step ``k``; NaN before the first."""
+        steps = self.newest.age_ns(k)
+        return math.nan if steps is None else steps * self._dt

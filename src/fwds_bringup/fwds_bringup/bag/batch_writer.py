@@ -40,7 +40,8 @@ from fwds_bringup.bag.format import (
     offered,
 )
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
-from fwds_kinematics.batch import FollowerTrace, Formation, RobotTrace, SimResult
+from fwds_kinematics.batch import FollowerTrace, Formation, LinkTrace, RobotTrace, SimResult
+from fwds_kinematics.link import CorruptionKind
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 from fwds_sim.wire import cdr
@@ -65,6 +66,7 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.encode import CarState
+from fwds_sim.wire.errors import RejectReason
 from fwds_sim.wire.markers import Artist, robot_colours
 from fwds_sim.wire.markers_cdr import marker_array_cdr
 from fwds_sim.wire.qos import QOS, QosKind
@@ -112,17 +114,33 @@ def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
     return _Car(trace.name, robot, trace, wheel_angle, np.cumsum(rising).tolist())
 
 
+_CORRUPTION_REASON = {CorruptionKind.NAN: RejectReason.NOT_FINITE,
+                      CorruptionKind.BITS: RejectReason.MALFORMED}
+"""The reason a node gives for refusing a posture damaged so."""
+
+
+def _rejections(link: LinkTrace, k: int) -> dict[RejectReason, int]:
+    """What the follower's link made it drop by sample ``k``, by the node's reasons."""
+    counts = {RejectReason.DUPLICATE: link.duplicates[k],
+              RejectReason.OUT_OF_ORDER: link.out_of_order[k],
+              _CORRUPTION_REASON[link.spec.corruption]: link.corrupted[k]}
+    return {reason: int(n) for reason, n in counts.items() if n}
+
+
 def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
     ref, own, diverged = trace.reference, trace.car.posture, bool(trace.diverged[k])
+    link = trace.link
+    stale = link is not None and bool(link.stale[k])
     return ControllerStatus(
         robot=trace.car.name, position_error=float(trace.position_error[k]),
         heading_error=float(trace.heading_error[k]),
         reference=Posture(ref.x[k], ref.y[k], ref.theta[k], ref.phi[k]),
         state=Posture(own.x[k], own.y[k], own.theta[k], own.phi[k]),
-        mode=Mode.STOPPED if diverged else Mode.TRACKING,
+        mode=Mode.STOPPED if diverged else Mode.STALE_INPUT if stale else Mode.TRACKING,
         frame_switches=int(trace.frame_switches[k]), saturated=bool(trace.car.saturated[k]),
         guarded=bool(trace.guarded[k]), blown_up=bool(trace.blown_up[k]),
-        infeasible=bool(trace.infeasible[k]), diverged=diverged)
+        infeasible=bool(trace.infeasible[k]), diverged=diverged,
+        rejected={} if link is None else _rejections(link, k))
 
 
 def _car_status(car: _Car, k: int) -> CarStatus:

@@ -32,6 +32,7 @@ from fwds_bringup.launch.graph import (
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
+from fwds_kinematics.leader_input import STALE_TIMEOUT, stop_decel
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire.contract import RunMode
 
@@ -41,15 +42,6 @@ MARKER_PERIOD = 0.1
 
 COMMAND_TIMEOUT = 0.5
 """Realtime: a car whose latest command is older than this (s) stops, and says so."""
-
-
-STALE_TIMEOUT = 0.5
-"""Realtime: a follower without a leader posture for this long (s) slows to a stop; the
-driver offers it as the posture's QoS deadline and rejects older leader states."""
-
-
-STOP_TIME = 1.0
-"""Realtime: a stopping follower brakes from its top speed to rest in this long (s)."""
 
 
 def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
@@ -162,7 +154,7 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "control_dt": float(control_dt),
         "divergence_distance": float(timing.divergence_distance),
         "stale_timeout": STALE_TIMEOUT,
-        "max_decel": float(f.robot.limits.max_speed) / STOP_TIME,
+        "max_decel": stop_decel(f.robot),
     }) for f in formation.followers]
     return (*cars, driver, *controllers)
 

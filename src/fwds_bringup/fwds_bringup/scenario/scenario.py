@@ -24,6 +24,7 @@ allowed. Layout (angles in degrees in the file, radians inside; SI units otherwi
     timing: {dt: 0.01, duration: 60, control_every: 1, divergence_distance: 50}
     realtime: {car_rate_hz: 100, controller_rate_hz: 50}
     convergence_threshold: 0.05            # m
+    links: {posture: {delay: 0.1, loss: 0.05, ...}}   # optional: scenario/links.py
 
 Segment kinds: ``constant`` (nu, omega), ``circle`` (speed, radius, turn: left|right),
 ``straight`` (speed), ``figure_eight`` (speed, period).
@@ -33,12 +34,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from fwds_bringup.scenario.links import parse_links
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
 from fwds_kinematics.controllers import LAWS, ControllerName
@@ -54,6 +57,7 @@ from fwds_kinematics.leader import (
     Straight,
     Turn,
 )
+from fwds_kinematics.link import LinkSpec
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.wire.contract import ROS_NAME
@@ -80,6 +84,13 @@ class Scenario:
     convergence_threshold: float
     source: str
     text: str
+    links: Mapping[str, LinkSpec]
+    """Each follower's leader-posture link, by name (perfect unless ``links:`` says)."""
+
+    @property
+    def impaired(self) -> list[str]:
+        """The followers whose posture link is not perfect."""
+        return [name for name, spec in self.links.items() if not spec.perfect]
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:
@@ -159,13 +170,14 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
                   rates_section.number("controller_rate_hz", 50.0, positive=True))
     rates_section.close()
     threshold = root.number("convergence_threshold", 0.05, positive=True)
+    links = parse_links(root.section("links", {}), [spec.name for spec, _ in followers])
     root.close()
     leader_name, leader_robot, leader_initial = leader
     formation = Formation(LeaderSpec(leader_name, leader_robot, profile),
                           tuple(spec for spec, _ in followers))
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
-                    text)
+                    text, links)
 
 
 BUILTIN_ROBOT = RobotParams(ModelKind.FWDS, wheelbase=0.5, wheel_radius=0.05, limits=Limits())

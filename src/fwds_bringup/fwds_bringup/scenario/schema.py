@@ -107,6 +107,13 @@ class Section:
         return [Section(self.source, f"{self._field(key)}[{i}]", item)
                 for i, item in enumerate(items)]
 
+    def sequence(self, key: str, default: list[object]) -> list[object]:
+        """A list (its items checked by the caller)."""
+        value = self._raw(key, default)
+        if not isinstance(value, list):
+            raise self.error(key, "a list", value)
+        return value
+
     def close(self) -> None:
         """Reject every key that no accessor asked for."""
         unknown = [key for key in self.keys() if key not in self._seen]

@@ -14,6 +14,7 @@ from fwds_bringup.verbs.common import (
     load,
     run_exit_code,
 )
+from fwds_kinematics.errors import ConfigError
 
 HELP = "one process per node over DDS, recorded"
 
@@ -38,6 +39,11 @@ def main(args: argparse.Namespace) -> int:
     from fwds_bringup.dds.orchestrator import run
     from fwds_sim.wire.contract import RunMode
 
-    result = run(load(args.scenario, args.controller), args.out, RunMode(args.mode),
-                 args.domain_id, overwrite=args.overwrite, figures=args.figures)
+    scenario = load(args.scenario, args.controller)
+    if scenario.impaired:
+        raise ConfigError(scenario.source, "links", "perfect posture links for fwds run (the "
+                          "link nodes over DDS are not built yet; fwds sim runs impaired links)",
+                          scenario.impaired)
+    result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
+                 overwrite=args.overwrite, figures=args.figures)
     return run_exit_code(result.status, result.signal)

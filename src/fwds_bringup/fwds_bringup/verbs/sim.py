@@ -39,7 +39,8 @@ def main(args: argparse.Namespace) -> int:
     prepare(args.out, args.overwrite)
     # Simulating in a forked process while this one loads the writer and the analysis.
     simulation = start(Engine(args.engine), scenario.formation, scenario.initial, scenario.timing,
-                       lambda message: print(f"fwds: note: {message}", file=sys.stderr))
+                       lambda message: print(f"fwds: note: {message}", file=sys.stderr),
+                       scenario.links)
     from fwds_bringup.analysis import pipeline as outputs
 
     if args.figures:

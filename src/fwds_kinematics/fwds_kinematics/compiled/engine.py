@@ -14,10 +14,11 @@ from __future__ import annotations
 import enum
 import multiprocessing
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import cast
 
 from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
+from fwds_kinematics.link import LinkSpec
 
 
 class Engine(enum.Enum):
@@ -34,10 +35,18 @@ DEFAULT_ENGINE = Engine.NUMBA
 
 
 def run(engine: Engine, formation: Formation, initial: InitialState, timing: Timing,
-        notice: Callable[[str], None] | None = None) -> SimResult:
-    """Simulate on ``engine``; where the compiled engine refuses, on numpy, telling ``notice``."""
+        notice: Callable[[str], None] | None = None,
+        links: Mapping[str, LinkSpec] | None = None) -> SimResult:
+    """Simulate on ``engine`` (followers' posture ``links`` by name, perfect if not named);
+    where the compiled engine refuses, on numpy, telling ``notice``."""
     if engine is Engine.NUMPY:
-        return simulate(formation, initial, timing)
+        return simulate(formation, initial, timing, links)
+    impaired = sorted(name for name, spec in (links or {}).items() if not spec.perfect)
+    if impaired:
+        if notice is not None:
+            notice(f"the numba engine has no link model (impaired links: "
+                   f"{', '.join(impaired)}); running on numpy")
+        return simulate(formation, initial, timing, links)
     from fwds_kinematics.compiled.driver import NotCompiledError, simulate_compiled
 
     try:
@@ -53,22 +62,24 @@ class SimulationProcessError(RuntimeError):
 
 
 def start(engine: Engine, formation: Formation, initial: InitialState, timing: Timing,
-          notice: Callable[[str], None] | None = None) -> Callable[[], SimResult]:
+          notice: Callable[[str], None] | None = None,
+          links: Mapping[str, LinkSpec] | None = None) -> Callable[[], SimResult]:
     """:func:`run` in a forked process, started now; returns the call that waits for its
     result (raising what the simulation raised). Runs in this process where forking is not
     safe (another thread running) or not available."""
     if threading.active_count() > 1 or "fork" not in multiprocessing.get_all_start_methods():
-        result = run(engine, formation, initial, timing, notice)
+        result = run(engine, formation, initial, timing, notice, links)
         return lambda: result
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
 
     def simulate_and_send() -> None:  # in the child: inherited with the fork, never pickled
+        told: list[str] = []  # handed to ``notice`` in the parent, where its output goes
         try:
-            outcome: tuple[bool, object] = (True, run(engine, formation, initial, timing,
-                                                       notice))
+            outcome: tuple[bool, object, list[str]] = (
+                True, run(engine, formation, initial, timing, told.append, links), told)
         except Exception as error:  # handed to the parent, which raises it
-            outcome = (False, error)
+            outcome = (False, error, told)
         send.send(outcome)
 
     child = context.Process(target=simulate_and_send, name="fwds-simulation", daemon=True)
@@ -77,7 +88,7 @@ def start(engine: Engine, formation: Formation, initial: InitialState, timing: T
 
     def wait() -> SimResult:
         try:
-            ok, value = receive.recv()
+            ok, value, told = receive.recv()
         except EOFError:
             child.join()
             msg = f"the simulation process ended without a result (exit code {child.exitcode})"
@@ -85,6 +96,9 @@ def start(engine: Engine, formation: Formation, initial: InitialState, timing: T
         finally:
             receive.close()
         child.join()
+        if notice is not None:
+            for message in told:
+                notice(message)
         if not ok:
             raise cast(Exception, value)
         return cast(SimResult, value)
