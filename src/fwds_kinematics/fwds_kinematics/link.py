@@ -48,8 +48,8 @@ class CorruptionKind(enum.Enum):
     NAN = "nan"
     """One of its numbers set to NaN."""
     BITS = "bits"
-    """Bits flipped in the bytes that give it its layout (names, lengths), so that a receiver
-    can tell: CDR carries no checksum, and a flip inside a number would pass for a value."""
+    """A bit flipped in a joint name, so that a receiver can tell (a missing joint): CDR
+    carries no checksum, and a flip inside a number would pass for a value."""
 
 
 def _probability(name: str, value: float) -> None:

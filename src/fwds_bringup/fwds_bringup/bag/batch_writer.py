@@ -115,8 +115,9 @@ def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
 
 
 _CORRUPTION_REASON = {CorruptionKind.NAN: RejectReason.NOT_FINITE,
-                      CorruptionKind.BITS: RejectReason.MALFORMED}
-"""The reason a node gives for refusing a posture damaged so."""
+                      CorruptionKind.BITS: RejectReason.MISSING_JOINT}
+"""The reason a node gives for refusing a posture damaged so (:mod:`fwds_sim.wire.damage`,
+tested)."""
 
 
 def _rejections(link: LinkTrace, k: int) -> dict[RejectReason, int]:
