@@ -35,7 +35,7 @@ from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Profile, drive
 from fwds_kinematics.leader_input import STALE_TIMEOUT, LinkedLeader, slow_to_stop, stop_decel
-from fwds_kinematics.link import LinkSpec
+from fwds_kinematics.link import Delivery, LinkSpec
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
@@ -96,12 +96,14 @@ class RobotTrace:
 
 @dataclass(frozen=True)
 class LinkTrace:
-    """What a follower's impaired posture link (``spec``) did, at each sample: whether it was on
-    stale input (slowing to a stop), how old (s) the posture it used was (NaN before the
-    first), and so far the copies it dropped as duplicates or overtaken and refused as
-    corrupted."""
+    """What a follower's impaired posture link (``spec``) did: every copy it received, in
+    order (``deliveries``: message ``i`` is the broadcast of step ``i``), and at each sample
+    whether it was on stale input (slowing to a stop), how old (s) the posture it used was
+    (NaN before the first), and so far the copies it dropped as duplicates or overtaken and
+    refused as corrupted."""
 
     spec: LinkSpec
+    deliveries: tuple[Delivery, ...]
     stale: BoolArray
     posture_age: FloatArray
     duplicates: FloatArray
@@ -274,7 +276,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             blown_up=rec.series["blown_up"],
             feasibility=Feasibility(*(rec.series[f"f_{f.name}"] for f in fields(Feasibility))),
             diverged=rec.series["diverged"],
-            link=_link_trace(rec, views[i].spec) if i in views else None,
+            link=_link_trace(rec, views[i]) if i in views else None,
         )
         for i, (spec, rec) in enumerate(zip(formation.followers, follow_recs, strict=True))
     )
@@ -287,10 +289,10 @@ def _started(memory: FollowerMemory | None) -> FollowerMemory:
     return memory
 
 
-def _link_trace(recorder: _Recorder, spec: LinkSpec) -> LinkTrace:
+def _link_trace(recorder: _Recorder, view: LinkedLeader[LeaderMotion]) -> LinkTrace:
     s = recorder.series
-    return LinkTrace(spec, s["link_stale"], s["link_age"], s["link_duplicates"],
-                     s["link_out_of_order"], s["link_corrupted"])
+    return LinkTrace(view.spec, tuple(view.received), s["link_stale"], s["link_age"],
+                     s["link_duplicates"], s["link_out_of_order"], s["link_corrupted"])
 
 
 def _broadcast(posture: Posture, shape: tuple[int, ...]) -> Posture:

@@ -97,6 +97,8 @@ class LinkedLeader(Generic[Value]):
         self._sent: list[Value] = []
         self._due: list[tuple[int, float, int, int, Delivery]] = []
         self.newest = NewestInput[Value]()
+        self.received: list[Delivery] = []
+        """Every copy received, in the order received."""
         self.duplicates = 0
         self.out_of_order = 0
         self.corrupted = 0
@@ -113,6 +115,7 @@ class LinkedLeader(Generic[Value]):
         """Take what has arrived by step ``k``."""
         while self._due and self._due[0][0] <= k:
             copy = heapq.heappop(self._due)[-1]
+            self.received.append(copy)
             if copy.corrupted:
                 self.corrupted += 1
                 continue

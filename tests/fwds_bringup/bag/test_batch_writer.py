@@ -27,6 +27,7 @@ from fwds_kinematics.batch import (
     simulate,
 )
 from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.link import CorruptionKind, LinkSpec
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
@@ -46,10 +47,13 @@ from fwds_sim.wire.contract import (
     car_status_name,
     cmd_drive_topic,
     controller_status_name,
+    delivered_posture_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.decode import parse_leader_posture
 from fwds_sim.wire.encode import Encoder, front_speed
+from fwds_sim.wire.errors import BadMessageError
 from tests.support.bringup_support import mixed_formation
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -355,3 +359,33 @@ def test_fixed_layout_topics_are_byte_for_byte_the_per_message_encoders_output(
     assert sorted(written) == sorted(expected)
     for topic, payloads in expected.items():
         assert written[topic] == payloads, topic
+
+
+def test_an_impaired_link_is_recorded_on_both_sides_what_was_sent_and_what_arrived(
+        formation: Formation, tmp_path: Path) -> None:
+    spec = LinkSpec(delay=0.05, loss=0.2, duplicate=0.1, reorder=0.1, reorder_delay=0.03,
+                    corrupt=0.1, corruption=CorruptionKind.BITS, seed=3)
+    initial = InitialState(Posture.of(0.0, 0.0, 0.0, np.arcsin(0.05)), (
+        Posture.of(-1.5, 0.5, np.deg2rad(-15.0), np.deg2rad(45.0)),
+        Posture.of(-0.5, -0.5, np.deg2rad(-15.0), np.deg2rad(-45.0))))
+    impaired = simulate(formation, initial, Timing(DT, DURATION), {"f1": spec})
+    write_sim_bag(impaired, formation, "lossy", SCENARIO_YAML, tmp_path / "bag")
+    sent = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+            for _, m in _messages(tmp_path / "bag", LEADER_POSTURE_TOPIC)}
+    arrived = _messages(tmp_path / "bag", delivered_posture_topic("f1"))
+    link = impaired.followers[0].link
+    assert link is not None
+    in_run = [d for d in link.deliveries if d.step(DT) < SAMPLES]
+    assert len(arrived) == len(in_run) < len(sent)  # some lost, some twice
+    with Reader(tmp_path / "bag") as reader:  # f2's link is perfect: nothing to show
+        assert delivered_posture_topic("f2") not in {c.topic for c in reader.connections}
+    for (log_ns, message), copy in zip(arrived, in_run, strict=True):
+        stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+        assert stamp == round(copy.index * DT * 1e9) and log_ns == round(copy.step(DT) * DT * 1e9)
+        if copy.corrupted:  # what the follower's validation refused
+            with pytest.raises(BadMessageError):
+                parse_leader_posture(message, formation.leader.robot.wheelbase)
+        else:
+            assert list(message.name) == list(sent[stamp].name)
+            np.testing.assert_array_equal(message.position, sent[stamp].position)
+    assert any(d.corrupted for d in in_run) and any(d.copy == 1 for d in in_run)

@@ -62,9 +62,11 @@ from fwds_sim.wire.contract import (
     Mode,
     base_frame,
     cmd_drive_topic,
+    delivered_posture_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.damage import damage
 from fwds_sim.wire.encode import CarState
 from fwds_sim.wire.errors import RejectReason
 from fwds_sim.wire.markers import Artist, robot_colours
@@ -241,9 +243,12 @@ def write_sim_bag(
         packed = _fixed_layout_cdr(cars, time)
         fixed = [(connection, packed[connection.topic]) for connection in
                  [clock, *(c for topics in per_car for c in topics), posture]]
+        arrivals = _arrivals(result, packed[LEADER_POSTURE_TOPIC], dt, connect)
         for k, ns in enumerate(_nanoseconds(time).tolist()):
             for connection, payloads in fixed:
                 put(connection, ns, payloads[k])
+            for connection, raw in arrivals.get(k, ()):
+                put(connection, ns, raw)
             for follower in result.followers:
                 put_statuses(ns, [controller_fields(_controller_status(follower, k))])
             if k % status_stride == 0:
@@ -256,6 +261,26 @@ def write_sim_bag(
                 put(markers, ns, marker_array_cdr(ns, shown))
     finally:
         writer.close()
+
+
+def _arrivals(result: SimResult, sent: list[bytes], dt: float,
+              connect: Callable[[str, str], Connection]
+              ) -> dict[int, list[tuple[Connection, bytes]]]:
+    """By the step at which they were used, each impaired follower's delivered copies of the
+    leader's posture (on :func:`delivered_posture_topic`), corrupted ones damaged as the link
+    damaged them; copies due after the run's last sample are not in the bag."""
+    due: dict[int, list[tuple[Connection, bytes]]] = {}
+    for follower in result.followers:
+        link = follower.link
+        if link is None:
+            continue
+        connection = connect(delivered_posture_topic(follower.car.name), JOINT_STATE_TYPE)
+        for copy in link.deliveries:
+            raw = sent[copy.index]
+            if copy.corrupted:
+                raw = damage(raw, link.spec.corruption, copy.damage)
+            due.setdefault(copy.step(dt), []).append((connection, raw))
+    return due
 
 
 def _nanoseconds(time: FloatArray) -> IntArray:

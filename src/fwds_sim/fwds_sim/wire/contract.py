@@ -74,6 +74,13 @@ def cmd_drive_topic(robot: str) -> str:
     return f"/{robot}/cmd_drive"
 
 
+def delivered_posture_topic(robot: str) -> str:
+    """The leader postures a follower's impaired link delivered to it (each copy as it
+    arrived, corrupted ones damaged), beside what the leader sent on
+    :data:`LEADER_POSTURE_TOPIC`."""
+    return f"/{robot}/leader_posture"
+
+
 def base_frame(robot: str) -> str:
     """The child frame of a robot's odometry."""
     return f"{robot}/base_link"
