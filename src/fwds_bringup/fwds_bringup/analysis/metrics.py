@@ -22,11 +22,13 @@ import numpy as np
 from fwds_bringup.analysis.metrics_model import (
     FollowerMetrics,
     LatencyMetrics,
+    LinkMetrics,
     Metrics,
     RealtimeMetrics,
 )
-from fwds_bringup.analysis.series import ControllerSeries, RobotSeries, RunData
+from fwds_bringup.analysis.series import ControllerSeries, LinkSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
+from fwds_sim.wire.contract import Mode
 
 DEFAULT_THRESHOLD = 0.05
 """Convergence threshold on the position error (m): 5 cm (DESIGN.md)."""
@@ -86,11 +88,49 @@ def driving_stuck(robot: RobotSeries) -> BoolArray:
     return np.asarray((np.abs(robot.wheel_rate) > 0.0) & (robot.speed == 0.0))
 
 
-def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> FollowerMetrics:
+def posture_ages(c: ControllerSeries, link: LinkSeries) -> FloatArray:
+    """At each controller sample, how old (s) the newest valid posture delivered by then was
+    (a copy logged at the sample's stamp counts: it is what that sample answered); NaN before
+    the first."""
+    arrival, stamp = link.arrival[link.valid], link.stamp[link.valid]
+    newest = np.maximum.accumulate(stamp) if stamp.size else stamp
+    index = np.searchsorted(arrival, c.time, side="right") - 1
+    ages = np.full(c.time.shape, np.nan)
+    seen = index >= 0
+    ages[seen] = c.time[seen] - newest[index[seen]]
+    return ages
+
+
+def link_metrics(c: ControllerSeries, link: LinkSeries) -> LinkMetrics:
+    """A follower's ``link`` entry: what its link did to the leader's postures, from both
+    sides of the bag, and how old and how stale its inputs were."""
+    unique = np.unique(link.stamp)
+    before = np.maximum.accumulate(link.stamp)[:-1]
+    ages = posture_ages(c, link)
+    ages = ages[~np.isnan(ages)]
+    p50, p99, most = ((finite(v) for v in np.percentile(ages, [50.0, 99.0, 100.0]))
+                      if ages.size else (None, None, None))
+    return {
+        "sent": int(link.sent.size),
+        "delivered": int(link.stamp.size),
+        "lost": int(np.setdiff1d(link.sent, unique).size),
+        "duplicated": int(link.stamp.size - unique.size),
+        "reordered": int(np.count_nonzero(link.stamp[1:] < before)),
+        "rejected": int(np.count_nonzero(~link.valid)),
+        "posture_age_p50_s": p50,
+        "posture_age_p99_s": p99,
+        "posture_age_max_s": most,
+        "stale_time_s": held_time(c.time, np.array([m == Mode.STALE_INPUT for m in c.mode],
+                                                  dtype=np.bool_)),
+    }
+
+
+def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
+              link: LinkSeries | None) -> FollowerMetrics:
     start = convergence_index(c.position_error, threshold)
     settled = slice(start, None) if start is not None else slice(0, 0)
     car = robot.car
-    return {
+    entry: FollowerMetrics = {
         "converged": start is not None,
         "convergence_time_s": None if start is None else float(c.time[start]),
         "rms_position_error_m": rms(c.position_error),
@@ -114,6 +154,9 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float) -> Foll
         "diverged": bool(np.any(c.diverged)),
         "diverged_time_s": first_time(c.time, c.diverged),
     }
+    if link is not None:
+        entry["link"] = link_metrics(c, link)
+    return entry
 
 
 def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | None
@@ -133,7 +176,7 @@ def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | No
 def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metrics:
     """The run's metrics (:class:`~fwds_bringup.analysis.metrics_model.Metrics`); ``threshold``
     in m."""
-    followers = {name: _follower(series, run.robots[name], threshold)
+    followers = {name: _follower(series, run.robots[name], threshold, run.links.get(name))
                  for name, series in run.followers.items()}
     leader_time = run.robots[run.leader].time
     metrics: Metrics = {

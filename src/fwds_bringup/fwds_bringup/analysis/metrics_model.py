@@ -15,6 +15,30 @@ from pathlib import Path
 from typing import NotRequired, TypedDict, cast
 
 
+class LinkMetrics(TypedDict):
+    """``link`` of a follower whose posture link was impaired (the bag has both sides)."""
+
+    sent: int
+    """Postures the leader sent."""
+    delivered: int
+    """Copies the link delivered (duplicates and corrupted ones included)."""
+    lost: int
+    """Postures of which no copy arrived."""
+    duplicated: int
+    """Copies beyond the first of a posture."""
+    reordered: int
+    """Copies that arrived after a newer posture's (overtaken on the way)."""
+    rejected: int
+    """Copies the follower refused (corrupted)."""
+    posture_age_p50_s: float | None
+    """Median age (s) of the posture the controller used, over its samples after the first
+    posture; null if none arrived."""
+    posture_age_p99_s: float | None
+    posture_age_max_s: float | None
+    stale_time_s: float
+    """Time (s) in mode "stale input" (slowing to a stop)."""
+
+
 class FollowerMetrics(TypedDict):
     """One follower's entry of ``followers``."""
 
@@ -51,6 +75,8 @@ class FollowerMetrics(TypedDict):
     diverged: bool
     diverged_time_s: float | None
     """First stamp (s) with the controller diverged (and stopped)."""
+    link: NotRequired[LinkMetrics]
+    """Only for a follower whose posture link was impaired."""
 
 
 class LatencyMetrics(TypedDict):

@@ -34,6 +34,7 @@ from rosbags.rosbag2.errors import ReaderError
 from fwds_bringup.analysis.series import (
     CarSeries,
     ControllerSeries,
+    LinkSeries,
     RobotSeries,
     RunData,
 )
@@ -55,16 +56,18 @@ from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     HEADER_TYPE,
     JOINT_STATE_TYPE,
+    LEADER_POSTURE_TOPIC,
     ODOMETRY_TYPE,
     START_TOPIC,
     STEER_JOINT,
     car_status_name,
     cmd_drive_topic,
     controller_status_name,
+    delivered_posture_topic,
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.wire.decode import DRIVE_JOINT_NAMES, yaw_of
+from fwds_sim.wire.decode import DRIVE_JOINT_NAMES, parse_leader_posture, yaw_of
 from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.status import (
     CarStatus,
@@ -73,7 +76,7 @@ from fwds_sim.wire.status import (
     parse_car_status,
     parse_controller_status,
 )
-from fwds_sim.wire.time import NS_PER_S, from_time
+from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
 
 _ROSBAG2_METADATA = "rosbag2"
 """Name of the MCAP metadata record holding the bag's metadata.yaml text (at the file's end)."""
@@ -126,10 +129,14 @@ def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
     if msgtype == ODOMETRY_TYPE and (robot := _robot_of(topic, odom_topic)):
         return "odom", robot
     if msgtype == JOINT_STATE_TYPE:
+        if topic == LEADER_POSTURE_TOPIC:
+            return "sent", ""
         if robot := _robot_of(topic, joint_states_topic):
             return "joints", robot
         if robot := _robot_of(topic, cmd_drive_topic):
             return "cmd", robot
+        if robot := _robot_of(topic, delivered_posture_topic):
+            return "delivered", robot
     return None
 
 
@@ -220,6 +227,10 @@ class _Collector:
         """Status name -> (stamp, fields) of every status on ``/diagnostics``."""
         self.command_delays: list[tuple[int, int]] = []
         """(stamp, log time - stamp) of every command (ns), in the bag's order."""
+        self.sent: list[int] = []
+        """The stamp (ns) of every leader posture sent."""
+        self.delivered: dict[str, list[tuple[int, int, bool]]] = defaultdict(list)
+        """Follower -> (log time, stamp, valid) of every posture copy its link delivered."""
 
     def wants(self, topic: str, msgtype: str) -> bool:
         """Whether the analysis reads this topic (remembering every topic seen)."""
@@ -229,13 +240,19 @@ class _Collector:
 
     def take(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:
         """Keep one message of a wanted topic: a fixed-layout one raw, the others decoded."""
-        kind, _ = cast(tuple[str, str], self.kinds[topic])
+        kind, robot = cast(tuple[str, str], self.kinds[topic])
         if kind in _WIDTH:
             _, order, log, payloads = self._raw.setdefault(topic, (msgtype, [], [], []))
             order.append(self._taken)
             log.append(log_ns)
             payloads.append(raw)
             self._taken += 1
+            return
+        if kind == "sent":
+            self.sent.append(header_stamp_ns(raw))
+            return
+        if kind == "delivered":
+            self.delivered[robot].append((log_ns, header_stamp_ns(raw), _takeable(raw)))
             return
         if kind == "diagnostics":
             try:
@@ -342,6 +359,24 @@ class _Collector:
         for name, statuses in self.statuses.items():
             self.statuses[name] = [row for row in statuses if row[0] <= horizon_ns]
         self.command_delays = [row for row in self.command_delays if row[0] <= horizon_ns]
+
+
+def _takeable(raw: bytes) -> bool:
+    """Whether a follower takes this leader posture: it decodes and passes the follower's own
+    validation (a corrupted copy does not)."""
+    try:
+        parse_leader_posture(cast(Any, TYPESTORE.deserialize_cdr(raw, JOINT_STATE_TYPE)), 1.0)
+    except (*DECODE_ERRORS, BadMessageError):
+        return False
+    return True
+
+
+def _link_series(seen: _Collector, robot: str, origin_ns: int) -> LinkSeries:
+    log, stamp, valid = (np.array(column) for column in zip(*seen.delivered[robot],
+                                                              strict=True))
+    return LinkSeries((np.array(seen.sent, dtype=np.int64) - origin_ns) / NS_PER_S,
+                      (stamp.astype(np.int64) - origin_ns) / NS_PER_S,
+                      (log.astype(np.int64) - origin_ns) / NS_PER_S, valid.astype(np.bool_))
 
 
 def _columns(rows: _Rows, width: int, origin_ns: int) -> list[FloatArray]:
@@ -599,4 +634,6 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
         truncation=truncation,
         command_delays_ns=np.array([delay for _, delay in seen.command_delays], dtype=np.int64)
         if seen.start_ns else None,
+        links={robot: _link_series(seen, robot, origin_ns) for robot in followers
+               if seen.delivered.get(robot)},
     )

@@ -6,6 +6,7 @@ steering and commands (:class:`RobotSeries`), per follower its controller status
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -84,6 +85,19 @@ class ControllerSeries:
 
 
 @dataclass(frozen=True)
+class LinkSeries:
+    """A follower's impaired posture link, from both sides in the bag: the stamps (s from the
+    run's start) of every posture the leader sent, and of every copy the link delivered, at
+    its log time ``arrival`` (s), with whether the follower could take it (``valid``: not
+    corrupted)."""
+
+    sent: FloatArray
+    stamp: FloatArray
+    arrival: FloatArray
+    valid: BoolArray
+
+
+@dataclass(frozen=True)
 class RunData:
     """Everything the analysis reads from one bag.
 
@@ -100,6 +114,8 @@ class RunData:
     followers: dict[str, ControllerSeries]
     """Each follower's controller, by name, in the scenario's order."""
     truncation: Truncation | None = None
+    links: dict[str, LinkSeries] = dataclasses.field(default_factory=dict)
+    """Followers with a delivered-posture topic (an impaired link), by name."""
     command_delays_ns: IntArray | None = None
     """A realtime run's bag (log time = receive time; its start stamp is wall time, not 0):
     each command's receive time minus its stamp, the state time it answers (ns). None for

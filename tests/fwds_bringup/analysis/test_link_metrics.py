@@ -1,0 +1,78 @@
+"""metrics.json's ``link`` entry of a follower on an impaired link: counted from both sides of
+the bag, equal to what the batch simulator's link did, the same from fwds sim and fwds report,
+and valid against the schema."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwds_bringup.analysis.metrics import compute_metrics, posture_ages
+from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.cli import main
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_bringup.scenario.shipped import resolve
+from fwds_bringup.verbs.common import EXIT_OK
+from fwds_kinematics.batch import SimResult, simulate
+from fwds_kinematics.link import Fate, Link, LinkSpec
+from tests.support.metrics_support import valid_document
+
+SPEC = LinkSpec(delay=0.04, loss=0.2, duplicate=0.1, reorder=0.1, reorder_delay=0.05,
+                corrupt=0.05, outages=((3.0, 4.0),), seed=21)
+
+
+@pytest.fixture(scope="module")
+def impaired(tmp_path_factory: pytest.TempPathFactory) -> tuple[SimResult, Path]:
+    scenario = load_scenario(resolve("default")).with_duration(6.0)
+    result = simulate(scenario.formation, scenario.initial, scenario.timing,
+                      {"follower1": SPEC})
+    bag = tmp_path_factory.mktemp("link_metrics") / "bag"
+    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
+    return result, bag
+
+
+def test_the_counts_are_what_the_link_did(impaired: tuple[SimResult, Path]) -> None:
+    result, bag = impaired
+    entry = compute_metrics(read_run(bag))["followers"]["follower1"]["link"]
+    samples = len(result.time)
+    link = Link(SPEC, stream=0)  # follower1 is the scenario's first follower: stream 0
+    outcomes = [link.send(k * 0.01) for k in range(samples)]
+    copies = [d for o in outcomes for d in o.deliveries if d.step(0.01) < samples]
+    assert entry["sent"] == samples
+    assert entry["delivered"] == len(copies)
+    assert entry["rejected"] == sum(d.corrupted for d in copies)
+    assert entry["lost"] == samples - len({d.index for d in copies})
+    assert link.fates[Fate.LOST] + link.fates[Fate.OUTAGE] <= entry["lost"]
+    assert entry["duplicated"] == len(copies) - len({d.index for d in copies}) > 0
+    assert entry["reordered"] > 0
+    # Stale from 0.5 s after the last posture before the 1 s outage to the first after it.
+    assert 0.5 < entry["stale_time_s"] < 0.75
+
+
+def test_the_posture_ages_are_those_the_simulated_follower_used(
+        impaired: tuple[SimResult, Path]) -> None:
+    result, bag = impaired
+    run = read_run(bag)
+    trace = result.followers[0].link
+    assert trace is not None
+    np.testing.assert_allclose(posture_ages(run.followers["follower1"], run.links["follower1"]),
+                               trace.posture_age, atol=1e-9)
+    entry = compute_metrics(run)["followers"]["follower1"]["link"]
+    assert entry["posture_age_max_s"] == pytest.approx(np.nanmax(trace.posture_age), abs=1e-9)
+    assert "link" not in compute_metrics(run)["followers"]["follower2"]  # a perfect link
+
+
+def test_fwds_sim_and_fwds_report_write_the_same_valid_link_metrics(tmp_path: Path) -> None:
+    text = resolve("default").read_text().replace("duration: 40.0", "duration: 3.0")
+    scenario = tmp_path / "lossy.yaml"
+    scenario.write_text(text + "links: {posture: {loss: 0.3, duplicate: 0.1, seed: 2}}\n")
+    assert main(["sim", str(scenario), "--out", str(tmp_path / "run"), "--no-figures"]) == (
+        EXIT_OK)
+    assert main(["report", str(tmp_path / "run" / "bag"), "--out", str(tmp_path / "report"),
+                 "--no-figures"]) == EXIT_OK
+    written = valid_document(tmp_path / "run" / "metrics.json")
+    assert written == valid_document(tmp_path / "report" / "metrics.json")
+    assert set(written["followers"]["follower2"]["link"]) >= {"sent", "lost", "stale_time_s"}
