@@ -205,7 +205,9 @@ def test_write_metrics_writes_the_keys_in_the_documented_order(tmp_path: Path) -
     assert list(written) == ["scenario", "duration_s", "samples", "threshold_m",
                              "all_converged", "any_diverged", "followers", "latency",
                              "missed_deadlines"]
-    assert list(written["followers"]["f1"]) == list(FollowerMetrics.__annotations__)
+    # A follower without an impaired link has no `link`: the other keys, in their order.
+    assert list(written["followers"]["f1"]) == [
+        key for key in FollowerMetrics.__annotations__ if key != "link"]
     assert written["missed_deadlines"] is None  # no scenario: no controller period
 
 
