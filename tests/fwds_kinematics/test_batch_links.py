@@ -14,7 +14,7 @@ from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import InitialState, SimResult, simulate
 from fwds_kinematics.compiled.engine import Engine, run
 from fwds_kinematics.leader_input import STALE_TIMEOUT
-from fwds_kinematics.link import Jitter, JitterKind, LinkSpec
+from fwds_kinematics.link import Jitter, JitterKind, Links, LinkSpec
 from fwds_kinematics.state import Posture
 from tests.support.bringup_support import assert_same_tree
 
@@ -24,7 +24,7 @@ def _default(seconds: float) -> Scenario:
 
 
 def _run(scenario: Scenario, spec: LinkSpec) -> SimResult:
-    links = {f.name: spec for f in scenario.formation.followers}
+    links = Links({f.name: spec for f in scenario.formation.followers})
     return simulate(scenario.formation, scenario.initial, scenario.timing, links)
 
 
@@ -98,7 +98,7 @@ def test_a_vectorised_batch_runs_its_scenarios_through_the_same_link() -> None:
         Posture.of(p.x + np.linspace(-0.2, 0.2, count), p.y, p.theta, p.phi)
         for p in s.initial.followers))
     spec = LinkSpec(delay=0.05, loss=0.3, seed=1)
-    links = {f.name: spec for f in s.formation.followers}
+    links = Links({f.name: spec for f in s.formation.followers})
     batch = simulate(s.formation, shifted, s.timing, links)
     one = simulate(s.formation, dataclasses.replace(shifted, followers=tuple(
         Posture.of(p.x[1], p.y[1], p.theta[1], p.phi[1]) for p in shifted.followers)), s.timing,
@@ -109,7 +109,7 @@ def test_a_vectorised_batch_runs_its_scenarios_through_the_same_link() -> None:
 
 def test_the_compiled_engine_hands_impaired_links_to_numpy_and_says_so() -> None:
     s = _default(1.0)
-    links = {f.name: LinkSpec(delay=0.05) for f in s.formation.followers}
+    links = Links({f.name: LinkSpec(delay=0.05) for f in s.formation.followers})
     told: list[str] = []
     result = run(Engine.NUMBA, s.formation, s.initial, s.timing, told.append, links)
     assert told and "no link model" in told[0]
@@ -121,6 +121,6 @@ def test_every_follower_named_in_links_gets_its_own_and_the_others_a_perfect_one
         spec: LinkSpec) -> None:
     s = _default(1.0)
     result = simulate(s.formation, s.initial, s.timing,
-                      {s.formation.followers[0].name: spec})
+                      Links({s.formation.followers[0].name: spec}))
     assert (result.followers[0].link is None) == spec.perfect
     assert result.followers[1].link is None

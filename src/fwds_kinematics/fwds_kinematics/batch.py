@@ -12,13 +12,13 @@ once through the same code, which is the vectorised path for sweeps. One scenari
 
 A follower whose leader-posture link is impaired (``links``, :mod:`fwds_kinematics.link`)
 answers with the newest posture its link has delivered by then
-(:class:`fwds_kinematics.leader_input.LinkedLeader`), and on stale input slows to a stop as the
-controller node does; a perfect link is the plain loop above, unchanged.
+(:class:`fwds_kinematics.leader_input.LinkedLeader`), predicted forward by its age up to the
+links' prediction horizon (:mod:`fwds_kinematics.prediction`), and on stale input slows to a
+stop as the controller node does; a perfect link is the plain loop above, unchanged.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -35,7 +35,8 @@ from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Profile, drive
 from fwds_kinematics.leader_input import STALE_TIMEOUT, LinkedLeader, slow_to_stop, stop_decel
-from fwds_kinematics.link import Delivery, LinkSpec
+from fwds_kinematics.link import Delivery, Links, LinkSpec
+from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
@@ -179,9 +180,9 @@ def _no_report(shape: tuple[int, ...]) -> FollowerReport:
 
 
 def simulate(formation: Formation, initial: InitialState, timing: Timing,
-             links: Mapping[str, LinkSpec] | None = None) -> SimResult:
+             links: Links | None = None) -> SimResult:
     """Run the closed loop for ``timing.steps`` steps and return every sample; ``links`` gives
-    followers' leader-posture links by name (a follower not named has a perfect one)."""
+    followers' leader-posture links (perfect without)."""
     leader = formation.leader
     shape = np.broadcast_shapes(
         *(np.shape(p.x) for p in (initial.leader, *initial.followers)),
@@ -197,9 +198,10 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
     commands: list[DriveInput] = []
     reports: list[FollowerReport] = []
     control_dt = timing.dt * timing.control_every
-    views = {i: LinkedLeader[LeaderMotion](links[spec.name], i, timing.dt)
+    links = links or Links()
+    views = {i: LinkedLeader[LeaderMotion](links.of(spec.name), i, timing.dt)
              for i, spec in enumerate(formation.followers)
-             if links is not None and spec.name in links and not links[spec.name].perfect}
+             if not links.of(spec.name).perfect}
 
     for k in range(samples):
         t = k * timing.dt
@@ -238,6 +240,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                         commands[i] = slow_to_stop(commands[i], stop_decel(spec.robot),
                                                    control_dt)
                     else:
+                        heard = predict(heard, min(view.age(k), links.prediction_horizon),
+                                        timing.dt)
                         memory = memories[i] or start(spec, heard, postures[i])
                         commands[i], memories[i], reports[i] = control(
                             spec, memory, heard, postures[i], control_dt,

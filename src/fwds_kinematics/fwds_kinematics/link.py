@@ -22,7 +22,8 @@ from __future__ import annotations
 import enum
 import math
 from collections import Counter
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 from fwds_kinematics.errors import ConfigError
 
@@ -177,6 +178,28 @@ class LinkSpec:
     def down(self, t: float) -> bool:
         """Whether ``t`` (s) falls in an outage."""
         return any(start <= t <= end for start, end in self.outages)
+
+
+@dataclass(frozen=True)
+class Links:
+    """A formation's leader-posture links: each follower's by name (a follower not named has a
+    perfect one), and how far (s) a follower predicts the leader's posture forward to make up
+    for a posture's age (:mod:`fwds_kinematics.prediction`; 0: it does not)."""
+
+    posture: Mapping[str, LinkSpec] = field(default_factory=dict)
+    prediction_horizon: float = 0.0
+
+    def __post_init__(self) -> None:
+        _duration("prediction_horizon", self.prediction_horizon)
+
+    def of(self, follower: str) -> LinkSpec:
+        """``follower``'s posture link."""
+        return self.posture.get(follower, LinkSpec())
+
+    @property
+    def impaired(self) -> list[str]:
+        """The followers whose posture link is not perfect, by name."""
+        return [name for name, spec in self.posture.items() if not spec.perfect]
 
 
 class Fate(enum.Enum):

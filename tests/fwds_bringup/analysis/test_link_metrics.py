@@ -17,7 +17,7 @@ from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.batch import SimResult, simulate
-from fwds_kinematics.link import Fate, Link, LinkSpec
+from fwds_kinematics.link import Fate, Link, Links, LinkSpec
 from tests.support.metrics_support import valid_document
 
 SPEC = LinkSpec(delay=0.04, loss=0.2, duplicate=0.1, reorder=0.1, reorder_delay=0.05,
@@ -28,7 +28,7 @@ SPEC = LinkSpec(delay=0.04, loss=0.2, duplicate=0.1, reorder=0.1, reorder_delay=
 def impaired(tmp_path_factory: pytest.TempPathFactory) -> tuple[SimResult, Path]:
     scenario = load_scenario(resolve("default")).with_duration(6.0)
     result = simulate(scenario.formation, scenario.initial, scenario.timing,
-                      {"follower1": SPEC})
+                      Links({"follower1": SPEC}))
     bag = tmp_path_factory.mktemp("link_metrics") / "bag"
     write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
     return result, bag

@@ -27,7 +27,7 @@ from fwds_kinematics.batch import (
     simulate,
 )
 from fwds_kinematics.formation import LeaderMotion
-from fwds_kinematics.link import CorruptionKind, LinkSpec
+from fwds_kinematics.link import CorruptionKind, Links, LinkSpec
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
@@ -368,7 +368,7 @@ def test_an_impaired_link_is_recorded_on_both_sides_what_was_sent_and_what_arriv
     initial = InitialState(Posture.of(0.0, 0.0, 0.0, np.arcsin(0.05)), (
         Posture.of(-1.5, 0.5, np.deg2rad(-15.0), np.deg2rad(45.0)),
         Posture.of(-0.5, -0.5, np.deg2rad(-15.0), np.deg2rad(-45.0))))
-    impaired = simulate(formation, initial, Timing(DT, DURATION), {"f1": spec})
+    impaired = simulate(formation, initial, Timing(DT, DURATION), Links({"f1": spec}))
     write_sim_bag(impaired, formation, "lossy", SCENARIO_YAML, tmp_path / "bag")
     sent = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
             for _, m in _messages(tmp_path / "bag", LEADER_POSTURE_TOPIC)}

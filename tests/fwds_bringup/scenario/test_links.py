@@ -34,7 +34,7 @@ def test_every_field_of_a_link_reaches_the_link_model_and_followers_can_have_the
                     "corrupt": {"probability": 0.01, "kind": "bits"},
                     "outages": [[10, 12], [20.5, 21]], "seed": 7},
         "followers": {"follower2": {"posture": {"delay": 0.2}}}}), "x.yaml")
-    assert scenario.links == {
+    assert scenario.links.posture == {
         "follower1": LinkSpec(0.1, Jitter(JitterKind.NORMAL, 0.01, 0.05), 0.05,
                               Bursts(0.01, 0.2, 0.0, 0.9), 0.02, 0.05, 0.03, 0.01,
                               CorruptionKind.BITS, ((10.0, 12.0), (20.5, 21.0)), 7),
@@ -45,7 +45,8 @@ def test_every_field_of_a_link_reaches_the_link_model_and_followers_can_have_the
 def test_a_scenario_without_links_has_perfect_ones() -> None:
     scenario = load_scenario(resolve("default"))
     assert scenario.impaired == []
-    assert set(scenario.links) == {"follower1", "follower2"}
+    assert set(scenario.links.posture) == {"follower1", "follower2"}
+    assert scenario.links.prediction_horizon == 0.0
 
 
 @pytest.mark.parametrize(("links", "field"), [
@@ -92,3 +93,14 @@ def test_fwds_sim_runs_an_outage_and_its_bag_shows_the_stale_input_and_the_refus
                  if mode == Mode.STALE_INPUT]
         assert stale and 2.4 < stale[0] < 2.6 and stale[-1] < 3.05
         assert series.rejected[-1] > 0  # corrupted copies refused, duplicates dropped
+
+
+def test_prediction_is_off_by_default_and_model_takes_a_horizon() -> None:
+    assert parse_scenario(_with_links({"prediction": {"kind": "model"}}),
+                          "x.yaml").links.prediction_horizon == 0.5
+    assert parse_scenario(_with_links({"prediction": {"kind": "model", "horizon": 0.3}}),
+                          "x.yaml").links.prediction_horizon == 0.3
+    assert parse_scenario(_with_links({"prediction": {"kind": "none"}}),
+                          "x.yaml").links.prediction_horizon == 0.0
+    with pytest.raises(ConfigError, match=r"links\.prediction\.kind"):
+        parse_scenario(_with_links({"prediction": {"kind": "kalman"}}), "x.yaml")

@@ -12,7 +12,7 @@ from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.compiled import engine
 from fwds_kinematics.compiled.engine import Engine, SimulationProcessError, run, start
-from fwds_kinematics.link import LinkSpec
+from fwds_kinematics.link import Links, LinkSpec
 from tests.support.bringup_support import assert_same_tree
 
 
@@ -83,7 +83,7 @@ def test_with_another_thread_running_it_simulates_here_since_forking_is_unsafe(
 
 def test_what_the_forked_simulation_notices_is_told_in_the_caller() -> None:
     s = _scenario()
-    links = {f.name: LinkSpec(delay=0.02) for f in s.formation.followers}
+    links = Links({f.name: LinkSpec(delay=0.02) for f in s.formation.followers})
     told: list[str] = []
     start(Engine.NUMBA, s.formation, s.initial, s.timing, told.append, links)()
     assert len(told) == 1 and "running on numpy" in told[0]

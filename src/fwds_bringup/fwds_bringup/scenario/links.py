@@ -14,6 +14,8 @@
         seed: 1
       followers:                    # a follower's own link, instead of `posture`
         follower1: {posture: {delay: 0.2}}
+      prediction: {kind: model, horizon: 0.5}   # none (default) | model: predict the leader
+                                    # forward by a posture's age, at most `horizon` s
 
 Followers sharing a link spec draw apart (each its own stream of the link model).
 """
@@ -24,14 +26,17 @@ from collections.abc import Sequence
 
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.errors import ConfigError
-from fwds_kinematics.link import Bursts, CorruptionKind, Jitter, JitterKind, LinkSpec
+from fwds_kinematics.link import Bursts, CorruptionKind, Jitter, JitterKind, Links, LinkSpec
 
 JITTER_KINDS = tuple(kind.value for kind in JitterKind)
 CORRUPTION_KINDS = tuple(kind.value for kind in CorruptionKind)
 
 
-def parse_links(section: Section, followers: Sequence[str]) -> dict[str, LinkSpec]:
-    """Each follower's posture link, by name (a perfect link where none is given)."""
+PREDICTION_KINDS = ("none", "model")
+
+
+def parse_links(section: Section, followers: Sequence[str]) -> Links:
+    """Each follower's posture link (a perfect one where none is given) and the prediction."""
     shared = _link(section.section("posture")) if section.has("posture") else LinkSpec()
     own: dict[str, LinkSpec] = {}
     if section.has("followers"):
@@ -45,8 +50,14 @@ def parse_links(section: Section, followers: Sequence[str]) -> dict[str, LinkSpe
             own[name] = _link(entry.section("posture"))
             entry.close()
         by_follower.close()
+    horizon = 0.0
+    if section.has("prediction"):
+        prediction = section.section("prediction")
+        kind = prediction.string("kind", choices=PREDICTION_KINDS)
+        horizon = prediction.number("horizon", 0.5, positive=True) if kind == "model" else 0.0
+        prediction.close()
     section.close()
-    return {name: own.get(name, shared) for name in followers}
+    return Links({name: own.get(name, shared) for name in followers}, horizon)
 
 
 def _probability(section: Section, key: str, default: float | None = 0.0) -> float:

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,7 +56,7 @@ from fwds_kinematics.leader import (
     Straight,
     Turn,
 )
-from fwds_kinematics.link import LinkSpec
+from fwds_kinematics.link import Links
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.wire.contract import ROS_NAME
@@ -84,13 +83,13 @@ class Scenario:
     convergence_threshold: float
     source: str
     text: str
-    links: Mapping[str, LinkSpec]
-    """Each follower's leader-posture link, by name (perfect unless ``links:`` says)."""
+    links: Links
+    """The followers' leader-posture links (perfect unless ``links:`` says)."""
 
     @property
     def impaired(self) -> list[str]:
         """The followers whose posture link is not perfect."""
-        return [name for name, spec in self.links.items() if not spec.perfect]
+        return self.links.impaired
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:

@@ -14,11 +14,11 @@ from __future__ import annotations
 import enum
 import multiprocessing
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import cast
 
 from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
-from fwds_kinematics.link import LinkSpec
+from fwds_kinematics.link import Links
 
 
 class Engine(enum.Enum):
@@ -36,12 +36,12 @@ DEFAULT_ENGINE = Engine.NUMBA
 
 def run(engine: Engine, formation: Formation, initial: InitialState, timing: Timing,
         notice: Callable[[str], None] | None = None,
-        links: Mapping[str, LinkSpec] | None = None) -> SimResult:
-    """Simulate on ``engine`` (followers' posture ``links`` by name, perfect if not named);
-    where the compiled engine refuses, on numpy, telling ``notice``."""
+        links: Links | None = None) -> SimResult:
+    """Simulate on ``engine`` (with the followers' posture ``links``; perfect without); where
+    the compiled engine refuses, on numpy, telling ``notice``."""
     if engine is Engine.NUMPY:
         return simulate(formation, initial, timing, links)
-    impaired = sorted(name for name, spec in (links or {}).items() if not spec.perfect)
+    impaired = [] if links is None else links.impaired
     if impaired:
         if notice is not None:
             notice(f"the numba engine has no link model (impaired links: "
@@ -63,7 +63,7 @@ class SimulationProcessError(RuntimeError):
 
 def start(engine: Engine, formation: Formation, initial: InitialState, timing: Timing,
           notice: Callable[[str], None] | None = None,
-          links: Mapping[str, LinkSpec] | None = None) -> Callable[[], SimResult]:
+          links: Links | None = None) -> Callable[[], SimResult]:
     """:func:`run` in a forked process, started now; returns the call that waits for its
     result (raising what the simulation raised). Runs in this process where forking is not
     safe (another thread running) or not available."""
