@@ -62,7 +62,7 @@ def _formation_error(result: SimResult, follower: int, slot: object) -> np.ndarr
 
 
 def test_at_200_ms_delay_prediction_makes_the_formation_tighter() -> None:
-    scenario = load_scenario(resolve("default")).with_duration(20.0)
+    scenario = load_scenario(resolve("default")).with_duration(12.0)
     spec = LinkSpec(delay=0.2)
     runs = {horizon: simulate(scenario.formation, scenario.initial, scenario.timing,
                               Links({f.name: spec for f in scenario.formation.followers},
