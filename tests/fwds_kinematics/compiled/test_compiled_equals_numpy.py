@@ -86,6 +86,12 @@ def shorter(name: str, seconds: float) -> Scenario:
     return scenario
 
 
+def _fast_first(names: list[str]) -> list[object]:
+    """The default scenario in the fast set, the others slow (seconds together)."""
+    return [pytest.param(name, marks=[] if name == "default" else [pytest.mark.slow])
+            for name in names]
+
+
 def test_the_series_comparison_sees_a_difference_of_one_part_in_a_billion() -> None:
     scenario = shorter("default", 1.0)
     result = simulate(scenario.formation, scenario.initial, scenario.timing)
@@ -104,7 +110,7 @@ def test_one_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
                                                    scenario.timing)) == {}
 
 
-@pytest.mark.parametrize("name", shipped_names())
+@pytest.mark.parametrize("name", _fast_first(shipped_names()))
 def test_a_batch_of_a_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
     scenario = shorter(name, BATCH_SECONDS)
     initial = spread(scenario, BATCH)
@@ -123,11 +129,15 @@ def test_a_whole_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
                                                    scenario.timing)) == {}
 
 
-LAW_CASES = [(name, reference) for name in ControllerName for reference in ReferenceKind]
+LAW_CASES = [
+    # Each law on its own default reference in the fast set, the other reference slow.
+    pytest.param(name, reference, id=f"{name.value}-{reference.value}",
+                 marks=[] if reference is default_controller(name).reference
+                 else [pytest.mark.slow])
+    for name in ControllerName for reference in ReferenceKind]
 
 
-@pytest.mark.parametrize(("law", "reference"), LAW_CASES,
-                         ids=[f"{n.value}-{r.value}" for n, r in LAW_CASES])
+@pytest.mark.parametrize(("law", "reference"), LAW_CASES)
 def test_every_law_on_either_reference_runs_compiled_as_on_numpy_for_both_car_models(
     law: ControllerName, reference: ReferenceKind
 ) -> None:
