@@ -28,9 +28,14 @@ from fwds_kinematics.errors import ConfigError
 from fwds_sim.ros.qos import profile
 from fwds_sim.wire.time import NS_PER_S
 
-MATCH_TIMEOUT = 3.0
-"""Longest wait (s) for the publishers to match subscribers before the first message:
-discovery takes 0.1 s or about 2 s here (DESIGN.md)."""
+MATCH_TIMEOUT = 5.0
+"""Longest wait (s) for a subscriber to show in the graph before the first message:
+discovery takes 0.1 s or about 2 s here (DESIGN.md), longer on a loaded machine."""
+
+MATCH_PATIENCE = 10.0
+"""Longest wait (s) for the publishers to match subscribers the graph already shows: under
+load the match can trail the graph past :data:`MATCH_TIMEOUT`, and a reader drops what a
+writer it has not matched sends (a CI run lost a replay's first 50 ms so)."""
 
 
 MATCH_SETTLE = 0.5
@@ -145,15 +150,18 @@ def play(plan: ReplayPlan, loop: bool, domain_id: int) -> ReplayResult:
 
 def _await_subscribers(node: Any, publishers: dict[str, Any], stop: StopRequest) -> None:
     """Until every publisher has matched the subscribers the graph shows on its topic, and
-    the graph shows one at least, then :data:`MATCH_SETTLE` more, or :data:`MATCH_TIMEOUT`
-    (s): a reader drops what a writer it has not matched yet sends, so a waiting recorder
-    would miss the first messages."""
-    end = time.monotonic() + MATCH_TIMEOUT
-    while stop.signal is None and time.monotonic() < end:
+    the graph shows one at least, then :data:`MATCH_SETTLE` more; or until
+    :data:`MATCH_TIMEOUT` (s) with none in the graph, :data:`MATCH_PATIENCE` with one there
+    not matched yet: a reader drops what a writer it has not matched yet sends, so a waiting
+    recorder would miss the first messages."""
+    start = time.monotonic()
+    while stop.signal is None:
         present = {name: node.count_subscribers(name) for name in publishers}
-        if any(present.values()) and all(
-                publisher.get_subscription_count() >= present[name]
-                for name, publisher in publishers.items()):
+        seen = any(present.values())
+        if seen and all(publisher.get_subscription_count() >= present[name]
+                        for name, publisher in publishers.items()):
             time.sleep(MATCH_SETTLE)
+            return
+        if time.monotonic() - start >= (MATCH_PATIENCE if seen else MATCH_TIMEOUT):
             return
         time.sleep(SLICE)
