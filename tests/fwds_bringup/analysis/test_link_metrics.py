@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwds_bringup.analysis.metrics import compute_metrics, posture_ages
+from fwds_bringup.analysis.metrics import compute_metrics, posture_ages, slot_errors
 from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.cli import main
@@ -17,6 +17,7 @@ from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.batch import SimResult, simulate
+from fwds_kinematics.formation import target_point
 from fwds_kinematics.link import Fate, Link, Links, LinkSpec
 from tests.support.metrics_support import valid_document
 
@@ -76,3 +77,21 @@ def test_fwds_sim_and_fwds_report_write_the_same_valid_link_metrics(tmp_path: Pa
     written = valid_document(tmp_path / "run" / "metrics.json")
     assert written == valid_document(tmp_path / "report" / "metrics.json")
     assert set(written["followers"]["follower2"]["link"]) >= {"sent", "lost", "stale_time_s"}
+
+
+def test_the_slot_error_is_the_distance_from_the_slot_of_where_the_leader_really_is(
+        impaired: tuple[SimResult, Path]) -> None:
+    result, bag = impaired
+    run = read_run(bag)
+    scenario = run.scenario
+    assert scenario is not None
+    slot = scenario.formation.followers[0].slot
+    x, y = target_point(result.leader.posture, slot)
+    car = result.followers[0].car.posture
+    truth = np.hypot(car.x - x, car.y - y)
+    found = slot_errors(run.robots["follower1"], run.robots[run.leader], slot)
+    np.testing.assert_allclose(found, truth, atol=1e-9)
+    entry = compute_metrics(run)["followers"]["follower1"]["link"]
+    assert entry["max_slot_error_m"] == pytest.approx(float(truth.max()), abs=1e-9)
+    assert entry["rms_slot_error_m"] == pytest.approx(float(np.sqrt(np.mean(truth**2))),
+                                                      abs=1e-9)

@@ -28,6 +28,8 @@ from fwds_bringup.analysis.metrics_model import (
 )
 from fwds_bringup.analysis.series import ControllerSeries, LinkSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
+from fwds_kinematics.formation import Slot, target_point
+from fwds_kinematics.state import Posture
 from fwds_sim.wire.contract import Mode
 
 DEFAULT_THRESHOLD = 0.05
@@ -101,9 +103,21 @@ def posture_ages(c: ControllerSeries, link: LinkSeries) -> FloatArray:
     return ages
 
 
-def link_metrics(c: ControllerSeries, link: LinkSeries) -> LinkMetrics:
+def slot_errors(follower: RobotSeries, leader: RobotSeries, slot: Slot) -> FloatArray:
+    """At each of the follower's odometry stamps, its distance (m) from its eq. (11) slot of
+    where the leader really is (the leader's odometry, interpolated to the stamp)."""
+    at = follower.time
+    where = Posture(np.interp(at, leader.time, leader.x), np.interp(at, leader.time, leader.y),
+                    np.interp(at, leader.time, leader.theta), np.zeros_like(at))
+    x, y = target_point(where, slot)
+    return np.asarray(np.hypot(follower.x - x, follower.y - y))
+
+
+def link_metrics(c: ControllerSeries, link: LinkSeries,
+                 slot_error: FloatArray | None = None) -> LinkMetrics:
     """A follower's ``link`` entry: what its link did to the leader's postures, from both
-    sides of the bag, and how old and how stale its inputs were."""
+    sides of the bag, how old and how stale its inputs were, and (given ``slot_error``, from
+    :func:`slot_errors`) how far it was from where it should have been."""
     unique = np.unique(link.stamp)
     before = np.maximum.accumulate(link.stamp)[:-1]
     ages = posture_ages(c, link)
@@ -122,11 +136,13 @@ def link_metrics(c: ControllerSeries, link: LinkSeries) -> LinkMetrics:
         "posture_age_max_s": most,
         "stale_time_s": held_time(c.time, np.array([m == Mode.STALE_INPUT for m in c.mode],
                                                   dtype=np.bool_)),
+        "rms_slot_error_m": None if slot_error is None else rms(slot_error),
+        "max_slot_error_m": None if slot_error is None else max_abs(slot_error),
     }
 
 
 def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
-              link: LinkSeries | None) -> FollowerMetrics:
+              link: LinkSeries | None, slot_error: FloatArray | None) -> FollowerMetrics:
     start = convergence_index(c.position_error, threshold)
     settled = slice(start, None) if start is not None else slice(0, 0)
     car = robot.car
@@ -155,7 +171,7 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
         "diverged_time_s": first_time(c.time, c.diverged),
     }
     if link is not None:
-        entry["link"] = link_metrics(c, link)
+        entry["link"] = link_metrics(c, link, slot_error)
     return entry
 
 
@@ -176,8 +192,13 @@ def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | No
 def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metrics:
     """The run's metrics (:class:`~fwds_bringup.analysis.metrics_model.Metrics`); ``threshold``
     in m."""
-    followers = {name: _follower(series, run.robots[name], threshold, run.links.get(name))
-                 for name, series in run.followers.items()}
+    slots = {} if run.scenario is None else {
+        f.name: f.slot for f in run.scenario.formation.followers}
+    followers = {name: _follower(
+        series, run.robots[name], threshold, run.links.get(name),
+        slot_errors(run.robots[name], run.robots[run.leader], slots[name])
+        if name in slots and name in run.links else None)
+        for name, series in run.followers.items()}
     leader_time = run.robots[run.leader].time
     metrics: Metrics = {
         "scenario": run.scenario_name,

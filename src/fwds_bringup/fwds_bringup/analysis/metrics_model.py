@@ -37,6 +37,10 @@ class LinkMetrics(TypedDict):
     posture_age_max_s: float | None
     stale_time_s: float
     """Time (s) in mode "stale input" (slowing to a stop)."""
+    rms_slot_error_m: float | None
+    """Over the run (m): the follower's distance from its slot (eq. 11) of where the leader
+    really is (its odometry), not of the posture the follower had; null without the scenario."""
+    max_slot_error_m: float | None
 
 
 class FollowerMetrics(TypedDict):
