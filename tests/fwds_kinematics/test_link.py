@@ -13,6 +13,7 @@ from fwds_kinematics.link import (
     SPLITMIX_GAMMA,
     Bursts,
     Fate,
+    InFlight,
     Jitter,
     JitterKind,
     Link,
@@ -179,3 +180,19 @@ def test_the_draws_are_splitmix64_so_a_seed_means_the_same_on_every_machine() ->
     first = draws(7, 1, 42, 3)
     assert draws(7, 1, 42, 5)[:3] == first
     assert len({*first, *draws(7, 1, 43, 3), *draws(7, 2, 42, 3), *draws(8, 1, 42, 3)}) == 12
+
+
+def test_copies_in_flight_come_out_by_step_in_the_order_they_arrive() -> None:
+    spec = LinkSpec(delay=0.02, jitter=Jitter(JitterKind.UNIFORM, 0.05, 0.05), duplicate=0.3,
+                    reorder=0.2, reorder_delay=0.04, seed=5)
+    link, in_flight = Link(spec), InFlight(DT)
+    taken = []
+    for k in range(500):
+        in_flight.put(link.send(k * DT))
+        due = in_flight.due(k)
+        assert all(copy.step(DT) <= k for copy in due)
+        taken += due
+    taken += in_flight.due(10**9)
+    assert len(in_flight) == 0
+    # The whole stream's copies, in arrival order; no copy left behind or taken twice.
+    assert taken == deliver_all(spec, [k * DT for k in range(500)])

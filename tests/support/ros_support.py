@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from rclpy.context import Context
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
@@ -29,6 +28,7 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import Header, String
 
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
+from fwds_bringup.launch.params import ros_params_yaml
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
 from fwds_sim.wire.contract import READY_TOPIC, START_TOPIC
@@ -83,18 +83,6 @@ def open_domain() -> RosDomain:
     return RosDomain(domain_id, context, env)
 
 
-def nested(parameters: Mapping[str, object]) -> dict[str, Any]:
-    """Dotted parameter names as the nested mapping of a ROS params file."""
-    tree: dict[str, Any] = {}
-    for name, value in parameters.items():
-        *parents, leaf = name.split(".")
-        level = tree
-        for parent in parents:
-            level = level.setdefault(parent, {})
-        level[leaf] = value
-    return tree
-
-
 class NodeProcess:
     """``python -m <module> --ros-args --params-file ... -r __node:=<name>`` in the test's
     domain, its stdout and stderr kept in files under ``folder``."""
@@ -104,7 +92,7 @@ class NodeProcess:
         refuse_unmarked()
         folder.mkdir(parents=True, exist_ok=True)
         params = folder / f"{name}.yaml"
-        params.write_text(yaml.safe_dump({"/**": {"ros__parameters": nested(parameters)}}))
+        params.write_text(ros_params_yaml("/**", parameters))
         self.name = name
         self._out, self._err = folder / f"{name}.out", folder / f"{name}.err"
         with self._out.open("wb") as out, self._err.open("wb") as err:

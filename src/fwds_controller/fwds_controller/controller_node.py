@@ -13,6 +13,14 @@ Publishes ``/<robot>/cmd_drive`` and its controller status on ``/diagnostics``; 
   and counted. No posture for ``stale_timeout`` (a QoS deadline event on the posture
   subscription, or the newest posture's stamp that old) is mode "stale input": the drive
   speed ``nu`` falls to 0 at ``max_decel`` and ``omega`` is 0; fresh postures resume tracking.
+- ``link``: the postures come through the follower's link node (:mod:`fwds_sim.link_node`) on
+  ``/<robot>/leader_posture``, delayed, lost, duplicated, reordered or damaged. In lockstep
+  (subscribing ``/<robot>/link_status`` too) step ``k`` is complete once the link's status
+  stamped ``t_k`` is in with as many copies as it says it delivered; the copies are taken by
+  stamp as in realtime, no posture younger than ``stale_timeout`` is stale input (in whole
+  steps, as the batch simulator counts it), and the answer is the batch simulator's.
+- ``prediction_horizon`` > 0: the leader's posture is predicted forward by its age, at most
+  that far (:mod:`fwds_kinematics.prediction`).
 
 Run by hand: ``python -m fwds_controller.controller_node --ros-args --params-file FILE``.
 """
@@ -42,15 +50,24 @@ from fwds_kinematics.follower import (
     control,
     start,
 )
-from fwds_kinematics.formation import Slot
+from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.integrate import saturate
-from fwds_kinematics.leader_input import Freshness, NewestInput, slow_to_stop
+from fwds_kinematics.leader_input import Freshness, NewestInput, slow_to_stop, stale_steps
+from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
-from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
+from fwds_sim.ros.params import (
+    NON_NEGATIVE,
+    POSITIVE,
+    Common,
+    Parameters,
+    Range,
+    read_common,
+    read_robot,
+)
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
 from fwds_sim.wire.contract import (
@@ -60,15 +77,29 @@ from fwds_sim.wire.contract import (
     Mode,
     RunMode,
     cmd_drive_topic,
+    delivered_posture_topic,
     joint_states_topic,
+    link_status_name,
+    link_status_topic,
     odom_topic,
 )
+from fwds_sim.wire.status import parse_link_status
 from fwds_sim.wire.time import NS_PER_S
 
 STEP_TOLERANCE = 1e-9
 """Lockstep: how close (relative) ``control_dt`` must be to a whole number of steps."""
 
-Reading = msgs.PostureReading | msgs.OdomReading | msgs.JointReading
+
+
+@dataclass(frozen=True)
+class _LinkStep:
+    """A link status: its stamp (ns), and how many copies the link delivered at it."""
+
+    stamp_ns: int
+    delivered: int
+
+
+Reading = msgs.PostureReading | msgs.OdomReading | msgs.JointReading | _LinkStep
 _NAN_POSTURE = Posture.of(math.nan, math.nan, math.nan, math.nan)
 
 
@@ -100,6 +131,16 @@ class ControllerConfig:
     divergence_distance: float
     stale_timeout: float
     max_decel: float
+    linked: bool
+    """The postures come through a link node."""
+    prediction_horizon: float
+    """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
+
+    @property
+    def posture_topic(self) -> str:
+        """Where the leader's postures come from: the leader, or the follower's link."""
+        robot = self.common.robot
+        return delivered_posture_topic(robot) if self.linked else LEADER_POSTURE_TOPIC
 
     @property
     def control_dt(self) -> float:
@@ -114,8 +155,13 @@ class ControllerConfig:
         """Declare, read and check the parameters (raises ConfigError)."""
         common = read_common(p)
         name = common.robot
+        linked = p.flag("link", "the leader's postures come through this follower's link "
+                        "node", False)
+        lockstep = common.mode is RunMode.LOCKSTEP
+        inputs = ([delivered_posture_topic(name)] if linked else [LEADER_POSTURE_TOPIC]) + (
+            [link_status_topic(name)] if linked and lockstep else [])
         common.check_topics(p, [cmd_drive_topic(name), DIAGNOSTICS_TOPIC],
-                            [LEADER_POSTURE_TOPIC, odom_topic(name), joint_states_topic(name)])
+                            [*inputs, odom_topic(name), joint_states_topic(name)])
         robot = read_robot(p)
         leader = p.string("leader", "the leader's name", pattern=ROS_NAME,
                           allowed="a robot name other than this one's")
@@ -138,20 +184,23 @@ class ControllerConfig:
                               "follower stops for good", 50.0, POSITIVE, infinite=True)
         stale_timeout = p.number("stale_timeout", "realtime: no leader posture for this "
                                  "long (s) means stale input", 0.5, POSITIVE)
-        max_decel = p.number("max_decel", "realtime: deceleration (m/s^2) of a stop on stale "
-                             "input", robot.limits.max_speed, POSITIVE)
+        max_decel = p.number("max_decel", "deceleration (m/s^2) of a stop on stale input",
+                             robot.limits.max_speed, POSITIVE)
+        horizon = p.number("prediction_horizon", "longest prediction of the leader's posture "
+                           "by its age (s; 0: none)", 0.0, NON_NEGATIVE)
         p.reject_unknown()
         return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
                                 leader, leader_wheelbase, control_every, divergence,
-                                stale_timeout, max_decel)
+                                stale_timeout, max_decel, linked, horizon)
 
 
 @dataclass(frozen=True)
 class _Inputs:
-    """One answer's inputs: the leader's posture and the own car's state, with its stamp."""
+    """One answer's inputs: the leader's posture (lockstep over a link: the copies due this
+    step are taken first, so it is None here) and the own car's state, with its stamp."""
 
     stamp_ns: int
-    leader: msgs.PostureReading
+    leader: msgs.PostureReading | None
     posture: Posture
 
 
@@ -172,13 +221,19 @@ class FollowerControllerNode(Node):
         self._rejections = RejectionCounter(self)
         self._step = 0
         """Lockstep: the step k the controller waits for."""
-        self._pairing = StampPairing[Reading](("posture", "odom", "joints"))
+        self._pairing = StampPairing[Reading](("link" if c.linked else "posture", "odom",
+                                               "joints"))
         self._own = StampPairing[Reading](("odom", "joints"))
         self._held_inputs: _Inputs | None = None
         """Lockstep: a complete step that came before the start."""
+        self._copies: list[msgs.PostureReading | None] = []
+        """Lockstep over a link: the copies received and not yet taken (None: rejected)."""
+        self._linked_step: tuple[int, int, Posture] | None = None
+        """Lockstep over a link: step k's stamp, copies delivered and own posture, once in."""
         self._leader = NewestInput[msgs.PostureReading]()
+        """The newest posture taken, by stamp (ns; lockstep over a link: by step)."""
         self._state: tuple[int, Posture] | None = None
-        """Realtime: the latest posture of the leader, and of the own car (with its stamp)."""
+        """Realtime: the latest posture of the own car (with its stamp)."""
         self._answered = _NAN_POSTURE
         """The own car's posture the last command answered (the status reports it)."""
         self._deadline_missed = False
@@ -193,20 +248,28 @@ class FollowerControllerNode(Node):
         events = None if self._lockstep else SubscriptionEventCallbacks(
             deadline=self._on_deadline_missed)
         self._subs = [
-            self.create_subscription(JointState, LEADER_POSTURE_TOPIC, self._on_posture,
+            self.create_subscription(JointState, c.posture_topic, self._on_posture,
                                      posture_qos, event_callbacks=events),
             self.create_subscription(Odometry, odom_topic(robot), self._on_odom, DATA_QOS),
             self.create_subscription(JointState, joint_states_topic(robot), self._on_joints,
                                      DATA_QOS),
         ]
+        if c.linked and self._lockstep:
+            self._subs.append(self.create_subscription(
+                DiagnosticArray, link_status_topic(robot), self._on_link_status, DATA_QOS,
+                raw=True))
         self._gate = StartGate(self, [self._cmd_pub, self._status_pub], self._subs, c.common,
                                self._on_start)
 
     # --- inputs ------------------------------------------------------------------------------
 
     def _on_posture(self, msg: JointState) -> None:
-        self._take(LEADER_POSTURE_TOPIC, "posture",
-                   lambda: msgs.parse_leader_posture(msg, self.config.leader_wheelbase))
+        c = self.config
+        if self._lockstep and c.linked:
+            self._take_copy(msg)
+            return
+        self._take(c.posture_topic, "posture",
+                   lambda: msgs.parse_leader_posture(msg, c.leader_wheelbase))
 
     def _on_odom(self, msg: Odometry) -> None:
         robot = self.config.common.robot
@@ -216,12 +279,17 @@ class FollowerControllerNode(Node):
         self._take(joint_states_topic(self.config.common.robot), "joints",
                    lambda: msgs.parse_joint_states(msg, self.config.spec.robot.model))
 
+    def _on_link_status(self, raw: bytes) -> None:
+        self._take(link_status_topic(self.config.common.robot), "link",
+                   lambda: _delivered_now(raw, self.config.common.robot))
+
     def _take(self, topic: str, key: str, parse: Callable[[], Reading]) -> None:
         try:
             reading = parse()
-            self._check_stamp(reading.stamp_ns)
+            stamp_ns = reading.stamp_ns
+            self._check_stamp(stamp_ns)
             if not self._lockstep and isinstance(reading, msgs.PostureReading):
-                _check_newer(self._leader.offer(reading.stamp_ns, reading), reading.stamp_ns)
+                _check_newer(self._leader.offer(stamp_ns, reading), stamp_ns)
         except msgs.BadMessageError as error:
             self._rejections.reject(topic, error)
             if self._gate.started:
@@ -230,15 +298,25 @@ class FollowerControllerNode(Node):
                                      else self.get_clock().now().nanoseconds, self._last_mode)
             return
         if self._lockstep:
-            inputs = self._pairing.put(key, reading.stamp_ns, reading)
+            inputs = self._pairing.put(key, stamp_ns, reading)
             if inputs is not None:
-                self._lockstep_answer(_inputs(reading.stamp_ns, inputs))
+                self._step_complete(stamp_ns, inputs)
         elif isinstance(reading, msgs.PostureReading):
             self._deadline_missed = False
         else:
-            own = self._own.put(key, reading.stamp_ns, reading)
+            own = self._own.put(key, stamp_ns, reading)
             if own is not None:
-                self._state = (reading.stamp_ns, _car_posture(own))
+                self._state = (stamp_ns, _car_posture(own))
+
+    def _take_copy(self, msg: JointState) -> None:
+        """Lockstep over a link: hold a copy for the step it came in; a damaged one counts
+        (as rejected) among the step's copies. Its status comes with the step's answer."""
+        try:
+            self._copies.append(msgs.parse_leader_posture(msg, self.config.leader_wheelbase))
+        except msgs.BadMessageError as error:
+            self._rejections.reject(self.config.posture_topic, error)
+            self._copies.append(None)
+        self._answer_linked()
 
     def _check_stamp(self, stamp_ns: int) -> None:
         expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
@@ -260,19 +338,54 @@ class FollowerControllerNode(Node):
         elif self._held_inputs is not None:
             self._lockstep_answer(self._held_inputs)
 
+    def _step_complete(self, stamp_ns: int, readings: dict[str, Reading]) -> None:
+        if not self.config.linked:
+            self._lockstep_answer(_inputs(stamp_ns, readings))
+            return
+        link = readings["link"]
+        assert isinstance(link, _LinkStep)
+        self._linked_step = (stamp_ns, link.delivered, _car_posture(readings))
+        self._answer_linked()
+
+    def _answer_linked(self) -> None:
+        """Lockstep over a link: once step k's link status and all the copies it counts are
+        in, take the copies by stamp and answer."""
+        if self._linked_step is None or len(self._copies) < self._linked_step[1]:
+            return
+        stamp_ns, delivered, posture = self._linked_step
+        self._linked_step = None
+        taken, self._copies = self._copies[:delivered], self._copies[delivered:]
+        topic = self.config.posture_topic
+        for copy in taken:
+            if copy is None:
+                continue
+            step = round(copy.stamp_ns / (self.config.common.dt * NS_PER_S))
+            try:
+                _check_newer(self._leader.offer(step, copy), copy.stamp_ns)
+            except msgs.BadMessageError as error:
+                self._rejections.reject(topic, error)
+        self._lockstep_answer(_Inputs(stamp_ns, None, posture))
+
     def _lockstep_answer(self, inputs: _Inputs) -> None:
         if not self._gate.started:
             self._held_inputs = inputs
             return
         self._held_inputs = None
         c = self.config
-        if self._step % c.control_every == 0:
-            self._control(inputs)
+        stale = False
+        if inputs.leader is None:  # over a link
+            stale = self._leader.stale(self._step, stale_steps(c.stale_timeout, c.common.dt))
+            if self._step % c.control_every == 0:
+                age = self._leader.age_ns(self._step)
+                self._answer_newest(inputs.posture, stale,
+                                    0.0 if age is None else age * c.common.dt)
+        elif self._step % c.control_every == 0:
+            self._control(inputs.leader.motion, inputs.posture)
         # What the car's own limits will do to the (possibly held) command over its step.
         car_cut = bool(saturate(self._command, inputs.posture.phi, c.spec.robot.limits,
                                 c.common.dt).saturated)
         self._answered = inputs.posture
-        self._publish(inputs.stamp_ns, self._mode(False), car_cut)
+        self._publish(inputs.stamp_ns, self._mode(stale), car_cut)
         self._step += 1
 
     def _tick(self) -> None:
@@ -282,25 +395,32 @@ class FollowerControllerNode(Node):
         c = self.config
         stamp_ns, posture = self._state
         now_ns = self.get_clock().now().nanoseconds
-        leader = self._leader.value
         stale = self._deadline_missed or self._leader.stale(now_ns,
                                                             round(c.stale_timeout * NS_PER_S))
-        if leader is None or stale:
-            self._command = slow_to_stop(self._command, c.max_decel, c.common.period)
-        else:
-            self._control(_Inputs(stamp_ns, leader, posture))
+        age = self._leader.age_ns(now_ns)
+        self._answer_newest(posture, stale, 0.0 if age is None else age / NS_PER_S)
         car_cut = bool(saturate(self._command, posture.phi, c.spec.robot.limits,
                                 c.common.period).saturated)
         self._answered = posture
         self._publish(stamp_ns, self._mode(stale), car_cut)
 
-    def _control(self, inputs: _Inputs) -> None:
+    def _answer_newest(self, posture: Posture, stale: bool, age: float) -> None:
+        """Track the newest posture taken, predicted forward by its ``age`` (s), or slow to a
+        stop if there is none or it is stale."""
         c = self.config
-        motion = inputs.leader.motion
+        leader = self._leader.value
+        if leader is None or stale:
+            self._command = slow_to_stop(self._command, c.max_decel, c.control_dt)
+            return
+        self._control(predict(leader.motion, min(age, c.prediction_horizon), c.common.dt),
+                      posture)
+
+    def _control(self, motion: LeaderMotion, posture: Posture) -> None:
+        c = self.config
         if self._memory is None:
-            self._memory = start(c.spec, motion, inputs.posture)
+            self._memory = start(c.spec, motion, posture)
         self._command, self._memory, self._report = control(
-            c.spec, self._memory, motion, inputs.posture, c.control_dt, c.divergence_distance)
+            c.spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
 
     def _mode(self, stale: bool) -> str:
         if self._memory is not None and bool(self._memory.diverged):
@@ -343,6 +463,16 @@ def _check_newer(freshness: Freshness, stamp_ns: int) -> None:
     if freshness is not Freshness.NEWER:
         raise msgs.BadMessageError(_DROPPED[freshness], f"leader posture stamped {stamp_ns} ns "
                                    "is not newer than the newest taken")
+
+
+def _delivered_now(raw: bytes, robot: str) -> _LinkStep:
+    """A link status's stamp and the copies it says the link delivered at it."""
+    stamp_ns, statuses = msgs.parse_diagnostic_array(raw)
+    for status in statuses:
+        if status.name == link_status_name(robot):
+            return _LinkStep(stamp_ns, parse_link_status(status).delivered_now)
+    raise msgs.BadMessageError(msgs.RejectReason.MALFORMED, f"no status "
+                               f"{link_status_name(robot)!r} in the link's status")
 
 
 def _car_posture(readings: dict[str, Reading]) -> Posture:

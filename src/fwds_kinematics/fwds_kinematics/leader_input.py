@@ -12,13 +12,12 @@ step. Stamps and ages are integers (ns on the wire, steps in the batch), speeds 
 from __future__ import annotations
 
 import enum
-import heapq
 import math
 from typing import Generic, TypeVar
 
 import numpy as np
 
-from fwds_kinematics.link import Delivery, Link, LinkSpec
+from fwds_kinematics.link import Delivery, InFlight, Link, LinkSpec
 from fwds_kinematics.state import DriveInput, RobotParams
 
 Value = TypeVar("Value")
@@ -66,6 +65,12 @@ class NewestInput(Generic[Value]):
         return age is None or age > timeout_ns
 
 
+def stale_steps(timeout: float, dt: float) -> int:
+    """The age in steps of ``dt`` (s) past which a posture is stale: the whole steps in
+    ``timeout`` (s)."""
+    return math.floor(timeout / dt + 1e-9)
+
+
 def stop_decel(robot: RobotParams) -> float:
     """How hard (m/s^2) ``robot`` brakes on stale input: from its top speed to rest in
     :data:`STOP_TIME`."""
@@ -95,7 +100,7 @@ class LinkedLeader(Generic[Value]):
         self._link = Link(spec, stream)
         self._dt = dt
         self._sent: list[Value] = []
-        self._due: list[tuple[int, float, int, int, Delivery]] = []
+        self._in_flight = InFlight(dt)
         self.newest = NewestInput[Value]()
         self.received: list[Delivery] = []
         """Every copy received, in the order received."""
@@ -107,14 +112,11 @@ class LinkedLeader(Generic[Value]):
         """The leader's broadcast of the next step goes out over the link."""
         index = len(self._sent)
         self._sent.append(value)
-        for copy in self._link.send(index * self._dt).deliveries:
-            heapq.heappush(self._due, (copy.step(self._dt), copy.arrival, copy.index, copy.copy,
-                                       copy))
+        self._in_flight.put(self._link.send(index * self._dt))
 
     def receive(self, k: int) -> None:
         """Take what has arrived by step ``k``."""
-        while self._due and self._due[0][0] <= k:
-            copy = heapq.heappop(self._due)[-1]
+        for copy in self._in_flight.due(k):
             self.received.append(copy)
             if copy.corrupted:
                 self.corrupted += 1
@@ -125,7 +127,7 @@ class LinkedLeader(Generic[Value]):
 
     def stale(self, k: int, timeout: float) -> bool:
         """Whether at step ``k`` the newest broadcast taken is older than ``timeout`` (s)."""
-        return self.newest.stale(k, math.floor(timeout / self._dt + 1e-9))
+        return self.newest.stale(k, stale_steps(timeout, self._dt))
 
     def age(self, k: int) -> float:
         """How old (s) the newest broadcast taken is at step ``k``; NaN before the first."""

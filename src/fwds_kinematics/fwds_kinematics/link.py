@@ -20,6 +20,7 @@ message. Times in s.
 from __future__ import annotations
 
 import enum
+import heapq
 import math
 from collections import Counter
 from collections.abc import Mapping
@@ -299,3 +300,30 @@ def deliver_all(spec: LinkSpec, sent_at: list[float], stream: int = 0) -> list[D
     link = Link(spec, stream)
     copies = [d for t in sent_at for d in link.send(t).deliveries]
     return sorted(copies, key=lambda d: (d.arrival, d.index, d.copy))
+
+
+class InFlight:
+    """The copies on their way over a link, by the step they arrive in (steps of ``dt``):
+    :meth:`put` what a message became, :meth:`due` what has arrived by a step. Copies due in
+    the same step come out in the order they arrive (ties: by message, then copy), the order
+    the batch simulator takes them in and a link node republishes them in."""
+
+    def __init__(self, dt: float) -> None:
+        self._dt = dt
+        self._due: list[tuple[int, float, int, int, Delivery]] = []
+
+    def put(self, outcome: Outcome) -> None:
+        """Send on its way every copy of a message that arrives."""
+        for copy in outcome.deliveries:
+            heapq.heappush(self._due, (copy.step(self._dt), copy.arrival, copy.index, copy.copy,
+                                       copy))
+
+    def due(self, k: int) -> list[Delivery]:
+        """The copies that have arrived by step ``k`` and were not taken before."""
+        arrived = []
+        while self._due and self._due[0][0] <= k:
+            arrived.append(heapq.heappop(self._due)[-1])
+        return arrived
+
+    def __len__(self) -> int:
+        return len(self._due)

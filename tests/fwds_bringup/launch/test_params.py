@@ -13,6 +13,7 @@ from fwds_bringup.launch.graph import (
     CONTROLLER_MODULE,
     LEADER_MODULE,
     LEADER_NODE,
+    LINK_MODULE,
     RECORDER,
     NodeSpec,
     graph,
@@ -62,7 +63,7 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
     controller = COMMON_KEYS | ROBOT_KEYS | {
         "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
-        "divergence_distance", "stale_timeout", "max_decel"}
+        "divergence_distance", "stale_timeout", "max_decel", "link", "prediction_horizon"}
     assert set(nodes["car_leader"].parameters) == car
     assert set(nodes[LEADER_NODE].parameters) == driver
     assert set(nodes["controller_follower2"].parameters) == controller
@@ -178,3 +179,63 @@ def test_double_arrays_hold_only_floats() -> None:
         for name, value in spec.parameters.items():
             if isinstance(value, list) and value and not isinstance(value[0], str):
                 assert all(type(v) is float for v in value), name
+
+
+LINKED = """
+links:
+  posture: {delay: 0.1, jitter: {kind: uniform, scale: 0.02, bound: 0.02}, seed: 7,
+            bursts: {p: 0.1, r: 0.5}, outages: [[1.0, 2.0], [3.0, 3.5]],
+            corrupt: {probability: 0.1, kind: nan}}
+  followers: {follower2: {posture: {}}}
+  prediction: {kind: model, horizon: 0.25}
+"""
+
+
+def _linked() -> Scenario:
+    return parse_scenario(resolve("default").read_text() + LINKED, "linked")
+
+
+def test_an_impaired_link_puts_a_link_node_between_the_leader_and_its_follower() -> None:
+    for mode in RunMode:
+        nodes = _by_name(node_specs(_linked(), mode))
+        assert nodes["link_follower1"].module == LINK_MODULE
+        assert "link_follower2" not in nodes  # its own link is perfect
+        link = nodes["link_follower1"]
+        assert _counts(link, "publishers") == {"/formation/leader_posture": 1}
+        # Its copies: the controller and the recorder; its status: in lockstep the controller
+        # too (it says when a step's copies are all in).
+        status = 2 if mode is RunMode.LOCKSTEP else 1
+        assert _counts(link) == {"/follower1/leader_posture": 2,
+                                 "/follower1/link_status": status}
+        controller = _counts(nodes["controller_follower1"], "publishers")
+        assert "/formation/leader_posture" not in controller
+        assert controller["/follower1/leader_posture"] == 1
+        assert ("/follower1/link_status" in controller) is (mode is RunMode.LOCKSTEP)
+        assert nodes["controller_follower1"].parameters["link"] is True
+        assert nodes["controller_follower2"].parameters["link"] is False
+        assert nodes["controller_follower2"].parameters["prediction_horizon"] == 0.25
+        # The leader's posture: two controllers' subscriptions became one and a link's.
+        assert _counts(nodes[LEADER_NODE])["/formation/leader_posture"] == 3
+
+
+def test_a_link_node_gets_the_link_spec_and_the_followers_stream() -> None:
+    link = _by_name(node_specs(_linked(), RunMode.LOCKSTEP))["link_follower1"].parameters
+    assert link["stream"] == 0
+    assert (link["link.delay"], link["link.seed"], link["link.corruption"]) == (0.1, 7, "nan")
+    assert (link["link.jitter.kind"], link["link.jitter.bound"]) == ("uniform", 0.02)
+    assert link["link.bursts"] == [0.1, 0.5, 0.0, 1.0]
+    assert link["link.outages"] == [1.0, 2.0, 3.0, 3.5]
+
+
+def test_the_recorder_keeps_both_sides_of_every_link() -> None:
+    names = {t.name for t in topics(_linked())}
+    assert {"/formation/leader_posture", "/follower1/leader_posture",
+            "/follower1/link_status"} <= names
+    assert "/follower2/leader_posture" not in names
+
+
+def test_string_values_are_quoted_so_that_rcl_reads_them_as_strings() -> None:
+    link = _by_name(node_specs(_linked(), RunMode.LOCKSTEP))["link_follower1"]
+    document = params_document(link)
+    assert "corruption: 'nan'" in document
+    assert "robot: 'follower1'" in document

@@ -12,7 +12,7 @@ from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.cli import main
 from fwds_bringup.scenario.scenario import load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
-from fwds_bringup.verbs.common import EXIT_BAD_INPUT, EXIT_OK
+from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.link import Bursts, CorruptionKind, Jitter, JitterKind, LinkSpec
 from fwds_sim.wire.contract import Mode
@@ -67,16 +67,6 @@ def test_an_impossible_link_is_refused_naming_its_field(links: object, field: st
     with pytest.raises(ConfigError) as caught:
         parse_scenario(_with_links(links), "x.yaml")
     assert (caught.value.source, caught.value.field) == ("x.yaml", field)
-
-
-def test_fwds_run_refuses_impaired_links_with_exit_2_and_says_fwds_sim_runs_them(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    scenario = tmp_path / "lossy.yaml"
-    scenario.write_text(_with_links({"posture": {"loss": 0.1}}))
-    assert main(["run", str(scenario), "--out", str(tmp_path / "run")]) == EXIT_BAD_INPUT
-    err = capsys.readouterr().err
-    assert f"{scenario}: links:" in err and "fwds sim" in err and "follower1" in err
-    assert not (tmp_path / "run").exists()
 
 
 def test_fwds_sim_runs_an_outage_and_its_bag_shows_the_stale_input_and_the_refusals(

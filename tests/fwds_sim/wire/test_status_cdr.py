@@ -14,13 +14,17 @@ from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE, Mode
 from fwds_sim.wire.encode import Encoder
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.status import (
+    WARN,
     CarStatus,
     ControllerStatus,
     DriverStatus,
+    LinkStatus,
     StatusFields,
     car_fields,
     controller_fields,
     driver_fields,
+    link_fields,
+    parse_link_status,
 )
 from fwds_sim.wire.status_cdr import diagnostic_array_cdr, parse_diagnostic_array
 from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
@@ -112,3 +116,18 @@ def test_a_big_endian_payload_is_refused_directly_and_read_through_rosbags() -> 
     assert diagnostics(big) == (STAMPS[2], _fields("cars"))
     with pytest.raises(BadMessageError):
         diagnostics(big[:20])
+
+
+def test_a_link_status_reads_back_as_written_and_warns_once_the_link_lost_anything() -> None:
+    status = LinkStatus("follower1", 2, 100, 90, 7, 3, 4, 5, 6, 1,
+                        {RejectReason.WRONG_STAMP: 1})
+    stamp, (fields,) = parse_diagnostic_array(diagnostic_array_cdr(STAMPS[1],
+                                                                   [link_fields(status)]))
+    assert (stamp, parse_link_status(fields)) == (STAMPS[1], status)
+    assert fields.level == WARN and fields.message == "90 of 100 delivered"
+    clean = LinkStatus("follower1", 1, 10, 10, 0, 0, 2, 0, 0, 0)
+    assert link_fields(clean).level == 0
+    broken = link_fields(clean)
+    with pytest.raises(BadMessageError, match="delivered_now"):
+        parse_link_status(StatusFields(broken.level, broken.name, broken.message,
+                                       broken.hardware_id, list(broken.values)[1:]))

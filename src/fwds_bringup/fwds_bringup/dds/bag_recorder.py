@@ -84,12 +84,14 @@ def offered_qos(profile: QoSProfile) -> Qos:
                profile.avoid_ros_namespace_conventions)
 
 
-LogTime = Callable[[Topic, bytes, int], int]
-"""A message's log time (ns) from its topic, CDR bytes and receive time (ns since the epoch)."""
+LogTime = Callable[[Topic, bytes, int], int | None]
+"""A message's log time (ns) from its topic, CDR bytes and receive time (ns since the epoch);
+None: not known yet, the caller writes the message later (:meth:`BagRecorder.write`)."""
 
 
 OnMessage = Callable[[Topic, bytes, int], None]
-"""Called with each message (topic, CDR bytes, receive time in ns) once it is written."""
+"""Called with each message (topic, CDR bytes, receive time in ns) once it is written (or
+left to the caller to write)."""
 
 
 def receive_time(_topic: Topic, _raw: bytes, received_ns: int) -> int:
@@ -239,7 +241,9 @@ class BagRecorder:
         def on_message(raw: bytes) -> None:
             received = time.time_ns()
             self.last_arrival = time.monotonic()
-            self.write(topic, self._log_time(topic, raw, received), raw)
+            log_ns = self._log_time(topic, raw, received)
+            if log_ns is not None:
+                self.write(topic, log_ns, raw)
             if self._on_message is not None:
                 self._on_message(topic, raw, received)
 

@@ -10,7 +10,9 @@ with the QoS its publishers offer. The bag's log time is
 - lockstep: the message's own sim-time stamp (header, clock, or first marker's; the current
   step's for messages without one), so the same scenario gives the same messages at the same
   log times whatever DDS does (only messages sharing a log time may come in another order),
-  and the log times equal a batch bag's.
+  and the log times equal a batch bag's. A copy a link delivered carries the stamp of the
+  posture it copies: it is logged at the step it was delivered in, which the link's status of
+  that step says (:class:`LinkCopies`).
 
 Start gate (docs/dds_stack.md): wait for every node's name on ``/fwds/ready``, then publish
 ``/fwds/start``. Lockstep: publish ``/clock`` = t_k once every car's odometry of step k is
@@ -51,9 +53,15 @@ from fwds_sim.wire.contract import (
     START_TOPIC,
     RunMode,
     cmd_drive_topic,
+    delivered_posture_topic,
+    link_status_name,
+    link_status_topic,
     odom_topic,
 )
+from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.qos import QosKind
+from fwds_sim.wire.status import parse_link_status
+from fwds_sim.wire.status_cdr import parse_diagnostic_array
 from fwds_sim.wire.time import NS_PER_S, first_stamp_ns
 
 GATE_TIMEOUT = 60.0
@@ -96,6 +104,42 @@ class RecordPlan:
     """Run length (s): ``steps * dt`` in lockstep, wall time in realtime."""
     scenario_name: str
     scenario_text: str
+    links: tuple[str, ...] = ()
+    """The followers with a link node."""
+
+
+class LinkCopies:
+    """Lockstep: one link's delivered copies matched to the steps they were delivered in.
+
+    The link publishes step ``k``'s copies, then its status stamped ``t_k`` saying how many;
+    each topic comes in order, but the two may interleave here, so the copies wait in order
+    until a status accounts for them. :meth:`put_copy` and :meth:`put_status` return what is
+    now placed, as ``(log time in ns, bytes)``."""
+
+    def __init__(self) -> None:
+        self._copies: list[bytes] = []
+        self._steps: list[tuple[int, int]] = []
+
+    def put_copy(self, raw: bytes) -> list[tuple[int, bytes]]:
+        self._copies.append(raw)
+        return self._placed()
+
+    def put_status(self, stamp_ns: int, delivered: int) -> list[tuple[int, bytes]]:
+        self._steps.append((stamp_ns, delivered))
+        return self._placed()
+
+    def rest(self, log_ns: int) -> list[tuple[int, bytes]]:
+        """What no status accounted for (a run cut short), placed at ``log_ns``."""
+        rest, self._copies = self._copies, []
+        return [(log_ns, raw) for raw in rest]
+
+    def _placed(self) -> list[tuple[int, bytes]]:
+        placed = []
+        while self._steps and len(self._copies) >= self._steps[0][1]:
+            stamp_ns, count = self._steps.pop(0)
+            placed += [(stamp_ns, raw) for raw in self._copies[:count]]
+            del self._copies[:count]
+        return placed
 
 
 @dataclass(frozen=True)
@@ -131,6 +175,10 @@ class Recorder:
         self._halted = False
         self._robot_of_odom = {odom_topic(r): r for r in plan.robots}
         self._robot_of_cmd = {cmd_drive_topic(r): r for r in plan.robots}
+        self._copies_of = {delivered_posture_topic(f): (f, LinkCopies()) for f in plan.links}
+        self._link_of_status = {link_status_topic(f): self._copies_of[
+            delivered_posture_topic(f)] for f in plan.links}
+        self._topic_of = {t.name: t for t in plan.topics}
         self._recorder = BagRecorder(
             plan.topics, bag, domain_id,
             custom_data={SCENARIO_KEY: plan.scenario_text, SCENARIO_NAME_KEY: plan.scenario_name},
@@ -152,7 +200,9 @@ class Recorder:
         self.close()
 
     def close(self) -> None:
-        """Leave DDS and close the bag (idempotent)."""
+        """Leave DDS and close the bag (idempotent), with every copy still held."""
+        for topic, (_, copies) in self._copies_of.items():
+            self._write_copies(topic, copies.rest(self._sim_ns))
         self._recorder.close()
 
     def spin(self, seconds: float) -> None:
@@ -210,7 +260,9 @@ class Recorder:
             return 0.0 if self.started_at is None else time.monotonic() - self.started_at
         return max(self.lockstep.clock_step, 0) * self.plan.dt
 
-    def _sim_log_time(self, topic: Topic, raw: bytes, _received: int) -> int:
+    def _sim_log_time(self, topic: Topic, raw: bytes, _received: int) -> int | None:
+        if topic.name in self._copies_of:
+            return None  # at the step its link's status places it in (_on_link)
         stamp = first_stamp_ns(raw, topic.msgtype)
         return self._sim_ns if stamp is None else stamp
 
@@ -220,6 +272,9 @@ class Recorder:
             return
         if self._realtime:
             return  # the clock and the end are lockstep's; realtime ends by wall time
+        if topic.name in self._copies_of or topic.name in self._link_of_status:
+            self._on_link(topic, raw)
+            return
         stamp = first_stamp_ns(raw, topic.msgtype)
         if stamp is None:
             return
@@ -228,6 +283,26 @@ class Recorder:
                 self._tick(k)
         elif topic.name in self._robot_of_cmd:
             self.lockstep.command(self._robot_of_cmd[topic.name], stamp)
+
+    def _on_link(self, topic: Topic, raw: bytes) -> None:
+        if topic.name in self._copies_of:
+            _, copies = self._copies_of[topic.name]
+            self._write_copies(topic.name, copies.put_copy(raw))
+            return
+        follower, copies = self._link_of_status[topic.name]
+        try:
+            stamp_ns, statuses = parse_diagnostic_array(raw)
+            delivered = [parse_link_status(s).delivered_now for s in statuses
+                         if s.name == link_status_name(follower)]
+        except BadMessageError:
+            return  # recorded as it came; the link node itself is the one that counts
+        if delivered:
+            self._write_copies(delivered_posture_topic(follower),
+                               copies.put_status(stamp_ns, delivered[0]))
+
+    def _write_copies(self, topic: str, placed: list[tuple[int, bytes]]) -> None:
+        for log_ns, raw in placed:
+            self._recorder.write(self._topic_of[topic], log_ns, raw)
 
     def _on_ready(self, raw: bytes) -> None:
         self._ready.add(deserialize_message(raw, String).data)

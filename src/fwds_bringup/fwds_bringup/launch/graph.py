@@ -1,6 +1,6 @@
 """The node graph of a ``fwds run``, from a scenario (pure): the topics of the run, the nodes
-(one per car, one leader driver, one controller per follower, as docs/dds_stack.md "Nodes"
-fixes them) and who publishes and subscribes what.
+(one per car, one leader driver, one link per impaired follower link, one controller per
+follower, as docs/dds_stack.md "Nodes" fixes them) and who publishes and subscribes what.
 
 Written down once here (:func:`graph`), the publisher and subscription counts of every topic
 are derived from it, the orchestrator's recorder included, so the start gate cannot be
@@ -30,18 +30,17 @@ from fwds_sim.wire.contract import (
     STRING_TYPE,
     RunMode,
     cmd_drive_topic,
+    delivered_posture_topic,
     joint_states_topic,
+    link_status_topic,
     odom_topic,
 )
 from fwds_sim.wire.qos import QosKind
 
 CAR_MODULE = "fwds_sim.car_node"
-
-
 LEADER_MODULE = "fwds_sim.leader_node"
-
-
 CONTROLLER_MODULE = "fwds_controller.controller_node"
+LINK_MODULE = "fwds_sim.link_node"
 
 
 LEADER_NODE = "leader_driver"
@@ -83,10 +82,6 @@ RECORDER = "fwds_recorder"
 """The orchestrator's own node: records every topic, runs the start gate and the clock."""
 
 
-
-
-
-
 def car_node(robot: str) -> str:
     """The node name of ``robot``'s simulated car."""
     return f"car_{robot}"
@@ -97,6 +92,16 @@ def controller_node(robot: str) -> str:
     return f"controller_{robot}"
 
 
+def link_node(robot: str) -> str:
+    """The node name of follower ``robot``'s posture link."""
+    return f"link_{robot}"
+
+
+def linked(scenario: Scenario) -> tuple[str, ...]:
+    """The followers whose posture link is impaired: each has a link node."""
+    return tuple(scenario.links.impaired)
+
+
 def robot_names(scenario: Scenario) -> tuple[str, ...]:
     """The leader first, then the followers in the scenario's order."""
     formation = scenario.formation
@@ -104,13 +109,17 @@ def robot_names(scenario: Scenario) -> tuple[str, ...]:
 
 
 def topics(scenario: Scenario) -> tuple[Topic, ...]:
-    """Every topic of a run of ``scenario``: the contract's, ``/clock`` and the start gate's."""
+    """Every topic of a run of ``scenario``: the contract's (with both sides of each impaired
+    link), ``/clock`` and the start gate's."""
     per_robot = [Topic(make(robot), msgtype, QosKind.DATA)
                  for robot in robot_names(scenario)
                  for make, msgtype in ((odom_topic, ODOMETRY_TYPE),
                                        (joint_states_topic, JOINT_STATE_TYPE),
                                        (cmd_drive_topic, JOINT_STATE_TYPE))]
-    return (*per_robot,
+    links = [Topic(make(follower), msgtype, QosKind.DATA) for follower in linked(scenario)
+             for make, msgtype in ((delivered_posture_topic, JOINT_STATE_TYPE),
+                                   (link_status_topic, DIAGNOSTIC_ARRAY_TYPE))]
+    return (*per_robot, *links,
             Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
             Topic(MARKERS_TOPIC, MARKER_ARRAY_TYPE, QosKind.DATA),
@@ -135,13 +144,25 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
         LEADER_NODE,
         (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
         (odom_topic(leader), joint_states_topic(leader), DIAGNOSTICS_TOPIC, *clock))
+    impaired = linked(scenario)
+    links = [Endpoints(link_node(f), (delivered_posture_topic(f), link_status_topic(f)),
+                       (LEADER_POSTURE_TOPIC,)) for f in impaired]
     controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
-                             (LEADER_POSTURE_TOPIC, odom_topic(f.name),
-                              joint_states_topic(f.name)))
+                             (*_posture_inputs(f.name, f.name in impaired, mode),
+                              odom_topic(f.name), joint_states_topic(f.name)))
                    for f in scenario.formation.followers]
     recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
     recorder = Endpoints(RECORDER, clock, recorded)
-    return (*cars, driver, *controllers, recorder)
+    return (*cars, driver, *links, *controllers, recorder)
+
+
+def _posture_inputs(follower: str, impaired: bool, mode: RunMode) -> tuple[str, ...]:
+    """Where a follower's controller takes the leader's posture from: the leader, or its link
+    (and, in lockstep, the link's status, which says when a step's copies are all in)."""
+    if not impaired:
+        return (LEADER_POSTURE_TOPIC,)
+    status = (link_status_topic(follower),) if mode is RunMode.LOCKSTEP else ()
+    return (delivered_posture_topic(follower), *status)
 
 
 def publisher_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:

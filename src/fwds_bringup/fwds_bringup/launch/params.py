@@ -20,11 +20,14 @@ from fwds_bringup.launch.graph import (
     CONTROLLER_MODULE,
     LEADER_MODULE,
     LEADER_NODE,
+    LINK_MODULE,
     NodeSpec,
     ParamValue,
     car_node,
     controller_node,
     graph,
+    link_node,
+    linked,
     publisher_counts,
     robot_names,
     subscription_counts,
@@ -33,6 +36,7 @@ from fwds_bringup.scenario.scenario import Scenario
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.leader_input import STALE_TIMEOUT, stop_decel
+from fwds_kinematics.link import LinkSpec
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire.contract import RunMode
 
@@ -47,6 +51,32 @@ COMMAND_TIMEOUT = 0.5
 def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
     """``topic=N`` for each of ``topics``: how a node's gate parameters list its counts."""
     return [f"{topic}={counts.get(topic, 0)}" for topic in topics]
+
+
+def link_parameters(spec: LinkSpec) -> dict[str, ParamValue]:
+    """``spec`` as the link node's ``link.*`` parameters (:func:`fwds_sim.link_node.
+    read_link` reads them back); empty arrays are left out (rcl reads ``[]`` as unset)."""
+    jitter = spec.jitter
+    params: dict[str, ParamValue] = {
+        "link.delay": spec.delay,
+        "link.jitter.kind": "none" if jitter is None else jitter.kind.value,
+        "link.loss": spec.loss,
+        "link.duplicate": spec.duplicate,
+        "link.reorder": spec.reorder,
+        "link.reorder_delay": spec.reorder_delay,
+        "link.corrupt": spec.corrupt,
+        "link.corruption": spec.corruption.value,
+        "link.seed": spec.seed,
+    }
+    if jitter is not None:
+        params |= {"link.jitter.scale": jitter.scale, "link.jitter.bound": jitter.bound}
+    if spec.bursts is not None:
+        b = spec.bursts
+        params["link.bursts"] = [b.p, b.r, b.loss_good, b.loss_bad]
+    if spec.outages:
+        params["link.outages"] = [float(t) for window in spec.outages for t in window]
+    return params
+
 
 def _robot(robot: RobotParams) -> dict[str, ParamValue]:
     limits = robot.limits
@@ -102,7 +132,7 @@ def _controller(spec: FollowerSpec) -> dict[str, ParamValue]:
 
 def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
     """Every node of a run of ``scenario`` in ``mode``: the cars (leader first), the leader
-    driver, then one controller per follower."""
+    driver, one link per impaired posture link, then one controller per follower."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
     leader = formation.leader
     endpoints = {e.node: e for e in graph(scenario, mode)}
@@ -140,6 +170,14 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "marker_period": MARKER_PERIOD,
         "stale_timeout": STALE_TIMEOUT,
     })
+    impaired = linked(scenario)
+    streams = {f.name: i for i, f in enumerate(formation.followers)}
+    links = [NodeSpec(link_node(name), LINK_MODULE, {
+        **common(name, link_node(name), rates.car_hz),
+        **link_parameters(scenario.links.of(name)),
+        "stream": streams[name],
+        "stale_timeout": STALE_TIMEOUT,
+    }) for name in impaired]
     # Realtime controllers run on their own timers: their step is their period.
     control_dt = (timing.dt * timing.control_every if mode is RunMode.LOCKSTEP
                   else 1.0 / rates.controller_hz)
@@ -155,23 +193,54 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "divergence_distance": float(timing.divergence_distance),
         "stale_timeout": STALE_TIMEOUT,
         "max_decel": stop_decel(f.robot),
+        "link": f.name in impaired,
+        "prediction_horizon": float(scenario.links.prediction_horizon),
     }) for f in formation.followers]
-    return (*cars, driver, *controllers)
+    return (*cars, driver, *links, *controllers)
+
+
+class _Text(str):
+    """A string parameter's value, written quoted: rcl reads an unquoted ``nan``, ``yes`` or
+    ``1e3`` as a number or a flag, and the node would refuse it."""
+
+    __slots__ = ()
+
+
+class _ParamsDumper(yaml.SafeDumper):
+    pass
+
+
+_ParamsDumper.add_representer(
+    _Text, lambda dumper, text: dumper.represent_scalar("tag:yaml.org,2002:str", text, "'"))
+
+
+def _quoted(value: object) -> object:
+    if isinstance(value, str):
+        return _Text(value)
+    if isinstance(value, list):
+        return [_Text(v) if isinstance(v, str) else v for v in value]
+    return value
 
 
 def params_document(spec: NodeSpec) -> str:
-    """``spec``'s ROS params file: ``<node>: {ros__parameters: {...}}``, dotted names nested."""
+    """``spec``'s ROS params file (:func:`ros_params_yaml` under its node name)."""
+    return ros_params_yaml(spec.name, spec.parameters)
+
+
+def ros_params_yaml(node: str, parameters: Mapping[str, object]) -> str:
+    """A ROS params file: ``<node>: {ros__parameters: {...}}``, dotted names nested, string
+    values quoted (``node`` may be ``/**``: every node)."""
     nested: dict[str, object] = {}
-    for name, value in spec.parameters.items():
+    for name, value in parameters.items():
         *parents, leaf = name.split(".")
         level = nested
         for parent in parents:
             child = level.setdefault(parent, {})
             assert isinstance(child, dict)
             level = child
-        level[leaf] = value
-    return yaml.safe_dump({spec.name: {"ros__parameters": nested}}, sort_keys=False,
-                          default_flow_style=None, width=100)
+        level[leaf] = _quoted(value)
+    return yaml.dump({node: {"ros__parameters": nested}}, Dumper=_ParamsDumper,
+                     sort_keys=False, default_flow_style=None, width=100)
 
 
 def write_params(spec: NodeSpec, folder: Path) -> Path:

@@ -14,7 +14,6 @@ from fwds_bringup.verbs.common import (
     load,
     run_exit_code,
 )
-from fwds_kinematics.errors import ConfigError
 
 HELP = "one process per node over DDS, recorded"
 
@@ -40,10 +39,6 @@ def main(args: argparse.Namespace) -> int:
     from fwds_sim.wire.contract import RunMode
 
     scenario = load(args.scenario, args.controller)
-    if scenario.impaired:
-        raise ConfigError(scenario.source, "links", "perfect posture links for fwds run (the "
-                          "link nodes over DDS are not built yet; fwds sim runs impaired links)",
-                          scenario.impaired)
     result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
                  overwrite=args.overwrite, figures=args.figures)
     return run_exit_code(result.status, result.signal)

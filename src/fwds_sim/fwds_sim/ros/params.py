@@ -141,10 +141,12 @@ class Parameters:
         return tuple(str(v) for v in value)
 
     def numbers(self, name: str, description: str, valid: Range = ANY, *,
-                infinite: bool = False) -> tuple[float, ...]:
-        """A required array of numbers, each in ``valid``."""
+                infinite: bool = False,
+                default: Sequence[float] | None = None) -> tuple[float, ...]:
+        """An array of numbers, each in ``valid``; required unless it has a ``default`` (an
+        empty one may come as unset, and then is the default)."""
         allowed = f"an array of numbers, each {valid.describe(infinite)}"
-        value = self._declare_array(name, description, None, allowed)
+        value = self._declare_array(name, description, default, allowed)
         numbers = [float(v) for v in value if _is_number(v)]
         if len(numbers) != len(value) or not all(
                 not math.isnan(v) and (infinite or math.isfinite(v)) and v in valid

@@ -81,6 +81,13 @@ def delivered_posture_topic(robot: str) -> str:
     return f"/{robot}/leader_posture"
 
 
+def link_status_topic(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticArray: the status of follower ``robot``'s posture link node,
+    one per leader posture it handled, stamped as that posture (in lockstep, the step whose
+    copies it has just delivered)."""
+    return f"/{robot}/link_status"
+
+
 def base_frame(robot: str) -> str:
     """The child frame of a robot's odometry."""
     return f"{robot}/base_link"
@@ -94,6 +101,11 @@ def controller_status_name(robot: str) -> str:
 def car_status_name(robot: str) -> str:
     """diagnostic_msgs/DiagnosticStatus.name of a simulated car."""
     return f"fwds/{robot}/car"
+
+
+def link_status_name(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticStatus.name of follower ``robot``'s posture link."""
+    return f"fwds/{robot}/link"
 
 
 def driver_status_name(robot: str) -> str:
@@ -132,6 +144,23 @@ class CarKey:
     JAM_EVENTS = "jam_events"
     SATURATED = "saturated"
     REJECTED = "rejected_commands"
+
+
+class LinkKey:
+    """KeyValue keys of a link node's status; values are decimal integers."""
+
+    DELIVERED_NOW = "delivered_now"
+    """Copies it republished on handling this posture (lockstep: those due at this step)."""
+    SENT = "sent"
+    DELIVERED = "delivered"
+    """Messages of which at least one copy arrived."""
+    LOST = "lost"
+    OUTAGE = "outage"
+    DUPLICATED = "duplicated"
+    HELD_BACK = "held_back"
+    CORRUPTED = "corrupted"
+    IN_FLIGHT = "in_flight"
+    REJECTED = "rejected_messages"
 
 
 class DriverKey:

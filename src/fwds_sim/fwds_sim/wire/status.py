@@ -22,10 +22,12 @@ from fwds_sim.wire.contract import (
     CarKey,
     ControllerKey,
     DriverKey,
+    LinkKey,
     Mode,
     car_status_name,
     controller_status_name,
     driver_status_name,
+    link_status_name,
 )
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
 
@@ -248,3 +250,51 @@ def driver_fields(status: DriverStatus) -> StatusFields:
         (DriverKey.JAMMED, _flag(status.jammed)),
         *_rejection_values(DriverKey.REJECTED, status.rejected),
     ])
+
+
+@dataclass(frozen=True)
+class LinkStatus:
+    """A posture link node's status (``fwds/<follower>/link``) after one leader posture: the
+    copies it delivered on handling it, its counts of messages so far by what became of them
+    (:class:`fwds_kinematics.link.Fate`, and duplicated, held back, corrupted), the copies
+    still in flight, and the upstream messages it rejected."""
+
+    robot: str
+    delivered_now: int
+    sent: int
+    delivered: int
+    lost: int
+    outage: int
+    duplicated: int
+    held_back: int
+    corrupted: int
+    in_flight: int
+    rejected: Rejections = field(default_factory=dict)
+
+
+_LINK_COUNTS = ((LinkKey.DELIVERED_NOW, "delivered_now"), (LinkKey.SENT, "sent"),
+                (LinkKey.DELIVERED, "delivered"), (LinkKey.LOST, "lost"),
+                (LinkKey.OUTAGE, "outage"), (LinkKey.DUPLICATED, "duplicated"),
+                (LinkKey.HELD_BACK, "held_back"), (LinkKey.CORRUPTED, "corrupted"),
+                (LinkKey.IN_FLIGHT, "in_flight"))
+"""Each count of a link status with its key."""
+
+
+def link_fields(status: LinkStatus) -> StatusFields:
+    """WARN once the link has lost, damaged or rejected anything; OK otherwise. The message
+    says how many of the messages sent arrived."""
+    impaired = status.lost or status.outage or status.corrupted or status.rejected
+    values = [(key, str(getattr(status, name))) for key, name in _LINK_COUNTS]
+    return StatusFields(WARN if impaired else OK, link_status_name(status.robot),
+                        f"{status.delivered} of {status.sent} delivered", status.robot,
+                        [*values, *_rejection_values(LinkKey.REJECTED, status.rejected)])
+
+
+def parse_link_status(status: StatusFields) -> LinkStatus:
+    """Read a link status back (raises :class:`BadMessageError` on a missing or bad value)."""
+    values = _values(status)
+    try:
+        counts = {name: int(_lookup(values, key)) for key, name in _LINK_COUNTS}
+    except ValueError as error:
+        raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
+    return LinkStatus(status.hardware_id, **counts, rejected=_parse_rejections(values))

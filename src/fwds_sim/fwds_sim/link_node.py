@@ -1,0 +1,268 @@
+"""One follower's imperfect posture link (docs/dds_stack.md, "Links"), like a domain bridge
+that delays, drops, duplicates, reorders and damages what it passes on.
+
+Subscribes ``/formation/leader_posture`` (raw CDR); republishes each copy that the link model
+(:mod:`fwds_kinematics.link`, the batch simulator's) lets through on ``/<robot>/leader_posture``,
+its bytes as sent or damaged (:mod:`fwds_sim.wire.damage`), and after each leader posture its
+status on ``/<robot>/link_status``.
+
+- lockstep: the leader's posture of step ``k`` is message ``k`` of the link's stream, sent at
+  ``t_k``; on it the node republishes every copy due by step ``k`` (in the order they arrive),
+  then its status stamped ``t_k`` with how many that was, so that the follower's controller
+  knows when step ``k``'s postures are all in. A posture with another stamp is rejected.
+- realtime: a posture stamped ``t`` is sent at ``t`` (s since the run's start, for the outage
+  windows) and each copy republished its own extra delay after it arrived here, on the wall
+  clock (a timer every :data:`REALTIME_TICK`).
+
+Run by hand: ``python -m fwds_sim.link_node --ros-args --params-file FILE``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import heapq
+import struct
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.link import (
+    Bursts,
+    CorruptionKind,
+    Delivery,
+    Fate,
+    InFlight,
+    Jitter,
+    JitterKind,
+    Link,
+    LinkSpec,
+    Outcome,
+)
+from fwds_sim.ros.gate import StartGate
+from fwds_sim.ros.inputs import RejectionCounter
+from fwds_sim.ros.params import NON_NEGATIVE, POSITIVE, Common, Parameters, Range, read_common
+from fwds_sim.ros.qos import DATA_QOS, deadline_qos
+from fwds_sim.ros.spin import run
+from fwds_sim.wire.contract import (
+    LEADER_POSTURE_TOPIC,
+    RunMode,
+    delivered_posture_topic,
+    link_status_topic,
+)
+from fwds_sim.wire.damage import damage
+from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.status import LinkStatus, link_fields
+from fwds_sim.wire.status_cdr import diagnostic_array_cdr
+from fwds_sim.wire.time import NS_PER_S, header_stamp_ns, nanoseconds
+
+REALTIME_TICK = 0.002
+"""Realtime: how often (s) the node looks for copies due (their delay's resolution)."""
+
+PROBABILITY = Range(0.0, 1.0)
+NO_JITTER = "none"
+
+
+def read_link(p: Parameters) -> LinkSpec:
+    """The ``link.*`` parameters (:func:`fwds_bringup.launch.params` writes them) as a spec."""
+    jitter_kind = p.string("link.jitter.kind", "jitter distribution, or none", NO_JITTER,
+                           choices=[NO_JITTER, *(k.value for k in JitterKind)])
+    jitter = None if jitter_kind == NO_JITTER else Jitter(
+        JitterKind(jitter_kind),
+        p.number("link.jitter.scale", "jitter scale (s)", 0.0, NON_NEGATIVE),
+        p.number("link.jitter.bound", "jitter bound (s)", 0.0, NON_NEGATIVE))
+    bursts = p.numbers("link.bursts", "Gilbert-Elliott [p, r, loss_good, loss_bad], or [] for "
+                       "none", PROBABILITY, default=())
+    if len(bursts) not in (0, 4):
+        raise p.error("link.bursts", "[] or four probabilities [p, r, loss_good, loss_bad]",
+                      bursts)
+    windows = p.numbers("link.outages", "outage windows flattened: t_start, t_end, ...",
+                        NON_NEGATIVE, default=())
+    if len(windows) % 2:
+        raise p.error("link.outages", "an even count of times (t_start, t_end pairs)", windows)
+    delay = p.number("link.delay", "fixed delay (s)", 0.0, NON_NEGATIVE)
+    loss = p.number("link.loss", "independent loss probability", 0.0, PROBABILITY)
+    duplicate = p.number("link.duplicate", "duplication probability", 0.0, PROBABILITY)
+    reorder = p.number("link.reorder", "probability of holding a copy back", 0.0, PROBABILITY)
+    reorder_delay = p.number("link.reorder_delay", "extra delay of a copy held back (s)", 0.0,
+                             NON_NEGATIVE)
+    corrupt = p.number("link.corrupt", "corruption probability", 0.0, PROBABILITY)
+    corruption = CorruptionKind(p.string(
+        "link.corruption", "how a corrupted posture is damaged", CorruptionKind.NAN.value,
+        choices=[k.value for k in CorruptionKind]))
+    seed = p.integer("link.seed", "the link's seed", 0, minimum=0)
+    try:  # what the link model itself refuses (a seed out of range, a window backwards)
+        return LinkSpec(delay, jitter, loss, Bursts(*bursts) if bursts else None, duplicate,
+                        reorder, reorder_delay, corrupt, corruption,
+                        tuple(zip(windows[::2], windows[1::2], strict=True)), seed)
+    except ConfigError as error:
+        raise p.error(f"link.{error.field}", error.allowed, error.found) from None
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """The link node's parameters: the common ones (``robot`` is the follower), the link,
+    its stream number, and the posture deadline offered downstream in realtime."""
+
+    common: Common
+    spec: LinkSpec
+    stream: int
+    stale_timeout: float
+
+    @staticmethod
+    def read(p: Parameters) -> LinkConfig:
+        """Declare, read and check the parameters (raises ConfigError)."""
+        common = read_common(p)
+        name = common.robot
+        common.check_topics(p, [delivered_posture_topic(name), link_status_topic(name)],
+                            [LEADER_POSTURE_TOPIC])
+        spec = read_link(p)
+        stream = p.integer("stream", "the link's stream among links sharing a spec (the "
+                           "follower's place in the formation)", 0, minimum=0)
+        stale_timeout = p.number("stale_timeout", "realtime: the posture deadline offered to "
+                                 "the follower (s)", 0.5, POSITIVE)
+        p.reject_unknown()
+        return LinkConfig(common, spec, stream, stale_timeout)
+
+
+class PostureLinkNode(Node):
+    """A follower's posture link: one per follower whose link is impaired. ``node_name`` and
+    ``kwargs`` go to ``rclpy.Node``."""
+
+    def __init__(self, node_name: str = "posture_link", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self.config = LinkConfig.read(Parameters(self))
+        except ConfigError:
+            self.destroy_node()  # type: ignore[no-untyped-call]
+            raise
+        c = self.config
+        self._lockstep = c.common.mode is RunMode.LOCKSTEP
+        self._link = Link(c.spec, c.stream)
+        self._in_flight = InFlight(c.common.dt)
+        """Lockstep: the copies on their way, by step."""
+        self._wall: list[tuple[int, int, int, Delivery]] = []
+        """Realtime: the copies on their way, by the wall time (ns) they are due."""
+        self._sent: dict[int, bytes] = {}
+        """The bytes of each message with copies still on their way, by index."""
+        self._pending: Counter[int] = Counter()
+        self._counts: Counter[str] = Counter()
+        self._start_ns = 0
+        self._early: list[bytes] = []
+        """Postures that came before this node saw the start (the leader may see it first)."""
+        self._rejections = RejectionCounter(self)
+        robot = c.common.robot
+        self._pub = self.create_publisher(
+            JointState, delivered_posture_topic(robot),
+            DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout))
+        self._status_pub = self.create_publisher(DiagnosticArray, link_status_topic(robot),
+                                                 DATA_QOS)
+        self._sub = self.create_subscription(JointState, LEADER_POSTURE_TOPIC, self._on_posture,
+                                             DATA_QOS, raw=True)
+        self._gate = StartGate(self, [self._pub, self._status_pub], [self._sub], c.common,
+                               self._on_start)
+
+    def _on_start(self, start: Header) -> None:
+        self._start_ns = start.stamp.sec * NS_PER_S + start.stamp.nanosec
+        if not self._lockstep:
+            self.create_timer(REALTIME_TICK, self._on_tick)
+        for raw in self._early:
+            self._on_posture(raw)
+        self._early.clear()
+
+    def _on_posture(self, raw: bytes) -> None:
+        if not self._gate.started:
+            self._early.append(raw)
+            return
+        try:
+            stamp_ns = self._stamp(raw)
+        except BadMessageError as error:
+            self._rejections.reject(LEADER_POSTURE_TOPIC, error)
+            self._publish_status(self.get_clock().now().nanoseconds, 0)
+            return
+        index = self._link.next_index
+        if self._lockstep:
+            outcome = self._link.send(index * self.config.common.dt)
+            self._keep(raw, outcome)
+            self._in_flight.put(outcome)
+            delivered = self._deliver(self._in_flight.due(index))
+        else:
+            received_ns = self.get_clock().now().nanoseconds
+            sent_at = (stamp_ns - self._start_ns) / NS_PER_S
+            outcome = self._link.send(sent_at)
+            self._keep(raw, outcome)
+            for copy in outcome.deliveries:
+                due = received_ns + nanoseconds(copy.arrival - sent_at)
+                heapq.heappush(self._wall, (due, copy.index, copy.copy, copy))
+            delivered = self._deliver(self._due_now())
+        self._publish_status(stamp_ns, delivered)
+
+    def _stamp(self, raw: bytes) -> int:
+        """The posture's stamp; lockstep: it must be the next step's."""
+        try:
+            stamp_ns = header_stamp_ns(raw)
+        except (struct.error, IndexError):
+            raise BadMessageError(RejectReason.MALFORMED, "too short for a stamped "
+                                  "JointState") from None
+        if self._lockstep:
+            k = self._link.next_index
+            expected = nanoseconds(k * self.config.common.dt)
+            if stamp_ns != expected:
+                raise BadMessageError(RejectReason.WRONG_STAMP, f"stamp {stamp_ns} ns, waiting "
+                                      f"for step {k} ({expected} ns)")
+        return stamp_ns
+
+    def _keep(self, raw: bytes, outcome: Outcome) -> None:
+        for copy in outcome.deliveries:
+            self._sent[copy.index] = raw
+            self._pending[copy.index] += 1
+        self._counts["duplicated"] += outcome.duplicated
+        self._counts["held_back"] += outcome.held_back
+        self._counts["corrupted"] += bool(outcome.deliveries and outcome.deliveries[0].corrupted)
+
+    def _on_tick(self) -> None:
+        self._deliver(self._due_now())
+
+    def _due_now(self) -> list[Delivery]:
+        now_ns = self.get_clock().now().nanoseconds
+        due = []
+        while self._wall and self._wall[0][0] <= now_ns:
+            due.append(heapq.heappop(self._wall)[-1])
+        return due
+
+    def _deliver(self, copies: list[Delivery]) -> int:
+        """Republish ``copies`` in order; how many."""
+        for copy in copies:
+            raw = self._sent[copy.index]
+            self._pending[copy.index] -= 1
+            if not self._pending[copy.index]:
+                del self._pending[copy.index], self._sent[copy.index]
+            if copy.corrupted:
+                # Nothing there to damage: it could not have been a valid posture anyway.
+                with contextlib.suppress(ValueError):
+                    raw = damage(raw, self.config.spec.corruption, copy.damage)
+            self._pub.publish(raw)
+        return len(copies)
+
+    def _publish_status(self, stamp_ns: int, delivered_now: int) -> None:
+        fates, counts = self._link.fates, self._counts
+        status = LinkStatus(
+            self.config.common.robot, delivered_now, self._link.next_index,
+            fates[Fate.DELIVERED], fates[Fate.LOST], fates[Fate.OUTAGE], counts["duplicated"],
+            counts["held_back"], counts["corrupted"], len(self._in_flight) + len(self._wall),
+            self._rejections.counts())
+        self._status_pub.publish(diagnostic_array_cdr(stamp_ns, [link_fields(status)]))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``posture_link``."""
+    raise SystemExit(run(PostureLinkNode, args))
+
+
+if __name__ == "__main__":
+    main()
