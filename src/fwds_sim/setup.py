@@ -22,6 +22,6 @@ setup(
     entry_points={"console_scripts": [
         "car = fwds_sim.car_node:main",
         "leader_driver = fwds_sim.leader_node:main",
-        "posture_link = fwds_sim.link_node:main",
+        "link = fwds_sim.link_node:main",
     ]},
 )

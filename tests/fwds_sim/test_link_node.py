@@ -97,7 +97,7 @@ def test_invalid_parameters_exit_2_naming_them(ros_domain: RosDomain, tmp_path: 
         ({"link.outages": [1.0]}, "link.outages"), ({"link.corruption": "zap"},
                                                     "link.corruption"),
         ({"link.outages": [2.0, 1.0]}, "link.outages[0]"), ({"stream": -1}, "stream"),
-        ({"link.jitter.kind": "cauchy"}, "link.jitter.kind")]
+        ({"link.jitter.kind": "cauchy"}, "link.jitter.kind"), ({"carries": "both"}, "carries")]
     links = [NodeProcess(MODULE, f"link{i}", _parameters(SPEC, **changes), ros_domain, tmp_path)
              for i, (changes, _) in enumerate(cases)]
     for link, (_, named) in zip(links, cases, strict=True):

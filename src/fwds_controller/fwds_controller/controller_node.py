@@ -52,13 +52,18 @@ from fwds_kinematics.follower import (
 )
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.integrate import saturate
-from fwds_kinematics.leader_input import Freshness, NewestInput, slow_to_stop, stale_steps
+from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
-from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
+from fwds_sim.ros.inputs import (
+    RejectionCounter,
+    StampPairing,
+    check_input_stamp,
+    refuse_not_newer,
+)
 from fwds_sim.ros.params import (
     NON_NEGATIVE,
     POSITIVE,
@@ -83,7 +88,7 @@ from fwds_sim.wire.contract import (
     link_status_topic,
     odom_topic,
 )
-from fwds_sim.wire.status import parse_link_status
+from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S
 
 STEP_TOLERANCE = 1e-9
@@ -281,7 +286,7 @@ class FollowerControllerNode(Node):
 
     def _on_link_status(self, raw: bytes) -> None:
         self._take(link_status_topic(self.config.common.robot), "link",
-                   lambda: _delivered_now(raw, self.config.common.robot))
+                   lambda: _LinkStep(*link_step(raw, link_status_name(self.config.common.robot))))
 
     def _take(self, topic: str, key: str, parse: Callable[[], Reading]) -> None:
         try:
@@ -289,7 +294,8 @@ class FollowerControllerNode(Node):
             stamp_ns = reading.stamp_ns
             self._check_stamp(stamp_ns)
             if not self._lockstep and isinstance(reading, msgs.PostureReading):
-                _check_newer(self._leader.offer(stamp_ns, reading), stamp_ns)
+                refuse_not_newer(self._leader.offer(stamp_ns, reading), "leader posture",
+                                 stamp_ns)
         except msgs.BadMessageError as error:
             self._rejections.reject(topic, error)
             if self._gate.started:
@@ -361,7 +367,8 @@ class FollowerControllerNode(Node):
                 continue
             step = round(copy.stamp_ns / (self.config.common.dt * NS_PER_S))
             try:
-                _check_newer(self._leader.offer(step, copy), copy.stamp_ns)
+                refuse_not_newer(self._leader.offer(step, copy), "leader posture",
+                                 copy.stamp_ns)
             except msgs.BadMessageError as error:
                 self._rejections.reject(topic, error)
         self._lockstep_answer(_Inputs(stamp_ns, None, posture))
@@ -453,26 +460,6 @@ class FollowerControllerNode(Node):
 
     def _step_ns(self, k: int) -> int:
         return msgs.nanoseconds(k * self.config.common.dt)
-
-
-_DROPPED = {Freshness.DUPLICATE: msgs.RejectReason.DUPLICATE,
-            Freshness.OUT_OF_ORDER: msgs.RejectReason.OUT_OF_ORDER}
-
-
-def _check_newer(freshness: Freshness, stamp_ns: int) -> None:
-    if freshness is not Freshness.NEWER:
-        raise msgs.BadMessageError(_DROPPED[freshness], f"leader posture stamped {stamp_ns} ns "
-                                   "is not newer than the newest taken")
-
-
-def _delivered_now(raw: bytes, robot: str) -> _LinkStep:
-    """A link status's stamp and the copies it says the link delivered at it."""
-    stamp_ns, statuses = msgs.parse_diagnostic_array(raw)
-    for status in statuses:
-        if status.name == link_status_name(robot):
-            return _LinkStep(stamp_ns, parse_link_status(status).delivered_now)
-    raise msgs.BadMessageError(msgs.RejectReason.MALFORMED, f"no status "
-                               f"{link_status_name(robot)!r} in the link's status")
 
 
 def _car_posture(readings: dict[str, Reading]) -> Posture:

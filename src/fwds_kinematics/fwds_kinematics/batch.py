@@ -14,7 +14,10 @@ A follower whose leader-posture link is impaired (``links``, :mod:`fwds_kinemati
 answers with the newest posture its link has delivered by then
 (:class:`fwds_kinematics.leader_input.LinkedLeader`), predicted forward by its age up to the
 links' prediction horizon (:mod:`fwds_kinematics.prediction`), and on stale input slows to a
-stop as the controller node does; a perfect link is the plain loop above, unchanged.
+stop as the controller node does. A follower whose command link is impaired has its car apply
+the newest command the link has delivered by then (by stamp), and stop (a zero command) with
+none younger than the car's command timeout, as the car node does. A perfect link is the
+plain loop above, unchanged.
 """
 
 from __future__ import annotations
@@ -34,8 +37,15 @@ from fwds_kinematics.follower import (
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Profile, drive
-from fwds_kinematics.leader_input import STALE_TIMEOUT, LinkedLeader, slow_to_stop, stop_decel
-from fwds_kinematics.link import Delivery, Links, LinkSpec
+from fwds_kinematics.leader_input import (
+    COMMAND_TIMEOUT,
+    STALE_TIMEOUT,
+    LinkedInput,
+    Value,
+    slow_to_stop,
+    stop_decel,
+)
+from fwds_kinematics.link import COMMAND_STREAMS, Delivery, Links, LinkSpec
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
@@ -97,16 +107,16 @@ class RobotTrace:
 
 @dataclass(frozen=True)
 class LinkTrace:
-    """What a follower's impaired posture link (``spec``) did: every copy it received, in
-    order (``deliveries``: message ``i`` is the broadcast of step ``i``), and at each sample
-    whether it was on stale input (slowing to a stop), how old (s) the posture it used was
-    (NaN before the first), and so far the copies it dropped as duplicates or overtaken and
-    refused as corrupted."""
+    """What a follower's impaired link (``spec``) did: every copy received, in order
+    (``deliveries``: message ``i`` is the one sent at step ``i``), and at each sample whether
+    the receiver was on stale input (the controller slowing to a stop; the car stopped on its
+    command timeout), how old (s) the value it used was (NaN before the first), and so far the
+    copies it dropped as duplicates or overtaken and refused as corrupted."""
 
     spec: LinkSpec
     deliveries: tuple[Delivery, ...]
     stale: BoolArray
-    posture_age: FloatArray
+    age: FloatArray
     duplicates: FloatArray
     out_of_order: FloatArray
     corrupted: FloatArray
@@ -127,6 +137,12 @@ class FollowerTrace:
     feasibility: Feasibility
     diverged: BoolArray
     link: LinkTrace | None = None
+    """Its posture link's, if impaired."""
+    command_link: LinkTrace | None = None
+    """Its command link's, if impaired."""
+    sent_command: DriveInput | None = None
+    """With an impaired command link: the controller's commands, one per step (the car's
+    ``command`` is what it applied of what arrived)."""
 
     @property
     def infeasible(self) -> BoolArray:
@@ -199,9 +215,13 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
     reports: list[FollowerReport] = []
     control_dt = timing.dt * timing.control_every
     links = links or Links()
-    views = {i: LinkedLeader[LeaderMotion](links.of(spec.name), i, timing.dt)
+    views = {i: LinkedInput[LeaderMotion](links.of(spec.name), i, timing.dt)
              for i, spec in enumerate(formation.followers)
              if not links.of(spec.name).perfect}
+    command_views = {
+        i: LinkedInput[DriveInput](links.command_of(spec.name), COMMAND_STREAMS + i, timing.dt)
+        for i, spec in enumerate(formation.followers) if not links.command_of(spec.name).perfect}
+    stopped = DriveInput(np.zeros(shape), np.zeros(shape))
 
     for k in range(samples):
         t = k * timing.dt
@@ -246,11 +266,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                         commands[i], memories[i], reports[i] = control(
                             spec, memory, heard, postures[i], control_dt,
                             timing.divergence_distance)
-                rec.put(k, link_stale=np.broadcast_to(stale, shape),
-                        link_age=np.full(shape, view.age(k)),
-                        link_duplicates=np.full(shape, float(view.duplicates)),
-                        link_out_of_order=np.full(shape, float(view.out_of_order)),
-                        link_corrupted=np.full(shape, float(view.corrupted)))
+                _record_link(rec, k, "", view, shape, STALE_TIMEOUT)
             memory_now = memories[i]
             _record_posture(rec, k, "r_", reports[i].reference)
             rec.put(k, position_error=reports[i].position_error,
@@ -260,7 +276,13 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                     else memory_now.frame_switches,
                     **{f"f_{f.name}": getattr(reports[i].feasibility, f.name)
                        for f in fields(Feasibility)})
-            step = advance(spec.robot, postures[i], commands[i], timing.dt)
+            applied = commands[i]
+            command_view = command_views.get(i)
+            if command_view is not None:
+                applied = _over_command_link(command_view, commands[i], k, stopped)
+                _record_link(rec, k, "cmd_", command_view, shape, COMMAND_TIMEOUT)
+                rec.put(k, sent_nu=commands[i].nu, sent_omega=commands[i].omega)
+            step = advance(spec.robot, postures[i], applied, timing.dt)
             _record_posture(rec, k, "p_", postures[i])
             rec.put(k, nu=step.applied.nu, omega=step.applied.omega,
                     saturated=step.saturated | reports[i].saturated, jammed=step.jammed,
@@ -280,7 +302,11 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             blown_up=rec.series["blown_up"],
             feasibility=Feasibility(*(rec.series[f"f_{f.name}"] for f in fields(Feasibility))),
             diverged=rec.series["diverged"],
-            link=_link_trace(rec, views[i]) if i in views else None,
+            link=_link_trace(rec, "", views[i]) if i in views else None,
+            command_link=(_link_trace(rec, "cmd_", command_views[i]) if i in command_views
+                          else None),
+            sent_command=(DriveInput(rec.series["sent_nu"], rec.series["sent_omega"])
+                          if i in command_views else None),
         )
         for i, (spec, rec) in enumerate(zip(formation.followers, follow_recs, strict=True))
     )
@@ -293,8 +319,29 @@ def _started(memory: FollowerMemory | None) -> FollowerMemory:
     return memory
 
 
-def _link_trace(recorder: _Recorder, view: LinkedLeader[LeaderMotion]) -> LinkTrace:
-    s = recorder.series
+def _over_command_link(view: LinkedInput[DriveInput], command: DriveInput, k: int,
+                       stopped: DriveInput) -> DriveInput:
+    """What the car applies at step ``k`` of the commands sent over its link: the newest
+    arrived, or a stop without one younger than the command timeout."""
+    view.broadcast(command)
+    view.receive(k)
+    newest = view.newest.value
+    return stopped if newest is None or view.stale(k, COMMAND_TIMEOUT) else newest
+
+
+def _record_link(recorder: _Recorder, k: int, prefix: str, view: LinkedInput[Value],
+                 shape: tuple[int, ...], timeout: float) -> None:
+    recorder.put(k, **{
+        f"{prefix}link_stale": np.broadcast_to(view.stale(k, timeout), shape),
+        f"{prefix}link_age": np.full(shape, view.age(k)),
+        f"{prefix}link_duplicates": np.full(shape, float(view.duplicates)),
+        f"{prefix}link_out_of_order": np.full(shape, float(view.out_of_order)),
+        f"{prefix}link_corrupted": np.full(shape, float(view.corrupted))})
+
+
+def _link_trace(recorder: _Recorder, prefix: str, view: LinkedInput[Value]) -> LinkTrace:
+    s = {key.removeprefix(prefix): series for key, series in recorder.series.items()
+         if key.startswith(prefix)}
     return LinkTrace(view.spec, tuple(view.received), s["link_stale"], s["link_age"],
                      s["link_duplicates"], s["link_out_of_order"], s["link_corrupted"])
 

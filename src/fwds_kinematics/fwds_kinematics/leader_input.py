@@ -1,12 +1,14 @@
 """What a follower makes of the leader postures that reach it over a link that may delay,
-duplicate, reorder, corrupt or lose them (:mod:`fwds_kinematics.link`).
+duplicate, reorder, corrupt or lose them (:mod:`fwds_kinematics.link`), and a car of the
+commands that reach it over its command link.
 
 Stamps decide, not arrival order: a posture is taken only if it is newer than the newest one
 taken; one with the same stamp is a duplicate and an older one is out of order, and both are
 dropped (the caller counts them). No posture for longer than the stale timeout is "stale
 input": the follower then slows to a stop (:func:`slow_to_stop`) and tracks again as soon as
-a fresh posture arrives. :class:`LinkedLeader` is that view in the batch simulator, step by
-step. Stamps and ages are integers (ns on the wire, steps in the batch), speeds in m/s.
+a fresh posture arrives; a car without a command younger than its command timeout stops.
+:class:`LinkedInput` is either view in the batch simulator, step by step. Stamps and ages are
+integers (ns on the wire, steps in the batch), speeds in m/s.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ Value = TypeVar("Value")
 STALE_TIMEOUT = 0.5
 """A follower without a leader posture younger than this (s) is on stale input; the leader
 driver offers it as the posture's QoS deadline and rejects older leader states."""
+COMMAND_TIMEOUT = 0.5
+"""A car whose newest command is older than this (s) stops (a zero command), and says so."""
 STOP_TIME = 1.0
 """A follower on stale input brakes from its top speed to rest in this long (s)."""
 
@@ -86,14 +90,14 @@ def slow_to_stop(command: DriveInput, max_decel: float, period: float) -> DriveI
                       np.zeros_like(nu))
 
 
-class LinkedLeader(Generic[Value]):
-    """A follower's view of the leader's broadcast through one link, in the batch simulator:
-    the broadcast of step ``k`` is message ``k`` of the link's stream ``stream``, sent at
-    ``t_k = k dt``; at step ``k`` the follower receives every copy due by then (a copy arriving
-    at ``t`` is there from the first step at or after it), in the order they arrive, and keeps
-    the newest by stamp. Counts what it dropped: duplicates, overtaken copies and corrupted
-    ones (refused, as the node's validation refuses them: each :class:`CorruptionKind` is
-    made to be caught)."""
+class LinkedInput(Generic[Value]):
+    """What comes of a stream sent through one link, in the batch simulator (the leader's
+    broadcast to a follower, or a controller's commands to its car): the value sent at step
+    ``k`` is message ``k`` of the link's stream ``stream``, sent at ``t_k = k dt``; at step
+    ``k`` the receiver takes every copy due by then (a copy arriving at ``t`` is there from the
+    first step at or after it), in the order they arrive, and keeps the newest by stamp.
+    Counts what it dropped: duplicates, overtaken copies and corrupted ones (refused, as the
+    node's validation refuses them: each :class:`CorruptionKind` is made to be caught)."""
 
     def __init__(self, spec: LinkSpec, stream: int, dt: float) -> None:
         self.spec = spec
@@ -109,7 +113,7 @@ class LinkedLeader(Generic[Value]):
         self.corrupted = 0
 
     def broadcast(self, value: Value) -> None:
-        """The leader's broadcast of the next step goes out over the link."""
+        """The value of the next step goes out over the link."""
         index = len(self._sent)
         self._sent.append(value)
         self._in_flight.put(self._link.send(index * self._dt))
@@ -126,10 +130,10 @@ class LinkedLeader(Generic[Value]):
             self.out_of_order += freshness is Freshness.OUT_OF_ORDER
 
     def stale(self, k: int, timeout: float) -> bool:
-        """Whether at step ``k`` the newest broadcast taken is older than ``timeout`` (s)."""
+        """Whether at step ``k`` the newest value taken is older than ``timeout`` (s)."""
         return self.newest.stale(k, stale_steps(timeout, self._dt))
 
     def age(self, k: int) -> float:
-        """How old (s) the newest broadcast taken is at step ``k``; NaN before the first."""
+        """How old (s) the newest value taken is at step ``k``; NaN before the first."""
         steps = self.newest.age_ns(k)
         return math.nan if steps is None else steps * self._dt

@@ -181,14 +181,21 @@ class LinkSpec:
         return any(start <= t <= end for start, end in self.outages)
 
 
+COMMAND_STREAMS = 1 << 32
+"""Follower ``i``'s command link is stream ``COMMAND_STREAMS + i`` (its posture link is
+stream ``i``): the two links of one follower draw apart even when they share a spec."""
+
+
 @dataclass(frozen=True)
 class Links:
-    """A formation's leader-posture links: each follower's by name (a follower not named has a
-    perfect one), and how far (s) a follower predicts the leader's posture forward to make up
-    for a posture's age (:mod:`fwds_kinematics.prediction`; 0: it does not)."""
+    """A formation's links: each follower's leader-posture link and command link (controller
+    to car) by name (a follower not named has perfect ones), and how far (s) a follower
+    predicts the leader's posture forward to make up for a posture's age
+    (:mod:`fwds_kinematics.prediction`; 0: it does not)."""
 
     posture: Mapping[str, LinkSpec] = field(default_factory=dict)
     prediction_horizon: float = 0.0
+    command: Mapping[str, LinkSpec] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _duration("prediction_horizon", self.prediction_horizon)
@@ -197,10 +204,26 @@ class Links:
         """``follower``'s posture link."""
         return self.posture.get(follower, LinkSpec())
 
+    def command_of(self, follower: str) -> LinkSpec:
+        """``follower``'s command link."""
+        return self.command.get(follower, LinkSpec())
+
     @property
-    def impaired(self) -> list[str]:
+    def impaired_postures(self) -> list[str]:
         """The followers whose posture link is not perfect, by name."""
         return [name for name, spec in self.posture.items() if not spec.perfect]
+
+    @property
+    def impaired_commands(self) -> list[str]:
+        """The followers whose command link is not perfect, by name."""
+        return [name for name, spec in self.command.items() if not spec.perfect]
+
+    @property
+    def impaired(self) -> list[str]:
+        """The followers with a link that is not perfect, by name."""
+        commands = self.impaired_commands
+        return [*self.impaired_postures,
+                *(name for name in commands if name not in self.impaired_postures)]
 
 
 class Fate(enum.Enum):

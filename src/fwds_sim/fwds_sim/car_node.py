@@ -10,6 +10,13 @@ input it integrated up to the state's time, after limits, zero before the first 
 - realtime: a wall-clock timer at ``rate_hz`` integrates the elapsed time with the latest
   command held (zero-order hold) and publishes the state stamped with wall time; a command
   older than ``command_timeout`` stops the car, and its status says so.
+- ``link``: a follower's commands come through its command link node (:mod:`fwds_sim.
+  link_node`) on ``/<robot>/cmd_drive_delivered``, delayed, lost, duplicated, reordered or
+  damaged; the car takes them by stamp (duplicates and overtaken ones rejected and counted).
+  In lockstep (subscribing ``/<robot>/command_link_status`` too) step ``k`` is complete once
+  the link's status stamped ``t_k`` is in with as many copies as it says it delivered; the
+  car then applies the newest command taken, or stops (a zero command, "command timeout") if
+  it is more than ``command_timeout`` old in whole steps, as the batch simulator does.
 
 Run by hand: ``python -m fwds_sim.car_node --ros-args -p robot:=car1 -p steps:=100``.
 """
@@ -27,10 +34,16 @@ from std_msgs.msg import Header
 
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.integrate import CarStep, advance
+from fwds_kinematics.leader_input import NewestInput, stale_steps
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
-from fwds_sim.ros.inputs import RejectionCounter, check_realtime_stamp
+from fwds_sim.ros.inputs import (
+    RejectionCounter,
+    check_input_stamp,
+    check_realtime_stamp,
+    refuse_not_newer,
+)
 from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS
 from fwds_sim.ros.spin import run
@@ -38,9 +51,13 @@ from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     RunMode,
     cmd_drive_topic,
+    command_link_status_name,
+    command_link_status_topic,
+    delivered_command_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S
 
 MAX_REALTIME_STEP = 10
@@ -60,14 +77,27 @@ class CarConfig:
     """Realtime (s): a command older than this stops the car."""
     status_period: float
     """Car status period (s; sim time in lockstep)."""
+    linked: bool
+    """The commands come through a command link node."""
+
+    @property
+    def command_topic(self) -> str:
+        """Where the commands come from: the controller (or driver), or the command link."""
+        robot = self.common.robot
+        return delivered_command_topic(robot) if self.linked else cmd_drive_topic(robot)
 
     @staticmethod
     def read(p: Parameters) -> CarConfig:
         """Declare, read and check the parameters (raises ConfigError)."""
         common = read_common(p)
         name = common.robot
+        linked = p.flag("link", "the commands come through this car's command link node",
+                        False)
+        lockstep = common.mode is RunMode.LOCKSTEP
+        inputs = ([delivered_command_topic(name)] if linked else [cmd_drive_topic(name)]) + (
+            [command_link_status_topic(name)] if linked and lockstep else [])
         common.check_topics(p, [odom_topic(name), joint_states_topic(name), DIAGNOSTICS_TOPIC],
-                            [cmd_drive_topic(name)])
+                            inputs)
         robot = read_robot(p)
         steer = robot.limits.max_steer
         initial = Posture.of(
@@ -76,14 +106,14 @@ class CarConfig:
             p.number("initial.theta", "initial heading (rad)", 0.0),
             p.number("initial.phi", "initial steering angle (rad), within limits.max_steer",
                      0.0, Range(-steer, steer)))
-        lockstep = common.mode is RunMode.LOCKSTEP
         steps = p.integer("steps", "lockstep: states 0..steps are published",
                           None if lockstep else 1, minimum=1)
-        command_timeout = p.number("command_timeout", "realtime: a command older than this "
-                                   "(s) stops the car", 0.5, POSITIVE)
+        command_timeout = p.number("command_timeout", "a command older than this (s) stops "
+                                   "the car (lockstep: over a command link only)", 0.5,
+                                   POSITIVE)
         status_period = p.number("status_period", "car status period (s)", 0.1, POSITIVE)
         p.reject_unknown()
-        return CarConfig(common, robot, initial, steps, command_timeout, status_period)
+        return CarConfig(common, robot, initial, steps, command_timeout, status_period, linked)
 
 
 class CarNode(Node):
@@ -108,8 +138,12 @@ class CarNode(Node):
         self._step = 0
         """Lockstep: the index k of the last state published."""
         self._status_every = max(1, round(c.status_period / c.common.dt))
-        self._latest: msgs.CommandReading | None = None
-        """Realtime: the latest accepted command."""
+        self._newest = NewestInput[msgs.CommandReading]()
+        """The newest command taken, by stamp (ns; lockstep over a link: by step)."""
+        self._copies: list[msgs.CommandReading | None] = []
+        """Lockstep over a link: the copies received and not yet taken (None: rejected)."""
+        self._link_count: int | None = None
+        """Lockstep over a link: the copies the link's status of the current step counts."""
         self._start_ns = 0
         self._since_ns = 0
         """Realtime: when the car started and last integrated (ns)."""
@@ -119,10 +153,14 @@ class CarNode(Node):
         self._joints_pub = self.create_publisher(JointState, joint_states_topic(robot),
                                                  DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
-        self._cmd_sub = self.create_subscription(JointState, cmd_drive_topic(robot),
-                                                 self._on_command, DATA_QOS)
+        self._subs = [self.create_subscription(JointState, c.command_topic, self._on_command,
+                                               DATA_QOS)]
+        if c.linked and c.common.mode is RunMode.LOCKSTEP:
+            self._subs.append(self.create_subscription(
+                DiagnosticArray, command_link_status_topic(robot), self._on_link_status,
+                DATA_QOS, raw=True))
         self._gate = StartGate(self, [self._odom_pub, self._joints_pub, self._status_pub],
-                               [self._cmd_sub], c.common, self._on_start)
+                               self._subs, c.common, self._on_start)
 
     # --- start ------------------------------------------------------------------------------
 
@@ -142,21 +180,64 @@ class CarNode(Node):
 
     def _on_command(self, msg: JointState) -> None:
         c = self.config
+        lockstep = c.common.mode is RunMode.LOCKSTEP
         try:
             reading = msgs.parse_cmd_drive(msg, c.robot)
-            if c.common.mode is RunMode.LOCKSTEP:
+            if lockstep and not c.linked:
                 self._check_lockstep_stamp(reading.stamp_ns)
-            else:
+            elif not lockstep:
                 check_realtime_stamp(reading.stamp_ns, self._now_ns(), c.command_timeout)
+                refuse_not_newer(self._newest.offer(reading.stamp_ns, reading), "command",
+                                 reading.stamp_ns)
         except msgs.BadMessageError as error:
-            self._rejections.reject(cmd_drive_topic(c.common.robot), error)
-            if self._gate.started:
+            self._rejections.reject(c.command_topic, error)
+            if lockstep and c.linked:
+                # One of the step's copies: the status with the step's counts comes later.
+                self._copies.append(None)
+                self._advance_linked()
+            elif self._gate.started:
                 self._publish_status(self._stamp_now())
             return
-        if c.common.mode is RunMode.REALTIME:
-            self._latest = reading
-        elif self._step < c.steps:
+        if lockstep and c.linked:
+            self._copies.append(reading)
+            self._advance_linked()
+        elif lockstep and self._step < c.steps:
             self._lockstep_advance(reading.command)
+
+    def _on_link_status(self, raw: bytes) -> None:
+        """Lockstep over a link: the count of the copies the link delivered at this step."""
+        c = self.config
+        try:
+            stamp_ns, delivered = link_step(raw, command_link_status_name(c.common.robot))
+            check_input_stamp(stamp_ns, (self._step, self._lockstep_ns(self._step)), 0, 0.0)
+        except msgs.BadMessageError as error:
+            self._rejections.reject(command_link_status_topic(c.common.robot), error)
+            return
+        self._link_count = delivered
+        self._advance_linked()
+
+    def _advance_linked(self) -> None:
+        """Lockstep over a link: once the step's status and all the copies it counts are in,
+        take them by stamp and advance under the newest, or stop if it is too old."""
+        c = self.config
+        count = self._link_count
+        if count is None or len(self._copies) < count or self._step >= c.steps:
+            return
+        self._link_count = None
+        taken, self._copies = self._copies[:count], self._copies[count:]
+        for copy in taken:
+            if copy is None:
+                continue
+            step = round(copy.stamp_ns / (c.common.dt * NS_PER_S))
+            try:
+                refuse_not_newer(self._newest.offer(step, copy), "command", copy.stamp_ns)
+            except msgs.BadMessageError as error:
+                self._rejections.reject(c.command_topic, error)
+        self._timed_out = self._newest.stale(self._step,
+                                             stale_steps(c.command_timeout, c.common.dt))
+        newest = self._newest.value
+        self._lockstep_advance(DriveInput.of(0.0, 0.0) if self._timed_out or newest is None
+                               else newest.command)
 
     def _check_lockstep_stamp(self, stamp_ns: int) -> None:
         wrong = msgs.RejectReason.WRONG_STAMP
@@ -184,7 +265,8 @@ class CarNode(Node):
         if elapsed <= 0.0:
             return
         # Before the first command the car waits at rest; it times out as if started by one.
-        issued_ns = self._latest.stamp_ns if self._latest is not None else self._start_ns
+        latest = self._newest.value
+        issued_ns = latest.stamp_ns if latest is not None else self._start_ns
         timed_out = now_ns - issued_ns > c.command_timeout * NS_PER_S
         if timed_out != self._timed_out:
             self._timed_out = timed_out
@@ -192,8 +274,8 @@ class CarNode(Node):
                 self.get_logger().warning(  # type: ignore[no-untyped-call]
                     f"no command newer than {c.command_timeout:g} s: stopped")
             self._publish_status(now_ns)
-        command = (DriveInput.of(0.0, 0.0) if timed_out or self._latest is None
-                   else self._latest.command)
+        command = (DriveInput.of(0.0, 0.0) if timed_out or latest is None
+                   else latest.command)
         self._integrate(advance(c.robot, self._posture, command, elapsed), elapsed)
         self._since_ns = now_ns
         self._publish_state(now_ns)

@@ -1,16 +1,19 @@
-"""One follower's imperfect posture link (docs/dds_stack.md, "Links"), like a domain bridge
-that delays, drops, duplicates, reorders and damages what it passes on.
+"""One follower's imperfect link (docs/dds_stack.md, "Links"), like a domain bridge that
+delays, drops, duplicates, reorders and damages what it passes on: its posture link
+(``carries: posture``) or its command link (``carries: command``).
 
-Subscribes ``/formation/leader_posture`` (raw CDR); republishes each copy that the link model
-(:mod:`fwds_kinematics.link`, the batch simulator's) lets through on ``/<robot>/leader_posture``,
-its bytes as sent or damaged (:mod:`fwds_sim.wire.damage`), and after each leader posture its
-status on ``/<robot>/link_status``.
+Subscribes the sent side (raw CDR): ``/formation/leader_posture``, or ``/<robot>/cmd_drive``;
+republishes each copy that the link model (:mod:`fwds_kinematics.link`, the batch
+simulator's) lets through, its bytes as sent or damaged (:mod:`fwds_sim.wire.damage`), on
+``/<robot>/leader_posture`` or ``/<robot>/cmd_drive_delivered``, and after each message its
+status on ``/<robot>/link_status`` or ``/<robot>/command_link_status``.
 
-- lockstep: the leader's posture of step ``k`` is message ``k`` of the link's stream, sent at
-  ``t_k``; on it the node republishes every copy due by step ``k`` (in the order they arrive),
-  then its status stamped ``t_k`` with how many that was, so that the follower's controller
-  knows when step ``k``'s postures are all in. A posture with another stamp is rejected.
-- realtime: a posture stamped ``t`` is sent at ``t`` (s since the run's start, for the outage
+- lockstep: the message of step ``k`` (stamped ``t_k``: a leader posture, or the command
+  answering state ``k``) is message ``k`` of the link's stream, sent at ``t_k``; on it the node
+  republishes every copy due by step ``k`` (in the order they arrive), then its status stamped
+  ``t_k`` with how many that was, so that the receiver (the follower's controller, or its car)
+  knows when step ``k``'s copies are all in. A message with another stamp is rejected.
+- realtime: a message stamped ``t`` is sent at ``t`` (s since the run's start, for the outage
   windows) and each copy republished its own extra delay after it arrived here, on the wall
   clock (a timer every :data:`REALTIME_TICK`).
 
@@ -52,7 +55,12 @@ from fwds_sim.ros.spin import run
 from fwds_sim.wire.contract import (
     LEADER_POSTURE_TOPIC,
     RunMode,
+    cmd_drive_topic,
+    command_link_status_name,
+    command_link_status_topic,
+    delivered_command_topic,
     delivered_posture_topic,
+    link_status_name,
     link_status_topic,
 )
 from fwds_sim.wire.damage import damage
@@ -93,7 +101,7 @@ def read_link(p: Parameters) -> LinkSpec:
                              NON_NEGATIVE)
     corrupt = p.number("link.corrupt", "corruption probability", 0.0, PROBABILITY)
     corruption = CorruptionKind(p.string(
-        "link.corruption", "how a corrupted posture is damaged", CorruptionKind.NAN.value,
+        "link.corruption", "how a corrupted message is damaged", CorruptionKind.NAN.value,
         choices=[k.value for k in CorruptionKind]))
     seed = p.integer("link.seed", "the link's seed", 0, minimum=0)
     try:  # what the link model itself refuses (a seed out of range, a window backwards)
@@ -104,37 +112,61 @@ def read_link(p: Parameters) -> LinkSpec:
         raise p.error(f"link.{error.field}", error.allowed, error.found) from None
 
 
+CARRIES = ("posture", "command")
+
+
 @dataclass(frozen=True)
 class LinkConfig:
-    """The link node's parameters: the common ones (``robot`` is the follower), the link,
-    its stream number, and the posture deadline offered downstream in realtime."""
+    """The link node's parameters: the common ones (``robot`` is the follower), what the link
+    carries, the link, its stream number, and the posture deadline offered downstream in
+    realtime."""
 
     common: Common
+    carries: str
     spec: LinkSpec
     stream: int
     stale_timeout: float
+
+    @property
+    def topics(self) -> tuple[str, str, str]:
+        """The sent side, the delivered side and the status topic."""
+        robot = self.common.robot
+        if self.carries == "posture":
+            return LEADER_POSTURE_TOPIC, delivered_posture_topic(robot), link_status_topic(robot)
+        return (cmd_drive_topic(robot), delivered_command_topic(robot),
+                command_link_status_topic(robot))
+
+    @property
+    def status_name(self) -> str:
+        """The name of the link's status."""
+        robot = self.common.robot
+        return (link_status_name(robot) if self.carries == "posture"
+                else command_link_status_name(robot))
 
     @staticmethod
     def read(p: Parameters) -> LinkConfig:
         """Declare, read and check the parameters (raises ConfigError)."""
         common = read_common(p)
-        name = common.robot
-        common.check_topics(p, [delivered_posture_topic(name), link_status_topic(name)],
-                            [LEADER_POSTURE_TOPIC])
+        carries = p.string("carries", "what the link carries: the leader's posture to the "
+                           "follower, or its controller's commands to its car", "posture",
+                           choices=list(CARRIES))
+        config = LinkConfig(common, carries, LinkSpec(), 0, 0.0)
+        sent, delivered, status = config.topics
+        common.check_topics(p, [delivered, status], [sent])
         spec = read_link(p)
         stream = p.integer("stream", "the link's stream among links sharing a spec (the "
                            "follower's place in the formation)", 0, minimum=0)
         stale_timeout = p.number("stale_timeout", "realtime: the posture deadline offered to "
                                  "the follower (s)", 0.5, POSITIVE)
         p.reject_unknown()
-        return LinkConfig(common, spec, stream, stale_timeout)
+        return LinkConfig(common, carries, spec, stream, stale_timeout)
 
 
-class PostureLinkNode(Node):
-    """A follower's posture link: one per follower whose link is impaired. ``node_name`` and
+class LinkNode(Node):
+    """A follower's posture or command link: one per impaired link. ``node_name`` and
     ``kwargs`` go to ``rclpy.Node``."""
 
-    def __init__(self, node_name: str = "posture_link", **kwargs: Any) -> None:
+    def __init__(self, node_name: str = "link", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         try:
             self.config = LinkConfig.read(Parameters(self))
@@ -154,16 +186,17 @@ class PostureLinkNode(Node):
         self._counts: Counter[str] = Counter()
         self._start_ns = 0
         self._early: list[bytes] = []
-        """Postures that came before this node saw the start (the leader may see it first)."""
+        """Messages that came before this node saw the start (their sender may see it
+        first)."""
         self._rejections = RejectionCounter(self)
-        robot = c.common.robot
+        sent, delivered, status = c.topics
+        # Realtime: the controller requests the posture deadline, so it must be offered.
+        deadline = not self._lockstep and c.carries == "posture"
         self._pub = self.create_publisher(
-            JointState, delivered_posture_topic(robot),
-            DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout))
-        self._status_pub = self.create_publisher(DiagnosticArray, link_status_topic(robot),
-                                                 DATA_QOS)
-        self._sub = self.create_subscription(JointState, LEADER_POSTURE_TOPIC, self._on_posture,
-                                             DATA_QOS, raw=True)
+            JointState, delivered, deadline_qos(c.stale_timeout) if deadline else DATA_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, status, DATA_QOS)
+        self._sub = self.create_subscription(JointState, sent, self._on_message, DATA_QOS,
+                                             raw=True)
         self._gate = StartGate(self, [self._pub, self._status_pub], [self._sub], c.common,
                                self._on_start)
 
@@ -172,17 +205,17 @@ class PostureLinkNode(Node):
         if not self._lockstep:
             self.create_timer(REALTIME_TICK, self._on_tick)
         for raw in self._early:
-            self._on_posture(raw)
+            self._on_message(raw)
         self._early.clear()
 
-    def _on_posture(self, raw: bytes) -> None:
+    def _on_message(self, raw: bytes) -> None:
         if not self._gate.started:
             self._early.append(raw)
             return
         try:
             stamp_ns = self._stamp(raw)
         except BadMessageError as error:
-            self._rejections.reject(LEADER_POSTURE_TOPIC, error)
+            self._rejections.reject(self.config.topics[0], error)
             self._publish_status(self.get_clock().now().nanoseconds, 0)
             return
         index = self._link.next_index
@@ -203,7 +236,7 @@ class PostureLinkNode(Node):
         self._publish_status(stamp_ns, delivered)
 
     def _stamp(self, raw: bytes) -> int:
-        """The posture's stamp; lockstep: it must be the next step's."""
+        """The message's stamp; lockstep: it must be the next step's."""
         try:
             stamp_ns = header_stamp_ns(raw)
         except (struct.error, IndexError):
@@ -243,7 +276,7 @@ class PostureLinkNode(Node):
             if not self._pending[copy.index]:
                 del self._pending[copy.index], self._sent[copy.index]
             if copy.corrupted:
-                # Nothing there to damage: it could not have been a valid posture anyway.
+                # Nothing there to damage: it could not have been a valid message anyway.
                 with contextlib.suppress(ValueError):
                     raw = damage(raw, self.config.spec.corruption, copy.damage)
             self._pub.publish(raw)
@@ -256,12 +289,13 @@ class PostureLinkNode(Node):
             fates[Fate.DELIVERED], fates[Fate.LOST], fates[Fate.OUTAGE], counts["duplicated"],
             counts["held_back"], counts["corrupted"], len(self._in_flight) + len(self._wall),
             self._rejections.counts())
-        self._status_pub.publish(diagnostic_array_cdr(stamp_ns, [link_fields(status)]))
+        self._status_pub.publish(diagnostic_array_cdr(
+            stamp_ns, [link_fields(status, self.config.status_name)]))
 
 
 def main(args: list[str] | None = None) -> None:
-    """Console script ``posture_link``."""
-    raise SystemExit(run(PostureLinkNode, args))
+    """Console script ``link``."""
+    raise SystemExit(run(LinkNode, args))
 
 
 if __name__ == "__main__":

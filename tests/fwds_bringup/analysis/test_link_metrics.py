@@ -1,6 +1,6 @@
-"""metrics.json's ``link`` entry of a follower on an impaired link: counted from both sides of
-the bag, equal to what the batch simulator's link did, the same from fwds sim and fwds report,
-and valid against the schema."""
+"""metrics.json's ``link`` entry of a follower on an impaired link (and ``command_link`` on an
+impaired command link): counted from both sides of the bag, equal to what the batch
+simulator's link did, the same from fwds sim and fwds report, and valid against the schema."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from fwds_bringup.scenario.shipped import resolve
 from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.batch import SimResult, simulate
 from fwds_kinematics.formation import target_point
-from fwds_kinematics.link import Fate, Link, Links, LinkSpec
+from fwds_kinematics.link import COMMAND_STREAMS, Fate, Link, Links, LinkSpec
 from tests.support.metrics_support import valid_document
 
 SPEC = LinkSpec(delay=0.04, loss=0.2, duplicate=0.1, reorder=0.1, reorder_delay=0.05,
@@ -60,9 +60,9 @@ def test_the_posture_ages_are_those_the_simulated_follower_used(
     trace = result.followers[0].link
     assert trace is not None
     np.testing.assert_allclose(posture_ages(run.followers["follower1"], run.links["follower1"]),
-                               trace.posture_age, atol=1e-9)
+                               trace.age, atol=1e-9)
     entry = compute_metrics(run)["followers"]["follower1"]["link"]
-    assert entry["posture_age_max_s"] == pytest.approx(np.nanmax(trace.posture_age), abs=1e-9)
+    assert entry["posture_age_max_s"] == pytest.approx(np.nanmax(trace.age), abs=1e-9)
     assert "link" not in compute_metrics(run)["followers"]["follower2"]  # a perfect link
 
 
@@ -95,3 +95,23 @@ def test_the_slot_error_is_the_distance_from_the_slot_of_where_the_leader_really
     assert entry["max_slot_error_m"] == pytest.approx(float(truth.max()), abs=1e-9)
     assert entry["rms_slot_error_m"] == pytest.approx(float(np.sqrt(np.mean(truth**2))),
                                                       abs=1e-9)
+
+
+def test_a_command_links_entry_counts_what_it_did_and_times_its_delay(tmp_path: Path) -> None:
+    scenario = load_scenario(resolve("default")).with_duration(4.0)
+    spec = LinkSpec(delay=0.03, loss=0.1, duplicate=0.1, corrupt=0.05, seed=2)
+    result = simulate(scenario.formation, scenario.initial, scenario.timing,
+                      Links(command={"follower2": spec}))
+    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, tmp_path / "bag")
+    followers = compute_metrics(read_run(tmp_path / "bag"))["followers"]
+    assert "command_link" not in followers["follower1"] and "link" not in followers["follower2"]
+    entry = followers["follower2"]["command_link"]
+    samples = len(result.time)
+    link = Link(spec, stream=COMMAND_STREAMS + 1)  # follower2's command link
+    copies = [d for k in range(samples) for d in link.send(k * 0.01).deliveries
+              if d.step(0.01) < samples]
+    assert (entry["sent"], entry["delivered"]) == (samples, len(copies))
+    assert entry["rejected"] == sum(d.corrupted for d in copies) > 0
+    assert entry["duplicated"] == len(copies) - len({d.index for d in copies}) > 0
+    assert entry["lost"] == samples - len({d.index for d in copies}) > 0
+    assert entry["delay_p50_s"] == pytest.approx(0.03, abs=1e-9)

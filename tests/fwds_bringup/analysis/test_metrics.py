@@ -205,9 +205,10 @@ def test_write_metrics_writes_the_keys_in_the_documented_order(tmp_path: Path) -
     assert list(written) == ["scenario", "duration_s", "samples", "threshold_m",
                              "all_converged", "any_diverged", "followers", "latency",
                              "missed_deadlines"]
-    # A follower without an impaired link has no `link`: the other keys, in their order.
+    # A follower without an impaired link has no `link` nor `command_link`: the other keys,
+    # in their order.
     assert list(written["followers"]["f1"]) == [
-        key for key in FollowerMetrics.__annotations__ if key != "link"]
+        key for key in FollowerMetrics.__annotations__ if key not in ("link", "command_link")]
     assert written["missed_deadlines"] is None  # no scenario: no controller period
 
 

@@ -16,7 +16,13 @@ import jsonschema  # type: ignore[import-untyped]
 import pytest
 import yaml
 
-from fwds_bringup.analysis.metrics_model import FollowerMetrics, LatencyMetrics, Metrics
+from fwds_bringup.analysis.metrics_model import (
+    CommandLinkMetrics,
+    FollowerMetrics,
+    LatencyMetrics,
+    LinkMetrics,
+    Metrics,
+)
 from fwds_bringup.analysis.pipeline import report, write_all
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -48,8 +54,10 @@ def _schema_types(entry: dict[str, Any]) -> set[str]:
 
 
 @pytest.mark.parametrize(("model", "where"), [(Metrics, ()), (FollowerMetrics, ("follower",)),
-                                              (LatencyMetrics, ("latency",))],
-                         ids=["top", "follower", "latency"])
+                                              (LatencyMetrics, ("latency",)),
+                                              (LinkMetrics, ("link",)),
+                                              (CommandLinkMetrics, ("command_link",))],
+                         ids=["top", "follower", "latency", "link", "command_link"])
 def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         model: Any, where: tuple[str, ...]) -> None:
     schema = metrics_schema()

@@ -1,8 +1,9 @@
 """``fwds run`` with imperfect posture links: a link node per impaired follower over DDS.
 
-Lockstep with every impairment kind on equals the batch run (trajectories to 1e-9 m, the link
-metrics exactly) and records both sides of each link; in realtime a 2 s outage is stale input,
-a stop and a re-convergence, and a delayed link delays by the wall clock.
+Lockstep with every impairment kind on, on the posture and the command links, equals the batch
+run (trajectories to 1e-9 m, the link metrics exactly) and records both sides of each link; in
+realtime a 2 s outage is stale input, a stop and a re-convergence, and a delayed link delays by
+the wall clock.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from fwds_sim.wire.contract import (
     LEADER_POSTURE_TOPIC,
     Mode,
     RunMode,
+    command_link_status_topic,
+    delivered_command_topic,
     delivered_posture_topic,
     link_status_topic,
 )
@@ -37,13 +40,22 @@ pytestmark = pytest.mark.dds  # every test runs fwds run
 
 EVERY_IMPAIRMENT = {
     "followers": {
-        "follower1": {"posture": {
-            "delay": 0.05, "jitter": {"kind": "normal", "scale": 0.02, "bound": 0.06},
-            "duplicate": 0.2, "reorder": {"probability": 0.2, "delay": 0.04},
-            "corrupt": {"probability": 0.1, "kind": "nan"}, "seed": 3}},
-        "follower2": {"posture": {
-            "loss": 0.2, "bursts": {"p": 0.05, "r": 0.3}, "outages": [[1.0, 1.8]],
-            "corrupt": {"probability": 0.1, "kind": "bits"}, "seed": 4}},
+        "follower1": {
+            "posture": {
+                "delay": 0.05, "jitter": {"kind": "normal", "scale": 0.02, "bound": 0.06},
+                "duplicate": 0.2, "reorder": {"probability": 0.2, "delay": 0.04},
+                "corrupt": {"probability": 0.1, "kind": "nan"}, "seed": 3},
+            "command": {
+                "loss": 0.2, "bursts": {"p": 0.05, "r": 0.3}, "outages": [[2.0, 2.7]],
+                "corrupt": {"probability": 0.1, "kind": "bits"}, "seed": 5}},
+        "follower2": {
+            "posture": {
+                "loss": 0.2, "bursts": {"p": 0.05, "r": 0.3}, "outages": [[1.0, 1.8]],
+                "corrupt": {"probability": 0.1, "kind": "bits"}, "seed": 4},
+            "command": {
+                "delay": 0.02, "jitter": {"kind": "exponential", "scale": 0.01, "bound": 0.05},
+                "duplicate": 0.2, "reorder": {"probability": 0.2, "delay": 0.03},
+                "corrupt": {"probability": 0.1, "kind": "nan"}, "seed": 6}},
     },
     "prediction": {"kind": "model", "horizon": 0.3},
 }
@@ -78,6 +90,10 @@ def test_lockstep_with_every_impairment_equals_the_batch_run_and_keeps_both_side
     assert any(o.held_back for o in fates["follower1"][1])
     assert fates["follower2"][0][Fate.LOST] > 0 and fates["follower2"][0][Fate.OUTAGE] > 0
     assert second.link.stale.any()  # the outage outlasts the stale timeout
+    commands = [f.command_link for f in batch.followers]
+    assert commands[0] is not None and commands[1] is not None
+    assert commands[0].stale.any() and commands[0].corrupted[-1] > 0  # the car timed out
+    assert commands[1].duplicates[-1] > 0 and commands[1].out_of_order[-1] > 0
 
     # The bag keeps both sides: every posture sent, every copy delivered (none due after the
     # last step), and each link's status per posture.
@@ -89,6 +105,9 @@ def test_lockstep_with_every_impairment_equals_the_batch_run_and_keeps_both_side
         assert follower.link is not None
         assert counts[delivered_posture_topic(name)] == len(follower.link.deliveries)
         assert counts[link_status_topic(name)] == steps
+        assert follower.command_link is not None
+        assert counts[delivered_command_topic(name)] == len(follower.command_link.deliveries)
+        assert counts[command_link_status_topic(name)] == steps
 
     # The metrics of `fwds sim` of the same scenario: the link entries exactly.
     assert main(["sim", str(path), "--out", str(tmp_path / "sim"), "--no-figures"]) == EXIT_OK
@@ -102,16 +121,21 @@ def test_lockstep_with_every_impairment_equals_the_batch_run_and_keeps_both_side
         assert dds_link["rejected"] > 0 and dds_link["stale_time_s"] >= 0.0
         assert dds_link["rms_slot_error_m"] == pytest.approx(batch_link["rms_slot_error_m"],
                                                              abs=1e-9)
+        dds_command = over_dds["followers"][name]["command_link"]
+        assert dds_command == in_batch["followers"][name]["command_link"]
+        assert dds_command["rejected"] > 0
 
 
 def _realtime_scenario(folder: Path) -> Path:
     links = {"followers": {"follower1": {"posture": {"outages": [[4.0, 6.0]]}},
-                           "follower2": {"posture": {"delay": 0.15}}}}
+                           "follower2": {"posture": {"delay": 0.15},
+                                         "command": {"delay": 0.03}}}}
     return short_scenario(folder, "default", 12.0, links=links)
 
 
 @pytest.mark.timeout(150)
-def test_a_realtime_outage_is_stale_input_a_stop_and_a_reconvergence(tmp_path: Path) -> None:
+def test_a_realtime_outage_is_stale_input_a_stop_and_a_reconvergence_and_delays_delay(
+        tmp_path: Path) -> None:
     out = tmp_path / "run"
     process = start_run(_realtime_scenario(tmp_path), out, "--mode", "realtime",
                         "--no-figures")
@@ -141,3 +165,8 @@ def test_a_realtime_outage_is_stale_input_a_stop_and_a_reconvergence(tmp_path: P
     # Delayed on the wall clock: the posture follower2 used was 150 ms old and a little more.
     age = metrics["followers"]["follower2"]["link"]["posture_age_p50_s"]
     assert 0.15 <= age <= 0.19, age
+    # Its commands 30 ms late on top of the controller's own latency.
+    command = metrics["followers"]["follower2"]["command_link"]
+    assert 0.03 <= command["delay_p50_s"] <= 0.08, command
+    # Nothing lost but the last few, still on their way when the run ended.
+    assert command["lost"] <= 5 and command["delivered"] == command["sent"] - command["lost"]

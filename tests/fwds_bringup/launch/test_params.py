@@ -56,7 +56,7 @@ def test_one_car_per_robot_one_driver_one_controller_per_follower() -> None:
 def test_every_node_has_exactly_the_documented_parameters() -> None:
     nodes = _by_name(node_specs(_default(), RunMode.LOCKSTEP))
     car = COMMON_KEYS | ROBOT_KEYS | {"initial.x", "initial.y", "initial.theta", "initial.phi",
-                                      "steps", "command_timeout"}
+                                      "steps", "command_timeout", "link"}
     driver = COMMON_KEYS | ROBOT_KEYS | {f"profile.{k}" for k in (
         "kind", "duration", "nu", "omega", "speed", "radius", "turn", "period")} | {
         "robots", "wheelbases", "marker_period", "stale_timeout"}

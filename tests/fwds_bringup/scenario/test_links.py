@@ -39,12 +39,24 @@ def test_every_field_of_a_link_reaches_the_link_model_and_followers_can_have_the
                               Bursts(0.01, 0.2, 0.0, 0.9), 0.02, 0.05, 0.03, 0.01,
                               CorruptionKind.BITS, ((10.0, 12.0), (20.5, 21.0)), 7),
         "follower2": LinkSpec(delay=0.2)}
-    assert scenario.impaired == ["follower1", "follower2"]
+    assert scenario.links.impaired == ["follower1", "follower2"]
+    assert scenario.links.command == {"follower1": LinkSpec(), "follower2": LinkSpec()}
+
+
+def test_command_links_are_read_like_posture_links_shared_or_a_followers_own() -> None:
+    scenario = parse_scenario(_with_links({
+        "command": {"delay": 0.02, "seed": 1},
+        "followers": {"follower2": {"command": {"loss": 0.3}}}}), "x.yaml")
+    assert scenario.links.command == {"follower1": LinkSpec(delay=0.02, seed=1),
+                                      "follower2": LinkSpec(loss=0.3)}
+    assert scenario.links.impaired_postures == []
+    assert scenario.links.impaired == scenario.links.impaired_commands == [
+        "follower1", "follower2"]
 
 
 def test_a_scenario_without_links_has_perfect_ones() -> None:
     scenario = load_scenario(resolve("default"))
-    assert scenario.impaired == []
+    assert scenario.links.impaired == []
     assert set(scenario.links.posture) == {"follower1", "follower2"}
     assert scenario.links.prediction_horizon == 0.0
 
@@ -61,7 +73,7 @@ def test_a_scenario_without_links_has_perfect_ones() -> None:
      "links.posture.corrupt.kind"),
     ({"posture": {"lag": 2}}, "links.posture.lag"),
     ({"followers": {"nobody": {"posture": {}}}}, "links.followers.nobody"),
-    ({"command": {"delay": 0.1}}, "links.command"),
+    ({"command": {"delay": -0.1}}, "links.command.delay"),
 ])
 def test_an_impossible_link_is_refused_naming_its_field(links: object, field: str) -> None:
     with pytest.raises(ConfigError) as caught:

@@ -1,5 +1,6 @@
-"""A corrupted leader posture: every damaged copy still deserializes and is refused by the
-controller's own validation, for the reason its kind says, and only the chosen bytes change."""
+"""A corrupted leader posture or drive command: every damaged copy still deserializes and is
+refused by the receiver's own validation (the controller's, the car's), for the reason its
+kind says, and only the chosen bytes change."""
 
 from __future__ import annotations
 
@@ -65,3 +66,19 @@ def test_the_seed_chooses_where_and_the_same_seed_the_same_place(posture: bytes)
 def test_a_message_that_is_not_little_endian_cdr_is_refused(posture: bytes) -> None:
     with pytest.raises(ValueError, match="little-endian"):
         damage(b"\x00\x00" + posture[2:], CorruptionKind.NAN, 1)
+
+
+@pytest.mark.parametrize("model", [ModelKind.FWDS, ModelKind.CONVENTIONAL])
+@pytest.mark.parametrize("kind", list(CorruptionKind))
+def test_every_damaged_command_is_refused_by_the_car_for_its_kinds_reason(
+        model: ModelKind, kind: CorruptionKind) -> None:
+    robot = RobotParams(model, 0.5, 0.05)
+    command = bytes(serialize_message(msgs.cmd_drive(robot, 10_000_000,
+                                                     DriveInput.of(0.8, -0.3))))
+    assert msgs.parse_cmd_drive(deserialize_message(command, JointState), robot).stamp_ns == (
+        10_000_000)
+    for seed in SEEDS:
+        message = deserialize_message(damage(command, kind, seed), JointState)
+        with pytest.raises(BadMessageError) as caught:
+            msgs.parse_cmd_drive(message, robot)
+        assert caught.value.reason is REASON[kind], (seed, caught.value)

@@ -10,7 +10,7 @@ from rclpy.serialization import serialize_message
 from fwds_bringup.bag.format import ROSBAGS_KIT, TYPESTORE, diagnostics, serialize
 from fwds_kinematics.state import Posture
 from fwds_sim.ros import messages as msgs
-from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE, Mode
+from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE, Mode, link_status_name
 from fwds_sim.wire.encode import Encoder
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.status import (
@@ -121,13 +121,14 @@ def test_a_big_endian_payload_is_refused_directly_and_read_through_rosbags() -> 
 def test_a_link_status_reads_back_as_written_and_warns_once_the_link_lost_anything() -> None:
     status = LinkStatus("follower1", 2, 100, 90, 7, 3, 4, 5, 6, 1,
                         {RejectReason.WRONG_STAMP: 1})
-    stamp, (fields,) = parse_diagnostic_array(diagnostic_array_cdr(STAMPS[1],
-                                                                   [link_fields(status)]))
+    name = link_status_name("follower1")
+    stamp, (fields,) = parse_diagnostic_array(diagnostic_array_cdr(
+        STAMPS[1], [link_fields(status, name)]))
     assert (stamp, parse_link_status(fields)) == (STAMPS[1], status)
-    assert fields.level == WARN and fields.message == "90 of 100 delivered"
+    assert (fields.name, fields.level, fields.message) == (name, WARN, "90 of 100 delivered")
     clean = LinkStatus("follower1", 1, 10, 10, 0, 0, 2, 0, 0, 0)
-    assert link_fields(clean).level == 0
-    broken = link_fields(clean)
+    assert link_fields(clean, "l").level == 0
+    broken = link_fields(clean, "l")
     with pytest.raises(BadMessageError, match="delivered_now"):
         parse_link_status(StatusFields(broken.level, broken.name, broken.message,
                                        broken.hardware_id, list(broken.values)[1:]))

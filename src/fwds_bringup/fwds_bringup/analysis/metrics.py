@@ -20,6 +20,7 @@ from typing import SupportsFloat
 import numpy as np
 
 from fwds_bringup.analysis.metrics_model import (
+    CommandLinkMetrics,
     FollowerMetrics,
     LatencyMetrics,
     LinkMetrics,
@@ -118,19 +119,18 @@ def link_metrics(c: ControllerSeries, link: LinkSeries,
     """A follower's ``link`` entry: what its link did to the leader's postures, from both
     sides of the bag, how old and how stale its inputs were, and (given ``slot_error``, from
     :func:`slot_errors`) how far it was from where it should have been."""
-    unique = np.unique(link.stamp)
-    before = np.maximum.accumulate(link.stamp)[:-1]
+    sent, delivered, lost, duplicated, reordered, rejected = _stream_counts(link)
     ages = posture_ages(c, link)
     ages = ages[~np.isnan(ages)]
     p50, p99, most = ((finite(v) for v in np.percentile(ages, [50.0, 99.0, 100.0]))
                       if ages.size else (None, None, None))
     return {
-        "sent": int(link.sent.size),
-        "delivered": int(link.stamp.size),
-        "lost": int(np.setdiff1d(link.sent, unique).size),
-        "duplicated": int(link.stamp.size - unique.size),
-        "reordered": int(np.count_nonzero(link.stamp[1:] < before)),
-        "rejected": int(np.count_nonzero(~link.valid)),
+        "sent": sent,
+        "delivered": delivered,
+        "lost": lost,
+        "duplicated": duplicated,
+        "reordered": reordered,
+        "rejected": rejected,
         "posture_age_p50_s": p50,
         "posture_age_p99_s": p99,
         "posture_age_max_s": most,
@@ -141,8 +141,30 @@ def link_metrics(c: ControllerSeries, link: LinkSeries,
     }
 
 
+def _stream_counts(link: LinkSeries) -> tuple[int, int, int, int, int, int]:
+    """A link's sent, delivered, lost, duplicated, reordered and rejected, from both sides."""
+    unique = np.unique(link.stamp)
+    before = np.maximum.accumulate(link.stamp)[:-1]
+    return (int(link.sent.size), int(link.stamp.size),
+            int(np.setdiff1d(link.sent, unique).size), int(link.stamp.size - unique.size),
+            int(np.count_nonzero(link.stamp[1:] < before)), int(np.count_nonzero(~link.valid)))
+
+
+def command_link_metrics(link: LinkSeries) -> CommandLinkMetrics:
+    """A follower's ``command_link`` entry: what its command link did to its controller's
+    commands, and how long a valid copy took to arrive."""
+    sent, delivered, lost, duplicated, reordered, rejected = _stream_counts(link)
+    delays = (link.arrival - link.stamp)[link.valid]
+    p50, p99, most = ((finite(v) for v in np.percentile(delays, [50.0, 99.0, 100.0]))
+                      if delays.size else (None, None, None))
+    return {"sent": sent, "delivered": delivered, "lost": lost, "duplicated": duplicated,
+            "reordered": reordered, "rejected": rejected, "delay_p50_s": p50,
+            "delay_p99_s": p99, "delay_max_s": most}
+
+
 def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
-              link: LinkSeries | None, slot_error: FloatArray | None) -> FollowerMetrics:
+              link: LinkSeries | None, slot_error: FloatArray | None,
+              command_link: LinkSeries | None = None) -> FollowerMetrics:
     start = convergence_index(c.position_error, threshold)
     settled = slice(start, None) if start is not None else slice(0, 0)
     car = robot.car
@@ -172,6 +194,8 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
     }
     if link is not None:
         entry["link"] = link_metrics(c, link, slot_error)
+    if command_link is not None:
+        entry["command_link"] = command_link_metrics(command_link)
     return entry
 
 
@@ -197,7 +221,7 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
     followers = {name: _follower(
         series, run.robots[name], threshold, run.links.get(name),
         slot_errors(run.robots[name], run.robots[run.leader], slots[name])
-        if name in slots and name in run.links else None)
+        if name in slots and name in run.links else None, run.command_links.get(name))
         for name, series in run.followers.items()}
     leader_time = run.robots[run.leader].time
     metrics: Metrics = {

@@ -43,6 +43,26 @@ class LinkMetrics(TypedDict):
     max_slot_error_m: float | None
 
 
+class CommandLinkMetrics(TypedDict):
+    """``command_link`` of a follower whose command link (controller to car) was impaired."""
+
+    sent: int
+    """Commands the controller sent."""
+    delivered: int
+    """Copies the link delivered (duplicates and corrupted ones included)."""
+    lost: int
+    """Commands of which no copy arrived."""
+    duplicated: int
+    reordered: int
+    rejected: int
+    """Copies the car refused (corrupted)."""
+    delay_p50_s: float | None
+    """Median time (s) from a command's stamp to a valid copy's arrival; null if none
+    arrived."""
+    delay_p99_s: float | None
+    delay_max_s: float | None
+
+
 class FollowerMetrics(TypedDict):
     """One follower's entry of ``followers``."""
 
@@ -81,6 +101,8 @@ class FollowerMetrics(TypedDict):
     """First stamp (s) with the controller diverged (and stopped)."""
     link: NotRequired[LinkMetrics]
     """Only for a follower whose posture link was impaired."""
+    command_link: NotRequired[CommandLinkMetrics]
+    """Only for a follower whose command link was impaired."""
 
 
 class LatencyMetrics(TypedDict):

@@ -63,6 +63,7 @@ from fwds_sim.wire.contract import (
     car_status_name,
     cmd_drive_topic,
     controller_status_name,
+    delivered_command_topic,
     delivered_posture_topic,
     joint_states_topic,
     odom_topic,
@@ -137,6 +138,8 @@ def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
             return "cmd", robot
         if robot := _robot_of(topic, delivered_posture_topic):
             return "delivered", robot
+        if robot := _robot_of(topic, delivered_command_topic):
+            return "delivered_cmd", robot
     return None
 
 
@@ -231,6 +234,8 @@ class _Collector:
         """The stamp (ns) of every leader posture sent."""
         self.delivered: dict[str, list[tuple[int, int, bool]]] = defaultdict(list)
         """Follower -> (log time, stamp, valid) of every posture copy its link delivered."""
+        self.delivered_commands: dict[str, list[tuple[int, int, bool]]] = defaultdict(list)
+        """Follower -> (log time, stamp, valid) of every command copy its link delivered."""
 
     def wants(self, topic: str, msgtype: str) -> bool:
         """Whether the analysis reads this topic (remembering every topic seen)."""
@@ -253,6 +258,10 @@ class _Collector:
             return
         if kind == "delivered":
             self.delivered[robot].append((log_ns, header_stamp_ns(raw), _takeable(raw)))
+            return
+        if kind == "delivered_cmd":
+            self.delivered_commands[robot].append((log_ns, header_stamp_ns(raw),
+                                                   _command_takeable(raw)))
             return
         if kind == "diagnostics":
             try:
@@ -371,10 +380,23 @@ def _takeable(raw: bytes) -> bool:
     return True
 
 
-def _link_series(seen: _Collector, robot: str, origin_ns: int) -> LinkSeries:
-    log, stamp, valid = (np.array(column) for column in zip(*seen.delivered[robot],
-                                                              strict=True))
-    return LinkSeries((np.array(seen.sent, dtype=np.int64) - origin_ns) / NS_PER_S,
+def _command_takeable(raw: bytes) -> bool:
+    """Whether a car takes this command: it decodes to finite values for the steering joint
+    and a drive joint (a corrupted copy does not)."""
+    try:
+        msg = cast(Any, TYPESTORE.deserialize_cdr(raw, JOINT_STATE_TYPE))
+        names = list(msg.name)
+        drive = next(name for name in names if name in DRIVE_JOINT_NAMES)
+        values = [float(msg.velocity[names.index(name)]) for name in (drive, STEER_JOINT)]
+    except (*DECODE_ERRORS, StopIteration, ValueError, IndexError):
+        return False
+    return all(math.isfinite(v) for v in values)
+
+
+def _link_series(sent: Sequence[int] | IntArray, delivered: list[tuple[int, int, bool]],
+                 origin_ns: int) -> LinkSeries:
+    log, stamp, valid = (np.array(column) for column in zip(*delivered, strict=True))
+    return LinkSeries((np.asarray(sent, dtype=np.int64) - origin_ns) / NS_PER_S,
                       (stamp.astype(np.int64) - origin_ns) / NS_PER_S,
                       (log.astype(np.int64) - origin_ns) / NS_PER_S, valid.astype(np.bool_))
 
@@ -634,6 +656,9 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
         truncation=truncation,
         command_delays_ns=np.array([delay for _, delay in seen.command_delays], dtype=np.int64)
         if seen.start_ns else None,
-        links={robot: _link_series(seen, robot, origin_ns) for robot in followers
-               if seen.delivered.get(robot)},
+        links={robot: _link_series(seen.sent, seen.delivered[robot], origin_ns)
+               for robot in followers if seen.delivered.get(robot)},
+        command_links={robot: _link_series(seen.rows_of("cmd", robot).stamps,
+                                           seen.delivered_commands[robot], origin_ns)
+                       for robot in followers if seen.delivered_commands.get(robot)},
     )

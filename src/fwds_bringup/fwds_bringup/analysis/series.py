@@ -86,10 +86,10 @@ class ControllerSeries:
 
 @dataclass(frozen=True)
 class LinkSeries:
-    """A follower's impaired posture link, from both sides in the bag: the stamps (s from the
-    run's start) of every posture the leader sent, and of every copy the link delivered, at
-    its log time ``arrival`` (s), with whether the follower could take it (``valid``: not
-    corrupted)."""
+    """A follower's impaired link, from both sides in the bag: the stamps (s from the run's
+    start) of every message sent (the leader's postures, or its controller's commands), and of
+    every copy the link delivered, at its log time ``arrival`` (s), with whether the receiver
+    could take it (``valid``: not corrupted)."""
 
     sent: FloatArray
     stamp: FloatArray
@@ -116,6 +116,9 @@ class RunData:
     truncation: Truncation | None = None
     links: dict[str, LinkSeries] = dataclasses.field(default_factory=dict)
     """Followers with a delivered-posture topic (an impaired link), by name."""
+    command_links: dict[str, LinkSeries] = dataclasses.field(default_factory=dict)
+    """Followers with a delivered-command topic (an impaired command link), by name: the
+    ``sent`` stamps are its controller's commands."""
     command_delays_ns: IntArray | None = None
     """A realtime run's bag (log time = receive time; its start stamp is wall time, not 0):
     each command's receive time minus its stamp, the state time it answers (ns). None for

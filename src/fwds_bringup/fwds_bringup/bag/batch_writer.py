@@ -62,6 +62,7 @@ from fwds_sim.wire.contract import (
     Mode,
     base_frame,
     cmd_drive_topic,
+    delivered_command_topic,
     delivered_posture_topic,
     joint_states_topic,
     odom_topic,
@@ -99,6 +100,9 @@ class _Car:
     """The drive wheel's angle (rad) at each sample: the sum of the earlier steps."""
     jam_events: list[int]
     """Jams so far (rising edges of ``jammed``) at each sample."""
+    sent: DriveInput
+    """The commands sent to it, one per sample (what it applied, but over a command link)."""
+    command_link: LinkTrace | None = None
 
     def state(self, k: int) -> CarState:
         p, c = self.trace.posture, self.trace.command
@@ -107,23 +111,28 @@ class _Car:
                         float(self.wheel_angle[k]))
 
 
-def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray) -> _Car:
+def _car(trace: RobotTrace, robot: RobotParams, time: FloatArray,
+         follower: FollowerTrace | None = None) -> _Car:
     wheel_rate = trace.command.nu / robot.wheel_radius
     # Sample k's command is applied over [t_k, t_k+1): the angle at t_k sums the earlier steps.
     wheel_angle = np.concatenate(([0.0], np.cumsum(wheel_rate[:-1] * np.diff(time))))
     jammed: BoolArray = trace.jammed
     rising = jammed & ~np.concatenate(([False], jammed[:-1]))
-    return _Car(trace.name, robot, trace, wheel_angle, np.cumsum(rising).tolist())
+    sent = trace.command
+    if follower is not None and follower.sent_command is not None:
+        sent = follower.sent_command
+    return _Car(trace.name, robot, trace, wheel_angle, np.cumsum(rising).tolist(), sent,
+                None if follower is None else follower.command_link)
 
 
 _CORRUPTION_REASON = {CorruptionKind.NAN: RejectReason.NOT_FINITE,
                       CorruptionKind.BITS: RejectReason.MISSING_JOINT}
-"""The reason a node gives for refusing a posture damaged so (:mod:`fwds_sim.wire.damage`,
-tested)."""
+"""The reason a node gives for refusing a posture or a command damaged so
+(:mod:`fwds_sim.wire.damage`, tested)."""
 
 
 def _rejections(link: LinkTrace, k: int) -> dict[RejectReason, int]:
-    """What the follower's link made it drop by sample ``k``, by the node's reasons."""
+    """What a link made its receiver drop by sample ``k``, by the node's reasons."""
     counts = {RejectReason.DUPLICATE: link.duplicates[k],
               RejectReason.OUT_OF_ORDER: link.out_of_order[k],
               _CORRUPTION_REASON[link.spec.corruption]: link.corrupted[k]}
@@ -147,8 +156,11 @@ def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
 
 
 def _car_status(car: _Car, k: int) -> CarStatus:
+    link = car.command_link
     return CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
-                     jam_events=car.jam_events[k], saturated=bool(car.trace.saturated[k]))
+                     jam_events=car.jam_events[k], saturated=bool(car.trace.saturated[k]),
+                     timed_out=link is not None and bool(link.stale[k]),
+                     rejected={} if link is None else _rejections(link, k))
 
 
 def _stride(period: float, dt: float, what: str) -> int:
@@ -243,7 +255,7 @@ def write_sim_bag(
         packed = _fixed_layout_cdr(cars, time)
         fixed = [(connection, packed[connection.topic]) for connection in
                  [clock, *(c for topics in per_car for c in topics), posture]]
-        arrivals = _arrivals(result, packed[LEADER_POSTURE_TOPIC], dt, connect)
+        arrivals = _arrivals(result, packed, dt, connect)
         for k, ns in enumerate(_nanoseconds(time).tolist()):
             for connection, payloads in fixed:
                 put(connection, ns, payloads[k])
@@ -263,23 +275,27 @@ def write_sim_bag(
         writer.close()
 
 
-def _arrivals(result: SimResult, sent: list[bytes], dt: float,
+def _arrivals(result: SimResult, packed: dict[str, list[bytes]], dt: float,
               connect: Callable[[str, str], Connection]
               ) -> dict[int, list[tuple[Connection, bytes]]]:
-    """By the step at which they were used, each impaired follower's delivered copies of the
-    leader's posture (on :func:`delivered_posture_topic`), corrupted ones damaged as the link
-    damaged them; copies due after the run's last sample are not in the bag."""
+    """By the step at which they were used, the copies each impaired link delivered: of the
+    leader's posture (on :func:`delivered_posture_topic`) and of a follower's commands (on
+    :func:`delivered_command_topic`), corrupted ones damaged as the link damaged them; copies
+    due after the run's last sample are not in the bag."""
     due: dict[int, list[tuple[Connection, bytes]]] = {}
     for follower in result.followers:
-        link = follower.link
-        if link is None:
-            continue
-        connection = connect(delivered_posture_topic(follower.car.name), JOINT_STATE_TYPE)
-        for copy in link.deliveries:
-            raw = sent[copy.index]
-            if copy.corrupted:
-                raw = damage(raw, link.spec.corruption, copy.damage)
-            due.setdefault(copy.step(dt), []).append((connection, raw))
+        name = follower.car.name
+        for link, topic, sent in (
+                (follower.link, delivered_posture_topic(name), LEADER_POSTURE_TOPIC),
+                (follower.command_link, delivered_command_topic(name), cmd_drive_topic(name))):
+            if link is None:
+                continue
+            connection = connect(topic, JOINT_STATE_TYPE)
+            for copy in link.deliveries:
+                raw = packed[sent][copy.index]
+                if copy.corrupted:
+                    raw = damage(raw, link.spec.corruption, copy.damage)
+                due.setdefault(copy.step(dt), []).append((connection, raw))
     return due
 
 
@@ -290,7 +306,7 @@ def _nanoseconds(time: FloatArray) -> IntArray:
 
 def _cars(result: SimResult, formation: Formation) -> list[_Car]:
     return [_car(result.leader, formation.leader.robot, result.time)] + [
-        _car(f.car, spec.robot, result.time)
+        _car(f.car, spec.robot, result.time, f)
         for f, spec in zip(result.followers, formation.followers, strict=True)]
 
 
@@ -359,8 +375,8 @@ def _joint_states_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
 
 
 def _cmd_drive_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
-    """:meth:`Encoder.cmd_drive` of every sample."""
-    c = car.trace.command
+    """:meth:`Encoder.cmd_drive` of every sample sent."""
+    c = car.sent
     recs = cdr.records(cdr.joint_state_layout(
         "", [DRIVE_JOINTS[car.robot.model], STEER_JOINT], 0, 2, 0), len(stamps))
     cdr.stamp_fields(recs, stamps)

@@ -26,6 +26,7 @@ from fwds_bringup.dds.recorder import Recording, RecordPlan, record
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.launch.graph import (
     NodeSpec,
+    command_linked,
     linked,
     publisher_counts,
     robot_names,
@@ -69,7 +70,8 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec]) ->
                       clock_subscribers=subscription_counts(scenario, mode).get(CLOCK_TOPIC, 0),
                       robots=robot_names(scenario), dt=timing.dt, steps=timing.steps,
                       duration=timing.steps * timing.dt, scenario_name=scenario.name,
-                      scenario_text=scenario.text, links=linked(scenario))
+                      scenario_text=scenario.text, links=linked(scenario),
+                      command_links=command_linked(scenario))
 
 
 def node_child(spec: NodeSpec, out: Path) -> ChildSpec:

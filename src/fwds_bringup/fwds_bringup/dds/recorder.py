@@ -53,6 +53,9 @@ from fwds_sim.wire.contract import (
     START_TOPIC,
     RunMode,
     cmd_drive_topic,
+    command_link_status_name,
+    command_link_status_topic,
+    delivered_command_topic,
     delivered_posture_topic,
     link_status_name,
     link_status_topic,
@@ -60,8 +63,7 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.qos import QosKind
-from fwds_sim.wire.status import parse_link_status
-from fwds_sim.wire.status_cdr import parse_diagnostic_array
+from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S, first_stamp_ns
 
 GATE_TIMEOUT = 60.0
@@ -105,7 +107,17 @@ class RecordPlan:
     scenario_name: str
     scenario_text: str
     links: tuple[str, ...] = ()
-    """The followers with a link node."""
+    """The followers with a posture link node."""
+    command_links: tuple[str, ...] = ()
+    """The followers with a command link node."""
+
+
+def _link_topics(plan: RecordPlan) -> list[tuple[str, str, str]]:
+    """Each link node's delivered topic, status topic and status name."""
+    return [(delivered_posture_topic(f), link_status_topic(f), link_status_name(f))
+            for f in plan.links] + [
+        (delivered_command_topic(f), command_link_status_topic(f), command_link_status_name(f))
+        for f in plan.command_links]
 
 
 class LinkCopies:
@@ -175,9 +187,10 @@ class Recorder:
         self._halted = False
         self._robot_of_odom = {odom_topic(r): r for r in plan.robots}
         self._robot_of_cmd = {cmd_drive_topic(r): r for r in plan.robots}
-        self._copies_of = {delivered_posture_topic(f): (f, LinkCopies()) for f in plan.links}
-        self._link_of_status = {link_status_topic(f): self._copies_of[
-            delivered_posture_topic(f)] for f in plan.links}
+        # Delivered topic -> (its status's name, copies); status topic -> its delivered topic.
+        self._copies_of = {delivered: (name, LinkCopies())
+                           for delivered, _, name in _link_topics(plan)}
+        self._link_of_status = {status: delivered for delivered, status, _ in _link_topics(plan)}
         self._topic_of = {t.name: t for t in plan.topics}
         self._recorder = BagRecorder(
             plan.topics, bag, domain_id,
@@ -289,16 +302,13 @@ class Recorder:
             _, copies = self._copies_of[topic.name]
             self._write_copies(topic.name, copies.put_copy(raw))
             return
-        follower, copies = self._link_of_status[topic.name]
+        delivered = self._link_of_status[topic.name]
+        name, copies = self._copies_of[delivered]
         try:
-            stamp_ns, statuses = parse_diagnostic_array(raw)
-            delivered = [parse_link_status(s).delivered_now for s in statuses
-                         if s.name == link_status_name(follower)]
+            stamp_ns, count = link_step(raw, name)
         except BadMessageError:
             return  # recorded as it came; the link node itself is the one that counts
-        if delivered:
-            self._write_copies(delivered_posture_topic(follower),
-                               copies.put_status(stamp_ns, delivered[0]))
+        self._write_copies(delivered, copies.put_status(stamp_ns, count))
 
     def _write_copies(self, topic: str, placed: list[tuple[int, bytes]]) -> None:
         for log_ns, raw in placed:

@@ -1,6 +1,7 @@
 """The node graph of a ``fwds run``, from a scenario (pure): the topics of the run, the nodes
-(one per car, one leader driver, one link per impaired follower link, one controller per
-follower, as docs/dds_stack.md "Nodes" fixes them) and who publishes and subscribes what.
+(one per car, one leader driver, one link node per impaired posture or command link, one
+controller per follower, as docs/dds_stack.md "Nodes" fixes them) and who publishes and
+subscribes what.
 
 Written down once here (:func:`graph`), the publisher and subscription counts of every topic
 are derived from it, the orchestrator's recorder included, so the start gate cannot be
@@ -30,6 +31,8 @@ from fwds_sim.wire.contract import (
     STRING_TYPE,
     RunMode,
     cmd_drive_topic,
+    command_link_status_topic,
+    delivered_command_topic,
     delivered_posture_topic,
     joint_states_topic,
     link_status_topic,
@@ -97,9 +100,19 @@ def link_node(robot: str) -> str:
     return f"link_{robot}"
 
 
+def command_link_node(robot: str) -> str:
+    """The node name of follower ``robot``'s command link."""
+    return f"command_link_{robot}"
+
+
 def linked(scenario: Scenario) -> tuple[str, ...]:
     """The followers whose posture link is impaired: each has a link node."""
-    return tuple(scenario.links.impaired)
+    return tuple(scenario.links.impaired_postures)
+
+
+def command_linked(scenario: Scenario) -> tuple[str, ...]:
+    """The followers whose command link is impaired: each has a command link node."""
+    return tuple(scenario.links.impaired_commands)
 
 
 def robot_names(scenario: Scenario) -> tuple[str, ...]:
@@ -119,6 +132,10 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
     links = [Topic(make(follower), msgtype, QosKind.DATA) for follower in linked(scenario)
              for make, msgtype in ((delivered_posture_topic, JOINT_STATE_TYPE),
                                    (link_status_topic, DIAGNOSTIC_ARRAY_TYPE))]
+    links += [Topic(make(follower), msgtype, QosKind.DATA)
+              for follower in command_linked(scenario)
+              for make, msgtype in ((delivered_command_topic, JOINT_STATE_TYPE),
+                                    (command_link_status_topic, DIAGNOSTIC_ARRAY_TYPE))]
     return (*per_robot, *links,
             Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
@@ -138,8 +155,9 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     leader = scenario.formation.leader.name
     robots = robot_names(scenario)
     clock = (CLOCK_TOPIC,) if mode is RunMode.LOCKSTEP else ()
+    commanded = command_linked(scenario)
     cars = [Endpoints(car_node(r), (odom_topic(r), joint_states_topic(r), DIAGNOSTICS_TOPIC),
-                      (cmd_drive_topic(r),)) for r in robots]
+                      _command_inputs(r, r in commanded, mode)) for r in robots]
     driver = Endpoints(
         LEADER_NODE,
         (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
@@ -147,6 +165,9 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     impaired = linked(scenario)
     links = [Endpoints(link_node(f), (delivered_posture_topic(f), link_status_topic(f)),
                        (LEADER_POSTURE_TOPIC,)) for f in impaired]
+    links += [Endpoints(command_link_node(f), (delivered_command_topic(f),
+                                               command_link_status_topic(f)),
+                        (cmd_drive_topic(f),)) for f in commanded]
     controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
                              (*_posture_inputs(f.name, f.name in impaired, mode),
                               odom_topic(f.name), joint_states_topic(f.name)))
@@ -154,6 +175,15 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
     recorder = Endpoints(RECORDER, clock, recorded)
     return (*cars, driver, *links, *controllers, recorder)
+
+
+def _command_inputs(robot: str, impaired: bool, mode: RunMode) -> tuple[str, ...]:
+    """Where a car takes its commands from: its controller (or the driver), or its command
+    link (and, in lockstep, the link's status)."""
+    if not impaired:
+        return (cmd_drive_topic(robot),)
+    status = (command_link_status_topic(robot),) if mode is RunMode.LOCKSTEP else ()
+    return (delivered_command_topic(robot), *status)
 
 
 def _posture_inputs(follower: str, impaired: bool, mode: RunMode) -> tuple[str, ...]:

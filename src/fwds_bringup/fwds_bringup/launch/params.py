@@ -24,6 +24,8 @@ from fwds_bringup.launch.graph import (
     NodeSpec,
     ParamValue,
     car_node,
+    command_link_node,
+    command_linked,
     controller_node,
     graph,
     link_node,
@@ -35,17 +37,13 @@ from fwds_bringup.launch.graph import (
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
-from fwds_kinematics.leader_input import STALE_TIMEOUT, stop_decel
-from fwds_kinematics.link import LinkSpec
+from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
+from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire.contract import RunMode
 
 MARKER_PERIOD = 0.1
 """Markers every 0.1 s of the run's time (10 Hz, as the batch bag has them)."""
-
-
-COMMAND_TIMEOUT = 0.5
-"""Realtime: a car whose latest command is older than this (s) stops, and says so."""
 
 
 def _counts(topics: tuple[str, ...], counts: Mapping[str, int]) -> list[str]:
@@ -132,7 +130,8 @@ def _controller(spec: FollowerSpec) -> dict[str, ParamValue]:
 
 def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
     """Every node of a run of ``scenario`` in ``mode``: the cars (leader first), the leader
-    driver, one link per impaired posture link, then one controller per follower."""
+    driver, one link node per impaired posture or command link, then one controller per
+    follower."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
     leader = formation.leader
     endpoints = {e.node: e for e in graph(scenario, mode)}
@@ -145,6 +144,7 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
                 "subscribers": _counts(endpoints[node].publishes, subscriptions),
                 "publishers": _counts(endpoints[node].subscribes, publishers)}
 
+    commanded = command_linked(scenario)
     initial = {leader.name: scenario.initial.leader} | {
         f.name: p for f, p in zip(formation.followers, scenario.initial.followers, strict=True)}
     robots = {leader.name: leader.robot} | {f.name: f.robot for f in formation.followers}
@@ -157,6 +157,7 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
         "initial.phi": float(initial[name].phi),
         "steps": timing.steps,
         "command_timeout": COMMAND_TIMEOUT,
+        "link": name in commanded,
     }) for name in robot_names(scenario)]
     # The driver answers each leader state, so it runs at the car's rate. In lockstep it
     # answers step k only once the recorder's /clock has reached t_k: that holds every car,
@@ -174,10 +175,18 @@ def node_specs(scenario: Scenario, mode: RunMode) -> tuple[NodeSpec, ...]:
     streams = {f.name: i for i, f in enumerate(formation.followers)}
     links = [NodeSpec(link_node(name), LINK_MODULE, {
         **common(name, link_node(name), rates.car_hz),
+        "carries": "posture",
         **link_parameters(scenario.links.of(name)),
         "stream": streams[name],
         "stale_timeout": STALE_TIMEOUT,
     }) for name in impaired]
+    links += [NodeSpec(command_link_node(name), LINK_MODULE, {
+        **common(name, command_link_node(name), rates.controller_hz),
+        "carries": "command",
+        **link_parameters(scenario.links.command_of(name)),
+        "stream": COMMAND_STREAMS + streams[name],
+        "stale_timeout": STALE_TIMEOUT,
+    }) for name in commanded]
     # Realtime controllers run on their own timers: their step is their period.
     control_dt = (timing.dt * timing.control_every if mode is RunMode.LOCKSTEP
                   else 1.0 / rates.controller_hz)

@@ -1,5 +1,6 @@
-"""A scenario's ``links:`` section: each follower's leader-posture link
-(:class:`fwds_kinematics.link.LinkSpec`), validated like the rest of the file::
+"""A scenario's ``links:`` section: each follower's leader-posture link and command link
+(controller to car; each a :class:`fwds_kinematics.link.LinkSpec`), validated like the rest
+of the file::
 
     links:
       posture:                      # every follower's link; default: a perfect one
@@ -12,8 +13,9 @@
         corrupt: {probability: 0.01, kind: nan}             # nan | bits
         outages: [[10.0, 12.0]]     # [t_start, t_end] windows (s): nothing passes
         seed: 1
-      followers:                    # a follower's own link, instead of `posture`
-        follower1: {posture: {delay: 0.2}}
+      command: {delay: 0.02}        # every follower's command link, the same keys
+      followers:                    # a follower's own links, instead of the shared ones
+        follower1: {posture: {delay: 0.2}, command: {loss: 0.1}}
       prediction: {kind: model, horizon: 0.5}   # none (default) | model: predict the leader
                                     # forward by a posture's age, at most `horizon` s
 
@@ -33,12 +35,17 @@ CORRUPTION_KINDS = tuple(kind.value for kind in CorruptionKind)
 
 
 PREDICTION_KINDS = ("none", "model")
+LINK_KINDS = ("posture", "command")
+"""The links of a follower: the leader's posture to it, its controller's commands to its
+car."""
 
 
 def parse_links(section: Section, followers: Sequence[str]) -> Links:
-    """Each follower's posture link (a perfect one where none is given) and the prediction."""
-    shared = _link(section.section("posture")) if section.has("posture") else LinkSpec()
-    own: dict[str, LinkSpec] = {}
+    """Each follower's posture and command links (perfect ones where none is given) and the
+    prediction."""
+    shared = {kind: _link(section.section(kind)) if section.has(kind) else LinkSpec()
+              for kind in LINK_KINDS}
+    own: dict[str, dict[str, LinkSpec]] = {kind: {} for kind in LINK_KINDS}
     if section.has("followers"):
         by_follower = section.section("followers")
         names = by_follower.keys()
@@ -47,7 +54,9 @@ def parse_links(section: Section, followers: Sequence[str]) -> Links:
                 raise by_follower.error(
                     name, f"a follower of the scenario ({', '.join(followers)})", name)
             entry = by_follower.section(name)
-            own[name] = _link(entry.section("posture"))
+            for kind in LINK_KINDS:
+                if entry.has(kind):
+                    own[kind][name] = _link(entry.section(kind))
             entry.close()
         by_follower.close()
     horizon = 0.0
@@ -57,7 +66,9 @@ def parse_links(section: Section, followers: Sequence[str]) -> Links:
         horizon = prediction.number("horizon", 0.5, positive=True) if kind == "model" else 0.0
         prediction.close()
     section.close()
-    return Links({name: own.get(name, shared) for name in followers}, horizon)
+    posture, command = ({name: own[kind].get(name, shared[kind]) for name in followers}
+                        for kind in LINK_KINDS)
+    return Links(posture, horizon, command)
 
 
 def _probability(section: Section, key: str, default: float | None = 0.0) -> float:

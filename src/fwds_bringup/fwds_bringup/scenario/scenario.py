@@ -24,7 +24,7 @@ allowed. Layout (angles in degrees in the file, radians inside; SI units otherwi
     timing: {dt: 0.01, duration: 60, control_every: 1, divergence_distance: 50}
     realtime: {car_rate_hz: 100, controller_rate_hz: 50}
     convergence_threshold: 0.05            # m
-    links: {posture: {delay: 0.1, loss: 0.05, ...}}   # optional: scenario/links.py
+    links: {posture: {delay: 0.1, loss: 0.05, ...}, command: {...}}   # scenario/links.py
 
 Segment kinds: ``constant`` (nu, omega), ``circle`` (speed, radius, turn: left|right),
 ``straight`` (speed), ``figure_eight`` (speed, period).
@@ -84,12 +84,7 @@ class Scenario:
     source: str
     text: str
     links: Links
-    """The followers' leader-posture links (perfect unless ``links:`` says)."""
-
-    @property
-    def impaired(self) -> list[str]:
-        """The followers whose posture link is not perfect."""
-        return self.links.impaired
+    """The followers' leader-posture and command links (perfect unless ``links:`` says)."""
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:

@@ -1,5 +1,6 @@
 """Input pairing and rejection: a node's inputs matched by stamp, its rejected messages counted
-by reason, and realtime stamps checked against the node's clock.
+by reason, realtime stamps checked against the node's clock, and inputs taken by stamp over a
+link.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from typing import Generic, TypeVar
 
 from rclpy.node import Node
 
+from fwds_kinematics.leader_input import Freshness
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason
 from fwds_sim.wire.time import NS_PER_S
 
@@ -86,3 +88,15 @@ def check_input_stamp(stamp_ns: int, expected: tuple[int, int] | None, now_ns: i
         raise BadMessageError(RejectReason.WRONG_STAMP,
                               f"stamp {stamp_ns} ns, waiting for step {expected[0]} "
                               f"({expected[1]} ns)")
+
+
+_DROPPED = {Freshness.DUPLICATE: RejectReason.DUPLICATE,
+            Freshness.OUT_OF_ORDER: RejectReason.OUT_OF_ORDER}
+
+
+def refuse_not_newer(freshness: Freshness, what: str, stamp_ns: int) -> None:
+    """Refuse an input (a ``what``) that was not newer than the newest taken: a duplicate or
+    one overtaken on the way (:class:`fwds_kinematics.leader_input.NewestInput`)."""
+    if freshness is not Freshness.NEWER:
+        raise BadMessageError(_DROPPED[freshness], f"{what} stamped {stamp_ns} ns is not newer "
+                              "than the newest taken")

@@ -81,6 +81,24 @@ def delivered_posture_topic(robot: str) -> str:
     return f"/{robot}/leader_posture"
 
 
+def delivered_command_topic(robot: str) -> str:
+    """The drive commands a follower's impaired command link delivered to its car (each copy
+    as it arrived, corrupted ones damaged), beside what its controller sent on
+    :func:`cmd_drive_topic`."""
+    return f"/{robot}/cmd_drive_delivered"
+
+
+def command_link_status_topic(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticArray: the status of follower ``robot``'s command link node,
+    as :func:`link_status_topic` for its posture link."""
+    return f"/{robot}/command_link_status"
+
+
+def command_link_status_name(robot: str) -> str:
+    """diagnostic_msgs/DiagnosticStatus.name of follower ``robot``'s command link."""
+    return f"fwds/{robot}/command_link"
+
+
 def link_status_topic(robot: str) -> str:
     """diagnostic_msgs/DiagnosticArray: the status of follower ``robot``'s posture link node,
     one per leader posture it handled, stamped as that posture (in lockstep, the step whose

@@ -27,7 +27,6 @@ from fwds_sim.wire.contract import (
     car_status_name,
     controller_status_name,
     driver_status_name,
-    link_status_name,
 )
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
 
@@ -280,12 +279,14 @@ _LINK_COUNTS = ((LinkKey.DELIVERED_NOW, "delivered_now"), (LinkKey.SENT, "sent")
 """Each count of a link status with its key."""
 
 
-def link_fields(status: LinkStatus) -> StatusFields:
-    """WARN once the link has lost, damaged or rejected anything; OK otherwise. The message
-    says how many of the messages sent arrived."""
+def link_fields(status: LinkStatus, name: str) -> StatusFields:
+    """A link's status called ``name`` (:func:`link_status_name` or
+    :func:`command_link_status_name` of the follower): WARN once the link has lost, damaged
+    or rejected anything, OK otherwise; the message says how many of the messages sent
+    arrived."""
     impaired = status.lost or status.outage or status.corrupted or status.rejected
     values = [(key, str(getattr(status, name))) for key, name in _LINK_COUNTS]
-    return StatusFields(WARN if impaired else OK, link_status_name(status.robot),
+    return StatusFields(WARN if impaired else OK, name,
                         f"{status.delivered} of {status.sent} delivered", status.robot,
                         [*values, *_rejection_values(LinkKey.REJECTED, status.rejected)])
 

@@ -22,7 +22,7 @@ from functools import cache
 
 from fwds_sim.wire.cdr import ENCAPSULATION
 from fwds_sim.wire.errors import BadMessageError, RejectReason
-from fwds_sim.wire.status import StatusFields
+from fwds_sim.wire.status import StatusFields, parse_link_status
 from fwds_sim.wire.time import NS_PER_S, stamp_parts
 
 _U32 = struct.Struct("<I")
@@ -112,3 +112,13 @@ def parse_diagnostic_array(raw: bytes) -> tuple[int, list[StatusFields]]:
         raise BadMessageError(RejectReason.MALFORMED,
                               f"{len(raw) - at} bytes after the DiagnosticArray")
     return sec * NS_PER_S + nanosec, statuses
+
+
+def link_step(raw: bytes, name: str) -> tuple[int, int]:
+    """A link node's status (the CDR bytes of its DiagnosticArray): its stamp (ns) and how
+    many copies the status called ``name`` says the link delivered at it."""
+    stamp_ns, statuses = parse_diagnostic_array(raw)
+    for status in statuses:
+        if status.name == name:
+            return stamp_ns, parse_link_status(status).delivered_now
+    raise BadMessageError(RejectReason.MALFORMED, f"no status {name!r} in the link's status")
