@@ -21,7 +21,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
-.PHONY: setup demo test test-fast bench reproduction clean distclean
+.PHONY: setup demo test test-fast bench reproduction links-study clean distclean
 
 setup: $(BUILD_STAMP)
 
@@ -63,6 +63,11 @@ bench: setup
 # the checked-in page is what this makes).
 reproduction: setup
 	cd "$(ROOT)" && ./fwds reproduce
+
+# docs/links.md and docs/links/*.png: every controller under delay, loss, bursts and outages
+# (about 250 batch runs; some 20 minutes on two cores).
+links-study: setup
+	cd "$(ROOT)" && ./fwds-env python benchmarks/links_study.py --out docs
 
 # Build products and caches; keeps .venv (slow to remake) and runs/ (your results).
 clean:

@@ -10,13 +10,17 @@ its eq. (11) slot of where the leader really is, from 10 s (after the first conv
 the end; a cell shows the worst follower's RMS and max. Batch runs (the numpy engine, which
 has the link model), two at a time.
 
-    ./fwds-env python benchmarks/links_study.py [--jobs 2] [--out docs]
+    ./fwds-env python benchmarks/links_study.py [--jobs 2] [--out docs] [--render]
+
+The runs' figures go to ``docs/links/runs.json``; ``--render`` redraws the page and figures
+from it without running anything.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -162,10 +166,15 @@ def _shown(value: float, sweep: str) -> str:
     return f"{value:g}"
 
 
+def _length(metres: float) -> str:
+    """A length in mm below a metre, in m above (three figures)."""
+    return f"{metres * 1000:.3g} mm" if metres < 1.0 else f"{metres:.3g} m"
+
+
 def _cell(o: Outcome) -> str:
     if o.diverged:
         return "diverged"
-    return f"{o.rms * 1000:.3g} / {o.peak * 1000:.3g}"
+    return f"{_length(o.rms)} / {_length(o.peak)}"
 
 
 def figure(outcomes: list[Outcome], sweep: str, path: Path) -> None:
@@ -226,10 +235,12 @@ def page(outcomes: list[Outcome], seconds: float, jobs: int) -> str:
         f"without and with prediction (`prediction: {{kind: model, horizon: {HORIZON:g}}}`). "
         "The formation error is each follower's distance from its eq. (11) slot of where the "
         f"leader really is, from {SETTLED:g} s to the end; a cell is the worst follower's "
-        "RMS / max in mm (\"diverged\": a follower passed the divergence distance or its "
+        "RMS / max (\"diverged\": a follower passed the divergence distance or its "
         "error stopped being finite). Past the stale timeout "
         f"({STALE_TIMEOUT:g} s without a posture) a follower slows to a stop, and tracks "
-        "again when postures return.",
+        "again when postures return. `paper` is the law as printed (eqs. 23-24 on eq. 11 as "
+        "printed, MATH.md): it does not hold the formation even on a perfect link (each "
+        "table's first row), and is here for completeness.",
         "",
     ]
     for sweep, (label, values) in SWEEPS.items():
@@ -248,7 +259,7 @@ def page(outcomes: list[Outcome], seconds: float, jobs: int) -> str:
         controller, predict, score = _best(outcomes, sweep)
         lines += [f"Lowest mean RMS over the impaired points of every scenario: "
                   f"**{controller.value}** {'with' if predict else 'without'} prediction "
-                  f"({score * 1000:.3g} mm).", ""]
+                  f"({_length(score)}).", ""]
     stale = [o for o in outcomes if o.case.sweep == "outage" and not o.case.predict]
     longest = max(stale, key=lambda o: o.stale_time)
     lines += ["## What to pick", "", *_advice(outcomes), "",
@@ -308,20 +319,50 @@ def _advice(outcomes: list[Outcome]) -> list[str]:
     ]
 
 
+def save(outcomes: list[Outcome], seconds: float, jobs: int, path: Path) -> None:
+    """The runs' figures as JSON (non-finite values as null)."""
+    def number(value: float) -> float | None:
+        return value if np.isfinite(value) else None
+
+    rows = [{"scenario": o.case.scenario, "controller": o.case.controller.value,
+             "predict": o.case.predict, "sweep": o.case.sweep, "value": o.case.value,
+             "rms_m": number(o.rms), "max_m": number(o.peak), "diverged": o.diverged,
+             "stale_time_s": o.stale_time, "seconds": o.seconds} for o in outcomes]
+    path.write_text(json.dumps({"seconds": seconds, "jobs": jobs, "runs": rows}, indent=1)
+                    + "\n", encoding="utf-8")
+
+
+def load(path: Path) -> tuple[list[Outcome], float, int]:
+    """What :func:`save` wrote."""
+    document = json.loads(path.read_text(encoding="utf-8"))
+    outcomes = [Outcome(Case(r["scenario"], ControllerName(r["controller"]), r["predict"],
+                             r["sweep"], r["value"]),
+                        np.inf if r["rms_m"] is None else r["rms_m"],
+                        np.inf if r["max_m"] is None else r["max_m"], r["diverged"],
+                        r["stale_time_s"], r["seconds"]) for r in document["runs"]]
+    return outcomes, float(document["seconds"]), int(document["jobs"])
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("docs"))
+    parser.add_argument("--render", action="store_true",
+                        help="redraw from <out>/links/runs.json, running nothing")
     args = parser.parse_args()
-    started = time.perf_counter()
-    todo = cases()
-    with ProcessPoolExecutor(args.jobs) as pool:
-        outcomes = list(pool.map(run_case, todo, chunksize=1))
-    seconds = time.perf_counter() - started
-    (args.out / "links").mkdir(parents=True, exist_ok=True)
+    folder = args.out / "links"
+    folder.mkdir(parents=True, exist_ok=True)
+    if args.render:
+        outcomes, seconds, jobs = load(folder / "runs.json")
+    else:
+        started = time.perf_counter()
+        with ProcessPoolExecutor(args.jobs) as pool:
+            outcomes = list(pool.map(run_case, cases(), chunksize=1))
+        seconds, jobs = time.perf_counter() - started, args.jobs
+        save(outcomes, seconds, jobs, folder / "runs.json")
     for sweep in SWEEPS:
-        figure(outcomes, sweep, args.out / "links" / f"{sweep}.png")
-    (args.out / "links.md").write_text(page(outcomes, seconds, args.jobs), encoding="utf-8")
+        figure(outcomes, sweep, folder / f"{sweep}.png")
+    (args.out / "links.md").write_text(page(outcomes, seconds, jobs), encoding="utf-8")
     print(f"{len(outcomes)} runs in {seconds:.0f} s; wrote {args.out / 'links.md'}")
     return 0
 

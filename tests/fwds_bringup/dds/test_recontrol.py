@@ -168,6 +168,15 @@ def test_a_bad_gain_is_refused_naming_it_and_what_the_law_allows(
         "--gain", named, allowed)
 
 
+def test_a_follower_on_an_impaired_link_is_refused_naming_it(tmp_path: Path) -> None:
+    links = {"followers": {"follower2": {"posture": {"delay": 0.1}}}}
+    bag = run_sim(tmp_path, "default", 1.0, links=links) / "bag"
+    with pytest.raises(ConfigError) as caught:
+        plan(bag, "follower2")
+    assert (caught.value.field, caught.value.found) == ("--follower", "follower2")
+    assert plan(bag, "follower1").follower == "follower1"
+
+
 def test_the_scenario_text_carries_the_override_and_nothing_else_changes(sim_run: Path) -> None:
     scenario = _scenario(sim_run)
     spec = ControllerSpec(ControllerName.FRONT_POINT, FrontPointGains(k_y=7.25),

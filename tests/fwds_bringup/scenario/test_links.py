@@ -14,6 +14,7 @@ from fwds_bringup.scenario.scenario import load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.leader_input import STALE_TIMEOUT
 from fwds_kinematics.link import Bursts, CorruptionKind, Jitter, JitterKind, LinkSpec
 from fwds_sim.wire.contract import Mode
 
@@ -58,7 +59,7 @@ def test_a_scenario_without_links_has_perfect_ones() -> None:
     scenario = load_scenario(resolve("default"))
     assert scenario.links.impaired == []
     assert set(scenario.links.posture) == {"follower1", "follower2"}
-    assert scenario.links.prediction_horizon == 0.0
+    assert scenario.links.prediction_horizon == STALE_TIMEOUT  # the default: predict
 
 
 @pytest.mark.parametrize(("links", "field"), [
@@ -97,7 +98,10 @@ def test_fwds_sim_runs_an_outage_and_its_bag_shows_the_stale_input_and_the_refus
         assert series.rejected[-1] > 0  # corrupted copies refused, duplicates dropped
 
 
-def test_prediction_is_off_by_default_and_model_takes_a_horizon() -> None:
+def test_prediction_is_on_by_default_to_the_stale_timeout_and_none_turns_it_off() -> None:
+    assert load_scenario(resolve("default")).links.prediction_horizon == STALE_TIMEOUT
+    assert parse_scenario(_with_links({"prediction": {}}),
+                          "x.yaml").links.prediction_horizon == STALE_TIMEOUT
     assert parse_scenario(_with_links({"prediction": {"kind": "model"}}),
                           "x.yaml").links.prediction_horizon == 0.5
     assert parse_scenario(_with_links({"prediction": {"kind": "model", "horizon": 0.3}}),

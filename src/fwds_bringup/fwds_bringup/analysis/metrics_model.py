@@ -15,21 +15,26 @@ from pathlib import Path
 from typing import NotRequired, TypedDict, cast
 
 
-class LinkMetrics(TypedDict):
-    """``link`` of a follower whose posture link was impaired (the bag has both sides)."""
+class LinkCounts(TypedDict):
+    """What a link did to the messages sent over it, counted from both sides of the bag."""
 
     sent: int
-    """Postures the leader sent."""
+    """Messages sent (the leader's postures, or the controller's commands)."""
     delivered: int
     """Copies the link delivered (duplicates and corrupted ones included)."""
     lost: int
-    """Postures of which no copy arrived."""
+    """Messages of which no copy arrived."""
     duplicated: int
-    """Copies beyond the first of a posture."""
+    """Copies beyond the first of a message."""
     reordered: int
-    """Copies that arrived after a newer posture's (overtaken on the way)."""
+    """Copies that arrived after a newer message's (overtaken on the way)."""
     rejected: int
-    """Copies the follower refused (corrupted)."""
+    """Copies the receiver refused (corrupted)."""
+
+
+class LinkMetrics(LinkCounts):
+    """``link`` of a follower whose posture link was impaired (the bag has both sides)."""
+
     posture_age_p50_s: float | None
     """Median age (s) of the posture the controller used, over its samples after the first
     posture; null if none arrived."""
@@ -43,19 +48,9 @@ class LinkMetrics(TypedDict):
     max_slot_error_m: float | None
 
 
-class CommandLinkMetrics(TypedDict):
+class CommandLinkMetrics(LinkCounts):
     """``command_link`` of a follower whose command link (controller to car) was impaired."""
 
-    sent: int
-    """Commands the controller sent."""
-    delivered: int
-    """Copies the link delivered (duplicates and corrupted ones included)."""
-    lost: int
-    """Commands of which no copy arrived."""
-    duplicated: int
-    reordered: int
-    rejected: int
-    """Copies the car refused (corrupted)."""
     delay_p50_s: float | None
     """Median time (s) from a command's stamp to a valid copy's arrival; null if none
     arrived."""

@@ -244,6 +244,10 @@ def plan(bag_path: Path, follower: str, controller: ControllerName | None = None
     if follower not in followers:
         raise ConfigError(str(bag_path), "--follower",
                           f"a follower of the bag's scenario: {', '.join(followers)}", follower)
+    if follower in scenario.links.impaired:
+        # The controller would get the leader's postures as sent, not what its link let by.
+        raise ConfigError(str(bag_path), "--follower", "a follower whose links were perfect "
+                          "(recontrol feeds it the recorded leader postures directly)", follower)
     recorded = followers[follower].controller
     spec = override(recorded, controller, gains, reference)
     changed = scenario.with_controller(spec, follower)

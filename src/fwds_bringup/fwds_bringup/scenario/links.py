@@ -16,7 +16,7 @@ of the file::
       command: {delay: 0.02}        # every follower's command link, the same keys
       followers:                    # a follower's own links, instead of the shared ones
         follower1: {posture: {delay: 0.2}, command: {loss: 0.1}}
-      prediction: {kind: model, horizon: 0.5}   # none (default) | model: predict the leader
+      prediction: {kind: model, horizon: 0.5}   # model (default) | none: predict the leader
                                     # forward by a posture's age, at most `horizon` s
 
 Followers sharing a link spec draw apart (each its own stream of the link model).
@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.leader_input import STALE_TIMEOUT
 from fwds_kinematics.link import Bursts, CorruptionKind, Jitter, JitterKind, Links, LinkSpec
 
 JITTER_KINDS = tuple(kind.value for kind in JitterKind)
@@ -35,6 +36,10 @@ CORRUPTION_KINDS = tuple(kind.value for kind in CorruptionKind)
 
 
 PREDICTION_KINDS = ("none", "model")
+DEFAULT_HORIZON = STALE_TIMEOUT
+"""Prediction is on by default, as far as a posture can be old before it is stale: the study
+(docs/links.md) finds it better for every controller under delay, loss, bursts and
+outages, on circles and on the figure-eight."""
 LINK_KINDS = ("posture", "command")
 """The links of a follower: the leader's posture to it, its controller's commands to its
 car."""
@@ -59,11 +64,12 @@ def parse_links(section: Section, followers: Sequence[str]) -> Links:
                     own[kind][name] = _link(entry.section(kind))
             entry.close()
         by_follower.close()
-    horizon = 0.0
+    horizon = DEFAULT_HORIZON
     if section.has("prediction"):
         prediction = section.section("prediction")
-        kind = prediction.string("kind", choices=PREDICTION_KINDS)
-        horizon = prediction.number("horizon", 0.5, positive=True) if kind == "model" else 0.0
+        kind = prediction.string("kind", "model", choices=PREDICTION_KINDS)
+        horizon = (prediction.number("horizon", DEFAULT_HORIZON, positive=True)
+                   if kind == "model" else 0.0)
         prediction.close()
     section.close()
     posture, command = ({name: own[kind].get(name, shared[kind]) for name in followers}
