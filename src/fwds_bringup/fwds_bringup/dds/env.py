@@ -1,4 +1,5 @@
-"""The environment of every process of a run that starts DDS: confined to loopback.
+"""The environment of every process of a run that starts DDS: confined to loopback, or to the
+run's own hosts.
 
 DESIGN.md ("Facts about this ROS 2"): ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone sends
 nothing off the host and fails safe; the Fast DDS profile (UDPv4 whitelisted to 127.0.0.1 plus
@@ -6,6 +7,11 @@ SHM, no builtin transports, unicast discovery on 127.0.0.1) is the second fence.
 its own ``ROS_DOMAIN_ID``. :func:`check_confined` refuses an environment that would let DDS
 leave loopback; the orchestrator calls it on the children's environment, which is also its own,
 before any process starts DDS.
+
+A run with ``--hosts per-robot`` runs each process in a network namespace of the run's
+(:mod:`fwds_bringup.dds.hosts`), which has no way out; there the range is ``SUBNET`` (LOCALHOST
+would bind 127.0.0.1 only) and :func:`check_host_confined` refuses a profile that names any
+address but the run's hosts' or that keeps shared memory (it would pass between hosts).
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ import ipaddress
 import random
 import socket
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from importlib import resources
 from pathlib import Path
 
@@ -110,9 +116,19 @@ def _is_loopback(address: str) -> bool:
         return address.strip() == "localhost"
 
 
-def _check_profile(path_text: str | None) -> None:
+def host_environment(base: Mapping[str, str], profile: Path) -> dict[str, str]:
+    """A host run's child environment (``base`` from :func:`child_environment`) for the host
+    whose Fast DDS profile is ``profile``."""
+    env = dict(base)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+    env[_PROFILE_VARIABLE] = str(profile)
+    return env
+
+
+def _check_profile(path_text: str | None, allowed: Callable[[str], bool] = _is_loopback,
+                   where: str = "loopback") -> None:
     if not path_text:
-        raise _refuse(_PROFILE_VARIABLE, "the path of a Fast DDS profile confined to loopback",
+        raise _refuse(_PROFILE_VARIABLE, f"the path of a Fast DDS profile confined to {where}",
                       path_text)
     path = Path(path_text)
     # A wrong path makes Fast DDS silently fall back to its defaults (every interface).
@@ -138,17 +154,40 @@ def _check_profile(path_text: str | None) -> None:
     whitelist = [(a.text or "") for w in elements("interfaceWhiteList")
                  for a in elements("address", w)]
     addresses = whitelist + texts("address")
-    if not whitelist or not all(_is_loopback(a) for a in addresses):
+    if not whitelist or not all(allowed(a) for a in addresses):
         raise _refuse(f"{_PROFILE_VARIABLE} ({path_text})",
-                      "a UDP interface whitelist and locators on loopback only", addresses)
+                      f"a UDP interface whitelist and locators on {where} only", addresses)
+    if where != "loopback" and "SHM" in texts("type"):
+        raise _refuse(f"{_PROFILE_VARIABLE} ({path_text})", "no SHM transport (shared memory "
+                      "passes between the hosts of one machine)", texts("type"))
 
 
 def check_confined(env: Mapping[str, str]) -> None:
     """Refuse (:class:`ConfigError`) an environment that would not keep DDS on loopback, or
     that has no valid ``ROS_DOMAIN_ID`` of its own."""
-    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != "LOCALHOST":
-        raise _refuse("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST",
+    _check_range(env, "LOCALHOST")
+    _check_rest(env)
+    _check_profile(env.get(_PROFILE_VARIABLE))
+    _check_domain(env)
+
+
+def check_host_confined(env: Mapping[str, str], addresses: Collection[str]) -> None:
+    """Refuse (:class:`ConfigError`) a host run's environment whose DDS could talk to any
+    address but ``addresses`` (the run's hosts'), or that has no valid ``ROS_DOMAIN_ID``."""
+    _check_range(env, "SUBNET")
+    _check_rest(env)
+    _check_profile(env.get(_PROFILE_VARIABLE), lambda a: a.strip() in addresses,
+                   "the run's hosts (" + ", ".join(sorted(addresses)) + ")")
+    _check_domain(env)
+
+
+def _check_range(env: Mapping[str, str], expected: str) -> None:
+    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != expected:
+        raise _refuse("ROS_AUTOMATIC_DISCOVERY_RANGE", expected,
                       env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"))
+
+
+def _check_rest(env: Mapping[str, str]) -> None:
     for name, why in _MUST_BE_UNSET.items():
         if env.get(name, "").strip():
             raise _refuse(name, f"unset ({why})", env[name])
@@ -156,11 +195,13 @@ def check_confined(env: Mapping[str, str]) -> None:
     if rmw != "rmw_fastrtps_cpp":
         raise _refuse("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp (the loopback profile is Fast "
                       "DDS's)", rmw)
-    _check_profile(env.get(_PROFILE_VARIABLE))
     newer = env.get("FASTDDS_DEFAULT_PROFILES_FILE")
-    if newer and newer != env[_PROFILE_VARIABLE]:
-        raise _refuse("FASTDDS_DEFAULT_PROFILES_FILE", f"unset or {env[_PROFILE_VARIABLE]}",
-                      newer)
+    if newer and newer != env.get(_PROFILE_VARIABLE):
+        raise _refuse("FASTDDS_DEFAULT_PROFILES_FILE",
+                      f"unset or {env.get(_PROFILE_VARIABLE)}", newer)
+
+
+def _check_domain(env: Mapping[str, str]) -> None:
     domain = env.get("ROS_DOMAIN_ID", "")
     if not domain.isdigit() or int(domain) > MAX_DOMAIN_ID:
         raise _refuse("ROS_DOMAIN_ID", f"an integer 0..{MAX_DOMAIN_ID}", domain)

@@ -10,21 +10,26 @@ before the children are stopped, on every way out.
 
 from __future__ import annotations
 
+import contextlib
 import enum
+import shutil
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from fwds_bringup.analysis import pipeline as outputs
 from fwds_bringup.analysis.pipeline import RunSummary
 from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE
+from fwds_bringup.dds.env import check_confined, check_host_confined, host_environment
 from fwds_bringup.dds.errors import ChildExitedError, RunFailedError
+from fwds_bringup.dds.hosts import entered, in_namespace, made, require_root
 from fwds_bringup.dds.processes import Children, ChildSpec, node_command
 from fwds_bringup.dds.recorder import Recording, RecordPlan, record
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
 from fwds_bringup.launch.graph import (
+    RECORDER,
     NodeSpec,
     command_linked,
     linked,
@@ -33,6 +38,7 @@ from fwds_bringup.launch.graph import (
     subscription_counts,
     topics,
 )
+from fwds_bringup.launch.hosts import HostPlan, host_plan, host_profile, run_id
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode
@@ -74,38 +80,81 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec]) ->
                       command_links=command_linked(scenario))
 
 
-def node_child(spec: NodeSpec, out: Path) -> ChildSpec:
+def node_child(spec: NodeSpec, out: Path, namespace: str | None = None) -> ChildSpec:
     """``spec`` as a child process of a run in ``out``: its params file written to
-    ``out/params``, its output to ``out/logs/<node>.log``."""
-    return ChildSpec(spec.name, node_command(spec.module, spec.name,
-                                             write_params(spec, out / "params")),
+    ``out/params``, its output to ``out/logs/<node>.log``; inside the network ``namespace``
+    of its host, if given."""
+    argv = node_command(spec.module, spec.name, write_params(spec, out / "params"))
+    return ChildSpec(spec.name, argv if namespace is None else in_namespace(namespace, argv),
                      out / "logs" / f"{spec.name}.log")
+
+
+@dataclass(frozen=True)
+class _Hosts:
+    """A host run's hosts and each host's environment (profiles written to ``out/hosts``)."""
+
+    plan: HostPlan
+    env: dict[str, dict[str, str]]
+
+    @staticmethod
+    def make(scenario: Scenario, specs: Sequence[NodeSpec], out: Path,
+             env: Mapping[str, str]) -> _Hosts:
+        require_root()
+        plan = host_plan(scenario, specs, run_id(out))
+        folder = out / "hosts"
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        envs = {}
+        for host in plan.hosts:
+            profile = folder / f"{host.name}.xml"
+            profile.write_text(host_profile(plan, host), encoding="utf-8")
+            envs[host.name] = host_environment(env, profile)
+            check_host_confined(envs[host.name], plan.addresses)
+        return _Hosts(plan, envs)
+
+    def of(self, node: str) -> tuple[str, dict[str, str]]:
+        """The namespace and environment of ``node``'s host."""
+        host = self.plan.host_of(node)
+        return host.namespace, self.env[host.name]
+
+    def check(self, env: Mapping[str, str]) -> None:
+        """The orchestrator's own environment: the base station's."""
+        check_host_confined(env, self.plan.addresses)
 
 
 def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         domain_id: int | None = None, *, overwrite: bool = False,
-        nodes: Sequence[NodeSpec] | None = None, figures: bool = True) -> RunResult:
+        nodes: Sequence[NodeSpec] | None = None, figures: bool = True,
+        hosts: bool = False) -> RunResult:
     """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
     one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
-    parameters); ``figures``: whether the analysis draws the PNGs. Raises
+    parameters); ``figures``: whether the analysis draws the PNGs; ``hosts``: each robot on a
+    network host of its own (:mod:`fwds_bringup.launch.hosts`; needs root). Raises
     :class:`ConfigError` for bad input, before anything starts."""
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
                                         "metrics.json")
     # The bag gets the scenario only when it closes; a run killed before then keeps it here.
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
-    children = [node_child(spec, out) for spec in specs]
+    placed = _Hosts.make(scenario, specs, out, env) if hosts else None
+    children = [(node_child(spec, out), env) if placed is None else
+                (node_child(spec, out, placed.of(spec.name)[0]), placed.of(spec.name)[1])
+                for spec in specs]
     plan = record_plan(scenario, mode, specs)
     bag = out / "bag"
     stop = StopRequest()
-    print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes, ROS_DOMAIN_ID={domain}",
-          flush=True)
-    with stop_on_signals(stop), confined(env):
+    where = "" if placed is None else f", {len(placed.plan.hosts)} hosts"
+    print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes{where}, "
+          f"ROS_DOMAIN_ID={domain}", flush=True)
+    own_env, check = (env, check_confined) if placed is None else (
+        placed.of(RECORDER)[1], placed.check)
+    with stop_on_signals(stop), confined(own_env, check), _made(placed) as base:
         running = Children()
         try:
-            for child in children:
-                running.start(child, env)
-            recording = record(plan, bag, domain, running.check, stop)
+            for child, child_env in children:
+                running.start(child, child_env)
+            with base:
+                recording = record(plan, bag, domain, running.check, stop)
         except (ChildExitedError, RunFailedError) as error:
             print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {out / 'logs'}",
                   file=sys.stderr, flush=True)
@@ -129,6 +178,17 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     print(f"params:  {out / 'params'}\nlogs:    {out / 'logs'}")
     return RunResult(Status.DIVERGED if summary.any_diverged else Status.OK, bag, recording,
                      summary=summary)
+
+
+@contextlib.contextmanager
+def _made(placed: _Hosts | None) -> Iterator[contextlib.AbstractContextManager[None]]:
+    """The run's hosts made (removed on the way out), and how to enter the base station's;
+    nothing to make or enter on one host."""
+    if placed is None:
+        yield contextlib.nullcontext()
+        return
+    with made(placed.plan):
+        yield entered(placed.plan.host_of(RECORDER).namespace)
 
 
 def _analyse(scenario: Scenario, mode: RunMode, recording: Recording, out: Path,

@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,12 +57,13 @@ def stop_on_signals(stop: StopRequest) -> Iterator[None]:
 
 
 @contextmanager
-def confined(env: Mapping[str, str]) -> Iterator[None]:
-    """This process's own DDS settings from ``env`` (restored after)."""
+def confined(env: Mapping[str, str],
+             check: Callable[[Mapping[str, str]], None] = check_confined) -> Iterator[None]:
+    """This process's own DDS settings from ``env``, as ``check`` allows (restored after)."""
     previous = {name: os.environ.get(name) for name in _DDS_VARIABLES}
     os.environ.update({name: env[name] for name in _DDS_VARIABLES})
     try:
-        check_confined(os.environ)
+        check(os.environ)
         yield
     finally:
         for name, value in previous.items():

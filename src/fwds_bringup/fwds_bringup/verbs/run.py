@@ -16,6 +16,7 @@ from fwds_bringup.verbs.common import (
 )
 
 HELP = "one process per node over DDS, recorded"
+HOST_LAYOUTS = ("one", "per-robot")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,6 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run every follower on this controller, default gains")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing run in --out")
+    parser.add_argument("--hosts", choices=HOST_LAYOUTS, default=HOST_LAYOUTS[0],
+                        help="one: every node on this host, DDS on loopback (default); "
+                             "per-robot: each robot on a network host of its own (network "
+                             "namespaces joined by a bridge; needs root)")
     add_no_figures(parser)
 
 
@@ -40,5 +45,6 @@ def main(args: argparse.Namespace) -> int:
 
     scenario = load(args.scenario, args.controller)
     result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
-                 overwrite=args.overwrite, figures=args.figures)
+                 overwrite=args.overwrite, figures=args.figures,
+                 hosts=args.hosts == "per-robot")
     return run_exit_code(result.status, result.signal)

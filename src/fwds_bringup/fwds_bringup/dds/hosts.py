@@ -1,0 +1,114 @@
+"""The hosts of a ``fwds run --hosts per-robot`` on this machine: network namespaces joined by
+a bridge (the imperative side of :mod:`fwds_bringup.launch.hosts`).
+
+Every device is made inside the run's namespaces (``ip link add ... netns``): nothing is added
+to the machine's own network, the hosts have one address each in a private /24 and no route
+beyond it, and the bridge's namespace has no address at all. :func:`made` removes them all on
+every way out; :func:`remove_leftovers` removes what a killed run of the same id left.
+Needs root (``ip netns``); :func:`require_root` says so first.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import subprocess
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from fwds_bringup.dds.errors import RunFailedError
+from fwds_bringup.launch.hosts import PREFIX, Host, HostPlan
+from fwds_kinematics.errors import ConfigError
+
+_CLONE_NEWNET = 0x40000000  # linux/sched.h
+_LIBC = ctypes.CDLL(None, use_errno=True)
+NETNS_DIR = Path("/run/netns")
+
+
+def require_root(euid: int | None = None) -> None:
+    """Refuse (:class:`ConfigError`, exit 2) a host run without root: ``ip netns`` needs it."""
+    if (os.geteuid() if euid is None else euid) != 0:
+        raise ConfigError("--hosts", "--hosts", "root (network namespaces need it), or no "
+                          "--hosts (one host, on loopback)", f"user id {euid or os.geteuid()}")
+
+
+def _ip(*args: str, namespace: str | None = None) -> None:
+    command = ["ip", *(("-n", namespace) if namespace else ()), *args]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RunFailedError(f"{' '.join(command)}: {done.stderr.strip()}")
+
+
+def namespaces() -> list[str]:
+    """The network namespaces of this machine (``ip netns list``), by name."""
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True,
+                            check=True).stdout
+    return [line.split()[0] for line in listed.splitlines() if line.strip()]
+
+
+def remove(names: Sequence[str]) -> None:
+    """Delete the namespaces ``names`` that exist (their devices go with them)."""
+    present = set(namespaces())
+    for name in names:
+        if name in present:
+            subprocess.run(["ip", "netns", "delete", name], capture_output=True, check=False)
+
+
+def remove_leftovers(run_id: str) -> list[str]:
+    """Delete the namespaces a run of id ``run_id`` left (killed before it could); which."""
+    left = [name for name in namespaces() if name.startswith(f"{PREFIX}{run_id}-")]
+    remove(left)
+    return left
+
+
+def create(plan: HostPlan) -> None:
+    """Make the run's namespaces, the bridge and one veth per host, addressed and up."""
+    for name in plan.namespaces:
+        _ip("netns", "add", name)
+    _ip("link", "set", "lo", "up", namespace=plan.switch)
+    _ip("link", "add", plan.bridge, "type", "bridge", namespace=plan.switch)
+    _ip("link", "set", plan.bridge, "up", namespace=plan.switch)
+    for host in plan.hosts:
+        _connect(plan, host)
+
+
+def _connect(plan: HostPlan, host: Host) -> None:
+    _ip("link", "add", host.device, "netns", host.namespace, "type", "veth", "peer", "name",
+        host.port, "netns", plan.switch)
+    _ip("link", "set", host.port, "master", plan.bridge, "up", namespace=plan.switch)
+    _ip("link", "set", "lo", "up", namespace=host.namespace)
+    _ip("addr", "add", f"{host.address}/{plan.prefix}", "dev", host.device,
+        namespace=host.namespace)
+    _ip("link", "set", host.device, "up", namespace=host.namespace)
+
+
+@contextlib.contextmanager
+def made(plan: HostPlan) -> Iterator[HostPlan]:
+    """The run's hosts, made (after removing a killed run's leftovers) and removed again on
+    every way out."""
+    remove_leftovers(plan.run_id)
+    try:
+        create(plan)
+        yield plan
+    finally:
+        remove(plan.namespaces)
+
+
+def in_namespace(namespace: str, argv: Sequence[str]) -> tuple[str, ...]:
+    """``argv`` run inside ``namespace`` (``ip netns exec`` execs it: the pid is the node's)."""
+    return ("ip", "netns", "exec", namespace, *argv)
+
+
+@contextlib.contextmanager
+def entered(namespace: str) -> Iterator[None]:
+    """The calling thread inside ``namespace``, and back in its own on the way out (threads
+    it starts meanwhile, rclpy's among them, stay where they were started)."""
+    with open("/proc/self/ns/net", "rb") as own, open(NETNS_DIR / namespace, "rb") as target:
+        if _LIBC.setns(target.fileno(), _CLONE_NEWNET) != 0:
+            raise OSError(ctypes.get_errno(), f"setns into {namespace}")
+        try:
+            yield
+        finally:
+            if _LIBC.setns(own.fileno(), _CLONE_NEWNET) != 0:
+                raise OSError(ctypes.get_errno(), "setns back")
