@@ -21,7 +21,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
-.PHONY: setup demo test test-fast bench reproduction links-study clean distclean
+.PHONY: setup system-packages demo test test-fast bench reproduction links-study clean distclean
 
 setup: $(BUILD_STAMP)
 
@@ -47,7 +47,15 @@ $(BUILD_STAMP): $(PIP_STAMP) $(BUILD_INPUTS)
 demo: setup
 	cd "$(ROOT)" && ./fwds run default --out runs/demo --overwrite
 
-test: setup
+# fwds run --hosts per-robot --link-loss needs iptables (Debian's package); as root, install it
+# (hosts need root anyway). Without root nothing is installed and the host tests say why.
+system-packages:
+	@command -v iptables >/dev/null || [ "$$(id -u)" != 0 ] || \
+	  apt-get install -y --no-install-recommends iptables >/dev/null 2>&1 || \
+	  { apt-get update >/dev/null 2>&1 && \
+	    apt-get install -y --no-install-recommends iptables >/dev/null 2>&1; }
+
+test: setup system-packages
 	cd "$(ROOT)" && ./fwds-env pytest
 
 # The tests that start no DDS and run no whole-scenario batch (markers in pyproject.toml):

@@ -12,18 +12,24 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from fwds_bringup.analysis.run_data import read_run
-from fwds_bringup.dds.hosts import create, namespaces, remove, require_root
-from fwds_bringup.dds.orchestrator import Status, run
-from fwds_bringup.launch.hosts import host_plan, run_id
+from fwds_bringup.bag.format import NETWORK_KEY
+from fwds_bringup.bag.reader import read_bag
+from fwds_bringup.cli import EXIT_BAD_INPUT, main
+from fwds_bringup.dds.hosts import apply_faults, create, namespaces, remove, require_root
+from fwds_bringup.launch.graph import robot_names
+from fwds_bringup.launch.hosts import Discovery, PacketFaults, host_plan, run_id
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.errors import ConfigError
-from fwds_sim.wire.contract import RunMode
+from fwds_kinematics.leader_input import STALE_TIMEOUT
+from fwds_sim.wire.contract import START_TOPIC, Mode, RunMode
+from fwds_sim.wire.time import header_stamp_ns
 from tests.support.bringup_support import short_scenario
-from tests.support.dds_support import after_line, domain, finish, start_run
+from tests.support.dds_support import after_line, finish, start_run
 from tests.support.metrics_support import valid_document
 
 pytestmark = pytest.mark.dds
@@ -34,17 +40,22 @@ def _ours(out: Path) -> list[str]:
 
 
 @pytest.mark.timeout(150)
+@pytest.mark.parametrize("discovery", list(Discovery))
 def test_lockstep_across_hosts_equals_the_batch_run_and_leaves_no_namespace(
-        tmp_path: Path) -> None:
-    scenario = load_scenario(short_scenario(tmp_path, "default", 3.0))
+        tmp_path: Path, discovery: Discovery) -> None:
+    path = short_scenario(tmp_path, "default", 3.0)
+    scenario = load_scenario(path)
     out = tmp_path / "run"
     # A killed run into the same directory left its namespaces: this run removes them.
     out.mkdir()
     create(host_plan(scenario, node_specs(scenario, RunMode.LOCKSTEP), run_id(out)))
     assert _ours(out)
-    result = run(scenario, out, RunMode.LOCKSTEP, domain(), overwrite=True, figures=False,
-                 hosts=True)
-    assert result.status is Status.OK
+    # A process of its own, as `fwds run` is: Fast DDS reads its profile once per process.
+    process = start_run(path, out, "--hosts", "per-robot", "--discovery", discovery.value,
+                        "--overwrite", "--no-figures")
+    output = finish(process, timeout=120)
+    assert process.returncode == 0, output
+    assert f"4 hosts, {discovery.value} discovery" in output
     assert _ours(out) == []
     batch = simulate(scenario.formation, scenario.initial, scenario.timing)
     recorded = read_run(out / "bag")
@@ -55,7 +66,12 @@ def test_lockstep_across_hosts_equals_the_batch_run_and_leaves_no_namespace(
                                        rtol=0, atol=1e-9)
     # Each node ran in its host's namespace, on its host's profile.
     profiles = sorted(p.stem for p in (out / "hosts").glob("*.xml"))
-    assert profiles == ["base", "follower1", "follower2", "leader"]
+    server = ["discovery_server"] if discovery is Discovery.SERVER else []
+    assert profiles == sorted(["base", "follower1", "follower2", "leader", "fwds_recorder",
+                               *server])
+    if server:
+        log = (out / "logs" / "discovery_server.log").read_text()
+        assert "Server is running" in log
 
 
 @pytest.mark.timeout(150)
@@ -120,3 +136,85 @@ def test_the_hosts_reach_each_other_and_nothing_else(tmp_path: Path) -> None:
     finally:
         remove(plan.namespaces)
     assert not [n for n in namespaces() if n.startswith(f"fwds-{plan.run_id}-")]
+
+
+def _stale_at(log: Path, start_ns: int) -> list[float]:
+    """When (s after the start) the controller whose log this is went on stale input."""
+    times = []
+    for line in log.read_text().splitlines():
+        if "mode: stale input" in line:
+            stamp = line.split("]")[1].strip(" [")
+            times.append(float(stamp) - start_ns / 1e9)
+    return times
+
+
+@pytest.mark.timeout(150)
+def test_a_5_s_link_outage_is_stale_input_a_stop_and_a_reconvergence(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    process = start_run(short_scenario(tmp_path, "default", 14.0), out, "--mode", "realtime",
+                        "--hosts", "per-robot", "--link-outage", "follower1=4:9",
+                        "--no-figures")
+    output = finish(process, timeout=120)
+    assert process.returncode == 0, output
+    run_data = read_run(out / "bag")
+    header = yaml.safe_load(read_bag(out / "bag").custom_data[NETWORK_KEY])
+    assert header["faults"]["outage"] == {"follower1": [4.0, 9.0]}
+    start_ns = _start_stamp(out)
+    # Stale within the deadline: no posture for 0.5 s (its log says when: the bag lost what
+    # the link could not carry).
+    (first, *_) = _stale_at(out / "logs" / "controller_follower1.log", start_ns)
+    assert 4.0 + STALE_TIMEOUT - 0.05 <= first <= 4.0 + STALE_TIMEOUT + 0.2, output
+    robot = run_data.robots["follower1"]
+    stopped = (robot.time > 8.0) & (robot.time < 8.9)
+    assert stopped.any() and np.abs(robot.speed[stopped]).max() < 0.02
+    status = run_data.followers["follower1"]
+    resumed = [t for t, m in zip(status.time, status.mode, strict=True)
+               if t > 9.0 and m == Mode.TRACKING]
+    assert resumed and resumed[0] < 10.0
+    assert status.position_error[-1] < 0.05  # re-converged
+    other = run_data.followers["follower2"]
+    assert Mode.STALE_INPUT not in [m for t, m in zip(other.time, other.mode, strict=True)
+                                    if t > 0.5]
+
+
+def _start_stamp(out: Path) -> int:
+    """The realtime run's start stamp (ns, wall time) from its bag."""
+    (start,) = [m.raw for m in read_bag(out / "bag").messages if m.topic == START_TOPIC]
+    return header_stamp_ns(start)
+
+
+def test_loss_and_rate_are_the_kernels_own_in_the_robots_namespace(tmp_path: Path) -> None:
+    scenario = load_scenario(short_scenario(tmp_path, "default", 1.0))
+    plan = host_plan(scenario, node_specs(scenario, RunMode.LOCKSTEP), run_id(tmp_path))
+    faults = PacketFaults.parse(["follower1=0.2"], ["1mbit"], robot_names(scenario))
+    assert faults.loss == {"follower1": 0.2} and set(faults.rate) == {
+        "leader", "follower1", "follower2"}
+    create(plan)
+    try:
+        apply_faults(plan, faults)
+        for host in plan.hosts[1:]:
+            rules = subprocess.run(["ip", "netns", "exec", host.namespace, "iptables", "-S"],
+                                   capture_output=True, text=True, check=True).stdout
+            dropping = "--probability 0.2" in rules
+            assert dropping is (host.name == "follower1"), rules
+            qdisc = subprocess.run(["ip", "netns", "exec", host.namespace, "tc", "qdisc",
+                                    "show", "dev", host.device], capture_output=True, text=True,
+                                   check=True).stdout
+            assert "tbf" in qdisc and "1Mbit" in qdisc, qdisc
+    finally:
+        remove(plan.namespaces)
+
+
+@pytest.mark.parametrize(("args", "named"), [
+    (["--hosts", "per-robot", "--link-loss", "1.5"], "--link-loss"),
+    (["--hosts", "per-robot", "--link-loss", "nobody=0.1"], "--link-loss"),
+    (["--hosts", "per-robot", "--link-rate", "fast"], "--link-rate"),
+    (["--hosts", "per-robot", "--link-outage", "follower1=5:4"], "--link-outage"),
+    (["--link-loss", "0.1"], "--link-loss"),
+    (["--discovery", "server"], "--discovery"),
+])
+def test_a_bad_network_option_exits_2_naming_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], named: str) -> None:
+    scenario = short_scenario(tmp_path, "default", 1.0)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "run"), *args]) == EXIT_BAD_INPUT
+    assert named in capsys.readouterr().err

@@ -34,6 +34,8 @@ SCENARIO_KEY = "fwds.scenario"
 """``custom_data`` key of the scenario's YAML text."""
 SCENARIO_NAME_KEY = "fwds.scenario_name"
 """``custom_data`` key of the scenario's name."""
+NETWORK_KEY = "fwds.network"
+"""``custom_data`` key of a host run's network (YAML: hosts, discovery, packet faults)."""
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 """The message types of ROS 2 Jazzy, for (de)serializing and for connections' definitions."""

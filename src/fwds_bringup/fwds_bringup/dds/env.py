@@ -37,7 +37,8 @@ MAX_DOMAIN_ID = 232
 _PORT_BASE, _DOMAIN_GAIN, _PARTICIPANT_GAIN = 7400, 250, 2
 _DISCOVERY_MULTICAST, _DISCOVERY_UNICAST, _USER_UNICAST = 0, 10, 11
 
-_PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+"""The variable that names a process's Fast DDS profile."""
 _SOURCE = "environment"
 _MUST_BE_UNSET = {
     "ROS_STATIC_PEERS": "peers are contacted whatever the discovery range",
@@ -99,7 +100,7 @@ def child_environment(base: Mapping[str, str], domain_id: int,
     env = dict(base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env[_PROFILE_VARIABLE] = str(profile if profile is not None else loopback_profile())
+    env[PROFILE_VARIABLE] = str(profile if profile is not None else loopback_profile())
     # A crashing child's last log lines must be in its log file, not in a lost buffer.
     env["PYTHONUNBUFFERED"] = "1"
     return env
@@ -121,23 +122,23 @@ def host_environment(base: Mapping[str, str], profile: Path) -> dict[str, str]:
     whose Fast DDS profile is ``profile``."""
     env = dict(base)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
-    env[_PROFILE_VARIABLE] = str(profile)
+    env[PROFILE_VARIABLE] = str(profile)
     return env
 
 
 def _check_profile(path_text: str | None, allowed: Callable[[str], bool] = _is_loopback,
                    where: str = "loopback") -> None:
     if not path_text:
-        raise _refuse(_PROFILE_VARIABLE, f"the path of a Fast DDS profile confined to {where}",
+        raise _refuse(PROFILE_VARIABLE, f"the path of a Fast DDS profile confined to {where}",
                       path_text)
     path = Path(path_text)
     # A wrong path makes Fast DDS silently fall back to its defaults (every interface).
     if not path.is_file():
-        raise _refuse(_PROFILE_VARIABLE, "an existing Fast DDS profile file", path_text)
+        raise _refuse(PROFILE_VARIABLE, "an existing Fast DDS profile file", path_text)
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as error:
-        raise _refuse(_PROFILE_VARIABLE, "a well-formed Fast DDS XML profile",
+        raise _refuse(PROFILE_VARIABLE, "a well-formed Fast DDS XML profile",
                       f"{path_text}: {error}") from error
 
     def elements(tag: str, under: ET.Element = root) -> list[ET.Element]:
@@ -148,17 +149,17 @@ def _check_profile(path_text: str | None, allowed: Callable[[str], bool] = _is_l
         return [(e.text or "").strip() for e in elements(tag)]
 
     if texts("useBuiltinTransports") != ["false"]:
-        raise _refuse(f"{_PROFILE_VARIABLE} ({path_text})", "useBuiltinTransports false "
+        raise _refuse(f"{PROFILE_VARIABLE} ({path_text})", "useBuiltinTransports false "
                       "(the builtin UDP transport binds every interface)",
                       texts("useBuiltinTransports"))
     whitelist = [(a.text or "") for w in elements("interfaceWhiteList")
                  for a in elements("address", w)]
     addresses = whitelist + texts("address")
     if not whitelist or not all(allowed(a) for a in addresses):
-        raise _refuse(f"{_PROFILE_VARIABLE} ({path_text})",
+        raise _refuse(f"{PROFILE_VARIABLE} ({path_text})",
                       f"a UDP interface whitelist and locators on {where} only", addresses)
     if where != "loopback" and "SHM" in texts("type"):
-        raise _refuse(f"{_PROFILE_VARIABLE} ({path_text})", "no SHM transport (shared memory "
+        raise _refuse(f"{PROFILE_VARIABLE} ({path_text})", "no SHM transport (shared memory "
                       "passes between the hosts of one machine)", texts("type"))
 
 
@@ -167,7 +168,7 @@ def check_confined(env: Mapping[str, str]) -> None:
     that has no valid ``ROS_DOMAIN_ID`` of its own."""
     _check_range(env, "LOCALHOST")
     _check_rest(env)
-    _check_profile(env.get(_PROFILE_VARIABLE))
+    _check_profile(env.get(PROFILE_VARIABLE))
     _check_domain(env)
 
 
@@ -176,7 +177,7 @@ def check_host_confined(env: Mapping[str, str], addresses: Collection[str]) -> N
     address but ``addresses`` (the run's hosts'), or that has no valid ``ROS_DOMAIN_ID``."""
     _check_range(env, "SUBNET")
     _check_rest(env)
-    _check_profile(env.get(_PROFILE_VARIABLE), lambda a: a.strip() in addresses,
+    _check_profile(env.get(PROFILE_VARIABLE), lambda a: a.strip() in addresses,
                    "the run's hosts (" + ", ".join(sorted(addresses)) + ")")
     _check_domain(env)
 
@@ -196,9 +197,9 @@ def _check_rest(env: Mapping[str, str]) -> None:
         raise _refuse("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp (the loopback profile is Fast "
                       "DDS's)", rmw)
     newer = env.get("FASTDDS_DEFAULT_PROFILES_FILE")
-    if newer and newer != env.get(_PROFILE_VARIABLE):
+    if newer and newer != env.get(PROFILE_VARIABLE):
         raise _refuse("FASTDDS_DEFAULT_PROFILES_FILE",
-                      f"unset or {env.get(_PROFILE_VARIABLE)}", newer)
+                      f"unset or {env.get(PROFILE_VARIABLE)}", newer)
 
 
 def _check_domain(env: Mapping[str, str]) -> None:

@@ -18,7 +18,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from fwds_bringup.dds.errors import RunFailedError
-from fwds_bringup.launch.hosts import PREFIX, Host, HostPlan
+from fwds_bringup.launch.hosts import PREFIX, Host, HostPlan, PacketFaults
 from fwds_kinematics.errors import ConfigError
 
 _CLONE_NEWNET = 0x40000000  # linux/sched.h
@@ -83,13 +83,70 @@ def _connect(plan: HostPlan, host: Host) -> None:
     _ip("link", "set", host.device, "up", namespace=host.namespace)
 
 
+def _run_in(namespace: str, *command: str) -> None:
+    done = subprocess.run(["ip", "netns", "exec", namespace, *command], capture_output=True,
+                          text=True, check=False)
+    if done.returncode != 0:
+        raise RunFailedError(f"{' '.join(command)} in {namespace}: {done.stderr.strip()}")
+
+
+def apply_faults(plan: HostPlan, faults: PacketFaults) -> None:
+    """Each robot's packet faults, in its namespace: random loss of packets in and out on its
+    veth (iptables' statistic match), and a token-bucket cap on what it sends (tc tbf)."""
+    for host in plan.hosts:
+        loss = faults.loss.get(host.name, 0.0)
+        if loss > 0.0:
+            for chain, way in (("INPUT", "-i"), ("OUTPUT", "-o")):
+                _run_in(host.namespace, "iptables", "-A", chain, way, host.device, "-m",
+                        "statistic", "--mode", "random", "--probability", f"{loss:.6f}",
+                        "-j", "DROP")
+        rate = faults.rate.get(host.name)
+        if rate is not None:
+            _run_in(host.namespace, "tc", "qdisc", "add", "dev", host.device, "root", "tbf",
+                    "rate", rate, "burst", "32kbit", "latency", "400ms")
+
+
+class Outages:
+    """The robots' link outages of a run, each a shell in the robot's namespace that drops
+    every packet on its veth from ``start`` to ``end`` s after :meth:`start`, stopped by
+    :meth:`stop` (or with the namespaces)."""
+
+    def __init__(self, plan: HostPlan, faults: PacketFaults) -> None:
+        self._plan, self._faults = plan, faults
+        self._running: list[subprocess.Popen[bytes]] = []
+
+    def start(self) -> None:
+        """The run has started: count from now."""
+        for host in self._plan.hosts:
+            window = self._faults.outage.get(host.name)
+            if window is None:
+                continue
+            rules = [f"{chain} {way} {host.device} -j DROP"
+                     for chain, way in (("INPUT", "-i"), ("OUTPUT", "-o"))]
+            script = (f"sleep {window[0]}; " + "; ".join(f"iptables -I {r}" for r in rules)
+                      + f"; sleep {window[1] - window[0]}; "
+                      + "; ".join(f"iptables -D {r}" for r in rules))
+            self._running.append(subprocess.Popen(
+                ["ip", "netns", "exec", host.namespace, "sh", "-c", script],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+
+    def stop(self) -> None:
+        """End the outages that are still to come or under way."""
+        for process in self._running:
+            if process.poll() is None:
+                process.kill()
+            process.wait()
+
+
 @contextlib.contextmanager
-def made(plan: HostPlan) -> Iterator[HostPlan]:
-    """The run's hosts, made (after removing a killed run's leftovers) and removed again on
-    every way out."""
+def made(plan: HostPlan, faults: PacketFaults | None = None) -> Iterator[HostPlan]:
+    """The run's hosts, made (after removing a killed run's leftovers) with their packet
+    ``faults``, and removed again on every way out."""
     remove_leftovers(plan.run_id)
     try:
         create(plan)
+        if faults is not None:
+            apply_faults(plan, faults)
         yield plan
     finally:
         remove(plan.namespaces)

@@ -11,6 +11,7 @@ before the children are stopped, on every way out.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import enum
 import shutil
 import signal
@@ -19,12 +20,19 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from fwds_bringup.analysis import pipeline as outputs
 from fwds_bringup.analysis.pipeline import RunSummary
 from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE
-from fwds_bringup.dds.env import check_confined, check_host_confined, host_environment
+from fwds_bringup.dds.env import (
+    PROFILE_VARIABLE,
+    check_confined,
+    check_host_confined,
+    host_environment,
+)
 from fwds_bringup.dds.errors import ChildExitedError, RunFailedError
-from fwds_bringup.dds.hosts import entered, in_namespace, made, require_root
+from fwds_bringup.dds.hosts import Outages, entered, in_namespace, made, require_root
 from fwds_bringup.dds.processes import Children, ChildSpec, node_command
 from fwds_bringup.dds.recorder import Recording, RecordPlan, record
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
@@ -38,7 +46,16 @@ from fwds_bringup.launch.graph import (
     subscription_counts,
     topics,
 )
-from fwds_bringup.launch.hosts import HostPlan, host_plan, host_profile, run_id
+from fwds_bringup.launch.hosts import (
+    SERVER_NODE,
+    Discovery,
+    Host,
+    HostPlan,
+    PacketFaults,
+    host_plan,
+    host_profile,
+    run_id,
+)
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode
@@ -91,26 +108,52 @@ def node_child(spec: NodeSpec, out: Path, namespace: str | None = None) -> Child
 
 @dataclass(frozen=True)
 class _Hosts:
-    """A host run's hosts and each host's environment (profiles written to ``out/hosts``)."""
+    """A host run's hosts, each host's environment and the recorder's (profiles written to
+    ``out/hosts``), and the discovery server to start first, if the run has one."""
 
     plan: HostPlan
     env: dict[str, dict[str, str]]
+    recorder_env: dict[str, str]
+    server: ChildSpec | None
+    discovery: Discovery
+    faults: PacketFaults
 
     @staticmethod
     def make(scenario: Scenario, specs: Sequence[NodeSpec], out: Path,
-             env: Mapping[str, str]) -> _Hosts:
+             env: Mapping[str, str], discovery: Discovery, faults: PacketFaults) -> _Hosts:
         require_root()
         plan = host_plan(scenario, specs, run_id(out))
         folder = out / "hosts"
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir(parents=True)
-        envs = {}
-        for host in plan.hosts:
-            profile = folder / f"{host.name}.xml"
-            profile.write_text(host_profile(plan, host), encoding="utf-8")
-            envs[host.name] = host_environment(env, profile)
-            check_host_confined(envs[host.name], plan.addresses)
-        return _Hosts(plan, envs)
+
+        def environment(name: str, host: Host, role: str) -> dict[str, str]:
+            profile = folder / f"{name}.xml"
+            profile.write_text(host_profile(plan, host, discovery, role), encoding="utf-8")
+            checked = host_environment(env, profile)
+            check_host_confined(checked, plan.addresses)
+            return checked
+
+        envs = {host.name: environment(host.name, host, "CLIENT") for host in plan.hosts}
+        base = plan.host_of(RECORDER)
+        # The recorder hears of every endpoint: a super client of the server.
+        recorder = environment(RECORDER, base, "SUPER_CLIENT")
+        server = None
+        if discovery is Discovery.SERVER:
+            profile = Path(environment(SERVER_NODE, base, "SERVER")[PROFILE_VARIABLE])
+            binary = str(Path(sys.executable).parent / "fast-discovery-server")
+            server = ChildSpec(SERVER_NODE, in_namespace(base.namespace, (binary, "-x",
+                                                                          str(profile))),
+                               out / "logs" / f"{SERVER_NODE}.log")
+        return _Hosts(plan, envs, recorder, server, discovery, faults)
+
+    def document(self) -> str:
+        """The network, for the bag's metadata: hosts, discovery, packet faults."""
+        return yaml.safe_dump({
+            "hosts": {h.name: {"namespace": h.namespace, "address": h.address,
+                               "nodes": list(h.nodes)} for h in self.plan.hosts},
+            "discovery": self.discovery.value,
+            "faults": yaml.safe_load(self.faults.document())}, sort_keys=False)
 
     def of(self, node: str) -> tuple[str, dict[str, str]]:
         """The namespace and environment of ``node``'s host."""
@@ -125,41 +168,56 @@ class _Hosts:
 def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         domain_id: int | None = None, *, overwrite: bool = False,
         nodes: Sequence[NodeSpec] | None = None, figures: bool = True,
-        hosts: bool = False) -> RunResult:
+        hosts: bool = False, discovery: Discovery = Discovery.SIMPLE,
+        faults: PacketFaults | None = None) -> RunResult:
     """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
     one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
     parameters); ``figures``: whether the analysis draws the PNGs; ``hosts``: each robot on a
-    network host of its own (:mod:`fwds_bringup.launch.hosts`; needs root). Raises
+    network host of its own (:mod:`fwds_bringup.launch.hosts`; needs root), its participants
+    finding each other as ``discovery`` says, with packet ``faults`` on the robots' links;
+    call it so in a process that has not started
+    DDS yet, as ``fwds run`` is (Fast DDS reads its profile once per process, and the
+    recorder's is the base station's). Raises
     :class:`ConfigError` for bad input, before anything starts."""
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
                                         "metrics.json")
     # The bag gets the scenario only when it closes; a run killed before then keeps it here.
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
-    placed = _Hosts.make(scenario, specs, out, env) if hosts else None
+    placed = (_Hosts.make(scenario, specs, out, env, discovery, faults or PacketFaults())
+              if hosts else None)
     children = [(node_child(spec, out), env) if placed is None else
                 (node_child(spec, out, placed.of(spec.name)[0]), placed.of(spec.name)[1])
                 for spec in specs]
     plan = record_plan(scenario, mode, specs)
+    if placed is not None:
+        plan = dataclasses.replace(plan, network=placed.document())
     bag = out / "bag"
     stop = StopRequest()
-    where = "" if placed is None else f", {len(placed.plan.hosts)} hosts"
+    where = "" if placed is None else (f", {len(placed.plan.hosts)} hosts, "
+                                       f"{discovery.value} discovery")
     print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes{where}, "
           f"ROS_DOMAIN_ID={domain}", flush=True)
     own_env, check = (env, check_confined) if placed is None else (
-        placed.of(RECORDER)[1], placed.check)
+        placed.recorder_env, placed.check)
     with stop_on_signals(stop), confined(own_env, check), _made(placed) as base:
         running = Children()
+        outages = None if placed is None else Outages(placed.plan, placed.faults)
         try:
+            if placed is not None and placed.server is not None:
+                running.start(placed.server, placed.recorder_env)
             for child, child_env in children:
                 running.start(child, child_env)
             with base:
-                recording = record(plan, bag, domain, running.check, stop)
+                recording = record(plan, bag, domain, running.check, stop,
+                                   None if outages is None else outages.start)
         except (ChildExitedError, RunFailedError) as error:
             print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {out / 'logs'}",
                   file=sys.stderr, flush=True)
             return RunResult(Status.FAILED, bag)
         finally:
+            if outages is not None:
+                outages.stop()
             running.stop()
     if recording.interrupted_by is not None:
         print(f"fwds: stopped by {signal.Signals(recording.interrupted_by).name} at "
@@ -187,7 +245,7 @@ def _made(placed: _Hosts | None) -> Iterator[contextlib.AbstractContextManager[N
     if placed is None:
         yield contextlib.nullcontext()
         return
-    with made(placed.plan):
+    with made(placed.plan, placed.faults):
         yield entered(placed.plan.host_of(RECORDER).namespace)
 
 

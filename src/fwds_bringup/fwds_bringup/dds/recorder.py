@@ -40,7 +40,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
 
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.format import NETWORK_KEY, SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder, Every, receive_time
 from fwds_bringup.dds.errors import RunFailedError
 from fwds_bringup.dds.lockstep import Lockstep, step_stamp
@@ -110,6 +110,8 @@ class RecordPlan:
     """The followers with a posture link node."""
     command_links: tuple[str, ...] = ()
     """The followers with a command link node."""
+    network: str = ""
+    """A host run's network (YAML), for the bag's metadata; empty on one host."""
 
 
 def _link_topics(plan: RecordPlan) -> list[tuple[str, str, str]]:
@@ -194,7 +196,8 @@ class Recorder:
         self._topic_of = {t.name: t for t in plan.topics}
         self._recorder = BagRecorder(
             plan.topics, bag, domain_id,
-            custom_data={SCENARIO_KEY: plan.scenario_text, SCENARIO_NAME_KEY: plan.scenario_name},
+            custom_data={SCENARIO_KEY: plan.scenario_text, SCENARIO_NAME_KEY: plan.scenario_name,
+                         **({NETWORK_KEY: plan.network} if plan.network else {})},
             log_time=receive_time if self._realtime else self._sim_log_time,
             on_message=self._on_message, publishers=plan.publishers)
         try:
@@ -370,9 +373,10 @@ class _Progress:
 
 
 def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None],
-           stop: StopRequest) -> Recording:
+           stop: StopRequest, on_start: Callable[[], None] | None = None) -> Recording:
     """Record a run from the gate to its end, calling ``check`` (raises if a child died)
-    between executor slices; return early, with what was recorded, on ``stop``."""
+    between executor slices and ``on_start`` once the gate has opened; return early, with
+    what was recorded, on ``stop``."""
     progress = _Progress(plan.duration, plan.mode)
     with Recorder(plan, bag, domain_id) as recorder:
         try:
@@ -383,6 +387,8 @@ def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None
             if stop.signal is None:
                 print(f"fwds run: all {len(plan.nodes)} nodes ready after {gate:.1f} s; "
                       "running", flush=True)
+                if on_start is not None:
+                    on_start()
             _until(recorder, lambda: recorder.finished, check, stop,
                    lambda: _stalled(recorder), progress)
             ran = time.monotonic() - started

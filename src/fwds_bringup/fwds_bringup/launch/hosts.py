@@ -11,11 +11,16 @@ and the addresses are a private /24 that exists only inside those namespaces.
 
 from __future__ import annotations
 
+import enum
 import hashlib
 import ipaddress
-from collections.abc import Sequence
-from dataclasses import dataclass
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
+
+import yaml
 
 from fwds_bringup.launch.graph import (
     LEADER_NODE,
@@ -28,6 +33,7 @@ from fwds_bringup.launch.graph import (
     robot_names,
 )
 from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.errors import ConfigError
 
 BASE = "base"
 """The base station's host name."""
@@ -35,6 +41,22 @@ PREFIX = "fwds-"
 """Every namespace a host run makes starts so (then the run's id)."""
 MAX_INITIAL_PEERS = 64
 """Participant ids probed per initial peer (one process per node: more than Fast DDS's 4)."""
+SERVER_PORT = 11811
+"""The discovery server's UDP port on the base station (Fast DDS's default)."""
+SERVER_PREFIX = "44.53.00.5f.45.50.52.4f.53.49.4d.41"
+"""The discovery server's GUID prefix: Fast DDS's for server id 0."""
+SERVER_NODE = "discovery_server"
+"""The discovery server's process name (on the base station)."""
+
+
+class Discovery(enum.Enum):
+    """How the participants of a host run find each other."""
+
+    SIMPLE = "simple"
+    """Unicast announcements to every host's address (initial peers)."""
+    SERVER = "server"
+    """Through a Fast DDS discovery server on the base station; every node its client (the
+    recorder a super client, which hears of every endpoint)."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +102,83 @@ class HostPlan:
         return (*(h.namespace for h in self.hosts), self.switch)
 
 
+Value = TypeVar("Value")
+
+RATE = re.compile(r"^[0-9]+(\.[0-9]+)?(bit|kbit|mbit|gbit)$")
+"""A bandwidth as ``tc`` takes it: ``500kbit``, ``2mbit``."""
+
+
+@dataclass(frozen=True)
+class PacketFaults:
+    """Packet-level faults on robots' links (the kernel's, in each robot's namespace):
+    ``loss`` the probability that a packet in or out is dropped, ``rate`` a bandwidth cap on
+    what the robot sends, ``outage`` a window (s from the run's start) in which every packet
+    in or out is dropped, each by robot name."""
+
+    loss: Mapping[str, float] = field(default_factory=dict)
+    rate: Mapping[str, str] = field(default_factory=dict)
+    outage: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    @staticmethod
+    def parse(losses: Sequence[str], rates: Sequence[str], robots: Sequence[str],
+              outages: Sequence[str] = ()) -> PacketFaults:
+        """``--link-loss``, ``--link-rate`` and ``--link-outage`` values, each ``VALUE``
+        (every robot) or ``ROBOT=VALUE``; a :class:`ConfigError` naming the option for a bad
+        one."""
+        return PacketFaults(_per_robot("--link-loss", losses, robots, _probability),
+                            _per_robot("--link-rate", rates, robots, _rate),
+                            _per_robot("--link-outage", outages, robots, _window))
+
+    def document(self) -> str:
+        """As YAML, for the bag's metadata."""
+        return yaml.safe_dump({"loss": dict(self.loss), "rate": dict(self.rate),
+                               "outage": {k: list(v) for k, v in self.outage.items()}},
+                              sort_keys=True)
+
+
+def _probability(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(text)
+    return value
+
+
+def _window(text: str) -> tuple[float, float]:
+    start, _, end = text.partition(":")
+    window = (float(start), float(end))
+    if not 0.0 <= window[0] < window[1]:
+        raise ValueError(text)
+    return window
+
+
+_ALLOWED = {"--link-loss": "a probability in [0, 1]",
+            "--link-rate": "a rate such as 500kbit or 2mbit",
+            "--link-outage": "START:END in s from the run's start, START < END"}
+
+
+def _rate(text: str) -> str:
+    if not RATE.match(text):
+        raise ValueError(text)
+    return text
+
+
+def _per_robot(option: str, values: Sequence[str], robots: Sequence[str],
+               convert: Callable[[str], Value]) -> dict[str, Value]:
+    found: dict[str, Value] = {}
+    for value in values:
+        robot, _, text = value.rpartition("=")
+        try:
+            converted = convert(text)
+        except ValueError:
+            raise ConfigError(option, option, _ALLOWED[option], value) from None
+        if robot and robot not in robots:
+            raise ConfigError(option, option, f"ROBOT=VALUE with a robot of the scenario "
+                              f"({', '.join(robots)})", value)
+        for name in [robot] if robot else robots:
+            found[name] = converted
+    return found
+
+
 def run_id(out: Path) -> str:
     """A run's id, from its output directory: a rerun into the same directory has the same
     id, so it finds (and removes) what a killed run there left."""
@@ -108,12 +207,38 @@ def host_plan(scenario: Scenario, nodes: Sequence[NodeSpec], run: str) -> HostPl
     return HostPlan(run, f"{PREFIX}{run}-switch", f"fb{run}", subnet.prefixlen, hosts)
 
 
-def host_profile(plan: HostPlan, host: Host) -> str:
+def _locator(address: str, port: int | None = None) -> str:
+    at = "" if port is None else f"<port>{port}</port>"
+    return f"<locator><udpv4><address>{address}</address>{at}</udpv4></locator>"
+
+
+def _discovery(plan: HostPlan, host: Host, discovery: Discovery, role: str) -> str:
+    """The ``<builtin>`` discovery part of a profile."""
+    own = _locator(host.address)
+    if discovery is Discovery.SIMPLE:
+        peers = "".join(_locator(h.address) for h in plan.hosts)
+        return (f"<metatrafficUnicastLocatorList>{own}</metatrafficUnicastLocatorList>"
+                f"<initialPeersList>{peers}</initialPeersList>")
+    server = _locator(plan.hosts[0].address, SERVER_PORT)
+    if role == "SERVER":
+        return (f"<discovery_config><discoveryProtocol>SERVER</discoveryProtocol>"
+                f"</discovery_config><metatrafficUnicastLocatorList>{server}"
+                "</metatrafficUnicastLocatorList>")
+    return (f"<discovery_config><discoveryProtocol>{role}</discoveryProtocol>"
+            f"<discoveryServersList><RemoteServer prefix=\"{SERVER_PREFIX}\">"
+            f"<metatrafficUnicastLocatorList>{server}</metatrafficUnicastLocatorList>"
+            "</RemoteServer></discoveryServersList></discovery_config>"
+            f"<metatrafficUnicastLocatorList>{own}</metatrafficUnicastLocatorList>")
+
+
+def host_profile(plan: HostPlan, host: Host, discovery: Discovery = Discovery.SIMPLE,
+                 role: str = "CLIENT") -> str:
     """``host``'s Fast DDS profile: UDPv4 only, on its own address (no shared memory, which
-    would pass between hosts through /dev/shm), discovery by unicast to every host's address
-    (its own too: a host runs several participants)."""
-    peers = "\n".join(f"            <locator><udpv4><address>{h.address}</address></udpv4>"
-                      "</locator>" for h in plan.hosts)
+    would pass between hosts through /dev/shm). Simple discovery: by unicast to every host's
+    address (its own too: a host runs several participants). Server discovery: as a
+    ``role`` (``CLIENT``, ``SUPER_CLIENT``, or ``SERVER`` for the server itself) of the
+    server on the base station."""
+    prefix = f"<prefix>{SERVER_PREFIX}</prefix>" if role == "SERVER" else ""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!-- fwds run, hosts per-robot, run {plan.run_id}: host {host.name} ({host.address}). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -130,17 +255,13 @@ def host_profile(plan: HostPlan, host: Host) -> str:
     </transport_descriptors>
     <participant profile_name="fwds_host" is_default_profile="true">
       <rtps>
+        {prefix}
         <userTransports>
           <transport_id>fwds_udpv4_host</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
-          <metatrafficUnicastLocatorList>
-            <locator><udpv4><address>{host.address}</address></udpv4></locator>
-          </metatrafficUnicastLocatorList>
-          <initialPeersList>
-{peers}
-          </initialPeersList>
+          {_discovery(plan, host, discovery, role)}
         </builtin>
       </rtps>
     </participant>

@@ -14,9 +14,12 @@ from fwds_bringup.verbs.common import (
     load,
     run_exit_code,
 )
+from fwds_kinematics.errors import ConfigError
 
 HELP = "one process per node over DDS, recorded"
 HOST_LAYOUTS = ("one", "per-robot")
+DISCOVERY = ("simple", "server")
+"""The values of :class:`fwds_bringup.launch.hosts.Discovery` (not imported for ``--help``)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,16 +38,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="one: every node on this host, DDS on loopback (default); "
                              "per-robot: each robot on a network host of its own (network "
                              "namespaces joined by a bridge; needs root)")
+    parser.add_argument("--discovery", choices=DISCOVERY, default=DISCOVERY[0],
+                        help="with --hosts per-robot: simple (unicast to every host, the "
+                             "default) or server (a Fast DDS discovery server on the base "
+                             "station)")
+    parser.add_argument("--link-loss", action="append", default=[], metavar="[ROBOT=]P",
+                        help="with --hosts per-robot: drop each packet in or out of a "
+                             "robot's host with probability P (every robot's, or ROBOT's); "
+                             "repeatable")
+    parser.add_argument("--link-rate", action="append", default=[], metavar="[ROBOT=]RATE",
+                        help="with --hosts per-robot: cap what a robot's host sends, e.g. "
+                             "500kbit or 2mbit; repeatable")
+    parser.add_argument("--link-outage", action="append", default=[],
+                        metavar="[ROBOT=]START:END",
+                        help="with --hosts per-robot: drop every packet of a robot's host "
+                             "from START to END s after the run's start; repeatable")
     add_no_figures(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     # Here, not at the top: only the DDS verbs need rclpy (and its libraries) loaded.
     from fwds_bringup.dds.orchestrator import run
+    from fwds_bringup.launch.graph import robot_names
+    from fwds_bringup.launch.hosts import Discovery, PacketFaults
     from fwds_sim.wire.contract import RunMode
 
     scenario = load(args.scenario, args.controller)
+    hosts = args.hosts == "per-robot"
+    for option, value, default in (("--discovery", args.discovery, DISCOVERY[0]),
+                                   ("--link-loss", args.link_loss, []),
+                                   ("--link-rate", args.link_rate, []),
+                                   ("--link-outage", args.link_outage, [])):
+        if not hosts and value != default:
+            raise ConfigError(option, option, "only with --hosts per-robot (one host has no "
+                              "network links)", value)
+    faults = PacketFaults.parse(args.link_loss, args.link_rate, robot_names(scenario),
+                                args.link_outage)
     result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
-                 overwrite=args.overwrite, figures=args.figures,
-                 hosts=args.hosts == "per-robot")
+                 overwrite=args.overwrite, figures=args.figures, hosts=hosts,
+                 discovery=Discovery(args.discovery), faults=faults)
     return run_exit_code(result.status, result.signal)
