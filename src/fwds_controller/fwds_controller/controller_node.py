@@ -249,15 +249,17 @@ class FollowerControllerNode(Node):
 
         self._cmd_pub = self.create_publisher(JointState, cmd_drive_topic(robot), DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
-        posture_qos = DATA_QOS if self._lockstep else deadline_qos(c.stale_timeout)
+        inputs = c.common.input_qos
+        posture_qos = inputs if self._lockstep else deadline_qos(c.stale_timeout,
+                                                                 c.common.input_kind)
         events = None if self._lockstep else SubscriptionEventCallbacks(
             deadline=self._on_deadline_missed)
         self._subs = [
             self.create_subscription(JointState, c.posture_topic, self._on_posture,
                                      posture_qos, event_callbacks=events),
-            self.create_subscription(Odometry, odom_topic(robot), self._on_odom, DATA_QOS),
+            self.create_subscription(Odometry, odom_topic(robot), self._on_odom, inputs),
             self.create_subscription(JointState, joint_states_topic(robot), self._on_joints,
-                                     DATA_QOS),
+                                     inputs),
         ]
         if c.linked and self._lockstep:
             self._subs.append(self.create_subscription(

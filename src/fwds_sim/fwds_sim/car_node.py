@@ -154,7 +154,7 @@ class CarNode(Node):
                                                  DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
         self._subs = [self.create_subscription(JointState, c.command_topic, self._on_command,
-                                               DATA_QOS)]
+                                               c.common.input_qos)]
         if c.linked and c.common.mode is RunMode.LOCKSTEP:
             self._subs.append(self.create_subscription(
                 DiagnosticArray, command_link_status_topic(robot), self._on_link_status,

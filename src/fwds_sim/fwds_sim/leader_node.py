@@ -219,9 +219,10 @@ class LeaderDriverNode(Node):
         self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DATA_QOS)
         self._subs = [
-            self.create_subscription(Odometry, odom_topic(leader), self._on_odom, DATA_QOS),
+            self.create_subscription(Odometry, odom_topic(leader), self._on_odom,
+                                     c.common.input_qos),
             self.create_subscription(JointState, joint_states_topic(leader), self._on_joints,
-                                     DATA_QOS),
+                                     c.common.input_qos),
             self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
                                      DATA_QOS, raw=True)]
         if self._lockstep:

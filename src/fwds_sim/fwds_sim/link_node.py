@@ -195,8 +195,8 @@ class LinkNode(Node):
         self._pub = self.create_publisher(
             JointState, delivered, deadline_qos(c.stale_timeout) if deadline else DATA_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, status, DATA_QOS)
-        self._sub = self.create_subscription(JointState, sent, self._on_message, DATA_QOS,
-                                             raw=True)
+        self._sub = self.create_subscription(JointState, sent, self._on_message,
+                                             c.common.input_qos, raw=True)
         self._gate = StartGate(self, [self._pub, self._status_pub], [self._sub], c.common,
                                self._on_start)
 

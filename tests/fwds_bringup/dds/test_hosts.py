@@ -138,6 +138,29 @@ def test_the_hosts_reach_each_other_and_nothing_else(tmp_path: Path) -> None:
     assert not [n for n in namespaces() if n.startswith(f"fwds-{plan.run_id}-")]
 
 
+@pytest.mark.timeout(150)
+def test_20_percent_loss_on_one_followers_link_converges_and_shows_in_the_metrics(
+        tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    seconds = 8.0
+    process = start_run(short_scenario(tmp_path, "default", seconds), out, "--mode",
+                        "realtime", "--hosts", "per-robot", "--link-loss", "follower1=0.2",
+                        "--no-figures")
+    output = finish(process, timeout=120)
+    assert process.returncode == 0, output
+    metrics = valid_document(out / "metrics.json")
+    assert metrics["all_converged"] is True, output
+    header = yaml.safe_load(read_bag(out / "bag").custom_data[NETWORK_KEY])
+    assert header["faults"]["loss"] == {"follower1": 0.2}
+    # Read best effort, late samples are not waited for: the latency stays low, and what the
+    # link lost is missing from the recording (the leader's 100 Hz and two followers' 50 Hz
+    # commands, a fifth of follower1's lost on the way to the base station).
+    latency = metrics["latency"]
+    assert latency["p99_ms"] < latency["deadline_ms"], latency
+    expected = seconds * (100 + 2 * 50)
+    assert 0.8 * expected < latency["samples"] < 0.98 * expected, latency
+
+
 def _stale_at(log: Path, start_ns: int) -> list[float]:
     """When (s after the start) the controller whose log this is went on stale input."""
     times = []
@@ -164,9 +187,13 @@ def test_a_5_s_link_outage_is_stale_input_a_stop_and_a_reconvergence(tmp_path: P
     # the link could not carry).
     (first, *_) = _stale_at(out / "logs" / "controller_follower1.log", start_ns)
     assert 4.0 + STALE_TIMEOUT - 0.05 <= first <= 4.0 + STALE_TIMEOUT + 0.2, output
+    # Stopped: what it sent during the outage is lost (read best effort), but from its last
+    # state before to its first after, a car that kept going at 0.75 m/s would have covered
+    # 3.75 m; one that stopped covers what it drove before it went stale and while braking.
     robot = run_data.robots["follower1"]
-    stopped = (robot.time > 8.0) & (robot.time < 8.9)
-    assert stopped.any() and np.abs(robot.speed[stopped]).max() < 0.02
+    before, after = np.flatnonzero(robot.time < 4.0)[-1], np.flatnonzero(robot.time > 9.0)[0]
+    covered = np.hypot(robot.x[after] - robot.x[before], robot.y[after] - robot.y[before])
+    assert covered < 1.0, covered
     status = run_data.followers["follower1"]
     resumed = [t for t, m in zip(status.time, status.mode, strict=True)
                if t > 9.0 and m == Mode.TRACKING]

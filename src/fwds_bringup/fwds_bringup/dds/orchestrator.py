@@ -56,9 +56,10 @@ from fwds_bringup.launch.hosts import (
     host_profile,
     run_id,
 )
-from fwds_bringup.launch.params import node_specs, write_params
+from fwds_bringup.launch.params import DEFAULT_INPUTS, node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode
+from fwds_sim.wire.qos import QosKind, RealtimeInputs
 
 
 class Status(enum.Enum):
@@ -85,10 +86,15 @@ class RunResult:
     summary: RunSummary | None = None
 
 
-def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec]) -> RecordPlan:
-    """What the recorder expects from ``nodes`` running ``scenario`` in ``mode``."""
+def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec],
+                inputs: RealtimeInputs = DEFAULT_INPUTS) -> RecordPlan:
+    """What the recorder expects from ``nodes`` running ``scenario`` in ``mode``; in realtime
+    it reads the data topics as the nodes do (``inputs``)."""
     timing = scenario.timing
-    return RecordPlan(mode=mode, topics=topics(scenario), nodes=tuple(n.name for n in nodes),
+    kind = inputs.kind if mode is RunMode.REALTIME else QosKind.DATA
+    read = tuple(dataclasses.replace(t, qos=kind) if t.qos is QosKind.DATA else t
+                 for t in topics(scenario))
+    return RecordPlan(mode=mode, topics=read, nodes=tuple(n.name for n in nodes),
                       publishers=publisher_counts(scenario, mode),
                       clock_subscribers=subscription_counts(scenario, mode).get(CLOCK_TOPIC, 0),
                       robots=robot_names(scenario), dt=timing.dt, steps=timing.steps,
@@ -169,17 +175,19 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         domain_id: int | None = None, *, overwrite: bool = False,
         nodes: Sequence[NodeSpec] | None = None, figures: bool = True,
         hosts: bool = False, discovery: Discovery = Discovery.SIMPLE,
-        faults: PacketFaults | None = None) -> RunResult:
+        faults: PacketFaults | None = None,
+        inputs: RealtimeInputs = DEFAULT_INPUTS) -> RunResult:
     """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
     one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
     parameters); ``figures``: whether the analysis draws the PNGs; ``hosts``: each robot on a
     network host of its own (:mod:`fwds_bringup.launch.hosts`; needs root), its participants
     finding each other as ``discovery`` says, with packet ``faults`` on the robots' links;
+    ``inputs``: how a realtime run reads its data topics;
     call it so in a process that has not started
     DDS yet, as ``fwds run`` is (Fast DDS reads its profile once per process, and the
     recorder's is the base station's). Raises
     :class:`ConfigError` for bad input, before anything starts."""
-    specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode)
+    specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode, inputs)
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
                                         "metrics.json")
     # The bag gets the scenario only when it closes; a run killed before then keeps it here.
@@ -189,7 +197,7 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     children = [(node_child(spec, out), env) if placed is None else
                 (node_child(spec, out, placed.of(spec.name)[0]), placed.of(spec.name)[1])
                 for spec in specs]
-    plan = record_plan(scenario, mode, specs)
+    plan = record_plan(scenario, mode, specs, inputs)
     if placed is not None:
         plan = dataclasses.replace(plan, network=placed.document())
     bag = out / "bag"

@@ -19,6 +19,8 @@ from fwds_kinematics.errors import ConfigError
 HELP = "one process per node over DDS, recorded"
 HOST_LAYOUTS = ("one", "per-robot")
 DISCOVERY = ("simple", "server")
+REALTIME_INPUTS = ("reliable", "best_effort")
+"""The values of :class:`fwds_sim.wire.qos.RealtimeInputs` (not imported for ``--help``)."""
 """The values of :class:`fwds_bringup.launch.hosts.Discovery` (not imported for ``--help``)."""
 
 
@@ -42,6 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --hosts per-robot: simple (unicast to every host, the "
                              "default) or server (a Fast DDS discovery server on the base "
                              "station)")
+    parser.add_argument("--realtime-inputs", choices=REALTIME_INPUTS, default=None,
+                        help="realtime: how the nodes and the recorder read the data topics: "
+                             "reliable (every sample, repaired) or best_effort (what arrives); "
+                             "default: README, \"QoS under loss\"")
     parser.add_argument("--link-loss", action="append", default=[], metavar="[ROBOT=]P",
                         help="with --hosts per-robot: drop each packet in or out of a "
                              "robot's host with probability P (every robot's, or ROBOT's); "
@@ -61,7 +67,9 @@ def main(args: argparse.Namespace) -> int:
     from fwds_bringup.dds.orchestrator import run
     from fwds_bringup.launch.graph import robot_names
     from fwds_bringup.launch.hosts import Discovery, PacketFaults
+    from fwds_bringup.launch.params import DEFAULT_INPUTS
     from fwds_sim.wire.contract import RunMode
+    from fwds_sim.wire.qos import RealtimeInputs
 
     scenario = load(args.scenario, args.controller)
     hosts = args.hosts == "per-robot"
@@ -74,7 +82,9 @@ def main(args: argparse.Namespace) -> int:
                               "network links)", value)
     faults = PacketFaults.parse(args.link_loss, args.link_rate, robot_names(scenario),
                                 args.link_outage)
+    inputs = DEFAULT_INPUTS if args.realtime_inputs is None else RealtimeInputs(
+        args.realtime_inputs)
     result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
                  overwrite=args.overwrite, figures=args.figures, hosts=hosts,
-                 discovery=Discovery(args.discovery), faults=faults)
+                 discovery=Discovery(args.discovery), faults=faults, inputs=inputs)
     return run_exit_code(result.status, result.signal)

@@ -12,10 +12,13 @@ from typing import TypeGuard
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.state import Limits, ModelKind, RobotParams
+from fwds_sim.ros.qos import PROFILES
 from fwds_sim.wire.contract import ROS_NAME, RunMode
+from fwds_sim.wire.qos import DEFAULT_REALTIME_INPUTS, QosKind, RealtimeInputs
 
 
 @dataclass(frozen=True)
@@ -218,6 +221,21 @@ class Common:
     """Per published topic, the subscriptions to match before reporting ready (start gate)."""
     publishers: dict[str, int]
     """Per subscribed topic, the publishers to match before reporting ready (start gate)."""
+    realtime_inputs: RealtimeInputs = DEFAULT_REALTIME_INPUTS
+    """Realtime: how the data topics are read."""
+
+    @property
+    def input_kind(self) -> QosKind:
+        """The QoS class of the node's data subscriptions: reliable in lockstep (every step's
+        message is needed), as ``realtime_inputs`` says in realtime."""
+        if self.mode is RunMode.LOCKSTEP:
+            return QosKind.DATA
+        return self.realtime_inputs.kind
+
+    @property
+    def input_qos(self) -> QoSProfile:
+        """:attr:`input_kind` as an rclpy profile."""
+        return PROFILES[self.input_kind]
 
     @property
     def period(self) -> float:
@@ -258,4 +276,7 @@ def read_common(p: Parameters) -> Common:
                                "topic must have matched, as <topic>=<count>")
     publishers = _gate_counts(p, "publishers", "start gate: publishers each subscribed topic "
                               "must have matched, as <topic>=<count>")
-    return Common(robot, mode, dt, rate_hz, subscribers, publishers)
+    inputs = RealtimeInputs(p.string("realtime_inputs", "realtime: how data topics are read",
+                                     DEFAULT_REALTIME_INPUTS.value,
+                                     choices=[r.value for r in RealtimeInputs]))
+    return Common(robot, mode, dt, rate_hz, subscribers, publishers, inputs)

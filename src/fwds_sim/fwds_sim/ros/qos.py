@@ -31,6 +31,7 @@ GATE_QOS = PROFILES[QosKind.GATE]
 """``/fwds/ready`` and ``/fwds/start``: reliable, transient local, keep last 100."""
 
 
-def deadline_qos(seconds: float) -> QoSProfile:
-    """A data topic with a QoS deadline of ``seconds`` (the leader posture in realtime)."""
-    return profile(with_deadline(QosKind.DATA, seconds))
+def deadline_qos(seconds: float, kind: QosKind = QosKind.DATA) -> QoSProfile:
+    """A topic of ``kind`` with a QoS deadline of ``seconds`` (the leader posture in
+    realtime)."""
+    return profile(with_deadline(kind, seconds))

@@ -19,6 +19,10 @@ class QosKind(enum.Enum):
     """Reliable, volatile, keep last 10."""
     GATE = "gate"
     """Reliable, transient local, keep last 100."""
+    LATEST = "latest"
+    """Best effort, volatile, keep last 10: a realtime input read as best effort, so that a
+    lost sample is not waited for (a reliable reader holds later samples until it is
+    repaired); writers stay reliable, which a best-effort reader matches."""
 
 
 @dataclass(frozen=True)
@@ -33,7 +37,8 @@ class QosSpec:
 
 
 QOS = {QosKind.DATA: QosSpec(100), QosKind.CLOCK: QosSpec(10),
-       QosKind.GATE: QosSpec(100, transient_local=True)}
+       QosKind.GATE: QosSpec(100, transient_local=True),
+       QosKind.LATEST: QosSpec(10, reliable=False)}
 """Every QoS class of the contract."""
 
 
@@ -42,3 +47,24 @@ def with_deadline(kind: QosKind, seconds: float) -> QosSpec:
     matches publishers offering one no longer, so both ends of such a topic use this."""
     spec = QOS[kind]
     return QosSpec(spec.depth, spec.reliable, spec.transient_local, seconds)
+
+
+class RealtimeInputs(enum.Enum):
+    """How a realtime run's nodes (and its recorder) read the data topics."""
+
+    RELIABLE = "reliable"
+    """As written (:attr:`QosKind.DATA`): every sample, in order, each lost one repaired."""
+    BEST_EFFORT = "best_effort"
+    """:attr:`QosKind.LATEST`: what arrives, when it arrives."""
+
+    @property
+    def kind(self) -> QosKind:
+        """The QoS class of a data topic's subscription."""
+        return QosKind.DATA if self is RealtimeInputs.RELIABLE else QosKind.LATEST
+
+
+DEFAULT_REALTIME_INPUTS = RealtimeInputs.BEST_EFFORT
+"""Measured across hosts with packet loss on a follower's link (README, "QoS under loss"):
+read reliably, a lost sample holds the later ones until it is repaired (command latency p99
+1.3-2.1 s at 5-40 % loss, the follower off its slot); best effort keeps p99 at 8-14 ms and the
+formation converged at up to 40 % loss."""
