@@ -245,3 +245,28 @@ def test_a_bad_network_option_exits_2_naming_it(
     scenario = short_scenario(tmp_path, "default", 1.0)
     assert main(["run", str(scenario), "--out", str(tmp_path / "run"), *args]) == EXIT_BAD_INPUT
     assert named in capsys.readouterr().err
+
+
+@pytest.mark.timeout(150)
+def test_the_dry_run_plan_is_what_the_run_does(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    path = short_scenario(tmp_path, "default", 1.0)
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--hosts", "per-robot", "--discovery",
+                 "server", "--dry-run"]) == 0
+    plan = capsys.readouterr().out
+    planned = {p.name: p.read_text() for p in sorted((out / "params").iterdir())}
+    profiles = {p.name: p.read_text() for p in sorted((out / "hosts").iterdir())}
+    assert not _ours(out)  # nothing made
+    hosts = {line.split()[1]: line.split(": ")[1].split(", ")
+             for line in plan.splitlines() if line.startswith("host ")}
+    process = start_run(path, out, "--hosts", "per-robot", "--discovery", "server",
+                        "--overwrite", "--no-figures")
+    output = finish(process, timeout=120)
+    assert process.returncode == 0, output
+    assert {p.name: p.read_text() for p in sorted((out / "params").iterdir())} == planned
+    assert {p.name: p.read_text() for p in sorted((out / "hosts").iterdir())} == profiles
+    network = yaml.safe_load(read_bag(out / "bag").custom_data[NETWORK_KEY])
+    assert {name: h["nodes"] for name, h in network["hosts"].items()} == hosts
+    for name, host in network["hosts"].items():
+        assert f"host {name} ({host['address']}/24)" in plan

@@ -126,8 +126,10 @@ class _Hosts:
 
     @staticmethod
     def make(scenario: Scenario, specs: Sequence[NodeSpec], out: Path,
-             env: Mapping[str, str], discovery: Discovery, faults: PacketFaults) -> _Hosts:
-        require_root()
+             env: Mapping[str, str], discovery: Discovery, faults: PacketFaults,
+             *, root: bool = True) -> _Hosts:
+        if root:
+            require_root()
         plan = host_plan(scenario, specs, run_id(out))
         folder = out / "hosts"
         shutil.rmtree(folder, ignore_errors=True)
@@ -169,6 +171,46 @@ class _Hosts:
     def check(self, env: Mapping[str, str]) -> None:
         """The orchestrator's own environment: the base station's."""
         check_host_confined(env, self.plan.addresses)
+
+
+def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
+            domain_id: int | None = None, *, overwrite: bool = False, hosts: bool = False,
+            discovery: Discovery = Discovery.SIMPLE,
+            inputs: RealtimeInputs = DEFAULT_INPUTS) -> str:
+    """What :func:`run` would start, where, with which environment, written into ``out``
+    (params files, host profiles) and told as text: the plan to follow by hand on real
+    machines (docs/dds_stack.md, "Hosts"). Starts nothing; needs no root."""
+    specs = node_specs(scenario, mode, inputs)
+    domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
+                                        "metrics.json")
+    placed = (_Hosts.make(scenario, specs, out, env, discovery, PacketFaults(), root=False)
+              if hosts else None)
+    names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)
+    where = "1 host" if placed is None else f"{len(placed.plan.hosts)} hosts"
+    lines = [f"fwds run --dry-run: {scenario.name}, {mode.value}, {len(specs)} nodes, {where}"
+             + ("" if placed is None else f", {discovery.value} discovery")
+             + f", ROS_DOMAIN_ID={domain}"]
+    groups = ([("this machine", "loopback", env, [s.name for s in specs] + [RECORDER])]
+              if placed is None else
+              [(h.name, f"{h.address}/{placed.plan.prefix}", placed.env[h.name], list(h.nodes))
+               for h in placed.plan.hosts])
+    by_name = {spec.name: spec for spec in specs}
+    for host, address, host_env, nodes in groups:
+        lines.append(f"host {host} ({address}): {', '.join(nodes)}")
+        shown = placed.recorder_env if placed is not None and RECORDER in nodes else host_env
+        lines.append("  env: " + " ".join(f"{n}={host_env[n]}" for n in names))
+        if placed is not None and placed.server is not None and RECORDER in nodes:
+            lines.append(f"  {SERVER_NODE}: {' '.join(placed.server.argv[4:])}")
+        for node in nodes:
+            if node == RECORDER:
+                lines.append(f"  {RECORDER}: the orchestrator (records, opens the start gate"
+                             f"{', keeps /clock' if mode is RunMode.LOCKSTEP else ''}), "
+                             f"{PROFILE_VARIABLE}={shown[PROFILE_VARIABLE]}")
+                continue
+            argv = node_command(by_name[node].module, node,
+                                write_params(by_name[node], out / "params"))
+            lines.append(f"  {node}: {' '.join(argv)}")
+    return "\n".join(lines)
 
 
 def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,

@@ -59,12 +59,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         metavar="[ROBOT=]START:END",
                         help="with --hosts per-robot: drop every packet of a robot's host "
                              "from START to END s after the run's start; repeatable")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="write the params files (and, with --hosts per-robot, the host "
+                             "profiles) into --out and print what would run where, with which "
+                             "environment; start nothing")
     add_no_figures(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     # Here, not at the top: only the DDS verbs need rclpy (and its libraries) loaded.
-    from fwds_bringup.dds.orchestrator import run
+    from fwds_bringup.dds.orchestrator import dry_run, run
     from fwds_bringup.launch.graph import robot_names
     from fwds_bringup.launch.hosts import Discovery, PacketFaults
     from fwds_bringup.launch.params import DEFAULT_INPUTS
@@ -84,6 +88,11 @@ def main(args: argparse.Namespace) -> int:
                                 args.link_outage)
     inputs = DEFAULT_INPUTS if args.realtime_inputs is None else RealtimeInputs(
         args.realtime_inputs)
+    if args.dry_run:
+        print(dry_run(scenario, args.out, RunMode(args.mode), args.domain_id,
+                      overwrite=args.overwrite, hosts=hosts,
+                      discovery=Discovery(args.discovery), inputs=inputs))
+        return 0
     result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
                  overwrite=args.overwrite, figures=args.figures, hosts=hosts,
                  discovery=Discovery(args.discovery), faults=faults, inputs=inputs)
