@@ -61,8 +61,10 @@ from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import (
     RejectionCounter,
     StampPairing,
+    StepCopies,
     check_input_stamp,
     refuse_not_newer,
+    take_by_step,
 )
 from fwds_sim.ros.params import (
     NON_NEGATIVE,
@@ -93,7 +95,6 @@ from fwds_sim.wire.time import NS_PER_S
 
 STEP_TOLERANCE = 1e-9
 """Lockstep: how close (relative) ``control_dt`` must be to a whole number of steps."""
-
 
 
 @dataclass(frozen=True)
@@ -231,10 +232,10 @@ class FollowerControllerNode(Node):
         self._own = StampPairing[Reading](("odom", "joints"))
         self._held_inputs: _Inputs | None = None
         """Lockstep: a complete step that came before the start."""
-        self._copies: list[msgs.PostureReading | None] = []
-        """Lockstep over a link: the copies received and not yet taken (None: rejected)."""
-        self._linked_step: tuple[int, int, Posture] | None = None
-        """Lockstep over a link: step k's stamp, copies delivered and own posture, once in."""
+        self._copies = StepCopies[msgs.PostureReading | None]()
+        """Lockstep over a link: the copies received, by step (None: refused)."""
+        self._own_posture: Posture | None = None
+        """Lockstep over a link: the own car's posture of the step the link's status counts."""
         self._leader = NewestInput[msgs.PostureReading]()
         """The newest posture taken, by stamp (ns; lockstep over a link: by step)."""
         self._state: tuple[int, Posture] | None = None
@@ -319,12 +320,13 @@ class FollowerControllerNode(Node):
     def _take_copy(self, msg: JointState) -> None:
         """Lockstep over a link: hold a copy for the step it came in; a damaged one counts
         (as rejected) among the step's copies. Its status comes with the step's answer."""
+        copy: msgs.PostureReading | None = None
         try:
-            self._copies.append(msgs.parse_leader_posture(msg, self.config.leader_wheelbase))
+            copy = msgs.parse_leader_posture(msg, self.config.leader_wheelbase)
         except msgs.BadMessageError as error:
             self._rejections.reject(self.config.posture_topic, error)
-            self._copies.append(None)
-        self._answer_linked()
+        for stamp_ns, copies in self._copies.copy(copy):
+            self._answer_linked(stamp_ns, copies)
 
     def _check_stamp(self, stamp_ns: int) -> None:
         expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
@@ -352,28 +354,18 @@ class FollowerControllerNode(Node):
             return
         link = readings["link"]
         assert isinstance(link, _LinkStep)
-        self._linked_step = (stamp_ns, link.delivered, _car_posture(readings))
-        self._answer_linked()
+        self._own_posture = _car_posture(readings)
+        for step_ns, copies in self._copies.status(stamp_ns, link.delivered):
+            self._answer_linked(step_ns, copies)
 
-    def _answer_linked(self) -> None:
-        """Lockstep over a link: once step k's link status and all the copies it counts are
-        in, take the copies by stamp and answer."""
-        if self._linked_step is None or len(self._copies) < self._linked_step[1]:
-            return
-        stamp_ns, delivered, posture = self._linked_step
-        self._linked_step = None
-        taken, self._copies = self._copies[:delivered], self._copies[delivered:]
-        topic = self.config.posture_topic
-        for copy in taken:
-            if copy is None:
-                continue
-            step = round(copy.stamp_ns / (self.config.common.dt * NS_PER_S))
-            try:
-                refuse_not_newer(self._leader.offer(step, copy), "leader posture",
-                                 copy.stamp_ns)
-            except msgs.BadMessageError as error:
-                self._rejections.reject(topic, error)
-        self._lockstep_answer(_Inputs(stamp_ns, None, posture))
+    def _answer_linked(self, stamp_ns: int, copies: list[msgs.PostureReading | None]) -> None:
+        """Lockstep over a link: step k's link status and all the copies it counts are in:
+        take the copies by stamp and answer."""
+        c = self.config
+        assert self._own_posture is not None  # the status is counted once the step is paired
+        take_by_step(self._leader, copies, c.common.dt, "leader posture", self._rejections,
+                     c.posture_topic)
+        self._lockstep_answer(_Inputs(stamp_ns, None, self._own_posture))
 
     def _lockstep_answer(self, inputs: _Inputs) -> None:
         if not self._gate.started:

@@ -40,9 +40,11 @@ from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import (
     RejectionCounter,
+    StepCopies,
     check_input_stamp,
     check_realtime_stamp,
     refuse_not_newer,
+    take_by_step,
 )
 from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS
@@ -140,10 +142,8 @@ class CarNode(Node):
         self._status_every = max(1, round(c.status_period / c.common.dt))
         self._newest = NewestInput[msgs.CommandReading]()
         """The newest command taken, by stamp (ns; lockstep over a link: by step)."""
-        self._copies: list[msgs.CommandReading | None] = []
-        """Lockstep over a link: the copies received and not yet taken (None: rejected)."""
-        self._link_count: int | None = None
-        """Lockstep over a link: the copies the link's status of the current step counts."""
+        self._copies = StepCopies[msgs.CommandReading | None]()
+        """Lockstep over a link: the copies received, by step (None: refused)."""
         self._start_ns = 0
         self._since_ns = 0
         """Realtime: when the car started and last integrated (ns)."""
@@ -193,14 +193,12 @@ class CarNode(Node):
             self._rejections.reject(c.command_topic, error)
             if lockstep and c.linked:
                 # One of the step's copies: the status with the step's counts comes later.
-                self._copies.append(None)
-                self._advance_linked()
+                self._advance_linked(self._copies.copy(None))
             elif self._gate.started:
                 self._publish_status(self._stamp_now())
             return
         if lockstep and c.linked:
-            self._copies.append(reading)
-            self._advance_linked()
+            self._advance_linked(self._copies.copy(reading))
         elif lockstep and self._step < c.steps:
             self._lockstep_advance(reading.command)
 
@@ -213,31 +211,23 @@ class CarNode(Node):
         except msgs.BadMessageError as error:
             self._rejections.reject(command_link_status_topic(c.common.robot), error)
             return
-        self._link_count = delivered
-        self._advance_linked()
+        self._advance_linked(self._copies.status(stamp_ns, delivered))
 
-    def _advance_linked(self) -> None:
-        """Lockstep over a link: once the step's status and all the copies it counts are in,
-        take them by stamp and advance under the newest, or stop if it is too old."""
+    def _advance_linked(self, steps: list[tuple[int, list[msgs.CommandReading | None]]]
+                        ) -> None:
+        """Lockstep over a link: for the step whose status and all the copies it counts are
+        in, take them by stamp and advance under the newest, or stop if it is too old."""
         c = self.config
-        count = self._link_count
-        if count is None or len(self._copies) < count or self._step >= c.steps:
-            return
-        self._link_count = None
-        taken, self._copies = self._copies[:count], self._copies[count:]
-        for copy in taken:
-            if copy is None:
-                continue
-            step = round(copy.stamp_ns / (c.common.dt * NS_PER_S))
-            try:
-                refuse_not_newer(self._newest.offer(step, copy), "command", copy.stamp_ns)
-            except msgs.BadMessageError as error:
-                self._rejections.reject(c.command_topic, error)
-        self._timed_out = self._newest.stale(self._step,
-                                             stale_steps(c.command_timeout, c.common.dt))
-        newest = self._newest.value
-        self._lockstep_advance(DriveInput.of(0.0, 0.0) if self._timed_out or newest is None
-                               else newest.command)
+        for _, copies in steps:
+            if self._step >= c.steps:
+                return
+            take_by_step(self._newest, copies, c.common.dt, "command", self._rejections,
+                         c.command_topic)
+            self._timed_out = self._newest.stale(self._step,
+                                                 stale_steps(c.command_timeout, c.common.dt))
+            newest = self._newest.value
+            self._lockstep_advance(DriveInput.of(0.0, 0.0) if self._timed_out or newest is None
+                                   else newest.command)
 
     def _check_lockstep_stamp(self, stamp_ns: int) -> None:
         wrong = msgs.RejectReason.WRONG_STAMP

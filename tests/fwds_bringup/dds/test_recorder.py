@@ -23,7 +23,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 from fwds_bringup.bag.reader import read_bag
 from fwds_bringup.dds.bag_recorder import Every, offered_qos
 from fwds_bringup.dds.lockstep import Lockstep, step_of, step_stamp
-from fwds_bringup.dds.recorder import LinkCopies
 from fwds_bringup.launch.graph import Topic
 from fwds_sim.wire.qos import QosKind
 from fwds_sim.wire.time import first_stamp_ns
@@ -96,18 +95,6 @@ def test_a_missing_state_is_named() -> None:
     lock = Lockstep(("a", "b"), 0.5, steps=4)
     lock.odometry("a", 0)
     assert lock.waiting_for() == "odometry of step 0 (t = 0 s) from b"
-
-
-def test_link_copies_are_logged_at_the_step_whose_status_counts_them() -> None:
-    copies = LinkCopies()
-    assert copies.put_copy(b"a") == []  # step 0's status not in yet
-    assert copies.put_status(0, 1) == [(0, b"a")]
-    assert copies.put_status(10, 0) == []
-    assert copies.put_status(20, 2) == []  # its copies come after it
-    assert copies.put_copy(b"b") == []
-    assert copies.put_copy(b"c") == [(20, b"b"), (20, b"c")]
-    assert copies.put_copy(b"d") == []
-    assert copies.rest(30) == [(30, b"d")]  # a run cut short keeps what it received
 
 
 def test_every_is_due_once_per_period_counted_from_the_last_time_it_was(

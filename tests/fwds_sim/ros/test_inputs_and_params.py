@@ -1,12 +1,21 @@
-"""The nodes' plumbing that needs no DDS: pairing by stamp, ranges, realtime stamp checks."""
+"""The nodes' plumbing that needs no DDS: pairing by stamp, a link's copies by step and by
+stamp, ranges, realtime stamp checks."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import pytest
 
-from fwds_sim.ros.inputs import StampPairing, check_realtime_stamp
+from fwds_kinematics.leader_input import NewestInput
+from fwds_sim.ros.inputs import (
+    RejectionCounter,
+    StampPairing,
+    StepCopies,
+    check_realtime_stamp,
+    take_by_step,
+)
 from fwds_sim.ros.params import POSITIVE, STEER_ANGLE, Range
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 
@@ -30,6 +39,44 @@ def test_the_pairing_keeps_at_most_its_capacity_dropping_the_oldest() -> None:
     assert pairing.dropped == 1
     assert pairing.put("b", 1, 1) is None  # 1 was the oldest: gone
     assert pairing.put("b", 2, 2) == {"a": 2, "b": 2}
+
+
+def test_a_links_copies_complete_the_step_whose_status_counts_them() -> None:
+    copies = StepCopies[bytes]()
+    assert copies.copy(b"a") == []  # step 0's status not in yet
+    assert copies.status(0, 1) == [(0, [b"a"])]
+    assert copies.status(10, 0) == [(10, [])]  # a step without copies is complete at once
+    assert copies.status(20, 2) == []  # its copies come after it
+    assert copies.copy(b"b") == []
+    assert copies.copy(b"c") == [(20, [b"b", b"c"])]
+    assert copies.copy(b"d") == []
+    assert copies.rest() == [b"d"]  # a run cut short keeps what it received
+    assert copies.rest() == []
+
+
+@dataclass(frozen=True)
+class _Copy:
+    stamp_ns: int
+
+
+class _Logger:
+    def warning(self, *_: object, **__: object) -> None:
+        pass
+
+
+class _Node:
+    def get_logger(self) -> _Logger:
+        return _Logger()
+
+
+def test_a_steps_copies_are_taken_by_stamp_and_the_rest_refused_and_counted() -> None:
+    newest = NewestInput[_Copy]()
+    rejections = RejectionCounter(_Node())  # type: ignore[arg-type]
+    dt = 0.01
+    take_by_step(newest, [_Copy(30_000_000), None, _Copy(10_000_000), _Copy(30_000_000)], dt,
+                 "posture", rejections, "/f/leader_posture")
+    assert newest.stamp_ns == 3 and newest.value == _Copy(30_000_000)  # keyed by step
+    assert rejections.counts() == {RejectReason.OUT_OF_ORDER: 1, RejectReason.DUPLICATE: 1}
 
 
 def test_ranges_check_and_say_what_they_allow() -> None:

@@ -12,7 +12,7 @@ with the QoS its publishers offer. The bag's log time is
   log times whatever DDS does (only messages sharing a log time may come in another order),
   and the log times equal a batch bag's. A copy a link delivered carries the stamp of the
   posture it copies: it is logged at the step it was delivered in, which the link's status of
-  that step says (:class:`LinkCopies`).
+  that step says (:class:`fwds_sim.ros.inputs.StepCopies`).
 
 Start gate (docs/dds_stack.md): wait for every node's name on ``/fwds/ready``, then publish
 ``/fwds/start``. Lockstep: publish ``/clock`` = t_k once every car's odometry of step k is
@@ -46,6 +46,7 @@ from fwds_bringup.dds.errors import RunFailedError
 from fwds_bringup.dds.lockstep import Lockstep, step_stamp
 from fwds_bringup.dds.session import StopRequest
 from fwds_bringup.launch.graph import Topic
+from fwds_sim.ros.inputs import StepCopies
 from fwds_sim.ros.qos import PROFILES
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
@@ -122,40 +123,6 @@ def _link_topics(plan: RecordPlan) -> list[tuple[str, str, str]]:
         for f in plan.command_links]
 
 
-class LinkCopies:
-    """Lockstep: one link's delivered copies matched to the steps they were delivered in.
-
-    The link publishes step ``k``'s copies, then its status stamped ``t_k`` saying how many;
-    each topic comes in order, but the two may interleave here, so the copies wait in order
-    until a status accounts for them. :meth:`put_copy` and :meth:`put_status` return what is
-    now placed, as ``(log time in ns, bytes)``."""
-
-    def __init__(self) -> None:
-        self._copies: list[bytes] = []
-        self._steps: list[tuple[int, int]] = []
-
-    def put_copy(self, raw: bytes) -> list[tuple[int, bytes]]:
-        self._copies.append(raw)
-        return self._placed()
-
-    def put_status(self, stamp_ns: int, delivered: int) -> list[tuple[int, bytes]]:
-        self._steps.append((stamp_ns, delivered))
-        return self._placed()
-
-    def rest(self, log_ns: int) -> list[tuple[int, bytes]]:
-        """What no status accounted for (a run cut short), placed at ``log_ns``."""
-        rest, self._copies = self._copies, []
-        return [(log_ns, raw) for raw in rest]
-
-    def _placed(self) -> list[tuple[int, bytes]]:
-        placed = []
-        while self._steps and len(self._copies) >= self._steps[0][1]:
-            stamp_ns, count = self._steps.pop(0)
-            placed += [(stamp_ns, raw) for raw in self._copies[:count]]
-            del self._copies[:count]
-        return placed
-
-
 @dataclass(frozen=True)
 class Recording:
     """What a recording left: the bag and how far it got."""
@@ -190,7 +157,7 @@ class Recorder:
         self._robot_of_odom = {odom_topic(r): r for r in plan.robots}
         self._robot_of_cmd = {cmd_drive_topic(r): r for r in plan.robots}
         # Delivered topic -> (its status's name, copies); status topic -> its delivered topic.
-        self._copies_of = {delivered: (name, LinkCopies())
+        self._copies_of = {delivered: (name, StepCopies[bytes]())
                            for delivered, _, name in _link_topics(plan)}
         self._link_of_status = {status: delivered for delivered, status, _ in _link_topics(plan)}
         self._topic_of = {t.name: t for t in plan.topics}
@@ -218,7 +185,7 @@ class Recorder:
     def close(self) -> None:
         """Leave DDS and close the bag (idempotent), with every copy still held."""
         for topic, (_, copies) in self._copies_of.items():
-            self._write_copies(topic, copies.rest(self._sim_ns))
+            self._write_copies(topic, [(self._sim_ns, copies.rest())])
         self._recorder.close()
 
     def spin(self, seconds: float) -> None:
@@ -303,7 +270,7 @@ class Recorder:
     def _on_link(self, topic: Topic, raw: bytes) -> None:
         if topic.name in self._copies_of:
             _, copies = self._copies_of[topic.name]
-            self._write_copies(topic.name, copies.put_copy(raw))
+            self._write_copies(topic.name, copies.copy(raw))
             return
         delivered = self._link_of_status[topic.name]
         name, copies = self._copies_of[delivered]
@@ -311,11 +278,12 @@ class Recorder:
             stamp_ns, count = link_step(raw, name)
         except BadMessageError:
             return  # recorded as it came; the link node itself is the one that counts
-        self._write_copies(delivered, copies.put_status(stamp_ns, count))
+        self._write_copies(delivered, copies.status(stamp_ns, count))
 
-    def _write_copies(self, topic: str, placed: list[tuple[int, bytes]]) -> None:
-        for log_ns, raw in placed:
-            self._recorder.write(self._topic_of[topic], log_ns, raw)
+    def _write_copies(self, topic: str, steps: list[tuple[int, list[bytes]]]) -> None:
+        for log_ns, raws in steps:
+            for raw in raws:
+                self._recorder.write(self._topic_of[topic], log_ns, raw)
 
     def _on_ready(self, raw: bytes) -> None:
         self._ready.add(deserialize_message(raw, String).data)

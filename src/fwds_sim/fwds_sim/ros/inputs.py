@@ -1,17 +1,17 @@
 """Input pairing and rejection: a node's inputs matched by stamp, its rejected messages counted
-by reason, realtime stamps checked against the node's clock, and inputs taken by stamp over a
-link.
+by reason, realtime stamps checked against the node's clock, and what comes over a link node:
+its copies matched to the steps it delivered them in, taken by stamp.
 """
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Iterable
-from typing import Generic, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 from rclpy.node import Node
 
-from fwds_kinematics.leader_input import Freshness
+from fwds_kinematics.leader_input import Freshness, NewestInput
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason
 from fwds_sim.wire.time import NS_PER_S
 
@@ -100,3 +100,63 @@ def refuse_not_newer(freshness: Freshness, what: str, stamp_ns: int) -> None:
     if freshness is not Freshness.NEWER:
         raise BadMessageError(_DROPPED[freshness], f"{what} stamped {stamp_ns} ns is not newer "
                               "than the newest taken")
+
+
+class StepCopies(Generic[T]):
+    """Lockstep over a link node: the copies it delivered, matched to the steps it delivered
+    them in. The link publishes step ``k``'s copies, then its status stamped ``t_k`` saying
+    how many; each topic comes in order, but the two may interleave at a receiver, so the
+    copies wait in order until a status accounts for them. :meth:`copy` and :meth:`status`
+    return the steps that are now complete, as ``(stamp in ns, their copies in order)``."""
+
+    def __init__(self) -> None:
+        self._copies: deque[T] = deque()
+        self._steps: deque[tuple[int, int]] = deque()
+
+    def copy(self, value: T) -> list[tuple[int, list[T]]]:
+        """One copy, as it came."""
+        self._copies.append(value)
+        return self._complete()
+
+    def status(self, stamp_ns: int, delivered: int) -> list[tuple[int, list[T]]]:
+        """The link's status of the step stamped ``stamp_ns``: it delivered ``delivered``."""
+        self._steps.append((stamp_ns, delivered))
+        return self._complete()
+
+    def rest(self) -> list[T]:
+        """The copies no status accounted for (a run cut short), and forget them."""
+        rest = list(self._copies)
+        self._copies.clear()
+        return rest
+
+    def _complete(self) -> list[tuple[int, list[T]]]:
+        done = []
+        while self._steps and len(self._copies) >= self._steps[0][1]:
+            stamp_ns, count = self._steps.popleft()
+            done.append((stamp_ns, [self._copies.popleft() for _ in range(count)]))
+        return done
+
+
+class Stamped(Protocol):
+    """A parsed input with its stamp (ns)."""
+
+    @property
+    def stamp_ns(self) -> int: ...
+
+
+S = TypeVar("S", bound=Stamped)
+
+
+def take_by_step(newest: NewestInput[S], copies: Iterable[S | None], dt: float, what: str,
+                 rejections: RejectionCounter, topic: str) -> None:
+    """Lockstep over a link: offer a step's copies (None: one refused already) to ``newest``
+    in order, keyed by the step their stamp is (``t_k = k dt``, s); a duplicate or one
+    overtaken on the way is refused and counted (as a ``what`` on ``topic``)."""
+    for copy in copies:
+        if copy is None:
+            continue
+        try:
+            refuse_not_newer(newest.offer(round(copy.stamp_ns / (dt * NS_PER_S)), copy), what,
+                             copy.stamp_ns)
+        except BadMessageError as error:
+            rejections.reject(topic, error)
