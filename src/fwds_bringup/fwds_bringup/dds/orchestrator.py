@@ -161,7 +161,7 @@ class _Hosts:
             "hosts": {h.name: {"namespace": h.namespace, "address": h.address,
                                "nodes": list(h.nodes)} for h in self.plan.hosts},
             "discovery": self.discovery.value,
-            "faults": yaml.safe_load(self.faults.document())}, sort_keys=False)
+            "faults": self.faults.as_data()}, sort_keys=False)
 
     def of(self, node: str) -> tuple[str, dict[str, str]]:
         """The namespace and environment of ``node``'s host."""
@@ -194,10 +194,11 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
               if placed is None else
               [(h.name, f"{h.address}/{placed.plan.prefix}", placed.env[h.name], list(h.nodes))
                for h in placed.plan.hosts])
-    by_name = {spec.name: spec for spec in specs}
+    # The command each node runs with on its host (not in this machine's namespaces).
+    commands = {spec.name: node_child(spec, out).argv for spec in specs}
+    recorder_env = env if placed is None else placed.recorder_env
     for host, address, host_env, nodes in groups:
         lines.append(f"host {host} ({address}): {', '.join(nodes)}")
-        shown = placed.recorder_env if placed is not None and RECORDER in nodes else host_env
         lines.append("  env: " + " ".join(f"{n}={host_env[n]}" for n in names))
         if placed is not None and placed.server is not None and RECORDER in nodes:
             lines.append(f"  {SERVER_NODE}: {' '.join(placed.server.argv[4:])}")
@@ -205,11 +206,9 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
             if node == RECORDER:
                 lines.append(f"  {RECORDER}: the orchestrator (records, opens the start gate"
                              f"{', keeps /clock' if mode is RunMode.LOCKSTEP else ''}), "
-                             f"{PROFILE_VARIABLE}={shown[PROFILE_VARIABLE]}")
-                continue
-            argv = node_command(by_name[node].module, node,
-                                write_params(by_name[node], out / "params"))
-            lines.append(f"  {node}: {' '.join(argv)}")
+                             f"{PROFILE_VARIABLE}={recorder_env[PROFILE_VARIABLE]}")
+            else:
+                lines.append(f"  {node}: {' '.join(commands[node])}")
     return "\n".join(lines)
 
 

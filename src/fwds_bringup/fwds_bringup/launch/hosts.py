@@ -20,8 +20,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar
 
-import yaml
-
 from fwds_bringup.launch.graph import (
     LEADER_NODE,
     RECORDER,
@@ -129,11 +127,10 @@ class PacketFaults:
                             _per_robot("--link-rate", rates, robots, _rate),
                             _per_robot("--link-outage", outages, robots, _window))
 
-    def document(self) -> str:
-        """As YAML, for the bag's metadata."""
-        return yaml.safe_dump({"loss": dict(self.loss), "rate": dict(self.rate),
-                               "outage": {k: list(v) for k, v in self.outage.items()}},
-                              sort_keys=True)
+    def as_data(self) -> dict[str, dict[str, object]]:
+        """As plain data, for the bag's metadata."""
+        return {"loss": dict(self.loss), "rate": dict(self.rate),
+                "outage": {robot: list(window) for robot, window in self.outage.items()}}
 
 
 def _probability(text: str) -> float:
