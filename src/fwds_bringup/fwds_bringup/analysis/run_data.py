@@ -50,10 +50,12 @@ from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_m
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.state import RobotParams
 from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (
     DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
+    DRIVE_JOINTS,
     HEADER_TYPE,
     JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
@@ -68,7 +70,12 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.wire.decode import DRIVE_JOINT_NAMES, parse_leader_posture, yaw_of
+from fwds_sim.wire.decode import (
+    DRIVE_JOINT_NAMES,
+    parse_cmd_drive,
+    parse_leader_posture,
+    yaw_of,
+)
 from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.status import (
     CarStatus,
@@ -381,16 +388,15 @@ def _takeable(raw: bytes) -> bool:
 
 
 def _command_takeable(raw: bytes) -> bool:
-    """Whether a car takes this command: it decodes to finite values for the steering joint
-    and a drive joint (a corrupted copy does not)."""
+    """Whether a car takes this command: it decodes and passes the car's own validation, for
+    the model whose drive joint it names (a corrupted copy does not)."""
     try:
         msg = cast(Any, TYPESTORE.deserialize_cdr(raw, JOINT_STATE_TYPE))
-        names = list(msg.name)
-        drive = next(name for name in names if name in DRIVE_JOINT_NAMES)
-        values = [float(msg.velocity[names.index(name)]) for name in (drive, STEER_JOINT)]
-    except (*DECODE_ERRORS, StopIteration, ValueError, IndexError):
+        (model,) = [m for m, joint in DRIVE_JOINTS.items() if joint in msg.name]
+        parse_cmd_drive(msg, RobotParams(model, 1.0, 1.0))  # lengths do not decide validity
+    except (*DECODE_ERRORS, BadMessageError, ValueError):
         return False
-    return all(math.isfinite(v) for v in values)
+    return True
 
 
 def _link_series(sent: Sequence[int] | IntArray, delivered: list[tuple[int, int, bool]],
