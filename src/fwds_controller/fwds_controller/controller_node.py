@@ -79,15 +79,14 @@ from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
-    LEADER_POSTURE_TOPIC,
     ROS_NAME,
+    Carried,
+    LinkTopics,
     Mode,
     RunMode,
     cmd_drive_topic,
-    delivered_posture_topic,
     joint_states_topic,
-    link_status_name,
-    link_status_topic,
+    link_topics,
     odom_topic,
 )
 from fwds_sim.wire.status_cdr import link_step
@@ -143,10 +142,14 @@ class ControllerConfig:
     """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
 
     @property
+    def link(self) -> LinkTopics:
+        """The topics of the follower's posture link."""
+        return link_topics(self.common.robot, Carried.POSTURE)
+
+    @property
     def posture_topic(self) -> str:
         """Where the leader's postures come from: the leader, or the follower's link."""
-        robot = self.common.robot
-        return delivered_posture_topic(robot) if self.linked else LEADER_POSTURE_TOPIC
+        return self.link.delivered if self.linked else self.link.sent
 
     @property
     def control_dt(self) -> float:
@@ -163,11 +166,9 @@ class ControllerConfig:
         name = common.robot
         linked = p.flag("link", "the leader's postures come through this follower's link "
                         "node", False)
-        lockstep = common.mode is RunMode.LOCKSTEP
-        inputs = ([delivered_posture_topic(name)] if linked else [LEADER_POSTURE_TOPIC]) + (
-            [link_status_topic(name)] if linked and lockstep else [])
+        postures = link_topics(name, Carried.POSTURE).inputs(linked, common.mode)
         common.check_topics(p, [cmd_drive_topic(name), DIAGNOSTICS_TOPIC],
-                            [*inputs, odom_topic(name), joint_states_topic(name)])
+                            [*postures, odom_topic(name), joint_states_topic(name)])
         robot = read_robot(p)
         leader = p.string("leader", "the leader's name", pattern=ROS_NAME,
                           allowed="a robot name other than this one's")
@@ -264,8 +265,7 @@ class FollowerControllerNode(Node):
         ]
         if c.linked and self._lockstep:
             self._subs.append(self.create_subscription(
-                DiagnosticArray, link_status_topic(robot), self._on_link_status, DATA_QOS,
-                raw=True))
+                DiagnosticArray, c.link.status, self._on_link_status, DATA_QOS, raw=True))
         self._gate = StartGate(self, [self._cmd_pub, self._status_pub], self._subs, c.common,
                                self._on_start)
 
@@ -288,8 +288,8 @@ class FollowerControllerNode(Node):
                    lambda: msgs.parse_joint_states(msg, self.config.spec.robot.model))
 
     def _on_link_status(self, raw: bytes) -> None:
-        self._take(link_status_topic(self.config.common.robot), "link",
-                   lambda: _LinkStep(*link_step(raw, link_status_name(self.config.common.robot))))
+        link = self.config.link
+        self._take(link.status, "link", lambda: _LinkStep(*link_step(raw, link.status_name)))
 
     def _take(self, topic: str, key: str, parse: Callable[[], Reading]) -> None:
         try:

@@ -51,12 +51,11 @@ from fwds_sim.ros.qos import DATA_QOS
 from fwds_sim.ros.spin import run
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
+    Carried,
+    LinkTopics,
     RunMode,
-    cmd_drive_topic,
-    command_link_status_name,
-    command_link_status_topic,
-    delivered_command_topic,
     joint_states_topic,
+    link_topics,
     odom_topic,
 )
 from fwds_sim.wire.status_cdr import link_step
@@ -83,10 +82,14 @@ class CarConfig:
     """The commands come through a command link node."""
 
     @property
+    def link(self) -> LinkTopics:
+        """The topics of the car's command link."""
+        return link_topics(self.common.robot, Carried.COMMAND)
+
+    @property
     def command_topic(self) -> str:
         """Where the commands come from: the controller (or driver), or the command link."""
-        robot = self.common.robot
-        return delivered_command_topic(robot) if self.linked else cmd_drive_topic(robot)
+        return self.link.delivered if self.linked else self.link.sent
 
     @staticmethod
     def read(p: Parameters) -> CarConfig:
@@ -96,10 +99,8 @@ class CarConfig:
         linked = p.flag("link", "the commands come through this car's command link node",
                         False)
         lockstep = common.mode is RunMode.LOCKSTEP
-        inputs = ([delivered_command_topic(name)] if linked else [cmd_drive_topic(name)]) + (
-            [command_link_status_topic(name)] if linked and lockstep else [])
         common.check_topics(p, [odom_topic(name), joint_states_topic(name), DIAGNOSTICS_TOPIC],
-                            inputs)
+                            link_topics(name, Carried.COMMAND).inputs(linked, common.mode))
         robot = read_robot(p)
         steer = robot.limits.max_steer
         initial = Posture.of(
@@ -157,8 +158,7 @@ class CarNode(Node):
                                                c.common.input_qos)]
         if c.linked and c.common.mode is RunMode.LOCKSTEP:
             self._subs.append(self.create_subscription(
-                DiagnosticArray, command_link_status_topic(robot), self._on_link_status,
-                DATA_QOS, raw=True))
+                DiagnosticArray, c.link.status, self._on_link_status, DATA_QOS, raw=True))
         self._gate = StartGate(self, [self._odom_pub, self._joints_pub, self._status_pub],
                                self._subs, c.common, self._on_start)
 
@@ -206,10 +206,10 @@ class CarNode(Node):
         """Lockstep over a link: the count of the copies the link delivered at this step."""
         c = self.config
         try:
-            stamp_ns, delivered = link_step(raw, command_link_status_name(c.common.robot))
+            stamp_ns, delivered = link_step(raw, c.link.status_name)
             check_input_stamp(stamp_ns, (self._step, self._lockstep_ns(self._step)), 0, 0.0)
         except msgs.BadMessageError as error:
-            self._rejections.reject(command_link_status_topic(c.common.robot), error)
+            self._rejections.reject(c.link.status, error)
             return
         self._advance_linked(self._copies.status(stamp_ns, delivered))
 

@@ -52,17 +52,7 @@ from fwds_sim.ros.inputs import RejectionCounter
 from fwds_sim.ros.params import NON_NEGATIVE, POSITIVE, Common, Parameters, Range, read_common
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
-from fwds_sim.wire.contract import (
-    LEADER_POSTURE_TOPIC,
-    RunMode,
-    cmd_drive_topic,
-    command_link_status_name,
-    command_link_status_topic,
-    delivered_command_topic,
-    delivered_posture_topic,
-    link_status_name,
-    link_status_topic,
-)
+from fwds_sim.wire.contract import Carried, LinkTopics, RunMode, link_topics
 from fwds_sim.wire.damage import damage
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.status import LinkStatus, link_fields
@@ -112,9 +102,6 @@ def read_link(p: Parameters) -> LinkSpec:
         raise p.error(f"link.{error.field}", error.allowed, error.found) from None
 
 
-CARRIES = ("posture", "command")
-
-
 @dataclass(frozen=True)
 class LinkConfig:
     """The link node's parameters: the common ones (``robot`` is the follower), what the link
@@ -122,37 +109,26 @@ class LinkConfig:
     realtime."""
 
     common: Common
-    carries: str
+    carries: Carried
     spec: LinkSpec
     stream: int
     stale_timeout: float
 
     @property
-    def topics(self) -> tuple[str, str, str]:
-        """The sent side, the delivered side and the status topic."""
-        robot = self.common.robot
-        if self.carries == "posture":
-            return LEADER_POSTURE_TOPIC, delivered_posture_topic(robot), link_status_topic(robot)
-        return (cmd_drive_topic(robot), delivered_command_topic(robot),
-                command_link_status_topic(robot))
-
-    @property
-    def status_name(self) -> str:
-        """The name of the link's status."""
-        robot = self.common.robot
-        return (link_status_name(robot) if self.carries == "posture"
-                else command_link_status_name(robot))
+    def topics(self) -> LinkTopics:
+        """The link's topics and status name."""
+        return link_topics(self.common.robot, self.carries)
 
     @staticmethod
     def read(p: Parameters) -> LinkConfig:
         """Declare, read and check the parameters (raises ConfigError)."""
         common = read_common(p)
-        carries = p.string("carries", "what the link carries: the leader's posture to the "
-                           "follower, or its controller's commands to its car", "posture",
-                           choices=list(CARRIES))
-        config = LinkConfig(common, carries, LinkSpec(), 0, 0.0)
-        sent, delivered, status = config.topics
-        common.check_topics(p, [delivered, status], [sent])
+        carries = Carried(p.string(
+            "carries", "what the link carries: the leader's posture to the follower, or its "
+            "controller's commands to its car", Carried.POSTURE.value,
+            choices=[c.value for c in Carried]))
+        topics = link_topics(common.robot, carries)
+        common.check_topics(p, [topics.delivered, topics.status], [topics.sent])
         spec = read_link(p)
         stream = p.integer("stream", "the link's stream among links sharing a spec (the "
                            "follower's place in the formation)", 0, minimum=0)
@@ -189,13 +165,14 @@ class LinkNode(Node):
         """Messages that came before this node saw the start (their sender may see it
         first)."""
         self._rejections = RejectionCounter(self)
-        sent, delivered, status = c.topics
+        topics = c.topics
         # Realtime: the controller requests the posture deadline, so it must be offered.
-        deadline = not self._lockstep and c.carries == "posture"
+        deadline = not self._lockstep and c.carries is Carried.POSTURE
         self._pub = self.create_publisher(
-            JointState, delivered, deadline_qos(c.stale_timeout) if deadline else DATA_QOS)
-        self._status_pub = self.create_publisher(DiagnosticArray, status, DATA_QOS)
-        self._sub = self.create_subscription(JointState, sent, self._on_message,
+            JointState, topics.delivered,
+            deadline_qos(c.stale_timeout) if deadline else DATA_QOS)
+        self._status_pub = self.create_publisher(DiagnosticArray, topics.status, DATA_QOS)
+        self._sub = self.create_subscription(JointState, topics.sent, self._on_message,
                                              c.common.input_qos, raw=True)
         self._gate = StartGate(self, [self._pub, self._status_pub], [self._sub], c.common,
                                self._on_start)
@@ -215,7 +192,7 @@ class LinkNode(Node):
         try:
             stamp_ns = self._stamp(raw)
         except BadMessageError as error:
-            self._rejections.reject(self.config.topics[0], error)
+            self._rejections.reject(self.config.topics.sent, error)
             self._publish_status(self.get_clock().now().nanoseconds, 0)
             return
         index = self._link.next_index
@@ -290,7 +267,7 @@ class LinkNode(Node):
             counts["held_back"], counts["corrupted"], len(self._in_flight) + len(self._wall),
             self._rejections.counts())
         self._status_pub.publish(diagnostic_array_cdr(
-            stamp_ns, [link_fields(status, self.config.status_name)]))
+            stamp_ns, [link_fields(status, self.config.topics.status_name)]))
 
 
 def main(args: list[str] | None = None) -> None:

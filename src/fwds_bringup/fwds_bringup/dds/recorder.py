@@ -52,14 +52,11 @@ from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     READY_TOPIC,
     START_TOPIC,
+    Carried,
+    LinkTopics,
     RunMode,
     cmd_drive_topic,
-    command_link_status_name,
-    command_link_status_topic,
-    delivered_command_topic,
-    delivered_posture_topic,
-    link_status_name,
-    link_status_topic,
+    link_topics,
     odom_topic,
 )
 from fwds_sim.wire.errors import BadMessageError
@@ -115,12 +112,10 @@ class RecordPlan:
     """A host run's network (YAML), for the bag's metadata; empty on one host."""
 
 
-def _link_topics(plan: RecordPlan) -> list[tuple[str, str, str]]:
-    """Each link node's delivered topic, status topic and status name."""
-    return [(delivered_posture_topic(f), link_status_topic(f), link_status_name(f))
-            for f in plan.links] + [
-        (delivered_command_topic(f), command_link_status_topic(f), command_link_status_name(f))
-        for f in plan.command_links]
+def _link_topics(plan: RecordPlan) -> list[LinkTopics]:
+    """Each link node's topics."""
+    return ([link_topics(f, Carried.POSTURE) for f in plan.links]
+            + [link_topics(f, Carried.COMMAND) for f in plan.command_links])
 
 
 @dataclass(frozen=True)
@@ -157,9 +152,9 @@ class Recorder:
         self._robot_of_odom = {odom_topic(r): r for r in plan.robots}
         self._robot_of_cmd = {cmd_drive_topic(r): r for r in plan.robots}
         # Delivered topic -> (its status's name, copies); status topic -> its delivered topic.
-        self._copies_of = {delivered: (name, StepCopies[bytes]())
-                           for delivered, _, name in _link_topics(plan)}
-        self._link_of_status = {status: delivered for delivered, status, _ in _link_topics(plan)}
+        self._copies_of = {t.delivered: (t.status_name, StepCopies[bytes]())
+                           for t in _link_topics(plan)}
+        self._link_of_status = {t.status: t.delivered for t in _link_topics(plan)}
         self._topic_of = {t.name: t for t in plan.topics}
         self._recorder = BagRecorder(
             plan.topics, bag, domain_id,

@@ -29,13 +29,12 @@ from fwds_sim.wire.contract import (
     READY_TOPIC,
     START_TOPIC,
     STRING_TYPE,
+    Carried,
+    LinkTopics,
     RunMode,
     cmd_drive_topic,
-    command_link_status_topic,
-    delivered_command_topic,
-    delivered_posture_topic,
     joint_states_topic,
-    link_status_topic,
+    link_topics,
     odom_topic,
 )
 from fwds_sim.wire.qos import QosKind
@@ -129,13 +128,9 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
                  for make, msgtype in ((odom_topic, ODOMETRY_TYPE),
                                        (joint_states_topic, JOINT_STATE_TYPE),
                                        (cmd_drive_topic, JOINT_STATE_TYPE))]
-    links = [Topic(make(follower), msgtype, QosKind.DATA) for follower in linked(scenario)
-             for make, msgtype in ((delivered_posture_topic, JOINT_STATE_TYPE),
-                                   (link_status_topic, DIAGNOSTIC_ARRAY_TYPE))]
-    links += [Topic(make(follower), msgtype, QosKind.DATA)
-              for follower in command_linked(scenario)
-              for make, msgtype in ((delivered_command_topic, JOINT_STATE_TYPE),
-                                    (command_link_status_topic, DIAGNOSTIC_ARRAY_TYPE))]
+    links = [Topic(name, msgtype, QosKind.DATA) for link in _links(scenario)
+             for name, msgtype in ((link.delivered, JOINT_STATE_TYPE),
+                                   (link.status, DIAGNOSTIC_ARRAY_TYPE))]
     return (*per_robot, *links,
             Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
@@ -157,19 +152,20 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     clock = (CLOCK_TOPIC,) if mode is RunMode.LOCKSTEP else ()
     commanded = command_linked(scenario)
     cars = [Endpoints(car_node(r), (odom_topic(r), joint_states_topic(r), DIAGNOSTICS_TOPIC),
-                      _command_inputs(r, r in commanded, mode)) for r in robots]
+                      link_topics(r, Carried.COMMAND).inputs(r in commanded, mode))
+            for r in robots]
     driver = Endpoints(
         LEADER_NODE,
         (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
         (odom_topic(leader), joint_states_topic(leader), DIAGNOSTICS_TOPIC, *clock))
     impaired = linked(scenario)
-    links = [Endpoints(link_node(f), (delivered_posture_topic(f), link_status_topic(f)),
-                       (LEADER_POSTURE_TOPIC,)) for f in impaired]
-    links += [Endpoints(command_link_node(f), (delivered_command_topic(f),
-                                               command_link_status_topic(f)),
-                        (cmd_drive_topic(f),)) for f in commanded]
+    links = [Endpoints(node, (link.delivered, link.status), (link.sent,))
+             for node, link in zip((*map(link_node, impaired),
+                                    *map(command_link_node, commanded)),
+                                   _links(scenario), strict=True)]
     controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
-                             (*_posture_inputs(f.name, f.name in impaired, mode),
+                             (*link_topics(f.name, Carried.POSTURE).inputs(f.name in impaired,
+                                                                           mode),
                               odom_topic(f.name), joint_states_topic(f.name)))
                    for f in scenario.formation.followers]
     recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
@@ -177,22 +173,10 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     return (*cars, driver, *links, *controllers, recorder)
 
 
-def _command_inputs(robot: str, impaired: bool, mode: RunMode) -> tuple[str, ...]:
-    """Where a car takes its commands from: its controller (or the driver), or its command
-    link (and, in lockstep, the link's status)."""
-    if not impaired:
-        return (cmd_drive_topic(robot),)
-    status = (command_link_status_topic(robot),) if mode is RunMode.LOCKSTEP else ()
-    return (delivered_command_topic(robot), *status)
-
-
-def _posture_inputs(follower: str, impaired: bool, mode: RunMode) -> tuple[str, ...]:
-    """Where a follower's controller takes the leader's posture from: the leader, or its link
-    (and, in lockstep, the link's status, which says when a step's copies are all in)."""
-    if not impaired:
-        return (LEADER_POSTURE_TOPIC,)
-    status = (link_status_topic(follower),) if mode is RunMode.LOCKSTEP else ()
-    return (delivered_posture_topic(follower), *status)
+def _links(scenario: Scenario) -> list[LinkTopics]:
+    """The impaired links' topics: the posture links, then the command links."""
+    return ([link_topics(f, Carried.POSTURE) for f in linked(scenario)]
+            + [link_topics(f, Carried.COMMAND) for f in command_linked(scenario)])
 
 
 def publisher_counts(scenario: Scenario, mode: RunMode) -> dict[str, int]:

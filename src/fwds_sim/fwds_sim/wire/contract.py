@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 import re
+from dataclasses import dataclass
 
 from fwds_kinematics.model_kind import ModelKind
 
@@ -104,6 +105,43 @@ def link_status_topic(robot: str) -> str:
     one per leader posture it handled, stamped as that posture (in lockstep, the step whose
     copies it has just delivered)."""
     return f"/{robot}/link_status"
+
+
+class Carried(enum.Enum):
+    """What a follower's link carries."""
+
+    POSTURE = "posture"
+    """The leader's posture, from the leader to the follower's controller."""
+    COMMAND = "command"
+    """The controller's commands, to the follower's car."""
+
+
+@dataclass(frozen=True)
+class LinkTopics:
+    """One link of a follower, as the contract names it: the side sent on, the side its link
+    node delivers on, the link node's status topic and its status's name."""
+
+    sent: str
+    delivered: str
+    status: str
+    status_name: str
+
+    def inputs(self, impaired: bool, mode: RunMode) -> tuple[str, ...]:
+        """What the receiver subscribes: on a perfect link the sent side itself; over a link
+        node its copies and, in lockstep, the link's status, which says when a step's copies
+        are all in."""
+        if not impaired:
+            return (self.sent,)
+        return (self.delivered, *((self.status,) if mode is RunMode.LOCKSTEP else ()))
+
+
+def link_topics(robot: str, carries: Carried) -> LinkTopics:
+    """Follower ``robot``'s link that ``carries`` postures or commands."""
+    if carries is Carried.POSTURE:
+        return LinkTopics(LEADER_POSTURE_TOPIC, delivered_posture_topic(robot),
+                          link_status_topic(robot), link_status_name(robot))
+    return LinkTopics(cmd_drive_topic(robot), delivered_command_topic(robot),
+                      command_link_status_topic(robot), command_link_status_name(robot))
 
 
 def base_frame(robot: str) -> str:
