@@ -59,12 +59,12 @@ from fwds_sim.wire.contract import (
     POSTURE_JOINTS,
     STEER_JOINT,
     WORLD_FRAME,
+    Carried,
     Mode,
     base_frame,
     cmd_drive_topic,
-    delivered_command_topic,
-    delivered_posture_topic,
     joint_states_topic,
+    link_topics,
     odom_topic,
 )
 from fwds_sim.wire.damage import damage
@@ -278,21 +278,20 @@ def write_sim_bag(
 def _arrivals(result: SimResult, packed: dict[str, list[bytes]], dt: float,
               connect: Callable[[str, str], Connection]
               ) -> dict[int, list[tuple[Connection, bytes]]]:
-    """By the step at which they were used, the copies each impaired link delivered: of the
-    leader's posture (on :func:`delivered_posture_topic`) and of a follower's commands (on
-    :func:`delivered_command_topic`), corrupted ones damaged as the link damaged them; copies
-    due after the run's last sample are not in the bag."""
+    """By the step at which they were used, the copies each impaired link delivered (of the
+    leader's posture and of a follower's commands, on the link's delivered topic), corrupted
+    ones damaged as the link damaged them; copies due after the run's last sample are not in
+    the bag."""
     due: dict[int, list[tuple[Connection, bytes]]] = {}
     for follower in result.followers:
-        name = follower.car.name
-        for link, topic, sent in (
-                (follower.link, delivered_posture_topic(name), LEADER_POSTURE_TOPIC),
-                (follower.command_link, delivered_command_topic(name), cmd_drive_topic(name))):
+        for link, carried in ((follower.link, Carried.POSTURE),
+                              (follower.command_link, Carried.COMMAND)):
             if link is None:
                 continue
-            connection = connect(topic, JOINT_STATE_TYPE)
+            topics = link_topics(follower.car.name, carried)
+            connection = connect(topics.delivered, JOINT_STATE_TYPE)
             for copy in link.deliveries:
-                raw = packed[sent][copy.index]
+                raw = packed[topics.sent][copy.index]
                 if copy.corrupted:
                     raw = damage(raw, link.spec.corruption, copy.damage)
                 due.setdefault(copy.step(dt), []).append((connection, raw))
