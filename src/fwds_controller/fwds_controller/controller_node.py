@@ -21,6 +21,10 @@ Publishes ``/<robot>/cmd_drive`` and its controller status on ``/diagnostics``; 
   steps, as the batch simulator counts it), and the answer is the batch simulator's.
 - ``prediction_horizon`` > 0: the leader's posture is predicted forward by its age, at most
   that far (:mod:`fwds_kinematics.prediction`).
+- guarded inputs (``sources``, :mod:`fwds_sim.ros.origin`): a posture from any publisher but
+  the leader's driver is refused and counted; while the posture topic has such a publisher,
+  the status reports the conflict and, with ``leader_conflict: hold`` (the default), the
+  follower slows to a stop as on stale input (mode "leader conflict") until it is gone.
 
 Run by hand: ``python -m fwds_controller.controller_node --ros-args --params-file FILE``.
 """
@@ -66,6 +70,7 @@ from fwds_sim.ros.inputs import (
     refuse_not_newer,
     take_by_step,
 )
+from fwds_sim.ros.origin import Origins
 from fwds_sim.ros.params import (
     NON_NEGATIVE,
     POSITIVE,
@@ -89,6 +94,7 @@ from fwds_sim.wire.contract import (
     link_topics,
     odom_topic,
 )
+from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
 from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S
 
@@ -140,6 +146,8 @@ class ControllerConfig:
     """The postures come through a link node."""
     prediction_horizon: float
     """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
+    leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
+    """What the follower does while its posture topic has a publisher it does not trust."""
 
     @property
     def link(self) -> LinkTopics:
@@ -195,10 +203,14 @@ class ControllerConfig:
                              robot.limits.max_speed, POSITIVE)
         horizon = p.number("prediction_horizon", "longest prediction of the leader's posture "
                            "by its age (s; 0: none)", 0.0, NON_NEGATIVE)
+        conflict = ConflictPolicy(p.string(
+            "leader_conflict", "while the posture topic has an untrusted publisher: hold "
+            "(slow to a stop) or ignore (keep following the leader)",
+            DEFAULT_CONFLICT_POLICY.value, choices=[c.value for c in ConflictPolicy]))
         p.reject_unknown()
         return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
                                 leader, leader_wheelbase, control_every, divergence,
-                                stale_timeout, max_decel, linked, horizon)
+                                stale_timeout, max_decel, linked, horizon, conflict)
 
 
 @dataclass(frozen=True)
@@ -259,16 +271,17 @@ class FollowerControllerNode(Node):
                                                                  c.common.input_spec)
         events = None if self._lockstep else SubscriptionEventCallbacks(
             deadline=self._on_deadline_missed)
+        self._origins = Origins(self, c.common.sources, self._rejections, self._status_now)
+        subscribe = self._origins.subscribe
         self._subs = [
-            self.create_subscription(JointState, c.posture_topic, self._on_posture,
-                                     posture_qos, event_callbacks=events),
-            self.create_subscription(Odometry, odom_topic(robot), self._on_odom, inputs),
-            self.create_subscription(JointState, joint_states_topic(robot), self._on_joints,
-                                     inputs),
+            subscribe(JointState, c.posture_topic, self._on_posture, posture_qos,
+                      event_callbacks=events),
+            subscribe(Odometry, odom_topic(robot), self._on_odom, inputs),
+            subscribe(JointState, joint_states_topic(robot), self._on_joints, inputs),
         ]
         if c.linked and self._lockstep:
-            self._subs.append(self.create_subscription(
-                DiagnosticArray, c.link.status, self._on_link_status, DATA_QOS, raw=True))
+            self._subs.append(subscribe(DiagnosticArray, c.link.status, self._on_link_status,
+                                        DATA_QOS, raw=True))
         self._gate = StartGate(self, [self._cmd_pub, self._status_pub], self._subs, c.common,
                                self._on_start)
 
@@ -304,10 +317,7 @@ class FollowerControllerNode(Node):
                                  stamp_ns)
         except msgs.BadMessageError as error:
             self._rejections.reject(topic, error)
-            if self._gate.started:
-                # Now, with the last answer's stamp (lockstep) or the wall time (realtime).
-                self._publish_status(self._step_ns(max(self._step - 1, 0)) if self._lockstep
-                                     else self.get_clock().now().nanoseconds, self._last_mode)
+            self._status_now()
             return
         if self._lockstep:
             inputs = self._pairing.put(key, stamp_ns, reading)
@@ -319,6 +329,13 @@ class FollowerControllerNode(Node):
             own = self._own.put(key, stamp_ns, reading)
             if own is not None:
                 self._state = (stamp_ns, _car_posture(own))
+
+    def _status_now(self) -> None:
+        """Publish the status at once (a rejection, a conflict), once started: with the last
+        answer's stamp (lockstep) or the wall time (realtime)."""
+        if self._gate.started:
+            self._publish_status(self._step_ns(max(self._step - 1, 0)) if self._lockstep
+                                 else self.get_clock().now().nanoseconds, self._last_mode)
 
     def _take_copy(self, msg: JointState) -> None:
         """Lockstep over a link: hold a copy for the step it came in; a damaged one counts
@@ -377,19 +394,23 @@ class FollowerControllerNode(Node):
         self._held_inputs = None
         c = self.config
         stale, age = False, 0.0  # without a link, step k answers the posture stamped t_k
+        held = self._held()
         if inputs.leader is None:  # over a link
             stale = self._leader.stale(self._step, stale_steps(c.stale_timeout, c.common.dt))
             steps = self._leader.age_ns(self._step)
             age = math.nan if steps is None else steps * c.common.dt
             if self._step % c.control_every == 0:
-                self._answer_newest(inputs.posture, stale, age)
+                self._answer_newest(inputs.posture, stale or held, age)
         elif self._step % c.control_every == 0:
-            self._control(inputs.leader.motion, inputs.posture)
+            if held:
+                self._command = slow_to_stop(self._command, c.max_decel, c.control_dt)
+            else:
+                self._control(inputs.leader.motion, inputs.posture)
         # What the car's own limits will do to the (possibly held) command over its step.
         car_cut = bool(saturate(self._command, inputs.posture.phi, c.spec.robot.limits,
                                 c.common.dt).saturated)
         self._answered = inputs.posture
-        self._publish(inputs.stamp_ns, self._mode(stale), car_cut, age)
+        self._publish(inputs.stamp_ns, self._mode(stale, held), car_cut, age)
         self._step += 1
 
     def _tick(self) -> None:
@@ -403,11 +424,12 @@ class FollowerControllerNode(Node):
                                                             round(c.stale_timeout * NS_PER_S))
         age_ns = self._leader.age_ns(now_ns)
         age = math.nan if age_ns is None else age_ns / NS_PER_S
-        self._answer_newest(posture, stale, age)
+        held = self._held()
+        self._answer_newest(posture, stale or held, age)
         car_cut = bool(saturate(self._command, posture.phi, c.spec.robot.limits,
                                 c.common.period).saturated)
         self._answered = posture
-        self._publish(stamp_ns, self._mode(stale), car_cut, age)
+        self._publish(stamp_ns, self._mode(stale, held), car_cut, age)
 
     def _answer_newest(self, posture: Posture, stale: bool, age: float) -> None:
         """Track the newest posture taken, predicted forward by its ``age`` (s; nan: there
@@ -427,10 +449,16 @@ class FollowerControllerNode(Node):
         self._command, self._memory, self._report = control(
             c.spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
 
-    def _mode(self, stale: bool) -> str:
+    def _held(self) -> bool:
+        """Whether to hold still: the leader's posture topic has a publisher the follower
+        does not trust (itself, or its link node upstream), and the policy says hold."""
+        return (self.config.leader_conflict is ConflictPolicy.HOLD
+                and bool(self._origins.conflicts(self.config.posture_topic)))
+
+    def _mode(self, stale: bool, held: bool) -> str:
         if self._memory is not None and bool(self._memory.diverged):
             return Mode.STOPPED
-        return Mode.STALE_INPUT if stale else Mode.TRACKING
+        return Mode.LEADER_CONFLICT if held else Mode.STALE_INPUT if stale else Mode.TRACKING
 
     # --- publishing ---------------------------------------------------------------------------
 
@@ -450,12 +478,12 @@ class FollowerControllerNode(Node):
             status = msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE,
                                            self._answered, mode, 0, car_cut, False, False,
                                            False, False, self._rejections.counts(),
-                                           self._posture_age)
+                                           self._posture_age, self._origins.conflicts())
         else:
             status = msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
                                               bool(report.saturated) or car_cut,
                                               self._rejections.counts(),
-                                              self._posture_age)
+                                              self._posture_age, self._origins.conflicts())
         self._status_pub.publish(msgs.diagnostic_array(stamp_ns,
                                                        [msgs.controller_status(status)]))
 

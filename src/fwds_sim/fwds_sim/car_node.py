@@ -46,6 +46,7 @@ from fwds_sim.ros.inputs import (
     refuse_not_newer,
     take_by_step,
 )
+from fwds_sim.ros.origin import Origins
 from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS
 from fwds_sim.ros.spin import run
@@ -155,10 +156,11 @@ class CarNode(Node):
         self._joints_pub = self.create_publisher(JointState, joint_states_topic(robot),
                                                  outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
-        self._subs = [self.create_subscription(JointState, c.command_topic, self._on_command,
-                                               c.common.input_qos)]
+        self._origins = Origins(self, c.common.sources, self._rejections, self._status_now)
+        self._subs = [self._origins.subscribe(JointState, c.command_topic, self._on_command,
+                                              c.common.input_qos)]
         if c.linked and c.common.mode is RunMode.LOCKSTEP:
-            self._subs.append(self.create_subscription(
+            self._subs.append(self._origins.subscribe(
                 DiagnosticArray, c.link.status, self._on_link_status, DATA_QOS, raw=True))
         self._gate = StartGate(self, [self._odom_pub, self._joints_pub, self._status_pub],
                                self._subs, c.common, self._on_start)
@@ -195,13 +197,18 @@ class CarNode(Node):
             if lockstep and c.linked:
                 # One of the step's copies: the status with the step's counts comes later.
                 self._advance_linked(self._copies.copy(None))
-            elif self._gate.started:
-                self._publish_status(self._stamp_now())
+            else:
+                self._status_now()
             return
         if lockstep and c.linked:
             self._advance_linked(self._copies.copy(reading))
         elif lockstep and self._step < c.steps:
             self._lockstep_advance(reading.command)
+
+    def _status_now(self) -> None:
+        """Publish the status at once (a rejection, a conflict), once started."""
+        if self._gate.started:
+            self._publish_status(self._stamp_now())
 
     def _on_link_status(self, raw: bytes) -> None:
         """Lockstep over a link: the count of the copies the link delivered at this step."""
@@ -288,7 +295,8 @@ class CarNode(Node):
 
     def _publish_status(self, stamp_ns: int) -> None:
         status = msgs.CarStatus(self.config.common.robot, self._jammed, self._jam_events,
-                                self._saturated, self._timed_out, self._rejections.counts())
+                                self._saturated, self._timed_out, self._rejections.counts(),
+                                self._origins.conflicts())
         self._status_pub.publish(msgs.diagnostic_array(stamp_ns, [msgs.car_status(status)]))
 
     # --- time -------------------------------------------------------------------------------

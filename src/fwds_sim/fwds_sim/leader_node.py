@@ -49,6 +49,7 @@ from fwds_kinematics.state import Posture, RobotParams
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
+from fwds_sim.ros.origin import Origins
 from fwds_sim.ros.params import (
     ANY,
     NON_NEGATIVE,
@@ -220,16 +221,16 @@ class LeaderDriverNode(Node):
         self._posture_pub = self.create_publisher(JointState, LEADER_POSTURE_TOPIC, posture_qos)
         self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
+        self._origins = Origins(self, c.common.sources, self._rejections, self._status_now)
+        subscribe = self._origins.subscribe
         self._subs = [
-            self.create_subscription(Odometry, odom_topic(leader), self._on_odom,
-                                     c.common.input_qos),
-            self.create_subscription(JointState, joint_states_topic(leader), self._on_joints,
-                                     c.common.input_qos),
-            self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                     DATA_QOS, raw=True)]
+            subscribe(Odometry, odom_topic(leader), self._on_odom, c.common.input_qos),
+            subscribe(JointState, joint_states_topic(leader), self._on_joints,
+                      c.common.input_qos),
+            subscribe(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, DATA_QOS,
+                      raw=True)]
         if self._lockstep:
-            self._subs.append(self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
-                                                       CLOCK_QOS))
+            self._subs.append(subscribe(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS))
         self._gate = StartGate(self, [self._cmd_pub, self._posture_pub, self._markers_pub,
                                       self._status_pub], self._subs, c.common, self._on_start)
 
@@ -310,6 +311,10 @@ class LeaderDriverNode(Node):
 
     def _reject(self, topic: str, error: msgs.BadMessageError) -> None:
         self._rejections.reject(topic, error)
+        self._status_now()
+
+    def _status_now(self) -> None:
+        """Publish the status at once (a rejection, a conflict), once started."""
         if self._gate.started:
             self._publish_status(self._step_ns(self._step) if self._lockstep
                                  else self.get_clock().now().nanoseconds)
@@ -373,7 +378,7 @@ class LeaderDriverNode(Node):
         status = msgs.DriverStatus(self.config.common.robot,
                                    last is not None and bool(last.saturated),
                                    last is not None and bool(last.jammed),
-                                   self._rejections.counts())
+                                   self._rejections.counts(), self._origins.conflicts())
         self._status_pub.publish(msgs.diagnostic_array(stamp_ns, [msgs.driver_status(status)]))
 
     def _step_ns(self, k: int) -> int:

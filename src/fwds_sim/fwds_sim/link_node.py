@@ -49,6 +49,7 @@ from fwds_kinematics.link import (
 )
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter
+from fwds_sim.ros.origin import Origins
 from fwds_sim.ros.params import NON_NEGATIVE, POSITIVE, Common, Parameters, Range, read_common
 from fwds_sim.ros.qos import deadline_qos
 from fwds_sim.ros.spin import run
@@ -174,8 +175,9 @@ class LinkNode(Node):
             else c.common.output_qos)
         self._status_pub = self.create_publisher(DiagnosticArray, topics.status,
                                                  c.common.output_qos)
-        self._sub = self.create_subscription(JointState, topics.sent, self._on_message,
-                                             c.common.input_qos, raw=True)
+        self._origins = Origins(self, c.common.sources, self._rejections)
+        self._sub = self._origins.subscribe(JointState, topics.sent, self._on_message,
+                                            c.common.input_qos, raw=True)
         self._gate = StartGate(self, [self._pub, self._status_pub], [self._sub], c.common,
                                self._on_start)
 
@@ -267,7 +269,7 @@ class LinkNode(Node):
             self.config.common.robot, delivered_now, self._link.next_index,
             fates[Fate.DELIVERED], fates[Fate.LOST], fates[Fate.OUTAGE], counts["duplicated"],
             counts["held_back"], counts["corrupted"], len(self._in_flight) + len(self._wall),
-            self._rejections.counts())
+            self._rejections.counts(), self._origins.conflicts())
         self._status_pub.publish(diagnostic_array_cdr(
             stamp_ns, [link_fields(status, self.config.topics.status_name)]))
 

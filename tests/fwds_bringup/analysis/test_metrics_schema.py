@@ -22,6 +22,7 @@ from fwds_bringup.analysis.metrics_model import (
     LatencyMetrics,
     LinkMetrics,
     Metrics,
+    PublisherRecord,
 )
 from fwds_bringup.analysis.pipeline import report, write_all
 from fwds_bringup.scenario.scenario import parse_scenario
@@ -41,6 +42,8 @@ def _json_types(annotation: object) -> set[str]:
         return {_JSON_TYPES[arg] for arg in typing.get_args(annotation)}
     if typing.get_origin(annotation) is dict or typing.is_typeddict(annotation):
         return {"object"}
+    if typing.get_origin(annotation) is list:
+        return {"array"}
     assert isinstance(annotation, type)
     return {_JSON_TYPES[annotation]}
 
@@ -56,8 +59,10 @@ def _schema_types(entry: dict[str, Any]) -> set[str]:
 @pytest.mark.parametrize(("model", "where"), [(Metrics, ()), (FollowerMetrics, ("follower",)),
                                               (LatencyMetrics, ("latency",)),
                                               (LinkMetrics, ("link",)),
-                                              (CommandLinkMetrics, ("command_link",))],
-                         ids=["top", "follower", "latency", "link", "command_link"])
+                                              (CommandLinkMetrics, ("command_link",)),
+                                              (PublisherRecord, ("publisher",))],
+                         ids=["top", "follower", "latency", "link", "command_link",
+                              "publisher"])
 def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         model: Any, where: tuple[str, ...]) -> None:
     schema = metrics_schema()
@@ -70,10 +75,12 @@ def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         assert _schema_types(node["properties"][key]) == _json_types(annotation), key
 
 
-def test_the_realtime_keys_are_optional_and_come_together() -> None:
-    assert Metrics.__optional_keys__ == {"latency", "missed_deadlines"}
-    assert metrics_schema()["dependentRequired"] == {"latency": ["missed_deadlines"],
-                                                     "missed_deadlines": ["latency"]}
+def test_the_realtime_and_the_publisher_keys_are_optional_and_come_in_pairs() -> None:
+    assert Metrics.__optional_keys__ == {"latency", "missed_deadlines", "publishers",
+                                         "unexpected_publishers"}
+    assert metrics_schema()["dependentRequired"] == {
+        "latency": ["missed_deadlines"], "missed_deadlines": ["latency"],
+        "publishers": ["unexpected_publishers"], "unexpected_publishers": ["publishers"]}
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ from fwds_sim.wire.contract import RunMode
 ROBOT_KEYS = {"model", "wheelbase", "wheel_radius", "limits.max_speed",
               "limits.max_steer_rate", "limits.max_steer", "limits.jam_angle"}
 COMMON_KEYS = {"robot", "mode", "dt", "rate_hz", "subscribers", "publishers",
-               "realtime_inputs", "realtime_depth"}
+               "realtime_inputs", "realtime_depth", "sources"}
 
 
 def _default() -> Scenario:
@@ -64,7 +64,8 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
     controller = COMMON_KEYS | ROBOT_KEYS | {
         "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
-        "divergence_distance", "stale_timeout", "max_decel", "link", "prediction_horizon"}
+        "divergence_distance", "stale_timeout", "max_decel", "link", "prediction_horizon",
+        "leader_conflict"}
     assert set(nodes["car_leader"].parameters) == car
     assert set(nodes[LEADER_NODE].parameters) == driver
     assert set(nodes["controller_follower2"].parameters) == controller
@@ -93,6 +94,20 @@ def test_values_come_from_the_scenario_in_si_units() -> None:
     assert driver["profile.duration"] == [math.inf]
     assert driver["profile.turn"] == ["left"]
     assert driver["robots"] == ["leader", "follower1", "follower2"]
+
+
+def test_each_guarded_input_trusts_only_the_nodes_the_graph_has_publish_it() -> None:
+    nodes = _by_name(node_specs(_default(), RunMode.LOCKSTEP))
+    assert nodes["controller_follower1"].parameters["sources"] == [
+        "/formation/leader_posture=/leader_driver"]
+    assert nodes["car_follower2"].parameters["sources"] == [
+        "/follower2/cmd_drive=/controller_follower2"]
+    assert nodes["car_leader"].parameters["sources"] == ["/leader/cmd_drive=/leader_driver"]
+    assert nodes[LEADER_NODE].parameters["sources"] == ["/clock=/fwds_recorder"]
+    # Realtime has no clock; odometry and statuses are not guarded.
+    realtime = _by_name(node_specs(_default(), RunMode.REALTIME))
+    assert realtime[LEADER_NODE].parameters["sources"] == []
+    assert nodes["controller_follower1"].parameters["leader_conflict"] == "hold"
 
 
 def test_realtime_controllers_step_by_their_period() -> None:

@@ -15,6 +15,7 @@ from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import ModelKind
+from fwds_sim.wire.origin import ConflictPolicy
 
 REQUIRED_SCENARIOS = {
     "default", "paper_simulation", "paper_experiment", "circle_10m_5ms", "circle_1m",
@@ -68,6 +69,7 @@ def test_a_minimal_scenario_fills_in_defaults() -> None:
     assert follower.robot.model is ModelKind.FWDS
     assert follower.slot.bearing == pytest.approx(math.radians(-45.0))
     assert scenario.timing.steps == 100
+    assert scenario.leader_conflict is ConflictPolicy.HOLD
 
 
 def test_the_paper_simulation_has_the_bearing_fix_and_the_printed_controller() -> None:
@@ -108,6 +110,7 @@ def test_a_wrong_type_names_the_field_and_the_type_expected() -> None:
         (["robots", "f1", "initial", "phi_deg"], 120.0, "robots.f1.initial.phi_deg"),
         (["robots", "f1", "model"], "tank", "robots.f1.model"),
         (["leader_profile"], {"kind": "spiral"}, "leader_profile[0].kind"),
+        (["leader_conflict"], "obey", "leader_conflict"),
     ],
 )
 def test_an_impossible_value_is_rejected_with_its_field(

@@ -27,6 +27,7 @@ from fwds_sim.wire.contract import (
     car_status_name,
     controller_status_name,
 )
+from fwds_sim.wire.origin import CONFLICT_KEY, Conflict
 
 FWDS = RobotParams(ModelKind.FWDS, 0.5, 0.05)
 CONVENTIONAL = RobotParams(ModelKind.CONVENTIONAL, 0.4, 0.08, Limits())
@@ -232,4 +233,24 @@ def test_missing_joints_mismatched_arrays_and_bad_quaternions_are_refused() -> N
     odom.pose.pose.orientation.w = 0.5
     with pytest.raises(BadMessageError) as caught:
         msgs.parse_odometry(odom, "r")
+    assert caught.value.reason is RejectReason.MALFORMED
+
+
+def test_a_status_carries_its_conflicts_warns_and_round_trips() -> None:
+    conflict = Conflict("/formation/leader_posture", "/intruder", "0a1b", "2026-12-18T03:00:00Z")
+    status = _controller_status(conflicts=(conflict, dataclasses.replace(conflict, gid="ff")))
+    msg = msgs.controller_status(status)
+    assert msg.level == msg.WARN
+    assert msgs.parse_controller_status(msgs.fields_of(msg)).conflicts == status.conflicts
+    car = msgs.CarStatus("c", False, 0, False, conflicts=(conflict,))
+    car_msg = msgs.car_status(car)
+    assert (car_msg.level, car_msg.message) == (car_msg.WARN, "publisher conflict")
+    assert msgs.parse_car_status(msgs.fields_of(car_msg)) == car
+
+
+def test_a_malformed_conflict_is_refused_as_malformed() -> None:
+    fields = msgs.fields_of(msgs.controller_status(_controller_status()))
+    broken = dataclasses.replace(fields, values=[*fields.values, (CONFLICT_KEY, "garbage")])
+    with pytest.raises(BadMessageError) as caught:
+        msgs.parse_controller_status(broken)
     assert caught.value.reason is RejectReason.MALFORMED

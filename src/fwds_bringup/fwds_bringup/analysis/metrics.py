@@ -15,7 +15,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import SupportsFloat
+from typing import SupportsFloat, cast
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from fwds_bringup.analysis.metrics_model import (
     LatencyMetrics,
     LinkMetrics,
     Metrics,
+    PublisherRecord,
     RealtimeMetrics,
 )
 from fwds_bringup.analysis.series import ControllerSeries, LinkSeries, RobotSeries, RunData
@@ -268,6 +269,10 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
         # After the closed keys, in this order: metrics.json's key order.
         metrics["latency"] = realtime["latency"]
         metrics["missed_deadlines"] = realtime["missed_deadlines"]
+    if run.publishers:
+        metrics["publishers"] = [cast(PublisherRecord, dict(note)) for note in run.publishers]
+        metrics["unexpected_publishers"] = sum(not note.get("expected")
+                                               for note in run.publishers)
     return metrics
 
 

@@ -137,6 +137,21 @@ class RealtimeMetrics(TypedDict):
     """Commands later than one controller period; null without the scenario."""
 
 
+class PublisherRecord(TypedDict):
+    """A publisher the run's recorder saw (:class:`fwds_sim.wire.origin.PublisherNote`)."""
+
+    topic: str
+    node: str
+    """Its node, fully qualified (``?`` while the graph did not name it)."""
+    gid: str
+    """Its endpoint GID (hex)."""
+    first_seen: str
+    """UTC, ISO 8601."""
+    last_seen: str
+    expected: bool
+    """The run started it: the run's graph names its node as a publisher of the topic."""
+
+
 class Metrics(TypedDict):
     """The whole of metrics.json."""
 
@@ -158,6 +173,10 @@ class Metrics(TypedDict):
     """Realtime bags only (receive times as log times)."""
     missed_deadlines: NotRequired[int | None]
     """Realtime bags only."""
+    publishers: NotRequired[list[PublisherRecord]]
+    """Runs over DDS: every publisher seen on the run's topics."""
+    unexpected_publishers: NotRequired[int]
+    """Runs over DDS: how many of ``publishers`` the run did not start."""
 
 
 def read_metrics(path: Path) -> Metrics:

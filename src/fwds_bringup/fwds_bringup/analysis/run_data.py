@@ -18,6 +18,7 @@ stops at the last stamp all of them reach, so the run is analysed as if it had e
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import struct
 from collections import defaultdict
@@ -41,6 +42,7 @@ from fwds_bringup.analysis.series import (
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import (
     DECODE_ERRORS,
+    PUBLISHERS_KEY,
     SCENARIO_KEY,
     SCENARIO_NAME_KEY,
     TYPESTORE,
@@ -111,6 +113,22 @@ def _scenario_keys(bag: Path, info: dict[str, Any]) -> tuple[str, str]:
     if missing:
         raise BagError(bag, f"metadata.yaml custom_data lacks {missing} (the scenario)")
     return str(custom[SCENARIO_NAME_KEY]), str(custom[SCENARIO_KEY])
+
+
+def _publisher_notes(bag: Path, info: dict[str, Any]) -> tuple[dict[str, str | bool], ...]:
+    """The recorder's notes of the run's publishers (``custom_data``), () if it has none."""
+    text = (info.get("custom_data") or {}).get(PUBLISHERS_KEY)
+    if text is None:
+        return ()
+    try:
+        notes = yaml.safe_load(str(text))
+    except yaml.YAMLError as exc:
+        raise BagError(bag, f"metadata.yaml custom_data {PUBLISHERS_KEY} is not YAML: "
+                       f"{exc}") from exc
+    if not isinstance(notes, list) or not all(isinstance(n, dict) for n in notes):
+        raise BagError(bag, f"metadata.yaml custom_data {PUBLISHERS_KEY}: a list of "
+                       "publishers expected")
+    return tuple(notes)
 
 
 def _scenario_robots(scenario_yaml: str) -> list[str]:
@@ -583,12 +601,14 @@ def read_run(bag: Path) -> RunData:
     seen = _Collector(bag)
     truncation: Truncation | None = None
     scenario: tuple[str, str] | None = None
+    publishers: tuple[dict[str, str | bool], ...] = ()
     if bag.is_file() and bag.suffix == ".mcap":
         truncation, scenario = _read_linearly([bag], seen)
     elif bag.is_dir():
         info = _metadata(bag)
         if info is not None:
             scenario = _scenario_keys(bag, info)
+            publishers = _publisher_notes(bag, info)
         files = mcap_files(bag, info)
         if info is None and not files:
             raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")
@@ -602,7 +622,8 @@ def read_run(bag: Path) -> RunData:
         raise BagError(bag, "not a rosbag2 directory nor an .mcap file" if bag.exists()
                        else "no such bag (a rosbag2 directory or an .mcap file)")
     try:
-        return _run_data(bag, seen, scenario or ("", ""), truncation)
+        return dataclasses.replace(_run_data(bag, seen, scenario or ("", ""), truncation),
+                                   publishers=publishers)
     except BagError as exc:
         if truncation is None:
             raise

@@ -36,6 +36,9 @@ SCENARIO_NAME_KEY = "fwds.scenario_name"
 """``custom_data`` key of the scenario's name."""
 NETWORK_KEY = "fwds.network"
 """``custom_data`` key of a host run's network (YAML: hosts, discovery, packet faults)."""
+PUBLISHERS_KEY = "fwds.publishers"
+"""``custom_data`` key of every publisher the run's recorder saw on a topic of the run (YAML:
+a list of :meth:`fwds_sim.wire.origin.PublisherNote.record`)."""
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 """The message types of ROS 2 Jazzy, for (de)serializing and for connections' definitions."""

@@ -13,11 +13,13 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import rclpy
+import yaml
 from rclpy.context import Context
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from rosbags.interfaces import (
     Connection,
     Qos,
@@ -30,10 +32,12 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
-from fwds_bringup.bag.format import TYPESTORE
+from fwds_bringup.bag.format import PUBLISHERS_KEY, TYPESTORE
 from fwds_bringup.dds.session import message_class
 from fwds_bringup.launch.graph import RECORDER, Topic
+from fwds_sim.ros.origin import GuardedSubscription, TopicGuard, gid_hex, node_of, utc_now
 from fwds_sim.ros.qos import PROFILES
+from fwds_sim.wire.origin import PublisherNote
 from fwds_sim.wire.time import NS_PER_S
 
 QUIET_TIME = 0.3
@@ -52,6 +56,10 @@ MCAP writer collects messages into chunks of 1 MiB (about 0.5 s of a lockstep ru
 realtime one), and a recorder that dies (SIGKILL, a crash in rclpy) loses its open chunk."""
 
 
+PUBLISHER_POLL = 0.25
+"""How often (s) the run's recorder looks at every topic's publishers (:class:`PublisherLog`)."""
+
+
 class Every:
     """Due at most once every ``period`` (s) of monotonic time; first after ``period`` or, with
     ``now``, at once."""
@@ -67,6 +75,39 @@ class Every:
             return False
         self._next = now + self._period
         return True
+
+
+class PublisherLog:
+    """Every publisher that appears on the recorded topics, as the graph shows it (looked at
+    every :data:`PUBLISHER_POLL` s): its node, GID, first and last sight, and whether the run
+    started it (``expected``: topic -> the nodes, fully qualified, that publish it)."""
+
+    def __init__(self, node: Node, topics: Sequence[str],
+                 expected: Mapping[str, Sequence[str]]) -> None:
+        self._node = node
+        self._topics = topics
+        self._expected = expected
+        self._seen: dict[tuple[str, bytes], PublisherNote] = {}
+        self._poll = Every(PUBLISHER_POLL, now=True)
+
+    def poll(self, *, now: bool = False) -> None:
+        """Look at the publishers if the period is up (or ``now``)."""
+        if not (self._poll.due() or now):
+            return
+        seen_at = utc_now()
+        for topic in self._topics:
+            for info in self._node.get_publishers_info_by_topic(topic):
+                key = (topic, bytes(info.endpoint_gid))
+                note = self._seen.get(key)
+                node = node_of(info)
+                self._seen[key] = PublisherNote(
+                    topic, node, gid_hex(key[1]), note.first_seen if note else seen_at,
+                    seen_at, node in self._expected.get(topic, ()))
+
+    def yaml(self) -> str:
+        """The notes as the bag's metadata holds them (:data:`PUBLISHERS_KEY`)."""
+        return yaml.safe_dump([note.record() for note in self._seen.values()],
+                              sort_keys=False)
 
 
 def _qos_time(nanoseconds: int) -> QosTime:
@@ -114,7 +155,10 @@ class BagRecorder:
     def __init__(self, topics: Sequence[Topic], bag: Path, domain_id: int, *,
                  node_name: str = RECORDER, custom_data: Mapping[str, str] | None = None,
                  log_time: LogTime = receive_time, on_message: OnMessage | None = None,
-                 publishers: Mapping[str, int] | None = None) -> None:
+                 publishers: Mapping[str, int] | None = None,
+                 expected_publishers: Mapping[str, Sequence[str]] | None = None,
+                 trusted: Mapping[str, tuple[str, ...]] | None = None,
+                 foreign_log_time: LogTime | None = None) -> None:
         self.bag = bag
         self._pending = {topic.name: (topic, max((publishers or {}).get(topic.name, 1), 1))
                          for topic in topics}
@@ -138,9 +182,11 @@ class BagRecorder:
             self.node = Node(node_name, context=self._context)
             self._executor = EventsExecutor(context=self._context)
             self._executor.add_node(self.node)
-            self.subscriptions = {topic.name: self.node.create_subscription(
-                message_class(topic.msgtype), topic.name, self._handler(topic),
-                PROFILES[topic.qos], raw=True) for topic in topics}
+            self._foreign_log_time = foreign_log_time or log_time
+            self.subscriptions = {topic.name: self._subscribe(topic, (trusted or {}).get(
+                topic.name)) for topic in topics}
+            self._publishers = None if expected_publishers is None else PublisherLog(
+                self.node, [topic.name for topic in topics], expected_publishers)
             self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
             for key, value in (custom_data or {}).items():
                 self._writer.set_custom_data(key, value)
@@ -163,7 +209,12 @@ class BagRecorder:
         # The bag first: tearing DDS down can crash the process (rclpy's EventsExecutor, seen
         # once in some twenty runs as a segfault in destroy_node), and must not cost the bag.
         try:
-            self._writer.close()
+            try:
+                if self._publishers is not None:
+                    self._publishers.poll(now=True)
+                    self._writer.set_custom_data(PUBLISHERS_KEY, self._publishers.yaml())
+            finally:
+                self._writer.close()
         finally:
             self._executor.shutdown()
             self.node.destroy_node()  # type: ignore[no-untyped-call]
@@ -175,6 +226,8 @@ class BagRecorder:
         if self._pending:
             self._connect_matched()
         self._executor.spin_once(timeout_sec=seconds)
+        if self._publishers is not None:
+            self._publishers.poll()
         if self._flush.due():
             self.flush()
 
@@ -236,6 +289,27 @@ class BagRecorder:
             definition = (msgdef, TYPESTORE.hash_rihs01(msgtype))
             self._definitions[msgtype] = definition
         return definition
+
+    def _subscribe(self, topic: Topic, trusted: tuple[str, ...] | None
+                   ) -> Subscription | GuardedSubscription:
+        """A raw subscription to ``topic``; with ``trusted`` publishers, a guarded one: the
+        others' messages are recorded too (at ``foreign_log_time``), but not handed on."""
+        msg_type, qos = message_class(topic.msgtype), PROFILES[topic.qos]
+        if trusted is None:
+            return self.node.create_subscription(msg_type, topic.name, self._handler(topic),
+                                                 qos, raw=True)
+        return GuardedSubscription(self.node, msg_type, TopicGuard(self.node, topic.name,
+                                                                   trusted),
+                                   self._handler(topic), qos, self._foreign(topic), raw=True)
+
+    def _foreign(self, topic: Topic) -> Callable[[bytes, bytes], None]:
+        def on_foreign(raw: bytes, _gid: bytes) -> None:
+            received = time.time_ns()
+            self.last_arrival = time.monotonic()
+            log_ns = self._foreign_log_time(topic, raw, received)
+            self.write(topic, received if log_ns is None else log_ns, raw)
+
+        return on_foreign
 
     def _handler(self, topic: Topic) -> Callable[[bytes], None]:
         def on_message(raw: bytes) -> None:

@@ -43,7 +43,9 @@ from fwds_bringup.launch.graph import (
     command_linked,
     linked,
     publisher_counts,
+    publisher_nodes,
     robot_names,
+    sources,
     subscription_counts,
     topics,
 )
@@ -103,7 +105,9 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec],
                       robots=robot_names(scenario), dt=timing.dt, steps=timing.steps,
                       duration=timing.steps * timing.dt, scenario_name=scenario.name,
                       scenario_text=scenario.text, links=linked(scenario),
-                      command_links=command_linked(scenario))
+                      command_links=command_linked(scenario),
+                      publisher_nodes=publisher_nodes(scenario, mode),
+                      sources=sources(scenario, mode))
 
 
 def node_child(spec: NodeSpec, out: Path, namespace: str | None = None) -> ChildSpec:

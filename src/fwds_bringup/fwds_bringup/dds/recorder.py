@@ -32,7 +32,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
@@ -110,6 +110,12 @@ class RecordPlan:
     """The followers with a command link node."""
     network: str = ""
     """A host run's network (YAML), for the bag's metadata; empty on one host."""
+    publisher_nodes: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per topic, the nodes of the run that publish it: the recorder notes every publisher
+    it sees, and whether it is one of these (docs/security.md)."""
+    sources: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """The guarded topics' trusted publishers: another's messages are recorded but do not
+    count for the clock and the end."""
 
 
 def _link_topics(plan: RecordPlan) -> list[LinkTopics]:
@@ -161,7 +167,9 @@ class Recorder:
             custom_data={SCENARIO_KEY: plan.scenario_text, SCENARIO_NAME_KEY: plan.scenario_name,
                          **({NETWORK_KEY: plan.network} if plan.network else {})},
             log_time=receive_time if self._realtime else self._sim_log_time,
-            on_message=self._on_message, publishers=plan.publishers)
+            on_message=self._on_message, publishers=plan.publishers,
+            expected_publishers=plan.publisher_nodes, trusted=plan.sources,
+            foreign_log_time=receive_time if self._realtime else self._stamp_log_time)
         try:
             node = self._recorder.node
             self._clock = (None if self._realtime else
@@ -238,9 +246,12 @@ class Recorder:
             return 0.0 if self.started_at is None else time.monotonic() - self.started_at
         return max(self.lockstep.clock_step, 0) * self.plan.dt
 
-    def _sim_log_time(self, topic: Topic, raw: bytes, _received: int) -> int | None:
+    def _sim_log_time(self, topic: Topic, raw: bytes, received: int) -> int | None:
         if topic.name in self._copies_of:
             return None  # at the step its link's status places it in (_on_link)
+        return self._stamp_log_time(topic, raw, received)
+
+    def _stamp_log_time(self, topic: Topic, raw: bytes, _received: int) -> int:
         stamp = first_stamp_ns(raw, topic.msgtype)
         return self._sim_ns if stamp is None else stamp
 

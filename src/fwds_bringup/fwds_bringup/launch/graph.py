@@ -173,6 +173,34 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     return (*cars, driver, *links, *controllers, recorder)
 
 
+def guarded_topics(scenario: Scenario) -> frozenset[str]:
+    """The topics whose subscribers take only the graph's publishers (docs/security.md): the
+    leader posture and each posture link's copies of it, each car's commands and each command
+    link's copies of them, and ``/clock``."""
+    return frozenset({LEADER_POSTURE_TOPIC, CLOCK_TOPIC,
+                      *map(cmd_drive_topic, robot_names(scenario)),
+                      *(link.delivered for link in _links(scenario))})
+
+
+def publisher_nodes(scenario: Scenario, mode: RunMode) -> dict[str, tuple[str, ...]]:
+    """For each topic of :func:`graph` and of the start gate, the nodes (fully qualified) that
+    publish it: every node its name on ``/fwds/ready``, the recorder ``/fwds/start``."""
+    nodes: dict[str, list[str]] = {}
+    for endpoints in graph(scenario, mode):
+        gate = (START_TOPIC,) if endpoints.node == RECORDER else (READY_TOPIC,)
+        for topic in (*endpoints.publishes, *gate):
+            nodes.setdefault(topic, []).append(f"/{endpoints.node}")
+    return {topic: tuple(names) for topic, names in nodes.items()}
+
+
+def sources(scenario: Scenario, mode: RunMode) -> dict[str, tuple[str, ...]]:
+    """For each guarded topic of a run (:func:`guarded_topics`), the nodes that publish it:
+    the only publishers its subscribers trust."""
+    guarded = guarded_topics(scenario)
+    return {topic: nodes for topic, nodes in publisher_nodes(scenario, mode).items()
+            if topic in guarded}
+
+
 def _links(scenario: Scenario) -> list[LinkTopics]:
     """The impaired links' topics: the posture links, then the command links."""
     return ([link_topics(f, Carried.POSTURE) for f in linked(scenario)]

@@ -32,6 +32,7 @@ from fwds_bringup.launch.graph import (
     linked,
     publisher_counts,
     robot_names,
+    sources,
     subscription_counts,
 )
 from fwds_bringup.scenario.scenario import Scenario
@@ -139,13 +140,16 @@ def node_specs(scenario: Scenario, mode: RunMode,
     endpoints = {e.node: e for e in graph(scenario, mode)}
     subscriptions = subscription_counts(scenario, mode)
     publishers = publisher_counts(scenario, mode)
+    trusted = sources(scenario, mode)
 
     def common(robot: str, node: str, rate_hz: float) -> dict[str, ParamValue]:
         return {"robot": robot, "mode": mode.value, "dt": float(timing.dt),
                 "rate_hz": float(rate_hz), "realtime_inputs": realtime.reading.value,
                 "realtime_depth": realtime.depth,
                 "subscribers": _counts(endpoints[node].publishes, subscriptions),
-                "publishers": _counts(endpoints[node].subscribes, publishers)}
+                "publishers": _counts(endpoints[node].subscribes, publishers),
+                "sources": [f"{topic}={','.join(trusted[topic])}"
+                            for topic in endpoints[node].subscribes if topic in trusted]}
 
     commanded = command_linked(scenario)
     initial = {leader.name: scenario.initial.leader} | {
@@ -207,6 +211,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "max_decel": stop_decel(f.robot),
         "link": f.name in impaired,
         "prediction_horizon": float(scenario.links.prediction_horizon),
+        "leader_conflict": scenario.leader_conflict.value,
     }) for f in formation.followers]
     return (*cars, driver, *links, *controllers)
 

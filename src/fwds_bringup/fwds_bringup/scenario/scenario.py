@@ -60,6 +60,7 @@ from fwds_kinematics.link import Links
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.wire.contract import ROS_NAME
+from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,9 @@ class Scenario:
     text: str
     links: Links
     """The followers' leader-posture and command links (perfect unless ``links:`` says)."""
+    leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
+    """What followers do while the leader posture has a publisher besides the leader's
+    driver (over DDS; docs/security.md)."""
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:
@@ -165,13 +169,15 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     rates_section.close()
     threshold = root.number("convergence_threshold", 0.05, positive=True)
     links = parse_links(root.section("links", {}), [spec.name for spec, _ in followers])
+    leader_conflict = ConflictPolicy(root.string("leader_conflict", DEFAULT_CONFLICT_POLICY.value,
+                                                 choices=tuple(p.value for p in ConflictPolicy)))
     root.close()
     leader_name, leader_robot, leader_initial = leader
     formation = Formation(LeaderSpec(leader_name, leader_robot, profile),
                           tuple(spec for spec, _ in followers))
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
-                    text, links)
+                    text, links, leader_conflict)
 
 
 BUILTIN_ROBOT = RobotParams(ModelKind.FWDS, wheelbase=0.5, wheel_radius=0.05, limits=Limits())

@@ -8,9 +8,9 @@ from collections.abc import Callable, Iterable
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.subscription import Subscription
 from std_msgs.msg import Header, String
 
+from fwds_sim.ros.origin import Matched
 from fwds_sim.ros.params import Common
 from fwds_sim.ros.qos import GATE_QOS
 from fwds_sim.wire.contract import READY_TOPIC, START_TOPIC
@@ -23,16 +23,17 @@ class StartGate:
     """docs/dds_stack.md, "Start gate", for one node.
 
     Polls until every publisher has matched its ``subscribers`` count, every subscription its
-    ``publishers`` count and the start's subscription its publisher (else a start sent at once
-    can wait on discovery: seen as a node starting ~1 s late under load), then publishes the
-    node's name on ``/fwds/ready``; on
+    ``publishers`` count (a guarded one: identified that many trusted publishers) and the
+    start's subscription its publisher (else a start sent at once can wait on discovery: seen
+    as a node starting ~1 s late under load), then publishes the node's name on
+    ``/fwds/ready``; on
     ``/fwds/start`` (and not before it is ready) calls ``on_start`` once with the start header.
     Until then the node publishes nothing else, but it does take in messages: another node may
     start, and publish, before this one sees the start.
     """
 
     def __init__(self, node: Node, publishers: Iterable[Publisher],
-                 subscriptions: Iterable[Subscription], common: Common,
+                 subscriptions: Iterable[Matched], common: Common,
                  on_start: Callable[[Header], None]) -> None:
         self._node = node
         self._waits: list[tuple[str, Callable[[], int], int]] = [

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TypeGuard
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -232,6 +232,9 @@ class Common:
     """Per subscribed topic, the publishers to match before reporting ready (start gate)."""
     realtime: RealtimeQos = DEFAULT_REALTIME
     """Realtime: how the data topics are written and read."""
+    sources: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per guarded subscribed topic, the nodes (fully qualified) trusted to publish it; a
+    message from any other publisher is refused (:mod:`fwds_sim.ros.origin`)."""
 
     @property
     def input_spec(self) -> QosSpec:
@@ -264,7 +267,8 @@ class Common:
         """Refuse gate counts for topics the node does not publish (``subscribers``) or
         subscribe (``publishers``): a misspelt topic would never be waited for."""
         for name, counts, topics in (("subscribers", self.subscribers, published),
-                                     ("publishers", self.publishers, subscribed)):
+                                     ("publishers", self.publishers, subscribed),
+                                     ("sources", self.sources, subscribed)):
             unknown = [topic for topic in counts if topic not in topics]
             if unknown:
                 raise p.error(name, "topics among " + ", ".join(topics), unknown)
@@ -280,8 +284,23 @@ def _gate_counts(p: Parameters, name: str, description: str) -> dict[str, int]:
     return counts
 
 
+def _sources(p: Parameters) -> dict[str, tuple[str, ...]]:
+    sources: dict[str, tuple[str, ...]] = {}
+    allowed = 'distinct entries "<topic>=<node>[,<node>...]", each node fully qualified'
+    for entry in p.strings("sources", "the nodes trusted to publish each guarded subscribed "
+                           "topic, as <topic>=</node>[,</node>...]", default=()):
+        topic, _, names = entry.partition("=")
+        nodes = tuple(names.split(","))
+        if (not topic.startswith("/") or topic in sources
+                or not all(re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", n) for n in nodes)):
+            raise p.error("sources", allowed, entry)
+        sources[topic] = nodes
+    return sources
+
+
 def read_common(p: Parameters) -> Common:
-    """``robot``, ``mode``, ``dt``, ``rate_hz``, ``subscribers``, ``publishers``. The node
+    """``robot``, ``mode``, ``dt``, ``rate_hz``, ``subscribers``, ``publishers``,
+    ``realtime_inputs``, ``realtime_depth``, ``sources``. The node
     checks the gate's topics (:meth:`Common.check_topics`) once it knows its own."""
     robot = p.string("robot", "the robot's name (its topic namespace)", pattern=ROS_NAME,
                      allowed="a name of letters, digits and underscores, starting with a letter")
@@ -299,4 +318,4 @@ def read_common(p: Parameters) -> Common:
     depth = p.integer("realtime_depth", "realtime: keep-last depth of the data topics",
                       DEFAULT_REALTIME_DEPTH, minimum=1)
     return Common(robot, mode, dt, rate_hz, subscribers, publishers,
-                  RealtimeQos(reading, depth))
+                  RealtimeQos(reading, depth), _sources(p))

@@ -236,3 +236,6 @@ class Mode:
     TRACKING = "tracking"
     STALE_INPUT = "stale input"
     STOPPED = "stopped"
+    LEADER_CONFLICT = "leader conflict"
+    """The leader posture has a publisher besides the leader's driver: slowing to a stop
+    (``leader_conflict: hold``)."""

@@ -28,6 +28,8 @@ class RejectReason(enum.Enum):
     """Realtime: a leader posture stamped as the newest one taken (a link's duplicate)."""
     OUT_OF_ORDER = "out_of_order"
     """Realtime: a leader posture stamped before the newest one taken (overtaken on a link)."""
+    FOREIGN_PUBLISHER = "foreign_publisher"
+    """Sent by a publisher the node does not trust on that topic (:mod:`fwds_sim.wire.origin`)."""
 
 
 def reason_key(reason: RejectReason) -> str:

@@ -30,6 +30,7 @@ from fwds_sim.wire.contract import (
     driver_status_name,
 )
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
+from fwds_sim.wire.origin import Conflict, conflict_values, parse_conflicts
 
 OK, WARN, ERROR = 0, 1, 2
 """``diagnostic_msgs/DiagnosticStatus`` levels."""
@@ -63,6 +64,13 @@ def _rejection_values(total_key: str, rejected: Rejections) -> list[tuple[str, s
 
 def _parse_rejections(values: Mapping[str, str]) -> dict[RejectReason, int]:
     return {r: int(values[key]) for r, key in _REASON_KEYS if key in values}
+
+
+def _parse_conflicts(values: Mapping[str, str]) -> tuple[Conflict, ...]:
+    try:
+        return parse_conflicts(values)
+    except ValueError as error:
+        raise BadMessageError(RejectReason.MALFORMED, f"conflict: {error}") from None
 
 
 @dataclass(frozen=True)
@@ -105,7 +113,8 @@ class ControllerStatus:
     (:class:`fwds_sim.wire.contract.Mode`), the frame switches so far, whether a limit cut the
     command (in the controller or, with the same limits and step, in the car), the law's
     guard, blow-up and infeasibility flags, the latched divergence, the rejected inputs, and
-    the age (s) of the newest leader posture taken (nan before the first).
+    the age (s) of the newest leader posture taken (nan before the first), and the conflicts
+    on its guarded inputs (:mod:`fwds_sim.wire.origin`).
     """
 
     robot: str
@@ -122,26 +131,27 @@ class ControllerStatus:
     diverged: bool
     rejected: Rejections = field(default_factory=dict)
     posture_age: float = math.nan
+    conflicts: tuple[Conflict, ...] = ()
 
     @staticmethod
     def of(robot: str, report: FollowerReport, memory: FollowerMemory, state: Posture,
            mode: str, saturated: bool, rejected: Rejections,
-           posture_age: float) -> ControllerStatus:
+           posture_age: float, conflicts: tuple[Conflict, ...] = ()) -> ControllerStatus:
         """From one :func:`fwds_kinematics.follower.control` step (scalar fields) answering
         the follower's ``state``."""
         return ControllerStatus(
             robot, float(report.position_error), float(report.heading_error), report.reference,
             state, mode, int(memory.frame_switches), saturated, bool(report.guarded),
             bool(report.blown_up), bool(report.infeasible), bool(memory.diverged),
-            dict(rejected), posture_age)
+            dict(rejected), posture_age, conflicts)
 
 
 def controller_fields(status: ControllerStatus) -> StatusFields:
-    """ERROR once diverged; WARN while a limit, guard, blow-up or infeasible target shows, or
-    the mode is not tracking; OK otherwise. The message is the mode."""
+    """ERROR once diverged; WARN while a limit, guard, blow-up, infeasible target or
+    conflict shows, or the mode is not tracking; OK otherwise. The message is the mode."""
     ref, state = status.reference, status.state
     warn = (status.saturated or status.guarded or status.infeasible or status.blown_up
-            or status.mode != Mode.TRACKING)
+            or status.mode != Mode.TRACKING or bool(status.conflicts))
     level = (ERROR if status.diverged
              else WARN if warn else OK)
     k = ControllerKey
@@ -165,6 +175,7 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
         (k.DIVERGED, _flag(status.diverged)),
         (k.POSTURE_AGE, repr(float(status.posture_age))),
         *_rejection_values(k.REJECTED, status.rejected),
+        *conflict_values(status.conflicts),
     ]
     return StatusFields(level, controller_status_name(status.robot), status.mode, status.robot,
                    values)
@@ -193,7 +204,7 @@ def parse_controller_status(status: StatusFields) -> ControllerStatus:
             _parse_flag(_lookup(values, k.INFEASIBLE)), _parse_flag(_lookup(values, k.DIVERGED)),
             _parse_rejections(values),
             # Recordings made before the key existed have no age to tell.
-            float(values.get(k.POSTURE_AGE, "nan")))
+            float(values.get(k.POSTURE_AGE, "nan")), _parse_conflicts(values))
     except ValueError as error:
         raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
 
@@ -202,7 +213,8 @@ def parse_controller_status(status: StatusFields) -> ControllerStatus:
 class CarStatus:
     """A simulated car's status (``fwds/<robot>/car``): jammed now, jams so far (rising
     edges), whether a limit cut its last command, whether it stopped because its command is
-    older than its timeout (realtime), and the commands it rejected."""
+    older than its timeout (realtime), the commands it rejected and the conflicts on its
+    command topic."""
 
     robot: str
     jammed: bool
@@ -210,18 +222,22 @@ class CarStatus:
     saturated: bool
     timed_out: bool = False
     rejected: Rejections = field(default_factory=dict)
+    conflicts: tuple[Conflict, ...] = ()
 
 
 def car_fields(status: CarStatus) -> StatusFields:
-    """WARN when timed out, jammed or saturated (the message says which), OK otherwise."""
+    """WARN when timed out, jammed, saturated or in conflict (the message says which), OK
+    otherwise."""
     message = ("command timeout: stopped" if status.timed_out else "jammed" if status.jammed
-               else "saturated" if status.saturated else "ok")
+               else "saturated" if status.saturated
+               else "publisher conflict" if status.conflicts else "ok")
     level = OK if message == "ok" else WARN
     return StatusFields(level, car_status_name(status.robot), message, status.robot, [
         (CarKey.JAMMED, _flag(status.jammed)),
         (CarKey.JAM_EVENTS, str(status.jam_events)),
         (CarKey.SATURATED, _flag(status.saturated)),
         *_rejection_values(CarKey.REJECTED, status.rejected),
+        *conflict_values(status.conflicts),
     ])
 
 
@@ -233,7 +249,7 @@ def parse_car_status(status: StatusFields) -> CarStatus:
                          int(_lookup(values, CarKey.JAM_EVENTS)),
                          _parse_flag(_lookup(values, CarKey.SATURATED)),
                          status.message.startswith("command timeout"),
-                         _parse_rejections(values))
+                         _parse_rejections(values), _parse_conflicts(values))
     except ValueError as error:
         raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
 
@@ -241,22 +257,26 @@ def parse_car_status(status: StatusFields) -> CarStatus:
 @dataclass(frozen=True)
 class DriverStatus:
     """The leader driver's status (``fwds/<leader>/driver``): whether a limit cut its last
-    command, whether the leader is jammed, and the inputs it rejected."""
+    command, whether the leader is jammed, the inputs it rejected and the conflicts on its
+    guarded inputs (``/clock``)."""
 
     robot: str
     saturated: bool
     jammed: bool
     rejected: Rejections = field(default_factory=dict)
+    conflicts: tuple[Conflict, ...] = ()
 
 
 def driver_fields(status: DriverStatus) -> StatusFields:
-    """WARN when jammed or saturated, OK otherwise."""
-    message = "jammed" if status.jammed else "saturated" if status.saturated else "ok"
+    """WARN when jammed, saturated or in conflict, OK otherwise."""
+    message = ("jammed" if status.jammed else "saturated" if status.saturated
+               else "publisher conflict" if status.conflicts else "ok")
     level = OK if message == "ok" else WARN
     return StatusFields(level, driver_status_name(status.robot), message, status.robot, [
         (DriverKey.SATURATED, _flag(status.saturated)),
         (DriverKey.JAMMED, _flag(status.jammed)),
         *_rejection_values(DriverKey.REJECTED, status.rejected),
+        *conflict_values(status.conflicts),
     ])
 
 
@@ -265,7 +285,7 @@ class LinkStatus:
     """A posture link node's status (``fwds/<follower>/link``) after one leader posture: the
     copies it delivered on handling it, its counts of messages so far by what became of them
     (:class:`fwds_kinematics.link.Fate`, and duplicated, held back, corrupted), the copies
-    still in flight, and the upstream messages it rejected."""
+    still in flight, the upstream messages it rejected and the conflicts on its input."""
 
     robot: str
     delivered_now: int
@@ -278,6 +298,7 @@ class LinkStatus:
     corrupted: int
     in_flight: int
     rejected: Rejections = field(default_factory=dict)
+    conflicts: tuple[Conflict, ...] = ()
 
 
 _LINK_COUNTS = ((LinkKey.DELIVERED_NOW, "delivered_now"), (LinkKey.SENT, "sent"),
@@ -293,11 +314,13 @@ def link_fields(status: LinkStatus, name: str) -> StatusFields:
     :func:`command_link_status_name` of the follower): WARN once the link has lost, damaged
     or rejected anything, OK otherwise; the message says how many of the messages sent
     arrived."""
-    impaired = status.lost or status.outage or status.corrupted or status.rejected
+    impaired = (status.lost or status.outage or status.corrupted or status.rejected
+                or status.conflicts)
     values = [(key, str(getattr(status, name))) for key, name in _LINK_COUNTS]
     return StatusFields(WARN if impaired else OK, name,
                         f"{status.delivered} of {status.sent} delivered", status.robot,
-                        [*values, *_rejection_values(LinkKey.REJECTED, status.rejected)])
+                        [*values, *_rejection_values(LinkKey.REJECTED, status.rejected),
+                         *conflict_values(status.conflicts)])
 
 
 def parse_link_status(status: StatusFields) -> LinkStatus:
@@ -307,4 +330,5 @@ def parse_link_status(status: StatusFields) -> LinkStatus:
         counts = {name: int(_lookup(values, key)) for key, name in _LINK_COUNTS}
     except ValueError as error:
         raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
-    return LinkStatus(status.hardware_id, **counts, rejected=_parse_rejections(values))
+    return LinkStatus(status.hardware_id, **counts, rejected=_parse_rejections(values),
+                      conflicts=_parse_conflicts(values))

@@ -1,0 +1,318 @@
+"""Who sent each message of a guarded topic, and the guard that refuses every publisher a node
+does not trust (docs/security.md).
+
+rmw hands every taken message's publisher GID to rcl, but rclpy 7.1.6's ``MessageInfo``
+leaves it out (newer rclpy has it). A guarded subscription therefore takes its messages itself
+with rcl's C API (``rcl_take_serialized_message``, through ctypes), inside a ``Waitable`` the
+executor (the EventsExecutor too) wakes as it would a subscription. The publishers a node
+trusts are node names the orchestrator gives it (parameter ``sources``); each is pinned to
+its one endpoint GID from graph introspection before the node reports ready, so a later
+endpoint of the same name is as foreign as any other. Every publisher on a guarded topic that
+is not pinned is a :class:`~fwds_sim.wire.origin.Conflict`, polled from the graph every
+:data:`CONFLICT_POLL` s.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import datetime
+from collections.abc import Callable, Mapping
+from functools import cache
+from typing import Any, Protocol
+
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
+from rclpy.topic_endpoint_info import TopicEndpointInfo
+from rclpy.type_support import check_is_valid_msg_type
+from rclpy.waitable import NumberOfEntities, Waitable
+
+from fwds_sim.ros.inputs import RejectionCounter
+from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.origin import Conflict
+
+CONFLICT_POLL = 0.25
+"""How often (s) a node looks at its guarded topics' publishers: a conflict shows in its
+status within this (plus discovery) of the publisher's appearance."""
+GID_SIZE = 16
+"""``RMW_GID_STORAGE_SIZE`` of rmw 7 (Jazzy)."""
+_TAKE_FAILED = 401
+"""``RCL_RET_SUBSCRIPTION_TAKE_FAILED``: nothing to take."""
+
+
+class _Allocator(ctypes.Structure):
+    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p),
+                ("reallocate", ctypes.c_void_p), ("zero_allocate", ctypes.c_void_p),
+                ("state", ctypes.c_void_p)]
+
+
+class _SerializedMessage(ctypes.Structure):
+    """``rcutils_uint8_array_t``."""
+
+    _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
+                ("buffer_capacity", ctypes.c_size_t), ("allocator", _Allocator)]
+
+
+class _Gid(ctypes.Structure):
+    _fields_ = [("implementation_identifier", ctypes.c_char_p),
+                ("data", ctypes.c_uint8 * GID_SIZE)]
+
+
+class _MessageInfo(ctypes.Structure):
+    """``rmw_message_info_t`` (rmw 7)."""
+
+    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
+                ("publication_sequence_number", ctypes.c_uint64),
+                ("reception_sequence_number", ctypes.c_uint64), ("publisher_gid", _Gid),
+                ("from_intra_process", ctypes.c_bool)]
+
+
+@cache
+def _libraries() -> tuple[ctypes.CDLL, ctypes.CDLL]:
+    """rcl and rcutils, as rclpy loaded them (found by their sonames)."""
+    rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")
+    rcutils.rcutils_get_default_allocator.restype = _Allocator
+    rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_SerializedMessage),
+                                                 ctypes.c_size_t, ctypes.POINTER(_Allocator)]
+    rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_SerializedMessage)]
+    rcl.rcl_take_serialized_message.argtypes = [
+        ctypes.c_void_p, ctypes.POINTER(_SerializedMessage), ctypes.POINTER(_MessageInfo),
+        ctypes.c_void_p]
+    return rcl, rcutils
+
+
+class _Taker:
+    """Takes one subscription's messages serialized, with their publisher's GID, into one
+    buffer that grows as needed."""
+
+    def __init__(self) -> None:
+        self._rcl, self._rcutils = _libraries()
+        self._buffer = _SerializedMessage()
+        allocator = self._rcutils.rcutils_get_default_allocator()
+        if self._rcutils.rcutils_uint8_array_init(ctypes.byref(self._buffer), 256,
+                                                  ctypes.byref(allocator)):
+            msg = "rcutils could not allocate a serialized message buffer"
+            raise MemoryError(msg)
+        self._info = _MessageInfo()
+
+    def take(self, handle: Any) -> tuple[bytes, bytes] | None:
+        """The next message (CDR) and its publisher's GID, or None if there is none."""
+        with handle:
+            ret = self._rcl.rcl_take_serialized_message(
+                handle.pointer, ctypes.byref(self._buffer), ctypes.byref(self._info), None)
+        if ret == _TAKE_FAILED:
+            return None
+        if ret:
+            msg = f"rcl_take_serialized_message failed with {ret} on {handle.get_topic_name()}"
+            raise RuntimeError(msg)
+        return (ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length),
+                bytes(self._info.publisher_gid.data))
+
+    def __del__(self) -> None:
+        self._rcutils.rcutils_uint8_array_fini(ctypes.byref(self._buffer))
+
+
+def node_of(info: TopicEndpointInfo) -> str:
+    """An endpoint's node, fully qualified (``/namespace/name``)."""
+    namespace = info.node_namespace.rstrip("/")
+    return f"{namespace}/{info.node_name}"
+
+
+def gid_hex(gid: bytes) -> str:
+    """A GID as its status and the recorder's notes print it."""
+    return gid.hex()
+
+
+def utc_now() -> str:
+    """Now, UTC, ISO 8601 to the millisecond (when a conflict or a publisher was seen)."""
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="milliseconds")
+
+
+class TopicGuard:
+    """One guarded topic of a node: the nodes it trusts to publish it, each pinned to the one
+    endpoint GID the graph shows for it (a name with two endpoints is not pinned: both are a
+    conflict), and the publishers it does not trust, since when it has seen them."""
+
+    def __init__(self, node: Node, topic: str, trusted: tuple[str, ...]) -> None:
+        self._node = node
+        self.topic = topic
+        self.trusted = trusted
+        self.pinned: dict[bytes, str] = {}
+        self._foreign: dict[bytes, Conflict] = {}
+
+    def identify(self) -> int:
+        """Pin the trusted nodes' endpoints not pinned yet; how many are pinned."""
+        if len(self.pinned) < len(self.trusted):
+            infos = self._node.get_publishers_info_by_topic(self.topic)
+            for name in set(self.trusted) - set(self.pinned.values()):
+                gids = [bytes(i.endpoint_gid) for i in infos if node_of(i) == name]
+                if len(gids) == 1:
+                    self.pinned[gids[0]] = name
+        return len(self.pinned)
+
+    def trusts(self, gid: bytes) -> bool:
+        """Whether a message from ``gid`` comes from a trusted, pinned publisher."""
+        if gid in self.pinned:
+            return True
+        # A trusted publisher may send before the graph has named it: look once more.
+        return len(self.pinned) < len(self.trusted) and self.identify() > 0 and (
+            gid in self.pinned)
+
+    def refresh(self) -> bool:
+        """Look at the topic's publishers again; whether its conflicts changed."""
+        self.identify()
+        infos = self._node.get_publishers_info_by_topic(self.topic)
+        unpinned = set(self.trusted) - set(self.pinned.values())
+        names = [node_of(i) for i in infos]
+        seen: dict[bytes, str] = {}
+        for info, name in zip(infos, names, strict=True):
+            gid = bytes(info.endpoint_gid)
+            # A trusted node not pinned yet is not foreign, unless it has two endpoints.
+            if gid not in self.pinned and (name not in unpinned or names.count(name) > 1):
+                seen[gid] = name
+        before = set(self._foreign)
+        self._foreign = {gid: self._foreign.get(gid) or Conflict(
+            self.topic, name or "?", gid_hex(gid), utc_now()) for gid, name in seen.items()}
+        return set(self._foreign) != before
+
+    def describe(self, gid: bytes) -> str:
+        """A foreign publisher's node (as far as the guard knows it) and GID."""
+        known = self._foreign.get(gid)
+        return f"{known.node if known else '?'} (gid {gid_hex(gid)})"
+
+    @property
+    def conflicts(self) -> tuple[Conflict, ...]:
+        """The publishers on the topic the node does not trust, oldest first."""
+        return tuple(sorted(self._foreign.values(), key=lambda c: c.since))
+
+
+class Matched(Protocol):
+    """What the start gate needs of a subscription."""
+
+    @property
+    def topic_name(self) -> str: ...
+
+    def get_publisher_count(self) -> int: ...
+
+
+Foreign = Callable[[bytes, bytes], None]
+"""What becomes of a message from a publisher not trusted: called with its CDR and GID."""
+
+
+class GuardedSubscription(Waitable):
+    """A subscription whose messages are taken with their publisher's GID: those of a trusted
+    publisher go to ``callback`` (the message, or its CDR if ``raw``), the others to
+    ``foreign``. Its publisher count is that of the trusted publishers identified, so a start
+    gate waits until they are."""
+
+    def __init__(self, node: Node, msg_type: Any, guard: TopicGuard,
+                 callback: Callable[[Any], None], qos: QoSProfile, foreign: Foreign,
+                 raw: bool = False, event_callbacks: SubscriptionEventCallbacks | None = None
+                 ) -> None:
+        # rclpy leaves these untyped.
+        super().__init__(node.default_callback_group)  # type: ignore[no-untyped-call]
+        check_is_valid_msg_type(msg_type)  # type: ignore[no-untyped-call]  # its type support
+        with node.handle:
+            self._handle = _rclpy.Subscription(
+                node.handle, msg_type, guard.topic,
+                qos.get_c_qos_profile())  # type: ignore[no-untyped-call]
+        self._msg_type = None if raw else msg_type
+        self._guard = guard
+        self._callback = callback
+        self._foreign = foreign
+        self._taker = _Taker()
+        self._index = 0
+        # The QoS events (a deadline) as rclpy's own subscription would have them.
+        self.event_handlers = (event_callbacks or SubscriptionEventCallbacks()
+                               ).create_event_handlers(node.default_callback_group,
+                                                       self._handle, guard.topic)
+        for handler in self.event_handlers:
+            node.add_waitable(handler)
+        node.add_waitable(self)
+
+    @property
+    def topic_name(self) -> str:
+        return self._guard.topic
+
+    def get_publisher_count(self) -> int:
+        """The trusted publishers identified (and pinned) so far."""
+        return self._guard.identify()
+
+    def get_num_entities(self) -> NumberOfEntities:
+        return NumberOfEntities(1)  # type: ignore[no-untyped-call]  # one subscription
+
+    def add_to_wait_set(self, wait_set: Any) -> None:
+        self._index = wait_set.add_subscription(self._handle)
+
+    def is_ready(self, wait_set: Any) -> bool:
+        return bool(wait_set.is_ready("subscription", self._index))
+
+    def take_data(self) -> tuple[bytes, bytes] | None:
+        return self._taker.take(self._handle)
+
+    async def execute(self, taken: tuple[bytes, bytes] | None) -> None:
+        if taken is None:
+            return
+        payload, gid = taken
+        if not self._guard.trusts(gid):
+            self._foreign(payload, gid)
+            return
+        self._callback(payload if self._msg_type is None
+                       else deserialize_message(payload, self._msg_type))
+
+
+class Origins:
+    """A node's guarded inputs: ``sources`` maps each guarded topic to the nodes trusted to
+    publish it (:attr:`fwds_sim.ros.params.Common.sources`); :meth:`subscribe` makes a
+    guarded subscription for those and a plain one for the rest. ``on_change`` is called when
+    a conflict appears or goes (the node may publish its status at once)."""
+
+    def __init__(self, node: Node, sources: Mapping[str, tuple[str, ...]],
+                 rejections: RejectionCounter, on_change: Callable[[], None] | None = None
+                 ) -> None:
+        self._node = node
+        self._sources = sources
+        self._rejections = rejections
+        self._on_change = on_change
+        self._guards: dict[str, TopicGuard] = {}
+
+    def subscribe(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
+                  qos: QoSProfile, *, raw: bool = False,
+                  event_callbacks: SubscriptionEventCallbacks | None = None
+                  ) -> Subscription | GuardedSubscription:
+        """A subscription to ``topic``: guarded if ``sources`` names it."""
+        trusted = self._sources.get(topic)
+        if trusted is None:
+            return self._node.create_subscription(msg_type, topic, callback, qos, raw=raw,
+                                                  event_callbacks=event_callbacks)
+        if not self._guards:
+            self._node.create_timer(CONFLICT_POLL, self._refresh)
+        guard = self._guards[topic] = TopicGuard(self._node, topic, trusted)
+
+        def refuse(_payload: bytes, gid: bytes) -> None:
+            self._rejections.reject(topic, BadMessageError(
+                RejectReason.FOREIGN_PUBLISHER,
+                f"from {guard.describe(gid)}, not from the trusted {', '.join(trusted)}"))
+
+        return GuardedSubscription(self._node, msg_type, guard, callback, qos, refuse, raw,
+                                   event_callbacks)
+
+    def conflicts(self, topic: str | None = None) -> tuple[Conflict, ...]:
+        """The conflicts on ``topic`` (None: on every guarded topic)."""
+        return tuple(c for name, guard in self._guards.items() if topic in (None, name)
+                     for c in guard.conflicts)
+
+    def _refresh(self) -> None:
+        changed = [guard for guard in self._guards.values() if guard.refresh()]
+        for guard in changed:
+            conflicts = guard.conflicts
+            logger = self._node.get_logger()  # type: ignore[no-untyped-call]
+            if conflicts:
+                logger.warning(f"publisher conflict: {'; '.join(c.text() for c in conflicts)}")
+            else:
+                logger.info(f"publisher conflict on {guard.topic} is over")
+        if changed and self._on_change is not None:
+            self._on_change()

@@ -1,0 +1,222 @@
+"""Only the real leader (docs/security.md): an intruder in the run's domain forging the leader's
+posture, a car's commands or the clock, over DDS.
+
+In lockstep with all three intruders the trajectories equal the batch run to 1e-9 m, every
+forged message is in the bag and counted as refused, and each conflict is reported; in
+realtime a follower holds still while the forger is there (``hold``, the default) and
+resumes after it leaves, or follows the leader as if it were not there (``ignore``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+
+from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.cli import EXIT_OK, main
+from fwds_bringup.dds.env import child_environment
+from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_kinematics.batch import simulate
+from fwds_kinematics.leader_input import STOP_TIME
+from fwds_sim.wire.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    Mode,
+    RunMode,
+    car_status_name,
+    cmd_drive_topic,
+    controller_status_name,
+    driver_status_name,
+)
+from fwds_sim.wire.errors import RejectReason, reason_key
+from fwds_sim.wire.origin import CONFLICT_KEY, parse_conflicts
+from fwds_sim.wire.status import StatusFields
+from fwds_sim.wire.status_cdr import parse_diagnostic_array
+from tests.support.bringup_support import short_scenario
+from tests.support.dds_support import ROOT, assert_postures_equal, domain
+from tests.support.intruder import NODE_NAME
+from tests.support.metrics_support import valid_document
+
+pytestmark = pytest.mark.dds  # every test runs the stack over DDS
+
+FOLLOWERS = ("follower1", "follower2")
+INTRUDER = f"/{NODE_NAME}"
+REFUSED = reason_key(RejectReason.FOREIGN_PUBLISHER)
+REPORT_WITHIN = 1.0
+"""The issue's bound (s) from a forger's appearance to the conflict in the statuses."""
+
+
+@contextmanager
+def _intruders(domain_id: int, *kinds: str, after: float = 0.0,
+               length: float = 600.0) -> Iterator[list[subprocess.Popen[str]]]:
+    """``tests.support.intruder`` of each kind in ``domain_id``, stopped on the way out."""
+    env = child_environment(os.environ, domain_id)
+    processes = [subprocess.Popen(
+        [sys.executable, "-m", "tests.support.intruder", kind, "--after", str(after),
+         "--for", str(length)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        env=env, cwd=ROOT) for kind in kinds]
+    try:
+        yield processes
+    finally:
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.wait(timeout=30)
+
+
+def _window(process: subprocess.Popen[str]) -> tuple[float, float]:
+    """When (wall time, s) an ended intruder's publisher appeared and went."""
+    output = process.communicate(timeout=30)[0]
+    times = {line.split(" at ")[0]: float(line.split(" at ")[1].split()[0])
+             for line in output.splitlines() if " at " in line}
+    assert {"intruding", "left"} <= set(times), output
+    return times["intruding"], times["left"]
+
+
+def _statuses(bag: Path) -> list[tuple[int, StatusFields]]:
+    """Every status on /diagnostics with its log time (ns)."""
+    with Reader(bag) as reader:
+        connections = [c for c in reader.connections if c.topic == DIAGNOSTICS_TOPIC]
+        return [(log_ns, status) for _, log_ns, raw in reader.messages(connections=connections)
+                for status in parse_diagnostic_array(raw)[1]]
+
+
+def _of(statuses: list[tuple[int, StatusFields]], name: str) -> list[tuple[int, dict[str, str]]]:
+    return [(log_ns, dict(s.values)) for log_ns, s in statuses if s.name == name]
+
+
+def _counts(bag: Path) -> dict[str, int]:
+    with Reader(bag) as reader:
+        return {c.topic: c.msgcount for c in reader.connections}
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batch_run(
+        tmp_path: Path) -> None:
+    path = short_scenario(tmp_path, "default", 5.0, leader_conflict="ignore")
+    scenario = load_scenario(path)
+    domain_id = domain()
+    with _intruders(domain_id, "posture", "command:follower1", "clock") as intruders:
+        result = run(scenario, tmp_path / "run", RunMode.LOCKSTEP, domain_id, figures=False)
+    assert result.status is Status.OK
+    forged = [int(p.communicate(timeout=30)[0].split("forging ")[-1]) for p in intruders]
+    assert min(forged) > 100  # each forged most of the run's steps
+
+    bag = tmp_path / "run" / "bag"
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
+    assert_postures_equal(batch, read_run(bag))  # as if no intruder were there
+
+    # Every forged message the recorder got is in the bag beside the real ones ...
+    steps = scenario.timing.steps + 1
+    counts = _counts(bag)
+    in_bag = {topic: counts[topic] - steps
+              for topic in (LEADER_POSTURE_TOPIC, cmd_drive_topic("follower1"))}
+    assert all(n > 100 for n in in_bag.values()), in_bag
+    assert counts[CLOCK_TOPIC] > steps
+    # ... and each receiver refused it, counted under its own reason, and said who sent it.
+    statuses = _statuses(bag)
+    for name, topic, forgeries in (
+            *((controller_status_name(f), LEADER_POSTURE_TOPIC, in_bag[LEADER_POSTURE_TOPIC])
+              for f in FOLLOWERS),
+            (car_status_name("follower1"), cmd_drive_topic("follower1"),
+             in_bag[cmd_drive_topic("follower1")]),
+            (driver_status_name("leader"), CLOCK_TOPIC, None)):
+        values = _of(statuses, name)
+        refused = int(values[-1][1].get(REFUSED, "0"))
+        # The forger lags the run: its last forgeries come after the receiver's last status.
+        assert refused > 100 and (forgeries is None or 0.8 * forgeries <= refused <= forgeries), (
+            name, refused, forgeries)
+        conflicts = [c for _, v in values for c in parse_conflicts(v)]
+        assert conflicts and {(c.topic, c.node) for c in conflicts} == {(topic, INTRUDER)}
+    # The recorder noted the three forgers, and no other publisher the run did not start.
+    metrics = valid_document(tmp_path / "run" / "metrics.json")
+    unexpected = {(p["topic"], p["node"]) for p in metrics["publishers"] if not p["expected"]}
+    assert unexpected == {(LEADER_POSTURE_TOPIC, INTRUDER), (CLOCK_TOPIC, INTRUDER),
+                          (cmd_drive_topic("follower1"), INTRUDER)}
+    assert metrics["unexpected_publishers"] == 3
+
+
+def _realtime(tmp_path: Path, conflict: str, after: float, length: float,
+              duration: float) -> tuple[Path, tuple[float, float]]:
+    """A realtime run of the default scenario with a posture forger; the run's folder and
+    the forger's window (wall time, s)."""
+    path = short_scenario(tmp_path, "default", duration, leader_conflict=conflict)
+    domain_id = domain()
+    with _intruders(domain_id, "posture", after=after, length=length) as (intruder,):
+        result = run(load_scenario(path), tmp_path / "run", RunMode.REALTIME, domain_id,
+                     figures=False)
+        assert result.status is Status.OK
+    return tmp_path / "run", _window(intruder)
+
+
+@pytest.mark.timeout(180)
+def test_realtime_followers_hold_still_while_a_forger_is_there_and_resume_after(
+        tmp_path: Path) -> None:
+    out, (appeared, left) = _realtime(tmp_path, "hold", after=3.0, length=3.0, duration=16.0)
+    bag = out / "bag"
+    run_data = read_run(bag)
+    statuses = _statuses(bag)
+    for follower in FOLLOWERS:
+        values = _of(statuses, controller_status_name(follower))
+        reported = [log_ns / 1e9 for log_ns, v in values if CONFLICT_KEY in v]
+        assert reported, follower
+        # Reported within the bound of the forger's appearance, and only while it was there.
+        assert appeared <= reported[0] <= appeared + REPORT_WITHIN, (follower, reported[0])
+        assert reported[-1] <= left + REPORT_WITHIN
+        held = [log_ns / 1e9 for log_ns, v in values if v["mode"] == Mode.LEADER_CONFLICT]
+        assert held and held[0] <= appeared + REPORT_WITHIN
+        # Stopped once the stop is over, until the forger left.
+        series = run_data.robots[follower]
+        wall = series.time - series.time[0] + _first_log_s(bag, follower)
+        stopped = (wall > held[0] + STOP_TIME + 0.1) & (wall < left)
+        assert stopped.any() and np.abs(series.speed[stopped]).max() < 0.02, follower
+        # Tracking again after it left, and back in the slot by the end.
+        assert values[-1][1]["mode"] == Mode.TRACKING
+        moving = wall > left + REPORT_WITHIN + 0.5
+        assert np.abs(series.speed[moving]).max() > 0.5
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["all_converged"] is True
+    assert metrics["unexpected_publishers"] == 1
+
+
+def _first_log_s(bag: Path, robot: str) -> float:
+    """The log time (s) of ``robot``'s first odometry message."""
+    with Reader(bag) as reader:
+        connections = [c for c in reader.connections if c.topic == f"/{robot}/odom"]
+        for _, log_ns, _ in reader.messages(connections=connections):
+            return log_ns / 1e9
+    msg = f"no odometry of {robot}"
+    raise AssertionError(msg)
+
+
+@pytest.mark.timeout(180)
+def test_realtime_followers_ignoring_a_forger_converge_as_without_it(tmp_path: Path) -> None:
+    out, _ = _realtime(tmp_path, "ignore", after=0.0, length=600.0, duration=10.0)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert main(["sim", str(tmp_path / "default.yaml"), "--out", str(tmp_path / "sim"),
+                 "--no-figures"]) == EXIT_OK
+    clean = json.loads((tmp_path / "sim" / "metrics.json").read_text())
+    assert metrics["all_converged"] is True
+    for follower in FOLLOWERS:
+        entry, alone = metrics["followers"][follower], clean["followers"][follower]
+        # Obeyed, the shadowing leader made follower1 take 20.6 s instead of 3.3 s, at up to
+        # 2.9 m/s instead of 0.75: here as in the batch run, give or take realtime's timing.
+        assert entry["convergence_time_s"] <= alone["convergence_time_s"] + 1.0, entry
+        assert entry["max_abs_nu"] <= 1.1 * alone["max_abs_nu"] + 0.05, entry
+    statuses = _statuses(out / "bag")
+    for follower in FOLLOWERS:
+        values = _of(statuses, controller_status_name(follower))
+        assert int(values[-1][1].get(REFUSED, "0")) > 100
+        assert Mode.LEADER_CONFLICT not in {v["mode"] for _, v in values}
+        assert any(CONFLICT_KEY in v for _, v in values)
