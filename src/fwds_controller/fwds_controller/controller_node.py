@@ -40,7 +40,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import QoSRequestedDeadlineMissedInfo, SubscriptionEventCallbacks
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
@@ -70,7 +69,7 @@ from fwds_sim.ros.inputs import (
     refuse_not_newer,
     take_by_step,
 )
-from fwds_sim.ros.origin import Origins
+from fwds_sim.ros.origin import GuardedNode
 from fwds_sim.ros.params import (
     NON_NEGATIVE,
     POSITIVE,
@@ -223,7 +222,7 @@ class _Inputs:
     posture: Posture
 
 
-class FollowerControllerNode(Node):
+class FollowerControllerNode(GuardedNode):
     """A follower's controller: one per follower. ``node_name`` and ``kwargs`` go to
     ``rclpy.Node``."""
 
@@ -232,7 +231,7 @@ class FollowerControllerNode(Node):
         try:
             self.config = ControllerConfig.read(Parameters(self))
         except ConfigError:
-            self.destroy_node()  # type: ignore[no-untyped-call]
+            self.destroy_node()
             raise
         c = self.config
         robot = c.common.robot
@@ -271,7 +270,7 @@ class FollowerControllerNode(Node):
                                                                  c.common.input_spec)
         events = None if self._lockstep else SubscriptionEventCallbacks(
             deadline=self._on_deadline_missed)
-        self._origins = Origins(self, c.common.sources, self._rejections, self._status_now)
+        self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
         subscribe = self._origins.subscribe
         self._subs = [
             subscribe(JointState, c.posture_topic, self._on_posture, posture_qos,

@@ -28,7 +28,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
@@ -46,7 +45,7 @@ from fwds_sim.ros.inputs import (
     refuse_not_newer,
     take_by_step,
 )
-from fwds_sim.ros.origin import Origins
+from fwds_sim.ros.origin import GuardedNode
 from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
 from fwds_sim.ros.qos import DATA_QOS
 from fwds_sim.ros.spin import run
@@ -120,7 +119,7 @@ class CarConfig:
         return CarConfig(common, robot, initial, steps, command_timeout, status_period, linked)
 
 
-class CarNode(Node):
+class CarNode(GuardedNode):
     """A simulated car: one per robot. ``node_name`` and ``kwargs`` go to ``rclpy.Node``
     (e.g. ``context``, ``parameter_overrides``), so several cars can share a process."""
 
@@ -129,7 +128,7 @@ class CarNode(Node):
         try:
             self.config = CarConfig.read(Parameters(self))
         except ConfigError:
-            self.destroy_node()  # type: ignore[no-untyped-call]
+            self.destroy_node()
             raise
         c = self.config
         robot = c.common.robot
@@ -156,7 +155,7 @@ class CarNode(Node):
         self._joints_pub = self.create_publisher(JointState, joint_states_topic(robot),
                                                  outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
-        self._origins = Origins(self, c.common.sources, self._rejections, self._status_now)
+        self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
         self._subs = [self._origins.subscribe(JointState, c.command_topic, self._on_command,
                                               c.common.input_qos)]
         if c.linked and c.common.mode is RunMode.LOCKSTEP:

@@ -27,7 +27,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -49,7 +48,7 @@ from fwds_kinematics.state import Posture, RobotParams
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
-from fwds_sim.ros.origin import Origins
+from fwds_sim.ros.origin import GuardedNode
 from fwds_sim.ros.params import (
     ANY,
     NON_NEGATIVE,
@@ -180,7 +179,7 @@ class _Shown:
     target: tuple[float, float] | None
 
 
-class LeaderDriverNode(Node):
+class LeaderDriverNode(GuardedNode):
     """The leader's driver: one per run. ``node_name`` and ``kwargs`` go to ``rclpy.Node``."""
 
     def __init__(self, node_name: str = "leader_driver", **kwargs: Any) -> None:
@@ -188,7 +187,7 @@ class LeaderDriverNode(Node):
         try:
             self.config = DriverConfig.read(Parameters(self))
         except ConfigError:
-            self.destroy_node()  # type: ignore[no-untyped-call]
+            self.destroy_node()
             raise
         c = self.config
         leader = c.common.robot
@@ -221,7 +220,7 @@ class LeaderDriverNode(Node):
         self._posture_pub = self.create_publisher(JointState, LEADER_POSTURE_TOPIC, posture_qos)
         self._markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
-        self._origins = Origins(self, c.common.sources, self._rejections, self._status_now)
+        self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
         subscribe = self._origins.subscribe
         self._subs = [
             subscribe(Odometry, odom_topic(leader), self._on_odom, c.common.input_qos),

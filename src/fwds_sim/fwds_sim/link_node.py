@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
@@ -49,7 +48,7 @@ from fwds_kinematics.link import (
 )
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter
-from fwds_sim.ros.origin import Origins
+from fwds_sim.ros.origin import GuardedNode
 from fwds_sim.ros.params import NON_NEGATIVE, POSITIVE, Common, Parameters, Range, read_common
 from fwds_sim.ros.qos import deadline_qos
 from fwds_sim.ros.spin import run
@@ -139,7 +138,7 @@ class LinkConfig:
         return LinkConfig(common, carries, spec, stream, stale_timeout)
 
 
-class LinkNode(Node):
+class LinkNode(GuardedNode):
     """A follower's posture or command link: one per impaired link. ``node_name`` and
     ``kwargs`` go to ``rclpy.Node``."""
 
@@ -148,7 +147,7 @@ class LinkNode(Node):
         try:
             self.config = LinkConfig.read(Parameters(self))
         except ConfigError:
-            self.destroy_node()  # type: ignore[no-untyped-call]
+            self.destroy_node()
             raise
         c = self.config
         self._lockstep = c.common.mode is RunMode.LOCKSTEP
@@ -175,7 +174,7 @@ class LinkNode(Node):
             else c.common.output_qos)
         self._status_pub = self.create_publisher(DiagnosticArray, topics.status,
                                                  c.common.output_qos)
-        self._origins = Origins(self, c.common.sources, self._rejections)
+        self._origins = self.guard_inputs(c.common.sources, self._rejections)
         self._sub = self._origins.subscribe(JointState, topics.sent, self._on_message,
                                             c.common.input_qos, raw=True)
         self._gate = StartGate(self, [self._pub, self._status_pub], [self._sub], c.common,

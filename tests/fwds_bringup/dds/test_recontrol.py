@@ -192,19 +192,21 @@ def test_the_scenario_text_carries_the_override_and_nothing_else_changes(sim_run
     assert "7.25" in changed.text
 
 
-def test_the_controller_gets_the_parameters_fwds_run_gives_it_with_this_graphs_gate(
+def test_the_controller_gets_the_parameters_fwds_run_gives_it_with_this_graphs_gate_and_source(
         sim_run: Path) -> None:
     scenario = _scenario(sim_run)
     node = controller_params(scenario, "follower2")
     (run_node,) = [s for s in node_specs(scenario, RunMode.LOCKSTEP)
                    if s.name == "controller_follower2"]
-    gate = {"subscribers", "publishers"}
+    gate = {"subscribers", "publishers", "sources"}
     assert {k: v for k, v in node.parameters.items() if k not in gate} == {
         k: v for k, v in run_node.parameters.items() if k not in gate}
     assert node.parameters["control_dt"] == pytest.approx(0.02)  # control_every 2
     assert node.parameters["subscribers"] == ["/follower2/cmd_drive=1", "/diagnostics=1"]
     assert node.parameters["publishers"] == [
         "/formation/leader_posture=1", "/follower2/odom=1", "/follower2/joint_states=1"]
+    # The posture comes from this process, not from a leader driver.
+    assert node.parameters["sources"] == ["/formation/leader_posture=/fwds_recontrol"]
 
 
 def test_the_plan_holds_every_step_of_the_bag(sim_run: Path) -> None:

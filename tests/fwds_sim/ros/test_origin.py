@@ -86,6 +86,21 @@ def test_a_trusted_node_not_pinned_yet_is_not_a_conflict() -> None:
     assert guard.identify() == 1
 
 
+def test_an_unnamed_endpoint_is_a_conflict_only_once_the_trusted_node_is_pinned() -> None:
+    graph = _Graph()
+    guard = _guard(graph)
+    unnamed = graph.add("_NODE_NAME_UNKNOWN_", 4, "_NODE_NAMESPACE_UNKNOWN_")
+    assert not guard.refresh()  # it may be the driver, its name not discovered yet
+    graph.add("leader_driver", 1)
+    assert guard.refresh()  # the driver is pinned: the unnamed one is someone else
+    (conflict,) = guard.conflicts
+    assert (conflict.node, conflict.gid) == ("?", unnamed.hex())
+    graph.publishers[0] = _Endpoint("intruder", "/", [4] * 16)  # the graph names it
+    assert guard.refresh()
+    (named,) = guard.conflicts
+    assert (named.node, named.since) == ("/intruder", conflict.since)
+
+
 def test_nodes_are_named_with_their_namespace() -> None:
     assert node_of(cast(Any, _Endpoint("car", "/fleet", []))) == "/fleet/car"
     assert node_of(cast(Any, _Endpoint("car", "/", []))) == "/car"

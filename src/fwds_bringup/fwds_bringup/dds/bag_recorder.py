@@ -217,6 +217,9 @@ class BagRecorder:
                 self._writer.close()
         finally:
             self._executor.shutdown()
+            for subscription in self.subscriptions.values():
+                if isinstance(subscription, GuardedSubscription):
+                    subscription.destroy()  # the node does not know it
             self.node.destroy_node()  # type: ignore[no-untyped-call]
             self._context.try_shutdown()
 

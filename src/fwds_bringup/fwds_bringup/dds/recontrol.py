@@ -162,17 +162,23 @@ def override(recorded: ControllerSpec, controller: ControllerName | None,
                           reference if reference is not None else spec.reference)
 
 
+RECONTROL_NODE = "fwds_recontrol"
+"""The node of this process: it feeds the controller its inputs and records its outputs."""
+
+
 def controller_params(scenario: Scenario, follower: str) -> NodeSpec:
     """``follower``'s controller node exactly as ``fwds run`` (lockstep) makes it, with the
     start gate counted for this graph: one publisher of each input (this process) and one
-    subscription of each output (this process)."""
+    subscription of each output (this process); its guarded posture comes from this
+    process."""
     name = controller_node(follower)
     (spec,) = [s for s in node_specs(scenario, RunMode.LOCKSTEP) if s.name == name]
     inputs = (LEADER_POSTURE_TOPIC, odom_topic(follower), joint_states_topic(follower))
     return dataclasses.replace(spec, parameters={
         **spec.parameters,
         "subscribers": [f"{cmd_drive_topic(follower)}=1", f"{DIAGNOSTICS_TOPIC}=1"],
-        "publishers": [f"{topic}=1" for topic in inputs]})
+        "publishers": [f"{topic}=1" for topic in inputs],
+        "sources": [f"{LEADER_POSTURE_TOPIC}=/{RECONTROL_NODE}"]})
 
 
 def _by_stamp(bag: Bag, topic: str, msgtype: str) -> dict[int, bytes]:
@@ -378,7 +384,7 @@ class _Driver:
         self.recorder = BagRecorder(
             (self._cmd, Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
              Topic(READY_TOPIC, STRING_TYPE, QosKind.GATE)),
-            bag, domain_id, node_name="fwds_recontrol",
+            bag, domain_id, node_name=RECONTROL_NODE,
             custom_data={SCENARIO_KEY: plan.scenario.text,
                          SCENARIO_NAME_KEY: plan.scenario.name, SOURCE_KEY: str(plan.bag)},
             log_time=self._log_time, on_message=self._on_message)

@@ -115,8 +115,15 @@ class _Taker:
         self._rcutils.rcutils_uint8_array_fini(ctypes.byref(self._buffer))
 
 
+UNKNOWN_NODE = "?"
+"""An endpoint's node while the graph does not name it: DDS discovers an endpoint before the
+ROS graph's own discovery says which node it belongs to."""
+
+
 def node_of(info: TopicEndpointInfo) -> str:
-    """An endpoint's node, fully qualified (``/namespace/name``)."""
+    """An endpoint's node, fully qualified (``/namespace/name``), or :data:`UNKNOWN_NODE`."""
+    if info.node_name == "_NODE_NAME_UNKNOWN_":
+        return UNKNOWN_NODE
     namespace = info.node_namespace.rstrip("/")
     return f"{namespace}/{info.node_name}"
 
@@ -170,18 +177,23 @@ class TopicGuard:
         seen: dict[bytes, str] = {}
         for info, name in zip(infos, names, strict=True):
             gid = bytes(info.endpoint_gid)
-            # A trusted node not pinned yet is not foreign, unless it has two endpoints.
-            if gid not in self.pinned and (name not in unpinned or names.count(name) > 1):
+            # Until every trusted node is pinned, one not pinned yet, or an endpoint the graph
+            # does not name yet (which may be one), is not foreign, unless the name has two.
+            waiting = name in unpinned or (unpinned and name == UNKNOWN_NODE)
+            twice = name != UNKNOWN_NODE and names.count(name) > 1
+            if gid not in self.pinned and (not waiting or twice):
                 seen[gid] = name
-        before = set(self._foreign)
-        self._foreign = {gid: self._foreign.get(gid) or Conflict(
-            self.topic, name or "?", gid_hex(gid), utc_now()) for gid, name in seen.items()}
-        return set(self._foreign) != before
+        before = {gid: c.node for gid, c in self._foreign.items()}
+        self._foreign = {gid: Conflict(self.topic, name, gid_hex(gid),
+                                       known.since if (known := self._foreign.get(gid))
+                                       else utc_now())
+                         for gid, name in seen.items()}
+        return {gid: c.node for gid, c in self._foreign.items()} != before
 
     def describe(self, gid: bytes) -> str:
         """A foreign publisher's node (as far as the guard knows it) and GID."""
         known = self._foreign.get(gid)
-        return f"{known.node if known else '?'} (gid {gid_hex(gid)})"
+        return f"{known.node if known else UNKNOWN_NODE} (gid {gid_hex(gid)})"
 
     @property
     def conflicts(self) -> tuple[Conflict, ...]:
@@ -214,6 +226,7 @@ class GuardedSubscription(Waitable):
                  ) -> None:
         # rclpy leaves these untyped.
         super().__init__(node.default_callback_group)  # type: ignore[no-untyped-call]
+        self._node = node
         check_is_valid_msg_type(msg_type)  # type: ignore[no-untyped-call]  # its type support
         with node.handle:
             self._handle = _rclpy.Subscription(
@@ -236,6 +249,16 @@ class GuardedSubscription(Waitable):
     @property
     def topic_name(self) -> str:
         return self._guard.topic
+
+    def destroy(self) -> None:
+        """Leave the node and free the subscription now: left to the garbage collector, it
+        would be freed whenever a cycle is collected, after its context is gone, or in a
+        forked child, where that crashes."""
+        for handler in (*self.event_handlers, self):
+            self._node.remove_waitable(handler)
+        for handler in self.event_handlers:
+            handler.destroy()  # type: ignore[no-untyped-call]
+        self._handle.destroy_when_not_in_use()
 
     def get_publisher_count(self) -> int:
         """The trusted publishers identified (and pinned) so far."""
@@ -278,6 +301,7 @@ class Origins:
         self._rejections = rejections
         self._on_change = on_change
         self._guards: dict[str, TopicGuard] = {}
+        self._guarded: list[GuardedSubscription] = []
 
     def subscribe(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
                   qos: QoSProfile, *, raw: bool = False,
@@ -297,8 +321,16 @@ class Origins:
                 RejectReason.FOREIGN_PUBLISHER,
                 f"from {guard.describe(gid)}, not from the trusted {', '.join(trusted)}"))
 
-        return GuardedSubscription(self._node, msg_type, guard, callback, qos, refuse, raw,
-                                   event_callbacks)
+        subscription = GuardedSubscription(self._node, msg_type, guard, callback, qos, refuse,
+                                           raw, event_callbacks)
+        self._guarded.append(subscription)
+        return subscription
+
+    def destroy(self) -> None:
+        """Free the guarded subscriptions (:meth:`GuardedSubscription.destroy`)."""
+        for subscription in self._guarded:
+            subscription.destroy()
+        self._guarded.clear()
 
     def conflicts(self, topic: str | None = None) -> tuple[Conflict, ...]:
         """The conflicts on ``topic`` (None: on every guarded topic)."""
@@ -316,3 +348,21 @@ class Origins:
                 logger.info(f"publisher conflict on {guard.topic} is over")
         if changed and self._on_change is not None:
             self._on_change()
+
+
+class GuardedNode(Node):
+    """A node with guarded inputs (:meth:`guard_inputs`), freed with the node."""
+
+    _guarded_inputs: Origins | None = None
+
+    def guard_inputs(self, sources: Mapping[str, tuple[str, ...]],
+                     rejections: RejectionCounter,
+                     on_change: Callable[[], None] | None = None) -> Origins:
+        """The node's :class:`Origins`, to make its subscriptions with."""
+        self._guarded_inputs = Origins(self, sources, rejections, on_change)
+        return self._guarded_inputs
+
+    def destroy_node(self) -> None:
+        if self._guarded_inputs is not None:
+            self._guarded_inputs.destroy()
+        super().destroy_node()  # type: ignore[no-untyped-call]
