@@ -211,9 +211,11 @@ def test_realtime_followers_ignoring_a_forger_converge_as_without_it(tmp_path: P
     for follower in FOLLOWERS:
         entry, alone = metrics["followers"][follower], clean["followers"][follower]
         # Obeyed, the shadowing leader made follower1 take 20.6 s instead of 3.3 s, at up to
-        # 2.9 m/s instead of 0.75: here as in the batch run, give or take realtime's timing.
-        assert entry["convergence_time_s"] <= alone["convergence_time_s"] + 1.0, entry
+        # 2.9 m/s instead of 0.75: here as in the batch run, give or take realtime's timing
+        # (a loaded machine's latency delays the convergence by seconds, not the speeds).
         assert entry["max_abs_nu"] <= 1.1 * alone["max_abs_nu"] + 0.05, entry
+        assert entry["rms_position_error_m"] <= 1.5 * alone["rms_position_error_m"] + 0.05
+        assert entry["final_position_error_m"] < clean["threshold_m"], entry
     statuses = _statuses(out / "bag")
     for follower in FOLLOWERS:
         values = _of(statuses, controller_status_name(follower))

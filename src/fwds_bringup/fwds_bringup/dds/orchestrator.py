@@ -63,7 +63,7 @@ from fwds_bringup.launch.hosts import (
 from fwds_bringup.launch.layout import Layout, Process, processes, read_layout
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
-from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode
+from fwds_sim.wire.contract import CLOCK_TOPIC, LEADER_POSTURE_TOPIC, RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, QosKind, RealtimeQos
 
 
@@ -99,6 +99,11 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec],
     kind = realtime.reading.kind if mode is RunMode.REALTIME else QosKind.DATA
     read = tuple(dataclasses.replace(t, qos=kind) if t.qos is QosKind.DATA else t
                  for t in topics(scenario))
+    # Lockstep's clock and end read the commands and the links' copies: only those must be
+    # the trusted publishers' (realtime reads none of them; the posture and clock, neither).
+    guarded = {} if mode is RunMode.REALTIME else {
+        topic: nodes for topic, nodes in sources(scenario, mode).items()
+        if topic not in (LEADER_POSTURE_TOPIC, CLOCK_TOPIC)}
     return RecordPlan(mode=mode, topics=read, nodes=tuple(n.name for n in nodes),
                       publishers=publisher_counts(scenario, mode),
                       clock_subscribers=subscription_counts(scenario, mode).get(CLOCK_TOPIC, 0),
@@ -107,7 +112,7 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec],
                       scenario_text=scenario.text, links=linked(scenario),
                       command_links=command_linked(scenario),
                       publisher_nodes=publisher_nodes(scenario, mode),
-                      sources=sources(scenario, mode))
+                      sources=guarded)
 
 
 def node_child(spec: NodeSpec, out: Path, namespace: str | None = None) -> ChildSpec:

@@ -114,8 +114,8 @@ class RecordPlan:
     """Per topic, the nodes of the run that publish it: the recorder notes every publisher
     it sees, and whether it is one of these (docs/security.md)."""
     sources: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """The guarded topics' trusted publishers: another's messages are recorded but do not
-    count for the clock and the end."""
+    """The topics whose trusted publishers alone count for the clock and the end (lockstep),
+    with those publishers: another's messages are recorded, and do not count."""
 
 
 def _link_topics(plan: RecordPlan) -> list[LinkTopics]:
