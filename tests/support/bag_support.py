@@ -19,6 +19,8 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from fwds_bringup.bag.keys import PUBLISHERS_KEY
+
 
 @dataclass(frozen=True, order=True)
 class Chunk:
@@ -101,3 +103,14 @@ def killed_recording(bag: Path, dest: Path, die_after_ns: int) -> Path:
                            str(die_after_ns)], check=False, timeout=60)
     assert done.returncode == -signal.SIGKILL
     return dest
+
+
+def with_publishers(bag: Path, dest: Path, notes: list[dict[str, object]]) -> Path:
+    """A copy of ``bag`` whose metadata carries the recorder's publisher ``notes``."""
+    shutil.copytree(bag, dest)
+    meta = dest / "metadata.yaml"
+    document = yaml.safe_load(meta.read_text())
+    document["rosbag2_bagfile_information"]["custom_data"][PUBLISHERS_KEY] = yaml.safe_dump(notes)
+    meta.write_text(yaml.safe_dump(document))
+    return dest
+

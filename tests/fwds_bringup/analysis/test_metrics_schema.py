@@ -28,6 +28,7 @@ from fwds_bringup.analysis.pipeline import report, write_all
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import simulate
+from tests.support.bag_support import with_publishers
 from tests.support.metrics_support import metrics_schema, valid_metrics, validator
 
 _JSON_TYPES = {bool: "boolean", int: "integer", float: "number", str: "string",
@@ -160,3 +161,15 @@ def test_a_broken_metrics_document_is_rejected(
     breaks(broken)
     with pytest.raises(jsonschema.ValidationError):
         validator().validate(broken)
+
+
+def test_a_runs_publishers_come_into_metrics_json_valid(sim_dir: Path, tmp_path: Path) -> None:
+    noted = with_publishers(sim_dir / "bag", tmp_path / "bag", [
+        {"topic": "/clock", "node": "/fwds_recorder", "gid": "0a", "first_seen": "t0",
+         "last_seen": "t1", "expected": True},
+        {"topic": "/clock", "node": "/intruder", "gid": "0b", "first_seen": "t0",
+         "last_seen": "t1", "expected": False}])
+    report([noted], tmp_path / "report", figures=False)
+    document = valid_metrics(tmp_path / "report" / "metrics.json")
+    assert [p["node"] for p in document["publishers"]] == ["/fwds_recorder", "/intruder"]
+    assert document["unexpected_publishers"] == 1

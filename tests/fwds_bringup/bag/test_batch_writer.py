@@ -17,7 +17,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from fwds_bringup.bag import batch_writer
 from fwds_bringup.bag.batch_writer import write_sim_bag
-from fwds_bringup.bag.format import ROSBAGS_KIT, SCENARIO_KEY, SCENARIO_NAME_KEY, serialize
+from fwds_bringup.bag.format import ROSBAGS_KIT, serialize
+from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.angles import wrap
 from fwds_kinematics.batch import (
     Formation,

@@ -15,7 +15,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from fwds_bringup.bag.info import bag_info
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from fwds_sim.wire.contract import LEADER_POSTURE_TOPIC, odom_topic
-from tests.support.bag_support import chunks, cut_bag, mcap_file
+from tests.support.bag_support import chunks, cut_bag, mcap_file, with_publishers
 from tests.support.bringup_support import run_sim
 
 
@@ -116,3 +116,21 @@ def test_a_directory_whose_mcap_lost_its_footer_reads_as_its_bare_file(
     directory, bare = bag_info(cut), bag_info(mcap_file(cut))
     assert directory.topics == bare.topics
     assert (directory.end_ns, directory.truncation) == (first.last_ns, bare.truncation)
+
+
+PUBLISHER_NOTES: list[dict[str, object]] = [
+    {"topic": LEADER_POSTURE_TOPIC, "node": "/leader_driver", "gid": "01", "first_seen": "t0",
+     "last_seen": "t9", "expected": True},
+    {"topic": LEADER_POSTURE_TOPIC, "node": "/intruder", "gid": "ff", "first_seen": "t3",
+     "last_seen": "t6", "expected": False}]
+
+
+def test_info_lists_the_publishers_the_run_did_not_start(
+        bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    noted = with_publishers(bag, tmp_path / "bag", PUBLISHER_NOTES)
+    assert main(["info", str(noted)]) == EXIT_OK
+    out = capsys.readouterr().out
+    assert "Publishers:        2 seen, 1 not started by the run" in out
+    assert f"  {LEADER_POSTURE_TOPIC}  /intruder  gid ff  t3 .. t6" in out
+    assert "/leader_driver" not in out
+    assert "Publishers:" not in bag_info(bag).text()  # a batch bag has no notes

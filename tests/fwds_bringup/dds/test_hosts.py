@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from fwds_bringup.analysis.run_data import read_run
-from fwds_bringup.bag.format import NETWORK_KEY
+from fwds_bringup.bag.keys import NETWORK_KEY
 from fwds_bringup.bag.reader import read_bag
 from fwds_bringup.cli import EXIT_BAD_INPUT, main
 from fwds_bringup.dds.hosts import apply_faults, create, namespaces, remove, require_root

@@ -29,7 +29,7 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_bringup.bag.format import SCENARIO_KEY
+from fwds_bringup.bag.keys import SCENARIO_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
 from fwds_bringup.dds.orchestrator import Status

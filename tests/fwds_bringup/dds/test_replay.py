@@ -15,7 +15,7 @@ import numpy.typing as npt
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from fwds_bringup.bag.format import SCENARIO_KEY
+from fwds_bringup.bag.keys import SCENARIO_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
 from fwds_bringup.bag.schedule import ReplayOptions, plan_replay, timeline
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main

@@ -40,14 +40,8 @@ from fwds_bringup.analysis.series import (
     RunData,
 )
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import (
-    DECODE_ERRORS,
-    PUBLISHERS_KEY,
-    SCENARIO_KEY,
-    SCENARIO_NAME_KEY,
-    TYPESTORE,
-    diagnostics,
-)
+from fwds_bringup.bag.format import DECODE_ERRORS, TYPESTORE, diagnostics
+from fwds_bringup.bag.keys import PUBLISHERS_KEY, SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray

@@ -11,7 +11,7 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from fwds_bringup.bag.format import SCENARIO_KEY
+from fwds_bringup.bag.keys import SCENARIO_KEY
 from fwds_bringup.bag.mcap_scan import Truncation
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray

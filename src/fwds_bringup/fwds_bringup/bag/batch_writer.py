@@ -33,12 +33,8 @@ import numpy as np
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from fwds_bringup.bag.format import (
-    SCENARIO_KEY,
-    SCENARIO_NAME_KEY,
-    TYPESTORE,
-    offered,
-)
+from fwds_bringup.bag.format import TYPESTORE, offered
+from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.batch import FollowerTrace, Formation, LinkTrace, RobotTrace, SimResult
 from fwds_kinematics.link import CorruptionKind

@@ -1,6 +1,7 @@
-"""The rosbag2 format as this project writes and reads it, without rclpy: the ``custom_data``
-keys, the typestore, the rosbags message kit, the QoS offered on each topic as rosbag2
-metadata records it, and the reading of ``/diagnostics`` payloads.
+"""The rosbag2 format as this project writes and reads it, without rclpy (the ``custom_data``
+keys are :mod:`fwds_bringup.bag.keys`): the typestore, the rosbags message kit, the QoS
+offered on each topic as rosbag2 metadata records it, and the reading of ``/diagnostics``
+payloads.
 """
 
 from __future__ import annotations
@@ -29,16 +30,6 @@ from fwds_sim.wire.qos import QosSpec
 from fwds_sim.wire.status import StatusFields, fields_of
 from fwds_sim.wire.status_cdr import parse_diagnostic_array
 from fwds_sim.wire.time import NS_PER_S
-
-SCENARIO_KEY = "fwds.scenario"
-"""``custom_data`` key of the scenario's YAML text."""
-SCENARIO_NAME_KEY = "fwds.scenario_name"
-"""``custom_data`` key of the scenario's name."""
-NETWORK_KEY = "fwds.network"
-"""``custom_data`` key of a host run's network (YAML: hosts, discovery, packet faults)."""
-PUBLISHERS_KEY = "fwds.publishers"
-"""``custom_data`` key of every publisher the run's recorder saw on a topic of the run (YAML:
-a list of :meth:`fwds_sim.wire.origin.PublisherNote.record`)."""
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 """The message types of ROS 2 Jazzy, for (de)serializing and for connections' definitions."""

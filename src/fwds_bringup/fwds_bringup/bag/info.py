@@ -22,6 +22,7 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader, ReaderError
 
 from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.keys import PUBLISHERS_KEY
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_sim.wire.time import NS_PER_S
 
@@ -50,6 +51,8 @@ class BagInfo:
     topics: tuple[TopicInfo, ...]
     truncation: Truncation | None = None
     """Where the bag was cut short; None for a whole bag."""
+    publishers: tuple[dict[str, object], ...] = ()
+    """The publishers the run's recorder saw (:data:`PUBLISHERS_KEY`); none for other bags."""
 
     def text(self) -> str:
         """The summary as ``ros2 bag info`` lays it out."""
@@ -69,6 +72,12 @@ class BagInfo:
         lines.append("Topic information:")
         lines += [f"  {t.name:<{width}}  {t.msgtype:<{type_width}}  {t.count:>8}  {t.serialization}"
                   for t in self.topics]
+        if self.publishers:
+            others = [p for p in self.publishers if not p.get("expected")]
+            lines.append(f"Publishers:        {len(self.publishers)} seen, {len(others)} not "
+                         "started by the run")
+            lines += [f"  {p.get('topic')}  {p.get('node')}  gid {p.get('gid')}  "
+                      f"{p.get('first_seen')} .. {p.get('last_seen')}" for p in others]
         return "\n".join(lines)
 
 
@@ -103,8 +112,12 @@ def bag_info(path: Path) -> BagInfo:
             metadata = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
             storage = str(metadata["rosbag2_bagfile_information"]["storage_identifier"])
             names, size = _files(path)
+            custom = metadata["rosbag2_bagfile_information"].get("custom_data") or {}
+            notes = yaml.safe_load(str(custom.get(PUBLISHERS_KEY, "[]")))
             return BagInfo(path, names, size, storage, reader.start_time, end,
-                           reader.message_count, topics)
+                           reader.message_count, topics,
+                           publishers=tuple(n for n in notes if isinstance(n, dict))
+                           if isinstance(notes, list) else ())
     # OSError and ValueError too: rosbags lets an unreadable or non-UTF-8 metadata.yaml through.
     except (ReaderError, OSError, ValueError) as error:
         if files:  # an MCAP file without its footer: rosbags needs the summary

@@ -32,7 +32,8 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
-from fwds_bringup.bag.format import PUBLISHERS_KEY, TYPESTORE
+from fwds_bringup.bag.format import TYPESTORE
+from fwds_bringup.bag.keys import PUBLISHERS_KEY
 from fwds_bringup.dds.session import message_class
 from fwds_bringup.launch.graph import RECORDER, Topic
 from fwds_sim.ros.origin import GuardedSubscription, TopicGuard, gid_hex, node_of, utc_now

@@ -41,7 +41,8 @@ from std_msgs.msg import Header
 
 from fwds_bringup.analysis.metrics import held_time, max_abs, rms
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import SCENARIO_KEY, SCENARIO_NAME_KEY, TYPESTORE, diagnostics
+from fwds_bringup.bag.format import TYPESTORE, diagnostics
+from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
 from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError

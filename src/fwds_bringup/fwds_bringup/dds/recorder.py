@@ -40,7 +40,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
 
-from fwds_bringup.bag.format import NETWORK_KEY, SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.keys import NETWORK_KEY, SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder, Every, receive_time
 from fwds_bringup.dds.errors import RunFailedError
 from fwds_bringup.dds.lockstep import Lockstep, step_stamp
