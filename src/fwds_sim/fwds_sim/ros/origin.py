@@ -1,9 +1,8 @@
 """Who sent each message of a guarded topic, and the guard that refuses every publisher a node
 does not trust (docs/security.md).
 
-rmw hands every taken message's publisher GID to rcl, but rclpy 7.1.6's ``MessageInfo``
-leaves it out (newer rclpy has it). A guarded subscription therefore takes its messages itself
-with rcl's C API (``rcl_take_serialized_message``, through ctypes), inside a ``Waitable`` the
+A guarded subscription takes its messages itself with their publisher's GID
+(:mod:`fwds_sim.ros.take`: rclpy 7.1.6 leaves the GID out), inside a ``Waitable`` the
 executor (the EventsExecutor too) wakes as it would a subscription. The publishers a node
 trusts are node names the orchestrator gives it (parameter ``sources``); each is pinned to
 its one endpoint GID from graph introspection before the node reports ready, so a later
@@ -14,10 +13,8 @@ is not pinned is a :class:`~fwds_sim.wire.origin.Conflict`, polled from the grap
 
 from __future__ import annotations
 
-import ctypes
 import datetime
 from collections.abc import Callable, Mapping
-from functools import cache
 from typing import Any, Protocol
 
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -31,90 +28,13 @@ from rclpy.type_support import check_is_valid_msg_type
 from rclpy.waitable import NumberOfEntities, Waitable
 
 from fwds_sim.ros.inputs import RejectionCounter
+from fwds_sim.ros.take import Taker
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.origin import Conflict
 
 CONFLICT_POLL = 0.25
 """How often (s) a node looks at its guarded topics' publishers: a conflict shows in its
 status within this (plus discovery) of the publisher's appearance."""
-GID_SIZE = 16
-"""``RMW_GID_STORAGE_SIZE`` of rmw 7 (Jazzy)."""
-_TAKE_FAILED = 401
-"""``RCL_RET_SUBSCRIPTION_TAKE_FAILED``: nothing to take."""
-
-
-class _Allocator(ctypes.Structure):
-    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p),
-                ("reallocate", ctypes.c_void_p), ("zero_allocate", ctypes.c_void_p),
-                ("state", ctypes.c_void_p)]
-
-
-class _SerializedMessage(ctypes.Structure):
-    """``rcutils_uint8_array_t``."""
-
-    _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
-                ("buffer_capacity", ctypes.c_size_t), ("allocator", _Allocator)]
-
-
-class _Gid(ctypes.Structure):
-    _fields_ = [("implementation_identifier", ctypes.c_char_p),
-                ("data", ctypes.c_uint8 * GID_SIZE)]
-
-
-class _MessageInfo(ctypes.Structure):
-    """``rmw_message_info_t`` (rmw 7)."""
-
-    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
-                ("publication_sequence_number", ctypes.c_uint64),
-                ("reception_sequence_number", ctypes.c_uint64), ("publisher_gid", _Gid),
-                ("from_intra_process", ctypes.c_bool)]
-
-
-@cache
-def _libraries() -> tuple[ctypes.CDLL, ctypes.CDLL]:
-    """rcl and rcutils, as rclpy loaded them (found by their sonames)."""
-    rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")
-    rcutils.rcutils_get_default_allocator.restype = _Allocator
-    rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_SerializedMessage),
-                                                 ctypes.c_size_t, ctypes.POINTER(_Allocator)]
-    rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_SerializedMessage)]
-    rcl.rcl_take_serialized_message.argtypes = [
-        ctypes.c_void_p, ctypes.POINTER(_SerializedMessage), ctypes.POINTER(_MessageInfo),
-        ctypes.c_void_p]
-    return rcl, rcutils
-
-
-class _Taker:
-    """Takes one subscription's messages serialized, with their publisher's GID, into one
-    buffer that grows as needed."""
-
-    def __init__(self) -> None:
-        self._rcl, self._rcutils = _libraries()
-        self._buffer = _SerializedMessage()
-        allocator = self._rcutils.rcutils_get_default_allocator()
-        if self._rcutils.rcutils_uint8_array_init(ctypes.byref(self._buffer), 256,
-                                                  ctypes.byref(allocator)):
-            msg = "rcutils could not allocate a serialized message buffer"
-            raise MemoryError(msg)
-        self._info = _MessageInfo()
-
-    def take(self, handle: Any) -> tuple[bytes, bytes] | None:
-        """The next message (CDR) and its publisher's GID, or None if there is none."""
-        with handle:
-            ret = self._rcl.rcl_take_serialized_message(
-                handle.pointer, ctypes.byref(self._buffer), ctypes.byref(self._info), None)
-        if ret == _TAKE_FAILED:
-            return None
-        if ret:
-            msg = f"rcl_take_serialized_message failed with {ret} on {handle.get_topic_name()}"
-            raise RuntimeError(msg)
-        return (ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length),
-                bytes(self._info.publisher_gid.data))
-
-    def __del__(self) -> None:
-        self._rcutils.rcutils_uint8_array_fini(ctypes.byref(self._buffer))
-
-
 UNKNOWN_NODE = "?"
 """An endpoint's node while the graph does not name it: DDS discovers an endpoint before the
 ROS graph's own discovery says which node it belongs to."""
@@ -236,7 +156,7 @@ class GuardedSubscription(Waitable):
         self._guard = guard
         self._callback = callback
         self._foreign = foreign
-        self._taker = _Taker()
+        self._taker = Taker()
         self._index = 0
         # The QoS events (a deadline) as rclpy's own subscription would have them.
         self.event_handlers = (event_callbacks or SubscriptionEventCallbacks()
