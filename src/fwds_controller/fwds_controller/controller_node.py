@@ -93,6 +93,7 @@ from fwds_sim.wire.contract import (
     link_topics,
     odom_topic,
 )
+from fwds_sim.wire.encode_cdr import cmd_drive_cdr, controller_status_cdr
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
 from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S
@@ -466,7 +467,7 @@ class FollowerControllerNode(GuardedNode):
             self.get_logger().info(  # type: ignore[no-untyped-call]
                 f"mode: {mode}")
         self._last_mode = mode
-        self._cmd_pub.publish(msgs.cmd_drive(self.config.spec.robot, stamp_ns, self._command))
+        self._cmd_pub.publish(cmd_drive_cdr(self.config.spec.robot, stamp_ns, self._command))
         self._posture_age = posture_age
         self._publish_status(stamp_ns, mode, car_cut)
 
@@ -483,8 +484,7 @@ class FollowerControllerNode(GuardedNode):
                                               bool(report.saturated) or car_cut,
                                               self._rejections.counts(),
                                               self._posture_age, self._origins.conflicts())
-        self._status_pub.publish(msgs.diagnostic_array(stamp_ns,
-                                                       [msgs.controller_status(status)]))
+        self._status_pub.publish(controller_status_cdr(stamp_ns, status))
 
     def _step_ns(self, k: int) -> int:
         return msgs.nanoseconds(k * self.config.common.dt)

@@ -58,6 +58,7 @@ from fwds_sim.wire.contract import (
     link_topics,
     odom_topic,
 )
+from fwds_sim.wire.encode_cdr import car_status_cdr, joint_states_cdr, odometry_cdr
 from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S
 
@@ -289,14 +290,14 @@ class CarNode(GuardedNode):
     def _publish_state(self, stamp_ns: int) -> None:
         c = self.config
         state = msgs.CarState(self._posture, self._held, self._jammed, self._wheel_angle)
-        self._odom_pub.publish(msgs.odometry(c.common.robot, c.robot, stamp_ns, state))
-        self._joints_pub.publish(msgs.joint_states(c.robot, stamp_ns, state))
+        self._odom_pub.publish(odometry_cdr(c.common.robot, c.robot, stamp_ns, state))
+        self._joints_pub.publish(joint_states_cdr(c.robot, stamp_ns, state))
 
     def _publish_status(self, stamp_ns: int) -> None:
         status = msgs.CarStatus(self.config.common.robot, self._jammed, self._jam_events,
                                 self._saturated, self._timed_out, self._rejections.counts(),
                                 self._origins.conflicts())
-        self._status_pub.publish(msgs.diagnostic_array(stamp_ns, [msgs.car_status(status)]))
+        self._status_pub.publish(car_status_cdr(stamp_ns, status))
 
     # --- time -------------------------------------------------------------------------------
 

@@ -73,6 +73,7 @@ from fwds_sim.wire.contract import (
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.encode_cdr import cmd_drive_cdr, driver_status_cdr, leader_posture_cdr
 from fwds_sim.wire.time import NS_PER_S
 
 SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")
@@ -345,9 +346,9 @@ class LeaderDriverNode(GuardedNode):
         c = self.config
         step = drive(c.profile, c.robot, posture, t, dt)
         self._last = step
-        self._cmd_pub.publish(msgs.cmd_drive(c.robot, stamp_ns, step.command))
-        self._posture_pub.publish(msgs.leader_posture(c.robot, stamp_ns, step.motion,
-                                                      step.command, self._wheel_angle))
+        self._cmd_pub.publish(cmd_drive_cdr(c.robot, stamp_ns, step.command))
+        self._posture_pub.publish(leader_posture_cdr(c.robot, stamp_ns, step.motion,
+                                                     step.command, self._wheel_angle))
 
     # --- markers and status --------------------------------------------------------------------
 
@@ -378,7 +379,7 @@ class LeaderDriverNode(GuardedNode):
                                    last is not None and bool(last.saturated),
                                    last is not None and bool(last.jammed),
                                    self._rejections.counts(), self._origins.conflicts())
-        self._status_pub.publish(msgs.diagnostic_array(stamp_ns, [msgs.driver_status(status)]))
+        self._status_pub.publish(driver_status_cdr(stamp_ns, status))
 
     def _step_ns(self, k: int) -> int:
         return msgs.nanoseconds(k * self.config.common.dt)

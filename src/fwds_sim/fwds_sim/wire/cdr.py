@@ -20,6 +20,7 @@ zeros (as rosbags does); :func:`unpack` ignores it (rclpy leaves it uninitialise
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -156,6 +157,37 @@ def joint_state_layout(frame_id: str, names: Sequence[str], positions: int, velo
         if count:
             b.number(field, "<f8", count)
     return b.layout(JOINT_STATE_TYPE)
+
+
+class Stencil:
+    """One message of ``layout`` written from its numbers, for a node that publishes one at a
+    time (:func:`pack` writes a whole topic): the template's bytes with the stamp and each
+    number of ``slots`` (a field and an element index, in the order :meth:`pack` takes the
+    values) put in place; the other numbers stay zero."""
+
+    def __init__(self, layout: Layout, slots: Sequence[tuple[str, int]]) -> None:
+        self._template = layout.template
+        fields = layout.dtype.fields
+        assert fields is not None  # a structured dtype
+        self._stamp = fields["sec"][1]
+
+        def place(name: str, index: int) -> tuple[int, struct.Struct]:
+            kind, offset = fields[name][0], fields[name][1]
+            element = kind.base if kind.shape else kind
+            return offset + index * element.itemsize, struct.Struct("<" + element.char)
+
+        self._slots = [place(name, index) for name, index in slots]
+
+    def pack(self, stamp_ns: int, values: Sequence[float]) -> bytes:
+        """The message stamped ``stamp_ns`` (floor division, as :func:`stamp_fields`)."""
+        message = bytearray(self._template)
+        _STAMP.pack_into(message, self._stamp, *divmod(stamp_ns, 1_000_000_000))
+        for (offset, number), value in zip(self._slots, values, strict=True):
+            number.pack_into(message, offset, value)
+        return bytes(message)
+
+
+_STAMP = struct.Struct("<iI")
 
 
 def records(layout: Layout, count: int) -> Records:

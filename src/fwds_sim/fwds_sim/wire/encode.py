@@ -66,6 +66,41 @@ def front_speed(robot: RobotParams, command: DriveInput, phi: float, jammed: boo
     return float(MODELS[robot.model].front_speed(command.nu, np.asarray(phi)))
 
 
+def odometry_numbers(robot: RobotParams, state: CarState) -> tuple[float, ...]:
+    """The numbers of :meth:`Encoder.odometry`: position x, y; the planar quaternion's z, w;
+    the front point's body-frame velocity x, y and the yaw rate (eq. (4); eq. (2) moved to the
+    front point)."""
+    p = state.posture
+    theta, phi = float(p.theta), float(p.phi)
+    speed = front_speed(robot, state.command, phi, state.jammed)
+    return (float(p.x), float(p.y), math.sin(0.5 * theta), math.cos(0.5 * theta),
+            speed * math.cos(phi), speed * math.sin(phi), speed * math.sin(phi) / robot.wheelbase)
+
+
+def joint_numbers(robot: RobotParams, state: CarState) -> tuple[float, ...]:
+    """The numbers of :meth:`Encoder.joint_states`: positions (phi, wheel angle), velocities
+    (omega, nu / r)."""
+    return (float(state.posture.phi), state.wheel_angle, float(state.command.omega),
+            float(state.command.nu) / robot.wheel_radius)
+
+
+def command_numbers(robot: RobotParams, command: DriveInput) -> tuple[float, ...]:
+    """The velocities of :meth:`Encoder.cmd_drive`: nu / r, omega."""
+    return float(command.nu) / robot.wheel_radius, float(command.omega)
+
+
+def posture_numbers(robot: RobotParams, motion: LeaderMotion, command: DriveInput,
+                    wheel_angle: float) -> tuple[float, ...]:
+    """The numbers of :meth:`Encoder.leader_posture`: positions (x, y, theta, phi, wheel
+    angle), velocities (V cos psi, V sin psi, theta', omega, nu / r)."""
+    p = motion.posture
+    x, y, theta, phi = float(p.x), float(p.y), float(p.theta), float(p.phi)
+    speed, psi = float(motion.speed), theta + phi
+    return (x, y, theta, phi, wheel_angle, speed * math.cos(psi), speed * math.sin(psi),
+            speed * math.sin(phi) / robot.wheelbase, float(motion.omega),
+            float(command.nu) / robot.wheel_radius)
+
+
 class Encoder:
     """The contract's messages, built with ``kit``'s message library."""
 
@@ -89,35 +124,27 @@ class Encoder:
         """``/<name>/odom``: pose = front point and yaw; body-frame twist of the front point
         ``(V cos phi, V sin phi)`` and ``theta' = V sin phi / d`` (eq. (4); eq. (2) moved to
         the front point)."""
-        make, p = self.kit.make, state.posture
-        theta, phi = float(p.theta), float(p.phi)
-        speed = front_speed(robot, state.command, phi, state.jammed)
+        make = self.kit.make
+        x, y, qz, qw, vx, vy, yaw_rate = odometry_numbers(robot, state)
         pose = make("geometry_msgs/msg/Pose",
-                    position=make("geometry_msgs/msg/Point", x=float(p.x), y=float(p.y)),
-                    orientation=self.yaw(theta))
+                    position=make("geometry_msgs/msg/Point", x=x, y=y),
+                    orientation=make("geometry_msgs/msg/Quaternion", z=qz, w=qw))
         twist = make("geometry_msgs/msg/Twist",
-                     linear=make("geometry_msgs/msg/Vector3", x=speed * math.cos(phi),
-                                 y=speed * math.sin(phi)),
-                     angular=make("geometry_msgs/msg/Vector3",
-                                  z=speed * math.sin(phi) / robot.wheelbase))
+                     linear=make("geometry_msgs/msg/Vector3", x=vx, y=vy),
+                     angular=make("geometry_msgs/msg/Vector3", z=yaw_rate))
         return make(ODOMETRY_TYPE, header=self.header(stamp_ns, WORLD_FRAME),
                     child_frame_id=base_frame(name),
                     pose=make("geometry_msgs/msg/PoseWithCovariance", pose=pose),
                     twist=make("geometry_msgs/msg/TwistWithCovariance", twist=twist))
 
-    def yaw(self, angle: float) -> Any:
-        """The planar quaternion of heading ``angle`` (rad)."""
-        return self.kit.make("geometry_msgs/msg/Quaternion", z=math.sin(0.5 * angle),
-                             w=math.cos(0.5 * angle))
-
     def joint_states(self, robot: RobotParams, stamp_ns: int, state: CarState) -> Any:
         """``/<robot>/joint_states``: ``front_steer`` (phi, omega) and the drive wheel (angle,
         nu / r)."""
+        phi, wheel_angle, omega, wheel_rate = joint_numbers(robot, state)
         return self.kit.make(
             JOINT_STATE_TYPE, header=self.header(stamp_ns),
             name=[STEER_JOINT, DRIVE_JOINTS[robot.model]],
-            position=[float(state.posture.phi), state.wheel_angle],
-            velocity=[float(state.command.omega), float(state.command.nu) / robot.wheel_radius])
+            position=[phi, wheel_angle], velocity=[omega, wheel_rate])
 
     def cmd_drive(self, robot: RobotParams, stamp_ns: int, command: DriveInput) -> Any:
         """``/<robot>/cmd_drive``: drive wheel rate ``nu / r`` and steering rate ``omega``
@@ -125,23 +152,18 @@ class Encoder:
         return self.kit.make(
             JOINT_STATE_TYPE, header=self.header(stamp_ns),
             name=[DRIVE_JOINTS[robot.model], STEER_JOINT],
-            velocity=[float(command.nu) / robot.wheel_radius, float(command.omega)])
+            velocity=list(command_numbers(robot, command)))
 
     def leader_posture(self, robot: RobotParams, stamp_ns: int, motion: LeaderMotion,
                        command: DriveInput, wheel_angle: float) -> Any:
         """``/formation/leader_posture``: positions ``(x, y, theta, phi, wheel angle)``,
         velocities ``(V cos psi, V sin psi, theta', omega, nu / r)`` with ``psi = theta + phi``
         and ``V`` the front point's speed under the applied ``command`` (0 when jammed)."""
-        p = motion.posture
-        x, y, theta, phi = float(p.x), float(p.y), float(p.theta), float(p.phi)
-        speed, psi = float(motion.speed), theta + phi
+        numbers = posture_numbers(robot, motion, command, wheel_angle)
         return self.kit.make(
             JOINT_STATE_TYPE, header=self.header(stamp_ns),
             name=[*POSTURE_JOINTS, STEER_JOINT, DRIVE_JOINTS[robot.model]],
-            position=[x, y, theta, phi, wheel_angle],
-            velocity=[speed * math.cos(psi), speed * math.sin(psi),
-                      speed * math.sin(phi) / robot.wheelbase, float(motion.omega),
-                      float(command.nu) / robot.wheel_radius])
+            position=list(numbers[:5]), velocity=list(numbers[5:]))
 
     def diagnostic_status(self, fields: StatusFields) -> Any:
         """``diagnostic_msgs/DiagnosticStatus`` of plain status fields."""

@@ -1,0 +1,108 @@
+"""The contract's fixed-layout messages and the statuses written straight to CDR, one message
+at a time, for the nodes to publish serialized (README, "Performance"): building an rclpy
+message and serializing it cost about 95 us for an odometry, its bytes written into a
+template about 1-2 us.
+
+The numbers are :mod:`fwds_sim.wire.encode`'s (the same functions compute them for both
+paths), the layouts :mod:`fwds_sim.wire.cdr`'s, so the bytes are those rclpy serializes the
+:class:`~fwds_sim.wire.encode.Encoder`'s messages to, but for the alignment padding rclpy
+leaves uninitialised (tested), and the batch bag writer's.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.state import DriveInput, ModelKind, RobotParams
+from fwds_sim.wire import cdr
+from fwds_sim.wire.contract import (
+    DRIVE_JOINTS,
+    POSTURE_JOINTS,
+    STEER_JOINT,
+    WORLD_FRAME,
+    base_frame,
+)
+from fwds_sim.wire.encode import (
+    CarState,
+    command_numbers,
+    joint_numbers,
+    odometry_numbers,
+    posture_numbers,
+)
+from fwds_sim.wire.status import (
+    CarStatus,
+    ControllerStatus,
+    DriverStatus,
+    car_fields,
+    controller_fields,
+    driver_fields,
+)
+from fwds_sim.wire.status_cdr import diagnostic_array_cdr
+
+_ODOMETRY_SLOTS = (("position", 0), ("position", 1), ("orientation", 2), ("orientation", 3),
+                   ("linear", 0), ("linear", 1), ("angular", 2))
+"""Where :func:`~fwds_sim.wire.encode.odometry_numbers` go, in its order."""
+
+
+@cache
+def _odometry(robot_name: str) -> cdr.Stencil:
+    return cdr.Stencil(cdr.odometry_layout(WORLD_FRAME, base_frame(robot_name)), _ODOMETRY_SLOTS)
+
+
+@cache
+def _joints(model: ModelKind) -> cdr.Stencil:
+    layout = cdr.joint_state_layout("", [STEER_JOINT, DRIVE_JOINTS[model]], 2, 2, 0)
+    return cdr.Stencil(layout, [("position", 0), ("position", 1), ("velocity", 0),
+                                ("velocity", 1)])
+
+
+@cache
+def _command(model: ModelKind) -> cdr.Stencil:
+    layout = cdr.joint_state_layout("", [DRIVE_JOINTS[model], STEER_JOINT], 0, 2, 0)
+    return cdr.Stencil(layout, [("velocity", 0), ("velocity", 1)])
+
+
+@cache
+def _posture(model: ModelKind) -> cdr.Stencil:
+    layout = cdr.joint_state_layout("", [*POSTURE_JOINTS, STEER_JOINT, DRIVE_JOINTS[model]], 5,
+                                    5, 0)
+    return cdr.Stencil(layout, [(field, i) for field in ("position", "velocity")
+                                for i in range(5)])
+
+
+def odometry_cdr(name: str, robot: RobotParams, stamp_ns: int, state: CarState) -> bytes:
+    """:meth:`~fwds_sim.wire.encode.Encoder.odometry`, serialized."""
+    return _odometry(name).pack(stamp_ns, odometry_numbers(robot, state))
+
+
+def joint_states_cdr(robot: RobotParams, stamp_ns: int, state: CarState) -> bytes:
+    """:meth:`~fwds_sim.wire.encode.Encoder.joint_states`, serialized."""
+    return _joints(robot.model).pack(stamp_ns, joint_numbers(robot, state))
+
+
+def cmd_drive_cdr(robot: RobotParams, stamp_ns: int, command: DriveInput) -> bytes:
+    """:meth:`~fwds_sim.wire.encode.Encoder.cmd_drive`, serialized."""
+    return _command(robot.model).pack(stamp_ns, command_numbers(robot, command))
+
+
+def leader_posture_cdr(robot: RobotParams, stamp_ns: int, motion: LeaderMotion,
+                       command: DriveInput, wheel_angle: float) -> bytes:
+    """:meth:`~fwds_sim.wire.encode.Encoder.leader_posture`, serialized."""
+    return _posture(robot.model).pack(stamp_ns,
+                                      posture_numbers(robot, motion, command, wheel_angle))
+
+
+def controller_status_cdr(stamp_ns: int, status: ControllerStatus) -> bytes:
+    """``/diagnostics`` with one controller status, serialized."""
+    return diagnostic_array_cdr(stamp_ns, [controller_fields(status)])
+
+
+def car_status_cdr(stamp_ns: int, status: CarStatus) -> bytes:
+    """``/diagnostics`` with one car status, serialized."""
+    return diagnostic_array_cdr(stamp_ns, [car_fields(status)])
+
+
+def driver_status_cdr(stamp_ns: int, status: DriverStatus) -> bytes:
+    """``/diagnostics`` with the driver's status, serialized."""
+    return diagnostic_array_cdr(stamp_ns, [driver_fields(status)])
