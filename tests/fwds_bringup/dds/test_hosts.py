@@ -335,6 +335,7 @@ def test_rtps_crosses_the_bridge_between_hosts_and_none_of_the_run_is_seen_outsi
     assert {dest for _, dest, _ in bridge} <= addresses | {SPDP_MULTICAST}
     assert all(source != dest for source, dest, _ in bridge)
     # To the run's domain's ports: the range the capture outside looks for.
-    assert all(first <= port < first + 250 for _, _, port in bridge)
+    assert all(first <= port < first + 250 for _, _, port in bridge), (
+        first, [p for p in bridge if not first <= p[2] < first + 250][:10])
     # On this machine's own interfaces (loopback included) nothing of the run's domain.
     assert elsewhere == [], elsewhere[:10]
