@@ -46,18 +46,13 @@ from fwds_sim.wire.contract import (
     CLOCK_TYPE,
     DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
-    DRIVE_JOINTS,
     JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
     MARKER_ARRAY_TYPE,
     MARKERS_TOPIC,
     ODOMETRY_TYPE,
-    POSTURE_JOINTS,
-    STEER_JOINT,
-    WORLD_FRAME,
     Carried,
     Mode,
-    base_frame,
     cmd_drive_topic,
     joint_states_topic,
     link_topics,
@@ -65,6 +60,12 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.damage import damage
 from fwds_sim.wire.encode import CarState
+from fwds_sim.wire.encode_cdr import (
+    cmd_drive_layout,
+    joint_states_layout,
+    leader_posture_layout,
+    odometry_layout,
+)
 from fwds_sim.wire.errors import RejectReason
 from fwds_sim.wire.markers import Artist, robot_colours
 from fwds_sim.wire.markers_cdr import marker_array_cdr
@@ -348,7 +349,7 @@ def _odometry_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
     """:meth:`Encoder.odometry` of every sample."""
     p = car.trace.posture
     speed = _speed(car)
-    recs = cdr.records(cdr.odometry_layout(WORLD_FRAME, base_frame(car.name)), len(stamps))
+    recs = cdr.records(odometry_layout(car.name), len(stamps))
     cdr.stamp_fields(recs, stamps)
     recs["position"][:, 0], recs["position"][:, 1] = p.x, p.y
     recs["orientation"][:, 2] = _each(math.sin, 0.5 * p.theta)
@@ -363,8 +364,7 @@ def _odometry_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
 def _joint_states_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
     """:meth:`Encoder.joint_states` of every sample."""
     c = car.trace.command
-    recs = cdr.records(cdr.joint_state_layout(
-        "", [STEER_JOINT, DRIVE_JOINTS[car.robot.model]], 2, 2, 0), len(stamps))
+    recs = cdr.records(joint_states_layout(car.robot.model), len(stamps))
     cdr.stamp_fields(recs, stamps)
     recs["position"][:, 0], recs["position"][:, 1] = car.trace.posture.phi, car.wheel_angle
     recs["velocity"][:, 0], recs["velocity"][:, 1] = c.omega, c.nu / car.robot.wheel_radius
@@ -374,8 +374,7 @@ def _joint_states_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
 def _cmd_drive_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
     """:meth:`Encoder.cmd_drive` of every sample sent."""
     c = car.sent
-    recs = cdr.records(cdr.joint_state_layout(
-        "", [DRIVE_JOINTS[car.robot.model], STEER_JOINT], 0, 2, 0), len(stamps))
+    recs = cdr.records(cmd_drive_layout(car.robot.model), len(stamps))
     cdr.stamp_fields(recs, stamps)
     recs["velocity"][:, 0], recs["velocity"][:, 1] = c.nu / car.robot.wheel_radius, c.omega
     return cdr.pack(recs)
@@ -385,9 +384,7 @@ def _leader_posture_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
     """:meth:`Encoder.leader_posture` of every sample."""
     p, c = car.trace.posture, car.trace.command
     speed, psi = _speed(car), p.theta + p.phi
-    recs = cdr.records(cdr.joint_state_layout(
-        "", [*POSTURE_JOINTS, STEER_JOINT, DRIVE_JOINTS[car.robot.model]], 5, 5, 0),
-        len(stamps))
+    recs = cdr.records(leader_posture_layout(car.robot.model), len(stamps))
     cdr.stamp_fields(recs, stamps)
     position, velocity = recs["position"], recs["velocity"]
     position[:, 0], position[:, 1], position[:, 2], position[:, 3] = p.x, p.y, p.theta, p.phi

@@ -1,4 +1,5 @@
-"""The contract's fixed-layout messages and the statuses written straight to CDR, one message
+"""The contract's fixed-layout messages: their layouts (the batch bag writer packs whole
+topics of them), and each message and the statuses written straight to CDR, one message
 at a time, for the nodes to publish serialized (README, "Performance"): building an rclpy
 message and serializing it cost about 95 us for an odometry, its bytes written into a
 template about 1-2 us.
@@ -40,6 +41,35 @@ from fwds_sim.wire.status import (
 )
 from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 
+
+@cache
+def odometry_layout(robot_name: str) -> cdr.Layout:
+    """The layout of ``/<robot>/odom`` (frames ``world`` and ``<robot>/base_link``)."""
+    return cdr.odometry_layout(WORLD_FRAME, base_frame(robot_name))
+
+
+@cache
+def joint_states_layout(model: ModelKind) -> cdr.Layout:
+    """The layout of ``/<robot>/joint_states``: the steering joint, then the drive wheel;
+    positions and velocities."""
+    return cdr.joint_state_layout("", [STEER_JOINT, DRIVE_JOINTS[model]], 2, 2, 0)
+
+
+@cache
+def cmd_drive_layout(model: ModelKind) -> cdr.Layout:
+    """The layout of ``/<robot>/cmd_drive``: the drive wheel, then the steering joint;
+    velocities only."""
+    return cdr.joint_state_layout("", [DRIVE_JOINTS[model], STEER_JOINT], 0, 2, 0)
+
+
+@cache
+def leader_posture_layout(model: ModelKind) -> cdr.Layout:
+    """The layout of ``/formation/leader_posture``: the planar joints, the steering joint and
+    the drive wheel; positions and velocities."""
+    return cdr.joint_state_layout("", [*POSTURE_JOINTS, STEER_JOINT, DRIVE_JOINTS[model]], 5,
+                                  5, 0)
+
+
 _ODOMETRY_SLOTS = (("position", 0), ("position", 1), ("orientation", 2), ("orientation", 3),
                    ("linear", 0), ("linear", 1), ("angular", 2))
 """Where :func:`~fwds_sim.wire.encode.odometry_numbers` go, in its order."""
@@ -47,28 +77,25 @@ _ODOMETRY_SLOTS = (("position", 0), ("position", 1), ("orientation", 2), ("orien
 
 @cache
 def _odometry(robot_name: str) -> cdr.Stencil:
-    return cdr.Stencil(cdr.odometry_layout(WORLD_FRAME, base_frame(robot_name)), _ODOMETRY_SLOTS)
+    return cdr.Stencil(odometry_layout(robot_name), _ODOMETRY_SLOTS)
 
 
 @cache
 def _joints(model: ModelKind) -> cdr.Stencil:
-    layout = cdr.joint_state_layout("", [STEER_JOINT, DRIVE_JOINTS[model]], 2, 2, 0)
-    return cdr.Stencil(layout, [("position", 0), ("position", 1), ("velocity", 0),
-                                ("velocity", 1)])
+    return cdr.Stencil(joint_states_layout(model), [("position", 0), ("position", 1),
+                                                    ("velocity", 0), ("velocity", 1)])
 
 
 @cache
 def _command(model: ModelKind) -> cdr.Stencil:
-    layout = cdr.joint_state_layout("", [DRIVE_JOINTS[model], STEER_JOINT], 0, 2, 0)
-    return cdr.Stencil(layout, [("velocity", 0), ("velocity", 1)])
+    return cdr.Stencil(cmd_drive_layout(model), [("velocity", 0), ("velocity", 1)])
 
 
 @cache
 def _posture(model: ModelKind) -> cdr.Stencil:
-    layout = cdr.joint_state_layout("", [*POSTURE_JOINTS, STEER_JOINT, DRIVE_JOINTS[model]], 5,
-                                    5, 0)
-    return cdr.Stencil(layout, [(field, i) for field in ("position", "velocity")
-                                for i in range(5)])
+    return cdr.Stencil(leader_posture_layout(model), [(field, i)
+                                                      for field in ("position", "velocity")
+                                                      for i in range(5)])
 
 
 def odometry_cdr(name: str, robot: RobotParams, stamp_ns: int, state: CarState) -> bytes:
