@@ -73,25 +73,25 @@ class TopicGuard:
     def identify(self) -> int:
         """Pin the trusted nodes' endpoints not pinned yet; how many are pinned."""
         if len(self.pinned) < len(self.trusted):
-            infos = self._node.get_publishers_info_by_topic(self.topic)
-            for name in set(self.trusted) - set(self.pinned.values()):
-                gids = [bytes(i.endpoint_gid) for i in infos if node_of(i) == name]
-                if len(gids) == 1:
-                    self.pinned[gids[0]] = name
+            self._pin(self._node.get_publishers_info_by_topic(self.topic))
         return len(self.pinned)
+
+    def _pin(self, infos: list[TopicEndpointInfo]) -> None:
+        for name in set(self.trusted) - set(self.pinned.values()):
+            gids = [bytes(i.endpoint_gid) for i in infos if node_of(i) == name]
+            if len(gids) == 1:
+                self.pinned[gids[0]] = name
 
     def trusts(self, gid: bytes) -> bool:
         """Whether a message from ``gid`` comes from a trusted, pinned publisher."""
-        if gid in self.pinned:
-            return True
-        # A trusted publisher may send before the graph has named it: look once more.
-        return len(self.pinned) < len(self.trusted) and self.identify() > 0 and (
-            gid in self.pinned)
+        if gid not in self.pinned:
+            self.identify()  # a trusted one may send before the graph has named it
+        return gid in self.pinned
 
     def refresh(self) -> bool:
         """Look at the topic's publishers again; whether its conflicts changed."""
-        self.identify()
         infos = self._node.get_publishers_info_by_topic(self.topic)
+        self._pin(infos)
         unpinned = set(self.trusted) - set(self.pinned.values())
         names = [node_of(i) for i in infos]
         seen: dict[bytes, str] = {}
