@@ -134,3 +134,12 @@ def test_info_lists_the_publishers_the_run_did_not_start(
     assert f"  {LEADER_POSTURE_TOPIC}  /intruder  gid ff  t3 .. t6" in out
     assert "/leader_driver" not in out
     assert "Publishers:" not in bag_info(bag).text()  # a batch bag has no notes
+
+
+def test_malformed_publisher_notes_exit_2_naming_the_key(
+        bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    noted = with_publishers(bag, tmp_path / "bag", PUBLISHER_NOTES)
+    meta = noted / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("topic:", "- topic:"))  # not a list of mappings
+    assert main(["info", str(noted)]) == EXIT_BAD_INPUT
+    assert "fwds.publishers" in capsys.readouterr().err

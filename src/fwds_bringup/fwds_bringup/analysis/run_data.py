@@ -41,7 +41,7 @@ from fwds_bringup.analysis.series import (
 )
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import DECODE_ERRORS, TYPESTORE, diagnostics
-from fwds_bringup.bag.keys import PUBLISHERS_KEY, SCENARIO_KEY, SCENARIO_NAME_KEY
+from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY, publisher_notes
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
@@ -107,22 +107,6 @@ def _scenario_keys(bag: Path, info: dict[str, Any]) -> tuple[str, str]:
     if missing:
         raise BagError(bag, f"metadata.yaml custom_data lacks {missing} (the scenario)")
     return str(custom[SCENARIO_NAME_KEY]), str(custom[SCENARIO_KEY])
-
-
-def _publisher_notes(bag: Path, info: dict[str, Any]) -> tuple[dict[str, str | bool], ...]:
-    """The recorder's notes of the run's publishers (``custom_data``), () if it has none."""
-    text = (info.get("custom_data") or {}).get(PUBLISHERS_KEY)
-    if text is None:
-        return ()
-    try:
-        notes = yaml.safe_load(str(text))
-    except yaml.YAMLError as exc:
-        raise BagError(bag, f"metadata.yaml custom_data {PUBLISHERS_KEY} is not YAML: "
-                       f"{exc}") from exc
-    if not isinstance(notes, list) or not all(isinstance(n, dict) for n in notes):
-        raise BagError(bag, f"metadata.yaml custom_data {PUBLISHERS_KEY}: a list of "
-                       "publishers expected")
-    return tuple(notes)
 
 
 def _scenario_robots(scenario_yaml: str) -> list[str]:
@@ -602,7 +586,7 @@ def read_run(bag: Path) -> RunData:
         info = _metadata(bag)
         if info is not None:
             scenario = _scenario_keys(bag, info)
-            publishers = _publisher_notes(bag, info)
+            publishers = publisher_notes(bag, info.get("custom_data") or {})
         files = mcap_files(bag, info)
         if info is None and not files:
             raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")

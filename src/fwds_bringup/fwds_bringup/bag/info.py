@@ -22,7 +22,7 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader, ReaderError
 
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.keys import PUBLISHERS_KEY
+from fwds_bringup.bag.keys import publisher_notes
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
 from fwds_sim.wire.time import NS_PER_S
 
@@ -51,7 +51,7 @@ class BagInfo:
     topics: tuple[TopicInfo, ...]
     truncation: Truncation | None = None
     """Where the bag was cut short; None for a whole bag."""
-    publishers: tuple[dict[str, object], ...] = ()
+    publishers: tuple[dict[str, str | bool], ...] = ()
     """The publishers the run's recorder saw (:data:`PUBLISHERS_KEY`); none for other bags."""
 
     def text(self) -> str:
@@ -113,11 +113,8 @@ def bag_info(path: Path) -> BagInfo:
             storage = str(metadata["rosbag2_bagfile_information"]["storage_identifier"])
             names, size = _files(path)
             custom = metadata["rosbag2_bagfile_information"].get("custom_data") or {}
-            notes = yaml.safe_load(str(custom.get(PUBLISHERS_KEY, "[]")))
             return BagInfo(path, names, size, storage, reader.start_time, end,
-                           reader.message_count, topics,
-                           publishers=tuple(n for n in notes if isinstance(n, dict))
-                           if isinstance(notes, list) else ())
+                           reader.message_count, topics, publishers=publisher_notes(path, custom))
     # OSError and ValueError too: rosbags lets an unreadable or non-UTF-8 metadata.yaml through.
     except (ReaderError, OSError, ValueError) as error:
         if files:  # an MCAP file without its footer: rosbags needs the summary
