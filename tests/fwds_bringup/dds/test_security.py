@@ -28,6 +28,7 @@ from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.leader_input import STOP_TIME
+from fwds_sim.ros.origin import UNKNOWN_NODE
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -138,7 +139,12 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
         assert refused > 100 and (forgeries is None or 0.8 * forgeries <= refused <= forgeries), (
             name, refused, forgeries)
         conflicts = [c for _, v in values for c in parse_conflicts(v)]
-        assert conflicts and {(c.topic, c.node) for c in conflicts} == {(topic, INTRUDER)}
+        # DDS may show the forger's endpoint before the graph names its node: unnamed at
+        # first, then the intruder, and nothing else.
+        assert conflicts and {c.topic for c in conflicts} == {topic}
+        assert {c.node for c in conflicts} - {UNKNOWN_NODE} == {INTRUDER}, conflicts
+        named = {c.gid for c in conflicts if c.node == INTRUDER}
+        assert {c.gid for c in conflicts} == named, conflicts
     # The recorder noted the three forgers, and no other publisher the run did not start.
     metrics = valid_document(tmp_path / "run" / "metrics.json")
     unexpected = {(p["topic"], p["node"]) for p in metrics["publishers"] if not p["expected"]}
