@@ -1,13 +1,21 @@
-"""Lockstep steps/s of ``fwds run`` in each process layout (``--layout``), beside the protocol
-floor measured in the same invocation.
+"""How ``fwds run`` scales with the number of followers in each process layout (``--layout``).
 
-For a leader with 2 and with 5 followers (:func:`bench_dds.scenario`), each layout's run is
-repeated and the three layouts alternate (per-node, per-robot, single, per-node, ...), so a
-drift in the machine's speed touches them alike; the median is printed, with the range. The
-floor (:mod:`protocol_floor`: stand-in nodes carrying the same messages between one process
-per node, doing nothing else) is the per-node layout's lower bound on the step's cost.
+- Lockstep steps/s for each follower count and layout (runs of one count alternate the
+  layouts, repeated, so a drift in the machine's speed touches them alike; median and range),
+  beside the protocol floor (:mod:`protocol_floor`: stand-ins carrying the same messages
+  between one process per node, doing nothing else) and the raw ping-pong round trip, all
+  measured in the same invocation.
+- Realtime capacity (cars 100 Hz, controllers 50 Hz): per follower count and layout, the
+  command latency p50/p99/max, the commands later than one controller period, CPU (% of one
+  core) and resident memory per robot, the total memory, the time from start to the start
+  gate opening, and the states the recorder lost. N_max is the largest count with p99 under
+  one controller period, nothing late and nothing lost.
 
-    ./fwds-env python benchmarks/bench_scale.py [--steps 2000] [--repeats 3]
+The scenarios come from ``fwds scenario new`` (grid, 3 m apart, circle). Figures:
+``scale_latency.png`` (p99 against N per layout) and ``scale_steps.png`` (lockstep steps/s
+against N per layout).
+
+    ./fwds-env python benchmarks/bench_scale.py [--steps 2000] [--repeats 3] [--seconds 60]
 """
 
 from __future__ import annotations
@@ -15,58 +23,196 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from bench_dds import scenario
+from bench_dds import ping_pong_rate
+from matplotlib.figure import Figure
+from process_cpu import usage
 from protocol_floor import floor_rate
 
-from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.dds.orchestrator import RunResult, Status, run
 from fwds_bringup.launch.layout import Layout
+from fwds_bringup.scenario.generate import Shape, new_scenario
+from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_sim.wire.contract import RunMode
 
-FOLLOWERS = (2, 5)
+LOCKSTEP_FOLLOWERS = (2, 5, 10, 20, 50)
+REALTIME_FOLLOWERS = (2, 5, 10, 20, 35, 50)
+SPACING = 3.0
+"""Metres between slots of the generated grid."""
+FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 
 
-def rate(followers: int, steps: int, layout: Layout, out: Path) -> float:
-    """Lockstep steps/s (gate to end) of one run."""
-    result = run(scenario(followers, steps), out, RunMode.LOCKSTEP, overwrite=True,
-                 figures=False, layout=layout)
+def scenario(followers: int, duration: float) -> Scenario:
+    """A generated grid of ``followers`` behind a leader on a circle, ``duration`` s long."""
+    text = new_scenario(followers, Shape.GRID, SPACING).replace(
+        "duration: 60.0", f"duration: {duration!r}")
+    return parse_scenario(text, f"bench_scale_{followers}")
+
+
+def _finished(result: RunResult, what: str) -> RunResult:
     if result.status is not Status.OK or result.recording is None:
-        msg = f"the {layout.value} run of {followers} followers ended {result.status.value}"
+        msg = f"{what} ended {result.status.value}"
         raise SystemExit(msg)
+    return result
+
+
+def lockstep_rate(followers: int, steps: int, layout: Layout, out: Path) -> float:
+    """Lockstep steps/s (gate to end) of one run."""
+    dt = 0.01
+    result = _finished(run(scenario(followers, steps * dt), out, RunMode.LOCKSTEP,
+                           overwrite=True, figures=False, layout=layout),
+                       f"the lockstep {layout.value} run of {followers} followers")
+    assert result.recording is not None
     return steps / result.recording.run_seconds
+
+
+@dataclass(frozen=True)
+class Capacity:
+    """One realtime run's load figures."""
+
+    p50_ms: float
+    p99_ms: float
+    max_ms: float
+    deadline_ms: float
+    missed: int
+    dropouts: int
+    cpu_per_robot: float
+    """% of one core, averaged over the run (start-up and the analysis included)."""
+    rss_per_robot_mb: float
+    rss_total_mb: float
+    gate_s: float
+
+    @property
+    def carried(self) -> bool:
+        """p99 under one controller period, nothing late, nothing lost by the recorder."""
+        return self.p99_ms < self.deadline_ms and self.missed == 0 and self.dropouts == 0
+
+
+def realtime_capacity(followers: int, seconds: float, layout: Layout, out: Path) -> Capacity:
+    """Run ``followers`` in realtime for ``seconds`` in ``layout`` and read its load."""
+    result, cpu, peak = usage(lambda: run(scenario(followers, seconds), out,
+                                          RunMode.REALTIME, overwrite=True, figures=False,
+                                          layout=layout))
+    _finished(result, f"the realtime {layout.value} run of {followers} followers")
+    assert result.recording is not None and result.summary is not None
+    metrics = result.summary.metrics
+    latency = metrics["latency"]
+    robots = followers + 1
+    wall = result.recording.gate_seconds + result.recording.run_seconds
+    return Capacity(
+        p50_ms=latency["p50_ms"] or 0.0, p99_ms=latency["p99_ms"] or 0.0,
+        max_ms=latency["max_ms"] or 0.0, deadline_ms=latency["deadline_ms"] or 0.0,
+        missed=metrics.get("missed_deadlines") or 0,
+        dropouts=metrics.get("recorder_dropouts", 0),
+        cpu_per_robot=100.0 * cpu / wall / robots, rss_per_robot_mb=peak / 2**20 / robots,
+        rss_total_mb=peak / 2**20, gate_s=result.recording.gate_seconds)
+
+
+def _layouts(text: str) -> list[Layout]:
+    return [Layout(name) for name in text.split(",")]
+
+
+def _counts(text: str) -> list[int]:
+    return [int(n) for n in text.split(",")]
+
+
+def _lockstep_table(rates: dict[tuple[int, Layout], list[float]], floors: dict[int, float],
+                    layouts: Sequence[Layout], steps: dict[int, int], repeats: int) -> None:
+    print(f"\nlockstep steps/s, median of {repeats} (range)")
+    print("| followers | steps | " + " | ".join(layout.value for layout in layouts)
+          + " | protocol floor | best layout's step / floor's step |")
+    print("|---|---|" + "---|" * (len(layouts) + 2))
+    for n in sorted(floors):
+        medians = {layout: statistics.median(rates[n, layout]) for layout in layouts}
+        cells = [f"{medians[layout]:.0f} ({min(rates[n, layout]):.0f}-"
+                 f"{max(rates[n, layout]):.0f})" for layout in layouts]
+        print(f"| {n} | {steps[n]} | " + " | ".join(cells)
+              + f" | {floors[n]:.0f} | {floors[n] / max(medians.values()):.2f} |")
+
+
+def _capacity_table(capacity: dict[tuple[int, Layout], Capacity], seconds: float) -> None:
+    print(f"\nrealtime, {seconds:g} s runs (cars 100 Hz, controllers 50 Hz)")
+    print("| followers | layout | latency p50 / p99 / max (ms) | late | CPU per robot (%) "
+          "| RSS per robot / total (MB) | to the gate (s) | lost by the recorder |")
+    print("|---|---|---|---|---|---|---|---|")
+    for (n, layout), c in sorted(capacity.items(), key=lambda item: (item[0][0],
+                                                                     item[0][1].value)):
+        print(f"| {n} | {layout.value} | {c.p50_ms:.1f} / {c.p99_ms:.1f} / {c.max_ms:.1f} | "
+              f"{c.missed} | {c.cpu_per_robot:.1f} | {c.rss_per_robot_mb:.0f} / "
+              f"{c.rss_total_mb:.0f} | {c.gate_s:.1f} | {c.dropouts} |")
+    for layout in dict.fromkeys(layout for _, layout in capacity):
+        carried = [n for (n, lay), c in capacity.items() if lay is layout and c.carried]
+        print(f"N_max, {layout.value}: {max(carried) if carried else 'none measured'}")
+
+
+def _figures(rates: dict[tuple[int, Layout], list[float]],
+             capacity: dict[tuple[int, Layout], Capacity], layouts: Sequence[Layout],
+             folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, title, ylabel, series in (
+            ("scale_steps.png", "lockstep steps/s", "steps/s (median)",
+             {layout: {n: statistics.median(v) for (n, lay), v in rates.items()
+                       if lay is layout} for layout in layouts}),
+            ("scale_latency.png", "realtime command latency p99", "p99 (ms)",
+             {layout: {n: c.p99_ms for (n, lay), c in capacity.items() if lay is layout}
+              for layout in layouts})):
+        figure = Figure(figsize=(6.0, 4.0))
+        axes = figure.subplots()
+        for layout, points in series.items():
+            if points:
+                counts = sorted(points)
+                axes.plot(counts, [points[n] for n in counts], marker="o", label=layout.value)
+        if name == "scale_latency.png" and capacity:
+            deadline = next(iter(capacity.values())).deadline_ms
+            axes.axhline(deadline, color="grey", linestyle="--", label="controller period")
+        axes.set(xlabel="followers", ylabel=ylabel, title=title, yscale="log")
+        axes.legend()
+        axes.grid(True, which="both", alpha=0.3)
+        figure.tight_layout()
+        figure.savefig(folder / name, dpi=100)
+        print(f"wrote {folder / name}")
 
 
 def main() -> None:
     """Measure and print."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=2000, help="lockstep steps per run")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=2000,
+                        help="lockstep steps for leader + 2 (fewer for more followers)")
+    parser.add_argument("--repeats", type=int, default=3, help="lockstep runs per case")
+    parser.add_argument("--seconds", type=float, default=60.0, help="realtime run length")
+    parser.add_argument("--layouts", default=",".join(layout.value for layout in Layout))
+    parser.add_argument("--lockstep-followers", default=",".join(map(str, LOCKSTEP_FOLLOWERS)))
+    parser.add_argument("--realtime-followers", default=",".join(map(str, REALTIME_FOLLOWERS)))
+    parser.add_argument("--figures", type=Path, default=FIGURES)
     args = parser.parse_args()
+    layouts = _layouts(args.layouts)
     rates: dict[tuple[int, Layout], list[float]] = {}
+    floors: dict[int, float] = {}
+    capacity: dict[tuple[int, Layout], Capacity] = {}
+    # Fewer steps for a bigger formation: each of its steps takes proportionally longer.
+    steps = {n: max(200, args.steps * 2 // n) for n in _counts(args.lockstep_followers)}
     with tempfile.TemporaryDirectory(prefix="bench_scale_") as tmp:
         folder = Path(tmp)
-        for followers in FOLLOWERS:
+        for n, count in steps.items():
             for _ in range(args.repeats):
-                for layout in Layout:
-                    rates.setdefault((followers, layout), []).append(
-                        rate(followers, args.steps, layout, folder / "run"))
-        floors = {}
-        for followers in FOLLOWERS:
-            floor_folder = folder / f"floor_{followers}"
+                for layout in layouts:
+                    rates.setdefault((n, layout), []).append(
+                        lockstep_rate(n, count, layout, folder / "run"))
+            floor_folder = folder / f"floor_{n}"
             floor_folder.mkdir()
-            floors[followers] = floor_rate(scenario(followers, args.steps), floor_folder)
-    print(f"\nlockstep steps/s, {args.steps} steps, median of {args.repeats} (range)")
-    print("| followers | " + " | ".join(layout.value for layout in Layout)
-          + " | protocol floor | best layout's step / floor's step |")
-    print("|---|" + "---|" * (len(Layout) + 2))
-    for followers in FOLLOWERS:
-        medians = {layout: statistics.median(rates[followers, layout]) for layout in Layout}
-        cells = [f"{medians[layout]:.0f} ({min(rates[followers, layout]):.0f}-"
-                 f"{max(rates[followers, layout]):.0f})" for layout in Layout]
-        best = max(medians.values())
-        print(f"| {followers} | " + " | ".join(cells)
-              + f" | {floors[followers]:.0f} | {floors[followers] / best:.2f} |")
+            floors[n] = floor_rate(scenario(n, count * 0.01), floor_folder)
+        for n in _counts(args.realtime_followers):
+            for layout in layouts:
+                capacity[n, layout] = realtime_capacity(n, args.seconds, layout,
+                                                        folder / "realtime")
+    trips = ping_pong_rate(5.0)
+    _lockstep_table(rates, floors, layouts, steps, args.repeats)
+    print(f"raw rclpy ping-pong: {trips:,.0f} round trips/s")
+    _capacity_table(capacity, args.seconds)
+    _figures(rates, capacity, layouts, args.figures)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ SAMPLE_PERIOD = 0.1
 RECORDER = "fwds_recorder"
 """The name this process's CPU is reported under."""
 _TICKS = os.sysconf("SC_CLK_TCK")
+_PAGE = os.sysconf("SC_PAGE_SIZE")
 
 T = TypeVar("T")
 
@@ -52,6 +53,54 @@ def _children_cpu(parent: int) -> dict[str, float]:
         if name is not None:
             found[name] = (int(fields[11]) + int(fields[12])) / _TICKS  # utime + stime
     return found
+
+
+def _children_usage(parent: int) -> tuple[float, int]:
+    """CPU seconds so far and resident bytes now of all of ``parent``'s children."""
+    cpu, resident = 0.0, 0
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as stat:
+                fields = stat.read().rsplit(")", 1)[1].split()
+            if int(fields[1]) != parent:
+                continue
+            cpu += (int(fields[11]) + int(fields[12])) / _TICKS
+            resident += int(fields[21]) * _PAGE
+        except (OSError, IndexError, ValueError):
+            continue  # gone meanwhile
+    return cpu, resident
+
+
+def _own_resident() -> int:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * _PAGE
+
+
+def usage(call: Callable[[], T]) -> tuple[T, float, int]:
+    """``call()``'s result, the CPU seconds this process and its children spent meanwhile,
+    and the most resident memory (bytes) they held together at one sample."""
+    cpu = {0: 0.0}
+    peak = [0]
+    done = threading.Event()
+    me = os.getpid()
+
+    def sample() -> None:
+        while not done.wait(SAMPLE_PERIOD):
+            children_cpu, resident = _children_usage(me)
+            cpu[0] = max(cpu[0], children_cpu)  # a child that ended takes its CPU with it
+            peak[0] = max(peak[0], resident + _own_resident())
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    before = _own_cpu()
+    sampler.start()
+    try:
+        result = call()
+    finally:
+        done.set()
+        sampler.join()
+    return result, cpu[0] + _own_cpu() - before, peak[0]
 
 
 def _own_cpu() -> float:

@@ -59,9 +59,11 @@ def cut_bag(bag: Path, dest: Path, keep_bytes: int, *, keep_metadata: bool = Fal
     return dest
 
 
-def copy_without(bag: Path, dest: Path, topics: Collection[str]) -> Path:
-    """A whole copy of rosbag2 directory ``bag`` at ``dest`` without ``topics``, the custom
-    data kept; returns ``dest``."""
+def copy_without(bag: Path, dest: Path, topics: Collection[str],
+                 dropped: Collection[tuple[str, int]] = ()) -> Path:
+    """A whole copy of rosbag2 directory ``bag`` at ``dest`` without ``topics``, nor the
+    ``dropped`` messages (a topic and a message's index in it), the custom data kept;
+    returns ``dest``."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with Reader(bag) as reader, Writer(dest, version=9,
                                         storage_plugin=StoragePlugin.MCAP) as writer:
@@ -70,8 +72,10 @@ def copy_without(bag: Path, dest: Path, topics: Collection[str]) -> Path:
             writer.set_custom_data(key, value)
         kept = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=typestore)
                 for c in reader.connections if c.topic not in topics}
+        seen: dict[str, int] = {}
         for connection, timestamp, raw in reader.messages():
-            if connection.id in kept:
+            index = seen[connection.topic] = seen.get(connection.topic, -1) + 1
+            if connection.id in kept and (connection.topic, index) not in dropped:
                 writer.write(kept[connection.id], timestamp, raw)
     return dest
 

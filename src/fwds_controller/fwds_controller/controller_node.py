@@ -274,10 +274,12 @@ class FollowerControllerNode(GuardedNode):
         self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
         subscribe = self._origins.subscribe
         self._subs = [
-            subscribe(JointState, c.posture_topic, self._on_posture, posture_qos,
+            # Raw: the readers take the contract's CDR in place (msgs.parse_*).
+            subscribe(JointState, c.posture_topic, self._on_posture, posture_qos, raw=True,
                       event_callbacks=events),
-            subscribe(Odometry, odom_topic(robot), self._on_odom, inputs),
-            subscribe(JointState, joint_states_topic(robot), self._on_joints, inputs),
+            subscribe(Odometry, odom_topic(robot), self._on_odom, inputs, raw=True),
+            subscribe(JointState, joint_states_topic(robot), self._on_joints, inputs,
+                      raw=True),
         ]
         if c.linked and self._lockstep:
             self._subs.append(subscribe(DiagnosticArray, c.link.status, self._on_link_status,
@@ -287,7 +289,7 @@ class FollowerControllerNode(GuardedNode):
 
     # --- inputs ------------------------------------------------------------------------------
 
-    def _on_posture(self, msg: JointState) -> None:
+    def _on_posture(self, msg: bytes) -> None:
         c = self.config
         if self._lockstep and c.linked:
             self._take_copy(msg)
@@ -295,11 +297,11 @@ class FollowerControllerNode(GuardedNode):
         self._take(c.posture_topic, "posture",
                    lambda: msgs.parse_leader_posture(msg, c.leader_wheelbase))
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, msg: bytes) -> None:
         robot = self.config.common.robot
         self._take(odom_topic(robot), "odom", lambda: msgs.parse_odometry(msg, robot))
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, msg: bytes) -> None:
         self._take(joint_states_topic(self.config.common.robot), "joints",
                    lambda: msgs.parse_joint_states(msg, self.config.spec.robot.model))
 
@@ -337,7 +339,7 @@ class FollowerControllerNode(GuardedNode):
             self._publish_status(self._step_ns(max(self._step - 1, 0)) if self._lockstep
                                  else self.get_clock().now().nanoseconds, self._last_mode)
 
-    def _take_copy(self, msg: JointState) -> None:
+    def _take_copy(self, msg: bytes) -> None:
         """Lockstep over a link: hold a copy for the step it came in; a damaged one counts
         (as rejected) among the step's copies. Its status comes with the step's answer."""
         copy: msgs.PostureReading | None = None

@@ -141,6 +141,7 @@ class CarNode(GuardedNode):
         self._wheel_angle = 0.0
         self._step = 0
         """Lockstep: the index k of the last state published."""
+        self._states_published = 0
         self._status_every = max(1, round(c.status_period / c.common.dt))
         self._newest = NewestInput[msgs.CommandReading]()
         """The newest command taken, by stamp (ns; lockstep over a link: by step)."""
@@ -157,8 +158,9 @@ class CarNode(GuardedNode):
                                                  outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
         self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
+        # Raw: the reader takes the contract's CDR in place (msgs.parse_cmd_drive).
         self._subs = [self._origins.subscribe(JointState, c.command_topic, self._on_command,
-                                              c.common.input_qos)]
+                                              c.common.input_qos, raw=True)]
         if c.linked and c.common.mode is RunMode.LOCKSTEP:
             self._subs.append(self._origins.subscribe(
                 DiagnosticArray, c.link.status, self._on_link_status, DATA_QOS, raw=True))
@@ -181,7 +183,7 @@ class CarNode(GuardedNode):
 
     # --- commands ---------------------------------------------------------------------------
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, msg: bytes) -> None:
         c = self.config
         lockstep = c.common.mode is RunMode.LOCKSTEP
         try:
@@ -292,11 +294,12 @@ class CarNode(GuardedNode):
         state = msgs.CarState(self._posture, self._held, self._jammed, self._wheel_angle)
         self._odom_pub.publish(odometry_cdr(c.common.robot, c.robot, stamp_ns, state))
         self._joints_pub.publish(joint_states_cdr(c.robot, stamp_ns, state))
+        self._states_published += 1
 
     def _publish_status(self, stamp_ns: int) -> None:
         status = msgs.CarStatus(self.config.common.robot, self._jammed, self._jam_events,
                                 self._saturated, self._timed_out, self._rejections.counts(),
-                                self._origins.conflicts())
+                                self._origins.conflicts(), self._states_published)
         self._status_pub.publish(car_status_cdr(stamp_ns, status))
 
     # --- time -------------------------------------------------------------------------------

@@ -224,9 +224,11 @@ class LeaderDriverNode(GuardedNode):
         self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
         subscribe = self._origins.subscribe
         self._subs = [
-            subscribe(Odometry, odom_topic(leader), self._on_odom, c.common.input_qos),
+            # Raw: the readers take the contract's CDR in place (msgs.parse_*).
+            subscribe(Odometry, odom_topic(leader), self._on_odom, c.common.input_qos,
+                      raw=True),
             subscribe(JointState, joint_states_topic(leader), self._on_joints,
-                      c.common.input_qos),
+                      c.common.input_qos, raw=True),
             subscribe(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, DATA_QOS,
                       raw=True)]
         if self._lockstep:
@@ -236,11 +238,11 @@ class LeaderDriverNode(GuardedNode):
 
     # --- inputs ------------------------------------------------------------------------------
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, msg: bytes) -> None:
         leader = self.config.common.robot
         self._take(odom_topic(leader), "odom", lambda: msgs.parse_odometry(msg, leader))
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _on_joints(self, msg: bytes) -> None:
         self._take(joint_states_topic(self.config.common.robot), "joints",
                    lambda: msgs.parse_joint_states(msg, self.config.robot.model))
 

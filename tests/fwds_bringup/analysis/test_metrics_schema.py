@@ -77,8 +77,8 @@ def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
 
 
 def test_the_realtime_and_the_publisher_keys_are_optional_and_come_in_pairs() -> None:
-    assert Metrics.__optional_keys__ == {"latency", "missed_deadlines", "publishers",
-                                         "unexpected_publishers"}
+    assert Metrics.__optional_keys__ == {"latency", "missed_deadlines", "recorder_dropouts",
+                                         "publishers", "unexpected_publishers"}
     assert metrics_schema()["dependentRequired"] == {
         "latency": ["missed_deadlines"], "missed_deadlines": ["latency"],
         "publishers": ["unexpected_publishers"], "unexpected_publishers": ["publishers"]}

@@ -209,6 +209,14 @@ def test_a_bag_lacking_topics_a_report_needs_names_them(bag: Path, tmp_path: Pat
     assert caught.value.path == copy
 
 
+def test_the_states_a_car_published_that_the_bag_lacks_are_counted(
+        bag: Path, run: RunData, tmp_path: Path) -> None:
+    assert run.recorder_dropouts == 0  # every state each car status counts is in the bag
+    # Three odometries and a joint state gone, before the last car status of f1.
+    dropped = {("/f1/odom", 3), ("/f1/odom", 40), ("/f1/odom", 100), ("/f2/joint_states", 7)}
+    assert read_run(copy_without(bag, tmp_path / "bag", (), dropped)).recorder_dropouts == 4
+
+
 def _clock_only_bag(path: Path, custom: dict[str, str]) -> None:
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:

@@ -237,7 +237,8 @@ def test_car_status_is_sent_every_status_period_for_every_robot(bag: Path) -> No
         statuses = _statuses(bag, car_status_name(robot))
         assert len(statuses) == math.ceil(SAMPLES / PERIOD_SAMPLES)
         assert {frozenset(kv.key for kv in s.values) for s in statuses} == {frozenset(
-            {CarKey.JAMMED, CarKey.JAM_EVENTS, CarKey.SATURATED, CarKey.REJECTED})}
+            {CarKey.JAMMED, CarKey.JAM_EVENTS, CarKey.SATURATED, CarKey.REJECTED,
+             CarKey.STATES_PUBLISHED})}
 
 
 def test_markers_draw_body_wheel_trail_per_robot_and_a_target_per_follower(bag: Path) -> None:

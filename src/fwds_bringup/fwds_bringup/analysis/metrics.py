@@ -230,12 +230,13 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
 
 def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | None
                     ) -> RealtimeMetrics:
-    """metrics.json's ``latency`` (p50, p99 in ms, sample count, the deadline in ms) and
+    """metrics.json's ``latency`` (p50, p99, max in ms, sample count, the deadline in ms) and
     ``missed_deadlines``: commands whose latency exceeded ``deadline`` (s; None: unknown)."""
     values = np.asarray(latencies_ns, dtype=np.float64) / 1e6
-    p50, p99 = ((float(v) for v in np.percentile(values, [50.0, 99.0])) if values.size
-                else (None, None))
-    latency: LatencyMetrics = {"p50_ms": p50, "p99_ms": p99, "samples": int(values.size),
+    p50, p99, top = ((float(v) for v in np.percentile(values, [50.0, 99.0, 100.0]))
+                     if values.size else (None, None, None))
+    latency: LatencyMetrics = {"p50_ms": p50, "p99_ms": p99, "max_ms": top,
+                               "samples": int(values.size),
                                "deadline_ms": None if deadline is None else deadline * 1e3}
     return {"latency": latency,
             "missed_deadlines": None if deadline is None else int(
@@ -269,6 +270,8 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
         # After the closed keys, in this order: metrics.json's key order.
         metrics["latency"] = realtime["latency"]
         metrics["missed_deadlines"] = realtime["missed_deadlines"]
+    if run.recorder_dropouts is not None:
+        metrics["recorder_dropouts"] = run.recorder_dropouts
     if run.publishers:
         metrics["publishers"] = [cast(PublisherRecord, dict(note)) for note in run.publishers]
         metrics["unexpected_publishers"] = sum(not note.get("expected")

@@ -122,6 +122,7 @@ class LatencyMetrics(TypedDict):
 
     p50_ms: float | None
     p99_ms: float | None
+    max_ms: float | None
     samples: int
     """Commands measured."""
     deadline_ms: float | None
@@ -173,6 +174,9 @@ class Metrics(TypedDict):
     """Realtime bags only (receive times as log times)."""
     missed_deadlines: NotRequired[int | None]
     """Realtime bags only."""
+    recorder_dropouts: NotRequired[int]
+    """States (odometry, joint states) the cars published up to their last status that the
+    bag lacks; only where the car statuses count what they published."""
     publishers: NotRequired[list[PublisherRecord]]
     """Runs over DDS: every publisher seen on the run's topics."""
     unexpected_publishers: NotRequired[int]

@@ -478,6 +478,26 @@ def _robot_series(bag: Path, robot: str, seen: _Collector, car: CarSeries,
                        wheel_rate, omega, car, np.interp(time, joint_time, held_rate))
 
 
+def _recorder_dropouts(bag: Path, seen: _Collector, robots: Sequence[str]) -> int | None:
+    """The states the cars published up to their last status (``states_published``) that
+    the bag lacks (an odometry and a joint state each); None if no car status says."""
+    missing, counted = 0, False
+    for robot in robots:
+        rows = seen.statuses.get(car_status_name(robot))
+        if not rows:
+            continue
+        stamp_ns, status = max(rows, key=lambda row: row[0])
+        published = _parsed(bag, status.name, [(stamp_ns, status)], 0,
+                            parse_car_status)[1][0].states_published
+        if published is None:
+            continue
+        counted = True
+        for kind in ("odom", "joints"):
+            missing += published - int(np.count_nonzero(
+                seen.rows_of(kind, robot).stamps <= stamp_ns))
+    return missing if counted else None
+
+
 def _empty_car() -> CarSeries:
     return CarSeries(np.zeros(0), np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64),
                      np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64))
@@ -662,6 +682,7 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
         truncation=truncation,
         command_delays_ns=np.array([delay for _, delay in seen.command_delays], dtype=np.int64)
         if seen.start_ns else None,
+        recorder_dropouts=_recorder_dropouts(bag, seen, robots),
         links={robot: _link_series(seen.sent, seen.delivered[robot], origin_ns)
                for robot in followers if seen.delivered.get(robot)},
         command_links={robot: _link_series(seen.rows_of("cmd", robot).stamps,

@@ -126,6 +126,9 @@ class RunData:
     """A realtime run's bag (log time = receive time; its start stamp is wall time, not 0):
     each command's receive time minus its stamp, the state time it answers (ns). None for
     lockstep and batch bags, whose log times are sim time."""
+    recorder_dropouts: int | None = None
+    """States (odometry, joint states) the cars said they had published by their last
+    status that the bag lacks; None if no car status says."""
     publishers: tuple[dict[str, str | bool], ...] = ()
     """Every publisher the run's recorder saw on the run's topics (bag metadata
     ``fwds.publishers``; none for a batch bag, whose messages no middleware carried)."""

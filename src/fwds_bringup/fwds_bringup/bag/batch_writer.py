@@ -159,7 +159,8 @@ def _car_status(car: _Car, k: int) -> CarStatus:
     return CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
                      jam_events=car.jam_events[k], saturated=bool(car.trace.saturated[k]),
                      timed_out=link is not None and bool(link.stale[k]),
-                     rejected={} if link is None else _rejections(link, k))
+                     rejected={} if link is None else _rejections(link, k),
+                     states_published=k + 1)
 
 
 def _stride(period: float, dt: float, what: str) -> int:

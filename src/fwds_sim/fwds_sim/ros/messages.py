@@ -1,6 +1,10 @@
 """The wire layer bound to rclpy: the contract's encoders building rclpy messages, and the
 wire's readers and records, under one name for the nodes (``from fwds_sim.ros import
-messages as msgs``)."""
+messages as msgs``).
+
+The readers of the nodes' inputs take an rclpy message or its CDR (a raw subscription's):
+CDR of the contract's layout is read in place (:mod:`fwds_sim.wire.decode_cdr`), any other
+deserialized by rclpy and read by field; the same checks and readings either way."""
 
 from __future__ import annotations
 
@@ -8,6 +12,11 @@ import importlib
 from functools import cache
 from typing import Any
 
+from rclpy.serialization import deserialize_message
+
+from fwds_kinematics.state import ModelKind, RobotParams
+from fwds_sim.wire import decode
+from fwds_sim.wire.contract import JOINT_STATE_TYPE, ODOMETRY_TYPE
 from fwds_sim.wire.decode import (
     CommandReading,
     JointReading,
@@ -15,10 +24,12 @@ from fwds_sim.wire.decode import (
     PostureReading,
     car_posture,
     parse_clock,
-    parse_cmd_drive,
-    parse_joint_states,
-    parse_leader_posture,
-    parse_odometry,
+)
+from fwds_sim.wire.decode_cdr import (
+    read_cmd_drive,
+    read_joint_states,
+    read_leader_posture,
+    read_odometry,
 )
 from fwds_sim.wire.encode import CarState, Encoder
 from fwds_sim.wire.errors import BadMessageError, RejectReason
@@ -65,6 +76,53 @@ class RclpyKit:
         for name in _octet_fields(msgtype) & fields.keys():
             fields[name] = bytes((fields[name],))
         return message_class(msgtype)(**fields)
+
+
+def _message(raw: bytes, msgtype: str) -> Any:
+    try:
+        return deserialize_message(raw, message_class(msgtype))
+    except RuntimeError as error:  # rclpy's RMWError: not a message of that type
+        raise BadMessageError(RejectReason.MALFORMED, f"not a {msgtype}: {error}") from None
+
+
+def parse_odometry(msg: Any, name: str) -> OdomReading:
+    """:func:`fwds_sim.wire.decode.parse_odometry` of a message or its CDR."""
+    if isinstance(msg, bytes):
+        reading = read_odometry(msg, name)
+        if reading is not None:
+            return reading
+        msg = _message(msg, ODOMETRY_TYPE)
+    return decode.parse_odometry(msg, name)
+
+
+def parse_joint_states(msg: Any, model: ModelKind | None) -> JointReading:
+    """:func:`fwds_sim.wire.decode.parse_joint_states` of a message or its CDR."""
+    if isinstance(msg, bytes):
+        reading = read_joint_states(msg, model)
+        if reading is not None:
+            return reading
+        msg = _message(msg, JOINT_STATE_TYPE)
+    return decode.parse_joint_states(msg, model)
+
+
+def parse_cmd_drive(msg: Any, robot: RobotParams) -> CommandReading:
+    """:func:`fwds_sim.wire.decode.parse_cmd_drive` of a message or its CDR."""
+    if isinstance(msg, bytes):
+        reading = read_cmd_drive(msg, robot)
+        if reading is not None:
+            return reading
+        msg = _message(msg, JOINT_STATE_TYPE)
+    return decode.parse_cmd_drive(msg, robot)
+
+
+def parse_leader_posture(msg: Any, wheelbase: float) -> PostureReading:
+    """:func:`fwds_sim.wire.decode.parse_leader_posture` of a message or its CDR."""
+    if isinstance(msg, bytes):
+        reading = read_leader_posture(msg, wheelbase)
+        if reading is not None:
+            return reading
+        msg = _message(msg, JOINT_STATE_TYPE)
+    return decode.parse_leader_posture(msg, wheelbase)
 
 
 ENCODE = Encoder(RclpyKit())

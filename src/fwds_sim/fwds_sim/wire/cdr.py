@@ -160,10 +160,12 @@ def joint_state_layout(frame_id: str, names: Sequence[str], positions: int, velo
 
 
 class Stencil:
-    """One message of ``layout`` written from its numbers, for a node that publishes one at a
-    time (:func:`pack` writes a whole topic): the template's bytes with the stamp and each
-    number of ``slots`` (a field and an element index, in the order :meth:`pack` takes the
-    values) put in place; the other numbers stay zero."""
+    """One message of ``layout`` written from its numbers or read into them, for a node that
+    publishes or takes one at a time (:func:`pack` and :func:`unpack` do a whole topic): the
+    stamp and each number of ``slots`` (a field and an element index, in the order
+    :meth:`pack` takes and :meth:`unpack` gives the values); writing, the other numbers stay
+    zero; reading, a message whose length or fixed bytes differ from the template's is not of
+    this layout."""
 
     def __init__(self, layout: Layout, slots: Sequence[tuple[str, int]]) -> None:
         self._template = layout.template
@@ -177,6 +179,17 @@ class Stencil:
             return offset + index * element.itemsize, struct.Struct("<" + element.char)
 
         self._slots = [place(name, index) for name, index in slots]
+        # Reading: one struct over the stamp and the slots in byte order, skipping the rest.
+        by_offset = sorted(range(len(self._slots)), key=lambda i: self._slots[i][0])
+        fmt, at = "<", 0
+        for offset, number in [(self._stamp, _STAMP),
+                               *(self._slots[i] for i in by_offset)]:
+            fmt += f"{offset - at}x{number.format.lstrip('<')}"
+            at = offset + number.size
+        self._reader = struct.Struct(fmt)
+        self._order = [by_offset.index(i) for i in range(len(self._slots))]
+        runs = np.split(layout.fixed, np.flatnonzero(np.diff(layout.fixed) != 1) + 1)
+        self._fixed = [(int(run[0]), int(run[-1]) + 1) for run in runs if run.size]
 
     def pack(self, stamp_ns: int, values: Sequence[float]) -> bytes:
         """The message stamped ``stamp_ns`` (floor division, as :func:`stamp_fields`)."""
@@ -185,6 +198,16 @@ class Stencil:
         for (offset, number), value in zip(self._slots, values, strict=True):
             number.pack_into(message, offset, value)
         return bytes(message)
+
+    def unpack(self, message: bytes) -> tuple[int, list[float]] | None:
+        """The stamp (ns) and the slots' numbers of a message of this layout; None for a
+        message of another layout (for the per-message path)."""
+        template = self._template
+        if len(message) != len(template) or any(
+                message[start:end] != template[start:end] for start, end in self._fixed):
+            return None
+        sec, nanosec, *numbers = self._reader.unpack(message[:self._reader.size])
+        return sec * 1_000_000_000 + nanosec, [numbers[i] for i in self._order]
 
 
 _STAMP = struct.Struct("<iI")

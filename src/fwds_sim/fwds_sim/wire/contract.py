@@ -203,6 +203,9 @@ class CarKey:
     JAM_EVENTS = "jam_events"
     SATURATED = "saturated"
     REJECTED = "rejected_commands"
+    STATES_PUBLISHED = "states_published"
+    """The states (an odometry and a joint state each) published so far: what the recorder
+    should hold of them up to the status's stamp."""
 
 
 class LinkKey:

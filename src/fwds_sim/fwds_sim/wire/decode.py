@@ -1,7 +1,10 @@
 """Readers of the topic contract's messages: check what a node must not act on, and read it.
 
 They work on rclpy's and rosbags' message objects alike (fields are read by name), so the
-nodes, the bag analysis and ``fwds recontrol`` read messages one way. A check that fails
+nodes, the bag analysis and ``fwds recontrol`` read messages one way; the ``*_reading``
+functions are the checks and readings on the numbers alone, which
+:mod:`fwds_sim.wire.decode_cdr` shares for messages read straight from their CDR. A check that
+fails
 raises :class:`~fwds_sim.wire.errors.BadMessageError` with a
 :class:`~fwds_sim.wire.errors.RejectReason`: a value that is not finite, a wrong frame, a
 missing joint, arrays that do not match the joint names, an orientation that is not a planar
@@ -49,7 +52,12 @@ def yaw_of(q: Quaternion) -> float:
 
     ``2 atan2(z, w)`` is exact to 1 ulp of the heading (``atan2(2wz, 1 - 2z^2)`` loses one
     more bit) and keeps a heading the writer did not wrap."""
-    return 2.0 * math.atan2(q.z, q.w)
+    return planar_yaw(q.z, q.w)
+
+
+def planar_yaw(z: float, w: float) -> float:
+    """:func:`yaw_of` from the quaternion's ``z`` and ``w``."""
+    return 2.0 * math.atan2(z, w)
 
 
 @dataclass(frozen=True)
@@ -100,21 +108,27 @@ def parse_odometry(msg: Odometry, name: str) -> OdomReading:
                               f"{WORLD_FRAME!r} -> {base_frame(name)!r}")
     pose, twist = msg.pose.pose, msg.twist.twist
     q = pose.orientation
-    values = (pose.position.x, pose.position.y, q.x, q.y, q.z, q.w, twist.linear.x,
-              twist.linear.y, twist.angular.z)
+    return odometry_reading(from_time(msg.header.stamp), (
+        pose.position.x, pose.position.y, q.x, q.y, q.z, q.w, twist.linear.x, twist.linear.y,
+        twist.angular.z))
+
+
+def odometry_reading(stamp_ns: int, values: Sequence[float]) -> OdomReading:
+    """Check and read an odometry's numbers ``(x, y, qx, qy, qz, qw, vx, vy, yaw rate)``."""
     _require_finite("odometry", values)
-    if abs(q.x) + abs(q.y) > _QUATERNION_TOLERANCE or abs(
-            math.hypot(q.z, q.w) - 1.0) > _QUATERNION_TOLERANCE:
+    x, y, qx, qy, qz, qw, vx, vy, yaw_rate = values
+    if abs(qx) + abs(qy) > _QUATERNION_TOLERANCE or abs(
+            math.hypot(qz, qw) - 1.0) > _QUATERNION_TOLERANCE:
         raise BadMessageError(RejectReason.MALFORMED,
-                              f"orientation ({q.x}, {q.y}, {q.z}, {q.w}) is not a planar unit "
+                              f"orientation ({qx}, {qy}, {qz}, {qw}) is not a planar unit "
                               "quaternion")
-    return OdomReading(from_time(msg.header.stamp), pose.position.x, pose.position.y,
-                       yaw_of(q), twist.linear.x, twist.linear.y, twist.angular.z)
+    return OdomReading(stamp_ns, x, y, planar_yaw(qz, qw), vx, vy, yaw_rate)
 
 
 def _joint_values(msg: JointState, wanted: Sequence[str], positions: bool
                   ) -> tuple[list[float], list[float]]:
-    """The (positions, velocities) of the ``wanted`` joints, checked."""
+    """The (positions, velocities) of the ``wanted`` joints, checked for presence and length
+    (the ``*_reading`` functions check the numbers)."""
     names = list(msg.name)
     missing = [n for n in wanted if n not in names]
     if missing:
@@ -126,7 +140,6 @@ def _joint_values(msg: JointState, wanted: Sequence[str], positions: bool
     index = [names.index(n) for n in wanted]
     position = [float(msg.position[i]) for i in index] if positions else []
     velocity = [float(msg.velocity[i]) for i in index]
-    _require_finite("joint values", position + velocity)
     return position, velocity
 
 
@@ -145,8 +158,15 @@ def parse_joint_states(msg: JointState, model: ModelKind | None) -> JointReading
     """Check and read ``/<robot>/joint_states`` of a car of ``model`` (``None``: either)."""
     (phi, wheel_angle), (omega, wheel_rate) = _joint_values(
         msg, (STEER_JOINT, _drive_joint(msg, model)), positions=True)
+    return joint_reading(from_time(msg.header.stamp), phi, omega, wheel_angle, wheel_rate)
+
+
+def joint_reading(stamp_ns: int, phi: float, omega: float, wheel_angle: float,
+                  wheel_rate: float) -> JointReading:
+    """Check and read joint states' numbers."""
+    _require_finite("joint values", (phi, wheel_angle, omega, wheel_rate))
     _require_steer(phi)
-    return JointReading(from_time(msg.header.stamp), phi, omega, wheel_angle, wheel_rate)
+    return JointReading(stamp_ns, phi, omega, wheel_angle, wheel_rate)
 
 
 @dataclass(frozen=True)
@@ -161,8 +181,14 @@ def parse_cmd_drive(msg: JointState, robot: RobotParams) -> CommandReading:
     """Check and read ``/<robot>/cmd_drive``: ``nu = wheel rate * r``."""
     _, (wheel_rate, omega) = _joint_values(msg, (DRIVE_JOINTS[robot.model], STEER_JOINT),
                                            positions=False)
-    return CommandReading(from_time(msg.header.stamp),
-                          DriveInput.of(wheel_rate * robot.wheel_radius, omega))
+    return command_reading(from_time(msg.header.stamp), wheel_rate, omega, robot)
+
+
+def command_reading(stamp_ns: int, wheel_rate: float, omega: float,
+                    robot: RobotParams) -> CommandReading:
+    """Check and read a command's numbers: ``nu = wheel rate * r``."""
+    _require_finite("joint values", (wheel_rate, omega))
+    return CommandReading(stamp_ns, DriveInput.of(wheel_rate * robot.wheel_radius, omega))
 
 
 
@@ -189,15 +215,23 @@ def parse_leader_posture(msg: JointState, wheelbase: float) -> PostureReading:
     drive_joint = _drive_joint(msg, None)
     position, velocity = _joint_values(
         msg, (*POSTURE_JOINTS, STEER_JOINT, drive_joint), positions=True)
+    return posture_reading(from_time(msg.header.stamp), position, velocity, wheelbase,
+                           _MODEL_OF_DRIVE_JOINT[drive_joint])
+
+
+def posture_reading(stamp_ns: int, position: Sequence[float], velocity: Sequence[float],
+                    wheelbase: float, model: ModelKind) -> PostureReading:
+    """Check and read a leader posture's numbers: the positions and velocities of the
+    planar joints, the steering joint and ``model``'s drive wheel, in that order."""
+    _require_finite("joint values", (*position, *velocity))
     x, y, theta, phi, wheel_angle = position
     vx, vy, _, omega, wheel_rate = velocity
     _require_steer(phi)
     psi = theta + phi
     speed = vx * math.cos(psi) + vy * math.sin(psi)
     motion = LeaderMotion(Posture.of(x, y, theta, phi), np.asarray(speed, dtype=np.float64),
-                          np.asarray(omega, dtype=np.float64), wheelbase,
-                          _MODEL_OF_DRIVE_JOINT[drive_joint])
-    return PostureReading(from_time(msg.header.stamp), motion, wheel_angle, wheel_rate)
+                          np.asarray(omega, dtype=np.float64), wheelbase, model)
+    return PostureReading(stamp_ns, motion, wheel_angle, wheel_rate)
 
 
 

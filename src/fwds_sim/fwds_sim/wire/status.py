@@ -213,8 +213,8 @@ def parse_controller_status(status: StatusFields) -> ControllerStatus:
 class CarStatus:
     """A simulated car's status (``fwds/<robot>/car``): jammed now, jams so far (rising
     edges), whether a limit cut its last command, whether it stopped because its command is
-    older than its timeout (realtime), the commands it rejected and the conflicts on its
-    command topic."""
+    older than its timeout (realtime), the commands it rejected, the conflicts on its
+    command topic and the states it has published (None: a recording made before it said)."""
 
     robot: str
     jammed: bool
@@ -223,6 +223,7 @@ class CarStatus:
     timed_out: bool = False
     rejected: Rejections = field(default_factory=dict)
     conflicts: tuple[Conflict, ...] = ()
+    states_published: int | None = None
 
 
 def car_fields(status: CarStatus) -> StatusFields:
@@ -238,6 +239,8 @@ def car_fields(status: CarStatus) -> StatusFields:
         (CarKey.SATURATED, _flag(status.saturated)),
         *_rejection_values(CarKey.REJECTED, status.rejected),
         *conflict_values(status.conflicts),
+        *(() if status.states_published is None
+          else ((CarKey.STATES_PUBLISHED, str(status.states_published)),)),
     ])
 
 
@@ -249,7 +252,9 @@ def parse_car_status(status: StatusFields) -> CarStatus:
                          int(_lookup(values, CarKey.JAM_EVENTS)),
                          _parse_flag(_lookup(values, CarKey.SATURATED)),
                          status.message.startswith("command timeout"),
-                         _parse_rejections(values), _parse_conflicts(values))
+                         _parse_rejections(values), _parse_conflicts(values),
+                         None if (published := values.get(CarKey.STATES_PUBLISHED)) is None
+                         else int(published))
     except ValueError as error:
         raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
 
