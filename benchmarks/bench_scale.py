@@ -9,7 +9,8 @@
   command latency p50/p99/max, the commands later than one controller period, CPU (% of one
   core) and resident memory per robot, the total memory, the time from start to the start
   gate opening, and the states the recorder lost. N_max is the largest count with p99 under
-  one controller period, nothing late and nothing lost.
+  one controller period, nothing late and nothing lost. A layout's counts are measured upwards
+  until one it does not carry: more followers only load the machine more.
 
 The scenarios come from ``fwds scenario new`` (grid, 3 m apart, circle). Figures:
 ``scale_latency.png`` (p99 against N per layout) and ``scale_steps.png`` (lockstep steps/s
@@ -32,10 +33,11 @@ from matplotlib.figure import Figure
 from process_cpu import usage
 from protocol_floor import floor_rate
 
-from fwds_bringup.dds.orchestrator import RunResult, Status, run
+from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.layout import Layout
 from fwds_bringup.scenario.generate import Shape, new_scenario
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
+from fwds_kinematics.errors import FwdsError
 from fwds_sim.wire.contract import RunMode
 
 LOCKSTEP_FOLLOWERS = (2, 5, 10, 20, 50)
@@ -52,21 +54,25 @@ def scenario(followers: int, duration: float) -> Scenario:
     return parse_scenario(text, f"bench_scale_{followers}")
 
 
-def _finished(result: RunResult, what: str) -> RunResult:
+def lockstep_rate(followers: int, steps: int, layout: Layout, out: Path) -> float | None:
+    """Lockstep steps/s (gate to end) of one run; None if it failed (said why)."""
+    result = run(scenario(followers, steps * 0.01), out, RunMode.LOCKSTEP, overwrite=True,
+                 figures=False, layout=layout)
     if result.status is not Status.OK or result.recording is None:
-        msg = f"{what} ended {result.status.value}"
-        raise SystemExit(msg)
-    return result
-
-
-def lockstep_rate(followers: int, steps: int, layout: Layout, out: Path) -> float:
-    """Lockstep steps/s (gate to end) of one run."""
-    dt = 0.01
-    result = _finished(run(scenario(followers, steps * dt), out, RunMode.LOCKSTEP,
-                           overwrite=True, figures=False, layout=layout),
-                       f"the lockstep {layout.value} run of {followers} followers")
-    assert result.recording is not None
+        print(f"lockstep, {followers} followers, {layout.value}: ended {result.status.value}")
+        return None
     return steps / result.recording.run_seconds
+
+
+@dataclass(frozen=True)
+class Failed:
+    """A realtime run that did not end with an analysis: why."""
+
+    reason: str
+
+    @property
+    def carried(self) -> bool:
+        return False
 
 
 @dataclass(frozen=True)
@@ -91,13 +97,17 @@ class Capacity:
         return self.p99_ms < self.deadline_ms and self.missed == 0 and self.dropouts == 0
 
 
-def realtime_capacity(followers: int, seconds: float, layout: Layout, out: Path) -> Capacity:
+def realtime_capacity(followers: int, seconds: float, layout: Layout,
+                      out: Path) -> Capacity | Failed:
     """Run ``followers`` in realtime for ``seconds`` in ``layout`` and read its load."""
-    result, cpu, peak = usage(lambda: run(scenario(followers, seconds), out,
-                                          RunMode.REALTIME, overwrite=True, figures=False,
-                                          layout=layout))
-    _finished(result, f"the realtime {layout.value} run of {followers} followers")
-    assert result.recording is not None and result.summary is not None
+    try:
+        result, cpu, peak = usage(lambda: run(scenario(followers, seconds), out,
+                                              RunMode.REALTIME, overwrite=True, figures=False,
+                                              layout=layout))
+    except FwdsError as error:  # an overloaded recorder can miss a follower altogether
+        return Failed(str(error))
+    if result.status is not Status.OK or result.recording is None or result.summary is None:
+        return Failed(f"the run ended {result.status.value}")
     metrics = result.summary.metrics
     latency = metrics["latency"]
     robots = followers + 1
@@ -121,25 +131,31 @@ def _counts(text: str) -> list[int]:
 
 def _lockstep_table(rates: dict[tuple[int, Layout], list[float]], floors: dict[int, float],
                     layouts: Sequence[Layout], steps: dict[int, int], repeats: int) -> None:
-    print(f"\nlockstep steps/s, median of {repeats} (range)")
+    print(f"\nlockstep steps/s, median of {repeats} up to leader + 5, one run beyond (range)")
     print("| followers | steps | " + " | ".join(layout.value for layout in layouts)
           + " | protocol floor | best layout's step / floor's step |")
     print("|---|---|" + "---|" * (len(layouts) + 2))
     for n in sorted(floors):
-        medians = {layout: statistics.median(rates[n, layout]) for layout in layouts}
+        medians = {layout: statistics.median(rates[n, layout]) for layout in layouts
+                   if rates[n, layout]}
         cells = [f"{medians[layout]:.0f} ({min(rates[n, layout]):.0f}-"
-                 f"{max(rates[n, layout]):.0f})" for layout in layouts]
-        print(f"| {n} | {steps[n]} | " + " | ".join(cells)
-              + f" | {floors[n]:.0f} | {floors[n] / max(medians.values()):.2f} |")
+                 f"{max(rates[n, layout]):.0f})" if layout in medians else "failed"
+                 for layout in layouts]
+        best = f"{floors[n] / max(medians.values()):.2f}" if medians else "-"
+        print(f"| {n} | {steps[n]} | " + " | ".join(cells) + f" | {floors[n]:.0f} | {best} |")
 
 
-def _capacity_table(capacity: dict[tuple[int, Layout], Capacity], seconds: float) -> None:
+def _capacity_table(capacity: dict[tuple[int, Layout], Capacity | Failed],
+                    seconds: float) -> None:
     print(f"\nrealtime, {seconds:g} s runs (cars 100 Hz, controllers 50 Hz)")
     print("| followers | layout | latency p50 / p99 / max (ms) | late | CPU per robot (%) "
           "| RSS per robot / total (MB) | to the gate (s) | lost by the recorder |")
     print("|---|---|---|---|---|---|---|---|")
     for (n, layout), c in sorted(capacity.items(), key=lambda item: (item[0][0],
                                                                      item[0][1].value)):
+        if isinstance(c, Failed):
+            print(f"| {n} | {layout.value} | failed: {c.reason} | | | | | |")
+            continue
         print(f"| {n} | {layout.value} | {c.p50_ms:.1f} / {c.p99_ms:.1f} / {c.max_ms:.1f} | "
               f"{c.missed} | {c.cpu_per_robot:.1f} | {c.rss_per_robot_mb:.0f} / "
               f"{c.rss_total_mb:.0f} | {c.gate_s:.1f} | {c.dropouts} |")
@@ -149,15 +165,16 @@ def _capacity_table(capacity: dict[tuple[int, Layout], Capacity], seconds: float
 
 
 def _figures(rates: dict[tuple[int, Layout], list[float]],
-             capacity: dict[tuple[int, Layout], Capacity], layouts: Sequence[Layout],
+             capacity: dict[tuple[int, Layout], Capacity | Failed], layouts: Sequence[Layout],
              folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     for name, title, ylabel, series in (
             ("scale_steps.png", "lockstep steps/s", "steps/s (median)",
              {layout: {n: statistics.median(v) for (n, lay), v in rates.items()
-                       if lay is layout} for layout in layouts}),
+                       if lay is layout and v} for layout in layouts}),
             ("scale_latency.png", "realtime command latency p99", "p99 (ms)",
-             {layout: {n: c.p99_ms for (n, lay), c in capacity.items() if lay is layout}
+             {layout: {n: c.p99_ms for (n, lay), c in capacity.items()
+                       if lay is layout and isinstance(c, Capacity)}
               for layout in layouts})):
         figure = Figure(figsize=(6.0, 4.0))
         axes = figure.subplots()
@@ -165,9 +182,9 @@ def _figures(rates: dict[tuple[int, Layout], list[float]],
             if points:
                 counts = sorted(points)
                 axes.plot(counts, [points[n] for n in counts], marker="o", label=layout.value)
-        if name == "scale_latency.png" and capacity:
-            deadline = next(iter(capacity.values())).deadline_ms
-            axes.axhline(deadline, color="grey", linestyle="--", label="controller period")
+        deadlines = [c.deadline_ms for c in capacity.values() if isinstance(c, Capacity)]
+        if name == "scale_latency.png" and deadlines:
+            axes.axhline(deadlines[0], color="grey", linestyle="--", label="controller period")
         axes.set(xlabel="followers", ylabel=ylabel, title=title, yscale="log")
         axes.legend()
         axes.grid(True, which="both", alpha=0.3)
@@ -191,23 +208,28 @@ def main() -> None:
     layouts = _layouts(args.layouts)
     rates: dict[tuple[int, Layout], list[float]] = {}
     floors: dict[int, float] = {}
-    capacity: dict[tuple[int, Layout], Capacity] = {}
-    # Fewer steps for a bigger formation: each of its steps takes proportionally longer.
+    capacity: dict[tuple[int, Layout], Capacity | Failed] = {}
+    # Fewer steps for a bigger formation, whose steps take proportionally longer, and one run
+    # past leader + 5 (their start alone takes up to minutes).
     steps = {n: max(200, args.steps * 2 // n) for n in _counts(args.lockstep_followers)}
     with tempfile.TemporaryDirectory(prefix="bench_scale_") as tmp:
         folder = Path(tmp)
         for n, count in steps.items():
-            for _ in range(args.repeats):
+            for _ in range(args.repeats if n <= 5 else 1):
                 for layout in layouts:
-                    rates.setdefault((n, layout), []).append(
-                        lockstep_rate(n, count, layout, folder / "run"))
+                    rate = lockstep_rate(n, count, layout, folder / "run")
+                    rates.setdefault((n, layout), []).extend(() if rate is None else (rate,))
             floor_folder = folder / f"floor_{n}"
             floor_folder.mkdir()
             floors[n] = floor_rate(scenario(n, count * 0.01), floor_folder)
-        for n in _counts(args.realtime_followers):
-            for layout in layouts:
+        for layout in layouts:
+            for n in _counts(args.realtime_followers):
                 capacity[n, layout] = realtime_capacity(n, args.seconds, layout,
                                                         folder / "realtime")
+                print(f"realtime, {n} followers, {layout.value}: {capacity[n, layout]}",
+                      flush=True)
+                if not capacity[n, layout].carried:
+                    break
     trips = ping_pong_rate(5.0)
     _lockstep_table(rates, floors, layouts, steps, args.repeats)
     print(f"raw rclpy ping-pong: {trips:,.0f} round trips/s")
