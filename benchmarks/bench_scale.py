@@ -129,7 +129,8 @@ def _counts(text: str) -> list[int]:
     return [int(n) for n in text.split(",")]
 
 
-def _lockstep_table(rates: dict[tuple[int, Layout], list[float]], floors: dict[int, float],
+def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
+                    floors: dict[int, float | None],
                     layouts: Sequence[Layout], steps: dict[int, int], repeats: int) -> None:
     print(f"\nlockstep steps/s, median of {repeats} up to leader + 5, one run beyond (range)")
     print("| followers | steps | " + " | ".join(layout.value for layout in layouts)
@@ -141,8 +142,10 @@ def _lockstep_table(rates: dict[tuple[int, Layout], list[float]], floors: dict[i
         cells = [f"{medians[layout]:.0f} ({min(rates[n, layout]):.0f}-"
                  f"{max(rates[n, layout]):.0f})" if layout in medians else "failed"
                  for layout in layouts]
-        best = f"{floors[n] / max(medians.values()):.2f}" if medians else "-"
-        print(f"| {n} | {steps[n]} | " + " | ".join(cells) + f" | {floors[n]:.0f} | {best} |")
+        floor = floors[n]
+        best = f"{floor / max(medians.values()):.2f}" if medians and floor else "-"
+        print(f"| {n} | {steps[n]} | " + " | ".join(cells)
+              + f" | {'did not start' if floor is None else f'{floor:.0f}'} | {best} |")
 
 
 def _capacity_table(capacity: dict[tuple[int, Layout], Capacity | Failed],
@@ -207,7 +210,7 @@ def main() -> None:
     args = parser.parse_args()
     layouts = _layouts(args.layouts)
     rates: dict[tuple[int, Layout], list[float]] = {}
-    floors: dict[int, float] = {}
+    floors: dict[int, float | None] = {}
     capacity: dict[tuple[int, Layout], Capacity | Failed] = {}
     # Fewer steps for a bigger formation, whose steps take proportionally longer, and one run
     # past leader + 5 (their start alone takes up to minutes).
@@ -219,9 +222,16 @@ def main() -> None:
                 for layout in layouts:
                     rate = lockstep_rate(n, count, layout, folder / "run")
                     rates.setdefault((n, layout), []).extend(() if rate is None else (rate,))
+                    print(f"lockstep, {n} followers, {layout.value}: {rate} steps/s",
+                          flush=True)
             floor_folder = folder / f"floor_{n}"
             floor_folder.mkdir()
-            floors[n] = floor_rate(scenario(n, count * 0.01), floor_folder)
+            try:
+                floors[n] = floor_rate(scenario(n, count * 0.01), floor_folder)
+            except SystemExit as error:  # its stand-ins did not all match in time
+                floors[n] = None
+                print(f"protocol floor, {n} followers: {error}")
+            print(f"protocol floor, {n} followers: {floors[n]} steps/s", flush=True)
         for layout in layouts:
             for n in _counts(args.realtime_followers):
                 capacity[n, layout] = realtime_capacity(n, args.seconds, layout,

@@ -77,6 +77,8 @@ from fwds_sim.wire.time import NS_PER_S
 
 READY, START = "/protocol_floor/ready", "/protocol_floor/start"
 SCENARIO_FILE, PAYLOADS_BAG = "scenario.yaml", "payloads"
+STOP_TIMEOUT = 120.0
+"""Seconds the stand-ins have, together, to leave after SIGINT before they are killed."""
 EVERY = 10
 """Statuses and markers every 10th step: the default 0.1 s at dt = 0.01 s."""
 
@@ -291,8 +293,13 @@ def floor_rate(scenario: Scenario, folder: Path) -> float:
     finally:
         for child in children:
             child.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + STOP_TIMEOUT
         for child in children:
-            child.wait(timeout=30)
+            try:
+                child.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:  # dozens of stand-ins leave slowly on 2 cores
+                child.kill()
+                child.wait()
         try_shutdown()
 
 

@@ -290,14 +290,18 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     with stop_on_signals(stop), confined(own_env, check), _made(placed) as base:
         running = Children()
         outages = None if placed is None else Outages(placed.plan, placed.faults)
-        try:
-            if placed is not None and placed.server is not None:
-                running.start(placed.server, placed.recorder_env)
+
+        def launch() -> None:
             for child, child_env in children:
                 running.start(child, child_env)
+
+        try:
+            # The server first, which the recorder, a client of it, looks for when it starts.
+            if placed is not None and placed.server is not None:
+                running.start(placed.server, placed.recorder_env)
             with base:
                 recording = record(plan, bag, domain, running.check, stop,
-                                   None if outages is None else outages.start)
+                                   None if outages is None else outages.start, launch)
         except (ChildExitedError, RunFailedError) as error:
             print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {out / 'logs'}",
                   file=sys.stderr, flush=True)

@@ -347,12 +347,18 @@ class _Progress:
 
 
 def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None],
-           stop: StopRequest, on_start: Callable[[], None] | None = None) -> Recording:
-    """Record a run from the gate to its end, calling ``check`` (raises if a child died)
+           stop: StopRequest, on_start: Callable[[], None] | None = None,
+           launch: Callable[[], None] | None = None) -> Recording:
+    """Record a run from the gate to its end: ``launch`` (if given) starts the run's
+    processes once the recorder's endpoints exist; ``check`` (raises if a child died) is called
     between executor slices and ``on_start`` once the gate has opened; return early, with
     what was recorded, on ``stop``."""
     progress = _Progress(plan.duration, plan.mode)
     with Recorder(plan, bag, domain_id) as recorder:
+        # Its endpoints are made before any peer exists: made after, each one waited on the
+        # discovery of every participant (8 minutes for 200 of them with 101 nodes running).
+        if launch is not None:
+            launch()
         try:
             _until(recorder, recorder.try_start, check, stop,
                    lambda: _gate_timeout(recorder), None)
