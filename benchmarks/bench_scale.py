@@ -45,6 +45,10 @@ REALTIME_FOLLOWERS = (2, 5, 10, 20, 35, 50)
 SPACING = 3.0
 """Metres between slots of the generated grid."""
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+PER_NODE_MAX = 20
+"""The most followers measured in lockstep one process per node, and for the protocol floor
+(one stand-in process per node): with 50 (102 processes on 2 cores) the start gate had not
+opened after 10 minutes (2026-12-18)."""
 
 
 def scenario(followers: int, duration: float) -> Scenario:
@@ -126,7 +130,7 @@ def _layouts(text: str) -> list[Layout]:
 
 
 def _counts(text: str) -> list[int]:
-    return [int(n) for n in text.split(",")]
+    return [int(n) for n in text.split(",") if n]
 
 
 def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
@@ -138,14 +142,15 @@ def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
     print("|---|---|" + "---|" * (len(layouts) + 2))
     for n in sorted(floors):
         medians = {layout: statistics.median(rates[n, layout]) for layout in layouts
-                   if rates[n, layout]}
+                   if rates.get((n, layout))}
         cells = [f"{medians[layout]:.0f} ({min(rates[n, layout]):.0f}-"
-                 f"{max(rates[n, layout]):.0f})" if layout in medians else "failed"
+                 f"{max(rates[n, layout]):.0f})" if layout in medians
+                 else "failed" if (n, layout) in rates else "not run"
                  for layout in layouts]
         floor = floors[n]
         best = f"{floor / max(medians.values()):.2f}" if medians and floor else "-"
         print(f"| {n} | {steps[n]} | " + " | ".join(cells)
-              + f" | {'did not start' if floor is None else f'{floor:.0f}'} | {best} |")
+              + f" | {'-' if floor is None else f'{floor:.0f}'} | {best} |")
 
 
 def _capacity_table(capacity: dict[tuple[int, Layout], Capacity | Failed],
@@ -179,6 +184,8 @@ def _figures(rates: dict[tuple[int, Layout], list[float]],
              {layout: {n: c.p99_ms for (n, lay), c in capacity.items()
                        if lay is layout and isinstance(c, Capacity)}
               for layout in layouts})):
+        if not any(series.values()):
+            continue  # nothing measured for it in this invocation: keep the figure there
         figure = Figure(figsize=(6.0, 4.0))
         axes = figure.subplots()
         for layout, points in series.items():
@@ -220,12 +227,17 @@ def main() -> None:
         for n, count in steps.items():
             for _ in range(args.repeats if n <= 5 else 1):
                 for layout in layouts:
+                    if layout is Layout.PER_NODE and n > PER_NODE_MAX:
+                        continue
                     rate = lockstep_rate(n, count, layout, folder / "run")
                     rates.setdefault((n, layout), []).extend(() if rate is None else (rate,))
                     print(f"lockstep, {n} followers, {layout.value}: {rate} steps/s",
                           flush=True)
             floor_folder = folder / f"floor_{n}"
             floor_folder.mkdir()
+            floors[n] = None
+            if n > PER_NODE_MAX:
+                continue  # the floor is one stand-in process per node
             try:
                 floors[n] = floor_rate(scenario(n, count * 0.01), floor_folder)
             except SystemExit as error:  # its stand-ins did not all match in time

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import resource
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import TypeVar
 
 SAMPLE_PERIOD = 0.1
@@ -34,43 +34,44 @@ def _node_name(argv: list[str]) -> str | None:
     return None
 
 
-def _children_cpu(parent: int) -> dict[str, float]:
-    """CPU seconds so far of ``parent``'s children that run a node, by node name."""
-    found = {}
+def _children(parent: int) -> Iterator[tuple[str, list[str]]]:
+    """Each of ``parent``'s children now: its pid and its ``/proc/<pid>/stat`` fields after
+    the command name (``fields[1]`` is the parent)."""
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
             continue
         try:
             with open(f"/proc/{entry}/stat") as stat:
                 fields = stat.read().rsplit(")", 1)[1].split()
-            if int(fields[1]) != parent:
-                continue
-            with open(f"/proc/{entry}/cmdline", "rb") as cmdline:
-                argv = [a.decode() for a in cmdline.read().split(b"\0") if a]
+            if int(fields[1]) == parent:
+                yield entry, fields
         except (OSError, IndexError, ValueError):
+            continue  # gone meanwhile
+
+
+def _cpu(fields: list[str]) -> float:
+    return (int(fields[11]) + int(fields[12])) / _TICKS  # utime + stime
+
+
+def _children_cpu(parent: int) -> dict[str, float]:
+    """CPU seconds so far of ``parent``'s children that run a node, by node name."""
+    found = {}
+    for pid, fields in _children(parent):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
+                argv = [a.decode() for a in cmdline.read().split(b"\0") if a]
+        except OSError:
             continue  # gone meanwhile
         name = _node_name(argv)
         if name is not None:
-            found[name] = (int(fields[11]) + int(fields[12])) / _TICKS  # utime + stime
+            found[name] = _cpu(fields)
     return found
 
 
 def _children_usage(parent: int) -> tuple[float, int]:
     """CPU seconds so far and resident bytes now of all of ``parent``'s children."""
-    cpu, resident = 0.0, 0
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as stat:
-                fields = stat.read().rsplit(")", 1)[1].split()
-            if int(fields[1]) != parent:
-                continue
-            cpu += (int(fields[11]) + int(fields[12])) / _TICKS
-            resident += int(fields[21]) * _PAGE
-        except (OSError, IndexError, ValueError):
-            continue  # gone meanwhile
-    return cpu, resident
+    usages = [(_cpu(fields), int(fields[21]) * _PAGE) for _, fields in _children(parent)]
+    return sum(c for c, _ in usages), sum(r for _, r in usages)
 
 
 def _own_resident() -> int:

@@ -134,7 +134,8 @@ def test_every_child_of_a_run_has_dds_confined_to_loopback(tmp_path: Path) -> No
     out = tmp_path / "run"
     # Without the profile variable: the run must supply it to every child.
     env = {k: v for k, v in os.environ.items() if k != "FASTRTPS_DEFAULT_PROFILES_FILE"}
-    run = start_run(short_scenario(tmp_path, "default", 3.0), out, env=env)
+    run = start_run(short_scenario(tmp_path, "default", 3.0), out, "--layout", "per-node",
+                    env=env)
     try:
         wait_for_line(run, "nodes ready", timeout=60)
         pids = processes_naming(str(out / "params"))

@@ -139,7 +139,7 @@ def test_sigint_mid_run_leaves_a_bag_with_every_message_up_to_the_stop(tmp_path:
 def test_a_node_that_dies_mid_run_fails_it_by_name_and_the_bag_stays_readable(
         tmp_path: Path) -> None:
     out = tmp_path / "run"
-    process = start_run(short_scenario(tmp_path, "default", 120.0), out)
+    process = start_run(short_scenario(tmp_path, "default", 120.0), out, "--layout", "per-node")
     output = kill_node(process, "nodes ready", 1.0, out / "params" / "car_follower2.yaml")
     assert process.returncode == 1, output
     assert "node car_follower2 was killed by signal 9" in output

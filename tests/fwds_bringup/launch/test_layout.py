@@ -7,7 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from fwds_bringup.launch.layout import SINGLE_PROCESS, Layout, processes, read_layout
+from fwds_bringup.launch.layout import (
+    LOCKSTEP_SINGLE_MAX,
+    REALTIME_PER_NODE_MAX,
+    SINGLE_PROCESS,
+    Layout,
+    fastest,
+    processes,
+    read_layout,
+)
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -60,3 +68,11 @@ def test_a_bad_layout_file_is_refused_naming_the_file_and_field(
         read_layout(path, SPECS)
     assert refused.value.source == str(path) and refused.value.field == field
     assert found in str(refused.value)
+
+
+@pytest.mark.parametrize("followers", [1, 2, 5, 20, 50])
+def test_the_default_layout_goes_by_the_mode_and_the_formations_size(followers: int) -> None:
+    assert fastest(RunMode.LOCKSTEP, followers) is (
+        Layout.SINGLE if followers <= LOCKSTEP_SINGLE_MAX else Layout.PER_ROBOT)
+    assert fastest(RunMode.REALTIME, followers) is (
+        Layout.PER_NODE if followers <= REALTIME_PER_NODE_MAX else Layout.PER_ROBOT)

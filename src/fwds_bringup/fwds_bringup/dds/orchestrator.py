@@ -283,8 +283,9 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     stop = StopRequest()
     where = "" if placed is None else (f", {len(placed.plan.hosts)} hosts, "
                                        f"{discovery.value} discovery")
-    print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes{where}, "
-          f"ROS_DOMAIN_ID={domain}", flush=True)
+    in_processes = "one process" if len(placement) == 1 else f"{len(placement)} processes"
+    print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes in {in_processes}"
+          f"{where}, ROS_DOMAIN_ID={domain}", flush=True)
     own_env, check = (env, check_confined) if placed is None else (
         placed.recorder_env, placed.check)
     with stop_on_signals(stop), confined(own_env, check), _made(placed) as base:

@@ -23,7 +23,7 @@ import yaml
 
 from fwds_bringup.launch.graph import NodeSpec
 from fwds_kinematics.errors import ConfigError
-from fwds_sim.wire.contract import ROS_NAME
+from fwds_sim.wire.contract import ROS_NAME, RunMode
 
 SINGLE_PROCESS = "nodes"
 """The name of the one process of the ``single`` layout."""
@@ -35,6 +35,25 @@ class Layout(enum.Enum):
     PER_NODE = "per-node"
     PER_ROBOT = "per-robot"
     SINGLE = "single"
+
+
+LOCKSTEP_SINGLE_MAX = 20
+"""Followers up to which :func:`fastest` puts every node in one process in lockstep."""
+REALTIME_PER_NODE_MAX = 2
+"""Followers up to which :func:`fastest` keeps one process per node in realtime."""
+
+
+def fastest(mode: RunMode, followers: int) -> Layout:
+    """The shipped layout ``benchmarks/bench_scale.py`` measured fastest for a run of
+    ``mode`` with ``followers`` followers on a 2-core machine (README, "Scale", 2026-12-18):
+    in lockstep one process up to 20 followers (1.2-1.6x one process per node), a process
+    per robot beyond (with 50, one process never opened the start gate; a process per robot
+    ran); in realtime the lowest command latency: one process per node up to 2 followers, a
+    process per robot beyond (measured to 5, the fewest late commands; no layout carries more
+    on 2 cores)."""
+    if mode is RunMode.LOCKSTEP:
+        return Layout.SINGLE if followers <= LOCKSTEP_SINGLE_MAX else Layout.PER_ROBOT
+    return Layout.PER_NODE if followers <= REALTIME_PER_NODE_MAX else Layout.PER_ROBOT
 
 
 @dataclass(frozen=True)

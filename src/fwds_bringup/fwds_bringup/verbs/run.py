@@ -18,12 +18,14 @@ from fwds_bringup.verbs.common import (
 )
 from fwds_kinematics.errors import ConfigError
 
-HELP = "one process per node over DDS, recorded"
+HELP = "the nodes as OS processes over DDS, recorded"
 HOST_LAYOUTS = ("one", "per-robot")
 DISCOVERY = ("simple", "server")
 """The values of :class:`fwds_bringup.launch.hosts.Discovery` (not imported for ``--help``)."""
 LAYOUTS = ("per-node", "per-robot", "single")
 """The values of :class:`fwds_bringup.launch.layout.Layout` (not imported for ``--help``)."""
+AUTO = "auto"
+"""``--layout``'s default: :func:`fwds_bringup.launch.layout.fastest` for the run."""
 MAX_HEARTBEAT = 60.0
 """The longest heartbeat period taken (s): past it a lost start gate would outlast the run."""
 
@@ -62,8 +64,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "default) or server (a Fast DDS discovery server on the base "
                              "station)")
     add_realtime_qos(parser)
-    parser.add_argument("--layout", default=LAYOUTS[0], metavar="|".join(LAYOUTS) + "|FILE",
-                        help="which nodes share an OS process: per-node (default), per-robot "
+    parser.add_argument("--layout", default=AUTO, metavar="|".join((AUTO, *LAYOUTS)) + "|FILE",
+                        help="which nodes share an OS process: auto (default: the fastest "
+                             "measured for the mode and the number of followers, README "
+                             "\"Scale\"; per-node with --hosts per-robot), per-node, per-robot "
                              "(a robot's nodes together), single (all in one), or a layout "
                              "file (docs/dds_stack.md, \"Layouts\"); one host only")
     parser.add_argument("--heartbeat-period", default=None, metavar="S",
@@ -93,7 +97,7 @@ def main(args: argparse.Namespace) -> int:
     from fwds_bringup.dds.orchestrator import dry_run, run
     from fwds_bringup.launch.graph import robot_names
     from fwds_bringup.launch.hosts import HEARTBEAT_PERIOD, Discovery, PacketFaults
-    from fwds_bringup.launch.layout import Layout
+    from fwds_bringup.launch.layout import Layout, fastest
     from fwds_sim.wire.contract import RunMode
 
     scenario = load(args.scenario, args.controller)
@@ -108,18 +112,21 @@ def main(args: argparse.Namespace) -> int:
                               "network links)", value)
     faults = PacketFaults.parse(args.link_loss, args.link_rate, robot_names(scenario),
                                 args.link_outage)
-    if hosts and args.layout != LAYOUTS[0]:
-        raise ConfigError("--layout", "--layout", "per-node with --hosts per-robot (a process "
-                          "is on one host)", args.layout)
-    layout = Layout(args.layout) if args.layout in LAYOUTS else Path(args.layout)
+    if hosts and args.layout not in (AUTO, Layout.PER_NODE.value):
+        raise ConfigError("--layout", "--layout", "auto or per-node with --hosts per-robot (a "
+                          "process is on one host)", args.layout)
+    mode = RunMode(args.mode)
+    layout = (Layout.PER_NODE if hosts else fastest(mode, len(scenario.formation.followers))
+              if args.layout == AUTO else
+              Layout(args.layout) if args.layout in LAYOUTS else Path(args.layout))
     realtime = realtime_qos(args)
     heartbeat = _heartbeat(args.heartbeat_period, HEARTBEAT_PERIOD)
     if args.dry_run:
-        print(dry_run(scenario, args.out, RunMode(args.mode), args.domain_id,
+        print(dry_run(scenario, args.out, mode, args.domain_id,
                       overwrite=args.overwrite, hosts=hosts, discovery=Discovery(args.discovery),
                       realtime=realtime, heartbeat=heartbeat))
         return 0
-    result = run(scenario, args.out, RunMode(args.mode), args.domain_id,
+    result = run(scenario, args.out, mode, args.domain_id,
                  overwrite=args.overwrite, figures=args.figures, hosts=hosts,
                  discovery=Discovery(args.discovery), faults=faults, realtime=realtime,
                  heartbeat=heartbeat, layout=layout)

@@ -9,8 +9,9 @@ deserialized by rclpy and read by field; the same checks and readings either way
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from functools import cache
-from typing import Any
+from typing import Any, TypeVar
 
 from rclpy.serialization import deserialize_message
 
@@ -78,6 +79,9 @@ class RclpyKit:
         return message_class(msgtype)(**fields)
 
 
+R = TypeVar("R")
+
+
 def _message(raw: bytes, msgtype: str) -> Any:
     try:
         return deserialize_message(raw, message_class(msgtype))
@@ -85,44 +89,40 @@ def _message(raw: bytes, msgtype: str) -> Any:
         raise BadMessageError(RejectReason.MALFORMED, f"not a {msgtype}: {error}") from None
 
 
-def parse_odometry(msg: Any, name: str) -> OdomReading:
-    """:func:`fwds_sim.wire.decode.parse_odometry` of a message or its CDR."""
+def _read(msg: Any, in_place: Callable[[bytes], R | None], msgtype: str,
+          by_field: Callable[[Any], R]) -> R:
+    """A message's reading, or its CDR's: in place for the contract's layout, else by field
+    after rclpy deserializes it."""
     if isinstance(msg, bytes):
-        reading = read_odometry(msg, name)
+        reading = in_place(msg)
         if reading is not None:
             return reading
-        msg = _message(msg, ODOMETRY_TYPE)
-    return decode.parse_odometry(msg, name)
+        msg = _message(msg, msgtype)
+    return by_field(msg)
+
+
+def parse_odometry(msg: Any, name: str) -> OdomReading:
+    """:func:`fwds_sim.wire.decode.parse_odometry` of a message or its CDR."""
+    return _read(msg, lambda raw: read_odometry(raw, name), ODOMETRY_TYPE,
+                 lambda m: decode.parse_odometry(m, name))
 
 
 def parse_joint_states(msg: Any, model: ModelKind | None) -> JointReading:
     """:func:`fwds_sim.wire.decode.parse_joint_states` of a message or its CDR."""
-    if isinstance(msg, bytes):
-        reading = read_joint_states(msg, model)
-        if reading is not None:
-            return reading
-        msg = _message(msg, JOINT_STATE_TYPE)
-    return decode.parse_joint_states(msg, model)
+    return _read(msg, lambda raw: read_joint_states(raw, model), JOINT_STATE_TYPE,
+                 lambda m: decode.parse_joint_states(m, model))
 
 
 def parse_cmd_drive(msg: Any, robot: RobotParams) -> CommandReading:
     """:func:`fwds_sim.wire.decode.parse_cmd_drive` of a message or its CDR."""
-    if isinstance(msg, bytes):
-        reading = read_cmd_drive(msg, robot)
-        if reading is not None:
-            return reading
-        msg = _message(msg, JOINT_STATE_TYPE)
-    return decode.parse_cmd_drive(msg, robot)
+    return _read(msg, lambda raw: read_cmd_drive(raw, robot), JOINT_STATE_TYPE,
+                 lambda m: decode.parse_cmd_drive(m, robot))
 
 
 def parse_leader_posture(msg: Any, wheelbase: float) -> PostureReading:
     """:func:`fwds_sim.wire.decode.parse_leader_posture` of a message or its CDR."""
-    if isinstance(msg, bytes):
-        reading = read_leader_posture(msg, wheelbase)
-        if reading is not None:
-            return reading
-        msg = _message(msg, JOINT_STATE_TYPE)
-    return decode.parse_leader_posture(msg, wheelbase)
+    return _read(msg, lambda raw: read_leader_posture(raw, wheelbase), JOINT_STATE_TYPE,
+                 lambda m: decode.parse_leader_posture(m, wheelbase))
 
 
 ENCODE = Encoder(RclpyKit())

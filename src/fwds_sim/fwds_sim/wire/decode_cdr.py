@@ -26,10 +26,10 @@ from fwds_sim.wire.decode import (
     posture_reading,
 )
 from fwds_sim.wire.encode_cdr import (
-    cmd_drive_layout,
+    command_stencil,
     joint_states_layout,
-    leader_posture_layout,
     odometry_layout,
+    posture_stencil,
 )
 
 
@@ -46,18 +46,6 @@ def _joints(model: ModelKind) -> cdr.Stencil:
     # The steering joint then the drive wheel: (phi, omega, wheel angle, wheel rate).
     return cdr.Stencil(joint_states_layout(model), [("position", 0), ("velocity", 0),
                                                     ("position", 1), ("velocity", 1)])
-
-
-@cache
-def _command(model: ModelKind) -> cdr.Stencil:
-    return cdr.Stencil(cmd_drive_layout(model), [("velocity", 0), ("velocity", 1)])
-
-
-@cache
-def _posture(model: ModelKind) -> cdr.Stencil:
-    return cdr.Stencil(leader_posture_layout(model), [(field, i)
-                                                      for field in ("position", "velocity")
-                                                      for i in range(5)])
 
 
 def read_odometry(raw: bytes, name: str) -> OdomReading | None:
@@ -79,7 +67,7 @@ def read_joint_states(raw: bytes, model: ModelKind | None) -> JointReading | Non
 
 def read_cmd_drive(raw: bytes, robot: RobotParams) -> CommandReading | None:
     """A drive command's reading (:func:`~fwds_sim.wire.decode.parse_cmd_drive`)."""
-    found = _command(robot.model).unpack(raw)
+    found = command_stencil(robot.model).unpack(raw)
     if found is None:
         return None
     stamp_ns, (wheel_rate, omega) = found
@@ -90,7 +78,7 @@ def read_leader_posture(raw: bytes, wheelbase: float) -> PostureReading | None:
     """The leader posture's reading (:func:`~fwds_sim.wire.decode.parse_leader_posture`) of
     a leader of either model; ``wheelbase`` (m) is the leader's."""
     for model in ModelKind:
-        found = _posture(model).unpack(raw)
+        found = posture_stencil(model).unpack(raw)
         if found is not None:
             stamp_ns, numbers = found
             return posture_reading(stamp_ns, numbers[:5], numbers[5:], wheelbase, model)

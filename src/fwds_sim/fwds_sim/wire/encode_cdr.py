@@ -87,12 +87,14 @@ def _joints(model: ModelKind) -> cdr.Stencil:
 
 
 @cache
-def _command(model: ModelKind) -> cdr.Stencil:
+def command_stencil(model: ModelKind) -> cdr.Stencil:
+    """``/<robot>/cmd_drive``'s numbers: the wheel rate, then the steering rate."""
     return cdr.Stencil(cmd_drive_layout(model), [("velocity", 0), ("velocity", 1)])
 
 
 @cache
-def _posture(model: ModelKind) -> cdr.Stencil:
+def posture_stencil(model: ModelKind) -> cdr.Stencil:
+    """The leader posture's numbers: the five positions, then the five velocities."""
     return cdr.Stencil(leader_posture_layout(model), [(field, i)
                                                       for field in ("position", "velocity")
                                                       for i in range(5)])
@@ -110,13 +112,13 @@ def joint_states_cdr(robot: RobotParams, stamp_ns: int, state: CarState) -> byte
 
 def cmd_drive_cdr(robot: RobotParams, stamp_ns: int, command: DriveInput) -> bytes:
     """:meth:`~fwds_sim.wire.encode.Encoder.cmd_drive`, serialized."""
-    return _command(robot.model).pack(stamp_ns, command_numbers(robot, command))
+    return command_stencil(robot.model).pack(stamp_ns, command_numbers(robot, command))
 
 
 def leader_posture_cdr(robot: RobotParams, stamp_ns: int, motion: LeaderMotion,
                        command: DriveInput, wheel_angle: float) -> bytes:
     """:meth:`~fwds_sim.wire.encode.Encoder.leader_posture`, serialized."""
-    return _posture(robot.model).pack(stamp_ns,
+    return posture_stencil(robot.model).pack(stamp_ns,
                                       posture_numbers(robot, motion, command, wheel_angle))
 
 
