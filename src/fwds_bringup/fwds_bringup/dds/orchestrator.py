@@ -297,12 +297,16 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
                 running.start(child, child_env)
 
         try:
-            # The server first, which the recorder, a client of it, looks for when it starts.
-            if placed is not None and placed.server is not None:
-                running.start(placed.server, placed.recorder_env)
+            # Across hosts (a handful of nodes) everything starts before the recorder, as
+            # the host tests measured it; on one host the recorder first.
+            if placed is not None:
+                if placed.server is not None:
+                    running.start(placed.server, placed.recorder_env)
+                launch()
             with base:
                 recording = record(plan, bag, domain, running.check, stop,
-                                   None if outages is None else outages.start, launch)
+                                   None if outages is None else outages.start,
+                                   launch if placed is None else None)
         except (ChildExitedError, RunFailedError) as error:
             print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {out / 'logs'}",
                   file=sys.stderr, flush=True)
