@@ -14,6 +14,9 @@ PYTHON ?= python3
 # Stamps live inside what they vouch for, so deleting .venv or install/ invalidates them.
 PIP_STAMP := $(VENV)/.requirements.stamp
 BUILD_STAMP := $(ROOT)/install/.colcon-build.stamp
+COMPILED := $(ROOT)/src/fwds_kinematics/fwds_kinematics/compiled
+COMPILED_SOURCES := $(wildcard $(COMPILED)/*.py)
+KERNEL_STAMP := $(COMPILED)/__pycache__/.kernels.stamp
 # With --symlink-install, edits to modules need no rebuild; only what setup.py reads does,
 # including which top-level packages exist (src/<pkg>/<pkg>/__init__.py).
 BUILD_INPUTS := $(ROOT)/colcon.meta \
@@ -23,7 +26,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 
 .PHONY: setup system-packages demo test test-fast bench reproduction links-study clean distclean
 
-setup: $(BUILD_STAMP)
+setup: $(BUILD_STAMP) $(KERNEL_STAMP)
 
 $(VENV)/bin/python:
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), \
@@ -41,6 +44,13 @@ $(PIP_STAMP): $(ROOT)/requirements.txt $(ROOT)/constraints.txt | $(VENV)/bin/pyt
 $(BUILD_STAMP): $(PIP_STAMP) $(BUILD_INPUTS)
 	cd "$(ROOT)" && FWDS_SKIP_OVERLAY=1 ./fwds-env colcon build --symlink-install \
 	  --base-paths src --event-handlers console_cohesion+ summary+
+	touch "$@"
+
+# The nodes' numba kernels into numba's disk cache (beside their sources), once: else every
+# process of the first run after a clone compiles them at once. numba itself recompiles a
+# kernel whose source changed; the stamp only saves running this when nothing did.
+$(KERNEL_STAMP): $(BUILD_STAMP) $(COMPILED_SOURCES)
+	cd "$(ROOT)" && ./fwds-env python -m fwds_kinematics.compiled
 	touch "$@"
 
 # --overwrite: a second `make demo` replaces the first run instead of refusing to.

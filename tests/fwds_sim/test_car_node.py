@@ -90,6 +90,7 @@ class _Car:
     ({"subscribers": ["/c1/cmd_drive=1"]}, "subscribers"),
     ({"initial.phi": 1.3}, "initial.phi"),
     ({"wheelbse": 0.4}, "wheelbse"),
+    ({"engine": "jax"}, "engine"),
 ])
 def test_an_invalid_parameter_exits_2_naming_it(
         changes: dict[str, object], named: str, ros_domain: RosDomain, tmp_path: Path) -> None:

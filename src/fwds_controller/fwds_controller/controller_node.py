@@ -43,18 +43,11 @@ from rclpy.event_handler import QoSRequestedDeadlineMissedInfo, SubscriptionEven
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from fwds_kinematics.compiled.engine import Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.errors import ConfigError
-from fwds_kinematics.follower import (
-    ControllerSpec,
-    FollowerMemory,
-    FollowerReport,
-    FollowerSpec,
-    control,
-    start,
-)
+from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
-from fwds_kinematics.integrate import saturate
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import ReferenceKind
@@ -77,6 +70,7 @@ from fwds_sim.ros.params import (
     Parameters,
     Range,
     read_common,
+    read_engine,
     read_robot,
 )
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
@@ -148,6 +142,8 @@ class ControllerConfig:
     """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What the follower does while its posture topic has a publisher it does not trust."""
+    engine: Engine = Engine.NUMPY
+    """Which step functions run the law (:func:`fwds_kinematics.compiled.engine.stepper`)."""
 
     @property
     def link(self) -> LinkTopics:
@@ -207,10 +203,11 @@ class ControllerConfig:
             "leader_conflict", "while the posture topic has an untrusted publisher: hold "
             "(slow to a stop) or ignore (keep following the leader)",
             DEFAULT_CONFLICT_POLICY.value, choices=[c.value for c in ConflictPolicy]))
+        engine = read_engine(p)
         p.reject_unknown()
         return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
                                 leader, leader_wheelbase, control_every, divergence,
-                                stale_timeout, max_decel, linked, horizon, conflict)
+                                stale_timeout, max_decel, linked, horizon, conflict, engine)
 
 
 @dataclass(frozen=True)
@@ -237,6 +234,8 @@ class FollowerControllerNode(GuardedNode):
         c = self.config
         robot = c.common.robot
         self._lockstep = c.common.mode is RunMode.LOCKSTEP
+        logger = self.get_logger()  # type: ignore[no-untyped-call]
+        self._steps = stepper(c.engine, c.spec.robot, c.spec.controller, notice=logger.warning)
         self._rejections = RejectionCounter(self)
         self._step = 0
         """Lockstep: the step k the controller waits for."""
@@ -409,8 +408,8 @@ class FollowerControllerNode(GuardedNode):
             else:
                 self._control(inputs.leader.motion, inputs.posture)
         # What the car's own limits will do to the (possibly held) command over its step.
-        car_cut = bool(saturate(self._command, inputs.posture.phi, c.spec.robot.limits,
-                                c.common.dt).saturated)
+        car_cut = bool(self._steps.saturate(self._command, inputs.posture.phi,
+                                            c.spec.robot.limits, c.common.dt).saturated)
         self._answered = inputs.posture
         self._publish(inputs.stamp_ns, self._mode(stale, held), car_cut, age)
         self._step += 1
@@ -428,8 +427,8 @@ class FollowerControllerNode(GuardedNode):
         age = math.nan if age_ns is None else age_ns / NS_PER_S
         held = self._held()
         self._answer_newest(posture, stale or held, age)
-        car_cut = bool(saturate(self._command, posture.phi, c.spec.robot.limits,
-                                c.common.period).saturated)
+        car_cut = bool(self._steps.saturate(self._command, posture.phi, c.spec.robot.limits,
+                                            c.common.period).saturated)
         self._answered = posture
         self._publish(stamp_ns, self._mode(stale, held), car_cut, age)
 
@@ -447,8 +446,8 @@ class FollowerControllerNode(GuardedNode):
     def _control(self, motion: LeaderMotion, posture: Posture) -> None:
         c = self.config
         if self._memory is None:
-            self._memory = start(c.spec, motion, posture)
-        self._command, self._memory, self._report = control(
+            self._memory = self._steps.start(c.spec, motion, posture)
+        self._command, self._memory, self._report = self._steps.control(
             c.spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
 
     def _held(self) -> bool:

@@ -31,8 +31,9 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from fwds_kinematics.compiled.engine import Engine, stepper
 from fwds_kinematics.errors import ConfigError
-from fwds_kinematics.integrate import CarStep, advance
+from fwds_kinematics.integrate import CarStep
 from fwds_kinematics.leader_input import NewestInput, stale_steps
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 from fwds_sim.ros import messages as msgs
@@ -46,7 +47,15 @@ from fwds_sim.ros.inputs import (
     take_by_step,
 )
 from fwds_sim.ros.origin import GuardedNode
-from fwds_sim.ros.params import POSITIVE, Common, Parameters, Range, read_common, read_robot
+from fwds_sim.ros.params import (
+    POSITIVE,
+    Common,
+    Parameters,
+    Range,
+    read_common,
+    read_engine,
+    read_robot,
+)
 from fwds_sim.ros.qos import DATA_QOS
 from fwds_sim.ros.spin import run
 from fwds_sim.wire.contract import (
@@ -81,6 +90,8 @@ class CarConfig:
     """Car status period (s; sim time in lockstep)."""
     linked: bool
     """The commands come through a command link node."""
+    engine: Engine
+    """Which step functions move the car (:func:`fwds_kinematics.compiled.engine.stepper`)."""
 
     @property
     def link(self) -> LinkTopics:
@@ -116,8 +127,10 @@ class CarConfig:
                                    "the car (lockstep: over a command link only)", 0.5,
                                    POSITIVE)
         status_period = p.number("status_period", "car status period (s)", 0.1, POSITIVE)
+        engine = read_engine(p)
         p.reject_unknown()
-        return CarConfig(common, robot, initial, steps, command_timeout, status_period, linked)
+        return CarConfig(common, robot, initial, steps, command_timeout, status_period, linked,
+                         engine)
 
 
 class CarNode(GuardedNode):
@@ -133,6 +146,8 @@ class CarNode(GuardedNode):
             raise
         c = self.config
         robot = c.common.robot
+        logger = self.get_logger()  # type: ignore[no-untyped-call]
+        self._advance = stepper(c.engine, c.robot, notice=logger.warning).advance
         self._posture = c.initial
         self._held = DriveInput.of(0.0, 0.0)
         self._jammed = False
@@ -249,8 +264,8 @@ class CarNode(GuardedNode):
                                               f"(step {self._step})")
 
     def _lockstep_advance(self, command: DriveInput) -> None:
-        self._integrate(advance(self.config.robot, self._posture, command, self.config.common.dt),
-                        self.config.common.dt)
+        dt = self.config.common.dt
+        self._integrate(self._advance(self.config.robot, self._posture, command, dt), dt)
         self._step += 1
         stamp_ns = self._lockstep_ns(self._step)
         self._publish_state(stamp_ns)
@@ -276,7 +291,7 @@ class CarNode(GuardedNode):
             self._publish_status(now_ns)
         command = (DriveInput.of(0.0, 0.0) if timed_out or latest is None
                    else latest.command)
-        self._integrate(advance(c.robot, self._posture, command, elapsed), elapsed)
+        self._integrate(self._advance(c.robot, self._posture, command, elapsed), elapsed)
         self._since_ns = now_ns
         self._publish_state(now_ns)
 

@@ -34,16 +34,20 @@ LAYOUT_FILE = """processes:
 
 
 @pytest.mark.timeout(150)
-@pytest.mark.parametrize("layout", ["per-robot", "single", "file"])
-def test_lockstep_in_every_layout_equals_the_batch_run(tmp_path: Path, layout: str) -> None:
+@pytest.mark.parametrize(("layout", "engine"), [
+    ("per-robot", "numba"), ("single", "numba"), ("file", "numba"), ("single", "numpy")])
+def test_lockstep_in_every_layout_on_either_engine_equals_the_batch_run(
+        tmp_path: Path, layout: str, engine: str) -> None:
     path = short_scenario(tmp_path, "default", 2.0)
     if layout == "file":
         (tmp_path / "layout.yaml").write_text(LAYOUT_FILE)
         layout = str(tmp_path / "layout.yaml")
     out = tmp_path / "run"
-    process = start_run(path, out, "--layout", layout, "--no-figures")
+    process = start_run(path, out, "--layout", layout, "--engine", engine, "--no-figures")
     output = finish(process, timeout=120)
     assert process.returncode == 0, output
+    for node in ("car_follower1", "controller_follower1"):
+        assert f"engine: '{engine}'" in (out / "params" / f"{node}.yaml").read_text()
     scenario = load_scenario(path)
     assert_postures_equal(simulate(scenario.formation, scenario.initial, scenario.timing),
                           read_run(out / "bag"))

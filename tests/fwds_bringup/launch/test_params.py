@@ -24,7 +24,9 @@ from fwds_bringup.launch.graph import (
 from fwds_bringup.launch.params import node_specs, params_document, write_params
 from fwds_bringup.scenario.scenario import Scenario, load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
+from fwds_kinematics.compiled.engine import Engine
 from fwds_sim.wire.contract import RunMode
+from fwds_sim.wire.qos import DEFAULT_REALTIME
 
 ROBOT_KEYS = {"model", "wheelbase", "wheel_radius", "limits.max_speed",
               "limits.max_steer_rate", "limits.max_steer", "limits.jam_angle"}
@@ -57,7 +59,7 @@ def test_one_car_per_robot_one_driver_one_controller_per_follower() -> None:
 def test_every_node_has_exactly_the_documented_parameters() -> None:
     nodes = _by_name(node_specs(_default(), RunMode.LOCKSTEP))
     car = COMMON_KEYS | ROBOT_KEYS | {"initial.x", "initial.y", "initial.theta", "initial.phi",
-                                      "steps", "command_timeout", "link"}
+                                      "steps", "command_timeout", "link", "engine"}
     driver = COMMON_KEYS | ROBOT_KEYS | {f"profile.{k}" for k in (
         "kind", "duration", "nu", "omega", "speed", "radius", "turn", "period")} | {
         "robots", "wheelbases", "marker_period", "stale_timeout"}
@@ -65,7 +67,7 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
         "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
         "divergence_distance", "stale_timeout", "max_decel", "link", "prediction_horizon",
-        "leader_conflict"}
+        "leader_conflict", "engine"}
     assert set(nodes["car_leader"].parameters) == car
     assert set(nodes[LEADER_NODE].parameters) == driver
     assert set(nodes["controller_follower2"].parameters) == controller
@@ -94,6 +96,14 @@ def test_values_come_from_the_scenario_in_si_units() -> None:
     assert driver["profile.duration"] == [math.inf]
     assert driver["profile.turn"] == ["left"]
     assert driver["robots"] == ["leader", "follower1", "follower2"]
+
+
+def test_the_cars_and_controllers_step_on_the_engine_asked_for_numba_by_default() -> None:
+    for engine, asked in ((Engine.NUMBA, ()), (Engine.NUMPY, (Engine.NUMPY,))):
+        nodes = node_specs(_default(), RunMode.LOCKSTEP, DEFAULT_REALTIME, *asked)
+        assert {n.name: n.parameters.get("engine") for n in nodes} == {
+            n.name: engine.value if n.module in (CAR_MODULE, CONTROLLER_MODULE) else None
+            for n in nodes}
 
 
 def test_each_guarded_input_trusts_only_the_nodes_the_graph_has_publish_it() -> None:

@@ -63,6 +63,7 @@ from fwds_bringup.launch.hosts import (
 from fwds_bringup.launch.layout import Layout, Process, processes, read_layout
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_sim.wire.contract import CLOCK_TOPIC, LEADER_POSTURE_TOPIC, RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, QosKind, RealtimeQos
 
@@ -203,11 +204,11 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
             domain_id: int | None = None, *, overwrite: bool = False, hosts: bool = False,
             discovery: Discovery = Discovery.SIMPLE,
             realtime: RealtimeQos = DEFAULT_REALTIME,
-            heartbeat: float = HEARTBEAT_PERIOD) -> str:
+            heartbeat: float = HEARTBEAT_PERIOD, engine: Engine = DEFAULT_ENGINE) -> str:
     """What :func:`run` would start, where, with which environment, written into ``out``
     (params files, host profiles) and told as text: the plan to follow by hand on real
     machines (docs/dds_stack.md, "Hosts"). Starts nothing; needs no root."""
-    specs = node_specs(scenario, mode, realtime)
+    specs = node_specs(scenario, mode, realtime, engine)
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
                                         "metrics.json")
     placed = (_Hosts.make(scenario, specs, out, env, discovery, PacketFaults(), heartbeat,
@@ -251,7 +252,8 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
         hosts: bool = False, discovery: Discovery = Discovery.SIMPLE,
         faults: PacketFaults | None = None, realtime: RealtimeQos = DEFAULT_REALTIME,
         heartbeat: float = HEARTBEAT_PERIOD,
-        layout: Layout | Path = Layout.PER_NODE) -> RunResult:
+        layout: Layout | Path = Layout.PER_NODE,
+        engine: Engine = DEFAULT_ENGINE) -> RunResult:
     """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
     one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
     parameters); ``figures``: whether the analysis draws the PNGs; ``hosts``: each robot on a
@@ -259,11 +261,13 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     finding each other as ``discovery`` says, with packet ``faults`` on the robots' links and
     reliable writers heartbeating every ``heartbeat`` (s); ``realtime``: how a realtime run
     writes and reads its data topics; ``layout``: which nodes share a process, a shipped
-    layout or a layout file (on one host only). Call it so in a process that has not started
+    layout or a layout file (on one host only); ``engine``: the step functions of the cars and
+    controllers (numba: the compiled kernels). Call it so in a process that has not started
     DDS yet, as ``fwds run`` is (Fast DDS reads its profile once per process, and the
     recorder's is the base station's). Raises
     :class:`ConfigError` for bad input, before anything starts."""
-    specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode, realtime)
+    specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode, realtime,
+                                                                 engine)
     placement = processes(specs, layout if isinstance(layout, Layout)
                           else read_layout(layout, specs))
     domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,

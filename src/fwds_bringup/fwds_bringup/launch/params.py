@@ -36,6 +36,7 @@ from fwds_bringup.launch.graph import (
     subscription_counts,
 )
 from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
@@ -131,10 +132,12 @@ def _controller(spec: FollowerSpec) -> dict[str, ParamValue]:
 
 
 def node_specs(scenario: Scenario, mode: RunMode,
-               realtime: RealtimeQos = DEFAULT_REALTIME) -> tuple[NodeSpec, ...]:
+               realtime: RealtimeQos = DEFAULT_REALTIME,
+               engine: Engine = DEFAULT_ENGINE) -> tuple[NodeSpec, ...]:
     """Every node of a run of ``scenario`` in ``mode``: the cars (leader first), the leader
     driver, one link node per impaired posture or command link, then one controller per
-    follower; in realtime their data topics as ``realtime`` says."""
+    follower; in realtime their data topics as ``realtime`` says; the cars and controllers
+    stepping on ``engine``."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
     leader = formation.leader
     endpoints = {e.node: e for e in graph(scenario, mode)}
@@ -165,6 +168,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "steps": timing.steps,
         "command_timeout": COMMAND_TIMEOUT,
         "link": name in commanded,
+        "engine": engine.value,
     }) for name in robot_names(scenario)]
     # The driver answers each leader state, so it runs at the car's rate. In lockstep it
     # answers step k only once the recorder's /clock has reached t_k: that holds every car,
@@ -212,6 +216,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "link": f.name in impaired,
         "prediction_horizon": float(scenario.links.prediction_horizon),
         "leader_conflict": scenario.leader_conflict.value,
+        "engine": engine.value,
     }) for f in formation.followers]
     return (*cars, driver, *links, *controllers)
 

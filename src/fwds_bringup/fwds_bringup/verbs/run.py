@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from fwds_bringup.verbs.common import (
+    ENGINES,
     RUN_MODES,
     add_no_figures,
     add_realtime_qos,
@@ -70,6 +71,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "\"Scale\"; per-node with --hosts per-robot), per-node, per-robot "
                              "(a robot's nodes together), single (all in one), or a layout "
                              "file (docs/dds_stack.md, \"Layouts\"); one host only")
+    parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
+                        help="the cars' and controllers' step functions: numba (the "
+                             "compiled kernels fwds sim runs; each process loads them once) "
+                             f"or numpy (the reference); default {ENGINES[0]}")
     parser.add_argument("--heartbeat-period", default=None, metavar="S",
                         help="with --hosts per-robot: how often (s) a reliable writer "
                              "heartbeats (Fast DDS repairs a lost sample after one); "
@@ -98,6 +103,7 @@ def main(args: argparse.Namespace) -> int:
     from fwds_bringup.launch.graph import robot_names
     from fwds_bringup.launch.hosts import HEARTBEAT_PERIOD, Discovery, PacketFaults
     from fwds_bringup.launch.layout import Layout, fastest
+    from fwds_kinematics.compiled.engine import Engine
     from fwds_sim.wire.contract import RunMode
 
     scenario = load(args.scenario, args.controller)
@@ -124,10 +130,10 @@ def main(args: argparse.Namespace) -> int:
     if args.dry_run:
         print(dry_run(scenario, args.out, mode, args.domain_id,
                       overwrite=args.overwrite, hosts=hosts, discovery=Discovery(args.discovery),
-                      realtime=realtime, heartbeat=heartbeat))
+                      realtime=realtime, heartbeat=heartbeat, engine=Engine(args.engine)))
         return 0
     result = run(scenario, args.out, mode, args.domain_id,
                  overwrite=args.overwrite, figures=args.figures, hosts=hosts,
                  discovery=Discovery(args.discovery), faults=faults, realtime=realtime,
-                 heartbeat=heartbeat, layout=layout)
+                 heartbeat=heartbeat, layout=layout, engine=Engine(args.engine))
     return run_exit_code(result.status, result.signal)

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_no_figures(parser)
     parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
                         help="batch simulator: numba (compiled, cached on disk) or numpy (the "
-                             f"reference the nodes run); default {ENGINES[0]}")
+                             f"reference); default {ENGINES[0]}")
 
 
 def main(args: argparse.Namespace) -> int:

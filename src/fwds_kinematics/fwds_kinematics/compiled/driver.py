@@ -43,14 +43,15 @@ class NotCompiledError(Exception):
 
 _LAW_CODES = {ControllerName.PAPER: PAPER, ControllerName.BACKSTEPPING: BACKSTEPPING,
               ControllerName.CASCADE: CASCADE, ControllerName.FRONT_POINT: FRONT_POINT}
-_MODEL_CODES = {ModelKind.FWDS: FWDS, ModelKind.CONVENTIONAL: CONVENTIONAL}
+MODEL_CODES = {ModelKind.FWDS: FWDS, ModelKind.CONVENTIONAL: CONVENTIONAL}
 
 
-def _car(robot: RobotParams) -> list[float]:
-    if robot.model not in _MODEL_CODES:
+def car_row(robot: RobotParams) -> list[float]:
+    """The car's flat row (:mod:`fwds_kinematics.compiled.kinematics`)."""
+    if robot.model not in MODEL_CODES:
         raise NotCompiledError(f"car model {robot.model.value!r} is not compiled")
     limits = robot.limits
-    return [float(_MODEL_CODES[robot.model]), robot.wheelbase, limits.max_speed,
+    return [float(MODEL_CODES[robot.model]), robot.wheelbase, limits.max_speed,
             limits.max_steer_rate, limits.max_steer, limits.jam_angle]
 
 
@@ -83,23 +84,24 @@ def _segment(segment: Segment) -> list[float]:
     raise NotCompiledError(f"leader segment {type(segment).__name__} is not compiled")
 
 
-def _follower_row(spec_robot: RobotParams, controller: ControllerSpec) -> list[float]:
+def follower_row(spec_robot: RobotParams, controller: ControllerSpec) -> list[float]:
+    """A follower's flat row: its car, law, reference and gains (:mod:`.loop`)."""
     if controller.reference not in (ReferenceKind.FEASIBLE, ReferenceKind.EQ11):
         raise NotCompiledError(f"reference {controller.reference.value!r} is not compiled")
     if controller.name not in _LAW_CODES:
         raise NotCompiledError(f"controller {controller.name.value!r} is not compiled")
     reference = loop.FEASIBLE if controller.reference is ReferenceKind.FEASIBLE else loop.EQ11
-    return [*_car(spec_robot), float(_LAW_CODES[controller.name]), float(reference),
+    return [*car_row(spec_robot), float(_LAW_CODES[controller.name]), float(reference),
             *_gains(controller)]
 
 
 def check(formation: Formation) -> None:
     """Raise :class:`NotCompiledError` if any part of ``formation`` is not compiled."""
-    _car(formation.leader.robot)
+    car_row(formation.leader.robot)
     for segment in formation.leader.profile.segments:
         _segment(segment)
     for spec in formation.followers:
-        _follower_row(spec.robot, spec.controller)
+        follower_row(spec.robot, spec.controller)
 
 
 def simulate_compiled(formation: Formation, initial: InitialState, timing: Timing) -> SimResult:
@@ -115,10 +117,10 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     if len(shape) > 1:
         raise NotCompiledError(f"batch shape {shape}: the compiled engine takes () or (B,)")
     batch = int(np.prod(shape)) if shape else 1
-    leader_car = np.array(_car(formation.leader.robot), dtype=np.float64)
+    leader_car = np.array(car_row(formation.leader.robot), dtype=np.float64)
     segments = np.array([_segment(s) for s in formation.leader.profile.segments],
                         dtype=np.float64).reshape(-1, 5)
-    rows = np.array([_follower_row(f.robot, f.controller) for f in specs],
+    rows = np.array([follower_row(f.robot, f.controller) for f in specs],
                     dtype=np.float64).reshape(len(specs), loop.FOLLOWER_FIELDS)
     count = len(specs)
     slots = np.zeros((batch, count, 2))

@@ -1,12 +1,14 @@
-"""Which batch simulator runs: the numpy reference (:func:`fwds_kinematics.batch.simulate`) or
-the compiled kernels (:func:`fwds_kinematics.compiled.driver.simulate_compiled`).
+"""Which batch simulator runs, and which step functions a node calls: the numpy reference
+(:func:`fwds_kinematics.batch.simulate`) or the compiled kernels
+(:func:`fwds_kinematics.compiled.driver.simulate_compiled`).
 
 Both take ``(formation, initial, timing)`` and return the same :class:`SimResult`, equal to
 1e-12 on every shipped scenario (tested). numba is imported only when the compiled engine is
 asked for. A formation the compiled engine cannot run falls back to numpy, and ``notice`` is
 told why; it never gives a different answer. :func:`start` runs the simulation in a forked
 process, so that numba's import and cache load (0.6-0.9 s, against 10 ms for the default
-scenario's 40 s) overlap what the caller loads meanwhile.
+scenario's 40 s) overlap what the caller loads meanwhile. :func:`stepper` gives a node one
+robot's step functions on either engine.
 """
 
 from __future__ import annotations
@@ -15,10 +17,17 @@ import enum
 import multiprocessing
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import cast
 
+from fwds_kinematics import follower, integrate
+from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
+from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
+from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.integrate import CarStep, Saturated
 from fwds_kinematics.link import Links
+from fwds_kinematics.state import DriveInput, Limits, Posture, RobotParams
 
 
 class Engine(enum.Enum):
@@ -104,3 +113,40 @@ def start(engine: Engine, formation: Formation, initial: InitialState, timing: T
         return cast(SimResult, value)
 
     return wait
+
+
+@dataclass(frozen=True)
+class Stepper:
+    """One robot's step functions, as a node calls them: the car's :func:`~fwds_kinematics.
+    integrate.advance` and :func:`~fwds_kinematics.integrate.saturate`, a follower's
+    :func:`~fwds_kinematics.follower.start` and :func:`~fwds_kinematics.follower.control`."""
+
+    engine: Engine
+    advance: Callable[[RobotParams, Posture, DriveInput, float], CarStep]
+    saturate: Callable[[DriveInput, FloatArray, Limits, float], Saturated]
+    start: Callable[[FollowerSpec, LeaderMotion, Posture], FollowerMemory]
+    control: Callable[[FollowerSpec, FollowerMemory, LeaderMotion, Posture, float, float],
+                      tuple[DriveInput, FollowerMemory, FollowerReport]]
+
+
+NUMPY_STEPPER = Stepper(Engine.NUMPY, integrate.advance, integrate.saturate, follower.start,
+                        follower.control)
+
+
+def stepper(engine: Engine, robot: RobotParams, controller: ControllerSpec | None = None,
+            notice: Callable[[str], None] | None = None) -> Stepper:
+    """The step functions of ``robot`` (with ``controller``, a follower's) on ``engine``;
+    where the compiled kernels do not cover them, numpy's, telling ``notice`` why."""
+    if engine is Engine.NUMPY:
+        return NUMPY_STEPPER
+    from fwds_kinematics.compiled import stepper as compiled
+    from fwds_kinematics.compiled.driver import NotCompiledError
+
+    try:
+        compiled.prepare(robot, controller)
+    except NotCompiledError as refusal:
+        if notice is not None:
+            notice(f"the numba engine cannot run this ({refusal}); stepping on numpy")
+        return NUMPY_STEPPER
+    return Stepper(Engine.NUMBA, compiled.advance, compiled.saturate, compiled.start,
+                   compiled.control)

@@ -100,6 +100,71 @@ def leader_input(segments: FloatArray, car: FloatArray, phi: float, t: float, dt
 
 
 @kernel
+def follower_start(spec: FloatArray, distance: float, bearing: float, lth: float, lph: float,
+                   lspeed: float, lomega: float, ld: float, lmodel: float, theta: float,
+                   two: float, scalar: bool) -> tuple[float, float, float]:
+    """:func:`fwds_kinematics.follower.start`: the trailer ``(theta_d, psi_d)`` and the frame
+    angle ``beta`` (rad) at the follower's first leader posture (the leader's heading,
+    steering, front-point speed, steering rate, wheelbase and model; the own heading)."""
+    if spec[REFERENCE] == FEASIBLE:
+        theta_d, psi_d = start_trailer(lth, lph, lspeed, lomega, ld, lmodel, distance, bearing,
+                                       spec[WHEELBASE], two, scalar)
+    else:
+        theta_d, psi_d = lth, lth + lph
+    return theta_d, psi_d, circular_mean(theta, theta_d)
+
+
+@kernel
+def follower_control(spec: FloatArray, distance: float, bearing: float, lx: float, ly: float,
+                     lth: float, lph: float, lspeed: float, lomega: float, ld: float,
+                     lmodel: float, x: float, y: float, th: float, ph: float, theta_d: float,
+                     psi_d: float, beta: float, diverged: bool, control_dt: float,
+                     divergence_distance: float, two: float, scalar: bool
+                     ) -> tuple[float, float, float, float, float, bool, bool, bool, float,
+                                float, float, float, float, float, bool, bool, bool, bool,
+                                bool, bool]:
+    """:func:`fwds_kinematics.follower.control`, one step of ``control_dt`` (s) from the
+    memory ``(theta_d, psi_d, beta, diverged)``. Returns the command ``(nu, omega)``, the next
+    memory ``(theta_d, psi_d, beta)``, whether the frame switched, ``diverged``, whether the
+    limits cut the command, and the report: the reference ``(x, y, theta, phi)``, position and
+    heading errors, guarded, blown up, not finite, inside the turning radius, steering beyond
+    its limit, stalled."""
+    law = int(spec[LAW])
+    fd = spec[WHEELBASE]
+    if spec[REFERENCE] == FEASIBLE:
+        (rx, ry, rth, rph, nu_d, omega_d, psi_rate_d, theta_d, psi_d,
+         inside, beyond, stalled) = feasible_reference(
+            lx, ly, lth, lph, lspeed, lomega, ld, lmodel, distance, bearing, theta_d, psi_d,
+            fd, spec[MAX_STEER], control_dt, two, scalar)
+    else:
+        rx, ry = target_point(lx, ly, lth, distance, bearing)
+        rth, rph = lth, lph
+        nu_d, omega_d = lspeed, lomega
+        psi_rate_d = lspeed * math.sin(lph) / ld + lomega
+        inside, beyond, stalled = False, False, False
+    switched = False
+    if law in (BACKSTEPPING, CASCADE):
+        beta, switched = choose_frame(beta, th, rth)
+        sx, sy, sth = rotate(x, y, th, beta)
+        qx, qy, qth = rotate(rx, ry, rth, beta)
+        speed, omega, guarded = run_law(law, sx, sy, sth, ph, qx, qy, qth, rph, nu_d, omega_d,
+                                        psi_rate_d, fd, spec[GAINS:], two, scalar)
+    else:
+        speed, omega, guarded = run_law(law, x, y, th, ph, rx, ry, rth, rph, nu_d, omega_d,
+                                        psi_rate_d, fd, spec[GAINS:], two, scalar)
+    nu = drive_speed(spec, speed, ph)
+    not_finite = not is_finite(nu) or not is_finite(omega)
+    blown_up = (not_finite or abs(nu) > BLOW_UP_FACTOR * spec[MAX_SPEED]
+                or abs(omega) > BLOW_UP_FACTOR * spec[MAX_STEER_RATE])
+    lim_nu, lim_omega, limited = saturate(nu, omega, ph, spec, control_dt)
+    error = math.hypot(x - rx, y - ry)
+    diverged = diverged or not_finite or error > divergence_distance
+    return (0.0 if diverged else lim_nu, 0.0 if diverged else lim_omega, theta_d, psi_d, beta,
+            switched, diverged, limited, rx, ry, rth, rph, error, wrap(th - rth), guarded,
+            blown_up, not_finite, inside, beyond, stalled)
+
+
+@kernel
 def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
                    slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
                    steps: int, control_every: int, divergence_distance: float,
@@ -154,62 +219,28 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
     leader_out[7, k, n] = 1.0 if jam else 0.0
     for i in range(count):
         spec = followers[i]
-        fd = spec[WHEELBASE]
         distance, bearing = slots[i, 0], slots[i, 1]
         x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
         if k == 0:
-            if spec[REFERENCE] == FEASIBLE:
-                trailer[i, 0], trailer[i, 1] = start_trailer(
-                    lth, lph, lspeed, lomega, ld, lmodel, distance, bearing, fd, two, scalar)
-            else:
-                trailer[i, 0], trailer[i, 1] = lth, lth + lph
-            beta[i] = circular_mean(th, trailer[i, 0])
+            trailer[i, 0], trailer[i, 1], beta[i] = follower_start(
+                spec, distance, bearing, lth, lph, lspeed, lomega, ld, lmodel, th, two, scalar)
         if k % control_every == 0:
-            law = int(spec[LAW])
-            if spec[REFERENCE] == FEASIBLE:
-                (rx, ry, rth, rph, nu_d, omega_d, psi_rate_d, next_theta, next_psi,
-                 inside, beyond, stalled) = feasible_reference(
-                    lx, ly, lth, lph, lspeed, lomega, ld, lmodel, distance, bearing,
-                    trailer[i, 0], trailer[i, 1], fd, spec[MAX_STEER], control_dt, two, scalar)
-                trailer[i, 0], trailer[i, 1] = next_theta, next_psi
-            else:
-                rx, ry = target_point(lx, ly, lth, distance, bearing)
-                rth, rph = lth, lph
-                nu_d, omega_d = lspeed, lomega
-                psi_rate_d = lspeed * math.sin(lph) / ld + lomega
-                inside, beyond, stalled = False, False, False
-            switched = False
-            if law in (BACKSTEPPING, CASCADE):
-                beta[i], switched = choose_frame(beta[i], th, rth)
-                sx, sy, sth = rotate(x, y, th, beta[i])
-                qx, qy, qth = rotate(rx, ry, rth, beta[i])
-                speed, omega, guarded = run_law(law, sx, sy, sth, ph, qx, qy, qth, rph, nu_d,
-                                                omega_d, psi_rate_d, fd, spec[GAINS:], two,
-                                                scalar)
-            else:
-                speed, omega, guarded = run_law(law, x, y, th, ph, rx, ry, rth, rph, nu_d,
-                                                omega_d, psi_rate_d, fd, spec[GAINS:], two,
-                                                scalar)
-            nu = drive_speed(spec, speed, ph)
-            not_finite = not is_finite(nu) or not is_finite(omega)
-            blown_up = (not_finite or abs(nu) > BLOW_UP_FACTOR * spec[MAX_SPEED]
-                        or abs(omega) > BLOW_UP_FACTOR * spec[MAX_STEER_RATE])
-            lim_nu, lim_omega, limited = saturate(nu, omega, ph, spec, control_dt)
-            error = math.hypot(x - rx, y - ry)
-            diverged[i] = diverged[i] or not_finite or error > divergence_distance
-            command[i, 0] = 0.0 if diverged[i] else lim_nu
-            command[i, 1] = 0.0 if diverged[i] else lim_omega
+            (command[i, 0], command[i, 1], trailer[i, 0], trailer[i, 1], beta[i], switched,
+             diverged[i], held_saturated[i], rx, ry, rth, rph, error, heading, guarded,
+             blown_up, _, inside, beyond, stalled) = follower_control(
+                spec, distance, bearing, lx, ly, lth, lph, lspeed, lomega, ld, lmodel,
+                x, y, th, ph, trailer[i, 0], trailer[i, 1], beta[i], diverged[i], control_dt,
+                divergence_distance, two, scalar)
             if switched:
                 switches[i] += 1.0
             held = report[i]
             held[0], held[1], held[2], held[3] = rx, ry, rth, rph
-            held[4], held[5] = error, wrap(th - rth)
+            held[4], held[5] = error, heading
             held[6] = 1.0 if guarded else 0.0
             held[7] = 1.0 if blown_up else 0.0
             held[8] = 1.0 if inside else 0.0
             held[9] = 1.0 if beyond else 0.0
             held[10] = 1.0 if stalled else 0.0
-            held_saturated[i] = limited
         px, py, pth, pph, fnu, fomega, fsat, fjam = advance(spec, x, y, th, ph, command[i, 0],
                                                             command[i, 1], dt)
         out = follower_out[i]

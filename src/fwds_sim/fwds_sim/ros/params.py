@@ -14,6 +14,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.state import Limits, ModelKind, RobotParams
 from fwds_sim.ros.qos import profile
@@ -214,6 +215,13 @@ def read_robot(p: Parameters) -> RobotParams:
                                default.jam_angle, STEER_ANGLE),
         ),
     )
+
+
+def read_engine(p: Parameters) -> Engine:
+    """``engine``: which step functions the node calls (numba: the compiled kernels the batch
+    simulator runs; numpy: the reference), :func:`fwds_kinematics.compiled.engine.stepper`."""
+    return Engine(p.string("engine", "the kinematics' step functions: numba (compiled) or "
+                           "numpy", DEFAULT_ENGINE.value, choices=[e.value for e in Engine]))
 
 
 @dataclass(frozen=True)
