@@ -75,4 +75,4 @@ def test_the_default_layout_goes_by_the_mode_and_the_formations_size(followers: 
     assert fastest(RunMode.LOCKSTEP, followers) is (
         Layout.SINGLE if followers <= LOCKSTEP_SINGLE_MAX else Layout.PER_ROBOT)
     assert fastest(RunMode.REALTIME, followers) is (
-        Layout.PER_NODE if followers <= REALTIME_PER_NODE_MAX else Layout.PER_ROBOT)
+        Layout.PER_NODE if followers <= REALTIME_PER_NODE_MAX else Layout.SINGLE)
