@@ -37,6 +37,7 @@ from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.layout import Layout
 from fwds_bringup.scenario.generate import Shape, new_scenario
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.errors import FwdsError
 from fwds_sim.wire.contract import RunMode
 
@@ -58,10 +59,11 @@ def scenario(followers: int, duration: float) -> Scenario:
     return parse_scenario(text, f"bench_scale_{followers}")
 
 
-def lockstep_rate(followers: int, steps: int, layout: Layout, out: Path) -> float | None:
+def lockstep_rate(followers: int, steps: int, layout: Layout, out: Path,
+                  engine: Engine = DEFAULT_ENGINE) -> float | None:
     """Lockstep steps/s (gate to end) of one run; None if it failed (said why)."""
     result = run(scenario(followers, steps * 0.01), out, RunMode.LOCKSTEP, overwrite=True,
-                 figures=False, layout=layout)
+                 figures=False, layout=layout, engine=engine)
     if result.status is not Status.OK or result.recording is None:
         print(f"lockstep, {followers} followers, {layout.value}: ended {result.status.value}")
         return None
@@ -102,12 +104,12 @@ class Capacity:
 
 
 def realtime_capacity(followers: int, seconds: float, layout: Layout,
-                      out: Path) -> Capacity | Failed:
+                      out: Path, engine: Engine = DEFAULT_ENGINE) -> Capacity | Failed:
     """Run ``followers`` in realtime for ``seconds`` in ``layout`` and read its load."""
     try:
         result, cpu, peak = usage(lambda: run(scenario(followers, seconds), out,
                                               RunMode.REALTIME, overwrite=True, figures=False,
-                                              layout=layout))
+                                              layout=layout, engine=engine))
     except FwdsError as error:  # an overloaded recorder can miss a follower altogether
         return Failed(str(error))
     if result.status is not Status.OK or result.recording is None or result.summary is None:
@@ -214,8 +216,11 @@ def main() -> None:
     parser.add_argument("--lockstep-followers", default=",".join(map(str, LOCKSTEP_FOLLOWERS)))
     parser.add_argument("--realtime-followers", default=",".join(map(str, REALTIME_FOLLOWERS)))
     parser.add_argument("--figures", type=Path, default=FIGURES)
+    parser.add_argument("--engine", choices=[e.value for e in Engine],
+                        default=DEFAULT_ENGINE.value, help="the nodes' step functions")
     args = parser.parse_args()
     layouts = _layouts(args.layouts)
+    engine = Engine(args.engine)
     rates: dict[tuple[int, Layout], list[float]] = {}
     floors: dict[int, float | None] = {}
     capacity: dict[tuple[int, Layout], Capacity | Failed] = {}
@@ -229,7 +234,7 @@ def main() -> None:
                 for layout in layouts:
                     if layout is Layout.PER_NODE and n > PER_NODE_MAX:
                         continue
-                    rate = lockstep_rate(n, count, layout, folder / "run")
+                    rate = lockstep_rate(n, count, layout, folder / "run", engine)
                     rates.setdefault((n, layout), []).extend(() if rate is None else (rate,))
                     print(f"lockstep, {n} followers, {layout.value}: {rate} steps/s",
                           flush=True)
@@ -247,7 +252,7 @@ def main() -> None:
         for layout in layouts:
             for n in _counts(args.realtime_followers):
                 capacity[n, layout] = realtime_capacity(n, args.seconds, layout,
-                                                        folder / "realtime")
+                                                        folder / "realtime", engine)
                 print(f"realtime, {n} followers, {layout.value}: {capacity[n, layout]}",
                       flush=True)
                 if not capacity[n, layout].carried:
