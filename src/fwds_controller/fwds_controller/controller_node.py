@@ -43,7 +43,7 @@ from rclpy.event_handler import QoSRequestedDeadlineMissedInfo, SubscriptionEven
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_kinematics.compiled.engine import Engine, stepper
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
@@ -142,7 +142,7 @@ class ControllerConfig:
     """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What the follower does while its posture topic has a publisher it does not trust."""
-    engine: Engine = Engine.NUMPY
+    engine: Engine = DEFAULT_ENGINE
     """Which step functions run the law (:func:`fwds_kinematics.compiled.engine.stepper`)."""
 
     @property

@@ -23,7 +23,7 @@ from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerRep
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.integrate import CarStep, Saturated
 from fwds_kinematics.reference import Feasibility, TrailerState
-from fwds_kinematics.state import DriveInput, Limits, Posture, RobotParams
+from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 
 _TWO = 2.0
 """``two`` of the kernels, passed at run time (:func:`kinematics.square`)."""
@@ -38,9 +38,8 @@ def _car(robot: RobotParams) -> FloatArray:
 
 @functools.cache
 def _limits(limits: Limits) -> FloatArray:
-    # saturate reads only the limits of its car row
-    return np.array([0.0, 0.0, limits.max_speed, limits.max_steer_rate, limits.max_steer,
-                     limits.jam_angle], dtype=np.float64)
+    # saturate reads only the limits of its car row: any model and wheelbase will do
+    return _car(RobotParams(ModelKind.FWDS, 1.0, limits=limits))
 
 
 @functools.cache
