@@ -8,8 +8,8 @@ the topic matches.
 - ``clock``: the clock 5 s ahead.
 
 Its publisher appears ``--after`` s after the first real message (printing ``intruding at``
-and the wall time), forges for ``--for`` s, then goes (``left at``): the graph shows it only
-in that window. Run as
+and the wall time), forges for ``--for`` s, then goes (``leaving at`` just before it destroys
+the publisher, ``left at`` once the node is gone): the graph shows it only in that window. Run as
 ``python -m tests.support.intruder KIND --after S --for S`` in the run's DDS environment.
 """
 
@@ -145,6 +145,9 @@ def main() -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # stopped by the test once the run is over
     finally:
+        # A loaded machine can take a while to destroy a node, and others see the publisher
+        # go as soon as it is destroyed, before the node is.
+        print(f"leaving at {time.time():.3f}", flush=True)
         node.destroy_node()  # type: ignore[no-untyped-call]
         print(f"left at {time.time():.3f} after forging {node.forged}", flush=True)
         try_shutdown()

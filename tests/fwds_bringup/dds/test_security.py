@@ -16,6 +16,7 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -33,6 +34,7 @@ from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
+    START_TOPIC,
     Mode,
     RunMode,
     car_status_name,
@@ -44,7 +46,9 @@ from fwds_sim.wire.errors import RejectReason, reason_key
 from fwds_sim.wire.origin import CONFLICT_KEY, parse_conflicts
 from fwds_sim.wire.status import StatusFields
 from fwds_sim.wire.status_cdr import parse_diagnostic_array
+from fwds_sim.wire.time import NS_PER_S, from_time
 from tests.support.bringup_support import short_scenario
+from tests.support.cdr_support import TYPESTORE
 from tests.support.dds_support import ROOT, assert_postures_equal, domain
 from tests.support.intruder import NODE_NAME
 from tests.support.metrics_support import valid_document
@@ -76,13 +80,14 @@ def _intruders(domain_id: int, *kinds: str, after: float = 0.0,
             process.wait(timeout=30)
 
 
-def _window(process: subprocess.Popen[str]) -> tuple[float, float]:
-    """When (wall time, s) an ended intruder's publisher appeared and went."""
+def _window(process: subprocess.Popen[str]) -> tuple[float, float, float]:
+    """When (wall time, s) an ended intruder's publisher appeared, when it was about to go,
+    and when its node was gone."""
     output = process.communicate(timeout=30)[0]
     times = {line.split(" at ")[0]: float(line.split(" at ")[1].split()[0])
              for line in output.splitlines() if " at " in line}
-    assert {"intruding", "left"} <= set(times), output
-    return times["intruding"], times["left"]
+    assert {"intruding", "leaving", "left"} <= set(times), output
+    return times["intruding"], times["leaving"], times["left"]
 
 
 def _statuses(bag: Path) -> list[tuple[int, StatusFields]]:
@@ -154,7 +159,7 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
 
 
 def _realtime(tmp_path: Path, conflict: str, after: float, length: float,
-              duration: float) -> tuple[Path, tuple[float, float]]:
+              duration: float) -> tuple[Path, tuple[float, float, float]]:
     """A realtime run of the default scenario with a posture forger; the run's folder and
     the forger's window (wall time, s)."""
     path = short_scenario(tmp_path, "default", duration, leader_conflict=conflict)
@@ -169,7 +174,8 @@ def _realtime(tmp_path: Path, conflict: str, after: float, length: float,
 @pytest.mark.timeout(180)
 def test_realtime_followers_hold_still_while_a_forger_is_there_and_resume_after(
         tmp_path: Path) -> None:
-    out, (appeared, left) = _realtime(tmp_path, "hold", after=3.0, length=3.0, duration=16.0)
+    out, (appeared, leaving, left) = _realtime(tmp_path, "hold", after=3.0, length=3.0,
+                                               duration=16.0)
     bag = out / "bag"
     run_data = read_run(bag)
     statuses = _statuses(bag)
@@ -182,10 +188,12 @@ def test_realtime_followers_hold_still_while_a_forger_is_there_and_resume_after(
         assert reported[-1] <= left + REPORT_WITHIN
         held = [log_ns / 1e9 for log_ns, v in values if v["mode"] == Mode.LEADER_CONFLICT]
         assert held and held[0] <= appeared + REPORT_WITHIN
-        # Stopped once the stop is over, until the forger left.
+        # Stopped once the stop is over, while the forger was there. The statuses' log times
+        # are no earlier than the statuses, and a realtime car stamps its state with the time
+        # it was in.
         series = run_data.robots[follower]
-        wall = series.time - series.time[0] + _first_log_s(bag, follower)
-        stopped = (wall > held[0] + STOP_TIME + 0.1) & (wall < left)
+        wall = series.time + _start_s(bag)
+        stopped = (wall > held[0] + STOP_TIME + 0.1) & (wall < leaving)
         assert stopped.any() and np.abs(series.speed[stopped]).max() < 0.02, follower
         # Tracking again after it left, and back in the slot by the end.
         assert values[-1][1]["mode"] == Mode.TRACKING
@@ -196,13 +204,15 @@ def test_realtime_followers_hold_still_while_a_forger_is_there_and_resume_after(
     assert metrics["unexpected_publishers"] == 1
 
 
-def _first_log_s(bag: Path, robot: str) -> float:
-    """The log time (s) of ``robot``'s first odometry message."""
+def _start_s(bag: Path) -> float:
+    """The wall time (s) the run started at: its start message's stamp, the origin of the
+    run data's times."""
     with Reader(bag) as reader:
-        connections = [c for c in reader.connections if c.topic == f"/{robot}/odom"]
-        for _, log_ns, _ in reader.messages(connections=connections):
-            return log_ns / 1e9
-    msg = f"no odometry of {robot}"
+        connections = [c for c in reader.connections if c.topic == START_TOPIC]
+        for _, _, raw in reader.messages(connections=connections):
+            header: Any = TYPESTORE.deserialize_cdr(raw, "std_msgs/msg/Header")
+            return from_time(header.stamp) / NS_PER_S
+    msg = "no start message"
     raise AssertionError(msg)
 
 
