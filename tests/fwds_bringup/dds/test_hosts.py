@@ -282,6 +282,10 @@ RTPS = "udp[8:4] = 0x52545053"
 """A capture filter for RTPS: a UDP payload that starts with the protocol's magic, "RTPS"."""
 SPDP_MULTICAST = "239.255.0.1"
 """The RTPS specification's multicast group for participant discovery."""
+UNIQUE_FLOW_PORTS = range(7400 - 400, 7400)
+"""Where Fast DDS 2.14 binds a reader that asks for a network flow of its own (the first free
+port from port base - 400), whatever the domain: rmw_fastrtps's reader of the graph topic
+``ros_discovery_info`` does, so the graph's updates go to these ports on every host."""
 
 
 def _capture(seconds: float, interface: str, expression: str,
@@ -323,7 +327,8 @@ def test_rtps_crosses_the_bridge_between_hosts_and_none_of_the_run_is_seen_outsi
         # The RTPS ports of the run's domain (the specification's port base 7400, gain 250).
         first = 7400 + 250 * int(found.group(1))
         on_bridge = _capture(2.0, plan.bridge, RTPS, plan.switch)
-        outside = _capture(2.0, "any", f"{RTPS} and portrange {first}-{first + 249}")
+        outside = _capture(2.0, "any", f"{RTPS} and (portrange {first}-{first + 249} or net "
+                                       f"{plan.subnet})")
         bridge, elsewhere = _packets(on_bridge), _packets(outside)
     finally:
         output = finish(process, timeout=120)
@@ -334,8 +339,10 @@ def test_rtps_crosses_the_bridge_between_hosts_and_none_of_the_run_is_seen_outsi
     # (and discovery's announcements to RTPS's multicast group, which stays on the bridge)
     assert {dest for _, dest, _ in bridge} <= addresses | {SPDP_MULTICAST}
     assert all(source != dest for source, dest, _ in bridge)
-    # To the run's domain's ports: the range the capture outside looks for.
-    assert all(first <= port < first + 250 for _, _, port in bridge), (
+    # To the run's domain's ports, or to a graph reader's own port (the capture outside looks
+    # for both: the domain's ports, and anything to or from the run's addresses).
+    assert all(first <= port < first + 250 or port in UNIQUE_FLOW_PORTS
+               for _, _, port in bridge), (
         first, [p for p in bridge if not first <= p[2] < first + 250][:10])
-    # On this machine's own interfaces (loopback included) nothing of the run's domain.
+    # On this machine's own interfaces (loopback included) nothing of the run.
     assert elsewhere == [], elsewhere[:10]
