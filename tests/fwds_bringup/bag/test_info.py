@@ -3,14 +3,19 @@ goes and said to be truncated; a missing or damaged bag exits 2."""
 
 from __future__ import annotations
 
+import shutil
 from collections import Counter
 from pathlib import Path
+from typing import cast
 
 import pytest
+import yaml
 from mcap.records import Channel as McapChannel
 from mcap.records import Chunk as McapChunk
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.interfaces import ConnectionExtRosbag2
+from rosbags.rosbag2 import Reader
 
 from fwds_bringup.bag.info import bag_info
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
@@ -143,3 +148,39 @@ def test_malformed_publisher_notes_exit_2_naming_the_key(
     meta.write_text(meta.read_text().replace("topic:", "- topic:"))  # not a list of mappings
     assert main(["info", str(noted)]) == EXIT_BAD_INPUT
     assert "fwds.publishers" in capsys.readouterr().err
+
+
+def test_a_directory_summarised_from_its_metadata_agrees_with_rosbags_reader(bag: Path) -> None:
+    summary = bag_info(bag)
+    with Reader(bag) as reader:
+        expected = sorted((c.topic, c.msgtype, c.msgcount,
+                           cast(ConnectionExtRosbag2, c.ext).serialization_format)
+                          for c in reader.connections)
+        # rosbags' end time is one nanosecond past the last message.
+        times = (reader.start_time, reader.end_time - 1, reader.message_count)
+    assert [(t.name, t.msgtype, t.count, t.serialization) for t in summary.topics] == expected
+    assert (summary.start_ns, summary.end_ns, summary.messages) == times
+
+
+def test_a_bag_whose_metadata_names_a_missing_file_exits_2_naming_it(
+        bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    copy = shutil.copytree(bag, tmp_path / "bag")
+    mcap_file(copy).unlink()
+    assert main(["info", str(copy)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert str(copy) in err
+    assert "missing" in err
+    assert mcap_file(bag).name in err
+
+
+def test_metadata_without_a_field_exits_2_naming_the_field(
+        bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    copy = shutil.copytree(bag, tmp_path / "bag")
+    meta = copy / "metadata.yaml"
+    document = yaml.safe_load(meta.read_text())
+    del document["rosbag2_bagfile_information"]["starting_time"]
+    meta.write_text(yaml.safe_dump(document))
+    assert main(["info", str(copy)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "metadata" in err
+    assert "starting_time" in err

@@ -1,7 +1,10 @@
 """``fwds info BAG``: what a bag holds, like ``ros2 bag info``.
 
-A rosbag2 directory (``metadata.yaml`` + storage files, as this project writes) is read with
-rosbags; a bare ``.mcap`` file (from any ROS 2 tool) with the mcap library's summary, so a file
+A rosbag2 directory (``metadata.yaml`` + storage files, as this project writes) is summarised
+from its ``metadata.yaml``, as ``ros2 bag info`` does (PyYAML's C loader: rosbags' reader
+would parse it, and each topic's QoS, with a pure-Python YAML parser, most of this verb's
+time), after the mcap library has found each MCAP file's summary (a file without one was cut
+short); a bare ``.mcap`` file (from any ROS 2 tool) with the mcap library's summary, so a file
 without its metadata.yaml can still be inspected. A bag cut short (an MCAP file without its
 footer and summary, its writer killed; often no metadata.yaml either) is read record by record
 up to where it ends (:func:`fwds_bringup.bag.mcap_scan.scan_mcap`): what is there is listed, and the
@@ -15,11 +18,12 @@ from collections import Counter
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from rosbags.rosbag2 import Reader, ReaderError
+from mcap.summary import Summary
 
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.keys import publisher_notes
@@ -94,34 +98,61 @@ def bag_info(path: Path) -> BagInfo:
     if not path.is_dir():
         raise BagError(path, "no such bag" if not path.exists()
                        else "expected a rosbag2 directory or an .mcap file")
-    # In the reader's order (bag_2 before bag_10) when metadata.yaml cannot give it.
-    files = mcap_files(path, None)
-    if not (path / "metadata.yaml").is_file():
+    metadata_path = path / "metadata.yaml"
+    if not metadata_path.is_file():
+        files = mcap_files(path, None)
         if files:  # a recording whose writer was killed before it wrote metadata.yaml
             return _scanned_info(path, files)
         raise BagError(path, "no metadata.yaml: not a rosbag2 bag, or its writer was killed "
                              "before closing it")
     try:
-        with Reader(path) as reader:
-            topics = tuple(
-                TopicInfo(c.topic, c.msgtype, c.msgcount,
-                          getattr(c.ext, "serialization_format", "cdr"))
-                for c in sorted(reader.connections, key=lambda c: c.topic))
-            # rosbags' end time is exclusive: one nanosecond past the last message.
-            end = reader.end_time - 1 if reader.message_count else reader.start_time
-            metadata = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
-            storage = str(metadata["rosbag2_bagfile_information"]["storage_identifier"])
-            names, size = _files(path)
-            custom = metadata["rosbag2_bagfile_information"].get("custom_data") or {}
-            return BagInfo(path, names, size, storage, reader.start_time, end,
-                           reader.message_count, topics, publishers=publisher_notes(path, custom))
-    # OSError and ValueError too: rosbags lets an unreadable or non-UTF-8 metadata.yaml through.
-    except (ReaderError, OSError, ValueError) as error:
-        if files:  # an MCAP file without its footer: rosbags needs the summary
-            return _scanned_info(path, files)
+        metadata = yaml.load(metadata_path.read_text(encoding="utf-8"), Loader=_LOADER)
+        information = metadata["rosbag2_bagfile_information"]
+        files = mcap_files(path, information)
+        names, size = _files(path)
+        missing = [str(name) for name in information["relative_file_paths"]
+                   if Path(str(name)).name not in names]
+    except (OSError, ValueError) as error:  # unreadable, or not UTF-8
         raise BagError(path, f"cannot read the bag: {error}") from error
     except (KeyError, TypeError, yaml.YAMLError) as error:
         raise BagError(path, f"cannot read the bag's metadata: {error}") from error
+    if missing:
+        raise BagError(path, f"cannot read the bag: storage files missing: {missing}")
+    if not all(_summary(file) for file in files):
+        return _scanned_info(path, files)  # an MCAP file without its footer: cut short
+    try:
+        return _metadata_info(path, information, names, size)
+    except (KeyError, TypeError, ValueError) as error:
+        raise BagError(path, f"cannot read the bag's metadata: {error}") from error
+
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""libyaml's safe loader where PyYAML was built with it (its wheels are), else PyYAML's own."""
+
+
+def _metadata_info(path: Path, information: dict[str, Any], names: tuple[str, ...],
+                   size: int) -> BagInfo:
+    """A whole bag's summary from its ``rosbag2_bagfile_information``."""
+    topics = tuple(sorted(
+        (TopicInfo(str(entry["topic_metadata"]["name"]), str(entry["topic_metadata"]["type"]),
+                   int(entry["message_count"]),
+                   str(entry["topic_metadata"].get("serialization_format", "cdr")))
+         for entry in information["topics_with_message_count"]), key=lambda t: t.name))
+    start = int(information["starting_time"]["nanoseconds_since_epoch"])
+    end = start + int(information["duration"]["nanoseconds"])
+    custom = information.get("custom_data") or {}
+    return BagInfo(path, names, size, str(information["storage_identifier"]), start, end,
+                   int(information["message_count"]), topics,
+                   publishers=publisher_notes(path, custom))
+
+
+def _summary(file: Path) -> Summary | None:
+    """An MCAP file's summary section; None if it has none or a damaged one (cut short)."""
+    try:
+        with file.open("rb") as stream:
+            return make_reader(stream).get_summary()
+    except (McapError, OSError, ValueError, struct.error):
+        return None
 
 
 def _files(bag_dir: Path) -> tuple[tuple[str, ...], int]:
@@ -131,11 +162,7 @@ def _files(bag_dir: Path) -> tuple[tuple[str, ...], int]:
 
 
 def _mcap_info(path: Path) -> BagInfo:
-    try:
-        with path.open("rb") as stream:
-            summary = make_reader(stream).get_summary()
-    except (McapError, OSError, ValueError, struct.error):
-        summary = None  # no footer, or a damaged one: read it record by record
+    summary = _summary(path)  # None: no footer, or a damaged one: read it record by record
     if summary is None or summary.statistics is None:
         return _scanned_info(path, [path])
     stats = summary.statistics
