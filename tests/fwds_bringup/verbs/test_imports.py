@@ -65,11 +65,11 @@ def test_scenarios_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
     assert "fwds_bringup.scenario.scenario" in modules  # it did list the scenarios
 
 
-def test_info_on_a_bag_loads_neither_numpy_nor_matplotlib(tmp_path: Path) -> None:
+def test_info_on_a_bag_loads_neither_numpy_matplotlib_nor_rosbags(tmp_path: Path) -> None:
     bag = run_sim(tmp_path, "straight_line", 0.2) / "bag"
     loaded = _loaded(["info", str(bag)])
-    assert "rosbags" in loaded  # it did read the bag
-    assert loaded.isdisjoint({"numpy", "matplotlib", "scipy", "rclpy"})
+    assert {"yaml", "mcap"} <= loaded  # it did read the metadata and the MCAP file's summary
+    assert loaded.isdisjoint({"numpy", "matplotlib", "scipy", "rclpy", "rosbags"})
 
 
 @pytest.mark.slow  # whole verbs in a fresh interpreter: seconds
