@@ -108,6 +108,7 @@ def test_an_invalid_profile_exits_2_naming_the_parameter(
         ({"profile.nu": [0.0]}, "profile.nu"),
         ({"profile.kind": ["straight", "spiral"]}, "profile.kind"),
         ({"robots": ["f1", "f2"]}, "robots"),
+        ({"engine": "jax"}, "engine"),
         # It does not subscribe the followers' states (the markers take their statuses).
         ({"publishers": [f"{odom_topic('f1')}=1"]}, "publishers")]
     drivers = [NodeProcess(MODULE, f"leader_driver{i}", _parameters(**changes), ros_domain,

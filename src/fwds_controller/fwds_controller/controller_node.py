@@ -351,7 +351,7 @@ class FollowerControllerNode(GuardedNode):
 
     def _check_stamp(self, stamp_ns: int) -> None:
         expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
-        check_input_stamp(stamp_ns, expected, self.get_clock().now().nanoseconds,
+        check_input_stamp(stamp_ns, expected, lambda: self.get_clock().now().nanoseconds,
                           self.config.stale_timeout)
 
     def _on_deadline_missed(self, info: QoSRequestedDeadlineMissedInfo) -> None:

@@ -19,15 +19,16 @@ the Bessel function J0, which makes the path close on itself), and piecewise seq
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.formation import LeaderMotion
-from fwds_kinematics.integrate import saturate
+from fwds_kinematics.integrate import Saturated, saturate
 from fwds_kinematics.models import MODELS
-from fwds_kinematics.state import DriveInput, Posture, RobotParams
+from fwds_kinematics.state import DriveInput, Limits, Posture, RobotParams
 
 BESSEL_J0_FIRST_ZERO = 2.404825557695773
 """First positive zero of J0: a heading swing of twice this closes the figure-eight."""
@@ -135,17 +136,19 @@ class LeaderStep:
     jammed: BoolArray
 
 
-def drive(profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: float
+def drive(profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: float,
+          limit: Callable[[DriveInput, FloatArray, Limits, float], Saturated] = saturate
           ) -> LeaderStep:
     """The leader driver's step at ``t`` (s): command its car and describe its motion.
 
     The car applies the same limits again (they are idempotent), so the broadcast inputs are the
     ones it integrates. A jammed leader stands still whatever its wheels do, and followers are
-    told so.
+    told so. ``limit`` applies the limits: :func:`~fwds_kinematics.integrate.saturate`, or a
+    node's compiled equal of it (:class:`fwds_kinematics.compiled.engine.Stepper`).
     """
     model = MODELS[robot.model]
     wanted = leader_input(profile, robot, posture, t, dt)
-    limited = saturate(wanted, posture.phi, robot.limits, dt)
+    limited = limit(wanted, posture.phi, robot.limits, dt)
     command = limited.command
     jammed = model.jammed(posture.phi, command.nu, robot.limits.jam_angle)
     speed = np.where(jammed, 0.0, model.front_speed(command.nu, posture.phi))

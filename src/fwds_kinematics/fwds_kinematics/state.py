@@ -32,6 +32,8 @@ class Posture:
     def of(x: float | FloatArray, y: float | FloatArray, theta: float | FloatArray,
            phi: float | FloatArray) -> Posture:
         """Build a posture, broadcasting the four fields to one shape."""
+        if _all_floats(x, y, theta, phi):  # one robot's (a node's): nothing to broadcast
+            return Posture(np.array(x), np.array(y), np.array(theta), np.array(phi))
         fields = np.broadcast_arrays(as_array(x), as_array(y), as_array(theta), as_array(phi))
         return Posture(*(np.array(f, dtype=np.float64) for f in fields))
 
@@ -62,8 +64,16 @@ class DriveInput:
     @staticmethod
     def of(nu: float | FloatArray, omega: float | FloatArray) -> DriveInput:
         """Build an input pair, broadcasting both fields to one shape."""
+        if _all_floats(nu, omega):
+            return DriveInput(np.array(nu), np.array(omega))
         a, b = np.broadcast_arrays(as_array(nu), as_array(omega))
         return DriveInput(np.array(a, dtype=np.float64), np.array(b, dtype=np.float64))
+
+
+def _all_floats(*values: object) -> bool:
+    """Whether every value is a Python or numpy float: a 0-d float64 array each, as
+    broadcasting them would give, built without it (most of a node's decoding time)."""
+    return all(isinstance(v, float) for v in values)
 
 
 @dataclass(frozen=True)

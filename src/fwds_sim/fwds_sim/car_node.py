@@ -232,7 +232,8 @@ class CarNode(GuardedNode):
         c = self.config
         try:
             stamp_ns, delivered = link_step(raw, c.link.status_name)
-            check_input_stamp(stamp_ns, (self._step, self._lockstep_ns(self._step)), 0, 0.0)
+            check_input_stamp(stamp_ns, (self._step, self._lockstep_ns(self._step)),
+                              self._now_ns, 0.0)
         except msgs.BadMessageError as error:
             self._rejections.reject(c.link.status, error)
             return

@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.leader import (
     Circle,
@@ -57,6 +58,7 @@ from fwds_sim.ros.params import (
     Parameters,
     Range,
     read_common,
+    read_engine,
     read_robot,
 )
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS, deadline_qos
@@ -140,6 +142,9 @@ class DriverConfig:
     marker_period: float
     stale_timeout: float
     """Realtime (s): older leader states are rejected; the posture's offered QoS deadline."""
+    engine: Engine = DEFAULT_ENGINE
+    """Which step functions limit the leader's commands
+    (:func:`fwds_kinematics.compiled.engine.stepper`)."""
 
     @staticmethod
     def read(p: Parameters) -> DriverConfig:
@@ -161,6 +166,7 @@ class DriverConfig:
         stale_timeout = p.number("stale_timeout", "realtime: older leader states are "
                                  "rejected; the posture's offered QoS deadline (s)", 0.5,
                                  POSITIVE)
+        engine = read_engine(p)
         clock = [CLOCK_TOPIC] if common.mode is RunMode.LOCKSTEP else []
         common.check_topics(
             p, [cmd_drive_topic(common.robot), LEADER_POSTURE_TOPIC, MARKERS_TOPIC,
@@ -169,7 +175,7 @@ class DriverConfig:
              *clock])
         p.reject_unknown()
         return DriverConfig(common, robot, profile, robots, wheelbases, marker_period,
-                            stale_timeout)
+                            stale_timeout, engine)
 
 
 @dataclass(frozen=True)
@@ -192,6 +198,9 @@ class LeaderDriverNode(GuardedNode):
             raise
         c = self.config
         leader = c.common.robot
+        self._limit = stepper(c.engine, c.robot,
+                              notice=self.get_logger().warning  # type: ignore[no-untyped-call]
+                              ).saturate
         self._followers = [r for r in c.robots if r != leader]
         self._lockstep = c.common.mode is RunMode.LOCKSTEP
         self._marker_every = max(1, round(c.marker_period / c.common.dt))
@@ -268,7 +277,7 @@ class LeaderDriverNode(GuardedNode):
 
     def _check_stamp(self, stamp_ns: int) -> None:
         expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
-        check_input_stamp(stamp_ns, expected, self.get_clock().now().nanoseconds,
+        check_input_stamp(stamp_ns, expected, lambda: self.get_clock().now().nanoseconds,
                           self.config.stale_timeout)
 
     def _unwrapped(self, posture: Posture) -> Posture:
@@ -346,7 +355,7 @@ class LeaderDriverNode(GuardedNode):
     def _answer(self, stamp_ns: int, t: float, dt: float, posture: Posture) -> None:
         """Drive the leader from ``posture`` at profile time ``t`` (s): command and posture."""
         c = self.config
-        step = drive(c.profile, c.robot, posture, t, dt)
+        step = drive(c.profile, c.robot, posture, t, dt, self._limit)
         self._last = step
         self._cmd_pub.publish(cmd_drive_cdr(c.robot, stamp_ns, step.command))
         self._posture_pub.publish(leader_posture_cdr(c.robot, stamp_ns, step.motion,

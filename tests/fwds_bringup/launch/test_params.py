@@ -62,7 +62,7 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
                                       "steps", "command_timeout", "link", "engine"}
     driver = COMMON_KEYS | ROBOT_KEYS | {f"profile.{k}" for k in (
         "kind", "duration", "nu", "omega", "speed", "radius", "turn", "period")} | {
-        "robots", "wheelbases", "marker_period", "stale_timeout"}
+        "robots", "wheelbases", "marker_period", "stale_timeout", "engine"}
     controller = COMMON_KEYS | ROBOT_KEYS | {
         "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
@@ -98,12 +98,13 @@ def test_values_come_from_the_scenario_in_si_units() -> None:
     assert driver["robots"] == ["leader", "follower1", "follower2"]
 
 
-def test_the_cars_and_controllers_step_on_the_engine_asked_for_numba_by_default() -> None:
+def test_the_cars_driver_and_controllers_step_on_the_engine_asked_for_numba_by_default(
+        ) -> None:
     for engine, asked in ((Engine.NUMBA, ()), (Engine.NUMPY, (Engine.NUMPY,))):
         nodes = node_specs(_default(), RunMode.LOCKSTEP, DEFAULT_REALTIME, *asked)
         assert {n.name: n.parameters.get("engine") for n in nodes} == {
-            n.name: engine.value if n.module in (CAR_MODULE, CONTROLLER_MODULE) else None
-            for n in nodes}
+            n.name: engine.value if n.module in (CAR_MODULE, CONTROLLER_MODULE, LEADER_MODULE)
+            else None for n in nodes}
 
 
 def test_each_guarded_input_trusts_only_the_nodes_the_graph_has_publish_it() -> None:

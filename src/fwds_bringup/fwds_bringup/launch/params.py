@@ -136,8 +136,8 @@ def node_specs(scenario: Scenario, mode: RunMode,
                engine: Engine = DEFAULT_ENGINE) -> tuple[NodeSpec, ...]:
     """Every node of a run of ``scenario`` in ``mode``: the cars (leader first), the leader
     driver, one link node per impaired posture or command link, then one controller per
-    follower; in realtime their data topics as ``realtime`` says; the cars and controllers
-    stepping on ``engine``."""
+    follower; in realtime their data topics as ``realtime`` says; the cars, the driver and the
+    controllers stepping on ``engine``."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
     leader = formation.leader
     endpoints = {e.node: e for e in graph(scenario, mode)}
@@ -181,6 +181,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "wheelbases": [float(robots[name].wheelbase) for name in robot_names(scenario)],
         "marker_period": MARKER_PERIOD,
         "stale_timeout": STALE_TIMEOUT,
+        "engine": engine.value,
     })
     impaired = linked(scenario)
     streams = {f.name: i for i, f in enumerate(formation.followers)}

@@ -6,7 +6,7 @@ its copies matched to the steps it delivered them in, taken by stamp.
 from __future__ import annotations
 
 from collections import Counter, deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Generic, Protocol, TypeVar
 
 from rclpy.node import Node
@@ -78,12 +78,13 @@ def check_realtime_stamp(stamp_ns: int, now_ns: int, max_age: float) -> None:
                               f"{(now_ns - stamp_ns) / NS_PER_S:.3f} s old (limit {max_age:g} s)")
 
 
-def check_input_stamp(stamp_ns: int, expected: tuple[int, int] | None, now_ns: int,
-                      max_age: float) -> None:
+def check_input_stamp(stamp_ns: int, expected: tuple[int, int] | None,
+                      now_ns: Callable[[], int], max_age: float) -> None:
     """An input's stamp: in lockstep ``expected`` is ``(step, its stamp in ns)`` and only that
-    stamp passes; in realtime (None) it must be fresh (:func:`check_realtime_stamp`)."""
+    stamp passes; in realtime (None) it must be fresh (:func:`check_realtime_stamp`) by the
+    clock ``now_ns``, read only then (a clock read is a few percent of a lockstep node's time)."""
     if expected is None:
-        check_realtime_stamp(stamp_ns, now_ns, max_age)
+        check_realtime_stamp(stamp_ns, now_ns(), max_age)
     elif stamp_ns != expected[1]:
         raise BadMessageError(RejectReason.WRONG_STAMP,
                               f"stamp {stamp_ns} ns, waiting for step {expected[0]} "
