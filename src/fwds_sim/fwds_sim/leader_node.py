@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
@@ -286,7 +287,7 @@ class LeaderDriverNode(GuardedNode):
         if self._theta is not None:
             theta = self._theta + math.remainder(theta - self._theta, math.tau)
         self._theta = theta
-        return Posture.of(posture.x, posture.y, theta, posture.phi)
+        return replace(posture, theta=np.array(theta))
 
     def _on_diagnostics(self, raw: bytes) -> None:
         stamp_ns = msgs.header_stamp_ns(raw)
