@@ -68,8 +68,9 @@ system-packages:
 	  { apt-get update >/dev/null 2>&1 && \
 	    apt-get install -y --no-install-recommends $$missing >/dev/null 2>&1; }
 
+# The slowest tests listed at the end: where the CI's time goes.
 test: setup system-packages
-	cd "$(ROOT)" && ./fwds-env pytest
+	cd "$(ROOT)" && ./fwds-env pytest --durations=20
 
 # The tests that start no DDS and run no whole-scenario batch (markers in pyproject.toml):
 # under a minute, for the edit-test loop; `make test` still runs everything.
