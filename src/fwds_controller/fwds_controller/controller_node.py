@@ -49,7 +49,6 @@ from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
-from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
@@ -440,7 +439,8 @@ class FollowerControllerNode(GuardedNode):
         if leader is None or stale:
             self._command = slow_to_stop(self._command, c.max_decel, c.control_dt)
             return
-        self._control(predict(leader.motion, min(age, c.prediction_horizon), c.common.dt),
+        self._control(self._steps.predict(leader.motion, min(age, c.prediction_horizon),
+                                          c.common.dt),
                       posture)
 
     def _control(self, motion: LeaderMotion, posture: Posture) -> None:

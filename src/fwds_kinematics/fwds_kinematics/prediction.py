@@ -23,9 +23,14 @@ def predict(leader: LeaderMotion, age: float, dt: float) -> LeaderMotion:
         return leader
     model = MODELS[leader.model]
     held = DriveInput(model.drive_speed(leader.speed, leader.posture.phi), leader.omega)
-    steps = max(1, math.ceil(age / dt - 1e-9))
+    steps = prediction_steps(age, dt)
     posture = leader.posture
     for _ in range(steps):
         posture = rk4_step(model, posture, held, leader.wheelbase, age / steps)
     return LeaderMotion(posture, np.asarray(model.front_speed(held.nu, posture.phi)),
                         leader.omega, leader.wheelbase, leader.model)
+
+
+def prediction_steps(age: float, dt: float) -> int:
+    """How many RK4 steps :func:`predict` takes over ``age``: of at most ``dt`` each."""
+    return max(1, math.ceil(age / dt - 1e-9))

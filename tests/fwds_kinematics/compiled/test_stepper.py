@@ -1,5 +1,6 @@
 """The nodes' step functions on the compiled kernels against numpy's: a car's advance and
-saturation, a follower's start and control step (command, memory, report), equal to 1e-12 on
+saturation, a follower's start and control step (command, memory, report) and its prediction
+of the leader, equal to 1e-12 on
 random postures with every law on either reference and car model, over many steps of one
 closed loop, with non-finite commands and a latched divergence; what the kernels do not cover
 steps on numpy, saying so."""
@@ -13,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from fwds_kinematics import follower, integrate
+from fwds_kinematics import follower, integrate, prediction
 from fwds_kinematics.compiled.engine import NUMPY_STEPPER, Engine, Stepper, stepper
 from fwds_kinematics.controllers import ControllerName, FrontPointGains
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
@@ -132,6 +133,19 @@ def test_a_car_step_and_its_limits_equal_numpy_with_commands_past_every_limit(
                     compiled.saturate(command, posture.phi, robot.limits, DT))
 
 
+@pytest.mark.parametrize("kind", list(ModelKind))
+def test_a_leader_predicted_ahead_equals_numpy_over_short_and_long_ages(
+        compiled: Stepper, kind: ModelKind) -> None:
+    rng = np.random.default_rng(11)
+    # Under one step, a few, and many; none (age 0, and nan: no age known) returns it as is.
+    for age in (0.0, math.nan, 0.004, DT, 0.037, 0.25, *rng.uniform(0.0, 0.6, 20)):
+        motion = random_motion(rng, kind)
+        want, got = prediction.predict(motion, age, DT), compiled.predict(motion, age, DT)
+        assert_same((want.posture, want.speed, want.omega, want.wheelbase),
+                    (got.posture, got.speed, got.omega, got.wheelbase))
+        assert got.model is kind
+
+
 def test_divergence_latches_as_in_numpy(compiled: Stepper) -> None:
     spec = follower_spec(ControllerName.FRONT_POINT, Slot(1.9, 0.0))
     far = Posture.of(30.0, 0.0, 0.0, 0.0)
@@ -149,6 +163,7 @@ def test_the_numpy_engine_steps_on_the_reference_functions() -> None:
     assert stepper(Engine.NUMPY, RobotParams(ModelKind.FWDS, WHEELBASE)) is NUMPY_STEPPER
     assert NUMPY_STEPPER.control is follower.control
     assert NUMPY_STEPPER.advance is integrate.advance
+    assert NUMPY_STEPPER.predict is prediction.predict
 
 
 def test_a_controller_the_kernels_do_not_cover_steps_on_numpy_saying_why() -> None:

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import cast
 
-from fwds_kinematics import follower, integrate
+from fwds_kinematics import follower, integrate, prediction
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
@@ -119,7 +119,8 @@ def start(engine: Engine, formation: Formation, initial: InitialState, timing: T
 class Stepper:
     """One robot's step functions, as a node calls them: the car's :func:`~fwds_kinematics.
     integrate.advance` and :func:`~fwds_kinematics.integrate.saturate`, a follower's
-    :func:`~fwds_kinematics.follower.start` and :func:`~fwds_kinematics.follower.control`."""
+    :func:`~fwds_kinematics.follower.start`, :func:`~fwds_kinematics.follower.control` and
+    its prediction of the leader (:func:`~fwds_kinematics.prediction.predict`)."""
 
     engine: Engine
     advance: Callable[[RobotParams, Posture, DriveInput, float], CarStep]
@@ -127,10 +128,11 @@ class Stepper:
     start: Callable[[FollowerSpec, LeaderMotion, Posture], FollowerMemory]
     control: Callable[[FollowerSpec, FollowerMemory, LeaderMotion, Posture, float, float],
                       tuple[DriveInput, FollowerMemory, FollowerReport]]
+    predict: Callable[[LeaderMotion, float, float], LeaderMotion]
 
 
 NUMPY_STEPPER = Stepper(Engine.NUMPY, integrate.advance, integrate.saturate, follower.start,
-                        follower.control)
+                        follower.control, prediction.predict)
 
 
 def stepper(engine: Engine, robot: RobotParams, controller: ControllerSpec | None = None,
@@ -149,4 +151,4 @@ def stepper(engine: Engine, robot: RobotParams, controller: ControllerSpec | Non
             notice(f"the numba engine cannot run this ({refusal}); stepping on numpy")
         return NUMPY_STEPPER
     return Stepper(Engine.NUMBA, compiled.advance, compiled.saturate, compiled.start,
-                   compiled.control)
+                   compiled.control, compiled.predict)

@@ -145,9 +145,15 @@ def advance(car: FloatArray, x: float, y: float, theta: float, phi: float, nu: f
     """
     nu, omega, cut = saturate(nu, omega, phi, car, dt)
     jam = jammed(car, phi, nu)
-    moving = 0.0 if jam else 1.0
-    conventional = car[MODEL] == CONVENTIONAL
-    d = car[WHEELBASE]
+    x, y, theta, phi = rk4(car[MODEL] == CONVENTIONAL, x, y, theta, phi, nu, omega,
+                           car[WHEELBASE], dt, 0.0 if jam else 1.0)
+    return x, y, theta, phi, nu, omega, cut, jam
+
+
+@kernel
+def rk4(conventional: bool, x: float, y: float, theta: float, phi: float, nu: float,
+        omega: float, d: float, dt: float, moving: float) -> tuple[float, float, float, float]:
+    """:func:`fwds_kinematics.integrate.rk4_step`: one RK4 step, the inputs held."""
     h = 0.5 * dt
     a1, a2, a3, a4 = _rates(conventional, theta, phi, nu, omega, d, moving)
     b1, b2, b3, b4 = _rates(conventional, theta + h * a3, phi + h * a4, nu, omega, d, moving)
@@ -156,4 +162,16 @@ def advance(car: FloatArray, x: float, y: float, theta: float, phi: float, nu: f
     s = dt / 6.0
     return (x + s * (a1 + 2.0 * b1 + 2.0 * c1 + e1), y + s * (a2 + 2.0 * b2 + 2.0 * c2 + e2),
             theta + s * (a3 + 2.0 * b3 + 2.0 * c3 + e3),
-            phi + s * (a4 + 2.0 * b4 + 2.0 * c4 + e4), nu, omega, cut, jam)
+            phi + s * (a4 + 2.0 * b4 + 2.0 * c4 + e4))
+
+
+@kernel
+def predict(conventional: bool, x: float, y: float, theta: float, phi: float, speed: float,
+            omega: float, d: float, age: float, steps: int
+            ) -> tuple[float, float, float, float, float]:
+    """:func:`fwds_kinematics.prediction.predict` of a leader ``age`` (s) ahead in ``steps``
+    RK4 steps, its front-point ``speed`` and ``omega`` held: ``(x, y, theta, phi, speed)``."""
+    nu = speed * math.cos(phi) if conventional else speed
+    for _ in range(steps):
+        x, y, theta, phi = rk4(conventional, x, y, theta, phi, nu, omega, d, age / steps, 1.0)
+    return x, y, theta, phi, nu / math.cos(phi) if conventional else nu

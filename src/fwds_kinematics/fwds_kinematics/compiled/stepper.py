@@ -1,6 +1,7 @@
 """One robot's step on the compiled kernels, for the nodes: :func:`advance`, :func:`saturate`,
-:func:`start` and :func:`control` take and return what their numpy counterparts
-(:mod:`fwds_kinematics.integrate`, :mod:`fwds_kinematics.follower`) do, for one robot
+:func:`start`, :func:`control` and :func:`predict` take and return what their numpy
+counterparts (:mod:`fwds_kinematics.integrate`, :mod:`fwds_kinematics.follower`,
+:mod:`fwds_kinematics.prediction`) do, for one robot
 (scalar fields), and run the kernels the compiled batch loop runs
 (:func:`fwds_kinematics.compiled.loop.follower_control`, ``kinematics.advance``), so that a
 node on them answers as the compiled batch simulator does: equal to the numpy path to 1e-12
@@ -22,6 +23,7 @@ from fwds_kinematics.compiled.driver import MODEL_CODES, car_row, follower_row
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.integrate import CarStep, Saturated
+from fwds_kinematics.prediction import prediction_steps
 from fwds_kinematics.reference import Feasibility, TrailerState
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 
@@ -61,6 +63,7 @@ def prepare(robot: RobotParams, controller: ControllerSpec | None = None) -> Non
         spec = FollowerSpec("warm-up", robot, Slot(1.0, 0.0), controller)
         motion = LeaderMotion(rest, _float(1.0), _float(0.0), robot.wheelbase, robot.model)
         control(spec, start(spec, motion, rest), motion, rest, 0.01)
+        predict(motion, 0.01, 0.01)
 
 
 def _bool(value: bool) -> BoolArray:
@@ -85,6 +88,19 @@ def saturate(command: DriveInput, phi: FloatArray, limits: Limits, dt: float) ->
     nu, omega, cut = kinematics.saturate(float(command.nu), float(command.omega), float(phi),
                                          _limits(limits), dt)
     return Saturated(DriveInput(_float(nu), _float(omega)), _bool(cut))
+
+
+def predict(leader: LeaderMotion, age: float, dt: float) -> LeaderMotion:
+    """:func:`fwds_kinematics.prediction.predict` of one leader."""
+    if not age > 0.0:
+        return leader
+    p = leader.posture
+    x, y, theta, phi, speed = kinematics.predict(
+        MODEL_CODES[leader.model] == kinematics.CONVENTIONAL, float(p.x), float(p.y),
+        float(p.theta), float(p.phi), float(leader.speed), float(leader.omega),
+        leader.wheelbase, age, prediction_steps(age, dt))
+    return LeaderMotion(Posture(_float(x), _float(y), _float(theta), _float(phi)),
+                        _float(speed), leader.omega, leader.wheelbase, leader.model)
 
 
 def _leader(leader: LeaderMotion) -> tuple[float, float, float, float, float, float, float,
