@@ -166,12 +166,14 @@ def rk4(conventional: bool, x: float, y: float, theta: float, phi: float, nu: fl
 
 
 @kernel
-def predict(conventional: bool, x: float, y: float, theta: float, phi: float, speed: float,
-            omega: float, d: float, age: float, steps: int
-            ) -> tuple[float, float, float, float, float]:
-    """:func:`fwds_kinematics.prediction.predict` of a leader ``age`` (s) ahead in ``steps``
-    RK4 steps, its front-point ``speed`` and ``omega`` held: ``(x, y, theta, phi, speed)``."""
-    nu = speed * math.cos(phi) if conventional else speed
+def predict(car: FloatArray, x: float, y: float, theta: float, phi: float, speed: float,
+            omega: float, age: float, steps: int) -> tuple[float, float, float, float, float]:
+    """:func:`fwds_kinematics.prediction.predict` of a leader (``car``, its limits unused)
+    ``age`` (s) ahead in ``steps`` RK4 steps, its drive and ``omega`` held:
+    ``(x, y, theta, phi, front-point speed)``."""
+    nu = drive_speed(car, speed, phi)
+    conventional = car[MODEL] == CONVENTIONAL
     for _ in range(steps):
-        x, y, theta, phi = rk4(conventional, x, y, theta, phi, nu, omega, d, age / steps, 1.0)
-    return x, y, theta, phi, nu / math.cos(phi) if conventional else nu
+        x, y, theta, phi = rk4(conventional, x, y, theta, phi, nu, omega, car[WHEELBASE],
+                               age / steps, 1.0)
+    return x, y, theta, phi, front_speed(car, nu, phi)

@@ -96,9 +96,9 @@ def predict(leader: LeaderMotion, age: float, dt: float) -> LeaderMotion:
         return leader
     p = leader.posture
     x, y, theta, phi, speed = kinematics.predict(
-        MODEL_CODES[leader.model] == kinematics.CONVENTIONAL, float(p.x), float(p.y),
-        float(p.theta), float(p.phi), float(leader.speed), float(leader.omega),
-        leader.wheelbase, age, prediction_steps(age, dt))
+        _car(RobotParams(leader.model, leader.wheelbase)), float(p.x), float(p.y),
+        float(p.theta), float(p.phi), float(leader.speed), float(leader.omega), age,
+        prediction_steps(age, dt))
     return LeaderMotion(Posture(_float(x), _float(y), _float(theta), _float(phi)),
                         _float(speed), leader.omega, leader.wheelbase, leader.model)
 
