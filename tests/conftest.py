@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 from collections.abc import Generator, Iterator
 from pathlib import Path
@@ -19,6 +20,10 @@ if _REPOSITORY_ROOT not in sys.path:
     sys.path.append(_REPOSITORY_ROOT)
 
 from tests.support.dds_guard import NO_DDS, UnmarkedDdsError  # noqa: E402 (needs the path)
+
+# A daemon the user started (`fwds daemon start`) would otherwise run the tests' `fwds`
+# commands; tests/fwds_bringup/daemon/ start their own and clear this for it.
+os.environ["FWDS_NO_DAEMON"] = "1"
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain

@@ -9,8 +9,10 @@ from collections.abc import Collection, Sequence
 from typing import Protocol
 
 from fwds_bringup.bag.errors import BagError
+from fwds_bringup.daemon import client as daemon_client
 from fwds_bringup.verbs import (
     base,
+    daemon,
     info,
     recontrol,
     replay,
@@ -24,7 +26,7 @@ from fwds_bringup.verbs import (
 from fwds_bringup.verbs.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from fwds_kinematics.errors import ConfigError, FwdsError
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_OK", "build_parser", "main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_OK", "build_parser", "main", "run_here"]
 
 
 class Verb(Protocol):
@@ -40,7 +42,7 @@ class Verb(Protocol):
 VERBS: dict[str, Verb] = {
     "sim": sim, "run": run, "base": base, "report": report, "info": info, "recontrol": recontrol,
     "replay": replay, "reproduce": reproduce, "scenarios": scenarios,
-    "scenario": scenario,
+    "scenario": scenario, "daemon": daemon,
 }
 """The verbs, in the order ``fwds --help`` lists them."""
 
@@ -98,8 +100,19 @@ def build_parser(verbs: Collection[str] | None = None) -> argparse.ArgumentParse
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``fwds`` console script: run the verb, return its exit code."""
+    """Entry point of the ``fwds`` console script: run the verb (in a worker of this
+    workspace's daemon when one serves it, :mod:`fwds_bringup.daemon`), return its exit code."""
     arguments = sys.argv[1:] if argv is None else list(argv)
+    try:
+        served = daemon_client.delegate(arguments)
+    except daemon_client.DaemonError as error:
+        print(f"fwds: failed: the daemon: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    return run_here(arguments) if served is None else served
+
+
+def run_here(arguments: Sequence[str]) -> int:
+    """Run the verb ``arguments`` name in this process; its exit code."""
     # fwds has no options of its own, so a verb comes first: build only its arguments, and
     # `fwds --help` or a mistyped verb is answered without importing numpy.
     args = build_parser(arguments[:1]).parse_args(arguments)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import enum
 import multiprocessing
+import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -75,8 +76,10 @@ def start(engine: Engine, formation: Formation, initial: InitialState, timing: T
           links: Links | None = None) -> Callable[[], SimResult]:
     """:func:`run` in a forked process, started now; returns the call that waits for its
     result (raising what the simulation raised). Runs in this process where forking is not
-    safe (another thread running) or not available."""
-    if threading.active_count() > 1 or "fork" not in multiprocessing.get_all_start_methods():
+    safe (another thread running) or not available, or where the compiled engine is already
+    loaded (nothing to overlap: a warm daemon's worker)."""
+    if (threading.active_count() > 1 or "fork" not in multiprocessing.get_all_start_methods()
+            or (engine is Engine.NUMBA and "numba" in sys.modules)):
         result = run(engine, formation, initial, timing, notice, links)
         return lambda: result
     context = multiprocessing.get_context("fork")
