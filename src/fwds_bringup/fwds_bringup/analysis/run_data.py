@@ -46,7 +46,7 @@ from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_m
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
-from fwds_kinematics.state import RobotParams
+from fwds_kinematics.state import Posture, RobotParams
 from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (
     DIAGNOSTIC_ARRAY_TYPE,
@@ -58,6 +58,7 @@ from fwds_sim.wire.contract import (
     ODOMETRY_TYPE,
     START_TOPIC,
     STEER_JOINT,
+    ControllerKey,
     car_status_name,
     cmd_drive_topic,
     controller_status_name,
@@ -77,6 +78,7 @@ from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
     StatusFields,
+    controller_fields,
     parse_car_status,
     parse_controller_status,
 )
@@ -427,8 +429,60 @@ def _parsed(bag: Path, name: str, rows: list[tuple[int, StatusFields]], origin_n
         raise BagError(bag, f"status {name!r}: {error.detail}") from None
 
 
+_PLAIN_FLOATS = {
+    "position_error": ControllerKey.POSITION_ERROR, "heading_error": ControllerKey.HEADING_ERROR,
+    "reference_x": ControllerKey.REFERENCE_X, "reference_y": ControllerKey.REFERENCE_Y,
+    "reference_theta": ControllerKey.REFERENCE_THETA,
+    "reference_phi": ControllerKey.REFERENCE_PHI, "posture_age": ControllerKey.POSTURE_AGE}
+_PLAIN_FLAGS = {"saturated": ControllerKey.SATURATED, "guarded": ControllerKey.GUARDED,
+                "blown_up": ControllerKey.BLOWN_UP, "infeasible": ControllerKey.INFEASIBLE,
+                "diverged": ControllerKey.DIVERGED}
+_STATE_KEYS = (ControllerKey.STATE_X, ControllerKey.STATE_Y, ControllerKey.STATE_THETA,
+               ControllerKey.STATE_PHI)
+_PLAIN_KEY_COUNT = len(controller_fields(ControllerStatus(
+    "r", 0.0, 0.0, Posture.of(0, 0, 0, 0), Posture.of(0, 0, 0, 0), "tracking", 0, False, False,
+    False, False, False)).values)
+"""How many values a controller status has with no rejection and no conflict to tell."""
+
+
+def _plain_controller_columns(statuses: list[StatusFields]) -> dict[str, Any] | None:
+    """The series' columns of controller statuses that all have exactly the plain keys (no
+    rejection, no conflict: every sample of a clean run), parsed column by column; None when
+    one does not, or holds a value the per-sample parser would refuse (it then says which)."""
+    tables = [dict(status.values) for status in statuses]
+    if any(len(table) != _PLAIN_KEY_COUNT for table in tables):
+        return None
+    if not all(ControllerKey.REJECTED in table for table in tables):  # then no other key
+        return None
+    count = len(tables)
+    try:
+        columns: dict[str, Any] = {
+            name: np.fromiter((float(table[key]) for table in tables), np.float64, count)
+            for name, key in _PLAIN_FLOATS.items()}
+        for name, key in _PLAIN_FLAGS.items():
+            flags = [table[key] for table in tables]
+            if not set(flags) <= {"true", "false"}:
+                return None
+            columns[name] = np.fromiter((flag == "true" for flag in flags), np.bool_, count)
+        columns["frame_switches"] = np.fromiter(
+            (int(table[ControllerKey.FRAME_SWITCHES]) for table in tables), np.int64, count)
+        columns["mode"] = tuple(table[ControllerKey.MODE] for table in tables)
+        for key in _STATE_KEYS:  # not in the series, but refused by the parser if bad
+            for table in tables:
+                float(table[key])
+    except (KeyError, ValueError):
+        return None
+    columns["rejected"] = np.zeros(count, dtype=np.int64)  # no reason keys: none rejected
+    return columns
+
+
 def _controller_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
                        origin_ns: int) -> ControllerSeries:
+    rows = sorted(rows, key=lambda row: row[0])
+    columns = _plain_controller_columns([status for _, status in rows])
+    if columns is not None:
+        time = (np.array([t for t, _ in rows], dtype=np.int64) - origin_ns) / NS_PER_S
+        return ControllerSeries(time=time, **columns)
     time, samples = _parsed(bag, name, rows, origin_ns, parse_controller_status)
 
     def floats(values: list[float]) -> FloatArray:
