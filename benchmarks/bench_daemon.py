@@ -1,0 +1,73 @@
+"""The user's commands end to end, each the whole ``./fwds`` process, with a warm daemon
+(``fwds daemon start``) against without it (``FWDS_NO_DAEMON=1``), alternated run by run so
+that the machine's drift weighs on both alike: ``fwds sim default`` with and without figures,
+``fwds report`` of its bag with and without figures, ``fwds info``. Prints the medians, the
+ratio (median of the pairs' ratios) and the issue's goal beside each. The daemon is one of
+its own (a temporary socket directory), stopped at the end.
+
+    ./fwds-env python benchmarks/bench_daemon.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FWDS = str(ROOT / "fwds")
+
+
+def _seconds(argv: list[str], env: dict[str, str]) -> float:
+    start = time.perf_counter()
+    subprocess.run([FWDS, *argv], env=env, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, timeout=600)
+    return time.perf_counter() - start
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="fwds-bench-daemon-") as scratch:
+        out = Path(scratch)
+        (out / "sockets").mkdir(mode=0o700)
+        warm = {**os.environ, "FWDS_DAEMON_DIR": str(out / "sockets")}
+        warm.pop("FWDS_NO_DAEMON", None)
+        alone = {**warm, "FWDS_NO_DAEMON": "1"}
+        bag = str(out / "sim" / "bag")
+        cases = [
+            ("fwds sim default --out D", ["sim", "default", "--out", str(out / "sim"),
+                                          "--overwrite"], "1.5 s"),
+            ("  ... --no-figures", ["sim", "default", "--out", str(out / "sim"),
+                                    "--overwrite", "--no-figures"], "0.6 s"),
+            ("fwds report D/bag", ["report", bag, "--out", str(out / "report")], "1.0 s"),
+            ("  ... --no-figures", ["report", bag, "--out", str(out / "report"),
+                                    "--no-figures"], ""),
+            ("fwds info D/bag", ["info", bag], "0.3 s"),
+        ]
+        subprocess.run([FWDS, "daemon", "start"], env=warm, check=True, timeout=600,
+                       stdout=subprocess.DEVNULL)
+        try:
+            _seconds(cases[1][1], alone)  # the bag the others read; warms the disk cache
+            print(f"{'command':<26} {'goal':>6} {'no daemon':>10} {'daemon':>8} {'ratio':>6}")
+            for label, argv, goal in cases:
+                pairs = [(_seconds(argv, warm), _seconds(argv, alone))
+                         for _ in range(args.repeats)]
+                served = statistics.median(w for w, _ in pairs)
+                own = statistics.median(a for _, a in pairs)
+                ratio = statistics.median(w / a for w, a in pairs)
+                print(f"{label:<26} {goal:>6} {own:>9.3f}s {served:>7.3f}s {ratio:>6.2f}",
+                      flush=True)
+        finally:
+            subprocess.run([FWDS, "daemon", "stop"], env=warm, check=False, timeout=60,
+                           stdout=subprocess.DEVNULL)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
