@@ -24,12 +24,16 @@ BAG = Path("bag")
 def _statuses(count: int, seed: int = 1) -> list[ControllerStatus]:
     rng = np.random.default_rng(seed)
     modes = [Mode.TRACKING, Mode.STALE_INPUT, Mode.STOPPED, Mode.LEADER_CONFLICT]
-    return [ControllerStatus(
-        "f1", float(rng.normal()), float(rng.normal()), Posture.of(*rng.normal(size=4) * 1e3),
-        Posture.of(*rng.normal(size=4)), modes[i % len(modes)], int(i // 7),
-        *(bool(flag) for flag in rng.integers(0, 2, size=5)),
-        posture_age=float("nan") if i == 0 else float(rng.exponential()))
-        for i in range(count)]
+    statuses = []
+    for i in range(count):
+        saturated, guarded, blown_up, infeasible, diverged = (
+            bool(flag) for flag in rng.integers(0, 2, size=5))
+        statuses.append(ControllerStatus(
+            "f1", float(rng.normal()), float(rng.normal()),
+            Posture.of(*rng.normal(size=4) * 1e3), Posture.of(*rng.normal(size=4)),
+            modes[i % len(modes)], i // 7, saturated, guarded, blown_up, infeasible, diverged,
+            posture_age=float("nan") if i == 0 else float(rng.exponential())))
+    return statuses
 
 
 def _rows(statuses: list[ControllerStatus]) -> list[tuple[int, StatusFields]]:
