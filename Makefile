@@ -68,9 +68,15 @@ system-packages:
 	  { apt-get update >/dev/null 2>&1 && \
 	    apt-get install -y --no-install-recommends $$missing >/dev/null 2>&1; }
 
-# The slowest tests listed at the end: where the CI's time goes.
+# Two sessions: the tests that start no DDS on two workers (independent of each other), then
+# the tests over DDS one at a time (a realtime run's timing is what they check, so nothing else
+# shares the two cores with them). Both run even when the first fails; either failing fails
+# the target. The slowest of each are listed at its end: where the CI's time goes.
 test: setup system-packages
-	cd "$(ROOT)" && ./fwds-env pytest --durations=20
+	cd "$(ROOT)" && failed=0; \
+	  ./fwds-env pytest -m "not dds" -n 2 --durations=15 || failed=$$?; \
+	  ./fwds-env pytest -m dds --durations=15 || failed=$$?; \
+	  exit $$failed
 
 # The tests that start no DDS and run no whole-scenario batch (markers in pyproject.toml):
 # under a minute, for the edit-test loop; `make test` still runs everything.

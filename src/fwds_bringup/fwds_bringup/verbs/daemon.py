@@ -7,7 +7,9 @@ import argparse
 import subprocess
 import sys
 import time
+from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 from fwds_bringup.daemon import client
 from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK, positive
@@ -32,9 +34,10 @@ def main(args: argparse.Namespace) -> int:
     return action(args)
 
 
-def _describe(answer: dict[str, object]) -> str:
-    return (f"pid {answer['pid']}, {answer['served']} commands served, socket "
-            f"{answer['socket']}")
+def _describe(answer: dict[str, Any]) -> str:
+    since = datetime.fromtimestamp(float(answer["started"]), UTC).strftime("%Y-%m-%d %H:%M:%S")
+    return (f"pid {answer['pid']}, {answer['served']} commands served since {since} UTC, "
+            f"socket {answer['socket']}")
 
 
 def _start(args: argparse.Namespace) -> int:
