@@ -28,6 +28,7 @@ from fwds_kinematics.batch import (
     Timing,
     simulate,
 )
+from fwds_kinematics.compiled import engine
 from fwds_kinematics.errors import FwdsError
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
@@ -247,7 +248,10 @@ def test_a_batch_run_collected_while_its_bag_is_written_equals_the_bag_read_back
     # The default scenario cut short for the fast tests; the others whole (slow).
     path = short_scenario(tmp_path, name, 3.0) if name == "default" else resolve(name)
     scenario = load_scenario(path)
-    result = simulate(scenario.formation, scenario.initial, scenario.timing)
+    # Compiled: equal to numpy bit for bit on every shipped scenario (tests/fwds_kinematics/
+    # compiled), and 20 times faster on the longest.
+    result = engine.run(engine.Engine.NUMBA, scenario.formation, scenario.initial,
+                        scenario.timing)
     tap = BatchTap(tmp_path / "bag")
     write_sim_bag(result, scenario.formation, scenario.name, scenario.text, tmp_path / "bag",
                   tap=tap)

@@ -7,7 +7,8 @@ import pytest
 
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_bringup.scenario.shipped import resolve
-from fwds_kinematics.batch import FollowerTrace, SimResult, simulate
+from fwds_kinematics.batch import FollowerTrace, SimResult
+from fwds_kinematics.compiled.engine import Engine, run
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.state import ModelKind
@@ -23,7 +24,9 @@ def _run(name: str, controller: ControllerName | None = None) -> tuple[Scenario,
         law = LAWS[controller]
         scenario = scenario.with_controller(
             ControllerSpec(controller, law.gains_type(), law.default_reference))
-    return scenario, simulate(scenario.formation, scenario.initial, scenario.timing)
+    # Compiled: equal to numpy bit for bit on every shipped scenario and law, on both car
+    # models (tests/fwds_kinematics/compiled), and 20 times faster on the longest.
+    return scenario, run(Engine.NUMBA, scenario.formation, scenario.initial, scenario.timing)
 
 
 def _convergence_time(time: np.ndarray, follower: FollowerTrace) -> float | None:
