@@ -9,7 +9,7 @@ from collections.abc import Collection, Sequence
 from typing import Protocol
 
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.daemon import client as daemon_client
+from fwds_bringup.daemon import SERVED_VERBS
 from fwds_bringup.verbs import (
     base,
     daemon,
@@ -103,12 +103,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fwds`` console script: run the verb (in a worker of this
     workspace's daemon when one serves it, :mod:`fwds_bringup.daemon`), return its exit code."""
     arguments = sys.argv[1:] if argv is None else list(argv)
-    try:
-        served = daemon_client.delegate(arguments)
-    except daemon_client.DaemonError as error:
-        print(f"fwds: failed: the daemon: {error}", file=sys.stderr)
-        return EXIT_FAILED
-    return run_here(arguments) if served is None else served
+    if arguments[:1] and arguments[0] in SERVED_VERBS:
+        from fwds_bringup.daemon import client
+
+        try:
+            served = client.delegate(arguments)
+        except client.DaemonError as error:
+            print(f"fwds: failed: the daemon: {error}", file=sys.stderr)
+            return EXIT_FAILED
+        if served is not None:
+            return served
+    return run_here(arguments)
 
 
 def run_here(arguments: Sequence[str]) -> int:

@@ -51,6 +51,12 @@ def test_help_and_a_mistyped_verb_load_neither_numpy_matplotlib_scipy_nor_rclpy(
     assert loaded.isdisjoint(_HEAVY)
 
 
+def test_only_the_verbs_a_daemon_serves_load_its_client() -> None:
+    assert "fwds_bringup.daemon.client" not in _modules(["--help"], ["scenarios"],
+                                                         ["daemon", "--help"])
+    assert "fwds_bringup.daemon.client" in _modules(["info", "--help"])
+
+
 def test_argument_errors_of_the_verbs_load_neither_numpy_matplotlib_scipy_nor_rclpy() -> None:
     loaded = _loaded(["sim"], ["sim", "x", "--out", "y", "--controller", "nope"],
                      ["run", "x", "--out", "y", "--mode", "nope"], ["report"],

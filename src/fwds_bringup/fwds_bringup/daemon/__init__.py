@@ -6,3 +6,7 @@ matplotlib loaded, and forks a worker for each ``fwds sim``, ``report``, ``info`
 verb) finds the socket and hands a command over with the caller's terminal;
 :mod:`~fwds_bringup.daemon.server` is the daemon (it imports the whole CLI).
 """
+
+SERVED_VERBS = frozenset({"sim", "report", "info", "reproduce"})
+"""The verbs a daemon runs: they start no DDS and pay most of their time in imports. Here, so
+that ``fwds`` imports the client (sockets, JSON) only for them."""

@@ -25,10 +25,9 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from fwds_bringup.daemon import SERVED_VERBS
 from fwds_kinematics.errors import ConfigError, FwdsError
 
-SERVED_VERBS = frozenset({"sim", "report", "info", "reproduce"})
-"""The verbs a daemon runs: they start no DDS and pay most of their time in imports."""
 NO_DAEMON = "FWDS_NO_DAEMON"
 """Set (to anything but empty) to run every command in its own process."""
 DIR_VARIABLE = "FWDS_DAEMON_DIR"

@@ -31,7 +31,7 @@ from types import FrameType
 from typing import Any
 
 from fwds_bringup import cli
-from fwds_bringup.daemon import client
+from fwds_bringup.daemon import SERVED_VERBS, client
 from fwds_bringup.verbs.common import EXIT_FAILED
 
 
@@ -228,7 +228,7 @@ def main() -> int:
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)
     daemon = Daemon(path)
-    print(f"fwds daemon: pid {os.getpid()} serving {', '.join(sorted(client.SERVED_VERBS))} "
+    print(f"fwds daemon: pid {os.getpid()} serving {', '.join(sorted(SERVED_VERBS))} "
           f"on {path} ({directory})", file=sys.stderr, flush=True)
     daemon.serve()
     return 0

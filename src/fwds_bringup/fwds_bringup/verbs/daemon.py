@@ -4,14 +4,11 @@
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from fwds_bringup.daemon import client
 from fwds_bringup.verbs.common import EXIT_FAILED, EXIT_OK, positive
 
 HELP = "a warm process: sim, report, info and reproduce without start-up"
@@ -35,12 +32,19 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _describe(answer: dict[str, Any]) -> str:
+    from datetime import UTC, datetime
+
     since = datetime.fromtimestamp(float(answer["started"]), UTC).strftime("%Y-%m-%d %H:%M:%S")
     return (f"pid {answer['pid']}, {answer['served']} commands served since {since} UTC, "
             f"socket {answer['socket']}")
 
 
 def _start(args: argparse.Namespace) -> int:
+    import subprocess
+
+    # Here, as every verb imports its layers: `fwds --help` loads no socket code.
+    from fwds_bringup.daemon import client
+
     answer = client.ask("ping")
     if answer is not None:
         print(f"fwds daemon: already running: {_describe(answer)}")
@@ -72,6 +76,7 @@ def _tail(log: Path, lines: int = 20) -> str:
 
 
 def _stop(_args: argparse.Namespace) -> int:
+    from fwds_bringup.daemon import client
     answer = client.ask("stop")
     if answer is None:
         print("fwds daemon: not running")
@@ -98,6 +103,7 @@ def _alive(pid: int) -> bool:
 
 
 def _status(_args: argparse.Namespace) -> int:
+    from fwds_bringup.daemon import client
     answer = client.ask("ping")
     if answer is None:
         print(f"fwds daemon: not running (socket {client.socket_path()})")
