@@ -101,6 +101,25 @@ def test_report_and_info_through_the_daemon_answer_as_in_their_own_process(
     assert set(metrics["followers"]) == {"follower1", "follower2"}
 
 
+def test_commands_at_once_each_get_a_worker_and_their_own_output(
+        daemon: dict[str, str], tmp_path: Path) -> None:
+    scenarios = []
+    for name in ("straight_line", "default", "circle_1m"):
+        (tmp_path / name).mkdir()
+        scenarios.append(short_scenario(tmp_path / name, name, 2.0))
+    before = int(str(_ping(daemon)["served"]))
+    callers = [subprocess.Popen([sys.executable, "-m", "fwds_bringup.cli", "sim", str(path),
+                                 "--out", str(path.parent / "run"), "--no-figures"],
+                                env=daemon, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True) for path in scenarios]
+    outputs = [caller.communicate(timeout=_TIMEOUT_S) for caller in callers]
+    assert [caller.returncode for caller in callers] == [0, 0, 0], outputs
+    for path, (stdout, _) in zip(scenarios, outputs, strict=True):
+        assert f"bag:     {path.parent / 'run' / 'bag'}" in stdout
+        assert (path.parent / "run" / "metrics.json").is_file()
+    assert _ping(daemon)["served"] == before + 3
+
+
 def test_bad_input_through_the_daemon_exits_2_naming_what_is_wrong(
         daemon: dict[str, str], tmp_path: Path) -> None:
     missing = tmp_path / "nothing"
