@@ -13,6 +13,7 @@ it parses a verb.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -178,7 +179,8 @@ def _standard_streams() -> tuple[list[int], list[int]]:
 
 
 class _Forwarder:
-    """Passes the signals this process receives to the worker, once its pid is known."""
+    """Passes the signals this process receives to the worker's process group (the worker and
+    what it started, as a Ctrl-C at a terminal reaches a command's processes), once known."""
 
     def __init__(self) -> None:
         self.worker: int | None = None
@@ -189,16 +191,21 @@ class _Forwarder:
     def _handle(self, number: int, _frame: FrameType | None) -> None:
         self.received.append(number)
         if self.worker is not None:
-            os.kill(self.worker, number)
+            _signal_group(self.worker, number)
 
     def start(self, worker: int) -> None:
         self.worker = worker
         for number in self.received:
-            os.kill(worker, number)
+            _signal_group(worker, number)
 
     def restore(self) -> None:
         for number, handler in self._previous.items():
             signal.signal(number, handler)
+
+
+def _signal_group(leader: int, number: int) -> None:
+    with contextlib.suppress(ProcessLookupError):  # it has just ended
+        os.killpg(leader, number)
 
 
 def delegate(argv: Sequence[str]) -> int | None:

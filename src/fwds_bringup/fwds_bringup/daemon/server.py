@@ -162,6 +162,7 @@ def _work(connection: socket.socket, listener: socket.socket, request: dict[str,
     """In the forked worker: become the caller's command, answer its exit code, exit."""
     code = EXIT_FAILED
     try:
+        os.setpgid(0, 0)  # a group of its own, which the caller's signals are sent to
         listener.close()
         for number in client.FORWARDED_SIGNALS:
             signal.signal(number, signal.SIG_DFL)
