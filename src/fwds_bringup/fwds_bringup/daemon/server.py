@@ -3,9 +3,10 @@
 It loads what the served verbs load (the CLI, rosbags, the analysis, matplotlib's Agg) and
 warms it: one short compiled simulation loads numba's cached kernels, one figure loads the
 fonts. Then, for each ``run`` request, it forks a worker that takes the caller's standard
-streams, working directory, environment and umask, runs :func:`fwds_bringup.cli.main` on the
-arguments and sends back the exit code. A worker is the daemon's copy, so a run in it equals a
-run in a fresh process (tested: the same bag bytes, output and exit codes).
+streams, working directory, environment and umask, runs the command
+(:func:`fwds_bringup.cli.run_here`) in a process group of its own, which the caller's signals
+are sent to, and sends back the exit code. A worker is the daemon's copy, so a run in it
+equals a run in a fresh process (tested: the same bag bytes, output and exit codes).
 
 A daemon runs only the code it loaded: each request first compares the files of every
 ``fwds_*`` module it loaded with their size and time when it started; if one changed, it
