@@ -25,7 +25,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.utilities import try_shutdown
+from rclpy.utilities import ok, try_shutdown
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -140,10 +140,15 @@ def main() -> None:
     node = Intruder(*spec[:3], args.after, args.length, spec[3])
     end = time.monotonic() + args.timeout
     try:
-        while not node.done and time.monotonic() < end:
+        while not node.done and time.monotonic() < end and ok():
             rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # stopped by the test once the run is over
+    except RuntimeError:  # rclpy's RCLError
+        # The test's terminate shut the context down between two spins: the next one fails
+        # to make its wait's timer (seen in CI) instead of raising ExternalShutdownException.
+        if ok():
+            raise
     finally:
         # A loaded machine can take a while to destroy a node, and others see the publisher
         # go as soon as it is destroyed, before the node is.

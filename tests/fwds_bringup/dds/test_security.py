@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -80,6 +81,14 @@ def _intruders(domain_id: int, *kinds: str, after: float = 0.0,
             process.wait(timeout=30)
 
 
+def _forged(process: subprocess.Popen[str]) -> int:
+    """How many messages an ended intruder forged (its last line says)."""
+    output = process.communicate(timeout=30)[0]
+    said = re.search(r"^left at \S+ after forging (\d+)$", output, re.MULTILINE)
+    assert said is not None, output
+    return int(said.group(1))
+
+
 def _window(process: subprocess.Popen[str]) -> tuple[float, float, float]:
     """When (wall time, s) an ended intruder's publisher appeared, when it was about to go,
     and when its node was gone."""
@@ -116,7 +125,7 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
     with _intruders(domain_id, "posture", "command:follower1", "clock") as intruders:
         result = run(scenario, tmp_path / "run", RunMode.LOCKSTEP, domain_id, figures=False)
     assert result.status is Status.OK
-    forged = [int(p.communicate(timeout=30)[0].split("forging ")[-1]) for p in intruders]
+    forged = [_forged(p) for p in intruders]
     assert min(forged) > 100  # each forged most of the run's steps
 
     bag = tmp_path / "run" / "bag"
