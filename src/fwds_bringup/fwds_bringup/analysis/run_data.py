@@ -417,16 +417,30 @@ def _columns(rows: _Rows, width: int, origin_ns: int) -> list[FloatArray]:
 _Status = TypeVar("_Status", ControllerStatus, CarStatus)
 
 
+def _by_stamp(rows: list[tuple[int, StatusFields]],
+              origin_ns: int) -> tuple[FloatArray, list[StatusFields]]:
+    """One status name's samples sorted by stamp: the times (s from ``origin_ns``) and the
+    statuses."""
+    rows = sorted(rows, key=lambda row: row[0])
+    return ((np.array([t for t, _ in rows], dtype=np.int64) - origin_ns) / NS_PER_S,
+            [status for _, status in rows])
+
+
+def _parse_each(bag: Path, name: str, statuses: list[StatusFields],
+                parse: Callable[[StatusFields], _Status]) -> list[_Status]:
+    """The records of ``statuses``, read by the wire's own parser."""
+    try:
+        return [parse(status) for status in statuses]
+    except BadMessageError as error:
+        raise BagError(bag, f"status {name!r}: {error.detail}") from None
+
+
 def _parsed(bag: Path, name: str, rows: list[tuple[int, StatusFields]], origin_ns: int,
             parse: Callable[[StatusFields], _Status]) -> tuple[FloatArray, list[_Status]]:
     """One status name's samples, sorted by stamp: the times (s from ``origin_ns``) and the
     records, read by the wire's own parser."""
-    rows = sorted(rows, key=lambda row: row[0])
-    time = (np.array([t for t, _ in rows], dtype=np.int64) - origin_ns) / NS_PER_S
-    try:
-        return time, [parse(status) for _, status in rows]
-    except BadMessageError as error:
-        raise BagError(bag, f"status {name!r}: {error.detail}") from None
+    time, statuses = _by_stamp(rows, origin_ns)
+    return time, _parse_each(bag, name, statuses, parse)
 
 
 _PLAIN_FLOATS = {
@@ -478,12 +492,11 @@ def _plain_controller_columns(statuses: list[StatusFields]) -> dict[str, Any] | 
 
 def _controller_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
                        origin_ns: int) -> ControllerSeries:
-    rows = sorted(rows, key=lambda row: row[0])
-    columns = _plain_controller_columns([status for _, status in rows])
+    time, statuses = _by_stamp(rows, origin_ns)
+    columns = _plain_controller_columns(statuses)
     if columns is not None:
-        time = (np.array([t for t, _ in rows], dtype=np.int64) - origin_ns) / NS_PER_S
         return ControllerSeries(time=time, **columns)
-    time, samples = _parsed(bag, name, rows, origin_ns, parse_controller_status)
+    samples = _parse_each(bag, name, statuses, parse_controller_status)
 
     def floats(values: list[float]) -> FloatArray:
         return np.array(values, dtype=np.float64)
