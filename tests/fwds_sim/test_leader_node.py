@@ -25,12 +25,14 @@ from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
+    DriverKey,
     Mode,
     cmd_drive_topic,
+    driver_status_name,
     joint_states_topic,
     odom_topic,
 )
-from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least
+from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least, statuses, values
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 MODULE = "fwds_sim.leader_node"
@@ -94,12 +96,17 @@ class _Driver:
     def clock(self, stamp_ns: int) -> None:
         self.clock_pub.publish(msgs.clock(stamp_ns))
 
-    def status(self, stamp_ns: int, state: Posture, target: tuple[float, float]) -> None:
-        """f1's controller status: its state and its target."""
+    def status(self, stamp_ns: int, state: Posture, target: tuple[float, float],
+               damaged: bool = False) -> None:
+        """f1's controller status: its state and its target (``damaged``: a state's number
+        that is not one)."""
         status = msgs.ControllerStatus("f1", 0.1, 0.0, Posture.of(*target, 0.0, 0.0), state,
                                        Mode.TRACKING, 0, False, False, False, False, False)
-        self.diagnostics.publish(msgs.diagnostic_array(stamp_ns,
-                                                       [msgs.controller_status(status)]))
+        message = msgs.controller_status(status)
+        if damaged:
+            for pair in message.values:
+                pair.value = "north" if pair.key.startswith("state_") else pair.value
+        self.diagnostics.publish(msgs.diagnostic_array(stamp_ns, [message]))
 
 
 def test_an_invalid_profile_exits_2_naming_the_parameter(
@@ -170,6 +177,27 @@ def test_lockstep_markers_wait_for_the_followers_statuses_and_show_their_states_
     driver.status(msgs.nanoseconds(DT), Posture.of(9.0, 9.0, 0.0, 0.0), (9.0, 9.0))
     probe.spin_for(0.2)
     assert len(driver.markers) == 1  # step 1 is no marker step: its statuses are skipped
+
+
+def test_realtime_markers_read_the_newest_status_at_their_tick_and_reject_a_damaged_one(
+        probe: Probe, ros_domain: RosDomain, tmp_path: Path) -> None:
+    driver = _Driver(probe, ros_domain, tmp_path, mode="realtime", marker_period=0.1)
+    diagnostics = probe.collect(DiagnosticArray, DIAGNOSTICS_TOPIC)
+    clock = probe.node.get_clock()
+    driver.start()
+    driver.state(clock.now().nanoseconds, Posture.of(0.0, 0.0, 0.0, 0.0))
+    driver.status(clock.now().nanoseconds, Posture.of(-1.0, 0.0, 0.0, 0.0), (-0.5, 0.0),
+                  damaged=True)
+
+    def rejected() -> list[str]:
+        return [values(s)[DriverKey.REJECTED]
+                for s in statuses(diagnostics, driver_status_name("lead"))]
+
+    assert probe.spin_until(lambda: "1" in rejected(), TIMEOUT), rejected()
+    assert driver.markers == []  # no follower's state read yet: nothing to draw
+    driver.status(clock.now().nanoseconds, Posture.of(-1.0, 0.0, 0.0, 0.0), (-0.5, 0.0))
+    assert probe.spin_until(lambda: len(driver.markers) > 0, TIMEOUT)
+    assert rejected()[-1] == "1"
 
 
 def test_realtime_answers_each_leader_state_and_draws_markers_on_a_timer(

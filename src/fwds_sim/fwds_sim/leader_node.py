@@ -12,8 +12,10 @@ in lockstep, ``/clock``.
   step is in too; off the marker steps the statuses are skipped by their stamp (the
   subscription is raw, so they are not deserialized).
 - realtime: each leader state is answered as it comes, at profile time ``stamp - start``;
-  markers and status on a wall-clock timer every ``marker_period``. The posture publisher
-  offers a QoS deadline of ``stale_timeout``, which must not exceed any follower's.
+  markers and status on a wall-clock timer every ``marker_period``, drawing each follower's
+  newest status since the last (its name read on arrival, the rest at the tick: a status
+  superseded in between is never read, nor one that is not a follower's). The posture
+  publisher offers a QoS deadline of ``stale_timeout``, which must not exceed any follower's.
 
 Run by hand: ``python -m fwds_sim.leader_node --ros-args --params-file FILE``.
 """
@@ -77,6 +79,7 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.encode_cdr import cmd_drive_cdr, driver_status_cdr, leader_posture_cdr
+from fwds_sim.wire.status_cdr import single_status_name
 from fwds_sim.wire.time import NS_PER_S
 
 SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")
@@ -220,6 +223,9 @@ class LeaderDriverNode(GuardedNode):
         self._wheel_angle = 0.0
         self._seen: dict[str, _Shown] = {}
         """Realtime: each follower's latest status."""
+        self._unread: dict[str, bytes] = {}
+        """Realtime: each follower's newest status since the markers' last tick, unread."""
+        self._status_names = {controller_status_name(f): f for f in self._followers}
         self._marker_inputs = StampPairing[_Shown](c.robots)
         self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
@@ -293,14 +299,30 @@ class LeaderDriverNode(GuardedNode):
         stamp_ns = msgs.header_stamp_ns(raw)
         if self._lockstep and not self._is_marker_step(stamp_ns):
             return  # lockstep takes the followers' statuses only for the markers
+        if not self._lockstep:
+            # Realtime draws each follower's newest status at the markers' tick: a status of
+            # one follower waits there unread, and one of anyone else is not read.
+            try:
+                name = single_status_name(raw)
+            except msgs.BadMessageError as error:
+                self._reject(DIAGNOSTICS_TOPIC, error)
+                return
+            if name is not None:
+                follower = self._status_names.get(name)
+                if follower is not None:
+                    self._unread[follower] = raw
+                return
+        self._read_statuses(stamp_ns, raw)
+
+    def _read_statuses(self, stamp_ns: int, raw: bytes) -> None:
+        """The followers' states and targets in a ``/diagnostics`` payload, for the markers."""
         try:
             _, statuses = msgs.parse_diagnostic_array(raw)
         except msgs.BadMessageError as error:
             self._reject(DIAGNOSTICS_TOPIC, error)
             return
         for status in statuses:
-            follower = next((f for f in self._followers
-                             if status.name == controller_status_name(f)), None)
+            follower = self._status_names.get(status.name)
             if follower is None:
                 continue
             try:
@@ -375,6 +397,9 @@ class LeaderDriverNode(GuardedNode):
 
     def _realtime_markers(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
+        for raw in self._unread.values():
+            self._read_statuses(now_ns, raw)
+        self._unread.clear()
         self._publish_status(now_ns)
         if self._posture is not None and len(self._seen) == len(self._followers):
             leader = {self.config.common.robot: _Shown(self._posture, None)}

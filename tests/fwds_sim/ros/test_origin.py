@@ -8,7 +8,7 @@ from typing import Any, cast
 
 from rclpy.node import Node
 
-from fwds_sim.ros.origin import TopicGuard, node_of
+from fwds_sim.ros.origin import FULL_REFRESH_POLLS, TopicGuard, node_of
 from fwds_sim.wire.origin import Conflict, PublisherNote, conflict_values, parse_conflicts
 
 TOPIC = "/formation/leader_posture"
@@ -27,10 +27,17 @@ class _Graph:
 
     def __init__(self) -> None:
         self.publishers: list[_Endpoint] = []
+        self.listed = 0
+        """How often the publishers were listed."""
 
     def get_publishers_info_by_topic(self, topic: str) -> list[_Endpoint]:
         assert topic == TOPIC
+        self.listed += 1
         return list(self.publishers)
+
+    def count_publishers(self, topic: str) -> int:
+        assert topic == TOPIC
+        return len(self.publishers)
 
     def add(self, name: str, gid: int, namespace: str = "/") -> bytes:
         self.publishers.append(_Endpoint(name, namespace, [gid] * 16))
@@ -99,6 +106,39 @@ def test_an_unnamed_endpoint_is_a_conflict_only_once_the_trusted_node_is_pinned(
     assert guard.refresh()
     (named,) = guard.conflicts
     assert (named.node, named.since) == ("/intruder", conflict.since)
+
+
+def test_a_poll_lists_the_publishers_only_when_their_count_changes_once_settled() -> None:
+    graph = _Graph()
+    guard = _guard(graph)
+    graph.add("leader_driver", 1)
+    assert not guard.poll() and guard.identify() == 1
+    listed = graph.listed
+    assert not guard.poll() and graph.listed == listed  # settled, the same count
+    stranger = graph.add("intruder", 3)
+    assert guard.poll() and {c.gid for c in guard.conflicts} == {stranger.hex()}
+    graph.publishers.pop()
+    assert guard.poll() and guard.conflicts == ()
+
+
+def test_a_poll_finds_a_publisher_replaced_between_two_polls_within_the_full_refresh() -> None:
+    graph = _Graph()
+    guard = _guard(graph)
+    graph.add("leader_driver", 1)
+    guard.poll()
+    graph.publishers[0] = _Endpoint("leader_driver", "/", [2] * 16)  # restarted: a new GID
+    found = [guard.poll() for _ in range(FULL_REFRESH_POLLS)]
+    assert found.count(True) == 1 and len(guard.conflicts) == 1
+
+
+def test_a_poll_keeps_looking_while_a_foreign_publisher_is_not_named() -> None:
+    graph = _Graph()
+    guard = _guard(graph)
+    graph.add("leader_driver", 1)
+    graph.add("_NODE_NAME_UNKNOWN_", 4, "_NODE_NAMESPACE_UNKNOWN_")
+    assert guard.poll()
+    graph.publishers[1] = _Endpoint("intruder", "/", [4] * 16)  # the graph names it
+    assert guard.poll() and guard.conflicts[0].node == "/intruder"
 
 
 def test_nodes_are_named_with_their_namespace() -> None:

@@ -8,7 +8,9 @@ trusts are node names the orchestrator gives it (parameter ``sources``); each is
 its one endpoint GID from graph introspection before the node reports ready, so a later
 endpoint of the same name is as foreign as any other. Every publisher on a guarded topic that
 is not pinned is a :class:`~fwds_sim.wire.origin.Conflict`, polled from the graph every
-:data:`CONFLICT_POLL` s.
+:data:`CONFLICT_POLL` s: a poll counts the topic's publishers, and looks at who they are when
+the count changed, while the guard is not settled, and every :data:`FULL_REFRESH_POLLS`-th poll
+(a publisher replaced by another between two polls leaves the count as it was).
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ from fwds_sim.wire.origin import Conflict
 CONFLICT_POLL = 0.25
 """How often (s) a node looks at its guarded topics' publishers: a conflict shows in its
 status within this (plus discovery) of the publisher's appearance."""
+FULL_REFRESH_POLLS = 8
+"""Every this many polls a guard looks at its publishers whatever their count: listing them
+costs about five times counting them, and each node polls each guarded topic."""
 UNKNOWN_NODE = "?"
 """An endpoint's node while the graph does not name it: DDS discovers an endpoint before the
 ROS graph's own discovery says which node it belongs to."""
@@ -69,6 +74,10 @@ class TopicGuard:
         self.trusted = trusted
         self.pinned: dict[bytes, str] = {}
         self._foreign: dict[bytes, Conflict] = {}
+        self._count = -1
+        """The topic's publisher count at the last :meth:`refresh` by :meth:`poll`."""
+        self._polls = 0
+        """Polls since then."""
 
     def identify(self) -> int:
         """Pin the trusted nodes' endpoints not pinned yet; how many are pinned."""
@@ -87,6 +96,19 @@ class TopicGuard:
         if gid not in self.pinned:
             self.identify()  # a trusted one may send before the graph has named it
         return gid in self.pinned
+
+    def poll(self) -> bool:
+        """:meth:`refresh` if the topic's publisher count changed since the last one, while a
+        trusted node is not pinned or a foreign publisher's node not named, and every
+        :data:`FULL_REFRESH_POLLS`-th time; whether the conflicts changed."""
+        count = self._node.count_publishers(self.topic)
+        self._polls += 1
+        settled = (set(self.trusted) <= set(self.pinned.values())
+                   and all(c.node != UNKNOWN_NODE for c in self._foreign.values()))
+        if settled and count == self._count and self._polls < FULL_REFRESH_POLLS:
+            return False
+        self._count, self._polls = count, 0
+        return self.refresh()
 
     def refresh(self) -> bool:
         """Look at the topic's publishers again; whether its conflicts changed."""
@@ -258,7 +280,7 @@ class Origins:
                      for c in guard.conflicts)
 
     def _refresh(self) -> None:
-        changed = [guard for guard in self._guards.values() if guard.refresh()]
+        changed = [guard for guard in self._guards.values() if guard.poll()]
         for guard in changed:
             conflicts = guard.conflicts
             logger = self._node.get_logger()  # type: ignore[no-untyped-call]
