@@ -4,14 +4,18 @@ and a :class:`BagRecorder` of its own over DDS: any topic, at receive times."""
 from __future__ import annotations
 
 import time
+from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import pytest
+import yaml
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosbags.interfaces import QosDurability, QosReliability
@@ -21,9 +25,11 @@ from std_msgs.msg import Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from fwds_bringup.bag.reader import read_bag
-from fwds_bringup.dds.bag_recorder import Every, offered_qos
+from fwds_bringup.dds import bag_recorder
+from fwds_bringup.dds.bag_recorder import Every, PublisherLog, offered_qos
 from fwds_bringup.dds.lockstep import Lockstep, step_of, step_stamp
 from fwds_bringup.launch.graph import Topic
+from fwds_sim.ros.origin import FULL_REFRESH_POLLS
 from fwds_sim.wire.qos import QosKind
 from fwds_sim.wire.time import first_stamp_ns
 
@@ -111,6 +117,52 @@ def test_every_is_due_once_per_period_counted_from_the_last_time_it_was(
     assert later.due() is False  # 0.5 s from 100.5, when it was last due
     clock[0] = 101.0
     assert later.due() is True
+
+
+@dataclass
+class _Endpoint:
+    node_name: str
+    node_namespace: str
+    endpoint_gid: list[int]
+
+
+class _Graph:
+    """The publishers of each topic as the test sets them, and how often each was listed."""
+
+    def __init__(self) -> None:
+        self.publishers: dict[str, list[_Endpoint]] = {"/a": [], "/b": []}
+        self.listed: Counter[str] = Counter()
+
+    def get_publishers_info_by_topic(self, topic: str) -> list[_Endpoint]:
+        self.listed[topic] += 1
+        return list(self.publishers[topic])
+
+    def add(self, topic: str, node: str, gid: int) -> None:
+        self.publishers[topic].append(_Endpoint(node, "/", [gid] * 16))
+
+
+def test_the_publisher_log_lists_a_topic_when_its_matched_count_changes_and_all_now_and_then(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bag_recorder, "PUBLISHER_POLL", 0.0)  # every poll is due
+    graph, matched = _Graph(), {"/a": 1, "/b": 1}
+    graph.add("/a", "car", 1)
+    graph.add("/b", "controller", 2)
+    log = PublisherLog(cast(Node, graph), ["/a", "/b"], {"/a": ["/car"], "/b": ["/controller"]},
+                       matched.__getitem__)
+    log.poll()
+    log.poll()  # the same counts: nothing listed again
+    assert graph.listed == {"/a": 1, "/b": 1}
+    graph.add("/b", "intruder", 3)
+    matched["/b"] = 2
+    log.poll()
+    assert graph.listed == {"/a": 1, "/b": 2}
+    for _ in range(FULL_REFRESH_POLLS):
+        log.poll()
+    assert graph.listed == {"/a": 2, "/b": 3}  # every topic, whatever its count
+    notes = {note["node"]: note for note in yaml.safe_load(log.yaml())}
+    assert {node: note["expected"] for node, note in notes.items()} == {
+        "/car": True, "/controller": True, "/intruder": False}
+    assert all(note["first_seen"] <= note["last_seen"] for note in notes.values())
 
 
 def test_offered_qos_is_recorded_as_rosbag2_spells_it() -> None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, cast
 
+import pytest
 from rclpy.node import Node
 
 from fwds_sim.ros.origin import FULL_REFRESH_POLLS, TopicGuard, node_of
@@ -34,10 +35,6 @@ class _Graph:
         assert topic == TOPIC
         self.listed += 1
         return list(self.publishers)
-
-    def count_publishers(self, topic: str) -> int:
-        assert topic == TOPIC
-        return len(self.publishers)
 
     def add(self, name: str, gid: int, namespace: str = "/") -> bytes:
         self.publishers.append(_Endpoint(name, namespace, [gid] * 16))
@@ -112,23 +109,29 @@ def test_a_poll_lists_the_publishers_only_when_their_count_changes_once_settled(
     graph = _Graph()
     guard = _guard(graph)
     graph.add("leader_driver", 1)
-    assert not guard.poll() and guard.identify() == 1
+    assert not guard.poll(1) and guard.identify() == 1
     listed = graph.listed
-    assert not guard.poll() and graph.listed == listed  # settled, the same count
+    assert not guard.poll(1) and graph.listed == listed  # settled, the same count
     stranger = graph.add("intruder", 3)
-    assert guard.poll() and {c.gid for c in guard.conflicts} == {stranger.hex()}
+    assert guard.poll(2) and {c.gid for c in guard.conflicts} == {stranger.hex()}
     graph.publishers.pop()
-    assert guard.poll() and guard.conflicts == ()
+    assert guard.poll(1) and guard.conflicts == ()
 
 
-def test_a_poll_finds_a_publisher_replaced_between_two_polls_within_the_full_refresh() -> None:
+@pytest.mark.parametrize("matched", [1, 2], ids=["replaced", "never matching"])
+def test_a_poll_finds_a_publisher_the_count_misses_within_the_full_refresh(matched: int
+                                                                           ) -> None:
     graph = _Graph()
     guard = _guard(graph)
     graph.add("leader_driver", 1)
-    guard.poll()
-    graph.publishers[0] = _Endpoint("leader_driver", "/", [2] * 16)  # restarted: a new GID
-    found = [guard.poll() for _ in range(FULL_REFRESH_POLLS)]
-    assert found.count(True) == 1 and len(guard.conflicts) == 1
+    guard.poll(matched)
+    if matched == 1:  # the driver restarted between two polls: a new GID
+        graph.publishers[0] = _Endpoint("leader_driver", "/", [2] * 16)
+    else:  # another one, whose QoS the subscription does not match
+        graph.add("intruder", 3)
+    found = [guard.poll(matched) for _ in range(FULL_REFRESH_POLLS)]
+    assert found == [False] * (FULL_REFRESH_POLLS - 1) + [True]
+    assert len(guard.conflicts) == 1
 
 
 def test_a_poll_keeps_looking_while_a_foreign_publisher_is_not_named() -> None:
@@ -136,9 +139,9 @@ def test_a_poll_keeps_looking_while_a_foreign_publisher_is_not_named() -> None:
     guard = _guard(graph)
     graph.add("leader_driver", 1)
     graph.add("_NODE_NAME_UNKNOWN_", 4, "_NODE_NAMESPACE_UNKNOWN_")
-    assert guard.poll()
+    assert guard.poll(2)
     graph.publishers[1] = _Endpoint("intruder", "/", [4] * 16)  # the graph names it
-    assert guard.poll() and guard.conflicts[0].node == "/intruder"
+    assert guard.poll(2) and guard.conflicts[0].node == "/intruder"
 
 
 def test_nodes_are_named_with_their_namespace() -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import rclpy
@@ -36,7 +37,14 @@ from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.bag.keys import PUBLISHERS_KEY
 from fwds_bringup.dds.session import message_class
 from fwds_bringup.launch.graph import RECORDER, Topic
-from fwds_sim.ros.origin import GuardedSubscription, TopicGuard, gid_hex, node_of, utc_now
+from fwds_sim.ros.origin import (
+    FULL_REFRESH_POLLS,
+    GuardedSubscription,
+    TopicGuard,
+    gid_hex,
+    node_of,
+    utc_now,
+)
 from fwds_sim.ros.qos import PROFILES
 from fwds_sim.wire.origin import PublisherNote
 from fwds_sim.wire.time import NS_PER_S
@@ -81,22 +89,43 @@ class Every:
 class PublisherLog:
     """Every publisher that appears on the recorded topics, as the graph shows it (looked at
     every :data:`PUBLISHER_POLL` s): its node, GID, first and last sight, and whether the run
-    started it (``expected``: topic -> the nodes, fully qualified, that publish it)."""
+    started it (``expected``: topic -> the nodes, fully qualified, that publish it).
+
+    A poll lists a topic's publishers from the graph when the publishers its subscription
+    matched (``matched(topic)``) changed in number, and every topic every
+    :data:`~fwds_sim.ros.origin.FULL_REFRESH_POLLS`-th poll; the publishers of a topic whose
+    count stayed are seen again as they were (a graph query is ~0.3 ms with dozens of nodes,
+    and a run has three topics a robot)."""
 
     def __init__(self, node: Node, topics: Sequence[str],
-                 expected: Mapping[str, Sequence[str]]) -> None:
+                 expected: Mapping[str, Sequence[str]], matched: Callable[[str], int]) -> None:
         self._node = node
         self._topics = topics
         self._expected = expected
+        self._matched = matched
         self._seen: dict[tuple[str, bytes], PublisherNote] = {}
+        self._listed: dict[str, tuple[int, list[tuple[str, bytes]]]] = {}
+        """Each topic's matched count when it was last listed, and the publishers listed."""
+        self._polls = 0
         self._poll = Every(PUBLISHER_POLL, now=True)
 
     def poll(self, *, now: bool = False) -> None:
-        """Look at the publishers if the period is up (or ``now``)."""
+        """Look at the publishers if the period is up (or, all of them, ``now``)."""
         if not (self._poll.due() or now):
             return
         seen_at = utc_now()
+        self._polls += 1
+        every = now or self._polls >= FULL_REFRESH_POLLS
+        if every:
+            self._polls = 0
         for topic in self._topics:
+            matched = self._matched(topic)
+            count, keys = self._listed.get(topic, (-1, []))
+            if not every and count == matched:
+                for key in keys:
+                    self._seen[key] = replace(self._seen[key], last_seen=seen_at)
+                continue
+            keys = []
             for info in self._node.get_publishers_info_by_topic(topic):
                 key = (topic, bytes(info.endpoint_gid))
                 note = self._seen.get(key)
@@ -104,6 +133,8 @@ class PublisherLog:
                 self._seen[key] = PublisherNote(
                     topic, node, gid_hex(key[1]), note.first_seen if note else seen_at,
                     seen_at, node in self._expected.get(topic, ()))
+                keys.append(key)
+            self._listed[topic] = (matched, keys)
 
     def yaml(self) -> str:
         """The notes as the bag's metadata holds them (:data:`PUBLISHERS_KEY`)."""
@@ -187,7 +218,8 @@ class BagRecorder:
             self.subscriptions = {topic.name: self._subscribe(topic, (trusted or {}).get(
                 topic.name)) for topic in topics}
             self._publishers = None if expected_publishers is None else PublisherLog(
-                self.node, [topic.name for topic in topics], expected_publishers)
+                self.node, [topic.name for topic in topics], expected_publishers,
+                self._matched)
             self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
             for key, value in (custom_data or {}).items():
                 self._writer.set_custom_data(key, value)
@@ -223,6 +255,13 @@ class BagRecorder:
                     subscription.destroy()  # the node does not know it
             self.node.destroy_node()  # type: ignore[no-untyped-call]
             self._context.try_shutdown()
+
+    def _matched(self, topic: str) -> int:
+        """The publishers DDS matched ``topic``'s subscription with."""
+        subscription = self.subscriptions[topic]
+        if isinstance(subscription, GuardedSubscription):
+            return subscription.matched()
+        return subscription.get_publisher_count()
 
     def spin(self, seconds: float) -> None:
         """Handle what arrives for up to ``seconds`` (s); at most every :data:`FLUSH_PERIOD`,

@@ -7,10 +7,11 @@ executor (the EventsExecutor too) wakes as it would a subscription. The publishe
 trusts are node names the orchestrator gives it (parameter ``sources``); each is pinned to
 its one endpoint GID from graph introspection before the node reports ready, so a later
 endpoint of the same name is as foreign as any other. Every publisher on a guarded topic that
-is not pinned is a :class:`~fwds_sim.wire.origin.Conflict`, polled from the graph every
-:data:`CONFLICT_POLL` s: a poll counts the topic's publishers, and looks at who they are when
-the count changed, while the guard is not settled, and every :data:`FULL_REFRESH_POLLS`-th poll
-(a publisher replaced by another between two polls leaves the count as it was).
+is not pinned is a :class:`~fwds_sim.wire.origin.Conflict`, polled every
+:data:`CONFLICT_POLL` s: a poll reads how many publishers the subscription has matched (rmw's
+own count), and lists the topic's publishers from the graph when that count changed, while the
+guard is not settled, and every :data:`FULL_REFRESH_POLLS`-th poll (a publisher whose QoS never
+matches, or one replaced by another between two polls, leaves the count as it was).
 """
 
 from __future__ import annotations
@@ -38,8 +39,9 @@ CONFLICT_POLL = 0.25
 """How often (s) a node looks at its guarded topics' publishers: a conflict shows in its
 status within this (plus discovery) of the publisher's appearance."""
 FULL_REFRESH_POLLS = 8
-"""Every this many polls a guard looks at its publishers whatever their count: listing them
-costs about five times counting them, and each node polls each guarded topic."""
+"""Every this many polls a guard lists its topic's publishers whatever the matched count: a
+graph query takes ~0.3 ms in a process of 40 nodes (counting them from the graph as long),
+reading the matched count ~2 us, and each node polls each of its guarded topics."""
 UNKNOWN_NODE = "?"
 """An endpoint's node while the graph does not name it: DDS discovers an endpoint before the
 ROS graph's own discovery says which node it belongs to."""
@@ -75,7 +77,7 @@ class TopicGuard:
         self.pinned: dict[bytes, str] = {}
         self._foreign: dict[bytes, Conflict] = {}
         self._count = -1
-        """The topic's publisher count at the last :meth:`refresh` by :meth:`poll`."""
+        """The matched publishers at the last :meth:`refresh` by :meth:`poll`."""
         self._polls = 0
         """Polls since then."""
 
@@ -97,17 +99,16 @@ class TopicGuard:
             self.identify()  # a trusted one may send before the graph has named it
         return gid in self.pinned
 
-    def poll(self) -> bool:
-        """:meth:`refresh` if the topic's publisher count changed since the last one, while a
-        trusted node is not pinned or a foreign publisher's node not named, and every
-        :data:`FULL_REFRESH_POLLS`-th time; whether the conflicts changed."""
-        count = self._node.count_publishers(self.topic)
+    def poll(self, matched: int) -> bool:
+        """:meth:`refresh` if the subscription's ``matched`` publishers changed in number since
+        the last one, while a trusted node is not pinned or a foreign publisher's node not
+        named, and every :data:`FULL_REFRESH_POLLS`-th time; whether the conflicts changed."""
         self._polls += 1
         settled = (set(self.trusted) <= set(self.pinned.values())
                    and all(c.node != UNKNOWN_NODE for c in self._foreign.values()))
-        if settled and count == self._count and self._polls < FULL_REFRESH_POLLS:
+        if settled and matched == self._count and self._polls < FULL_REFRESH_POLLS:
             return False
-        self._count, self._polls = count, 0
+        self._count, self._polls = matched, 0
         return self.refresh()
 
     def refresh(self) -> bool:
@@ -202,9 +203,19 @@ class GuardedSubscription(Waitable):
             handler.destroy()  # type: ignore[no-untyped-call]
         self._handle.destroy_when_not_in_use()
 
+    @property
+    def guard(self) -> TopicGuard:
+        """Who the subscription trusts."""
+        return self._guard
+
     def get_publisher_count(self) -> int:
         """The trusted publishers identified (and pinned) so far."""
         return self._guard.identify()
+
+    def matched(self) -> int:
+        """The publishers DDS has matched the subscription with, trusted or not."""
+        with self._handle:
+            return int(self._handle.get_publisher_count())
 
     def get_num_entities(self) -> NumberOfEntities:
         return NumberOfEntities(1)  # type: ignore[no-untyped-call]  # one subscription
@@ -280,7 +291,7 @@ class Origins:
                      for c in guard.conflicts)
 
     def _refresh(self) -> None:
-        changed = [guard for guard in self._guards.values() if guard.poll()]
+        changed = [sub.guard for sub in self._guarded if sub.guard.poll(sub.matched())]
         for guard in changed:
             conflicts = guard.conflicts
             logger = self._node.get_logger()  # type: ignore[no-untyped-call]
