@@ -52,6 +52,7 @@ from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
+from fwds_sim.ros.clock import clock_ns
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import (
     RejectionCounter,
@@ -335,7 +336,7 @@ class FollowerControllerNode(GuardedNode):
         answer's stamp (lockstep) or the wall time (realtime)."""
         if self._gate.started:
             self._publish_status(self._step_ns(max(self._step - 1, 0)) if self._lockstep
-                                 else self.get_clock().now().nanoseconds, self._last_mode)
+                                 else clock_ns(self.get_clock()), self._last_mode)
 
     def _take_copy(self, msg: bytes) -> None:
         """Lockstep over a link: hold a copy for the step it came in; a damaged one counts
@@ -350,7 +351,7 @@ class FollowerControllerNode(GuardedNode):
 
     def _check_stamp(self, stamp_ns: int) -> None:
         expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
-        check_input_stamp(stamp_ns, expected, lambda: self.get_clock().now().nanoseconds,
+        check_input_stamp(stamp_ns, expected, lambda: clock_ns(self.get_clock()),
                           self.config.stale_timeout)
 
     def _on_deadline_missed(self, info: QoSRequestedDeadlineMissedInfo) -> None:
@@ -419,7 +420,7 @@ class FollowerControllerNode(GuardedNode):
             return
         c = self.config
         stamp_ns, posture = self._state
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = clock_ns(self.get_clock())
         stale = self._deadline_missed or self._leader.stale(now_ns,
                                                             round(c.stale_timeout * NS_PER_S))
         age_ns = self._leader.age_ns(now_ns)

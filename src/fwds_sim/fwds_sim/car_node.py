@@ -37,6 +37,7 @@ from fwds_kinematics.integrate import CarStep
 from fwds_kinematics.leader_input import NewestInput, stale_steps
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 from fwds_sim.ros import messages as msgs
+from fwds_sim.ros.clock import clock_ns
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import (
     RejectionCounter,
@@ -324,7 +325,7 @@ class CarNode(GuardedNode):
         return msgs.nanoseconds(k * self.config.common.dt)
 
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return clock_ns(self.get_clock())
 
     def _stamp_now(self) -> int:
         """The stamp of the car's present: its state's time in lockstep, wall time in realtime."""

@@ -50,6 +50,7 @@ from fwds_kinematics.leader import (
 )
 from fwds_kinematics.state import Posture, RobotParams
 from fwds_sim.ros import messages as msgs
+from fwds_sim.ros.clock import clock_ns
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter, StampPairing, check_input_stamp
 from fwds_sim.ros.origin import GuardedNode
@@ -284,7 +285,7 @@ class LeaderDriverNode(GuardedNode):
 
     def _check_stamp(self, stamp_ns: int) -> None:
         expected = (self._step, self._step_ns(self._step)) if self._lockstep else None
-        check_input_stamp(stamp_ns, expected, lambda: self.get_clock().now().nanoseconds,
+        check_input_stamp(stamp_ns, expected, lambda: clock_ns(self.get_clock()),
                           self.config.stale_timeout)
 
     def _unwrapped(self, posture: Posture) -> Posture:
@@ -351,7 +352,7 @@ class LeaderDriverNode(GuardedNode):
         """Publish the status at once (a rejection, a conflict), once started."""
         if self._gate.started:
             self._publish_status(self._step_ns(self._step) if self._lockstep
-                                 else self.get_clock().now().nanoseconds)
+                                 else clock_ns(self.get_clock()))
 
     # --- answering ---------------------------------------------------------------------------
 
@@ -396,7 +397,7 @@ class LeaderDriverNode(GuardedNode):
             self._publish_markers(stamp_ns, inputs)
 
     def _realtime_markers(self) -> None:
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = clock_ns(self.get_clock())
         for raw in self._unread.values():
             self._read_statuses(now_ns, raw)
         self._unread.clear()

@@ -46,6 +46,7 @@ from fwds_kinematics.link import (
     LinkSpec,
     Outcome,
 )
+from fwds_sim.ros.clock import clock_ns
 from fwds_sim.ros.gate import StartGate
 from fwds_sim.ros.inputs import RejectionCounter
 from fwds_sim.ros.origin import GuardedNode
@@ -196,7 +197,7 @@ class LinkNode(GuardedNode):
             stamp_ns = self._stamp(raw)
         except BadMessageError as error:
             self._rejections.reject(self.config.topics.sent, error)
-            self._publish_status(self.get_clock().now().nanoseconds, 0)
+            self._publish_status(clock_ns(self.get_clock()), 0)
             return
         index = self._link.next_index
         if self._lockstep:
@@ -205,7 +206,7 @@ class LinkNode(GuardedNode):
             self._in_flight.put(outcome)
             delivered = self._deliver(self._in_flight.due(index))
         else:
-            received_ns = self.get_clock().now().nanoseconds
+            received_ns = clock_ns(self.get_clock())
             sent_at = (stamp_ns - self._start_ns) / NS_PER_S
             outcome = self._link.send(sent_at)
             self._keep(raw, outcome)
@@ -242,7 +243,7 @@ class LinkNode(GuardedNode):
         self._deliver(self._due_now())
 
     def _due_now(self) -> list[Delivery]:
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = clock_ns(self.get_clock())
         due = []
         while self._wall and self._wall[0][0] <= now_ns:
             due.append(heapq.heappop(self._wall)[-1])
