@@ -35,6 +35,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -145,17 +146,17 @@ class ControllerConfig:
     engine: Engine = DEFAULT_ENGINE
     """Which step functions run the law (:func:`fwds_kinematics.compiled.engine.stepper`)."""
 
-    @property
+    @cached_property
     def link(self) -> LinkTopics:
         """The topics of the follower's posture link."""
         return link_topics(self.common.robot, Carried.POSTURE)
 
-    @property
+    @cached_property
     def posture_topic(self) -> str:
         """Where the leader's postures come from: the leader, or the follower's link."""
         return self.link.delivered if self.linked else self.link.sent
 
-    @property
+    @cached_property
     def control_dt(self) -> float:
         """The law's step (s): ``control_every * dt`` in lockstep, ``1 / rate_hz`` in
         realtime."""

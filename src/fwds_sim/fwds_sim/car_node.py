@@ -24,6 +24,7 @@ Run by hand: ``python -m fwds_sim.car_node --ros-args -p robot:=car1 -p steps:=1
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -94,12 +95,12 @@ class CarConfig:
     engine: Engine
     """Which step functions move the car (:func:`fwds_kinematics.compiled.engine.stepper`)."""
 
-    @property
+    @cached_property
     def link(self) -> LinkTopics:
         """The topics of the car's command link."""
         return link_topics(self.common.robot, Carried.COMMAND)
 
-    @property
+    @cached_property
     def command_topic(self) -> str:
         """Where the commands come from: the controller (or driver), or the command link."""
         return self.link.delivered if self.linked else self.link.sent
