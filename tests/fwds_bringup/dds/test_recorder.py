@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
@@ -32,6 +31,7 @@ from fwds_bringup.launch.graph import Topic
 from fwds_sim.ros.origin import FULL_REFRESH_POLLS
 from fwds_sim.wire.qos import QosKind
 from fwds_sim.wire.time import first_stamp_ns
+from tests.support.graph_support import Endpoint
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
@@ -119,26 +119,19 @@ def test_every_is_due_once_per_period_counted_from_the_last_time_it_was(
     assert later.due() is True
 
 
-@dataclass
-class _Endpoint:
-    node_name: str
-    node_namespace: str
-    endpoint_gid: list[int]
-
-
 class _Graph:
     """The publishers of each topic as the test sets them, and how often each was listed."""
 
     def __init__(self) -> None:
-        self.publishers: dict[str, list[_Endpoint]] = {"/a": [], "/b": []}
+        self.publishers: dict[str, list[Endpoint]] = {"/a": [], "/b": []}
         self.listed: Counter[str] = Counter()
 
-    def get_publishers_info_by_topic(self, topic: str) -> list[_Endpoint]:
+    def get_publishers_info_by_topic(self, topic: str) -> list[Endpoint]:
         self.listed[topic] += 1
         return list(self.publishers[topic])
 
     def add(self, topic: str, node: str, gid: int) -> None:
-        self.publishers[topic].append(_Endpoint(node, "/", [gid] * 16))
+        self.publishers[topic].append(Endpoint(node, "/", [gid] * 16))
 
 
 def test_the_publisher_log_lists_a_topic_when_its_matched_count_changes_and_all_now_and_then(

@@ -3,7 +3,6 @@ test writes: which endpoints it pins, which are conflicts, which messages it tru
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, cast
 
 import pytest
@@ -11,33 +10,27 @@ from rclpy.node import Node
 
 from fwds_sim.ros.origin import FULL_REFRESH_POLLS, TopicGuard, node_of
 from fwds_sim.wire.origin import Conflict, PublisherNote, conflict_values, parse_conflicts
+from tests.support.graph_support import Endpoint
 
 TOPIC = "/formation/leader_posture"
 DRIVER = "/leader_driver"
-
-
-@dataclass
-class _Endpoint:
-    node_name: str
-    node_namespace: str
-    endpoint_gid: list[int]
 
 
 class _Graph:
     """A node's view of the graph: the publishers of each topic, as the test sets them."""
 
     def __init__(self) -> None:
-        self.publishers: list[_Endpoint] = []
+        self.publishers: list[Endpoint] = []
         self.listed = 0
         """How often the publishers were listed."""
 
-    def get_publishers_info_by_topic(self, topic: str) -> list[_Endpoint]:
+    def get_publishers_info_by_topic(self, topic: str) -> list[Endpoint]:
         assert topic == TOPIC
         self.listed += 1
         return list(self.publishers)
 
     def add(self, name: str, gid: int, namespace: str = "/") -> bytes:
-        self.publishers.append(_Endpoint(name, namespace, [gid] * 16))
+        self.publishers.append(Endpoint(name, namespace, [gid] * 16))
         return bytes([gid] * 16)
 
 
@@ -99,7 +92,7 @@ def test_an_unnamed_endpoint_is_a_conflict_only_once_the_trusted_node_is_pinned(
     assert guard.refresh()  # the driver is pinned: the unnamed one is someone else
     (conflict,) = guard.conflicts
     assert (conflict.node, conflict.gid) == ("?", unnamed.hex())
-    graph.publishers[0] = _Endpoint("intruder", "/", [4] * 16)  # the graph names it
+    graph.publishers[0] = Endpoint("intruder", "/", [4] * 16)  # the graph names it
     assert guard.refresh()
     (named,) = guard.conflicts
     assert (named.node, named.since) == ("/intruder", conflict.since)
@@ -126,7 +119,7 @@ def test_a_poll_finds_a_publisher_the_count_misses_within_the_full_refresh(match
     graph.add("leader_driver", 1)
     guard.poll(matched)
     if matched == 1:  # the driver restarted between two polls: a new GID
-        graph.publishers[0] = _Endpoint("leader_driver", "/", [2] * 16)
+        graph.publishers[0] = Endpoint("leader_driver", "/", [2] * 16)
     else:  # another one, whose QoS the subscription does not match
         graph.add("intruder", 3)
     found = [guard.poll(matched) for _ in range(FULL_REFRESH_POLLS)]
@@ -140,13 +133,13 @@ def test_a_poll_keeps_looking_while_a_foreign_publisher_is_not_named() -> None:
     graph.add("leader_driver", 1)
     graph.add("_NODE_NAME_UNKNOWN_", 4, "_NODE_NAMESPACE_UNKNOWN_")
     assert guard.poll(2)
-    graph.publishers[1] = _Endpoint("intruder", "/", [4] * 16)  # the graph names it
+    graph.publishers[1] = Endpoint("intruder", "/", [4] * 16)  # the graph names it
     assert guard.poll(2) and guard.conflicts[0].node == "/intruder"
 
 
 def test_nodes_are_named_with_their_namespace() -> None:
-    assert node_of(cast(Any, _Endpoint("car", "/fleet", []))) == "/fleet/car"
-    assert node_of(cast(Any, _Endpoint("car", "/", []))) == "/car"
+    assert node_of(cast(Any, Endpoint("car", "/fleet", []))) == "/fleet/car"
+    assert node_of(cast(Any, Endpoint("car", "/", []))) == "/car"
 
 
 def test_conflicts_say_who_and_since_when_in_one_value_and_read_back() -> None:
