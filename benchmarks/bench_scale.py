@@ -3,8 +3,8 @@
 - Lockstep steps/s for each follower count and layout (runs of one count alternate the
   layouts, repeated, so a drift in the machine's speed touches them alike; median and range),
   beside the protocol floor (:mod:`protocol_floor`: stand-ins carrying the same messages
-  between one process per node, doing nothing else) and the raw ping-pong round trip, all
-  measured in the same invocation.
+  between one process per node, doing nothing else; measured in each round after its layouts,
+  median and range) and the raw ping-pong round trip, all in the same invocation.
 - Realtime capacity (cars 100 Hz, controllers 50 Hz): per follower count and layout, the
   command latency p50/p99/max, the commands later than one controller period, CPU (% of one
   core) and resident memory per robot, the total memory, the time from start to the start
@@ -136,7 +136,7 @@ def _counts(text: str) -> list[int]:
 
 
 def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
-                    floors: dict[int, float | None],
+                    floors: dict[int, list[float]],
                     layouts: Sequence[Layout], steps: dict[int, int], repeats: int) -> None:
     print(f"\nlockstep steps/s, median of {repeats} up to leader + 5, one run beyond (range)")
     print("| followers | steps | " + " | ".join(layout.value for layout in layouts)
@@ -149,10 +149,12 @@ def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
                  f"{max(rates[n, layout]):.0f})" if layout in medians
                  else "failed" if (n, layout) in rates else "not run"
                  for layout in layouts]
-        floor = floors[n]
+        measured = floors[n]
+        floor = statistics.median(measured) if measured else None
         best = f"{floor / max(medians.values()):.2f}" if medians and floor else "-"
-        print(f"| {n} | {steps[n]} | " + " | ".join(cells)
-              + f" | {'-' if floor is None else f'{floor:.0f}'} | {best} |")
+        floor_cell = ("-" if floor is None else f"{floor:.0f}" if len(measured) == 1
+                      else f"{floor:.0f} ({min(measured):.0f}-{max(measured):.0f})")
+        print(f"| {n} | {steps[n]} | " + " | ".join(cells) + f" | {floor_cell} | {best} |")
 
 
 def _capacity_table(capacity: dict[tuple[int, Layout], Capacity | Failed],
@@ -222,7 +224,7 @@ def main() -> None:
     layouts = _layouts(args.layouts)
     engine = Engine(args.engine)
     rates: dict[tuple[int, Layout], list[float]] = {}
-    floors: dict[int, float | None] = {}
+    floors: dict[int, list[float]] = {}
     capacity: dict[tuple[int, Layout], Capacity | Failed] = {}
     # Fewer steps for a bigger formation, whose steps take proportionally longer, and one run
     # past leader + 5 (their start alone takes up to minutes).
@@ -230,7 +232,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench_scale_") as tmp:
         folder = Path(tmp)
         for n, count in steps.items():
-            for _ in range(args.repeats if n <= 5 else 1):
+            floors[n] = []
+            # The floor in each round, after its layouts: the machine's speed drifts by a
+            # fifth within an invocation, so one floor for all rounds skews the ratio.
+            for round_ in range(args.repeats if n <= 5 else 1):
                 for layout in layouts:
                     if layout is Layout.PER_NODE and n > PER_NODE_MAX:
                         continue
@@ -238,17 +243,16 @@ def main() -> None:
                     rates.setdefault((n, layout), []).extend(() if rate is None else (rate,))
                     print(f"lockstep, {n} followers, {layout.value}: {rate} steps/s",
                           flush=True)
-            floor_folder = folder / f"floor_{n}"
-            floor_folder.mkdir()
-            floors[n] = None
-            if n > PER_NODE_MAX:
-                continue  # the floor is one stand-in process per node
-            try:
-                floors[n] = floor_rate(scenario(n, count * 0.01), floor_folder)
-            except SystemExit as error:  # its stand-ins did not all match in time
-                floors[n] = None
-                print(f"protocol floor, {n} followers: {error}")
-            print(f"protocol floor, {n} followers: {floors[n]} steps/s", flush=True)
+                if n > PER_NODE_MAX:
+                    continue  # the floor is one stand-in process per node
+                floor_folder = folder / f"floor_{n}_{round_}"
+                floor_folder.mkdir()
+                try:
+                    floors[n].append(floor_rate(scenario(n, count * 0.01), floor_folder))
+                    print(f"protocol floor, {n} followers: {floors[n][-1]:.0f} steps/s",
+                          flush=True)
+                except SystemExit as error:  # its stand-ins did not all match in time
+                    print(f"protocol floor, {n} followers: {error}")
         for layout in layouts:
             for n in _counts(args.realtime_followers):
                 capacity[n, layout] = realtime_capacity(n, args.seconds, layout,
