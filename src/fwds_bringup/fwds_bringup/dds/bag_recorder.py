@@ -38,8 +38,8 @@ from fwds_bringup.bag.keys import PUBLISHERS_KEY
 from fwds_bringup.dds.session import message_class
 from fwds_bringup.launch.graph import RECORDER, Topic
 from fwds_sim.ros.origin import (
-    FULL_REFRESH_POLLS,
     GuardedSubscription,
+    MatchedWatch,
     TopicGuard,
     gid_hex,
     node_of,
@@ -91,11 +91,11 @@ class PublisherLog:
     every :data:`PUBLISHER_POLL` s): its node, GID, first and last sight, and whether the run
     started it (``expected``: topic -> the nodes, fully qualified, that publish it).
 
-    A poll lists a topic's publishers from the graph when the publishers its subscription
-    matched (``matched(topic)``) changed in number, and every topic every
-    :data:`~fwds_sim.ros.origin.FULL_REFRESH_POLLS`-th poll; the publishers of a topic whose
-    count stayed are seen again as they were (a graph query is ~0.3 ms with dozens of nodes,
-    and a run has three topics a robot)."""
+    A poll lists a topic's publishers from the graph when its
+    :class:`~fwds_sim.ros.origin.MatchedWatch` says so (the publishers its subscription
+    matched, ``matched(topic)``, changed in number, or the watch's full-refresh poll has come);
+    the publishers of another topic are seen again as they were (a graph query is ~0.3 ms with
+    dozens of nodes, and a run has three topics a robot)."""
 
     def __init__(self, node: Node, topics: Sequence[str],
                  expected: Mapping[str, Sequence[str]], matched: Callable[[str], int]) -> None:
@@ -104,9 +104,9 @@ class PublisherLog:
         self._expected = expected
         self._matched = matched
         self._seen: dict[tuple[str, bytes], PublisherNote] = {}
-        self._listed: dict[str, tuple[int, list[tuple[str, bytes]]]] = {}
-        """Each topic's matched count when it was last listed, and the publishers listed."""
-        self._polls = 0
+        self._watches = {topic: MatchedWatch() for topic in topics}
+        self._listed: dict[str, list[tuple[str, bytes]]] = {}
+        """Each topic's publishers at its last listing."""
         self._poll = Every(PUBLISHER_POLL, now=True)
 
     def poll(self, *, now: bool = False) -> None:
@@ -114,15 +114,9 @@ class PublisherLog:
         if not (self._poll.due() or now):
             return
         seen_at = utc_now()
-        self._polls += 1
-        every = now or self._polls >= FULL_REFRESH_POLLS
-        if every:
-            self._polls = 0
         for topic in self._topics:
-            matched = self._matched(topic)
-            count, keys = self._listed.get(topic, (-1, []))
-            if not every and count == matched:
-                for key in keys:
+            if not self._watches[topic].due(self._matched(topic), force=now):
+                for key in self._listed[topic]:
                     self._seen[key] = replace(self._seen[key], last_seen=seen_at)
                 continue
             keys = []
@@ -134,7 +128,7 @@ class PublisherLog:
                     topic, node, gid_hex(key[1]), note.first_seen if note else seen_at,
                     seen_at, node in self._expected.get(topic, ()))
                 keys.append(key)
-            self._listed[topic] = (matched, keys)
+            self._listed[topic] = keys
 
     def yaml(self) -> str:
         """The notes as the bag's metadata holds them (:data:`PUBLISHERS_KEY`)."""

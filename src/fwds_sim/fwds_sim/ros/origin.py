@@ -47,6 +47,28 @@ UNKNOWN_NODE = "?"
 ROS graph's own discovery says which node it belongs to."""
 
 
+class MatchedWatch:
+    """When a topic's publishers are worth listing from the graph again: its subscription's
+    matched count changed since the last listing, or :data:`FULL_REFRESH_POLLS` polls have
+    passed since (a publisher whose QoS never matches, or one replaced by another between two
+    polls, leaves the count as it was)."""
+
+    def __init__(self) -> None:
+        self._count = -1
+        """The matched count at the last listing."""
+        self._polls = 0
+        """Polls since then."""
+
+    def due(self, matched: int, *, force: bool = False) -> bool:
+        """One poll with ``matched`` publishers: whether to list them (always with
+        ``force``)."""
+        self._polls += 1
+        if not force and matched == self._count and self._polls < FULL_REFRESH_POLLS:
+            return False
+        self._count, self._polls = matched, 0
+        return True
+
+
 def node_of(info: TopicEndpointInfo) -> str:
     """An endpoint's node, fully qualified (``/namespace/name``), or :data:`UNKNOWN_NODE`."""
     if info.node_name == "_NODE_NAME_UNKNOWN_":
@@ -76,10 +98,7 @@ class TopicGuard:
         self.trusted = trusted
         self.pinned: dict[bytes, str] = {}
         self._foreign: dict[bytes, Conflict] = {}
-        self._count = -1
-        """The matched publishers at the last :meth:`refresh` by :meth:`poll`."""
-        self._polls = 0
-        """Polls since then."""
+        self._watch = MatchedWatch()
 
     def identify(self) -> int:
         """Pin the trusted nodes' endpoints not pinned yet; how many are pinned."""
@@ -103,13 +122,9 @@ class TopicGuard:
         """:meth:`refresh` if the subscription's ``matched`` publishers changed in number since
         the last one, while a trusted node is not pinned or a foreign publisher's node not
         named, and every :data:`FULL_REFRESH_POLLS`-th time; whether the conflicts changed."""
-        self._polls += 1
         settled = (set(self.trusted) <= set(self.pinned.values())
                    and all(c.node != UNKNOWN_NODE for c in self._foreign.values()))
-        if settled and matched == self._count and self._polls < FULL_REFRESH_POLLS:
-            return False
-        self._count, self._polls = matched, 0
-        return self.refresh()
+        return self._watch.due(matched, force=not settled) and self.refresh()
 
     def refresh(self) -> bool:
         """Look at the topic's publishers again; whether its conflicts changed."""
