@@ -116,23 +116,16 @@ def read_payloads(bag: Path) -> dict[str, bytes]:
     return found
 
 
-class StandIn:
-    """One stand-in node: its node's publishers and raw subscriptions, the gate, and what to
-    do with each message (``on_message(topic, raw)``) and at the start (``on_start()``)."""
+class Wired:
+    """A stand-in's node: the publishers and raw subscriptions of the node ``name`` of
+    ``everyone`` (``launch.graph.graph``), with the nodes' QoS, each message handed to
+    ``on_message(topic, raw)``. Made once the context is initialised."""
 
-    def __init__(self, name: str, everyone: Sequence[Endpoints], scenario: Scenario,
-                 templates: dict[str, bytes]) -> None:
-        # Not rclpy's SIGINT handler: it shuts the context down under a publishing callback.
-        init(signal_handler_options=SignalHandlerOptions.NO)
+    def __init__(self, name: str, everyone: Sequence[Endpoints], scenario: Scenario) -> None:
         endpoints = next(e for e in everyone if e.node == name)
         self.name = name
         self.node = Node(f"floor_{self.name}")
-        self.executor = EventsExecutor()
-        self.executor.add_node(self.node)
-        self.templates = templates
         self.on_message: Callable[[str, bytes], None] = lambda topic, raw: None
-        self.on_start: Callable[[], None] = lambda: None
-        self.started = False
         kinds = {t.name: t for t in topics(scenario)}
         self.publishers: dict[str, Any] = {}
         self._waits: list[tuple[Callable[[], int], int]] = []
@@ -148,11 +141,32 @@ class StandIn:
                 _qos(kinds[topic].qos), raw=True)
             writers = sum(topic in e.publishes for e in everyone)
             self._waits.append((sub.get_publisher_count, writers))
-        self.ready_pub = self.node.create_publisher(String, READY, GATE_QOS)
-        self._start_sub = self.node.create_subscription(String, START, self._start, GATE_QOS)
 
     def _handler(self, topic: str) -> Callable[[bytes], None]:
         return lambda raw: self.on_message(topic, raw)
+
+    def matched(self) -> bool:
+        """Every publisher and subscription has matched all of its counterparts."""
+        return all(count() >= wanted for count, wanted in self._waits)
+
+
+class StandIn(Wired):
+    """One stand-in node in a process of its own: its node's publishers and raw subscriptions,
+    the gate, and what to do with each message (``on_message(topic, raw)``) and at the start
+    (``on_start()``)."""
+
+    def __init__(self, name: str, everyone: Sequence[Endpoints], scenario: Scenario,
+                 templates: dict[str, bytes]) -> None:
+        # Not rclpy's SIGINT handler: it shuts the context down under a publishing callback.
+        init(signal_handler_options=SignalHandlerOptions.NO)
+        super().__init__(name, everyone, scenario)
+        self.executor = EventsExecutor()
+        self.executor.add_node(self.node)
+        self.templates = templates
+        self.on_start: Callable[[], None] = lambda: None
+        self.started = False
+        self.ready_pub = self.node.create_publisher(String, READY, GATE_QOS)
+        self._start_sub = self.node.create_subscription(String, START, self._start, GATE_QOS)
 
     def publish(self, topic: str, step: int) -> None:
         """``topic``'s recorded message, stamped ``step`` (the markers as recorded: a
@@ -160,10 +174,6 @@ class StandIn:
         template = self.templates[topic]
         self.publishers[topic].publish(template if topic == MARKERS_TOPIC
                                        else _stamped(template, step))
-
-    def matched(self) -> bool:
-        """Every publisher and subscription has matched all of its counterparts."""
-        return all(count() >= wanted for count, wanted in self._waits)
 
     def _start(self, msg: String) -> None:
         if not self.started:

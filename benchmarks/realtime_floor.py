@@ -44,19 +44,24 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from protocol_floor import PAYLOADS_BAG, READY, SCENARIO_FILE, START, read_payloads, write_payloads
+from protocol_floor import (
+    PAYLOADS_BAG,
+    READY,
+    SCENARIO_FILE,
+    START,
+    Wired,
+    read_payloads,
+    write_payloads,
+)
 from rclpy import init
 from rclpy.experimental.events_executor import EventsExecutor
-from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from std_msgs.msg import String
 
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
-from fwds_bringup.dds.session import message_class
 from fwds_bringup.launch.graph import (
     LEADER_NODE,
     Endpoints,
@@ -64,11 +69,10 @@ from fwds_bringup.launch.graph import (
     controller_node,
     graph,
     robot_names,
-    topics,
 )
 from fwds_bringup.scenario.generate import Shape, new_scenario
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
-from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
+from fwds_sim.ros.qos import GATE_QOS
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
@@ -100,36 +104,16 @@ def _stamped(template: bytes, stamp_ns: int) -> bytes:
     return bytes(data)
 
 
-class StandIn:
+class StandIn(Wired):
     """One stand-in node on a shared executor: its node's publishers and raw subscriptions,
     what it does with each message, and what it counts it published."""
 
     def __init__(self, endpoints: Endpoints, everyone: Sequence[Endpoints], scenario: Scenario,
                  templates: dict[str, bytes]) -> None:
-        self.name = endpoints.node
-        self.node = Node(f"floor_{self.name}")
+        super().__init__(endpoints.node, everyone, scenario)
         self.templates = templates
-        self.on_message: Callable[[str, bytes], None] = lambda topic, raw: None
         self.on_start: Callable[[], None] = lambda: None
         self.published: Counter[str] = Counter()
-        kinds = {t.name: t for t in topics(scenario)}
-        self.publishers: dict[str, Any] = {}
-        self._waits: list[tuple[Callable[[], int], int]] = []
-        for topic in endpoints.publishes:
-            pub = self.node.create_publisher(message_class(kinds[topic].msgtype), topic,
-                                             DATA_QOS)
-            self.publishers[topic] = pub
-            self._waits.append((pub.get_subscription_count,
-                                sum(topic in e.subscribes for e in everyone)))
-        for topic in endpoints.subscribes:
-            sub = self.node.create_subscription(
-                message_class(kinds[topic].msgtype), topic, self._handler(topic), DATA_QOS,
-                raw=True)
-            self._waits.append((sub.get_publisher_count,
-                                sum(topic in e.publishes for e in everyone)))
-
-    def _handler(self, topic: str) -> Callable[[bytes], None]:
-        return lambda raw: self.on_message(topic, raw)
 
     def publish(self, topic: str, stamp_ns: int) -> None:
         """``topic``'s recorded message stamped ``stamp_ns`` (the markers as recorded)."""
@@ -137,10 +121,6 @@ class StandIn:
         self.publishers[topic].publish(template if topic == MARKERS_TOPIC
                                        else _stamped(template, stamp_ns))
         self.published[topic] += 1
-
-    def matched(self) -> bool:
-        """Every publisher and subscription has matched all of its counterparts."""
-        return all(count() >= wanted for count, wanted in self._waits)
 
 
 class Timers:
