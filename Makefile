@@ -68,13 +68,18 @@ system-packages:
 	  { apt-get update >/dev/null 2>&1 && \
 	    apt-get install -y --no-install-recommends $$missing >/dev/null 2>&1; }
 
-# Two sessions: the tests that start no DDS on two workers (independent of each other), then
-# the tests over DDS one at a time (a realtime run's timing is what they check, so nothing else
-# shares the two cores with them). Both run even when the first fails; either failing fails
-# the target. The slowest of each are listed at its end: where the CI's time goes.
+# Three sessions: the tests that start no DDS on two workers (independent of each other); the
+# engine-equality tests again at each lower numpy dispatch level this CPU allows (numpy's sine
+# rounds differently at each; tests/support/dispatch.py); then the tests over DDS one at a time
+# (a realtime run's timing is what they check, so nothing else shares the two cores with them).
+# All run even when one fails; any failing fails the target. The slowest of each are listed
+# at its end: where the CI's time goes.
 test: setup system-packages
 	cd "$(ROOT)" && failed=0; \
 	  ./fwds-env pytest -m "not dds" -n 2 --durations=15 || failed=$$?; \
+	  while read -r level; do \
+	    NPY_DISABLE_CPU_FEATURES="$$level" ./fwds-env pytest -m engines -n 2 -q || failed=$$?; \
+	  done < <(./fwds-env python -m tests.support.dispatch); \
 	  ./fwds-env pytest -m dds --durations=15 || failed=$$?; \
 	  exit $$failed
 

@@ -29,6 +29,14 @@ if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
 
 
+def pytest_report_header() -> str:
+    """The numpy dispatch level the engine-equality tests ran at (``make test`` runs them at
+    every level the CPU allows, tests.support.dispatch)."""
+    from tests.support.dispatch import describe
+
+    return f"numpy dispatch: {describe()}"
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The lint tests first: mypy is the longest single test, and started last it would keep
     one of ``make test-fast``'s two workers busy alone at the end."""

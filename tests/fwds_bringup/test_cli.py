@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import subprocess
 from collections.abc import Callable
@@ -13,6 +14,8 @@ import yaml
 
 from fwds_bringup.analysis.pipeline import analyse
 from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.format import TYPESTORE
+from fwds_bringup.bag.reader import read_bag
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, VERBS, build_parser, main
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError, RunError, RunFailedError
 from fwds_bringup.verbs import info as info_verb
@@ -23,7 +26,8 @@ from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.reference import ReferenceKind
 from fwds_sim.wire.contract import RunMode
 from fwds_sim.wire.qos import RealtimeInputs
-from tests.support.bringup_support import diverging_scenario, short_scenario
+from tests.support.bringup_support import assert_same_tree, diverging_scenario, short_scenario
+from tests.support.engine_support import FLOOR
 from tests.support.metrics_support import valid_document
 
 
@@ -99,7 +103,18 @@ def test_the_verbs_choice_lists_are_the_values_of_the_enums_they_name() -> None:
     assert tuple(reading.value for reading in RealtimeInputs) == REALTIME_INPUTS
 
 
-def test_sim_on_either_engine_writes_the_same_bag_and_metrics(tmp_path: Path) -> None:
+def _decoded(bag: Path) -> list[tuple[str, int, object]]:
+    """Every message of ``bag`` as (topic, log time, decoded message)."""
+    read = read_bag(bag)
+    types = {t.name: t.msgtype for t in read.topics}
+    return [(m.topic, m.log_ns, TYPESTORE.deserialize_cdr(m.raw, types[m.topic]))
+            for m in read.messages]
+
+
+@pytest.mark.engines
+def test_sim_on_either_engine_writes_bags_and_metrics_equal_within_the_engines_promise(
+        tmp_path: Path) -> None:
+    # The default scenario's loop is stable: its promise is the floor (engine_support).
     scenario = short_scenario(tmp_path, "default", 2.0)
     runs = {}
     for engine in ("numba", "numpy"):
@@ -107,8 +122,21 @@ def test_sim_on_either_engine_writes_the_same_bag_and_metrics(tmp_path: Path) ->
         assert main(["sim", str(scenario), "--out", str(out), "--engine", engine,
                      "--no-figures"]) == EXIT_OK
         runs[engine] = out
+    assert_same_tree(_decoded(runs["numba"] / "bag"), _decoded(runs["numpy"] / "bag"),
+                     "bag", tolerance=FLOOR)
+    assert_same_tree(json.loads((runs["numba"] / "metrics.json").read_text()),
+                     json.loads((runs["numpy"] / "metrics.json").read_text()),
+                     "metrics", tolerance=FLOOR)
+
+
+def test_sim_on_one_engine_writes_the_same_bytes_run_after_run(tmp_path: Path) -> None:
+    scenario = short_scenario(tmp_path, "default", 2.0)
+    for run in ("first", "second"):
+        assert main(["sim", str(scenario), "--out", str(tmp_path / run),
+                     "--no-figures"]) == EXIT_OK
     for name in ("bag/bag.mcap", "metrics.json"):
-        assert (runs["numba"] / name).read_bytes() == (runs["numpy"] / name).read_bytes()
+        assert (tmp_path / "first" / name).read_bytes() == (
+            tmp_path / "second" / name).read_bytes()
 
 
 def test_sim_refuses_an_engine_it_does_not_have(capsys: pytest.CaptureFixture[str]) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -64,23 +65,43 @@ def diverging_scenario(folder: Path) -> Path:
     return scenario
 
 
-def assert_same_tree(a: object, b: object, where: str = "run") -> None:
-    """Exact equality of two trees of dataclasses, dicts, sequences and arrays (arrays bit for
-    bit, of one dtype, NaN equal to NaN); ``where`` names the first difference."""
+def _number(text: str, where: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise AssertionError(f"{where}: {text!r} differs and is not a number") from None
+
+
+def assert_same_tree(a: object, b: object, where: str = "run", *,
+                     tolerance: float = 0.0) -> None:
+    """Equality of two trees of dataclasses, dicts, sequences and arrays (arrays of one dtype,
+    NaN equal to NaN): exact (bit for bit), or floats, and strings that are numbers, within
+    ``tolerance`` (absolute); ``where`` names the first difference."""
     if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        assert type(b) is type(a), where
         for field in dataclasses.fields(a):
             assert_same_tree(getattr(a, field.name), getattr(b, field.name),
-                             f"{where}.{field.name}")
+                             f"{where}.{field.name}", tolerance=tolerance)
     elif isinstance(a, dict):
         assert isinstance(b, dict) and list(a) == list(b), where
         for key in a:
-            assert_same_tree(a[key], b[key], f"{where}[{key!r}]")
+            assert_same_tree(a[key], b[key], f"{where}[{key!r}]", tolerance=tolerance)
     elif isinstance(a, tuple | list):
         assert type(b) is type(a) and len(a) == len(b), where
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            assert_same_tree(x, y, f"{where}[{i}]")
+            assert_same_tree(x, y, f"{where}[{i}]", tolerance=tolerance)
     elif isinstance(a, np.ndarray):
         assert isinstance(b, np.ndarray) and a.dtype == b.dtype, where
-        np.testing.assert_array_equal(a, b, err_msg=where, strict=True)
+        if tolerance and a.dtype.kind == "f":
+            np.testing.assert_allclose(b, a, rtol=0.0, atol=tolerance, err_msg=where,
+                                       strict=True)
+        else:
+            np.testing.assert_array_equal(a, b, err_msg=where, strict=True)
+    elif isinstance(a, float) and isinstance(b, float) and tolerance:
+        assert a == b or abs(a - b) <= tolerance or (math.isnan(a) and math.isnan(b)), (
+            f"{where}: {a!r} against {b!r}")
+    elif isinstance(a, str) and isinstance(b, str) and tolerance and a != b:
+        # Numbers written as text (a /diagnostics value) compare as the numbers they are.
+        assert_same_tree(_number(a, where), _number(b, where), where, tolerance=tolerance)
     else:
         assert a == b, where

@@ -1,7 +1,9 @@
 """The compiled engine against the numpy reference: every sample of every series of the
-:class:`SimResult` equal to 1e-12, on every shipped scenario (scalar and vectorised), on every
-controller and reference with both car models, and with a conventional leader held every few
-steps; a formation it cannot run falls back to numpy, saying so."""
+:class:`SimResult` within the engines' promise (tests/support/engine_support.py: 1e-12, or a
+bound from the case's own sensitivity to an ulp where the loop amplifies rounding), on every
+shipped scenario (scalar and vectorised), on every controller and reference with both car
+models, and with a conventional leader held every few steps; a formation it cannot run falls
+back to numpy, saying so."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import pytest
 
 from fwds_bringup.scenario.scenario import Scenario, default_controller, load_scenario
 from fwds_bringup.scenario.shipped import resolve, shipped_names
-from fwds_kinematics.batch import InitialState, SimResult, Timing, simulate
+from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
 from fwds_kinematics.compiled.driver import simulate_compiled
 from fwds_kinematics.compiled.engine import Engine, run
 from fwds_kinematics.controllers import ControllerName
@@ -24,9 +26,11 @@ from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight, Turn
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.state import ModelKind, Posture
+from tests.support.engine_support import FLOOR, beyond_promise, nudged_followers, sensitivities
 from tests.support.kinematics_support import follower_spec, formation_behind
 
-TOLERANCE = 1e-12
+pytestmark = pytest.mark.engines
+
 SCALAR_SECONDS = 4.0
 """Shipped scenarios are cut to this length for the fast set (the slow test runs them whole)."""
 BATCH_SECONDS = 2.0
@@ -51,23 +55,23 @@ def series(result: SimResult) -> dict[str, np.ndarray]:
     return found
 
 
-def differences(expected: SimResult, got: SimResult) -> dict[str, float]:
-    """The series whose samples differ by more than TOLERANCE (NaN equal to NaN), by how much;
-    a series missing, of another shape or dtype counts as infinitely different."""
-    want, have = series(expected), series(got)
-    found: dict[str, float] = {}
-    for path, a in want.items():
-        b = have.get(path)
-        if b is None or b.shape != a.shape or b.dtype != a.dtype:
-            found[path] = math.inf
-            continue
-        x, y = a.astype(np.float64), b.astype(np.float64)
-        gap = np.where(np.isnan(x) & np.isnan(y), 0.0, np.abs(x - y))
-        worst = float(np.max(gap, initial=0.0)) if not np.isnan(gap).any() else math.inf
-        if worst > TOLERANCE:
-            found[path] = worst
-    found.update({path: math.inf for path in have.keys() - want.keys()})
-    return found
+def differences(expected: SimResult, got: SimResult,
+                nudged: SimResult | None = None) -> dict[str, tuple[float, float]]:
+    """The series of ``got`` beyond the promise from ``expected``, with (gap, bound): the
+    bound from the sensitivity ``nudged`` (the numpy run from postures an ulp away) shows,
+    the floor without it."""
+    want = series(expected)
+    spread = {} if nudged is None else sensitivities(want, series(nudged))
+    assert all(math.isfinite(s) for s in spread.values()), spread
+    return beyond_promise(want, series(got), spread)
+
+
+def engines_part(formation: Formation, initial: InitialState,
+                 timing: Timing) -> dict[str, tuple[float, float]]:
+    """Where the compiled run of a case breaks the promise from the numpy one."""
+    expected = simulate(formation, initial, timing)
+    nudged = simulate(formation, nudged_followers(initial), timing)
+    return differences(expected, simulate_compiled(formation, initial, timing), nudged)
 
 
 def spread(scenario: Scenario, count: int) -> InitialState:
@@ -102,12 +106,22 @@ def test_the_series_comparison_sees_a_difference_of_one_part_in_a_billion() -> N
     assert set(differences(result, changed)) == {"result.followers[0].position_error"}
 
 
+def test_the_bound_widens_for_a_loop_that_amplifies_rounding_and_not_for_a_stable_one() -> None:
+    widest = {}
+    for name in ("default", "paper_simulation"):  # backstepping; the printed law, unstable
+        scenario = shorter(name, BATCH_SECONDS)
+        initial = spread(scenario, BATCH)
+        run = series(simulate(scenario.formation, initial, scenario.timing))
+        nudged = series(simulate(scenario.formation, nudged_followers(initial),
+                                 scenario.timing))
+        widest[name] = max(sensitivities(run, nudged).values())
+    assert widest["default"] < FLOOR < 1e3 * FLOOR < widest["paper_simulation"]
+
+
 @pytest.mark.parametrize("name", shipped_names())
 def test_one_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
     scenario = shorter(name, SCALAR_SECONDS)
-    expected = simulate(scenario.formation, scenario.initial, scenario.timing)
-    assert differences(expected, simulate_compiled(scenario.formation, scenario.initial,
-                                                   scenario.timing)) == {}
+    assert engines_part(scenario.formation, scenario.initial, scenario.timing) == {}
 
 
 @pytest.mark.parametrize("name", _fast_first(shipped_names()))
@@ -115,18 +129,17 @@ def test_a_batch_of_a_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> N
     scenario = shorter(name, BATCH_SECONDS)
     initial = spread(scenario, BATCH)
     expected = simulate(scenario.formation, initial, scenario.timing)
+    nudged = simulate(scenario.formation, nudged_followers(initial), scenario.timing)
     got = simulate_compiled(scenario.formation, initial, scenario.timing)
     assert got.followers[0].car.posture.x.shape == (scenario.timing.steps + 1, BATCH)
-    assert differences(expected, got) == {}
+    assert differences(expected, got, nudged) == {}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", shipped_names())
 def test_a_whole_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
     scenario = load_scenario(resolve(name))
-    expected = simulate(scenario.formation, scenario.initial, scenario.timing)
-    assert differences(expected, simulate_compiled(scenario.formation, scenario.initial,
-                                                   scenario.timing)) == {}
+    assert engines_part(scenario.formation, scenario.initial, scenario.timing) == {}
 
 
 LAW_CASES = [
@@ -148,9 +161,7 @@ def test_every_law_on_either_reference_runs_compiled_as_on_numpy_for_both_car_mo
     kinds = {f.robot.model for f in scenario.formation.followers}
     assert kinds == {ModelKind.CONVENTIONAL, ModelKind.FWDS}
     for initial in (scenario.initial, spread(scenario, 3)):
-        expected = simulate(scenario.formation, initial, scenario.timing)
-        got = simulate_compiled(scenario.formation, initial, scenario.timing)
-        assert differences(expected, got) == {}
+        assert engines_part(scenario.formation, initial, scenario.timing) == {}
 
 
 def test_a_conventional_leader_on_every_segment_held_every_three_steps_runs_as_on_numpy(
@@ -169,9 +180,8 @@ def test_a_conventional_leader_on_every_segment_held_every_three_steps_runs_as_o
     initial = InitialState(Posture.of(0.0, 0.0, 0.0, 0.0), (
         Posture.of(-1.5, 0.5, 0.2, 0.0), Posture.of(-1.5, -0.5, -0.2, 0.1),
         Posture.of(np.array([-2.0, -3.5]), 0.0, 0.0, 0.0)))
-    expected = simulate(formation, initial, timing)
-    assert differences(expected, simulate_compiled(formation, initial, timing)) == {}
-    assert expected.leader.saturated.any()
+    assert engines_part(formation, initial, timing) == {}
+    assert simulate(formation, initial, timing).leader.saturated.any()
 
 
 def test_a_batch_the_compiled_engine_cannot_run_falls_back_to_numpy_and_says_so() -> None:

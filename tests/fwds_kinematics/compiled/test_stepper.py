@@ -1,9 +1,9 @@
 """The nodes' step functions on the compiled kernels against numpy's: a car's advance and
 saturation, a follower's start and control step (command, memory, report) and its prediction
 of the leader, equal to 1e-12 on
-random postures with every law on either reference and car model, over many steps of one
-closed loop, with non-finite commands and a latched divergence; what the kernels do not cover
-steps on numpy, saying so."""
+random postures with every law on either reference and car model; over many steps of one
+closed loop within the engines' promise (tests/support/engine_support.py); with non-finite
+commands and a latched divergence; what the kernels do not cover steps on numpy, saying so."""
 
 from __future__ import annotations
 
@@ -21,9 +21,11 @@ from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.reference import ReferenceKind, TrailerState
 from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
+from tests.support.engine_support import FLOOR, beyond_promise, by_series, nudged, sensitivities
 from tests.support.kinematics_support import WHEELBASE, follower_spec
 
-TOLERANCE = 1e-12
+pytestmark = pytest.mark.engines
+
 DT = 0.01
 CASES = list(itertools.product(ControllerName, ReferenceKind, ModelKind))
 
@@ -44,8 +46,8 @@ def assert_same(expected: object, got: object) -> None:
     assert want.keys() == have.keys()
     gaps = {k: abs(want[k] - have[k]) for k in want
             if not (math.isnan(want[k]) and math.isnan(have[k]))}
-    assert all(g <= TOLERANCE for g in gaps.values()), {k: g for k, g in gaps.items()
-                                                       if not g <= TOLERANCE}
+    assert all(g <= FLOOR for g in gaps.values()), {k: g for k, g in gaps.items()
+                                                   if not g <= FLOOR}
 
 
 @pytest.fixture(scope="module")
@@ -97,13 +99,15 @@ def test_a_closed_loop_of_compiled_steps_follows_the_numpy_one(
         compiled: Stepper, law: ControllerName, reference: ReferenceKind,
         kind: ModelKind) -> None:
     """300 steps of a follower behind a turning leader, each engine on its own state: the
-    memory carried (trailer, frame, switches) and the cars stay equal."""
+    memory carried (trailer, frame, switches) and the cars stay within the promise, the
+    sensitivity measured by the numpy loop from a car an ulp away."""
     spec = follower_spec(law, Slot(1.9, -0.7), kind, reference=reference)
     robot = RobotParams(kind, 0.6)
     lead, pose = Posture.of(0.0, 0.0, 0.0, 0.3), Posture.of(-1.5, 1.0, 0.4, 0.0)
-    states = {}
-    for steps in (NUMPY_STEPPER, compiled):
-        leader, car = lead, pose
+    runs = [(NUMPY_STEPPER, pose), (NUMPY_STEPPER, nudged(pose)), (compiled, pose)]
+    traces = []
+    for steps, car in runs:
+        leader = lead
         motion = LeaderMotion(leader, np.asarray(1.0), np.asarray(0.05), 0.6, kind)
         memory = steps.start(spec, motion, car)
         trace = []
@@ -113,8 +117,9 @@ def test_a_closed_loop_of_compiled_steps_follows_the_numpy_one(
             car = steps.advance(spec.robot, car, command, DT).posture
             leader = steps.advance(robot, leader, DriveInput.of(1.0, 0.05), DT).posture
             trace.append((command, memory, report, car))
-        states[steps.engine] = trace
-    assert_same(tuple(states[Engine.NUMPY]), tuple(states[Engine.NUMBA]))
+        traces.append(by_series(leaves(tuple(trace))))
+    expected, moved, got = traces
+    assert beyond_promise(expected, got, sensitivities(expected, moved)) == {}
 
 
 @pytest.mark.parametrize("kind", list(ModelKind))
