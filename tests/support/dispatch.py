@@ -10,17 +10,20 @@ when numpy already runs at its baseline).
 
 from __future__ import annotations
 
-from numpy._core._multiarray_umath import (  # type: ignore[attr-defined]
-    __cpu_baseline__,
-    __cpu_dispatch__,
-    __cpu_features__,
-)
+import importlib
+
+# numpy's own record of its build's targets and of what this CPU has (numpy.show_runtime
+# prints the same).
+_UMATH = importlib.import_module("numpy._core._multiarray_umath")
+_BASELINE: list[str] = _UMATH.__cpu_baseline__
+_DISPATCH: list[str] = _UMATH.__cpu_dispatch__
+_FEATURES: dict[str, bool] = _UMATH.__cpu_features__
 
 
 def dispatched() -> list[str]:
     """The dispatch targets numpy was built with that this CPU has and that are enabled, in
     numpy's order (lowest first)."""
-    return [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
+    return [target for target in _DISPATCH if _FEATURES.get(target)]
 
 
 def lower_levels() -> list[list[str]]:
@@ -32,7 +35,7 @@ def lower_levels() -> list[list[str]]:
 def describe() -> str:
     """This process's level: the highest enabled target, or the baseline."""
     targets = dispatched()
-    return targets[-1] if targets else f"baseline ({' '.join(__cpu_baseline__)})"
+    return targets[-1] if targets else f"baseline ({' '.join(_BASELINE)})"
 
 
 if __name__ == "__main__":

@@ -13,26 +13,41 @@ from fwds_bringup.analysis.metrics import compute_metrics, posture_ages, slot_er
 from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.bag.batch_writer import write_sim_bag
 from fwds_bringup.cli import main
-from fwds_bringup.scenario.scenario import load_scenario
+from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.batch import SimResult, simulate
 from fwds_kinematics.formation import target_point
-from fwds_kinematics.link import COMMAND_STREAMS, Fate, Link, Links, LinkSpec
+from fwds_kinematics.link import COMMAND_STREAMS, Fate, Link, LinkSpec
 from tests.support.metrics_support import valid_document
 
 SPEC = LinkSpec(delay=0.04, loss=0.2, duplicate=0.1, reorder=0.1, reorder_delay=0.05,
                 corrupt=0.05, outages=((3.0, 4.0),), seed=21)
 
 
+SPEC_YAML = ("{delay: 0.04, loss: 0.2, duplicate: 0.1, reorder: {probability: 0.1, delay: 0.05},"
+             " corrupt: {probability: 0.05, kind: nan}, outages: [[3.0, 4.0]], seed: 21}")
+
+
+def with_links(duration: float, links: str) -> Scenario:
+    """The default scenario cut to ``duration`` s with the ``links:`` section ``links``: the
+    bag carries the links that ran, as a run's does."""
+    text = resolve("default").read_text().replace("duration: 40.0", f"duration: {duration}")
+    return parse_scenario(f"{text}links: {links}\n", "with_links.yaml")
+
+
+def simulated_bag(scenario: Scenario, bag: Path) -> SimResult:
+    result = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
+    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
+    return result
+
+
 @pytest.fixture(scope="module")
 def impaired(tmp_path_factory: pytest.TempPathFactory) -> tuple[SimResult, Path]:
-    scenario = load_scenario(resolve("default")).with_duration(6.0)
-    result = simulate(scenario.formation, scenario.initial, scenario.timing,
-                      Links({"follower1": SPEC}))
+    scenario = with_links(6.0, f"{{followers: {{follower1: {{posture: {SPEC_YAML}}}}}}}")
+    assert scenario.links.of("follower1") == SPEC
     bag = tmp_path_factory.mktemp("link_metrics") / "bag"
-    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
-    return result, bag
+    return simulated_bag(scenario, bag), bag
 
 
 def test_the_counts_are_what_the_link_did(impaired: tuple[SimResult, Path]) -> None:
@@ -45,8 +60,9 @@ def test_the_counts_are_what_the_link_did(impaired: tuple[SimResult, Path]) -> N
     assert entry["sent"] == samples
     assert entry["delivered"] == len(copies)
     assert entry["rejected"] == sum(d.corrupted for d in copies)
-    assert entry["lost"] == samples - len({d.index for d in copies})
-    assert link.fates[Fate.LOST] + link.fates[Fate.OUTAGE] <= entry["lost"]
+    assert entry["lost"] == link.fates[Fate.LOST] + link.fates[Fate.OUTAGE]
+    # Due after the last sample: sent at most the delay, reordering and jitter before it.
+    assert 0 < entry["in_flight"] == samples - len({d.index for d in copies}) - entry["lost"]
     assert entry["duplicated"] == len(copies) - len({d.index for d in copies}) > 0
     assert entry["reordered"] > 0
     # Stale from 0.5 s after the last posture before the 1 s outage to the first after it.
@@ -79,6 +95,15 @@ def test_fwds_sim_and_fwds_report_write_the_same_valid_link_metrics(tmp_path: Pa
     assert set(written["followers"]["follower2"]["link"]) >= {"sent", "lost", "stale_time_s"}
 
 
+def test_a_lossless_delayed_link_loses_nothing_and_has_its_last_postures_in_flight(
+        tmp_path: Path) -> None:
+    simulated_bag(with_links(3.0, "{followers: {follower1: {posture: {delay: 0.12}}}}"),
+                  tmp_path / "bag")
+    entry = compute_metrics(read_run(tmp_path / "bag"))["followers"]["follower1"]["link"]
+    # Sent at 2.89 s and after: due after the last sample, 3.00 s.
+    assert (entry["lost"], entry["in_flight"], entry["delivered"]) == (0, 12, 301 - 12)
+
+
 def test_the_slot_error_is_the_distance_from_the_slot_of_where_the_leader_really_is(
         impaired: tuple[SimResult, Path]) -> None:
     result, bag = impaired
@@ -98,20 +123,23 @@ def test_the_slot_error_is_the_distance_from_the_slot_of_where_the_leader_really
 
 
 def test_a_command_links_entry_counts_what_it_did_and_times_its_delay(tmp_path: Path) -> None:
-    scenario = load_scenario(resolve("default")).with_duration(4.0)
-    spec = LinkSpec(delay=0.03, loss=0.1, duplicate=0.1, corrupt=0.05, seed=2)
-    result = simulate(scenario.formation, scenario.initial, scenario.timing,
-                      Links(command={"follower2": spec}))
-    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, tmp_path / "bag")
+    scenario = with_links(4.0, "{followers: {follower2: {command: {delay: 0.03, loss: 0.1, "
+                               "duplicate: 0.1, corrupt: {probability: 0.05}, seed: 2}}}}")
+    spec = scenario.links.command_of("follower2")
+    result = simulated_bag(scenario, tmp_path / "bag")
     followers = compute_metrics(read_run(tmp_path / "bag"))["followers"]
     assert "command_link" not in followers["follower1"] and "link" not in followers["follower2"]
     entry = followers["follower2"]["command_link"]
     samples = len(result.time)
     link = Link(spec, stream=COMMAND_STREAMS + 1)  # follower2's command link
-    copies = [d for k in range(samples) for d in link.send(k * 0.01).deliveries
-              if d.step(0.01) < samples]
+    outcomes = [link.send(k * 0.01) for k in range(samples)]
+    copies = [d for o in outcomes for d in o.deliveries if d.step(0.01) < samples]
     assert (entry["sent"], entry["delivered"]) == (samples, len(copies))
     assert entry["rejected"] == sum(d.corrupted for d in copies) > 0
     assert entry["duplicated"] == len(copies) - len({d.index for d in copies}) > 0
-    assert entry["lost"] == samples - len({d.index for d in copies}) > 0
+    assert entry["lost"] == link.fates[Fate.LOST] > 0
+    late = [o for o in outcomes if o.deliveries
+            and min(d.step(0.01) for d in o.deliveries) >= samples]
+    assert entry["in_flight"] == len(late) == samples - len({d.index for d in copies}) - (
+        entry["lost"])
     assert entry["delay_p50_s"] == pytest.approx(0.03, abs=1e-9)

@@ -197,7 +197,8 @@ def test_divergence_and_blow_up_report_when_they_first_happened() -> None:
     assert follower["first_blow_up_time_s"] == pytest.approx(2.5)
 
 
-def test_metrics_json_has_no_nan_even_when_the_errors_are_not_finite(tmp_path: Path) -> None:
+def test_metrics_json_has_no_nan_and_statistics_pass_over_samples_that_are_not_finite(
+        tmp_path: Path) -> None:
     error = np.exp(-TIME)
     error[-1] = np.nan
     heading = np.full(TIME.size, np.inf)
@@ -207,10 +208,42 @@ def test_metrics_json_has_no_nan_even_when_the_errors_are_not_finite(tmp_path: P
     text = path.read_text()
     assert "NaN" not in text and "Infinity" not in text
     follower = valid_metrics(path)["followers"]["f1"]
-    assert follower["final_position_error_m"] is None
-    assert follower["rms_position_error_m"] is None
-    assert follower["final_heading_error_deg"] is None
-    assert follower["converged"] is False
+    assert follower["final_position_error_m"] == pytest.approx(math.exp(-TIME[-2]))
+    assert follower["rms_position_error_m"] == pytest.approx(
+        math.sqrt(np.mean(np.exp(-TIME[:-1]) ** 2)))
+    assert follower["converged"] is True
+    assert follower["final_heading_error_deg"] is None  # not one finite sample
+    assert follower["non_finite_samples"] == 1 + TIME.size
+    records = {r["field"]: r for r in follower["non_finite"]}
+    assert records["position_error_m"] == {
+        "topic": "/diagnostics (fwds/f1/controller)", "field": "position_error_m",
+        "reason": "not finite", "samples": 1, "first_time_s": 10.0, "last_time_s": 10.0}
+    assert records["heading_error_rad"]["samples"] == TIME.size
+
+
+def test_statuses_before_the_first_leader_posture_are_counted_apart_and_not_measured() -> None:
+    # A delayed link: no posture for the first 0.2 s, so no target and no error then.
+    waiting = TIME < 0.195
+    error = np.where(waiting, np.nan, np.exp(-TIME))
+    ages = np.where(waiting, np.nan, 0.2)
+    mode = tuple("stale input" if w else "tracking" for w in waiting)
+    follower = _follower(compute_metrics(_run(_controller(
+        error, heading=np.where(waiting, np.nan, 0.0), posture_age=ages, mode=mode))))
+    assert follower["rms_position_error_m"] == pytest.approx(
+        math.sqrt(np.mean(np.exp(-TIME[~waiting]) ** 2)))
+    assert follower["non_finite_samples"] == 2 * 20
+    assert {(r["field"], r["reason"], r["samples"], r["last_time_s"])
+            for r in follower["non_finite"]} == {
+        (field, "before the first leader posture: no target to measure against", 20, 0.19)
+        for field in ("position_error_m", "heading_error_rad")}
+
+
+def test_convergence_passes_over_samples_that_are_not_finite() -> None:
+    error = np.array([np.nan, 1.0, 0.01, np.nan, 0.02, 0.01])
+    assert convergence_index(error, 0.05) == 2
+    assert convergence_index(np.array([np.nan, 0.01, 0.02]), 0.05) == 1
+    assert convergence_index(np.array([0.01, 0.01, 1.0, np.nan]), 0.05) is None
+    assert convergence_index(np.full(3, np.nan), 0.05) is None
 
 
 def test_write_metrics_refuses_a_nan(tmp_path: Path) -> None:

@@ -22,6 +22,7 @@ from fwds_bringup.analysis.metrics_model import (
     LatencyMetrics,
     LinkMetrics,
     Metrics,
+    NonFiniteRecord,
     PublisherRecord,
 )
 from fwds_bringup.analysis.pipeline import report, write_all
@@ -61,9 +62,10 @@ def _schema_types(entry: dict[str, Any]) -> set[str]:
                                               (LatencyMetrics, ("latency",)),
                                               (LinkMetrics, ("link",)),
                                               (CommandLinkMetrics, ("command_link",)),
-                                              (PublisherRecord, ("publisher",))],
+                                              (PublisherRecord, ("publisher",)),
+                                              (NonFiniteRecord, ("non_finite",))],
                          ids=["top", "follower", "latency", "link", "command_link",
-                              "publisher"])
+                              "publisher", "non_finite"])
 def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         model: Any, where: tuple[str, ...]) -> None:
     schema = metrics_schema()

@@ -164,5 +164,6 @@ def test_a_realtime_outage_is_stale_input_a_stop_and_a_reconvergence_and_delays_
     # Its commands 30 ms late on top of the controller's own latency.
     command = metrics["followers"]["follower2"]["command_link"]
     assert 0.03 <= command["delay_p50_s"] <= 0.08, command
-    # Nothing lost but the last few, still on their way when the run ended.
-    assert command["lost"] <= 5 and command["delivered"] == command["sent"] - command["lost"]
+    # Nothing lost; the last few still on their way when the run ended.
+    assert command["lost"] == 0 and command["in_flight"] <= 5, command
+    assert command["delivered"] == command["sent"] - command["in_flight"]

@@ -6,7 +6,8 @@ each key documented with its unit) and, as JSON Schema, docs/metrics.schema.json
 from the start of sim time, lengths in m.
 
 A flag's time is the sum of the intervals that start at a sample where it is true (the value
-holds until the next sample).
+holds until the next sample). A statistic of a series is taken over its finite samples; each
+follower's ``non_finite`` counts the others, by topic, field and why.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import SupportsFloat, cast
 
@@ -26,14 +28,24 @@ from fwds_bringup.analysis.metrics_model import (
     LatencyMetrics,
     LinkMetrics,
     Metrics,
+    NonFiniteRecord,
     PublisherRecord,
     RealtimeMetrics,
 )
 from fwds_bringup.analysis.series import ControllerSeries, LinkSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.formation import Slot, target_point
+from fwds_kinematics.link import COMMAND_STREAMS, Link, LinkSpec
 from fwds_kinematics.state import Posture
-from fwds_sim.wire.contract import Mode
+from fwds_sim.wire.contract import (
+    DIAGNOSTICS_TOPIC,
+    ControllerKey,
+    Mode,
+    cmd_drive_topic,
+    controller_status_name,
+    joint_states_topic,
+    odom_topic,
+)
 
 DEFAULT_THRESHOLD = 0.05
 """Convergence threshold on the position error (m): 5 cm (DESIGN.md)."""
@@ -52,14 +64,26 @@ def finite(value: SupportsFloat) -> float | None:
     return number if math.isfinite(number) else None
 
 
+def _finite_samples(values: FloatArray) -> FloatArray:
+    return values[np.isfinite(values)]
+
+
 def max_abs(values: FloatArray) -> float | None:
-    """The largest magnitude in ``values`` (None: empty, or not finite)."""
-    return finite(np.max(np.abs(values))) if values.size else None
+    """The largest magnitude of the finite ``values`` (None: there are none)."""
+    kept = _finite_samples(values)
+    return float(np.max(np.abs(kept))) if kept.size else None
 
 
 def rms(values: FloatArray) -> float | None:
-    """The root mean square of ``values`` (None: empty, or not finite)."""
-    return finite(np.sqrt(np.mean(values**2))) if values.size else None
+    """The root mean square of the finite ``values`` (None: there are none)."""
+    kept = _finite_samples(values)
+    return finite(np.sqrt(np.mean(kept**2))) if kept.size else None
+
+
+def last_finite(values: FloatArray) -> float | None:
+    """The last finite sample of ``values`` (None: there is none)."""
+    kept = _finite_samples(values)
+    return float(kept[-1]) if kept.size else None
 
 
 def held_time(time: FloatArray, flag: BoolArray) -> float:
@@ -83,15 +107,17 @@ def first_time(time: FloatArray, flag: BoolArray) -> float | None:
 
 
 def convergence_index(error: FloatArray, threshold: float) -> int | None:
-    """The first sample from which ``error`` stays below ``threshold`` to the end, or None.
-
-    A non-finite error counts as above the threshold.
-    """
-    above = np.flatnonzero(~(error < threshold))
+    """The first sample from which ``error`` stays below ``threshold`` to the end, or None;
+    samples that are not finite are passed over (no error measured: they neither break nor
+    make convergence), and one that starts the stretch is not its first."""
+    measured = np.flatnonzero(np.isfinite(error))
+    if not measured.size:
+        return None
+    above = np.flatnonzero(~(error[measured] < threshold))
     if not above.size:
-        return 0 if error.size else None
+        return int(measured[0])
     last = int(above[-1])
-    return last + 1 if last + 1 < error.size else None
+    return int(measured[last + 1]) if last + 1 < measured.size else None
 
 
 def driving_stuck(robot: RobotSeries) -> BoolArray:
@@ -139,17 +165,21 @@ def _stale(c: ControllerSeries) -> BoolArray:
 
 
 def link_metrics(c: ControllerSeries, link: LinkSeries,
-                 slot_error: FloatArray | None = None) -> LinkMetrics:
+                 slot_error: FloatArray | None = None,
+                 model: LinkModel | None = None) -> LinkMetrics:
     """A follower's ``link`` entry: what its link did to the leader's postures, from both
-    sides of the bag, how old and how stale its inputs were, and (given ``slot_error``, from
-    :func:`slot_errors`) how far it was from where it should have been."""
-    sent, delivered, lost, duplicated, reordered, rejected = _stream_counts(link)
+    sides of the bag (``model`` tells the copies in flight at the end from the lost), how old
+    and how stale its inputs were, and (given ``slot_error``, from :func:`slot_errors`) how
+    far it was from where it should have been."""
+    sent, delivered, lost, in_flight, duplicated, reordered, rejected = _stream_counts(
+        link, model)
     ages = posture_ages(c, link)
     p50, p99, most = _spread(ages[~np.isnan(ages)])
     return {
         "sent": sent,
         "delivered": delivered,
         "lost": lost,
+        "in_flight": in_flight,
         "duplicated": duplicated,
         "reordered": reordered,
         "rejected": rejected,
@@ -171,43 +201,105 @@ def input_metrics(c: ControllerSeries) -> InputMetrics:
             "longest_stale_s": longest_held(c.time, stale)}
 
 
-def _stream_counts(link: LinkSeries) -> tuple[int, int, int, int, int, int]:
-    """A link's sent, delivered, lost, duplicated, reordered and rejected, from both sides."""
+@dataclass(frozen=True)
+class LinkModel:
+    """The model behind one of the run's links: its spec and stream (the link model's)."""
+
+    spec: LinkSpec
+    stream: int
+
+
+def dropped_by_link(link: LinkSeries, model: LinkModel) -> BoolArray:
+    """At each message sent: whether the link dropped it, every copy (the link model replayed
+    on the sent stamps: its draws are keyed by message, so the replay is the link's own)."""
+    replay = Link(model.spec, model.stream)
+    return np.fromiter((not replay.send(sent_at).deliveries for sent_at in link.sent.tolist()),
+                       dtype=np.bool_, count=link.sent.size)
+
+
+def _stream_counts(link: LinkSeries, model: LinkModel | None
+                   ) -> tuple[int, int, int, int, int, int, int]:
+    """A link's sent, delivered, lost, in flight at the end, duplicated, reordered and
+    rejected, from both sides: of the messages no copy of which is in the bag, those its
+    ``model`` dropped are lost, the others were still on their way (without the model, all
+    are lost)."""
     unique = np.unique(link.stamp)
     before = np.maximum.accumulate(link.stamp)[:-1]
+    missing = ~np.isin(link.sent, unique)
+    lost = missing if model is None else missing & dropped_by_link(link, model)
     return (int(link.sent.size), int(link.stamp.size),
-            int(np.setdiff1d(link.sent, unique).size), int(link.stamp.size - unique.size),
+            int(np.count_nonzero(lost)), int(np.count_nonzero(missing & ~lost)),
+            int(link.stamp.size - unique.size),
             int(np.count_nonzero(link.stamp[1:] < before)), int(np.count_nonzero(~link.valid)))
 
 
-def command_link_metrics(link: LinkSeries) -> CommandLinkMetrics:
+def command_link_metrics(link: LinkSeries, model: LinkModel | None = None
+                         ) -> CommandLinkMetrics:
     """A follower's ``command_link`` entry: what its command link did to its controller's
     commands, and how long a valid copy took to arrive."""
-    sent, delivered, lost, duplicated, reordered, rejected = _stream_counts(link)
+    sent, delivered, lost, in_flight, duplicated, reordered, rejected = _stream_counts(
+        link, model)
     p50, p99, most = _spread((link.arrival - link.stamp)[link.valid])
-    return {"sent": sent, "delivered": delivered, "lost": lost, "duplicated": duplicated,
+    return {"sent": sent, "delivered": delivered, "lost": lost, "in_flight": in_flight,
+            "duplicated": duplicated,
             "reordered": reordered, "rejected": rejected, "delay_p50_s": p50,
             "delay_p99_s": p99, "delay_max_s": most}
 
 
+BEFORE_FIRST_POSTURE = "before the first leader posture: no target to measure against"
+NOT_FINITE = "not finite"
+
+
+def _non_finite(c: ControllerSeries, robot: RobotSeries) -> list[NonFiniteRecord]:
+    """Where the series the metrics read hold samples that are not finite: by topic, field
+    and why, each with how many and when (s)."""
+    status = f"{DIAGNOSTICS_TOPIC} ({controller_status_name(robot.name)})"
+    first_posture = np.flatnonzero(np.isfinite(c.posture_age))
+    answered_from = float(c.time[first_posture[0]]) if first_posture.size else math.inf
+    found: list[NonFiniteRecord] = []
+
+    def note(topic: str, field: str, time: FloatArray, values: FloatArray,
+             unanswered: BoolArray | None = None) -> None:
+        bad = ~np.isfinite(values)
+        groups = [(bad, NOT_FINITE)] if unanswered is None else [
+            (bad & unanswered, BEFORE_FIRST_POSTURE), (bad & ~unanswered, NOT_FINITE)]
+        for where, reason in groups:
+            if where.any():
+                times = time[where]
+                found.append({"topic": topic, "field": field, "reason": reason,
+                              "samples": int(times.size), "first_time_s": float(times[0]),
+                              "last_time_s": float(times[-1])})
+
+    unanswered = c.time < answered_from
+    note(status, ControllerKey.POSITION_ERROR, c.time, c.position_error, unanswered)
+    note(status, ControllerKey.HEADING_ERROR, c.time, c.heading_error, unanswered)
+    note(odom_topic(robot.name), "twist.twist.linear (speed)", robot.time, robot.speed)
+    note(joint_states_topic(robot.name), "position[0] (phi)", robot.time, robot.phi)
+    note(cmd_drive_topic(robot.name), "velocity[1] (omega)", robot.cmd_time, robot.cmd_omega)
+    return found
+
+
 def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
               link: LinkSeries | None, slot_error: FloatArray | None,
-              command_link: LinkSeries | None = None) -> FollowerMetrics:
+              command_link: LinkSeries | None = None,
+              models: tuple[LinkModel | None, LinkModel | None] = (None, None)
+              ) -> FollowerMetrics:
     start = convergence_index(c.position_error, threshold)
     settled = slice(start, None) if start is not None else slice(0, 0)
     car = robot.car
+    non_finite = _non_finite(c, robot)
     entry: FollowerMetrics = {
         "converged": start is not None,
         "convergence_time_s": None if start is None else float(c.time[start]),
         "rms_position_error_m": rms(c.position_error),
         "rms_position_error_after_convergence_m": rms(c.position_error[settled]),
-        "final_position_error_m": finite(c.position_error[-1]),
+        "final_position_error_m": last_finite(c.position_error),
         "max_abs_nu": max_abs(robot.speed),
         "max_abs_omega": max_abs(robot.cmd_omega),
         "max_abs_phi_deg": max_abs(np.rad2deg(robot.phi)),
         "max_abs_heading_error_after_convergence_deg": max_abs(
             np.rad2deg(c.heading_error[settled])),
-        "final_heading_error_deg": finite(np.rad2deg(c.heading_error[-1])),
+        "final_heading_error_deg": last_finite(np.rad2deg(c.heading_error)),
         "frame_switches": int(c.frame_switches[-1]),
         # Stopped by the guard the command is zero: the limits' flag is of the raw command.
         "saturation_time_s": held_time(c.time, c.saturated & ~c.diverged),
@@ -219,13 +311,31 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
         else None,
         "diverged": bool(np.any(c.diverged)),
         "diverged_time_s": first_time(c.time, c.diverged),
+        "non_finite_samples": sum(record["samples"] for record in non_finite),
+        "non_finite": non_finite,
         "input": input_metrics(c),
     }
     if link is not None:
-        entry["link"] = link_metrics(c, link, slot_error)
+        entry["link"] = link_metrics(c, link, slot_error, models[0])
     if command_link is not None:
-        entry["command_link"] = command_link_metrics(command_link)
+        entry["command_link"] = command_link_metrics(command_link, models[1])
     return entry
+
+
+def _link_models(run: RunData) -> dict[str, tuple[LinkModel | None, LinkModel | None]]:
+    """Each follower's posture and command link models, from the scenario the bag carries
+    (none without it)."""
+    scenario = run.scenario
+    if scenario is None:
+        return {}
+    # A perfect link in the scenario, yet one in the bag: not the scenario that ran them.
+    return {spec.name: (_model(scenario.links.of(spec.name), i),
+                        _model(scenario.links.command_of(spec.name), COMMAND_STREAMS + i))
+            for i, spec in enumerate(scenario.formation.followers)}
+
+
+def _model(spec: LinkSpec, stream: int) -> LinkModel | None:
+    return None if spec.perfect else LinkModel(spec, stream)
 
 
 def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | None
@@ -248,10 +358,12 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
     in m."""
     slots = {} if run.scenario is None else {
         f.name: f.slot for f in run.scenario.formation.followers}
+    models = _link_models(run)
     followers = {name: _follower(
         series, run.robots[name], threshold, run.links.get(name),
         slot_errors(run.robots[name], run.robots[run.leader], slots[name])
-        if name in slots and name in run.links else None, run.command_links.get(name))
+        if name in slots and name in run.links else None, run.command_links.get(name),
+        models.get(name, (None, None)))
         for name, series in run.followers.items()}
     leader_time = run.robots[run.leader].time
     metrics: Metrics = {

@@ -2,9 +2,10 @@
 returns and :func:`read_metrics` reads back, key for key (docs/metrics.schema.json states the
 same as a JSON Schema, and a test keeps the two equal).
 
-Every number is a finite float or int, or ``None`` (JSON ``null``) where it is undefined or
-was not finite; times in s from the start of sim time, lengths in m, angles in deg. The key
-order of each TypedDict is the order metrics.json writes.
+Every number is a finite float or int, or ``None`` (JSON ``null``) where it is undefined (each
+key's docstring says when); a statistic of a series is taken over its finite samples, and
+``non_finite`` says which were not; times in s from the start of sim time, lengths in m,
+angles in deg. The key order of each TypedDict is the order metrics.json writes.
 
 No ``from __future__ import annotations`` here: TypedDict tells ``NotRequired`` keys apart at
 run time only from evaluated annotations, and the schema test reads them.
@@ -23,7 +24,12 @@ class LinkCounts(TypedDict):
     delivered: int
     """Copies the link delivered (duplicates and corrupted ones included)."""
     lost: int
-    """Messages of which no copy arrived."""
+    """Messages the link dropped, every copy: they never arrive (its loss, bursts and outages,
+    from the link model replayed on the sent stamps; without the scenario, every message no
+    copy of which is in the bag)."""
+    in_flight: int
+    """The other messages no copy of which is in the bag: on their way when the run ended
+    (over DDS, also any the network or the recorder dropped); 0 without the scenario."""
     duplicated: int
     """Copies beyond the first of a message."""
     reordered: int
@@ -74,26 +80,46 @@ class InputMetrics(TypedDict):
     """The longest stretch (s) in mode "stale input"."""
 
 
+class NonFiniteRecord(TypedDict):
+    """Samples of one field of one topic that were not finite, which the statistics of
+    :class:`FollowerMetrics` pass over."""
+
+    topic: str
+    """The topic (and for ``/diagnostics`` the status's name)."""
+    field: str
+    """The field of its messages (a status key, or a message field)."""
+    reason: str
+    """Why: "before the first leader posture: no target to measure against" (a controller
+    status sent while it had no posture yet: it slows to a stop), or "not finite"."""
+    samples: int
+    first_time_s: float
+    last_time_s: float
+
+
 class FollowerMetrics(TypedDict):
     """One follower's entry of ``followers``."""
 
     converged: bool
     """``convergence_time_s`` is not null."""
     convergence_time_s: float | None
-    """First stamp (s) from which the position error stays below ``threshold_m`` to the end."""
+    """First stamp (s) from which the position error stays below ``threshold_m`` to the end
+    (its samples that are not finite passed over); null: it did not converge."""
     rms_position_error_m: float | None
-    """Over the whole run (m)."""
+    """Over the whole run (m); null only if no sample is finite (no controller status)."""
     rms_position_error_after_convergence_m: float | None
+    """Null: it did not converge."""
     final_position_error_m: float | None
+    """The last finite sample (m); null only if no sample is finite."""
     max_abs_nu: float | None
-    """Front-point speed |V| (m/s), from odometry."""
+    """Front-point speed |V| (m/s), from odometry; null only if no sample is finite."""
     max_abs_omega: float | None
-    """Commanded steering rate |omega| (rad/s)."""
+    """Commanded steering rate |omega| (rad/s); null only if no command is finite."""
     max_abs_phi_deg: float | None
-    """Steering angle |phi| (deg)."""
+    """Steering angle |phi| (deg); null only if no sample is finite."""
     max_abs_heading_error_after_convergence_deg: float | None
+    """Null: it did not converge."""
     final_heading_error_deg: float | None
-    """Signed (deg)."""
+    """Signed (deg), the last finite sample; null only if no sample is finite."""
     frame_switches: int
     """Final count."""
     saturation_time_s: float
@@ -103,13 +129,19 @@ class FollowerMetrics(TypedDict):
     blown_up: bool
     """A raw command was huge or not finite."""
     first_blow_up_time_s: float | None
+    """First stamp (s) with a blow-up; null: none."""
     jam_events: int | None
     """Jams so far at the end; null without car status in the bag."""
     jammed_time_s: float | None
     """Time (s) driving without moving, at every odometry sample; null without car status."""
     diverged: bool
     diverged_time_s: float | None
-    """First stamp (s) with the controller diverged (and stopped)."""
+    """First stamp (s) with the controller diverged (and stopped); null: it did not."""
+    non_finite_samples: int
+    """Samples the statistics above passed over, not being finite (the sum of
+    ``non_finite``)."""
+    non_finite: list[NonFiniteRecord]
+    """Where they were, by topic, field and why (empty: none)."""
     input: InputMetrics
     link: NotRequired[LinkMetrics]
     """Only for a follower whose posture link was impaired."""
