@@ -261,7 +261,9 @@ class FollowerControllerNode(GuardedNode):
         self._memory: FollowerMemory | None = None
         self._report: FollowerReport | None = None
         self._command = DriveInput.of(0.0, 0.0)
-        self._last_mode: str = Mode.TRACKING
+        # Until its first answer the follower has no leader posture: it is on stale input (a
+        # status sent before it, on a rejection or a conflict, says so, as the batch run's do).
+        self._last_mode: str = Mode.STALE_INPUT
 
         outputs = c.common.output_qos
         self._cmd_pub = self.create_publisher(JointState, cmd_drive_topic(robot), outputs)

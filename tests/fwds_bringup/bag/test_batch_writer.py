@@ -279,7 +279,8 @@ def test_a_jammed_car_reports_no_motion_and_counts_each_jam_once(
     assert np.all(speed[jammed] == 0.0) and np.all(speed[~jammed] != 0.0)
     events = [{kv.key: kv.value for kv in s.values}[CarKey.JAM_EVENTS]
               for s in _statuses(tmp_path / "bag", car_status_name("f2"))]
-    assert events[:8] == ["0", "0", "1", "1", "1", "1", "2", "2"]
+    # The status sent with state k (every 10th) counts the jams up to the step into it.
+    assert events[:8] == ["0", "0", "0", "1", "1", "1", "1", "2"]
 
 
 def test_a_failure_mid_write_leaves_a_readable_bag_of_what_was_written(

@@ -155,11 +155,17 @@ def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
 
 
 def _car_status(car: _Car, k: int) -> CarStatus:
-    link = car.command_link
-    return CarStatus(car.name, jammed=bool(car.trace.jammed[k]),
-                     jam_events=car.jam_events[k], saturated=bool(car.trace.saturated[k]),
-                     timed_out=link is not None and bool(link.stale[k]),
-                     rejected={} if link is None else _rejections(link, k),
+    """The car's status sent with state ``k``, as the car node sends it: what its step from
+    state ``k - 1`` did (limits, jam, command timeout, copies refused), nothing at k = 0."""
+    if k == 0:
+        return CarStatus(car.name, jammed=False, jam_events=0, saturated=False, timed_out=False,
+                         rejected={}, states_published=1)
+    link, step = car.command_link, k - 1
+    return CarStatus(car.name, jammed=bool(car.trace.jammed[step]),
+                     jam_events=car.jam_events[step],
+                     saturated=bool(car.trace.saturated[step]),
+                     timed_out=link is not None and bool(link.stale[step]),
+                     rejected={} if link is None else _rejections(link, step),
                      states_published=k + 1)
 
 

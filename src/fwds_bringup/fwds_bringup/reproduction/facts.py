@@ -17,7 +17,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from fwds_bringup.analysis.metrics import first_time
+from fwds_bringup.analysis.metrics import driving_stuck, first_time
 from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.series import RobotSeries, RunData
 from fwds_bringup.reproduction.paper_data import (
@@ -436,14 +436,14 @@ def jam_rows(run: Run) -> tuple[JamRow, ...]:
     for spec in run.scenario.formation.followers:
         robot = run.data.robots[spec.name]
         metrics = run.metrics["followers"][spec.name]
-        car = robot.car
         rows.append(JamRow(
             follower=spec.name,
             model=spec.robot.model.value,
             jam_angle=float(np.rad2deg(spec.robot.limits.jam_angle)),
             jam_events=_stated(metrics["jam_events"], spec.name, "jam_events"),
             jammed_time=_stated(metrics["jammed_time_s"], spec.name, "jammed_time_s"),
-            first_jam=first_time(car.time, np.diff(car.jam_events, prepend=0) > 0),
+            # At the step, from odometry: a car status comes only every status period.
+            first_jam=first_time(robot.time, driving_stuck(robot)),
             max_abs_phi=_stated(metrics["max_abs_phi_deg"], spec.name, "max_abs_phi_deg"),
             max_abs_yaw_rate=float(np.max(np.abs(robot.yaw_rate))),
             convergence_time=metrics["convergence_time_s"],
