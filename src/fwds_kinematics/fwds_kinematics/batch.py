@@ -102,7 +102,10 @@ class RobotTrace:
     posture: Posture
     command: DriveInput
     saturated: BoolArray
+    """A limit cut the command: the car's own, or its driver's or controller's before it."""
     jammed: BoolArray
+    car_saturated: BoolArray
+    """The car's own limits cut the command it was given (what a car node's status says)."""
 
 
 @dataclass(frozen=True)
@@ -185,7 +188,7 @@ def _record_posture(recorder: _Recorder, k: int, prefix: str, posture: Posture) 
 def _car_trace(recorder: _Recorder, name: str) -> RobotTrace:
     s = recorder.series
     return RobotTrace(name, recorder.posture("p_"), DriveInput(s["nu"], s["omega"]),
-                      s["saturated"], s["jammed"])
+                      s["saturated"], s["jammed"], s["car_saturated"])
 
 
 def _no_report(shape: tuple[int, ...]) -> FollowerReport:
@@ -230,7 +233,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
         applied, motion = lead_step.applied, driven.motion
         _record_posture(lead_rec, k, "p_", leader_posture)
         lead_rec.put(k, nu=applied.nu, omega=applied.omega,
-                     saturated=driven.saturated | lead_step.saturated, jammed=lead_step.jammed)
+                     saturated=driven.saturated | lead_step.saturated, jammed=lead_step.jammed,
+                     car_saturated=lead_step.saturated)
         for i, spec in enumerate(formation.followers):
             rec, view = follow_recs[i], views.get(i)
             if view is None:
@@ -286,6 +290,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             _record_posture(rec, k, "p_", postures[i])
             rec.put(k, nu=step.applied.nu, omega=step.applied.omega,
                     saturated=step.saturated | reports[i].saturated, jammed=step.jammed,
+                    car_saturated=step.saturated,
                     diverged=np.zeros(shape, dtype=np.bool_) if memory_now is None
                     else memory_now.diverged)
             postures[i] = step.posture

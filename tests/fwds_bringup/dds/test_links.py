@@ -17,6 +17,7 @@ import yaml
 from rosbags.rosbag2 import Reader
 
 from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.bag.format import diagnostics
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.scenario.scenario import load_scenario
@@ -24,9 +25,11 @@ from fwds_kinematics.batch import simulate
 from fwds_kinematics.leader_input import STALE_TIMEOUT, STOP_TIME
 from fwds_kinematics.link import Fate, Link
 from fwds_sim.wire.contract import (
+    DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     Mode,
     RunMode,
+    car_status_name,
     command_link_status_topic,
     delivered_command_topic,
     delivered_posture_topic,
@@ -120,6 +123,29 @@ def test_lockstep_with_every_impairment_equals_the_batch_run_and_keeps_both_side
         dds_command = over_dds["followers"][name]["command_link"]
         assert dds_command == in_batch["followers"][name]["command_link"]
         assert dds_command["rejected"] > 0
+
+    # Each car status describes the same step in both bags (a timed-out command included).
+    live, simulated = (_car_statuses(tmp_path / where / "bag") for where in ("run", "sim"))
+    assert simulated.keys() <= live.keys()
+    assert {key: live[key] for key in simulated} == simulated
+    assert any(values["message"] == "command timeout: stopped" for values in simulated.values())
+
+
+def _car_statuses(bag: Path) -> dict[tuple[str, int], dict[str, str]]:
+    """Each car status in ``bag`` by (name, stamp): its level, message and values (the last
+    of a stamp where a live car sent two)."""
+    names = {car_status_name(robot) for robot in ("leader", "follower1", "follower2")}
+    found: dict[tuple[str, int], dict[str, str]] = {}
+    with Reader(bag) as reader:
+        wanted = [c for c in reader.connections if c.topic == DIAGNOSTICS_TOPIC]
+        for _, _, raw in reader.messages(connections=wanted):
+            stamp_ns, statuses = diagnostics(bytes(raw))
+            for status in statuses:
+                if status.name in names:
+                    found[status.name, stamp_ns] = {"level": str(status.level),
+                                                    "message": status.message,
+                                                    **dict(status.values)}
+    return found
 
 
 def _realtime_scenario(folder: Path) -> Path:

@@ -163,7 +163,7 @@ def _car_status(car: _Car, k: int) -> CarStatus:
     link, step = car.command_link, k - 1
     return CarStatus(car.name, jammed=bool(car.trace.jammed[step]),
                      jam_events=car.jam_events[step],
-                     saturated=bool(car.trace.saturated[step]),
+                     saturated=bool(car.trace.car_saturated[step]),
                      timed_out=link is not None and bool(link.stale[step]),
                      rejected={} if link is None else _rejections(link, step),
                      states_published=k + 1)

@@ -153,7 +153,7 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
             return series(out, c, names)
         return RobotTrace(name, Posture(get("p_x"), get("p_y"), get("p_theta"), get("p_phi")),
                           DriveInput(get("nu"), get("omega")), get("saturated") != 0.0,
-                          get("jammed") != 0.0)
+                          get("jammed") != 0.0, get("car_saturated") != 0.0)
 
     traces = []
     for i, spec in enumerate(specs):
@@ -175,7 +175,8 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
             diverged=get("diverged") != 0.0,
         ))
     time = np.arange(samples, dtype=np.float64) * timing.dt
-    return SimResult(time, car_trace(leader_out, formation.leader.name, loop.CAR_CHANNELS),
+    return SimResult(time, car_trace(leader_out, formation.leader.name,
+                                     loop.LEADER_OUT_CHANNELS),
                      tuple(traces))
 
 

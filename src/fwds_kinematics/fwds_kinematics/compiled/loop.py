@@ -66,8 +66,9 @@ CAR_CHANNELS = ("p_x", "p_y", "p_theta", "p_phi", "nu", "omega", "saturated", "j
 FOLLOWER_CHANNELS = (*CAR_CHANNELS, "r_x", "r_y", "r_theta", "r_phi", "position_error",
                      "heading_error", "frame_switches", "guarded", "blown_up",
                      "f_inside_turning_radius", "f_steering_beyond_limit", "f_stalled",
-                     "diverged")
-LEADER_CHANNELS = len(CAR_CHANNELS)
+                     "diverged", "car_saturated")
+LEADER_OUT_CHANNELS = (*CAR_CHANNELS, "car_saturated")
+LEADER_CHANNELS = len(LEADER_OUT_CHANNELS)
 FOLLOWER_CHANNELS_COUNT = len(FOLLOWER_CHANNELS)
 
 
@@ -217,6 +218,7 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
     leader_out[3, k, n], leader_out[4, k, n], leader_out[5, k, n] = lph, anu, aomega
     leader_out[6, k, n] = 1.0 if (cut or sat) else 0.0
     leader_out[7, k, n] = 1.0 if jam else 0.0
+    leader_out[8, k, n] = 1.0 if sat else 0.0
     for i in range(count):
         spec = followers[i]
         distance, bearing = slots[i, 0], slots[i, 1]
@@ -254,6 +256,7 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
         for c in range(5):
             out[15 + c, k, n] = report[i, 6 + c]
         out[20, k, n] = 1.0 if diverged[i] else 0.0
+        out[21, k, n] = 1.0 if fsat else 0.0
         pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = px, py, pth, pph
     lead[0], lead[1], lead[2], lead[3] = nx, ny, nth, nph
 
