@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import sys
+import time
 from collections.abc import Generator, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -27,6 +28,36 @@ os.environ["FWDS_NO_DAEMON"] = "1"
 
 if TYPE_CHECKING:
     from tests.support.ros_support import Probe, RosDomain
+
+
+_SHM_BEFORE: dict[str, object] = {}
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """What Fast DDS had left in /dev/shm before the tests (see :func:`pytest_sessionfinish`)."""
+    from fwds_bringup.dds.shm import leftovers
+
+    _SHM_BEFORE.update(locks={leftover.lock for leftover in leftovers()}, since=time.time())
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """The suite leaves no Fast DDS shared-memory files behind: a dead process's segment or
+    port that was not there before it fails the session, named (the runs and the test domains
+    remove what their killed processes leave)."""
+    from fwds_bringup.dds.env import DOMAIN_IDS
+    from fwds_bringup.dds.shm import leftovers, unlocked_ports
+
+    if hasattr(session.config, "workerinput"):  # an xdist worker: the controller checks
+        return
+    before, since = _SHM_BEFORE.get("locks", set()), _SHM_BEFORE.get("since", time.time())
+    assert isinstance(before, set) and isinstance(since, float)
+    left = {str(leftover.lock) for leftover in leftovers() if leftover.lock not in before}
+    left |= {str(port.lock) for domain_id in DOMAIN_IDS  # the tests' runs' and their own
+             for port in unlocked_ports(domain_id, since)}
+    if left:
+        print("\nthe tests left Fast DDS shared-memory files in /dev/shm: "
+              f"{', '.join(sorted(left))}", file=sys.stderr)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_report_header() -> str:

@@ -28,6 +28,7 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import Header, String
 
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
+from fwds_bringup.dds.shm import remove_leftovers
 from fwds_bringup.launch.params import ros_params_yaml
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
@@ -63,12 +64,16 @@ class RosDomain:
     context: Context
     env: dict[str, str]
     processes: list[NodeProcess] = field(default_factory=list)
+    opened: float = field(default_factory=time.time)
+    """When it was opened (s, epoch)."""
 
     def close(self) -> None:
-        """Stop every node process still running, then shut the context down."""
+        """Stop every node process still running, shut the context down, and remove the
+        shared-memory files of Fast DDS that a process killed left (as a run does)."""
         for process in self.processes:
             process.stop()
         self.context.try_shutdown()
+        remove_leftovers(domain_id=self.domain_id, since=self.opened)
 
 
 def open_domain() -> RosDomain:

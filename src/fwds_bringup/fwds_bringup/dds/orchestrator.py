@@ -293,7 +293,7 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     own_env, check = (env, check_confined) if placed is None else (
         placed.recorder_env, placed.check)
     with stop_on_signals(stop), confined(own_env, check), _made(placed) as base:
-        running = Children()
+        running = Children(domain)
         outages = None if placed is None else Outages(placed.plan, placed.faults)
 
         def launch() -> None:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fwds_bringup.dds.errors import ChildExitedError
+from fwds_bringup.dds.shm import remove_leftovers
 
 LOG_TAIL_LINES = 15
 """How many of a failed child's last log lines its error shows."""
@@ -72,10 +73,12 @@ def _die_with_parent() -> None:
 
 
 class Children:
-    """The running children of one run, in start order."""
+    """The running children of one run, in start order, in ROS domain ``domain_id``."""
 
-    def __init__(self) -> None:
+    def __init__(self, domain_id: int | None = None) -> None:
         self._running: list[tuple[ChildSpec, subprocess.Popen[bytes]]] = []
+        self._domain_id = domain_id
+        self._since = time.time()
 
     @property
     def pids(self) -> dict[str, int]:
@@ -102,13 +105,16 @@ class Children:
     def stop(self, interrupt_wait: float = 5.0, terminate_wait: float = 2.0) -> dict[str, int]:
         """Stop every child: SIGINT (a node's clean shutdown), then SIGTERM after
         ``interrupt_wait`` s, then SIGKILL after ``terminate_wait`` s more. Returns each
-        child's exit code (negative: the signal that ended it)."""
+        child's exit code (negative: the signal that ended it). Then removes the shared-memory
+        files of Fast DDS that dead processes left (a child killed leaves its own:
+        :mod:`fwds_bringup.dds.shm`)."""
         for sig, wait in ((signal.SIGINT, interrupt_wait), (signal.SIGTERM, terminate_wait),
                           (signal.SIGKILL, 5.0)):
             alive = [p for _, p in self._running if p.poll() is None]
             for process in alive:
                 process.send_signal(sig)
             _wait_all(alive, wait)
+        remove_leftovers(domain_id=self._domain_id, since=self._since)
         return {spec.name: process.returncode for spec, process in self._running}
 
 

@@ -498,7 +498,7 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
     print(f"fwds recontrol: {plan.follower} of {plan.bag} on {plan.controller.name.value}, "
           f"ROS_DOMAIN_ID={domain}; {OPEN_LOOP}", flush=True)
     with stop_on_signals(stop), confined(env):
-        children = Children()
+        children = Children(domain)
         try:
             children.start(child, env)  # before this process's own DDS participant
             commands, diagnostics = _drive(plan, bag, domain, children, log, stop, step_timeout)
