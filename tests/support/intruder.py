@@ -84,8 +84,9 @@ class Intruder(Node):
     """Forges ``topic``'s messages with ``forge`` in its window."""
 
     def __init__(self, topic: str, msg_type: Any, forge: Any, after: float, length: float,
-                 deadline: bool) -> None:
+                 deadline: bool, copies: int = 1) -> None:
         super().__init__(NODE_NAME)
+        self._copies = copies
         self._forge = forge
         self._topic, self._msg_type, self._deadline = topic, msg_type, deadline
         self._pub: Any = None
@@ -118,8 +119,9 @@ class Intruder(Node):
             print(f"intruding at {time.time():.3f}", flush=True)
         forged = self._forge(msg)
         self._stamps.add(_stamp(forged))
-        self._pub.publish(forged)
-        self.forged += 1
+        for _ in range(self._copies):  # more than one: a flood
+            self._pub.publish(forged)
+        self.forged += self._copies
 
 
 def main() -> None:
@@ -128,6 +130,7 @@ def main() -> None:
     parser.add_argument("--after", type=float, default=0.0)
     parser.add_argument("--for", dest="length", type=float, default=5.0)
     parser.add_argument("--timeout", type=float, default=120.0)
+    parser.add_argument("--copies", type=int, default=1, help="forgeries per message seen")
     args = parser.parse_args()
     if args.kind == "posture":
         spec = (LEADER_POSTURE_TOPIC, JointState, _shifted, True)
@@ -137,7 +140,7 @@ def main() -> None:
         robot = args.kind.removeprefix("command:")
         spec = (cmd_drive_topic(robot), JointState, _reversed, False)
     rclpy.init()
-    node = Intruder(*spec[:3], args.after, args.length, spec[3])
+    node = Intruder(*spec[:3], args.after, args.length, spec[3], args.copies)
     end = time.monotonic() + args.timeout
     try:
         while not node.done and time.monotonic() < end and ok():

@@ -75,7 +75,7 @@ def test_a_plain_pass_keeps_every_message_at_its_log_time(bag: Bag) -> None:
     assert plan.period == pytest.approx(1.0)
     qos = {t.name: t.qos for t in plan.topics}
     assert (qos[ODOM].reliable, qos[ODOM].transient_local, qos[ODOM].depth) == (True, False, 100)
-    assert qos[CLOCK_TOPIC].depth == 10
+    assert qos[CLOCK_TOPIC].keep_all and qos[ODOM].keep_all
 
 
 def test_topics_exclude_and_remap_choose_and_rename(bag: Bag) -> None:

@@ -47,7 +47,7 @@ from fwds_sim.wire.errors import RejectReason, reason_key
 from fwds_sim.wire.origin import CONFLICT_KEY, parse_conflicts
 from fwds_sim.wire.status import StatusFields
 from fwds_sim.wire.status_cdr import parse_diagnostic_array
-from fwds_sim.wire.time import NS_PER_S, from_time
+from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
 from tests.support.bringup_support import short_scenario
 from tests.support.cdr_support import TYPESTORE
 from tests.support.dds_support import ROOT, assert_postures_equal, domain
@@ -64,14 +64,15 @@ REPORT_WITHIN = 1.0
 
 
 @contextmanager
-def _intruders(domain_id: int, *kinds: str, after: float = 0.0,
-               length: float = 600.0) -> Iterator[list[subprocess.Popen[str]]]:
-    """``tests.support.intruder`` of each kind in ``domain_id``, stopped on the way out."""
+def _intruders(domain_id: int, *kinds: str, after: float = 0.0, length: float = 600.0,
+               copies: int = 1) -> Iterator[list[subprocess.Popen[str]]]:
+    """``tests.support.intruder`` of each kind in ``domain_id`` (each forging ``copies`` a
+    message it sees), stopped on the way out."""
     env = child_environment(os.environ, domain_id)
     processes = [subprocess.Popen(
         [sys.executable, "-m", "tests.support.intruder", kind, "--after", str(after),
-         "--for", str(length)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        env=env, cwd=ROOT) for kind in kinds]
+         "--for", str(length), "--copies", str(copies)], stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT) for kind in kinds]
     try:
         yield processes
     finally:
@@ -111,6 +112,30 @@ def _of(statuses: list[tuple[int, StatusFields]], name: str) -> list[tuple[int, 
     return [(log_ns, dict(s.values)) for log_ns, s in statuses if s.name == name]
 
 
+LANDED = 10
+"""The fewest forgeries of each kind a lockstep run must have received (and refused) for the
+test to say anything."""
+
+ON_THE_WAY_NS = 100_000_000
+"""How far apart (ns) the recorder and a receiver may take one forgery: both subscribe to the
+forger's one publisher, and each takes it within a few ms on a busy machine."""
+
+
+def _forged_log_times(bag: Path, topic: str) -> np.ndarray:
+    """The log times (ns) of the forgeries on ``topic``: a forger copies the stamp of a real
+    message it has seen, so each message after the first of its stamp."""
+    seen: set[int] = set()
+    forged = []
+    with Reader(bag) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        for _, log_ns, raw in reader.messages(connections=connections):
+            stamp_ns = header_stamp_ns(bytes(raw))
+            if stamp_ns in seen:
+                forged.append(log_ns)
+            seen.add(stamp_ns)
+    return np.asarray(forged, dtype=np.int64)
+
+
 def _counts(bag: Path) -> dict[str, int]:
     with Reader(bag) as reader:
         return {c.topic: c.msgcount for c in reader.connections}
@@ -137,21 +162,28 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
     counts = _counts(bag)
     in_bag = {topic: counts[topic] - steps
               for topic in (LEADER_POSTURE_TOPIC, cmd_drive_topic("follower1"))}
-    assert all(n > 100 for n in in_bag.values()), in_bag
-    assert counts[CLOCK_TOPIC] > steps
+    # A forger copies each real message it sees and lags the run by what its own executor
+    # keeps up with: how many of its copies land before the run ends varies (86 to 400 of
+    # 501), and each that landed must have been refused (below).
+    assert all(n >= LANDED for n in in_bag.values()), in_bag
+    assert counts[CLOCK_TOPIC] >= steps + LANDED
     # ... and each receiver refused it, counted under its own reason, and said who sent it.
     statuses = _statuses(bag)
-    for name, topic, forgeries in (
-            *((controller_status_name(f), LEADER_POSTURE_TOPIC, in_bag[LEADER_POSTURE_TOPIC])
-              for f in FOLLOWERS),
-            (car_status_name("follower1"), cmd_drive_topic("follower1"),
-             in_bag[cmd_drive_topic("follower1")]),
-            (driver_status_name("leader"), CLOCK_TOPIC, None)):
+    for name, topic in (*((controller_status_name(f), LEADER_POSTURE_TOPIC) for f in FOLLOWERS),
+                        (car_status_name("follower1"), cmd_drive_topic("follower1")),
+                        (driver_status_name("leader"), CLOCK_TOPIC)):
         values = _of(statuses, name)
-        refused = int(values[-1][1].get(REFUSED, "0"))
-        # The forger lags the run: its last forgeries come after the receiver's last status.
-        assert refused > 100 and (forgeries is None or 0.8 * forgeries <= refused <= forgeries), (
-            name, refused, forgeries)
+        last_ns, last = values[-1]
+        refused = int(last.get(REFUSED, "0"))
+        assert refused >= LANDED, (name, refused)
+        if topic != CLOCK_TOPIC:  # a forged clock is ahead: its stamps match no real one
+            # The forger lags the run, so many forgeries come after the receiver's last status;
+            # it refused no more than the recorder had by then, give or take those on their
+            # way to either of the two. It may have refused fewer: a burst of forgeries can
+            # overrun its keep-last history before it takes them (neither obeyed nor counted).
+            forgeries = _forged_log_times(bag, topic)
+            late = int(np.count_nonzero(forgeries <= last_ns + ON_THE_WAY_NS))
+            assert refused <= late, (name, refused, late)
         conflicts = [c for _, v in values for c in parse_conflicts(v)]
         # DDS may show the forger's endpoint before the graph names its node: unnamed at
         # first, then the intruder, and nothing else.
@@ -165,6 +197,21 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
     assert unexpected == {(LEADER_POSTURE_TOPIC, INTRUDER), (CLOCK_TOPIC, INTRUDER),
                           (cmd_drive_topic("follower1"), INTRUDER)}
     assert metrics["unexpected_publishers"] == 3
+
+
+@pytest.mark.timeout(180)
+def test_a_lockstep_run_flooded_with_forgeries_loses_no_step_and_equals_the_batch_run(
+        tmp_path: Path) -> None:
+    # Twenty forgeries of each message: a receiver that kept only its last few samples would
+    # lose the real one under them, and the run would stall waiting for it.
+    path = short_scenario(tmp_path, "default", 3.0, leader_conflict="ignore")
+    scenario = load_scenario(path)
+    domain_id = domain()
+    with _intruders(domain_id, "posture", "command:follower1", "clock", copies=20):
+        result = run(scenario, tmp_path / "run", RunMode.LOCKSTEP, domain_id, figures=False)
+    assert result.status is Status.OK
+    assert_postures_equal(simulate(scenario.formation, scenario.initial, scenario.timing),
+                          read_run(tmp_path / "run" / "bag"))
 
 
 def _realtime(tmp_path: Path, conflict: str, after: float, length: float,

@@ -44,7 +44,7 @@ _UNSPECIFIED = QosTime(sec=0, nsec=0)  # rmw's "unspecified": the default (infin
 def offered(spec: QosSpec) -> Qos:
     """A QoS class as the offered QoS of rosbag2 metadata (the deadline left unspecified, as
     the project's publishers offer it outside realtime)."""
-    return Qos(QosHistory.KEEP_LAST, spec.depth,
+    return Qos(QosHistory.KEEP_ALL if spec.keep_all else QosHistory.KEEP_LAST, spec.depth,
                QosReliability.RELIABLE if spec.reliable else QosReliability.BEST_EFFORT,
                QosDurability.TRANSIENT_LOCAL if spec.transient_local else QosDurability.VOLATILE,
                _UNSPECIFIED, _UNSPECIFIED, QosLiveliness.AUTOMATIC, _UNSPECIFIED, False)

@@ -72,7 +72,8 @@ def _qos(connections: Sequence[Connection]) -> QosSpec:
     return QosSpec(
         depth=max(depths, default=QOS[QosKind.DATA].depth),
         reliable=any(p.reliability is not QosReliability.BEST_EFFORT for p in profiles),
-        transient_local=any(p.durability is QosDurability.TRANSIENT_LOCAL for p in profiles))
+        transient_local=any(p.durability is QosDurability.TRANSIENT_LOCAL for p in profiles),
+        keep_all=any(p.history is QosHistory.KEEP_ALL for p in profiles))
 
 
 def _information(document: object) -> Mapping[str, Any]:

@@ -12,7 +12,8 @@ from fwds_sim.wire.time import nanoseconds
 def profile(spec: QosSpec) -> QoSProfile:
     """The rclpy profile of one QoS class."""
     qos = QoSProfile(  # type: ignore[no-untyped-call]  # rclpy leaves __init__ untyped
-        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+        history=HistoryPolicy.KEEP_ALL if spec.keep_all else HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
         reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
                     else DurabilityPolicy.VOLATILE))
@@ -24,9 +25,9 @@ def profile(spec: QosSpec) -> QoSProfile:
 PROFILES = {kind: profile(spec) for kind, spec in QOS.items()}
 """Each QoS class's rclpy profile."""
 DATA_QOS = PROFILES[QosKind.DATA]
-"""Data topics: reliable, volatile, keep last 100."""
+"""Data topics: reliable, volatile, keep all."""
 CLOCK_QOS = PROFILES[QosKind.CLOCK]
-"""``/clock``: reliable, volatile, keep last 10."""
+"""``/clock``: reliable, volatile, keep all."""
 GATE_QOS = PROFILES[QosKind.GATE]
 """``/fwds/ready`` and ``/fwds/start``: reliable, transient local, keep last 100."""
 

@@ -14,9 +14,9 @@ class QosKind(enum.Enum):
     """The QoS classes of the run's topics."""
 
     DATA = "data"
-    """Reliable, volatile, keep last 100."""
+    """Reliable, volatile, keep all: every step's message is needed."""
     CLOCK = "clock"
-    """Reliable, volatile, keep last 10."""
+    """Reliable, volatile, keep all."""
     GATE = "gate"
     """Reliable, transient local, keep last 100."""
     LATEST = "latest"
@@ -27,16 +27,23 @@ class QosKind(enum.Enum):
 
 @dataclass(frozen=True)
 class QosSpec:
-    """One QoS class: keep-last ``depth``, reliable or best effort, volatile or transient
-    local, and a deadline (s; None: none)."""
+    """One QoS class: keep-last ``depth`` or keep all, reliable or best effort, volatile or
+    transient local, and a deadline (s; None: none).
+
+    Keep all: a reader never drops a sample it has not taken. With keep last, a burst from
+    another publisher of the topic (a forger repeating each message twenty times) pushed the
+    one real message of a lockstep step out of a node's history, and the run stalled waiting
+    for it (tests/fwds_bringup/dds/test_security.py); a keep-all reader holds it, and a
+    reliable writer waits for room instead."""
 
     depth: int
     reliable: bool = True
     transient_local: bool = False
     deadline: float | None = None
+    keep_all: bool = False
 
 
-QOS = {QosKind.DATA: QosSpec(100), QosKind.CLOCK: QosSpec(10),
+QOS = {QosKind.DATA: QosSpec(100, keep_all=True), QosKind.CLOCK: QosSpec(10, keep_all=True),
        QosKind.GATE: QosSpec(100, transient_local=True),
        QosKind.LATEST: QosSpec(10, reliable=False)}
 """Every QoS class of the contract."""
@@ -45,7 +52,7 @@ QOS = {QosKind.DATA: QosSpec(100), QosKind.CLOCK: QosSpec(10),
 def with_deadline(spec: QosSpec, seconds: float) -> QosSpec:
     """``spec`` with a deadline of ``seconds``: a subscription's requested deadline only
     matches publishers offering one no longer, so both ends of such a topic use this."""
-    return QosSpec(spec.depth, spec.reliable, spec.transient_local, seconds)
+    return QosSpec(spec.depth, spec.reliable, spec.transient_local, seconds, spec.keep_all)
 
 
 class RealtimeInputs(enum.Enum):
