@@ -239,7 +239,7 @@ def page(outcomes: list[Outcome], seconds: float, jobs: int) -> str:
         "error stopped being finite). Past the stale timeout "
         f"({STALE_TIMEOUT:g} s without a posture) a follower slows to a stop, and tracks "
         "again when postures return. `paper` is the law as printed (eqs. 23-24 on eq. 11 as "
-        "printed, MATH.md): it does not hold the formation even on a perfect link (each "
+        "printed, docs/math.md): it does not hold the formation even on a perfect link (each "
         "table's first row), and is here for completeness.",
         "",
     ]

@@ -33,7 +33,7 @@ if [[ -z "${HOME:-}" ]]; then
   mkdir -p "$HOME"
 fi
 
-# DDS stays on this machine (DESIGN.md). Forced, not defaulted: LOCALHOST fails safe on its own.
+# DDS stays on this machine (docs/dds_stack.md, "This ROS 2"). Forced, not defaulted: LOCALHOST fails safe on its own.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 

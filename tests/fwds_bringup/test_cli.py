@@ -180,7 +180,7 @@ def test_a_bad_scenario_exits_2_naming_file_and_field(tmp_path: Path,
 
 def test_the_fwds_wrapper_at_the_root_lists_the_shipped_scenarios() -> None:
     wrapper = Path(__file__).resolve().parents[2] / "fwds"
-    result = subprocess.run([str(wrapper), "scenarios"], capture_output=True, text=True,
+    result = subprocess.run([str(wrapper), "scenario", "list"], capture_output=True, text=True,
                             check=False, timeout=60)
     assert result.returncode == EXIT_OK
     assert "paper_experiment" in result.stdout.split()

@@ -1,4 +1,5 @@
-"""A whole formation in lockstep over DDS equals the batch simulator (DESIGN.md: to 1e-9 m).
+"""A whole formation in lockstep over DDS equals the batch simulator to 1e-9 m
+(docs/architecture.md, "What the two engines promise").
 
 Every node class runs in this one process (they take their parameters as overrides, and
 several share a process and an executor); the probe is the start gate's and the clock's

@@ -11,7 +11,7 @@ from typing import Protocol
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.daemon import SERVED_VERBS
 from fwds_bringup.verbs import (
-    base,
+    base_station,
     daemon,
     info,
     recontrol,
@@ -20,7 +20,6 @@ from fwds_bringup.verbs import (
     reproduce,
     run,
     scenario,
-    scenarios,
     sim,
 )
 from fwds_bringup.verbs.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
@@ -40,11 +39,15 @@ class Verb(Protocol):
 
 
 VERBS: dict[str, Verb] = {
-    "sim": sim, "run": run, "base": base, "report": report, "info": info, "recontrol": recontrol,
-    "replay": replay, "reproduce": reproduce, "scenarios": scenarios,
-    "scenario": scenario, "daemon": daemon,
+    "sim": sim, "run": run, "base-station": base_station, "report": report, "info": info,
+    "recontrol": recontrol, "replay": replay, "reproduce": reproduce, "scenario": scenario,
+    "daemon": daemon,
 }
 """The verbs, in the order ``fwds --help`` lists them."""
+
+RENAMED: dict[str, tuple[str, ...]] = {"scenarios": ("scenario", "list"),
+                                       "base": ("base-station",)}
+"""Old verbs, kept for one release: each runs as its new spelling, saying so."""
 
 DESCRIPTION = """\
 Leader-follower formation control of car-like robots with front-wheel driving and
@@ -53,7 +56,7 @@ process per robot and controller; record every run to a rosbag2 bag (MCAP storag
 report metrics and figures from any bag; replay a bag or drive a new controller
 with its recorded inputs.
 
-SCENARIO is a shipped name (see `fwds scenarios`) or a path to a scenario YAML file."""
+SCENARIO is a shipped name (see `fwds scenario list`) or a path to a scenario YAML file."""
 
 EPILOG = """\
 outputs (in --out DIR):
@@ -103,6 +106,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fwds`` console script: run the verb (in a worker of this
     workspace's daemon when one serves it, :mod:`fwds_bringup.daemon`), return its exit code."""
     arguments = sys.argv[1:] if argv is None else list(argv)
+    if arguments[:1] and arguments[0] in RENAMED:
+        new = RENAMED[arguments[0]]
+        print(f"fwds: note: `fwds {arguments[0]}` is now `fwds {' '.join(new)}`; the old name "
+              "goes in the next release", file=sys.stderr)
+        arguments = [*new, *arguments[1:]]
     if arguments[:1] and arguments[0] in SERVED_VERBS:
         from fwds_bringup.daemon import client
 

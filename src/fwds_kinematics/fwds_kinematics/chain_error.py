@@ -5,7 +5,7 @@
     xi1 = z4e - z3 z1e,  xi2 = z3e - z2 z1e,  xi3 = z2e,  xi4 = z1e,
 
 with ``z2, z3`` the follower's own chain state. In them the error dynamics are eq. (17) with
-MATH.md's corrected second line:
+docs/math.md's corrected second line:
 
     xi1' = u1d xi2 - z2 (u1 - u1d) xi4,  xi2' = u1d xi3 - u2 xi4,
     xi3' = u2 - u2d,                     xi4' = u1 - u1d.

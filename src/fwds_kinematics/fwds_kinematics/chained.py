@@ -1,4 +1,4 @@
-"""The corrected chained form on the rear-axle point (MATH.md; replaces the paper's eqs. 7-8).
+"""The corrected chained form on the rear-axle point (docs/math.md; replaces the paper's eqs. 7-8).
 
 State map, valid for ``|theta| < 90 deg`` and ``|phi| < 90 deg`` (d the wheelbase, m):
 
@@ -66,7 +66,7 @@ def to_chain_inputs(
 def from_chain_inputs(
     u1: FloatArray, u2: FloatArray, theta: FloatArray, phi: FloatArray, wheelbase: float
 ) -> tuple[FloatArray, FloatArray]:
-    """Inverse input map: ``(v_r, omega)`` from ``(u1, u2)`` (MATH.md's inverse, with
+    """Inverse input map: ``(v_r, omega)`` from ``(u1, u2)`` (docs/math.md's inverse, with
     ``nu = v_r / cos phi`` for the FWDS car)."""
     cos_t, cos_p = np.cos(theta), np.cos(phi)
     rear_speed = u1 / cos_t

@@ -10,7 +10,7 @@ module states it for the front point (the project's common posture, ``x = x_r + 
 As ``|phi| -> 90 deg`` the passive front wheel must roll at ``nu / cos(phi)`` and the yaw rate
 diverges (tan 89 deg = 57: 115 rad/s per m/s at d = 0.5 m): the rear wheels push the
 front wheel sideways and the car jams. :func:`jammed` says when; the integrator then stops the
-car's motion while the steering may still turn (MATH.md, "Kinematics").
+car's motion while the steering may still turn (docs/math.md, "The conventional car, eq. (2)").
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ leader's front point. Eq. (11) places its target at
     p_d = p_L - l (cos(theta_L + varphi), sin(theta_L + varphi)),
     theta_d = theta_L,  phi_d = phi_L.
 
-(MATH.md: that posture is not feasible while the leader turns; :mod:`reference` derives
+(docs/math.md: that posture is not feasible while the leader turns; :mod:`reference` derives
 a feasible one that keeps ``p_d``.) Eq. (12) writes ``E = p_d - p`` but lists ``p - p_d``; this
 project uses ``E = p - p_d`` throughout.
 """

@@ -1,4 +1,4 @@
-"""Frame rotation for the chained form (MATH.md, "Singularities: rotate the frame").
+"""Frame rotation for the chained form (docs/math.md, "The chain in a rotated frame").
 
 The chain needs ``|theta| < 90 deg``; a follower on a circle crosses ``cos theta = 0`` every
 quarter turn. The chain is therefore computed in a frame rotated by ``beta`` (the same for the

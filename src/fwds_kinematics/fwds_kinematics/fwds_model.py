@@ -5,7 +5,7 @@ wheel's rolling speed (m/s) and ``omega`` the steering rate (rad/s), wheelbase `
 
     x' = nu cos(theta + phi),  y' = nu sin(theta + phi),  theta' = nu sin(phi) / d,  phi' = omega.
 
-``theta'`` stays below ``|nu| / d`` at any steering angle, so the car never jams (MATH.md).
+``theta'`` stays below ``|nu| / d`` at any steering angle, so the car never jams (docs/math.md).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Two kinds of profile:
 
 - input profiles give the car's inputs directly (``nu``, ``omega``): the paper's simulation
-  drives constant inputs (MATH.md: with a constant steering *rate* it spirals inwards);
+  drives constant inputs (docs/math.md: with a constant steering *rate* it spirals inwards);
 - path profiles give the front point's speed ``V(t)`` (m/s) and its path direction's rate
   ``psi'(t)`` (rad/s); the driver steers with ``omega = psi' - V sin(phi) / d``, which makes the
   front point follow the path whatever ``phi`` is (``psi' = theta' + phi'``), while ``phi``

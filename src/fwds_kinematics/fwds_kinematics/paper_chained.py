@@ -1,4 +1,4 @@
-"""The paper's chained form, eqs. (7)-(8), kept only to show that it is not one (MATH.md).
+"""The paper's chained form, eqs. (7)-(8), kept only to show that it is not one (docs/math.md).
 
 With ``psi = theta + phi`` on the front point:
 

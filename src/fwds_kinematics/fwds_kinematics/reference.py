@@ -1,4 +1,4 @@
-"""The feasible formation reference (MATH.md, "The formation reference (eq. 11)").
+"""The feasible formation reference (docs/math.md, "The formation reference, eq. (11)").
 
 The eq. (11) target point ``p_d`` is kept; the rest of the reference posture is derived so that
 an FWDS car can follow it exactly:

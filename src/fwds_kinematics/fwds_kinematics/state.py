@@ -1,6 +1,6 @@
 """Typed robot state, inputs and parameters.
 
-Posture layout (DESIGN.md, MATH.md notation): ``(x, y, theta, phi)`` where ``(x, y)`` is the
+Posture layout (docs/math.md, "Notation"): ``(x, y, theta, phi)`` where ``(x, y)`` is the
 front (steered) wheel's contact point in metres, ``theta`` the body heading and ``phi`` the
 steering angle relative to the body, both in radians. Both car models use this posture, so the
 formation geometry and the topics never depend on the model; eq. (2) is stated at the rear axle

@@ -1,4 +1,4 @@
-"""``fwds base``: a run's nodes started by hand from the plan ``fwds run --dry-run`` prints
+"""``fwds base-station``: a run's nodes started by hand from the plan ``fwds run --dry-run`` prints
 (each command with its host's environment, as docs/deploy.md says), the base station
 recording and opening the gate. On loopback in lockstep it equals the batch run; across the
 namespaces of a host plan, in realtime, it converges."""
@@ -54,7 +54,7 @@ def _plan(text: str) -> dict[str, _Host]:
 def _start(hosts: dict[str, _Host], logs: Path, namespaces: dict[str, str] | None = None
            ) -> tuple[subprocess.Popen[str], list[subprocess.Popen[bytes]]]:
     """Every command of the plan, each in its host's environment (and namespace): the base
-    station's ``fwds base``, and the nodes."""
+    station's ``fwds base-station``, and the nodes."""
     logs.mkdir()
     base: subprocess.Popen[str] | None = None
     nodes = []
@@ -98,7 +98,7 @@ def test_nodes_started_from_the_dry_run_plan_with_fwds_base_equal_the_batch_run(
     finally:
         _stop(nodes)
     assert base.returncode == 0, output
-    assert "fwds base: default, lockstep" in output
+    assert "fwds base-station: default, lockstep" in output
     scenario = load_scenario(path)
     batch = simulate(scenario.formation, scenario.initial, scenario.timing)
     recorded = read_run(plan / "run" / "bag")
@@ -141,6 +141,6 @@ def test_across_hosts_the_plans_commands_and_fwds_base_make_a_run_that_converges
 ])
 def test_a_bad_base_station_option_exits_2_naming_it(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], named: str) -> None:
-    assert main(["base", "default", "--out", str(tmp_path / "run"), "--domain-id", "7",
+    assert main(["base-station", "default", "--out", str(tmp_path / "run"), "--domain-id", "7",
                  *args]) == EXIT_BAD_INPUT
     assert named in capsys.readouterr().err

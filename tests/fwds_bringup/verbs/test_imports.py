@@ -1,5 +1,5 @@
 """What each verb loads: ``fwds --help`` and argument errors none of numpy, matplotlib, scipy
-or rclpy; ``fwds scenarios`` not the analysis; ``--no-figures`` no matplotlib; ``info``,
+or rclpy; ``fwds scenario list`` not the analysis; ``--no-figures`` no matplotlib; ``info``,
 ``report`` and ``reproduce`` never rclpy nor a message package."""
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def test_help_and_a_mistyped_verb_load_neither_numpy_matplotlib_scipy_nor_rclpy(
 
 
 def test_only_the_verbs_a_daemon_serves_load_its_client() -> None:
-    assert "fwds_bringup.daemon.client" not in _modules(["--help"], ["scenarios"],
+    assert "fwds_bringup.daemon.client" not in _modules(["--help"], ["scenario", "list"],
                                                          ["daemon", "--help"])
     assert "fwds_bringup.daemon.client" in _modules(["info", "--help"])
 
@@ -64,8 +64,8 @@ def test_argument_errors_of_the_verbs_load_neither_numpy_matplotlib_scipy_nor_rc
     assert loaded.isdisjoint(_HEAVY)
 
 
-def test_scenarios_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
-    modules = _modules(["scenarios"])
+def test_scenario_list_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
+    modules = _modules(["scenario", "list"])
     assert not {m for m in modules if m.startswith("fwds_bringup.analysis")}
     assert {m.split(".")[0] for m in modules}.isdisjoint({"matplotlib", "scipy", "rclpy"})
     assert "fwds_bringup.scenario.scenario" in modules  # it did list the scenarios

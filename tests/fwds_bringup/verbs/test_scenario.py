@@ -1,18 +1,54 @@
-"""``fwds scenarios``: every shipped scenario, with the first sentence of its description."""
+"""``fwds scenario list``: every shipped scenario, with the first sentence of its description
+(and ``fwds scenarios``, its old name, saying so); ``fwds scenario show``: a scenario's file;
+``fwds scenario new``'s default spacing."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
-from fwds_bringup.cli import EXIT_OK, main
+from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from fwds_bringup.scenario import generate
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve, shipped_names
-from fwds_bringup.verbs.scenarios import summary
+from fwds_bringup.verbs.scenario import DEFAULT_SPACING, summary
 
 
 def _listing(capsys: pytest.CaptureFixture[str]) -> list[str]:
-    assert main(["scenarios"]) == EXIT_OK
+    assert main(["scenario", "list"]) == EXIT_OK
     return capsys.readouterr().out.splitlines()
+
+
+def test_the_old_name_lists_the_same_and_says_it_is_the_old_name(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    listed = _listing(capsys)
+    assert main(["scenarios"]) == EXIT_OK
+    out, err = capsys.readouterr()
+    assert out.splitlines() == listed
+    assert "`fwds scenario list`" in err
+
+
+def test_show_prints_the_scenario_file_as_it_is(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenario", "show", "default"]) == EXIT_OK
+    assert capsys.readouterr().out == resolve("default").read_text(encoding="utf-8")
+
+
+def test_show_refuses_a_scenario_that_is_neither_file_nor_shipped(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenario", "show", "no_such_scenario"]) == EXIT_BAD_INPUT
+    assert "no_such_scenario" in capsys.readouterr().err
+
+
+def test_new_spaces_the_slots_three_wheelbases_apart_unless_told(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert DEFAULT_SPACING == generate.SPACING_IN_WHEELBASES * generate.WHEELBASE
+    out = tmp_path / "v.yaml"
+    assert main(["scenario", "new", "--followers", "3", "--shape", "v", "--out",
+                 str(out)]) == EXIT_OK
+    assert f"{DEFAULT_SPACING:g} m apart" in capsys.readouterr().out
+    assert load_scenario(out).formation.followers[0].slot.distance == pytest.approx(
+        DEFAULT_SPACING)
 
 
 def test_every_shipped_scenario_is_listed_with_a_non_empty_description(

@@ -66,7 +66,7 @@ def test_steering_near_ninety_degrees_is_guarded_and_finite() -> None:
 
 
 def test_heading_near_ninety_degrees_in_the_chain_frame_is_guarded() -> None:
-    # MATH.md: guard cos(theta') as well as cos(phi). At theta' = 89.9 deg the inverse map
+    # docs/math.md: guard cos(theta') as well as cos(phi). At theta' = 89.9 deg the inverse map
     # divides u1 by cos(theta') = 0.0017; the law must say so rather than pass on a 100-fold
     # speed as an unguarded command.
     follower = Posture.of(0.0, 0.0, math.radians(89.9), 0.0)

@@ -1,5 +1,5 @@
 """The paper's controller as printed (controllers/paper.py): it fails where the corrected
-laws succeed (MATH.md, "The paper's scenarios")."""
+laws succeed (docs/math.md, "The paper's scenarios as they are")."""
 
 from __future__ import annotations
 

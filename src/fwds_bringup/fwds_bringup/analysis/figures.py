@@ -278,7 +278,7 @@ def steering_figure(run: RunData) -> Figure:
     """Every robot's steering angle phi (deg) against time (s), with the ±90° lines, the
     scenario's steering limits and jam angles (when the bag carries the scenario), each
     follower's saturated intervals shaded, its frame switches (the rotated chain frame of
-    MATH.md) as vertical lines, and each car's jams (conventional model) marked."""
+    docs/math.md) as vertical lines, and each car's jams (conventional model) marked."""
     figure, axes = _single("Steering angles", "time (s)", "steering angle phi (deg)")
     _draw_steering(axes, run)
     return figure

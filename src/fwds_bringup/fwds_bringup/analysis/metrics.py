@@ -48,7 +48,7 @@ from fwds_sim.wire.contract import (
 )
 
 DEFAULT_THRESHOLD = 0.05
-"""Convergence threshold on the position error (m): 5 cm (DESIGN.md)."""
+"""Convergence threshold on the position error (m): 5 cm, a scenario's default."""
 
 
 def convergence_threshold(run: RunData) -> float:

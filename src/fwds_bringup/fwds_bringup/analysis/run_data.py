@@ -1,6 +1,6 @@
 """Read a run's bag back into typed time series: the one input of metrics and figures.
 
-Works on any bag with the topic contract (DESIGN.md, "Topics"; names from
+Works on any bag with the topic contract (docs/dds_stack.md, "Topics"; names from
 :mod:`fwds_sim.wire.contract`): one written by :func:`fwds_bringup.bag.batch_writer.write_sim_bag`
 or one recorded over DDS, as a rosbag2 directory or a bare ``.mcap`` file. Every series is on
 its messages' ``header.stamp`` (s), sorted by it, measured from the run's start: a bag recorded

@@ -1,6 +1,6 @@
 """Write a batch run (:class:`~fwds_kinematics.batch.SimResult`) as a rosbag2 bag.
 
-The bag carries the topics of a live run (DESIGN.md, "Topics"; every name from
+The bag carries the topics of a live run (docs/dds_stack.md, "Topics"; every name from
 :mod:`fwds_sim.wire.contract`), without rclpy: the fixed-layout topics (clock, odometry, joint
 states, commands, leader posture) packed a whole topic at once by :mod:`fwds_sim.wire.cdr`
 into the bytes the nodes' message builders (:mod:`fwds_sim.wire.encode`) serialize to

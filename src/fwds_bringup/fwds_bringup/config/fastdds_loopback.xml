@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
   Fast DDS 2.14 default participant profile that keeps all DDS traffic on this machine
-  (DESIGN.md, "Facts about this ROS 2"). scripts/env.sh points FASTRTPS_DEFAULT_PROFILES_FILE
+  (docs/dds_stack.md, "This ROS 2"). scripts/env.sh points FASTRTPS_DEFAULT_PROFILES_FILE
   here and also sets ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, which is safe on its own; this
   file is the second fence, and the only one if someone runs with SYSTEM_DEFAULT.
   - useBuiltinTransports=false: the builtin UDPv4 transport would bind every interface.

@@ -1,7 +1,7 @@
 """The environment of every process of a run that starts DDS: confined to loopback, or to the
 run's own hosts.
 
-DESIGN.md ("Facts about this ROS 2"): ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone sends
+docs/dds_stack.md ("This ROS 2"): ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone sends
 nothing off the host and fails safe; the Fast DDS profile (UDPv4 whitelisted to 127.0.0.1 plus
 SHM, no builtin transports, unicast discovery on 127.0.0.1) is the second fence. Each run gets
 its own ``ROS_DOMAIN_ID``. :func:`check_confined` refuses an environment that would let DDS

@@ -226,8 +226,9 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     commands = {spec.name: node_child(spec, out).argv for spec in specs}
     recorder_env = env if placed is None else placed.recorder_env
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
-    base = [sys.executable, "-m", "fwds_bringup.cli", "base", str(out / RUN_SCENARIO_FILE),
-            "--out", str(out / "run"), "--mode", mode.value, "--domain-id", str(domain),
+    base = [sys.executable, "-m", "fwds_bringup.cli", "base-station",
+            str(out / RUN_SCENARIO_FILE), "--out", str(out / "run"), "--mode", mode.value,
+            "--domain-id", str(domain),
             "--realtime-inputs", realtime.reading.value, "--history-depth", str(realtime.depth)]
     if placed is not None:
         base += ["--profile", recorder_env[PROFILE_VARIABLE], "--network",
@@ -239,7 +240,7 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
             lines.append(f"  {SERVER_NODE}: {' '.join(placed.server.argv[4:])}")
         for node in nodes:
             if node == RECORDER:
-                # Records, opens the start gate (in lockstep keeps /clock): `fwds base`.
+                # Records, opens the start gate (in lockstep keeps /clock): `fwds base-station`.
                 lines.append(f"  {RECORDER}: {' '.join(base)}")
             else:
                 lines.append(f"  {node}: {' '.join(commands[node])}")
@@ -343,7 +344,7 @@ def base_station(scenario: Scenario, out: Path, mode: RunMode = RunMode.REALTIME
     plan = record_plan(scenario, mode, specs, realtime)
     bag = out / "bag"
     stop = StopRequest()
-    print(f"fwds base: {scenario.name}, {mode.value}, ROS_DOMAIN_ID={domain}; waiting for "
+    print(f"fwds base-station: {scenario.name}, {mode.value}, ROS_DOMAIN_ID={domain}; waiting for "
           f"{', '.join(plan.nodes)}", flush=True)
     with stop_on_signals(stop), confined(env, check):
         try:

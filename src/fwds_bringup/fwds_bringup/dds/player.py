@@ -30,7 +30,8 @@ from fwds_sim.wire.time import NS_PER_S
 
 MATCH_TIMEOUT = 5.0
 """Longest wait (s) for a subscriber to show in the graph before the first message:
-discovery takes 0.1 s or about 2 s here (DESIGN.md), longer on a loaded machine."""
+discovery takes 0.1 s or about 2 s here (docs/dds_stack.md, "This ROS 2"), longer on a loaded
+machine."""
 
 MATCH_PATIENCE = 10.0
 """Longest wait (s) for the publishers to match subscribers the graph already shows: under

@@ -53,7 +53,7 @@ FIGURE_DIR = "reproduction"
 """The figures' folder in DOCS_DIR."""
 
 PRINTED_LAW_BOUND_S = 30.0
-"""How long the paper's printed law runs at most (s): it blows up within seconds (MATH.md),
+"""How long the paper's printed law runs at most (s): it blows up within seconds (docs/math.md),
 and past that only its saturated commands are left to integrate."""
 
 

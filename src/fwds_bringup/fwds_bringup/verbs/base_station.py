@@ -1,4 +1,4 @@
-"""``fwds base SCENARIO --out DIR``: the base station of a run whose nodes were started
+"""``fwds base-station SCENARIO --out DIR``: the base station of a run whose nodes were started
 elsewhere (docs/deploy.md): record, open the start gate, analyse; start no node."""
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ if TYPE_CHECKING:
     from fwds_sim.wire.qos import RealtimeQos
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-"""DESIGN.md: 0 success, 1 the run failed or a follower diverged, 2 bad input."""
+"""docs/architecture.md, "Errors and exit codes": 0 success, 1 the run failed or a follower
+diverged, 2 bad input."""
 
 
 CONTROLLERS = ("paper", "backstepping", "cascade", "front_point")

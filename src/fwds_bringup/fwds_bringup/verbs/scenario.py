@@ -1,36 +1,93 @@
-"""``fwds scenario new --followers N --shape S --spacing M --out FILE``: write a scenario of a
-formation of many followers (:mod:`fwds_bringup.scenario.generate`)."""
+"""``fwds scenario list|show|new``: the shipped scenarios, one scenario's file, and a new
+scenario of a formation of many followers.
+
+``list`` prints each shipped scenario with the first sentence of its description; ``show
+SCENARIO`` prints a scenario's YAML (a shipped name or a path, validated), to copy and edit;
+``new --followers N --shape line|v|grid|ring --out FILE`` writes N FWDS followers in a line
+behind the leader, a V (two arms at 45°), a grid or a ring round it, every two slots and every
+slot and the leader at least ``--spacing`` m apart (at least 3 wheelbases, the default), each
+starting within a tenth of the spacing of its slot (seeded by ``--seed``), the leader at 1 m/s
+on a circle wide enough for the formation, a figure eight or a straight line
+(:mod:`fwds_bringup.scenario.generate`)."""
 
 from __future__ import annotations
 
 import argparse
+import re
+import shutil
 from pathlib import Path
 
 from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.errors import ConfigError
 
-HELP = "write a new scenario: N followers in a line, V, grid or ring"
+HELP = "list the shipped scenarios, show one, or write a new one"
 SHAPES = ("line", "v", "grid", "ring")
 """The values of :class:`fwds_bringup.scenario.generate.Shape` (tested equal)."""
 PROFILES = ("circle", "eight", "straight")
 """The values of :class:`fwds_bringup.scenario.generate.Profile` (tested equal)."""
+DEFAULT_SPACING = 1.5
+"""``--spacing``'s default (m): 3 wheelbases of the generated cars (tested equal to
+``generate.SPACING_IN_WHEELBASES * generate.WHEELBASE``), the least the generator allows."""
+
+_WIDTH = 100
+"""The line width when the output is no terminal (and COLUMNS is unset)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    actions = parser.add_subparsers(dest="action", required=True, metavar="new")
-    new = actions.add_parser("new", help="write a scenario file")
+    actions = parser.add_subparsers(dest="action", required=True, metavar="{list,show,new}")
+    actions.add_parser("list", help="the shipped scenarios, each with its first sentence")
+    show = actions.add_parser("show", help="print a scenario's YAML (validated)")
+    show.add_argument("scenario", help="scenario file or shipped name")
+    new = actions.add_parser("new", help="write a scenario of N followers in a shape")
     new.add_argument("--followers", type=int, required=True, metavar="N")
     new.add_argument("--shape", choices=SHAPES, required=True)
-    new.add_argument("--spacing", type=float, required=True, metavar="M",
-                     help="least distance (m) between two slots, and a slot and the leader")
+    new.add_argument("--spacing", type=float, default=DEFAULT_SPACING, metavar="M",
+                     help="least distance (m) between two slots, and a slot and the leader "
+                          f"(default: {DEFAULT_SPACING:g})")
     new.add_argument("--profile", choices=PROFILES, default=PROFILES[0],
-                     help="the leader's path (default circle)")
-    new.add_argument("--seed", type=int, default=0, help="scatters the start (default 0)")
+                     help=f"the leader's path (default: {PROFILES[0]})")
+    new.add_argument("--seed", type=int, default=0, help="scatters the start (default: 0)")
     new.add_argument("--out", type=Path, required=True, help="the scenario file to write")
     new.add_argument("--overwrite", action="store_true", help="replace an existing file")
 
 
 def main(args: argparse.Namespace) -> int:
+    return {"list": list_shipped, "show": show, "new": new}[args.action](args)
+
+
+def summary(description: str, width: int) -> str:
+    """The first sentence of ``description`` on one line, cut at a word to ``width``
+    characters (marked with "...") if it is longer."""
+    text = " ".join(description.split())
+    sentence = re.split(r"(?<=[.!?])\s", text, maxsplit=1)[0]
+    if len(sentence) <= width:
+        return sentence
+    return sentence[:width - 3].rsplit(" ", 1)[0].rstrip(",;:") + "..."
+
+
+def list_shipped(_: argparse.Namespace) -> int:
+    from fwds_bringup.scenario.scenario import load_scenario
+    from fwds_bringup.scenario.shipped import resolve, shipped_names
+
+    names = shipped_names()
+    name_width = max(map(len, names), default=0)
+    # At least 20 characters of description, however narrow the terminal.
+    room = max(shutil.get_terminal_size((_WIDTH, 24)).columns - name_width - 2, 20)
+    for name in names:
+        line = f"{name:<{name_width}}  {summary(load_scenario(resolve(name)).description, room)}"
+        print(line.rstrip())
+    return EXIT_OK
+
+
+def show(args: argparse.Namespace) -> int:
+    from fwds_bringup.scenario.scenario import load_scenario
+    from fwds_bringup.scenario.shipped import resolve
+
+    print(load_scenario(resolve(args.scenario)).text, end="")
+    return EXIT_OK
+
+
+def new(args: argparse.Namespace) -> int:
     from fwds_bringup.scenario.generate import Profile, Shape, new_scenario
     from fwds_bringup.scenario.scenario import parse_scenario
 

@@ -1,6 +1,6 @@
 """Compiled tracking laws: the paper's eqs. (23)-(24) as printed, backstepping (eqs. 20/22)
 and the speed-scaled cascade on the corrected chain (eqs. 10, 14-16 with its inverse input
-map), and the front-point law (MATH.md).
+map), and the front-point law (docs/math.md).
 
 Operation for operation like :mod:`fwds_kinematics.controllers` and
 :mod:`fwds_kinematics.chained`. Every law takes the follower's posture ``(x, y, theta, phi)``

@@ -1,6 +1,6 @@
 """Compiled formation reference and frame logic: eq. (11), its derivatives, the feasible
-reference with its virtual trailer (MATH.md, "The formation reference (eq. 11)"), eq. (11) as
-printed, and the chain frame's rotation and hysteresis (MATH.md, "Singularities: rotate the
+reference with its virtual trailer (docs/math.md, "The formation reference, eq. (11)"), eq. (11)
+as printed, and the chain frame's rotation and hysteresis (docs/math.md, "The chain in a rotated
 frame").
 
 Operation for operation like :mod:`fwds_kinematics.formation`, :mod:`fwds_kinematics.reference`

@@ -1,5 +1,4 @@
-"""Backstepping on the corrected chain, eqs. (20) and (22) (MATH.md, "Tracking error and
-backstepping"):
+"""Backstepping on the corrected chain, eqs. (20) and (22) (docs/math.md, "The controllers"):
 
     u2 = u2d - 2 u1d xi2 - k1 (xi1 + xi3),
     u1 = u1d + (u2 xi2 - k2 xi4) / (1 - 2 xi1 z2 - z2 xi3),

@@ -1,4 +1,4 @@
-"""The speed-scaled law on the corrected chain (MATH.md), in the xi coordinates of eq. (16):
+"""The speed-scaled law on the corrected chain (docs/math.md), in the xi coordinates of eq. (16):
 
     u1 = u1d - k0 xi4,
     u2 = u2d - 3 lam |u1d| xi3 - 3 lam^2 u1d xi2 - lam^3 |u1d| xi1.

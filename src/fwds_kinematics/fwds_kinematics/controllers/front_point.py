@@ -1,4 +1,4 @@
-"""The front-point law (MATH.md): no chained form, no singularity at phi = ±90 deg.
+"""The front-point law (docs/math.md): no chained form, no singularity at phi = ±90 deg.
 
 The front point moves like a unicycle with heading ``psi = theta + phi``. With the errors in
 its frame, ``(e_x, e_y) = R(-psi)(p_d - p)`` and ``e_psi = psi_d - psi``:

@@ -1,4 +1,4 @@
-"""The paper's controller exactly as printed, for reproducing its failures (MATH.md).
+"""The paper's controller exactly as printed, for reproducing its failures (docs/math.md).
 
 Built on the invalid chain of eqs. (7)-(8) (:mod:`fwds_kinematics.paper_chained`), with the
 xi list printed after eq. (23) (signs of xi2 and xi3 flipped against eq. 16, and

@@ -20,7 +20,7 @@ from rclpy.utilities import get_default_context, try_shutdown
 from fwds_kinematics.errors import ConfigError
 
 EXIT_BAD_PARAMETER = 2
-"""A node that refuses its parameters exits with this code (DESIGN.md: 2 = bad input)."""
+"""A node that refuses its parameters exits with this code (docs/architecture.md: 2 = bad input)."""
 
 
 SPIN_SLICE = 0.1

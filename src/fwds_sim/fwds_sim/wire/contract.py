@@ -1,4 +1,4 @@
-"""The topic contract as plain strings (DESIGN.md, "Topics"): names, frames, joints, keys.
+"""The topic contract as plain strings (docs/dds_stack.md, "Topics"): names, frames, joints, keys.
 
 Everything that writes or reads the topics (the nodes, the batch run's bag writer, the bag
 reader behind metrics and reports) takes its names from here, so they cannot drift apart.
@@ -61,7 +61,7 @@ DRIVE_JOINTS = {ModelKind.FWDS: "front_wheel", ModelKind.CONVENTIONAL: "rear_whe
 
 
 def odom_topic(robot: str) -> str:
-    """nav_msgs/Odometry of the front point (DESIGN.md)."""
+    """nav_msgs/Odometry of the front point (docs/dds_stack.md, "Topics")."""
     return f"/{robot}/odom"
 
 

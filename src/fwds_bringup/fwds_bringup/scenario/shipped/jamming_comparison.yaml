@@ -3,7 +3,7 @@ description: >
   The paper's motivation: a conventional rear-drive follower and an FWDS follower on the same
   task. The leader drives a 2 m circle; both followers hold the same slot, whose target turns on
   a 0.501 m circle round the formation's centre, so following it needs a steering angle of
-  86.4 deg. The conventional car's passive front wheel jams past 85 deg under drive (MATH.md);
+  86.4 deg. The conventional car's passive front wheel jams past 85 deg under drive (docs/math.md);
   the FWDS car steers there and keeps tracking.
 defaults:
   wheelbase: 0.5

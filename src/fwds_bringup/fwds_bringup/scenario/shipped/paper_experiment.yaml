@@ -2,7 +2,7 @@ name: paper_experiment
 description: >
   The paper's experiment (Table 1): the leader drives a clockwise circle (centre (2.082, 1.079),
   radius 0.986 m, 121.8 s a lap) reproduced by constant inputs nu = 0.0508 m/s, omega = 0 from
-  (1.10, 1.05, 121.3 deg, -30.63 deg) (MATH.md; the stated nu = 0.8, omega = 0.4 reproduce
+  (1.10, 1.05, 121.3 deg, -30.63 deg) (docs/math.md; the stated nu = 0.8, omega = 0.4 reproduce
   neither). Followers start from the paper's postures and sit 0.45 m behind the leader at
   bearings -45 deg and +45 deg. Limits are those of a small lab robot.
 defaults:

@@ -1,7 +1,7 @@
 name: paper_simulation
 description: >
   The paper's simulation as stated (Figure 4): d = 0.5 m, leader from (2, 1, 30 deg, -0.01 rad)
-  with constant inputs nu = 5 m/s and omega = 0.01 rad/s (so it spirals inwards, MATH.md),
+  with constant inputs nu = 5 m/s and omega = 0.01 rad/s (so it spirals inwards, docs/math.md),
   followers from (1.5, 1.5, -15 deg, 45 deg) and (1.5, 0.5, -15 deg, -45 deg), l = 1.9 m,
   k1 = 2.3, k2 = 1.3, on the paper's printed controller. Bearing fix: -45 deg and +45 deg (the
   paper's 45 deg for both would put both followers on one point).
