@@ -35,9 +35,12 @@ $(VENV)/bin/python:
 	@# colcon would otherwise crawl the venv and find the ROS wheels' package.xml files.
 	touch "$(VENV)/COLCON_IGNORE"
 
-$(PIP_STAMP): $(ROOT)/requirements.txt $(ROOT)/constraints.txt | $(VENV)/bin/python
+# requirements-dev.txt includes requirements.txt: the workspace's tests and tools beside what a
+# user's install needs.
+$(PIP_STAMP): $(ROOT)/requirements.txt $(ROOT)/requirements-dev.txt $(ROOT)/constraints.txt \
+              | $(VENV)/bin/python
 	"$(VENV)/bin/python" -m pip install --no-input --disable-pip-version-check \
-	  --progress-bar off -r "$(ROOT)/requirements.txt" -c "$(ROOT)/constraints.txt"
+	  --progress-bar off -r "$(ROOT)/requirements-dev.txt" -c "$(ROOT)/constraints.txt"
 	touch "$@"
 
 # FWDS_SKIP_OVERLAY: build against the venv only, not against the previous build's install/.

@@ -7,9 +7,23 @@
   <maintainer email="fwds@example.com">fwds maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>fwds_controller</exec_depend>
   <exec_depend>fwds_kinematics</exec_depend>
   <exec_depend>fwds_sim</exec_depend>
-  <exec_depend>fwds_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-jinja2</exec_depend>
+  <exec_depend>python3-markupsafe</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,10 +3,11 @@
 <package format="3">
   <name>fwds_kinematics</name>
   <version>0.1.0</version>
-  <description>Kinematics library for front-wheel-drive-and-steer (FWDS) car formations: models, chained form, controllers, references, batch simulation (numpy only).</description>
+  <description>Kinematics library for front-wheel-drive-and-steer (FWDS) car formations: models, chained form, controllers, references, batch simulation (numpy, and compiled with numba).</description>
   <maintainer email="fwds@example.com">fwds maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <export>
