@@ -24,7 +24,8 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
-.PHONY: setup system-packages demo test test-fast bench reproduction links-study clean distclean
+.PHONY: setup system-packages demo test test-fast bench reproduction links-study cli-doc clean \
+	distclean
 
 setup: $(BUILD_STAMP) $(KERNEL_STAMP)
 
@@ -99,6 +100,11 @@ bench: setup
 # the checked-in page is what this makes).
 reproduction: setup
 	cd "$(ROOT)" && ./fwds reproduce
+
+# docs/cli.md from the parser and the verbs' docstrings (a test checks the checked-in page is
+# what this makes).
+cli-doc: setup
+	cd "$(ROOT)" && ./fwds-env python -m fwds_bringup.cli_reference docs/cli.md
 
 # docs/links.md and docs/links/*.png: every controller under delay, loss, bursts and outages
 # (about 250 batch runs; some 20 minutes on two cores).

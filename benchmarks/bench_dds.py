@@ -44,6 +44,7 @@ from fwds_bringup.analysis.pipeline import analyse
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.dds.recorder import Recording
+from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_sim.ros.qos import DATA_QOS
@@ -79,7 +80,7 @@ def lockstep_rate(followers: int, steps: int, folder: Path) -> float:
 
 def _lockstep(run_scenario: Scenario, out: Path) -> Recording:
     """The recording of a lockstep run that ended well."""
-    result = run(run_scenario, out, RunMode.LOCKSTEP)
+    result = run(run_scenario, RunOptions(out, RunMode.LOCKSTEP))
     if result.status is not Status.OK or result.recording is None:
         msg = f"the lockstep run {run_scenario.name} ended {result.status.value}"
         raise SystemExit(msg)
@@ -107,7 +108,7 @@ def floor_cpu(steps: int, folder: Path) -> dict[str, float]:
 def realtime_latency(seconds: float, folder: Path) -> dict[str, object]:
     """The ``latency`` entry of a realtime run's metrics, with ``missed_deadlines``."""
     steps = round(seconds / 0.01)
-    result = run(scenario(2, steps), folder / "realtime", RunMode.REALTIME)
+    result = run(scenario(2, steps), RunOptions(folder / "realtime", RunMode.REALTIME))
     if result.summary is None:
         msg = f"the realtime run ended {result.status.value}"
         raise SystemExit(msg)

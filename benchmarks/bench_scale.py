@@ -35,6 +35,7 @@ from protocol_floor import floor_rate
 
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.layout import Layout
+from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.generate import Shape, new_scenario
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
@@ -62,8 +63,9 @@ def scenario(followers: int, duration: float) -> Scenario:
 def lockstep_rate(followers: int, steps: int, layout: Layout, out: Path,
                   engine: Engine = DEFAULT_ENGINE) -> float | None:
     """Lockstep steps/s (gate to end) of one run; None if it failed (said why)."""
-    result = run(scenario(followers, steps * 0.01), out, RunMode.LOCKSTEP, overwrite=True,
-                 figures=False, layout=layout, engine=engine)
+    result = run(scenario(followers, steps * 0.01),
+                 RunOptions(out, RunMode.LOCKSTEP, overwrite=True, figures=False, layout=layout,
+                            engine=engine))
     if result.status is not Status.OK or result.recording is None:
         print(f"lockstep, {followers} followers, {layout.value}: ended {result.status.value}")
         return None
@@ -107,9 +109,9 @@ def realtime_capacity(followers: int, seconds: float, layout: Layout,
                       out: Path, engine: Engine = DEFAULT_ENGINE) -> Capacity | Failed:
     """Run ``followers`` in realtime for ``seconds`` in ``layout`` and read its load."""
     try:
-        result, cpu, peak = usage(lambda: run(scenario(followers, seconds), out,
-                                              RunMode.REALTIME, overwrite=True, figures=False,
-                                              layout=layout, engine=engine))
+        result, cpu, peak = usage(lambda: run(scenario(followers, seconds), RunOptions(
+            out, RunMode.REALTIME, overwrite=True, figures=False, layout=layout,
+            engine=engine)))
     except FwdsError as error:  # an overloaded recorder can miss a follower altogether
         return Failed(str(error))
     if result.status is not Status.OK or result.recording is None or result.summary is None:

@@ -27,10 +27,12 @@ HEADING = re.compile(r"^#{1,6}\s+(.*?)\s*$", re.MULTILINE)
 
 
 def _tracked() -> list[Path]:
+    """The repository's text files, but this one (its probe names what does not exist)."""
     listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
                             check=True).stdout.split()
     return [ROOT / name for name in listed
-            if Path(name).suffix in TEXT_SUFFIXES or Path(name).name == "Makefile"]
+            if (Path(name).suffix in TEXT_SUFFIXES or Path(name).name == "Makefile")
+            and ROOT / name != Path(__file__).resolve()]
 
 
 @cache

@@ -96,7 +96,7 @@ def build_parser(verbs: Collection[str] | None = None) -> argparse.ArgumentParse
     commands = parser.add_subparsers(dest="command", required=True, metavar="VERB",
                                      help=argparse.SUPPRESS)
     for name, verb in VERBS.items():
-        verb_parser = commands.add_parser(name, help=verb.HELP)
+        verb_parser = commands.add_parser(name, help=verb.HELP, prog=f"fwds {name}")
         if verbs is None or name in verbs:
             verb.add_arguments(verb_parser)
     return parser

@@ -20,6 +20,7 @@ from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.bag.format import diagnostics
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.leader_input import STALE_TIMEOUT, STOP_TIME
@@ -69,7 +70,7 @@ def test_lockstep_with_every_impairment_equals_the_batch_run_and_keeps_both_side
         tmp_path: Path) -> None:
     path = short_scenario(tmp_path, "default", 4.0, links=EVERY_IMPAIRMENT)
     scenario = load_scenario(path)
-    result = run(scenario, tmp_path / "run", RunMode.LOCKSTEP, domain(), figures=False)
+    result = run(scenario, RunOptions(tmp_path / "run", RunMode.LOCKSTEP, domain(), figures=False))
     assert result.status is Status.OK
 
     batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)

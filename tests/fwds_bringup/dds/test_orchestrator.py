@@ -21,6 +21,7 @@ from fwds_bringup.bag.info import bag_info
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.lockstep import step_of
 from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
@@ -49,7 +50,7 @@ ROBOTS = ("leader", "follower1", "follower2")
 def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> None:
     scenario = load_scenario(short_scenario(tmp_path, "default", 5.0))
     out = tmp_path / "run"
-    result = run(scenario, out, RunMode.LOCKSTEP, domain())
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain()))
     assert result.status is Status.OK
     assert result.summary is not None
     assert result.summary.metrics["all_converged"] is True
@@ -156,7 +157,7 @@ def test_a_node_refusing_its_parameters_fails_the_run_naming_it(
              if spec.name == "controller_follower1" else spec
              for spec in node_specs(scenario, RunMode.LOCKSTEP)]
     out = tmp_path / "run"
-    result = run(scenario, out, RunMode.LOCKSTEP, domain(), nodes=nodes)
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain()), nodes)
     assert result.status is Status.FAILED
     printed = capfd.readouterr().err
     assert "node controller_follower1 exited with code 2" in printed

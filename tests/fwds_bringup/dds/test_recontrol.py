@@ -41,6 +41,7 @@ from fwds_bringup.dds.recontrol import (
     recontrol,
     summary_table,
 )
+from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_kinematics.controllers import (
@@ -105,7 +106,8 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
     folder = tmp_path_factory.mktemp("live")
     scenario = load_scenario(_scenario_file(folder, 2.0))
-    assert run(scenario, folder / "run", RunMode.LOCKSTEP, domain()).status is Status.OK
+    assert run(scenario, RunOptions(folder / "run", RunMode.LOCKSTEP, domain())).status is (
+        Status.OK)
     return folder / "run"
 
 

@@ -177,12 +177,14 @@ def test_replay_over_dds_keeps_order_content_and_timing(
 def run_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A 2 s lockstep ``fwds run`` of the default scenario: its bag."""
     from fwds_bringup.dds.orchestrator import Status, run
+    from fwds_bringup.launch.options import RunOptions
     from fwds_bringup.scenario.scenario import load_scenario
     from tests.support.dds_support import domain
 
     folder = tmp_path_factory.mktemp("lockstep")
     scenario = load_scenario(short_scenario(folder, "default", 2.0))
-    assert run(scenario, folder / "run", RunMode.LOCKSTEP, domain()).status is Status.OK
+    assert run(scenario, RunOptions(folder / "run", RunMode.LOCKSTEP, domain())).status is (
+        Status.OK)
     return folder / "run" / "bag"
 
 

@@ -27,6 +27,7 @@ from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.env import child_environment
 from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.leader_input import STOP_TIME
@@ -148,7 +149,8 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
     scenario = load_scenario(path)
     domain_id = domain()
     with _intruders(domain_id, "posture", "command:follower1", "clock") as intruders:
-        result = run(scenario, tmp_path / "run", RunMode.LOCKSTEP, domain_id, figures=False)
+        result = run(scenario, RunOptions(tmp_path / "run", RunMode.LOCKSTEP, domain_id,
+                                            figures=False))
     assert result.status is Status.OK
     forged = [_forged(p) for p in intruders]
     assert min(forged) > 100  # each forged most of the run's steps
@@ -208,7 +210,8 @@ def test_a_lockstep_run_flooded_with_forgeries_loses_no_step_and_equals_the_batc
     scenario = load_scenario(path)
     domain_id = domain()
     with _intruders(domain_id, "posture", "command:follower1", "clock", copies=20):
-        result = run(scenario, tmp_path / "run", RunMode.LOCKSTEP, domain_id, figures=False)
+        result = run(scenario, RunOptions(tmp_path / "run", RunMode.LOCKSTEP, domain_id,
+                                            figures=False))
     assert result.status is Status.OK
     assert_postures_equal(simulate(scenario.formation, scenario.initial, scenario.timing),
                           read_run(tmp_path / "run" / "bag"))
@@ -221,8 +224,8 @@ def _realtime(tmp_path: Path, conflict: str, after: float, length: float,
     path = short_scenario(tmp_path, "default", duration, leader_conflict=conflict)
     domain_id = domain()
     with _intruders(domain_id, "posture", after=after, length=length) as (intruder,):
-        result = run(load_scenario(path), tmp_path / "run", RunMode.REALTIME, domain_id,
-                     figures=False)
+        result = run(load_scenario(path), RunOptions(tmp_path / "run", RunMode.REALTIME,
+                                                     domain_id, figures=False))
         assert result.status is Status.OK
     return tmp_path / "run", _window(intruder)
 

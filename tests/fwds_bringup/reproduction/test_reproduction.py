@@ -181,8 +181,14 @@ def test_numbers_print_at_fixed_precision_without_a_negative_zero() -> None:
     assert num(float("nan")) == "-"
 
 
-def test_reproduce_defaults_to_the_docs_directory() -> None:
-    assert build_parser().parse_args(["reproduce"]).out == Path("docs")
+def test_reproduce_without_out_outside_the_repository_exits_2_asking_for_it(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert build_parser().parse_args(["reproduce"]).out is None  # docs, at the root only
+    monkeypatch.chdir(tmp_path)
+    assert main(["reproduce"]) == EXIT_BAD_INPUT
+    assert "--out" in capsys.readouterr().err
+    assert not (tmp_path / "docs").exists()
 
 
 def test_reproduce_into_a_file_exits_2_naming_it(tmp_path: Path,

@@ -50,7 +50,6 @@ from fwds_bringup.launch.graph import (
     topics,
 )
 from fwds_bringup.launch.hosts import (
-    HEARTBEAT_PERIOD,
     SERVER_NODE,
     Discovery,
     Host,
@@ -61,9 +60,9 @@ from fwds_bringup.launch.hosts import (
     run_id,
 )
 from fwds_bringup.launch.layout import Layout, Process, processes, read_layout
+from fwds_bringup.launch.options import HostOptions, RunOptions, base_station_command
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
-from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_sim.wire.contract import CLOCK_TOPIC, LEADER_POSTURE_TOPIC, RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, QosKind, RealtimeQos
 
@@ -151,8 +150,8 @@ class _Hosts:
 
     @staticmethod
     def make(scenario: Scenario, specs: Sequence[NodeSpec], out: Path,
-             env: Mapping[str, str], discovery: Discovery, faults: PacketFaults,
-             heartbeat: float, *, root: bool = True) -> _Hosts:
+             env: Mapping[str, str], options: HostOptions, *, root: bool = True) -> _Hosts:
+        discovery, heartbeat = options.discovery, options.heartbeat
         if root:
             require_root()
         plan = host_plan(scenario, specs, run_id(out))
@@ -179,7 +178,7 @@ class _Hosts:
             server = ChildSpec(SERVER_NODE, in_namespace(base.namespace, (binary, "-x",
                                                                           str(profile))),
                                out / "logs" / f"{SERVER_NODE}.log")
-        return _Hosts(plan, envs, recorder, server, discovery, faults, heartbeat)
+        return _Hosts(plan, envs, recorder, server, discovery, options.faults, heartbeat)
 
     def document(self) -> str:
         """The network, for the bag's metadata: hosts, discovery, packet faults."""
@@ -200,23 +199,21 @@ class _Hosts:
         check_host_confined(env, self.plan.addresses)
 
 
-def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
-            domain_id: int | None = None, *, overwrite: bool = False, hosts: bool = False,
-            discovery: Discovery = Discovery.SIMPLE,
-            realtime: RealtimeQos = DEFAULT_REALTIME,
-            heartbeat: float = HEARTBEAT_PERIOD, engine: Engine = DEFAULT_ENGINE) -> str:
-    """What :func:`run` would start, where, with which environment, written into ``out``
-    (params files, host profiles) and told as text: the plan to follow by hand on real
-    machines (docs/dds_stack.md, "Hosts"). Starts nothing; needs no root."""
-    specs = node_specs(scenario, mode, realtime, engine)
-    domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
-                                        "metrics.json")
-    placed = (_Hosts.make(scenario, specs, out, env, discovery, PacketFaults(), heartbeat,
-                          root=False) if hosts else None)
+def dry_run(scenario: Scenario, options: RunOptions) -> str:
+    """What :func:`run` would start, where, with which environment, written into
+    ``options.out`` (params files, host profiles) and told as text: the plan to follow by hand
+    on real machines (docs/dds_stack.md, "Hosts"). Starts nothing; needs no root; the packet
+    faults are the kernel's on this machine, not part of the plan."""
+    out, mode = options.out, options.mode
+    specs = node_specs(scenario, mode, options.realtime, options.engine)
+    domain, env = prepare_run_directory(out, options.overwrite, options.domain_id,
+                                        len(specs) + 1, "metrics.json")
+    placed = (None if options.hosts is None else
+              _Hosts.make(scenario, specs, out, env, options.hosts, root=False))
     names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)
     where = "1 host" if placed is None else f"{len(placed.plan.hosts)} hosts"
     lines = [f"fwds run --dry-run: {scenario.name}, {mode.value}, {len(specs)} nodes, {where}"
-             + ("" if placed is None else f", {discovery.value} discovery")
+             + ("" if placed is None else f", {placed.discovery.value} discovery")
              + f", ROS_DOMAIN_ID={domain}"]
     groups = ([("this machine", "loopback", env, [s.name for s in specs] + [RECORDER])]
               if placed is None else
@@ -226,13 +223,10 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     commands = {spec.name: node_child(spec, out).argv for spec in specs}
     recorder_env = env if placed is None else placed.recorder_env
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
-    base = [sys.executable, "-m", "fwds_bringup.cli", "base-station",
-            str(out / RUN_SCENARIO_FILE), "--out", str(out / "run"), "--mode", mode.value,
-            "--domain-id", str(domain),
-            "--realtime-inputs", realtime.reading.value, "--history-depth", str(realtime.depth)]
-    if placed is not None:
-        base += ["--profile", recorder_env[PROFILE_VARIABLE], "--network",
-                 str(placed.plan.subnet)]
+    base = base_station_command(
+        dataclasses.replace(options, domain_id=domain), out / RUN_SCENARIO_FILE,
+        None if placed is None else (Path(recorder_env[PROFILE_VARIABLE]),
+                                     str(placed.plan.subnet)))
     for host, address, host_env, nodes in groups:
         lines.append(f"host {host} ({address}): {', '.join(nodes)}")
         lines.append("  env: " + " ".join(f"{n}={host_env[n]}" for n in names))
@@ -247,36 +241,25 @@ def dry_run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     return "\n".join(lines)
 
 
-def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
-        domain_id: int | None = None, *, overwrite: bool = False,
-        nodes: Sequence[NodeSpec] | None = None, figures: bool = True,
-        hosts: bool = False, discovery: Discovery = Discovery.SIMPLE,
-        faults: PacketFaults | None = None, realtime: RealtimeQos = DEFAULT_REALTIME,
-        heartbeat: float = HEARTBEAT_PERIOD,
-        layout: Layout | Path = Layout.PER_NODE,
-        engine: Engine = DEFAULT_ENGINE) -> RunResult:
-    """Run ``scenario`` over DDS into ``out``. ``domain_id``: the ROS domain (default: a free
-    one); ``nodes``: what to start (default :func:`node_specs`; given, e.g. to try other
-    parameters); ``figures``: whether the analysis draws the PNGs; ``hosts``: each robot on a
-    network host of its own (:mod:`fwds_bringup.launch.hosts`; needs root), its participants
-    finding each other as ``discovery`` says, with packet ``faults`` on the robots' links and
-    reliable writers heartbeating every ``heartbeat`` (s); ``realtime``: how a realtime run
-    writes and reads its data topics; ``layout``: which nodes share a process, a shipped
-    layout or a layout file (on one host only); ``engine``: the step functions of the cars and
-    controllers (numba: the compiled kernels). Call it so in a process that has not started
-    DDS yet, as ``fwds run`` is (Fast DDS reads its profile once per process, and the
-    recorder's is the base station's). Raises
-    :class:`ConfigError` for bad input, before anything starts."""
+def run(scenario: Scenario, options: RunOptions,
+        nodes: Sequence[NodeSpec] | None = None) -> RunResult:
+    """Run ``scenario`` over DDS as ``options`` say; ``nodes``: what to start (default
+    :func:`node_specs` of the options; given, e.g. to try other parameters). Call it so in a
+    process that has not started DDS yet, as ``fwds run`` is (Fast DDS reads its profile once
+    per process, and the recorder's is the base station's). Raises :class:`ConfigError` for
+    bad input, before anything starts."""
+    out, mode, realtime = options.out, options.mode, options.realtime
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode, realtime,
-                                                                 engine)
+                                                                 options.engine)
+    layout = options.layout_for(len(scenario.formation.followers))
     placement = processes(specs, layout if isinstance(layout, Layout)
                           else read_layout(layout, specs))
-    domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
-                                        "metrics.json")
+    domain, env = prepare_run_directory(out, options.overwrite, options.domain_id,
+                                        len(specs) + 1, "metrics.json")
     # The bag gets the scenario only when it closes; a run killed before then keeps it here.
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
-    placed = (_Hosts.make(scenario, specs, out, env, discovery, faults or PacketFaults(),
-                          heartbeat) if hosts else None)
+    placed = (None if options.hosts is None else
+              _Hosts.make(scenario, specs, out, env, options.hosts))
     children = ([(process_child(p, out), env) for p in placement]
                 if placed is None else
                 [(node_child(spec, out, placed.of(spec.name)[0]), placed.of(spec.name)[1])
@@ -287,7 +270,7 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
     bag = out / "bag"
     stop = StopRequest()
     where = "" if placed is None else (f", {len(placed.plan.hosts)} hosts, "
-                                       f"{discovery.value} discovery")
+                                       f"{placed.discovery.value} discovery")
     in_processes = "one process" if len(placement) == 1 else f"{len(placement)} processes"
     print(f"fwds run: {scenario.name}, {mode.value}, {len(specs)} nodes in {in_processes}"
           f"{where}, ROS_DOMAIN_ID={domain}", flush=True)
@@ -320,21 +303,20 @@ def run(scenario: Scenario, out: Path, mode: RunMode = RunMode.LOCKSTEP,
             if outages is not None:
                 outages.stop()
             running.stop()
-    return _conclude(scenario, mode, recording, out, figures)
+    return _conclude(scenario, mode, recording, out, options.figures)
 
 
-def base_station(scenario: Scenario, out: Path, mode: RunMode = RunMode.REALTIME,
-                 domain_id: int | None = None, *, overwrite: bool = False,
-                 figures: bool = True, realtime: RealtimeQos = DEFAULT_REALTIME,
+def base_station(scenario: Scenario, options: RunOptions,
                  network: tuple[Path, Collection[str]] | None = None) -> RunResult:
     """The base station's side of a run whose nodes were started elsewhere, each from its
-    params file (docs/deploy.md): record ``scenario``'s topics into ``out``, open the start
-    gate once every node of the run is ready (in lockstep, keep ``/clock``), analyse. Starts
-    no node. ``network``: this station's Fast DDS profile and the addresses it may name
+    params file (docs/deploy.md): record ``scenario``'s topics into ``options.out``, open the
+    start gate once every node of the run is ready (in lockstep, keep ``/clock``), analyse.
+    Starts no node. ``network``: this station's Fast DDS profile and the addresses it may name
     (checked, as a host run's are); default: loopback."""
+    out, mode, realtime = options.out, options.mode, options.realtime
     specs = node_specs(scenario, mode, realtime)
-    domain, env = prepare_run_directory(out, overwrite, domain_id, len(specs) + 1,
-                                        "metrics.json")
+    domain, env = prepare_run_directory(out, options.overwrite, options.domain_id,
+                                        len(specs) + 1, "metrics.json")
     (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
     check: Callable[[Mapping[str, str]], None] = check_confined
     if network is not None:
@@ -344,8 +326,8 @@ def base_station(scenario: Scenario, out: Path, mode: RunMode = RunMode.REALTIME
     plan = record_plan(scenario, mode, specs, realtime)
     bag = out / "bag"
     stop = StopRequest()
-    print(f"fwds base-station: {scenario.name}, {mode.value}, ROS_DOMAIN_ID={domain}; waiting for "
-          f"{', '.join(plan.nodes)}", flush=True)
+    print(f"fwds base-station: {scenario.name}, {mode.value}, ROS_DOMAIN_ID={domain}; "
+          f"waiting for {', '.join(plan.nodes)}", flush=True)
     with stop_on_signals(stop), confined(env, check):
         try:
             recording = record(plan, bag, domain, lambda: None, stop)
@@ -353,7 +335,7 @@ def base_station(scenario: Scenario, out: Path, mode: RunMode = RunMode.REALTIME
             print(f"fwds: failed: {error}\nbag (cut short): {bag}", file=sys.stderr,
                   flush=True)
             return RunResult(Status.FAILED, bag)
-    return _conclude(scenario, mode, recording, out, figures)
+    return _conclude(scenario, mode, recording, out, options.figures)
 
 
 def _conclude(scenario: Scenario, mode: RunMode, recording: Recording, out: Path,

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from fwds_kinematics.errors import ConfigError
 
@@ -31,6 +32,49 @@ reason."""
 ENGINES = ("numba", "numpy")
 """``fwds_kinematics.compiled.engine.Engine``'s values, the default (``DEFAULT_ENGINE``) first
 (tested equal), for the same reason."""
+DEFAULT_REALTIME_INPUTS = "best_effort"
+DEFAULT_HISTORY_DEPTH = 10
+"""``fwds_sim.wire.qos.DEFAULT_REALTIME``'s reading and depth (tested equal), for the same
+reason: the QoS study's choice (docs/decisions.md)."""
+
+
+@dataclass(frozen=True)
+class Applies:
+    """When an option applies: its ``condition`` as the user would write it, and the test."""
+
+    condition: str
+    holds: Callable[[argparse.Namespace], bool]
+
+
+def given(args: argparse.Namespace, option: str) -> bool:
+    """Whether ``option`` is on the command line (an option whose default is
+    ``argparse.SUPPRESS`` is absent from ``args`` unless given)."""
+    return hasattr(args, _dest(option))
+
+
+def value(args: argparse.Namespace, option: str, default: Any) -> Any:
+    """``option``'s value, or ``default`` when it is not given."""
+    return getattr(args, _dest(option), default)
+
+
+def _dest(option: str) -> str:
+    return option.lstrip("-").replace("-", "_")
+
+
+def refuse_inapplicable(args: argparse.Namespace, rules: Mapping[str, Applies]) -> None:
+    """Exit 2 (a :class:`ConfigError`) for the first option given whose rule does not hold:
+    every option that does not apply to the chosen mode or hosts is refused the same way."""
+    for option, rule in rules.items():
+        if given(args, option) and not rule.holds(args):
+            raise ConfigError(option, option, f"only with {rule.condition}",
+                              value(args, option, None))
+
+
+def add_repeatable(parser: argparse.ArgumentParser | Any, *names: str, **kwargs: Any) -> None:
+    """An option that takes one value or more and may be repeated, the values adding up
+    (``--x A B`` as ``--x A --x B``): the one spelling of every repeated option."""
+    kwargs.setdefault("default", [])
+    parser.add_argument(*names, action="extend", nargs="+", **kwargs)
 
 
 def controller_choices() -> list[str]:
@@ -45,29 +89,32 @@ def add_no_figures(parser: argparse.ArgumentParser) -> None:
                              "still written): faster, for scripts")
 
 
-def add_realtime_qos(parser: argparse.ArgumentParser) -> None:
-    """``--realtime-inputs`` and ``--history-depth``: a realtime run's data topics."""
-    parser.add_argument("--realtime-inputs", choices=REALTIME_INPUTS, default=None,
-                        help="realtime: how the nodes and the recorder read the data topics: "
-                             "reliable (every sample, repaired) or best_effort (what arrives); "
-                             "default: README, \"QoS under loss\"")
-    parser.add_argument("--history-depth", default=None, metavar="N",
-                        help="realtime: keep-last depth of the data topics' writers and "
-                             "readers; default: README, \"QoS under loss\"")
+REALTIME_ONLY = Applies("--mode realtime", lambda args: args.mode == "realtime")
+"""The rule of :func:`add_realtime_qos`'s options."""
+
+
+def add_realtime_qos(parser: argparse.ArgumentParser | Any) -> None:
+    """``--realtime-inputs`` and ``--history-depth``: a realtime run's data topics (refused in
+    lockstep: :data:`REALTIME_ONLY`)."""
+    parser.add_argument("--realtime-inputs", choices=REALTIME_INPUTS, default=argparse.SUPPRESS,
+                        help="how the nodes and the recorder read the data topics: reliable "
+                             "(every sample, repaired) or best_effort (what arrives) "
+                             f"(default: {DEFAULT_REALTIME_INPUTS})")
+    parser.add_argument("--history-depth", default=argparse.SUPPRESS, metavar="N",
+                        help="keep-last depth of the data topics' writers and readers "
+                             f"(default: {DEFAULT_HISTORY_DEPTH})")
 
 
 def realtime_qos(args: argparse.Namespace) -> RealtimeQos:
     """What :func:`add_realtime_qos`'s options say, the defaults where they are not given."""
-    from fwds_sim.wire.qos import DEFAULT_REALTIME, RealtimeInputs, RealtimeQos
+    from fwds_sim.wire.qos import RealtimeInputs, RealtimeQos
 
-    depth = args.history_depth
-    if depth is not None and (not depth.isdigit() or int(depth) < 1):
+    depth = str(value(args, "--history-depth", DEFAULT_HISTORY_DEPTH))
+    if not depth.isdigit() or int(depth) < 1:
         raise ConfigError("--history-depth", "--history-depth",
                           "a whole number of samples >= 1", depth)
-    return RealtimeQos(
-        DEFAULT_REALTIME.reading if args.realtime_inputs is None
-        else RealtimeInputs(args.realtime_inputs),
-        DEFAULT_REALTIME.depth if depth is None else int(depth))
+    return RealtimeQos(RealtimeInputs(value(args, "--realtime-inputs", DEFAULT_REALTIME_INPUTS)),
+                       int(depth))
 
 
 def load(argument: str, controller: str | None) -> Scenario:

@@ -1,5 +1,15 @@
 """``fwds daemon start | stop | status``: the warm process that runs ``fwds sim``, ``report``,
-``info`` and ``reproduce`` without their imports (:mod:`fwds_bringup.daemon`)."""
+``info`` and ``reproduce`` without their imports (:mod:`fwds_bringup.daemon`).
+
+Like ``ros2 daemon``: it keeps numba's kernels, rosbags, the analysis and matplotlib loaded,
+and while it runs those four verbs are handed to a worker it forks, on the caller's terminal,
+working directory, environment and umask, with the same bag bytes, output and exit codes as
+without it (Ctrl-C ends the worker and exits 130). Every other verb, and every verb with
+``FWDS_NO_DAEMON=1``, runs in its own process. One daemon per workspace and user: its socket
+is in ``$FWDS_DAEMON_DIR``, else ``$XDG_RUNTIME_DIR/fwds``, else ``/tmp/fwds-<uid>`` (a
+directory of mode 700). It runs only the code it loaded: when a source file of it has changed,
+it refuses the command (which runs in its own process, with a note) and exits.
+"""
 
 from __future__ import annotations
 
@@ -20,8 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     actions = parser.add_subparsers(dest="action", required=True, metavar="start|stop|status")
     start = actions.add_parser("start", help="start this workspace's daemon (if not running)")
     start.add_argument("--timeout", type=positive, default=120.0, metavar="S",
-                       help="seconds to wait for it to load (default 120: a first run after "
-                            "a change to the compiled kernels compiles them)")
+                       help="seconds to wait for it to load: a first run after a change to "
+                            "the compiled kernels compiles them (default: 120)")
     actions.add_parser("stop", help="stop it (its running commands finish)")
     actions.add_parser("status", help="whether it runs (exit 0) or not (exit 1)")
 

@@ -1,5 +1,16 @@
 """``fwds recontrol BAG --follower NAME --out DIR``: a bag's recorded inputs into a fresh
-controller (open loop), its commands compared with the recorded ones."""
+controller (open loop), its commands compared with the recorded ones.
+
+From a ``fwds sim`` or lockstep ``fwds run`` bag, one new controller for that follower runs
+with the parameters ``fwds run`` gives it (``--controller`` another law at its defaults,
+``--gain`` and ``--reference`` changing it further), driven in lockstep with the recorded
+leader posture, odometry and joint states. Open loop: the follower's states are the recorded
+ones, so the new commands do not move it. ``DIR/bag`` holds the inputs, the new commands and
+the statuses; ``DIR/comparison.json`` per command joint the max and RMS of new minus recorded,
+and both controllers' saturation time and frame switches. With the recorded controller it
+reproduces the recorded commands. A bag without a scenario, a realtime bag, an unknown follower
+or a bad gain exits 2; a controller that dies or does not answer a step in 10 s exits 1.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,14 @@
-"""``fwds replay BAG``: re-publish a bag over loopback DDS with its original timing."""
+"""``fwds replay BAG``: re-publish a bag over loopback DDS with its original timing.
+
+Each message's raw CDR bytes on its topic, of the type the bag names, at its log time from the
+bag's start plus ``--start-offset``, scaled by ``1 / --rate``; each topic's publisher offers the
+QoS recorded for it. ``--topics`` and ``--exclude`` choose topics by their names in the bag,
+``--remap FROM:=TO`` renames them, ``--loop`` repeats until Ctrl-C, ``--clock`` publishes
+``/clock`` at the bag's time (for nodes with ``use_sim_time``). It waits up to 5 s for a
+subscriber to show and for its publishers to match, so a waiting recorder misses nothing; on a
+terminal, space pauses and resumes. The environment is checked confined to loopback as for
+``fwds run``. Ctrl-C stops it (exit 0); a bad bag or a topic the bag lacks exits 2.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +23,7 @@ HELP = "re-publish a bag over loopback DDS"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     parser.add_argument("--rate", type=positive, default=1.0, metavar="R",
-                        help="speed factor (default 1)")
+                        help="speed factor (default: 1)")
     parser.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
     parser.add_argument("--topics", nargs="+", default=[], metavar="T",
                         help="only these topics")

@@ -1,6 +1,16 @@
 """``fwds report BAG... --out DIR``: metrics.json, the figures and the report page from recorded
 bags (several: each in ``DIR/<label>``, plus comparison figures); a bag cut short is reported
-up to where it ends, with a warning."""
+up to where it ends, with a warning.
+
+From the bags alone, each at the convergence threshold of the scenario it carries: the same
+``metrics.json`` and figures as the run that recorded it wrote, ``report.html`` (the figures
+embedded: one file to mail) and ``report.md``. With several bags (controllers, or FWDS against
+conventional) each one's outputs go to ``DIR/<label>/`` (``--label``, one per bag, else each
+bag's run directory name) and ``DIR`` gets side-by-side figures. A bag cut short (its recorder
+killed: no MCAP footer, often no ``metadata.yaml``) is reported up to its last complete chunk,
+with the ``scenario.yaml`` left beside it if its metadata is lost. A missing or damaged bag, or
+one lacking topics a report needs, exits 2 naming them; a diverged follower exits 1.
+"""
 
 from __future__ import annotations
 

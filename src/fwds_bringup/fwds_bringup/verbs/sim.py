@@ -1,4 +1,13 @@
-"""``fwds sim SCENARIO --out DIR``: the in-process batch run, recorded as a DDS run would be."""
+"""``fwds sim SCENARIO --out DIR``: the in-process batch run, recorded as a DDS run would be.
+
+The closed loop runs in one process (``--engine numba``, the default: the compiled kernels;
+``numpy``: the reference, within the engines' promise of docs/architecture.md), and ``DIR``
+gets what ``fwds run`` writes: ``bag/`` (rosbag2, MCAP storage, every topic of the contract
+with the scenario in its metadata), ``metrics.json`` (docs/metrics.schema.json), the four
+panels of the paper's Figure 4 and the steering panel. Links (the scenario's ``links:``) run
+on numpy, saying so. ``--no-figures`` draws no PNGs and does not load matplotlib, for scripts.
+Exit code 1 if a follower diverged, 2 on bad input.
+"""
 
 from __future__ import annotations
 
@@ -29,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_no_figures(parser)
     parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
                         help="batch simulator: numba (compiled, cached on disk) or numpy (the "
-                             f"reference); default {ENGINES[0]}")
+                             f"reference) (default: {ENGINES[0]})")
 
 
 def main(args: argparse.Namespace) -> int:
