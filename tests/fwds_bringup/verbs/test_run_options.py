@@ -62,8 +62,8 @@ def test_a_repeated_option_adds_up_however_it_is_spelled() -> None:
 
 
 def test_the_defaults_the_verbs_print_are_those_they_use() -> None:
-    assert (
-        DEFAULT_REALTIME.reading.value, DEFAULT_REALTIME.depth) == (common.DEFAULT_REALTIME_INPUTS, common.DEFAULT_HISTORY_DEPTH)
+    assert DEFAULT_REALTIME.reading.value == common.DEFAULT_REALTIME_INPUTS
+    assert DEFAULT_REALTIME.depth == common.DEFAULT_HISTORY_DEPTH
     assert run.HEARTBEAT_PERIOD == HEARTBEAT_PERIOD
     assert run.DISCOVERY[0] == Discovery.SIMPLE.value == HostOptions().discovery.value
     help_text = verb_help("run")
