@@ -20,7 +20,7 @@ from fwds_bringup.analysis.pipeline import ReportSummary, RunSummary, write_all
 from fwds_bringup.analysis.pipeline import report as _report
 from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.analysis.series import RunData
-from fwds_bringup.bag.out_dir import prepare
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.launch.options import HostOptions, RunOptions
 from fwds_bringup.scenario.scenario import Scenario, default_controller, load_scenario
 from fwds_bringup.scenario.shipped import resolve, shipped_names
@@ -67,7 +67,7 @@ def record(run_scenario: Scenario, result: SimResult, out: Path, *, overwrite: b
            figures: bool = True) -> RunSummary:
     """What ``fwds sim`` writes of a batch ``result`` into ``out``: the bag, metrics.json and
     (``figures``) the PNGs."""
-    prepare(out, overwrite)
+    RunDirectory(out).prepare(overwrite)
     return write_all(run_scenario, result, out, figures=figures)
 
 

@@ -21,8 +21,9 @@ from fwds_bringup.analysis import report_page
 from fwds_bringup.analysis.figures import steering_figure
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, compute_metrics
 from fwds_bringup.analysis.pipeline import default_labels
-from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE, read_run
+from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.analysis.series import RunData
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, main
 from tests.support.bag_support import (
     chunks,
@@ -336,7 +337,7 @@ def test_a_cut_bag_without_metadata_takes_the_scenario_fwds_run_left_beside_it(
     second = chunks(mcap_file(run_dir / "bag"))[1]
     cut = cut_bag(run_dir / "bag", tmp_path / "crashed" / "bag", second.start + 100)
     scenario_text = yaml.safe_dump(yaml.safe_load(read_run(run_dir / "bag").scenario_yaml))
-    (tmp_path / "crashed" / RUN_SCENARIO_FILE).write_text(scenario_text, encoding="utf-8")
+    RunDirectory(tmp_path / "crashed").scenario.write_text(scenario_text, encoding="utf-8")
     assert main(["report", str(cut), "--out", str(tmp_path / "out")]) == EXIT_OK
     reported = valid_document(tmp_path / "out" / "metrics.json")
     assert (reported["scenario"], reported["threshold_m"]) == ("default", 0.1)

@@ -16,8 +16,9 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
-from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE, read_run
+from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.bag.info import bag_info
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.lockstep import step_of
 from fwds_bringup.dds.orchestrator import Status, run
@@ -69,7 +70,7 @@ def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> No
             s.name for s in node_specs(scenario, RunMode.LOCKSTEP))
     metrics = valid_document(out / "metrics.json")
     assert "latency" not in metrics  # lockstep has no wall-clock latency
-    assert (out / RUN_SCENARIO_FILE).read_text(encoding="utf-8") == scenario.text
+    assert RunDirectory(out).scenario.read_text(encoding="utf-8") == scenario.text
     _report_and_info_read_the_bag_as_the_run_did(out, tmp_path / "report")
 
 

@@ -82,7 +82,7 @@ def test_the_base_station_command_of_a_dry_run_describes_its_run(mode: RunMode,
                                                                   tmp_path: Path) -> None:
     options = RunOptions(tmp_path, mode, 42, realtime=RealtimeQos(RealtimeInputs.RELIABLE, 3)
                          if mode is RunMode.REALTIME else DEFAULT_REALTIME)
-    command = base_station_command(options, tmp_path / "scenario.yaml")
+    command = base_station_command(options, tmp_path / "scenario.yaml", tmp_path / "run")
     assert command[1:4] == ["-m", "fwds_bringup.cli", "base-station"]
     args = build_parser(["base-station"]).parse_args(command[3:])
     assert isinstance(args, argparse.Namespace)

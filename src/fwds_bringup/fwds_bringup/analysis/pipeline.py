@@ -26,6 +26,7 @@ from fwds_bringup.analysis.report_page import PageRun, write_pages
 from fwds_bringup.analysis.run_data import BatchTap, read_run
 from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_kinematics.batch import SimResult
 from fwds_kinematics.errors import ConfigError
@@ -74,7 +75,7 @@ def analyse(bag: Path, out: Path, threshold: float, *, figures: bool = True) -> 
 def _analysed(run: RunData, bag: Path, out: Path, threshold: float,
               figures: bool) -> RunSummary:
     metrics = compute_metrics(run, threshold)
-    metrics_file = out / "metrics.json"
+    metrics_file = RunDirectory(out).metrics
     write_metrics(metrics, metrics_file)
     drawn = (write_run_figures(run, out, threshold=threshold, jobs=figure_jobs()) if figures
              else [])
@@ -116,7 +117,8 @@ def default_labels(bags: Sequence[Path]) -> list[str]:
     labels: list[str] = []
     for bag in bags:
         path = bag.resolve()
-        name = path.parent.name if path.name == "bag" and path.parent.name else path.stem
+        recorded = RunDirectory.of_bag(path)
+        name = recorded.root.name if recorded.bag == path and recorded.root.name else path.stem
         label = re.sub(r"[^A-Za-z0-9._-]", "_", name).lstrip("._-") or "bag"
         unique, n = label, 1
         while unique in labels:
@@ -225,7 +227,7 @@ def write_all(scenario: Scenario, result: SimResult, out: Path, *,
               figures: bool = True) -> RunSummary:
     """Record a batch result as a bag, then analyse what the bag holds (figures if
     ``figures``), collected as it is written."""
-    bag = out / "bag"
+    bag = RunDirectory(out).bag
     tap = BatchTap(bag)
     write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag, tap=tap)
     return _analysed(tap.run(scenario.name, scenario.text), bag, out,

@@ -43,6 +43,7 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import DECODE_ERRORS, TYPESTORE, diagnostics
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY, publisher_notes
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
@@ -641,16 +642,13 @@ class BatchTap:
         return _run_data(self._bag, self._seen, (scenario_name, scenario_yaml), None)
 
 
-RUN_SCENARIO_FILE = "scenario.yaml"
-"""What ``fwds run`` writes beside ``DIR/bag`` before it starts: the scenario it runs."""
-
-
 def _run_directory_scenario(bag_dir: Path) -> tuple[str, str] | None:
     """The name and text of the scenario ``fwds run`` left beside ``bag_dir``, for a bag whose
     recorder died before writing its metadata; None if there is none or it is not valid."""
     try:
-        text = (bag_dir.parent / RUN_SCENARIO_FILE).read_text(encoding="utf-8")
-        return parse_scenario(text, str(bag_dir.parent / RUN_SCENARIO_FILE)).name, text
+        left = RunDirectory.of_bag(bag_dir).scenario
+        text = left.read_text(encoding="utf-8")
+        return parse_scenario(text, str(left)).name, text
     except (OSError, ConfigError):
         return None
 

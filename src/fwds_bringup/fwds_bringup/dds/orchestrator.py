@@ -25,7 +25,7 @@ import yaml
 
 from fwds_bringup.analysis import pipeline as outputs
 from fwds_bringup.analysis.pipeline import RunSummary
-from fwds_bringup.analysis.run_data import RUN_SCENARIO_FILE
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.dds.env import (
     PROFILE_VARIABLE,
     check_confined,
@@ -115,30 +115,31 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec],
                       sources=guarded)
 
 
-def node_child(spec: NodeSpec, out: Path, namespace: str | None = None) -> ChildSpec:
-    """``spec`` as a child process of a run in ``out``: its params file written to
-    ``out/params``, its output to ``out/logs/<node>.log``; inside the network ``namespace``
-    of its host, if given."""
-    argv = node_command(spec.module, spec.name, write_params(spec, out / "params"))
+def node_child(spec: NodeSpec, run_dir: RunDirectory, namespace: str | None = None
+               ) -> ChildSpec:
+    """``spec`` as a child process of a run in ``run_dir``: its params file written there, its
+    output to its log; inside the network ``namespace`` of its host, if given."""
+    argv = node_command(spec.module, spec.name, write_params(spec, run_dir.params))
     return ChildSpec(spec.name, argv if namespace is None else in_namespace(namespace, argv),
-                     out / "logs" / f"{spec.name}.log")
+                     run_dir.log(spec.name))
 
 
-def process_child(process: Process, out: Path) -> ChildSpec:
-    """``process`` as a child of a run in ``out``: a node's own process
-    (:func:`node_child`), or one hosting several (its output in ``out/logs/<process>.log``)."""
+def process_child(process: Process, run_dir: RunDirectory) -> ChildSpec:
+    """``process`` as a child of a run in ``run_dir``: a node's own process
+    (:func:`node_child`), or one hosting several (its output in the process's log)."""
     if len(process.nodes) == 1:
-        return node_child(process.nodes[0], out)
-    argv = container_command([(spec.module, spec.name, write_params(spec, out / "params"))
+        return node_child(process.nodes[0], run_dir)
+    argv = container_command([(spec.module, spec.name, write_params(spec, run_dir.params))
                               for spec in process.nodes])
-    return ChildSpec(process.name, argv, out / "logs" / f"{process.name}.log",
+    return ChildSpec(process.name, argv, run_dir.log(process.name),
                      tuple(spec.name for spec in process.nodes))
 
 
 @dataclass(frozen=True)
 class _Hosts:
     """A host run's hosts, each host's environment and the recorder's (profiles written to
-    ``out/hosts``), and the discovery server to start first, if the run has one."""
+    the run directory's ``hosts``), and the discovery server to start first, if the run has
+    one."""
 
     plan: HostPlan
     env: dict[str, dict[str, str]]
@@ -149,13 +150,13 @@ class _Hosts:
     heartbeat: float
 
     @staticmethod
-    def make(scenario: Scenario, specs: Sequence[NodeSpec], out: Path,
+    def make(scenario: Scenario, specs: Sequence[NodeSpec], run_dir: RunDirectory,
              env: Mapping[str, str], options: HostOptions, *, root: bool = True) -> _Hosts:
         discovery, heartbeat = options.discovery, options.heartbeat
         if root:
             require_root()
-        plan = host_plan(scenario, specs, run_id(out))
-        folder = out / "hosts"
+        plan = host_plan(scenario, specs, run_id(run_dir.root))
+        folder = run_dir.hosts
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir(parents=True)
 
@@ -177,7 +178,7 @@ class _Hosts:
             binary = str(Path(sys.executable).parent / "fast-discovery-server")
             server = ChildSpec(SERVER_NODE, in_namespace(base.namespace, (binary, "-x",
                                                                           str(profile))),
-                               out / "logs" / f"{SERVER_NODE}.log")
+                               run_dir.log(SERVER_NODE))
         return _Hosts(plan, envs, recorder, server, discovery, options.faults, heartbeat)
 
     def document(self) -> str:
@@ -204,12 +205,12 @@ def dry_run(scenario: Scenario, options: RunOptions) -> str:
     ``options.out`` (params files, host profiles) and told as text: the plan to follow by hand
     on real machines (docs/dds_stack.md, "Hosts"). Starts nothing; needs no root; the packet
     faults are the kernel's on this machine, not part of the plan."""
-    out, mode = options.out, options.mode
+    run_dir, mode = RunDirectory(options.out), options.mode
     specs = node_specs(scenario, mode, options.realtime, options.engine)
-    domain, env = prepare_run_directory(out, options.overwrite, options.domain_id,
-                                        len(specs) + 1, "metrics.json")
+    domain, env = prepare_run_directory(run_dir, options.overwrite, options.domain_id,
+                                        len(specs) + 1, run_dir.metrics)
     placed = (None if options.hosts is None else
-              _Hosts.make(scenario, specs, out, env, options.hosts, root=False))
+              _Hosts.make(scenario, specs, run_dir, env, options.hosts, root=False))
     names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)
     where = "1 host" if placed is None else f"{len(placed.plan.hosts)} hosts"
     lines = [f"fwds run --dry-run: {scenario.name}, {mode.value}, {len(specs)} nodes, {where}"
@@ -220,11 +221,11 @@ def dry_run(scenario: Scenario, options: RunOptions) -> str:
               [(h.name, f"{h.address}/{placed.plan.prefix}", placed.env[h.name], list(h.nodes))
                for h in placed.plan.hosts])
     # The command each node runs with on its host (not in this machine's namespaces).
-    commands = {spec.name: node_child(spec, out).argv for spec in specs}
+    commands = {spec.name: node_child(spec, run_dir).argv for spec in specs}
     recorder_env = env if placed is None else placed.recorder_env
-    (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
+    run_dir.scenario.write_text(scenario.text, encoding="utf-8")
     base = base_station_command(
-        dataclasses.replace(options, domain_id=domain), out / RUN_SCENARIO_FILE,
+        dataclasses.replace(options, domain_id=domain), run_dir.scenario, run_dir.base_station,
         None if placed is None else (Path(recorder_env[PROFILE_VARIABLE]),
                                      str(placed.plan.subnet)))
     for host, address, host_env, nodes in groups:
@@ -248,26 +249,25 @@ def run(scenario: Scenario, options: RunOptions,
     process that has not started DDS yet, as ``fwds run`` is (Fast DDS reads its profile once
     per process, and the recorder's is the base station's). Raises :class:`ConfigError` for
     bad input, before anything starts."""
-    out, mode, realtime = options.out, options.mode, options.realtime
+    run_dir, mode, realtime = RunDirectory(options.out), options.mode, options.realtime
     specs = tuple(nodes) if nodes is not None else node_specs(scenario, mode, realtime,
                                                                  options.engine)
     layout = options.layout_for(len(scenario.formation.followers))
     placement = processes(specs, layout if isinstance(layout, Layout)
                           else read_layout(layout, specs))
-    domain, env = prepare_run_directory(out, options.overwrite, options.domain_id,
-                                        len(specs) + 1, "metrics.json")
-    # The bag gets the scenario only when it closes; a run killed before then keeps it here.
-    (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
+    domain, env = prepare_run_directory(run_dir, options.overwrite, options.domain_id,
+                                        len(specs) + 1, run_dir.metrics)
+    run_dir.scenario.write_text(scenario.text, encoding="utf-8")
     placed = (None if options.hosts is None else
-              _Hosts.make(scenario, specs, out, env, options.hosts))
-    children = ([(process_child(p, out), env) for p in placement]
+              _Hosts.make(scenario, specs, run_dir, env, options.hosts))
+    children = ([(process_child(p, run_dir), env) for p in placement]
                 if placed is None else
-                [(node_child(spec, out, placed.of(spec.name)[0]), placed.of(spec.name)[1])
+                [(node_child(spec, run_dir, placed.of(spec.name)[0]), placed.of(spec.name)[1])
                  for spec in specs])
     plan = record_plan(scenario, mode, specs, realtime)
     if placed is not None:
         plan = dataclasses.replace(plan, network=placed.document())
-    bag = out / "bag"
+    bag = run_dir.bag
     stop = StopRequest()
     where = "" if placed is None else (f", {len(placed.plan.hosts)} hosts, "
                                        f"{placed.discovery.value} discovery")
@@ -296,14 +296,14 @@ def run(scenario: Scenario, options: RunOptions,
                                    None if outages is None else outages.start,
                                    launch if placed is None else None)
         except (ChildExitedError, RunFailedError) as error:
-            print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {out / 'logs'}",
+            print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {run_dir.logs}",
                   file=sys.stderr, flush=True)
             return RunResult(Status.FAILED, bag)
         finally:
             if outages is not None:
                 outages.stop()
             running.stop()
-    return _conclude(scenario, mode, recording, out, options.figures)
+    return _conclude(scenario, mode, recording, run_dir, options.figures)
 
 
 def base_station(scenario: Scenario, options: RunOptions,
@@ -313,18 +313,18 @@ def base_station(scenario: Scenario, options: RunOptions,
     start gate once every node of the run is ready (in lockstep, keep ``/clock``), analyse.
     Starts no node. ``network``: this station's Fast DDS profile and the addresses it may name
     (checked, as a host run's are); default: loopback."""
-    out, mode, realtime = options.out, options.mode, options.realtime
+    run_dir, mode, realtime = RunDirectory(options.out), options.mode, options.realtime
     specs = node_specs(scenario, mode, realtime)
-    domain, env = prepare_run_directory(out, options.overwrite, options.domain_id,
-                                        len(specs) + 1, "metrics.json")
-    (out / RUN_SCENARIO_FILE).write_text(scenario.text, encoding="utf-8")
+    domain, env = prepare_run_directory(run_dir, options.overwrite, options.domain_id,
+                                        len(specs) + 1, run_dir.metrics)
+    run_dir.scenario.write_text(scenario.text, encoding="utf-8")
     check: Callable[[Mapping[str, str]], None] = check_confined
     if network is not None:
         profile, addresses = network
         env = host_environment(env, profile)
         check = functools.partial(check_host_confined, addresses=addresses)
     plan = record_plan(scenario, mode, specs, realtime)
-    bag = out / "bag"
+    bag = run_dir.bag
     stop = StopRequest()
     print(f"fwds base-station: {scenario.name}, {mode.value}, ROS_DOMAIN_ID={domain}; "
           f"waiting for {', '.join(plan.nodes)}", flush=True)
@@ -335,10 +335,10 @@ def base_station(scenario: Scenario, options: RunOptions,
             print(f"fwds: failed: {error}\nbag (cut short): {bag}", file=sys.stderr,
                   flush=True)
             return RunResult(Status.FAILED, bag)
-    return _conclude(scenario, mode, recording, out, options.figures)
+    return _conclude(scenario, mode, recording, run_dir, options.figures)
 
 
-def _conclude(scenario: Scenario, mode: RunMode, recording: Recording, out: Path,
+def _conclude(scenario: Scenario, mode: RunMode, recording: Recording, run_dir: RunDirectory,
               figures: bool) -> RunResult:
     """A recorded run's end: said, analysed (unless stopped by a signal), its result."""
     bag = recording.bag
@@ -351,12 +351,12 @@ def _conclude(scenario: Scenario, mode: RunMode, recording: Recording, out: Path
         mode is RunMode.LOCKSTEP) else ""
     print(f"fwds run: {recording.sim_time:.2f} s of run time in {recording.run_seconds:.2f} s"
           f"{steps}", flush=True)
-    summary = _analyse(scenario, mode, recording, out, figures)
+    summary = _analyse(scenario, mode, recording, run_dir.root, figures)
     print(summary.table())
     print(f"bag:     {bag} ({recording.messages} messages)\nmetrics: {summary.metrics_file}")
     if summary.figures:
         print("figures: " + ", ".join(str(p) for p in summary.figures))
-    for name, folder in (("params", out / "params"), ("logs", out / "logs")):
+    for name, folder in (("params", run_dir.params), ("logs", run_dir.logs)):
         if folder.is_dir():  # a base station's run has neither: its nodes ran elsewhere
             print(f"{name + ':':8} {folder}")
     return RunResult(Status.DIVERGED if summary.any_diverged else Status.OK, bag, recording,

@@ -44,6 +44,7 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import TYPESTORE, diagnostics
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.dds.bag_recorder import SLICE, BagRecorder
 from fwds_bringup.dds.errors import ChildExitedError, RecontrolFailedError
 from fwds_bringup.dds.lockstep import step_stamp
@@ -490,10 +491,11 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
               step_timeout: float = STEP_TIMEOUT) -> RecontrolResult:
     """Run ``plan`` into ``out`` (see the module docstring); ``domain_id`` default: a free
     one. Prints the summary; the comparison is in the result and ``out/comparison.json``."""
-    domain, env = prepare_run_directory(out, overwrite, domain_id, 2, "comparison.json")
-    child = node_child(plan.node, out)
+    run_dir = RunDirectory(out)
+    domain, env = prepare_run_directory(run_dir, overwrite, domain_id, 2, run_dir.comparison)
+    child = node_child(plan.node, run_dir)
     log = child.log
-    bag = out / "bag"
+    bag = run_dir.bag
     stop = StopRequest()
     print(f"fwds recontrol: {plan.follower} of {plan.bag} on {plan.controller.name.value}, "
           f"ROS_DOMAIN_ID={domain}; {OPEN_LOOP}", flush=True)
@@ -512,8 +514,8 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
               f"{len(plan.steps)} steps; bag (cut short): {bag}", file=sys.stderr, flush=True)
         return RecontrolResult(Status.INTERRUPTED, bag, signal=stop.signal)
     comparison = compare(plan, commands, statuses(diagnostics, plan.follower))
-    (out / "comparison.json").write_text(json.dumps(comparison, indent=2, allow_nan=False)
+    run_dir.comparison.write_text(json.dumps(comparison, indent=2, allow_nan=False)
                                          + "\n", encoding="utf-8")
     print(summary_table(comparison))
-    print(f"bag:        {bag}\ncomparison: {out / 'comparison.json'}\nlogs:       {log}")
+    print(f"bag:        {bag}\ncomparison: {run_dir.comparison}\nlogs:       {log}")
     return RecontrolResult(Status.OK, bag, comparison)

@@ -6,7 +6,6 @@ message classes by type name.
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -15,7 +14,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from fwds_bringup.bag.out_dir import prepare
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
 from fwds_kinematics.errors import ConfigError
 from fwds_sim.ros.messages import message_class as rclpy_message_class
@@ -73,16 +72,15 @@ def confined(env: Mapping[str, str],
                 os.environ[name] = value
 
 
-def prepare_run_directory(out: Path, overwrite: bool, domain_id: int | None, participants: int,
-                          result_file: str) -> tuple[int, dict[str, str]]:
-    """Make ``out`` ready for a run of ``participants`` DDS participants: the domain (a free one
-    unless given) and the children's environment, checked confined to loopback first."""
+def prepare_run_directory(run_dir: RunDirectory, overwrite: bool, domain_id: int | None,
+                          participants: int, result: Path) -> tuple[int, dict[str, str]]:
+    """Make ``run_dir`` ready for a run of ``participants`` DDS participants, its ``result``
+    file not there yet: the domain (a free one unless given) and the children's environment,
+    checked confined to loopback first."""
     domain = domain_id if domain_id is not None else free_domain(participants=participants)
     env = child_environment(os.environ, domain)
     check_confined(env)
-    prepare(out, overwrite)
+    run_dir.prepare(overwrite)
     # Past prepare(), anything an earlier run left here may go: it must not pass for this one's.
-    (out / result_file).unlink(missing_ok=True)
-    for folder in ("params", "logs"):
-        shutil.rmtree(out / folder, ignore_errors=True)
+    run_dir.clear_outputs(result)
     return domain, env

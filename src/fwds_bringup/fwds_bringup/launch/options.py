@@ -64,14 +64,14 @@ def _layout_name(layout: Layout | Path | None) -> str:
     return layout.value if isinstance(layout, Layout) else str(layout)
 
 
-def base_station_command(options: RunOptions, scenario_file: Path,
+def base_station_command(options: RunOptions, scenario_file: Path, out: Path,
                          network: tuple[Path, str] | None = None) -> list[str]:
     """The ``fwds base-station`` command line of ``options``' run (its scenario in
-    ``scenario_file``, its recording in ``options.out / "run"``): what a dry run tells to run
-    on the base station; ``network``: the station's Fast DDS profile and the robots' network
-    (CIDR), across hosts."""
+    ``scenario_file``, its recording into ``out``): what a dry run tells to run on the base
+    station; ``network``: the station's Fast DDS profile and the robots' network (CIDR),
+    across hosts."""
     command = [sys.executable, "-m", "fwds_bringup.cli", "base-station", str(scenario_file),
-               "--out", str(options.out / "run"), "--mode", options.mode.value]
+               "--out", str(out), "--mode", options.mode.value]
     if options.domain_id is not None:
         command += ["--domain-id", str(options.domain_id)]
     if options.mode is RunMode.REALTIME:

@@ -27,6 +27,7 @@ from fwds_bringup.analysis import figures
 from fwds_bringup.analysis.metrics import compute_metrics
 from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.reproduction import figures as reproduction_figures
 from fwds_bringup.reproduction.facts import (
     EXPERIMENT,
@@ -105,7 +106,7 @@ def execute(spec: RunSpec) -> Run:
     scenario = scenario_of(spec)
     result = simulate_on(DEFAULT_ENGINE, scenario.formation, scenario.initial, scenario.timing)
     with tempfile.TemporaryDirectory(prefix="fwds-reproduce-") as folder:
-        bag = Path(folder) / "bag"
+        bag = RunDirectory(Path(folder)).bag
         write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag)
         data = read_run(bag)
     return Run(spec, scenario, data, compute_metrics(data, scenario.convergence_threshold))

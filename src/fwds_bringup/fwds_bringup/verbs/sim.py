@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fwds_bringup.bag.out_dir import prepare
+from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.verbs.common import (
     ENGINES,
     EXIT_FAILED,
@@ -45,7 +45,7 @@ def main(args: argparse.Namespace) -> int:
     from fwds_kinematics.compiled.engine import Engine, start
 
     scenario = load(args.scenario, args.controller)
-    prepare(args.out, args.overwrite)
+    RunDirectory(args.out).prepare(args.overwrite)
     # Simulating in a forked process while this one loads the writer and the analysis.
     simulation = start(Engine(args.engine), scenario.formation, scenario.initial, scenario.timing,
                        lambda message: print(f"fwds: note: {message}", file=sys.stderr),
