@@ -1,8 +1,9 @@
 """docs/performance.md, a section per benchmark, each written by the benchmark that measures it.
 
-A benchmark calls :func:`publish` with its section's name, the command that reproduces it and
-its markdown (tables, with a sentence of what they show); the section is replaced between its
-markers, the machine and the date once at its top, and the rest of the page is left as it is.
+A benchmark calls :func:`publish` with its section's name and its markdown (tables, with a
+sentence of what they show); the section is replaced between its markers, under the command
+that made it (the script's own command line) and the machine and the date, and the rest of the
+page is left as it is.
 A section not measured yet says so. ``--no-publish`` on a benchmark prints without writing.
 """
 
@@ -12,6 +13,7 @@ import datetime
 import os
 import platform
 import re
+import sys
 from pathlib import Path
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
@@ -57,10 +59,19 @@ def _markers(name: str) -> tuple[str, str]:
     return f"<!-- begin {name} -->", f"<!-- end {name} -->"
 
 
-def _section(name: str, body: str) -> str:
-    title, command = SECTIONS[name]
+def _section(name: str, body: str, command: str | None = None) -> str:
+    title, default = SECTIONS[name]
     begin, end = _markers(name)
-    return f"{begin}\n## {title}\n\n`{command}`\n\n{body.strip()}\n{end}"
+    return f"{begin}\n## {title}\n\n`{command or default}`\n\n{body.strip()}\n{end}"
+
+
+def _invocation() -> str | None:
+    """The command this process was started with, as the page gives it (None if it is not a
+    benchmark script of this folder)."""
+    script = Path(sys.argv[0])
+    if script.parent.resolve() != PAGE.parents[1] / "benchmarks":
+        return None
+    return " ".join(["./fwds-env python", f"benchmarks/{script.name}", *sys.argv[1:]])
 
 
 def _page() -> str:
@@ -80,10 +91,11 @@ def publish(name: str, body: str) -> None:
     page = _page()
     begin, end = _markers(name)
     pattern = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.DOTALL)
+    section = _section(name, dated, _invocation())
     if pattern.search(page):
-        page = pattern.sub(lambda _: _section(name, dated), page)
+        page = pattern.sub(lambda _: section, page)
     else:
-        page = page.rstrip("\n") + f"\n\n{_section(name, dated)}\n"
+        page = page.rstrip("\n") + f"\n\n{section}\n"
     PAGE.write_text(page, encoding="utf-8")
     print(f"wrote the {SECTIONS[name][0]!r} section of {PAGE}")
 
