@@ -8,7 +8,9 @@ arrays of shape (1000,); numba spreads them over the cores). Then the compiled e
 first-run cost: a fresh process with an empty kernel cache (it compiles), then one with the
 cache just written (it loads).
 
-    ./fwds-env python benchmarks/bench_batch.py [--steps N] [--scenarios B]
+Writes the "batch" section of docs/performance.md (``--no-publish``: prints it instead).
+
+    ./fwds-env python benchmarks/bench_batch.py [--steps N] [--scenarios B] [--no-publish]
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from performance_page import publish, table
 
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -30,6 +33,8 @@ from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, si
 from fwds_kinematics.state import Posture
 
 Simulator = Callable[[Formation, InitialState, Timing], SimResult]
+Row = tuple[str, float | None, float]
+"""A case, its numpy and its numba robot-steps/s (numpy None where it is not run)."""
 
 FIRST_RUN = """
 import time
@@ -98,8 +103,38 @@ def first_run_seconds() -> tuple[float, float]:
     return times[0], times[1]
 
 
+def command(args: argparse.Namespace) -> str:
+    """The command that measures these figures, every size spelled out."""
+    return (f"./fwds-env python benchmarks/bench_batch.py --steps {args.steps} "
+            f"--scenarios {args.scenarios} --scalar-sample {args.scalar_sample}"
+            + (" --no-first-run" if args.no_first_run else ""))
+
+
+def body(rows: list[Row], first_run: tuple[float, float] | None, args: argparse.Namespace,
+         dt: float) -> str:
+    """The section's markdown: the printed figures, their ratios and what they are."""
+    cells = [[case, f"{numpy_rate:,.0f}" if numpy_rate is not None else "-",
+              f"{numba_rate:,.0f}",
+              f"{numba_rate / numpy_rate:.0f}x" if numpy_rate is not None else "-"]
+             for case, numpy_rate, numba_rate in rows]
+    if first_run is not None:
+        cold, warm = first_run
+        cells += [["numba first run, fresh process, empty cache (compiles)", "-",
+                   f"{cold:.1f} s", "-"],
+                  ["numba first run, fresh process, cache on disk", "-", f"{warm:.1f} s", "-"]]
+    return "\n\n".join([
+        f"Robot-steps/s of the batch simulator on the default scenario's leader and 2 followers "
+        f"(front_point, dt {dt} s): the numpy reference beside the compiled engine "
+        f"(`--engine numba`) in the same run, the ratio numba / numpy (the numpy one-by-one "
+        f"figure timed on {args.scalar_sample} of the {args.scenarios} runs)"
+        + ("; the last two rows are a fresh process's first compiled run (import, one scalar "
+           "and one vectorised 1 s run), in seconds." if first_run is not None else "."),
+        table(["case", "numpy", "numba", "ratio"], cells),
+        f"Measured with `{command(args)}` ({os.cpu_count()} cores)."])
+
+
 def main() -> None:
-    """Measure and print."""
+    """Measure, print, and publish the section."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=500, help="steps per run (dt = 0.01 s)")
     parser.add_argument("--scenarios", type=int, default=1000)
@@ -107,6 +142,8 @@ def main() -> None:
                         help="numpy scalar runs actually timed for the many-scenario figure")
     parser.add_argument("--no-first-run", action="store_true",
                         help="skip the compile-cost measurement (two fresh processes)")
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section's markdown instead of writing it")
     args = parser.parse_args()
     from fwds_kinematics.compiled.driver import simulate_compiled
 
@@ -116,7 +153,7 @@ def main() -> None:
     simulate_compiled(scenario.formation, scenario.initial, timing)  # load the kernels
     simulate_compiled(scenario.formation, one_of(many, 0), timing)
     simulate_compiled(scenario.formation, many, timing)
-    rows = [
+    rows: list[Row] = [
         (f"1 scenario, scalar ({args.steps} steps)",
          robot_steps_per_second(simulate, scenario, scenario.initial, timing, 1),
          robot_steps_per_second(simulate_compiled, scenario, scenario.initial, timing, 1, 5)),
@@ -140,10 +177,16 @@ def main() -> None:
         print(f"{case:<40} {reference} {numba_rate:>13,.0f} {ratio}")
     print("(robot-steps/s; the numpy one-by-one figure is timed on "
           f"{args.scalar_sample} runs)")
+    first_run: tuple[float, float] | None = None
     if not args.no_first_run:
-        cold, warm = first_run_seconds()
+        first_run = cold, warm = first_run_seconds()
         print(f"numba first run in a fresh process (import, scalar + vectorised, 1 s): "
               f"{cold:.1f} s with an empty cache (compiles), {warm:.1f} s with it on disk")
+    markdown = body(rows, first_run, args, timing.dt)
+    if args.no_publish:
+        print(f"\n{markdown}")
+    else:
+        publish("batch", markdown)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,9 @@ Prints, all measured in this one invocation, each DDS run in a domain of its own
 - realtime command latency p50/p99 (recorder's receive time of ``cmd_drive`` minus its stamp);
 - CPU per step of each process (:mod:`process_cpu`), real and floor, leader + 2.
 
-    ./fwds-env python benchmarks/bench_dds.py [--steps N] [--realtime-seconds S]
+Writes the "dds" section of docs/performance.md (``--no-publish``: prints it instead).
+
+    ./fwds-env python benchmarks/bench_dds.py [--steps N] [--realtime-seconds S] [--no-publish]
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
+from performance_page import publish, table
 from process_cpu import RECORDER, measured, per_step
 from protocol_floor import floor_rate, spin_until
 from rclpy import init
@@ -44,6 +47,7 @@ from fwds_bringup.analysis.pipeline import analyse
 from fwds_bringup.dds.env import check_confined, child_environment, free_domain
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.dds.recorder import Recording
+from fwds_bringup.launch.layout import Layout
 from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -80,7 +84,8 @@ def lockstep_rate(followers: int, steps: int, folder: Path) -> float:
 
 def _lockstep(run_scenario: Scenario, out: Path) -> Recording:
     """The recording of a lockstep run that ended well."""
-    result = run(run_scenario, RunOptions(out, RunMode.LOCKSTEP))
+    # One process per node, as the protocol floor's stand-ins run: the floor is that layout's.
+    result = run(run_scenario, RunOptions(out, RunMode.LOCKSTEP, layout=Layout.PER_NODE))
     if result.status is not Status.OK or result.recording is None:
         msg = f"the lockstep run {run_scenario.name} ended {result.status.value}"
         raise SystemExit(msg)
@@ -209,21 +214,49 @@ def _empty(folder: Path, name: str) -> Path:
     return path
 
 
-def _print_cpu(cpu: dict[str, dict[str, float]], steps: int) -> None:
+def _print_cpu(cpu: dict[str, dict[str, float]], steps: int) -> list[list[str]]:
+    """Print the CPU per step of each process, floor and real; the same as the section's rows."""
+    rows = []
     print(f"\nCPU per step, leader + 2 (a {steps}-step run minus a {steps // 10}-step one; "
           "the recorder without the analysis after the run):")
     print(f"{'process':<28} {'floor (us)':>12} {'real (us)':>12}")
     for name in sorted(cpu["real"], key=lambda n: -cpu["real"][n]):
         print(f"{name:<28} {cpu['floor'].get(name, 0.0):>12,.0f} {cpu['real'][name]:>12,.0f}")
+        rows.append([name, f"{cpu['floor'].get(name, 0.0):,.0f}", f"{cpu['real'][name]:,.0f}"])
     print(f"{'all':<28} {sum(cpu['floor'].values()):>12,.0f} {sum(cpu['real'].values()):>12,.0f}")
+    rows.append(["all", f"{sum(cpu['floor'].values()):,.0f}", f"{sum(cpu['real'].values()):,.0f}"])
+    return rows
+
+
+def body(rates: list[list[str]], trips: float, latency: dict[str, object],
+         cpu: list[list[str]], args: argparse.Namespace) -> str:
+    """The section's markdown: the printed figures, their ratios and what they are."""
+    return "\n\n".join([
+        f"Lockstep steps/s of `fwds run` over DDS ({args.steps} steps a run, timed from the "
+        f"start gate to the end, each run in a domain of its own on loopback) beside the "
+        f"protocol floor's (stand-in nodes that carry the same messages between the same "
+        f"processes and do nothing else) and a raw rclpy ping-pong between two processes, "
+        f"{trips:,.0f} round trips/s, all measured in this run; realtime command latency over "
+        f"{args.realtime_seconds:g} s: p50 {latency['p50_ms']:.2f} ms, p99 "
+        f"{latency['p99_ms']:.2f} ms, {latency['samples']} commands, "
+        f"{latency['missed_deadlines']} later than {latency['deadline_ms']:.0f} ms.",
+        table(["case", "steps/s", "protocol floor (steps/s)", "floor / lockstep",
+               "round trips per lockstep step", "round trips per floor step"], rates),
+        f"CPU per step of each process, leader + 2 (a {args.steps}-step run minus a "
+        f"{args.steps // 10}-step one; the recorder without the analysis after the run):",
+        table(["process", "floor (us)", "real (us)"], cpu),
+        f"Measured with `./fwds-env python benchmarks/bench_dds.py --steps {args.steps} "
+        f"--realtime-seconds {args.realtime_seconds:g} --ping-seconds {args.ping_seconds:g}`."])
 
 
 def main() -> None:
-    """Measure and print."""
+    """Measure, print, and publish the section."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000, help="lockstep steps per run")
     parser.add_argument("--realtime-seconds", type=float, default=10.0)
     parser.add_argument("--ping-seconds", type=float, default=5.0)
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section's markdown instead of writing it")
     parser.add_argument("--echo", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.echo:
@@ -244,16 +277,23 @@ def main() -> None:
     print(f"{'raw rclpy ping-pong (round trips/s)':<44} {trips:>12,.0f}")
     print(f"{'ratio: round trips per lockstep step (+2)':<44} {trips / two:>12.1f}")
     print(f"{'ratio: round trips per lockstep step (+5)':<44} {trips / five:>12.1f}")
+    rates = []
     for n, rate in ((2, two), (5, five)):
         floor = floors[n]
         print(f"{f'protocol floor, leader + {n} (steps/s)':<44} {floor:>12,.0f}")
         print(f"{f'ratio: floor / lockstep (+{n})':<44} {floor / rate:>12.1f}")
         print(f"{f'ratio: round trips per floor step (+{n})':<44} {trips / floor:>12.1f}")
+        rates.append([f"lockstep, leader + {n} followers", f"{rate:,.0f}", f"{floor:,.0f}",
+                      f"{floor / rate:.1f}", f"{trips / rate:.1f}", f"{trips / floor:.1f}"])
     print(f"realtime command latency over {args.realtime_seconds:g} s: "
           f"p50 {latency['p50_ms']:.2f} ms, p99 {latency['p99_ms']:.2f} ms, "
           f"{latency['samples']} commands, {latency['missed_deadlines']} later than "
           f"{latency['deadline_ms']:.0f} ms")
-    _print_cpu(cpu, args.steps)
+    markdown = body(rates, trips, latency, _print_cpu(cpu, args.steps), args)
+    if args.no_publish:
+        print(f"\n{markdown}")
+    else:
+        publish("dds", markdown)
 
 
 if __name__ == "__main__":

@@ -5,13 +5,16 @@ tried), in wall and CPU seconds; and ``fwds report`` of the bag with figures and
 ``--no-figures``, each in a fresh process. Medians of ``--repeats``, the two sides of each
 ratio alternated so that the machine's load weighs on both alike.
 
-    ./fwds-env python benchmarks/bench_figures.py [--repeats N] [--jobs J]
+Writes the "figures" section of docs/performance.md (``--no-publish``: prints it instead).
+
+    ./fwds-env python benchmarks/bench_figures.py [--repeats N] [--jobs J] [--no-publish]
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import os
 import resource
 import statistics
 import subprocess
@@ -20,6 +23,8 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+from performance_page import publish, table
 
 from fwds_bringup.analysis import figures
 from fwds_bringup.analysis.pipeline import write_all
@@ -70,7 +75,8 @@ def _draw(name: str, run: RunData, threshold: float) -> None:
 
 def _report(bag: Path, out: Path, *options: str) -> None:
     subprocess.run([sys.executable, "-m", "fwds_bringup.cli", "report", str(bag), "--out",
-                    str(out), *options], capture_output=True, check=True)
+                    str(out), *options], capture_output=True, check=True,
+                   env={**os.environ, "FWDS_NO_DAEMON": "1"})
 
 
 def _pair(first: Callable[[], object], second: Callable[[], object],
@@ -84,12 +90,31 @@ def _pair(first: Callable[[], object], second: Callable[[], object],
             for side in times]
 
 
+def body(rows: list[list[str]], args: argparse.Namespace) -> str:
+    """The section's markdown: the printed figures, their ratios and what they are."""
+    return "\n\n".join([
+        f"matplotlib's cost of a run's five PNGs on the bag of `fwds sim default`, medians of "
+        f"{args.repeats}: its import in a fresh interpreter that has numpy, each panel's build "
+        f"and draw and its savefig, the five one after the other against {args.jobs} forked "
+        f"processes (the ratio serial / forked, wall and CPU), and `fwds report` of the bag "
+        f"with figures against `--no-figures` in a fresh process (the ratio with / without), "
+        f"the two sides of each ratio alternated.",
+        table(["case", "wall", "CPU", "ratio"], rows),
+        f"Measured with `./fwds-env python benchmarks/bench_figures.py --repeats {args.repeats} "
+        f"--jobs {args.jobs}`."])
+
+
 def main() -> None:
+    """Measure, print, and publish the section."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section's markdown instead of writing it")
     args = parser.parse_args()
-    print(f"matplotlib import: {import_seconds(args.repeats):.3f} s")
+    matplotlib_import = import_seconds(args.repeats)
+    print(f"matplotlib import: {matplotlib_import:.3f} s")
+    rows = [["matplotlib import", f"{matplotlib_import:.3f} s", "", ""]]
     scenario = load_scenario(resolve("default"))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
@@ -104,6 +129,8 @@ def main() -> None:
             save = median_seconds(functools.partial(figures.save_figure, panel, out / "x.png"),
                                   args.repeats)
             print(f"{name:<26} build+draw {draw:.3f} s   savefig {save:.3f} s")
+            rows += [[f"{name}: build+draw", f"{draw:.3f} s", "", ""],
+                     [f"{name}: savefig", f"{save:.3f} s", "", ""]]
         (serial, serial_cpu), (forked, forked_cpu) = _pair(
             functools.partial(figures.write_run_figures, run, out, threshold=threshold),
             functools.partial(figures.write_run_figures, run, out, threshold=threshold,
@@ -112,11 +139,22 @@ def main() -> None:
         print(f"five PNGs, {args.jobs} forked processes: {forked:.3f} s ({forked_cpu:.3f} s "
               f"CPU)   serial / forked: {serial / forked:.2f}x wall, "
               f"{serial_cpu / forked_cpu:.2f}x CPU")
+        rows += [["five PNGs, serial", f"{serial:.3f} s", f"{serial_cpu:.3f} s", ""],
+                 [f"five PNGs, {args.jobs} forked processes", f"{forked:.3f} s",
+                  f"{forked_cpu:.3f} s", f"serial / forked: {serial / forked:.2f}x wall, "
+                  f"{serial_cpu / forked_cpu:.2f}x CPU"]]
         (drawn, _), (bare, _) = _pair(
             functools.partial(_report, out / "bag", out / "drawn"),
             functools.partial(_report, out / "bag", out / "bare", "--no-figures"),
             args.repeats)
     print(f"fwds report: {drawn:.3f} s; --no-figures: {bare:.3f} s   ratio {drawn / bare:.2f}x")
+    rows += [["`fwds report D/bag --no-figures`", f"{bare:.3f} s", "", ""],
+             ["`fwds report D/bag`", f"{drawn:.3f} s", "", f"{drawn / bare:.2f}x"]]
+    markdown = body(rows, args)
+    if args.no_publish:
+        print(f"\n{markdown}")
+    else:
+        publish("figures", markdown)
 
 
 if __name__ == "__main__":

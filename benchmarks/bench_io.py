@@ -9,15 +9,17 @@ per-message path) or packed a topic at a time (:mod:`fwds_sim.wire.cdr`); then t
 (:func:`read_run`), the fixed-layout topics decoded a topic at a time, or every message through
 rosbags' ``deserialize_cdr`` (the vectorised path switched off); and the fixed-layout topics
 alone. Each figure is the best of ``--repeat`` runs. Then ``./fwds sim default`` and
-``./fwds report`` as subprocesses (wall time, best of ``--repeat``).
+``./fwds report`` as subprocesses (wall time, best of ``--repeat``). Writes the "io" section
+of docs/performance.md (``--no-publish``: prints it instead).
 
-    ./fwds-env python benchmarks/bench_io.py [--repeat N] [--no-cli]
+    ./fwds-env python benchmarks/bench_io.py [--repeat N] [--no-cli] [--no-publish]
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import subprocess
 import tempfile
 import time
@@ -27,6 +29,7 @@ from typing import Any
 from unittest import mock
 
 import numpy as np
+from performance_page import publish, table
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from fwds_bringup.analysis import run_data
@@ -145,24 +148,50 @@ def _per_message(on: bool) -> Any:
     return mock.patch.object(cdr, "unpack", nothing) if on else contextlib.nullcontext()
 
 
-def _cli(repeat: int, folder: Path) -> None:
+def _cli(repeat: int, folder: Path) -> list[list[str]]:
+    """Print the best wall times of ``./fwds sim default`` and ``./fwds report`` of its bag;
+    the same as the section's rows."""
     fwds = str(ROOT / "fwds")
+    alone = {**os.environ, "FWDS_NO_DAEMON": "1"}  # each in its own process, as a user's
     sim, _ = _best(repeat, lambda i: subprocess.run(
         [fwds, "sim", "default", "--out", str(folder / f"cli{i}"), "--overwrite"],
-        check=True, capture_output=True).returncode)
+        check=True, capture_output=True, env=alone).returncode)
     report, _ = _best(repeat, lambda i: subprocess.run(
         [fwds, "report", str(folder / "cli0" / "bag"), "--out", str(folder / f"report{i}")],
-        check=True, capture_output=True).returncode)
+        check=True, capture_output=True, env=alone).returncode)
     print(f"{'fwds sim default --out D (wall)':<44} {sim:>9.2f} s")
     print(f"{'fwds report D/bag (wall)':<44} {report:>9.2f} s")
+    return [["`fwds sim default --out D` (wall)", "", f"{sim:.2f} s", ""],
+            ["`fwds report D/bag` (wall)", "", f"{report:.2f} s", ""]]
+
+
+def body(rows: list[list[str]], counts: tuple[int, int, int, int],
+         args: argparse.Namespace) -> str:
+    """The section's markdown: the printed figures, their ratios and what they are."""
+    samples, total, fixed, read = counts
+    return "\n\n".join([
+        f"Bag I/O of the default scenario ({samples} samples, {total} messages in the bag, "
+        f"{fixed} on the fixed-layout topics, {read} of them read by the analysis) through "
+        f"rosbags' MCAP writer and reader: the vectorised CDR (`fwds_sim.wire.cdr`, a topic at "
+        f"a time) beside the per-message path in the same run, the ratio per-message time / "
+        f"vectorised time, then rosbags' own writer and reader alone"
+        + (" and the whole `./fwds` commands (wall time, the vectorised path)"
+           if not args.no_cli else "")
+        + f"; best of {args.repeat}.",
+        table(["case", "per-message", "vectorised", "ratio"], rows),
+        f"Measured with `./fwds-env python benchmarks/bench_io.py --repeat {args.repeat}"
+        + (" --no-cli" if args.no_cli else "") + "`."])
 
 
 def main() -> None:
-    """Measure and print."""
+    """Measure, print, and publish the section."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs per figure (best kept)")
     parser.add_argument("--no-cli", action="store_true", help="skip the fwds wall times")
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section's markdown instead of writing it")
     args = parser.parse_args()
+    rows: list[list[str]] = []
     scenario = load_scenario(resolve("default"))
     result = simulate(scenario.formation, scenario.initial, scenario.timing)
     with tempfile.TemporaryDirectory(prefix="bench_io_") as tmp:
@@ -200,6 +229,8 @@ def main() -> None:
         def row(what: str, count: int, old: float, new: float) -> None:
             print(f"{what:<44} {count / old:>10,.0f}/s {count / new:>10,.0f}/s "
                   f"{old / new:>6.1f}x")
+            rows.append([what, f"{count / old:,.0f}/s", f"{count / new:,.0f}/s",
+                         f"{old / new:.1f}x"])
 
         row("write, fixed-layout topics (msg/s)", fixed, old_w, new_w)
         row("read, fixed-layout topics (msg/s)", read, old_r, new_r)
@@ -209,8 +240,18 @@ def main() -> None:
               f"{fixed / floor_w:>10,.0f}/s")
         print(f"{'rosbags Reader alone, same topics (msg/s)':<44} {'':>12} "
               f"{read / floor_r:>10,.0f}/s")
+        rows += [["write_sim_bag, whole bag (msg/s)", "", f"{total / bag_w:,.0f}/s", ""],
+                 ["rosbags Writer alone, pre-packed (msg/s)", "", f"{fixed / floor_w:,.0f}/s",
+                  ""],
+                 ["rosbags Reader alone, same topics (msg/s)", "", f"{read / floor_r:,.0f}/s",
+                  ""]]
         if not args.no_cli:
-            _cli(args.repeat, folder)
+            rows += _cli(args.repeat, folder)
+    markdown = body(rows, (len(result.time), total, fixed, read), args)
+    if args.no_publish:
+        print(f"\n{markdown}")
+    else:
+        publish("io", markdown)
 
 
 if __name__ == "__main__":
