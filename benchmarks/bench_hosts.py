@@ -4,9 +4,11 @@ simple discovery (unicast to every host) and with a discovery server.
 
 Each robot count is the default scenario with followers added in a column behind the leader;
 each run is a lockstep run of 0.5 s in a process of its own, timed by the line ``fwds run``
-prints when the gate opens. Needs root (network namespaces).
+prints when the gate opens. Needs root (network namespaces). Writes the "hosts" section of
+docs/performance.md (:mod:`performance_page`), with the discovery server's time against simple
+discovery's, unless ``--no-publish`` (then prints it).
 
-    ./fwds-env python benchmarks/bench_hosts.py [--robots 3,6,11] [--repeats 3]
+    ./fwds-env python benchmarks/bench_hosts.py [--robots 3,6,11] [--repeats 3] [--no-publish]
 """
 
 from __future__ import annotations
@@ -21,10 +23,15 @@ import tempfile
 from pathlib import Path
 
 import yaml
+from performance_page import publish, table
 
 from fwds_bringup.scenario.shipped import resolve
 
 READY = re.compile(r"all (\d+) nodes ready after ([0-9.]+) s")
+DISCOVERIES = ("simple", "server")
+
+Times = tuple[float, float, float]
+"""Median, least and most (s)."""
 
 
 def scenario(robots: int, folder: Path) -> Path:
@@ -61,24 +68,60 @@ def gate_seconds(path: Path, discovery: str, out: Path) -> float:
     return float(found.group(2))
 
 
+def body(results: dict[int, dict[str, Times]], repeats: int) -> str:
+    """The section of docs/performance.md: the table as printed, with the discovery server's
+    median over simple discovery's, and what it shows."""
+    rows = []
+    ratios = []
+    for robots, medians in results.items():
+        simple, server = (medians[d][0] for d in DISCOVERIES)
+        ratios.append(server / simple)
+        rows.append([str(robots), str(2 * robots),
+                     *(f"{m:.1f} ({lo:.1f}-{hi:.1f})" for m, lo, hi in medians.values()),
+                     f"{server / simple:.2f}"])
+    lo, hi = min(ratios), max(ratios)
+    span = f"{lo:.2f}" if f"{lo:.2f}" == f"{hi:.2f}" else f"{lo:.2f}-{hi:.2f}"
+    return "\n\n".join([
+        "From the start of `fwds run --hosts per-robot` (a network host per robot) to every "
+        "node ready and every endpoint matched, when the start gate opens: lockstep runs of "
+        "0.5 s, the default scenario with followers added behind the leader, "
+        + (f"median of {repeats} runs and range" if repeats > 1 else "one run")
+        + ", with simple discovery (unicast to every host) and with a discovery server.",
+        table(["robots", "nodes", "simple discovery (s)", "discovery server (s)",
+               "server / simple"], rows),
+        f"With the discovery server the gate opened in {span} times the time simple "
+        "discovery took"
+        + (f", from {min(results)} to {max(results)} robots." if len(results) > 1 else "."),
+    ])
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robots", default="3,6,11")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section, do not write docs/performance.md")
     args = parser.parse_args()
     print("| robots | nodes | simple discovery (s) | discovery server (s) |")
     print("|---|---|---|---|")
+    results: dict[int, dict[str, Times]] = {}
     with tempfile.TemporaryDirectory() as folder:
         for robots in (int(n) for n in args.robots.split(",")):
             path = scenario(robots, Path(folder))
-            medians = {}
-            for discovery in ("simple", "server"):
+            medians: dict[str, Times] = {}
+            for discovery in DISCOVERIES:
                 times = [gate_seconds(path, discovery, Path(folder) / "run")
                          for _ in range(args.repeats)]
                 medians[discovery] = (statistics.median(times), min(times), max(times))
+            results[robots] = medians
             nodes = 2 * robots
             cells = [f"{m:.1f} ({lo:.1f}-{hi:.1f})" for m, lo, hi in medians.values()]
             print(f"| {robots} | {nodes} | {cells[0]} | {cells[1]} |", flush=True)
+    text = body(results, args.repeats)
+    if args.no_publish:
+        print(f"\n{text}")
+    else:
+        publish("hosts", text)
     return 0
 
 

@@ -14,14 +14,18 @@
 
 The scenarios come from ``fwds scenario new`` (grid, 3 m apart, circle). Figures:
 ``scale_latency.png`` (p99 against N per layout) and ``scale_steps.png`` (lockstep steps/s
-against N per layout).
+against N per layout). Writes the "scale" section of docs/performance.md
+(:mod:`performance_page`), the figures embedded, unless ``--no-publish``: then it prints the
+section and draws the figures into a temporary directory, keeping nothing.
 
     ./fwds-env python benchmarks/bench_scale.py [--steps 2000] [--repeats 3] [--seconds 60]
+        [--no-publish]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 from collections.abc import Sequence
@@ -30,6 +34,7 @@ from pathlib import Path
 
 from bench_dds import ping_pong_rate
 from matplotlib.figure import Figure
+from performance_page import PAGE, publish, table
 from process_cpu import usage
 from protocol_floor import floor_rate
 
@@ -137,13 +142,18 @@ def _counts(text: str) -> list[int]:
     return [int(n) for n in text.split(",") if n]
 
 
+Table = tuple[list[str], list[list[str]]]
+"""A table's header and rows (cells)."""
+
+
 def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
                     floors: dict[int, list[float]],
-                    layouts: Sequence[Layout], steps: dict[int, int], repeats: int) -> None:
+                    layouts: Sequence[Layout], steps: dict[int, int], repeats: int) -> Table:
+    """Print the lockstep table; return it."""
     print(f"\nlockstep steps/s, median of {repeats} up to leader + 5, one run beyond (range)")
-    print("| followers | steps | " + " | ".join(layout.value for layout in layouts)
-          + " | protocol floor | best layout's step / floor's step |")
-    print("|---|---|" + "---|" * (len(layouts) + 2))
+    header = ["followers", "steps", *(layout.value for layout in layouts), "protocol floor",
+              "best layout's step / floor's step"]
+    rows = []
     for n in sorted(floors):
         medians = {layout: statistics.median(rates[n, layout]) for layout in layouts
                    if rates.get((n, layout))}
@@ -156,32 +166,53 @@ def _lockstep_table(rates: dict[tuple[int, Layout], list[float]],
         best = f"{floor / max(medians.values()):.2f}" if medians and floor else "-"
         floor_cell = ("-" if floor is None else f"{floor:.0f}" if len(measured) == 1
                       else f"{floor:.0f} ({min(measured):.0f}-{max(measured):.0f})")
-        print(f"| {n} | {steps[n]} | " + " | ".join(cells) + f" | {floor_cell} | {best} |")
+        rows.append([str(n), str(steps[n]), *cells, floor_cell, best])
+    print(table(header, rows))
+    return header, rows
 
 
 def _capacity_table(capacity: dict[tuple[int, Layout], Capacity | Failed],
-                    seconds: float) -> None:
+                    seconds: float) -> Table:
+    """Print the realtime table and each layout's N_max; return the table."""
     print(f"\nrealtime, {seconds:g} s runs (cars 100 Hz, controllers 50 Hz)")
-    print("| followers | layout | latency p50 / p99 / max (ms) | late | CPU per robot (%) "
-          "| RSS per robot / total (MB) | to the gate (s) | lost by the recorder |")
+    header = ["followers", "layout", "latency p50 / p99 / max (ms)", "late",
+              "CPU per robot (%)", "RSS per robot / total (MB)", "to the gate (s)",
+              "lost by the recorder"]
+    print("| " + " | ".join(header) + " |")
     print("|---|---|---|---|---|---|---|---|")
+    rows = []
     for (n, layout), c in sorted(capacity.items(), key=lambda item: (item[0][0],
                                                                      item[0][1].value)):
         if isinstance(c, Failed):
             print(f"| {n} | {layout.value} | failed: {c.reason} | | | | | |")
+            rows.append([str(n), layout.value, f"failed: {c.reason}", *[""] * 5])
             continue
-        print(f"| {n} | {layout.value} | {c.p50_ms:.1f} / {c.p99_ms:.1f} / {c.max_ms:.1f} | "
-              f"{c.missed} | {c.cpu_per_robot:.1f} | {c.rss_per_robot_mb:.0f} / "
-              f"{c.rss_total_mb:.0f} | {c.gate_s:.1f} | {c.dropouts} |")
+        cells = [str(n), layout.value, f"{c.p50_ms:.1f} / {c.p99_ms:.1f} / {c.max_ms:.1f}",
+                 str(c.missed), f"{c.cpu_per_robot:.1f}",
+                 f"{c.rss_per_robot_mb:.0f} / {c.rss_total_mb:.0f}", f"{c.gate_s:.1f}",
+                 str(c.dropouts)]
+        print("| " + " | ".join(cells) + " |")
+        rows.append(cells)
+    for layout, n_max in n_maxes(capacity).items():
+        print(f"N_max, {layout.value}: {n_max if n_max is not None else 'none measured'}")
+    return header, rows
+
+
+def n_maxes(capacity: dict[tuple[int, Layout], Capacity | Failed]) -> dict[Layout, int | None]:
+    """Each layout's largest count carried (None: none measured was)."""
+    carried: dict[Layout, int | None] = {}
     for layout in dict.fromkeys(layout for _, layout in capacity):
-        carried = [n for (n, lay), c in capacity.items() if lay is layout and c.carried]
-        print(f"N_max, {layout.value}: {max(carried) if carried else 'none measured'}")
+        counts = [n for (n, lay), c in capacity.items() if lay is layout and c.carried]
+        carried[layout] = max(counts) if counts else None
+    return carried
 
 
 def _figures(rates: dict[tuple[int, Layout], list[float]],
              capacity: dict[tuple[int, Layout], Capacity | Failed], layouts: Sequence[Layout],
-             folder: Path) -> None:
+             folder: Path) -> list[Path]:
+    """Draw the figures of what was measured into ``folder``; return their paths."""
     folder.mkdir(parents=True, exist_ok=True)
+    drawn = []
     for name, title, ylabel, series in (
             ("scale_steps.png", "lockstep steps/s", "steps/s (median)",
              {layout: {n: statistics.median(v) for (n, lay), v in rates.items()
@@ -207,6 +238,110 @@ def _figures(rates: dict[tuple[int, Layout], list[float]],
         figure.tight_layout()
         figure.savefig(folder / name, dpi=100)
         print(f"wrote {folder / name}")
+        drawn.append(folder / name)
+    return drawn
+
+
+FIGURE_TEXT = {
+    "scale_steps.png": "lockstep steps/s against followers, per layout",
+    "scale_latency.png": "realtime command latency p99 against followers, per layout",
+}
+
+
+@dataclass(frozen=True)
+class Invocation:
+    """What one invocation measured, and with what, for its section."""
+
+    repeats: int
+    seconds: float
+    engine: Engine
+    layouts: Sequence[Layout]
+    rates: dict[tuple[int, Layout], list[float]]
+    capacity: dict[tuple[int, Layout], Capacity | Failed]
+    trips: float
+    """The raw ping-pong's round trips/s."""
+    figures: Path
+    """Where the page's figures are."""
+    drawn: Sequence[str]
+    """The figures drawn from this invocation's figures."""
+
+
+def fastest(rates: dict[tuple[int, Layout], list[float]], layouts: Sequence[Layout]
+            ) -> dict[Layout, list[int]]:
+    """The follower counts at which each layout had the highest median steps/s."""
+    wins: dict[Layout, list[int]] = {}
+    for n in sorted({n for n, _ in rates}):
+        medians = {layout: statistics.median(rates[n, layout]) for layout in layouts
+                   if rates.get((n, layout))}
+        if medians:
+            wins.setdefault(max(medians, key=lambda layout: medians[layout]), []).append(n)
+    return wins
+
+
+def _embedded(name: str, folder: Path) -> str:
+    """A markdown image of figure ``name`` in ``folder``, linked from the page."""
+    return f"![{FIGURE_TEXT[name]}]({os.path.relpath(folder / name, PAGE.parent)})"
+
+
+def body(run: Invocation, lockstep: Table, realtime: Table) -> str:
+    """The section of docs/performance.md: the tables as printed, the figures drawn, and what
+    they show."""
+    ratios = [float(row[-1]) for row in lockstep[1] if row[-1] != "-"]
+    parts = []
+    if lockstep[1]:
+        parts += [
+            "Generated formations (`fwds scenario new`: a grid 3 m apart, the leader on a "
+            f"circle), the nodes on the `{run.engine.value}` engine. Lockstep steps/s from the "
+            "start gate to the end, "
+            + (f"median of {run.repeats} runs and range up to leader + 5 (the layouts "
+               "alternated in each round), one run beyond" if run.repeats > 1
+               else "one run of each layout at each count")
+            + "; the protocol floor "
+            "(stand-ins carrying the same messages between one process per node, doing nothing "
+            "else) measured in each round after its layouts, in the same invocation.",
+            table(*lockstep),
+        ]
+    findings = []
+    wins = fastest(run.rates, run.layouts)
+    if len(run.layouts) > 1 and wins:
+        findings.append("The fastest layout: " + "; ".join(
+            f"`{layout.value}` at {', '.join(map(str, counts))} followers"
+            for layout, counts in wins.items()) + ".")
+    if ratios:
+        lo, hi = f"{min(ratios):.2f}", f"{max(ratios):.2f}"
+        findings.append("The fastest layout's step took " + (lo if lo == hi else f"{lo}-{hi}")
+                        + " times the protocol floor's.")
+    trips = f"The raw rclpy ping-pong between two processes ran {run.trips:,.0f} round trips/s"
+    best: dict[int, float] = {}
+    for (n, _), values in run.rates.items():
+        if values:
+            best[n] = max(best.get(n, 0.0), statistics.median(values))
+    if best:
+        least = min(best)
+        trips += (f", {run.trips / best[least]:.1f} per step of the fastest layout at {least} "
+                  "followers")
+    findings.append(trips + ".")
+    parts.append(" ".join(findings))
+    if "scale_steps.png" in run.drawn:
+        parts.append(_embedded("scale_steps.png", run.figures))
+    if realtime[1]:
+        parts += [
+            f"Realtime, {run.seconds:g} s runs (cars 100 Hz, controllers 50 Hz): latency is "
+            "the recorder's receive time of a command minus the state stamp it answers; late: "
+            "commands later than one controller period; CPU per robot the run's processes' "
+            "CPU from launch to the end of the analysis over the gate-to-end wall time and the "
+            "robots; RSS the most the processes held together at one sample; lost: states the "
+            "cars published that the bag lacks. Each layout is measured upwards until a count "
+            "it does not carry.",
+            table(*realtime),
+            "N_max, the most followers with p99 under one controller period, nothing late and "
+            "nothing lost: " + "; ".join(
+                f"`{layout.value}` {'none measured' if n is None else n}"
+                for layout, n in n_maxes(run.capacity).items()) + ".",
+        ]
+        if "scale_latency.png" in run.drawn:
+            parts.append(_embedded("scale_latency.png", run.figures))
+    return "\n\n".join(parts)
 
 
 def main() -> None:
@@ -222,6 +357,9 @@ def main() -> None:
     parser.add_argument("--figures", type=Path, default=FIGURES)
     parser.add_argument("--engine", choices=[e.value for e in Engine],
                         default=DEFAULT_ENGINE.value, help="the nodes' step functions")
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section, write neither docs/performance.md nor the "
+                             "figures")
     args = parser.parse_args()
     layouts = _layouts(args.layouts)
     engine = Engine(args.engine)
@@ -264,11 +402,22 @@ def main() -> None:
                 if not capacity[n, layout].carried:
                     break
     trips = ping_pong_rate(5.0)
-    _lockstep_table(rates, floors, layouts, steps, args.repeats)
+    lockstep = _lockstep_table(rates, floors, layouts, steps, args.repeats)
     print(f"raw rclpy ping-pong: {trips:,.0f} round trips/s")
-    _capacity_table(capacity, args.seconds)
-    _figures(rates, capacity, layouts, args.figures)
-
+    realtime = _capacity_table(capacity, args.seconds)
+    if args.no_publish:
+        with tempfile.TemporaryDirectory(prefix="bench_scale_figures_") as scratch:
+            drawn = _figures(rates, capacity, layouts, Path(scratch))
+            print("(--no-publish: the figures are drawn into a temporary directory, not kept)")
+    else:
+        drawn = _figures(rates, capacity, layouts, args.figures)
+    run = Invocation(args.repeats, args.seconds, engine, layouts, rates, capacity, trips,
+                     args.figures, [path.name for path in drawn])
+    text = body(run, lockstep, realtime)
+    if args.no_publish:
+        print(f"\n{text}")
+    else:
+        publish("scale", text)
 
 if __name__ == "__main__":
     main()

@@ -24,8 +24,11 @@ answers), commands later than a controller period, the CPU of all processes per 
 messages published but not received by the recorder.
 
     ./fwds-env python benchmarks/realtime_floor.py --followers 10 20 35 50 --processes 1 2
+        [--timers own shared] [--no-publish]
 
-A child is ``realtime_floor.py --serve NODE,... --folder DIR --car-hz F --controller-hz F``.
+Writes the "realtime_floor" section of docs/performance.md (:mod:`performance_page`) unless
+``--no-publish`` (then prints it). A child is ``realtime_floor.py --serve NODE,... --folder
+DIR --car-hz F --controller-hz F``.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from performance_page import publish, table
 from protocol_floor import (
     PAYLOADS_BAG,
     READY,
@@ -368,6 +372,54 @@ def _record(scenario: Scenario, everyone: Sequence[Endpoints],
                  sum(max(0, n - received[t]) for t, n in published.items()), gate_s)
 
 
+HEADER = ["followers", "processes", "timers", "latency p50 / p99 / max (ms)",
+          "late / commands", "CPU per robot (%)", "cores", "lost", "to the gate (s)"]
+
+
+def cells(f: Floor, timers: str) -> list[str]:
+    """One run's row of the table."""
+    return [str(f.followers), str(f.processes), timers,
+            f"{f.p50_ms:.1f} / {f.p99_ms:.1f} / {f.max_ms:.1f}", f"{f.late:,} / {f.commands:,}",
+            f"{100 * f.cpu_per_robot:.1f}", f"{f.cores:.2f}", f"{f.lost:,}", f"{f.gate_s:.1f}"]
+
+
+def carried(results: Sequence[tuple[Floor, str]]) -> list[str]:
+    """Per process count and timer scheme, the most followers carried (nothing late, nothing
+    lost), and the fewest not."""
+    lines = []
+    for processes, timers in dict.fromkeys((f.processes, t) for f, t in results):
+        runs = [f for f, t in results if f.processes == processes and t == timers]
+        good = [f.followers for f in runs if f.late == 0 and f.lost == 0]
+        bad = [f.followers for f in runs if f.late or f.lost]
+        lines.append(f"{max(good) if good else 'none'} in {processes} "
+                     f"process{'es' if processes > 1 else ''} with {timers} timers"
+                     + (f" (not {min(bad)})" if bad else ""))
+    return lines
+
+
+def body(results: Sequence[tuple[Floor, str]], seconds: float, rates: tuple[float, float]
+         ) -> str:
+    """The section of docs/performance.md: the table as printed and what it shows."""
+    car_hz, controller_hz = rates
+    return "\n\n".join([
+        "The realtime topic graph of a generated grid at the contract's rates (cars "
+        f"{car_hz:g} Hz, controllers {controller_hz:g} Hz, statuses and markers "
+        f"{1 / STATUS_PERIOD:g} Hz) with stand-in nodes that do no work: each publishes a "
+        "real message's bytes with the stamp rewritten and takes its inputs raw, a controller "
+        "answers its car's newest odometry stamp, and the recorder (the benchmark's own "
+        "process) takes every message and keeps it in memory, writing no bag. No run of this "
+        f"design's nodes can carry more. {seconds:g} s a run; `processes` the stand-ins' "
+        "processes besides the recorder's (robot i's car and controller in process i mod K); "
+        "`timers` a timer per node as the nodes have (own), or one per process and period "
+        "calling them all (shared); latency the recorder's receive time of a command minus "
+        f"the state stamp it answers; late: later than a controller period "
+        f"({1000 / controller_hz:g} ms); lost: published but not received by the recorder.",
+        table(HEADER, [cells(f, timers) for f, timers in results]),
+        "The most followers carried (no command late, nothing lost) of the counts measured: "
+        + "; ".join(carried(results)) + ".",
+    ])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--followers", type=int, nargs="+", default=[10, 20, 35, 50])
@@ -378,6 +430,8 @@ def main() -> None:
     parser.add_argument("--timers", nargs="+", choices=["own", "shared"], default=["own"],
                         help="a timer per stand-in (as the nodes), or one per process and "
                              "period")
+    parser.add_argument("--no-publish", action="store_true",
+                        help="print the section, do not write docs/performance.md")
     parser.add_argument("--shared-timers", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--serve", help=argparse.SUPPRESS)
     parser.add_argument("--folder", type=Path, help=argparse.SUPPRESS)
@@ -388,18 +442,21 @@ def main() -> None:
         return
     print(f"realtime floor: stand-ins, {args.seconds:g} s, cars {args.car_hz:g} Hz, "
           f"controllers {args.controller_hz:g} Hz (deadline {1000 / args.controller_hz:g} ms)")
-    print("| followers | processes | timers | latency p50 / p99 / max (ms) | late / commands "
-          "| CPU per robot (%) | cores | lost | to the gate (s) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| " + " | ".join(HEADER) + " |")
+    print("|" + "---|" * len(HEADER))
+    results: list[tuple[Floor, str]] = []
     for followers in args.followers:
         for processes in args.processes:
             for timers in args.timers:
                 f = measure(followers, processes, args.seconds,
                             (args.car_hz, args.controller_hz), timers == "shared")
-                print(f"| {f.followers} | {f.processes} | {timers} | {f.p50_ms:.1f} / "
-                      f"{f.p99_ms:.1f} / {f.max_ms:.1f} | {f.late:,} / {f.commands:,} | "
-                      f"{100 * f.cpu_per_robot:.1f} | {f.cores:.2f} | {f.lost:,} | "
-                      f"{f.gate_s:.1f} |", flush=True)
+                results.append((f, timers))
+                print("| " + " | ".join(cells(f, timers)) + " |", flush=True)
+    text = body(results, args.seconds, (args.car_hz, args.controller_hz))
+    if args.no_publish:
+        print(f"\n{text}")
+    else:
+        publish("realtime_floor", text)
 
 
 if __name__ == "__main__":
