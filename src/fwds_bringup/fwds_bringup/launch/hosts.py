@@ -48,7 +48,7 @@ SERVER_NODE = "discovery_server"
 HEARTBEAT_PERIOD = 0.1
 """A reliable writer's heartbeat period (s) across hosts (Fast DDS's default is 3 s): a lost
 sample is repaired only after a heartbeat; at 3 s a start gate lost on a lossy link started a
-host's nodes seconds late (README, "QoS under loss")."""
+host's nodes seconds late (docs/decisions.md)."""
 
 
 class Discovery(enum.Enum):

@@ -41,7 +41,7 @@ class Engine(enum.Enum):
 
 
 DEFAULT_ENGINE = Engine.NUMBA
-"""The faster one measured (README, "Performance")."""
+"""The faster one measured (docs/performance.md, "The batch simulator")."""
 
 
 def run(engine: Engine, formation: Formation, initial: InitialState, timing: Timing,

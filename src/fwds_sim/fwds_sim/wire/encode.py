@@ -1,4 +1,4 @@
-"""Builders of the topic contract's messages (README, "Topic contract"), over a message kit.
+"""Builders of the topic contract's messages (docs/dds_stack.md, "Topics"), over a message kit.
 
 One message-building path for everything that publishes or records: the nodes publish these
 messages built with rclpy's kit and the batch bag writer serializes the same ones built with

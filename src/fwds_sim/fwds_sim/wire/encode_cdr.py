@@ -1,6 +1,6 @@
 """The contract's fixed-layout messages: their layouts (the batch bag writer packs whole
 topics of them), and each message and the statuses written straight to CDR, one message
-at a time, for the nodes to publish serialized (README, "Performance"): building an rclpy
+at a time, for the nodes to publish serialized: building an rclpy
 message and serializing it cost about 95 us for an odometry, its bytes written into a
 template about 1-2 us.
 

@@ -70,12 +70,12 @@ class RealtimeInputs(enum.Enum):
 
 
 DEFAULT_REALTIME_INPUTS = RealtimeInputs.BEST_EFFORT
-"""Measured across hosts with packet loss on a follower's link (README, "QoS under loss"):
+"""Measured across hosts with packet loss on a follower's link (docs/decisions.md):
 read reliably, a lost sample holds the later ones until it is repaired (command latency p99
 1.3-2.1 s at 5-40 % loss, the follower off its slot); best effort keeps p99 at 8-14 ms and the
 formation converged at up to 40 % loss."""
 DEFAULT_REALTIME_DEPTH = 10
-"""Keep-last depth of a realtime run's data topics (README, "QoS under loss")."""
+"""Keep-last depth of a realtime run's data topics (docs/decisions.md)."""
 
 
 @dataclass(frozen=True)
