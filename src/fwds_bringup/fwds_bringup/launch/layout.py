@@ -47,10 +47,10 @@ def fastest(mode: RunMode, followers: int) -> Layout:
     """The shipped layout ``benchmarks/bench_scale.py`` measured fastest for a run of
     ``mode`` with ``followers`` followers on a 2-core machine (docs/performance.md, "Scale:
     followers and layouts", the nodes on the compiled kernels): in lockstep one process up to
-    20 followers (1.3-1.6x one process per node), a process per robot beyond (with 50, one process never opened the
-    start gate; a process per robot ran); in realtime one process per node up to 2 followers
-    (the lowest p99 latency), one process beyond (the only layout that carries 10 followers,
-    at a third of the CPU per robot of one process per node)."""
+    20 followers (1.3-1.6x one process per node), a process per robot beyond (with 50, one
+    process never opened the start gate; a process per robot ran); in realtime one process per
+    node up to 2 followers (the lowest p99 latency), one process beyond (the only layout that
+    carries 10 followers, at a third of the CPU per robot of one process per node)."""
     if mode is RunMode.LOCKSTEP:
         return Layout.SINGLE if followers <= LOCKSTEP_SINGLE_MAX else Layout.PER_ROBOT
     return Layout.PER_NODE if followers <= REALTIME_PER_NODE_MAX else Layout.SINGLE
