@@ -25,8 +25,8 @@ FLOOR = 1e-12
 
 AMPLIFICATION = 100.0
 """How many times a case's one-ulp sensitivity the engines may differ by: their sines differ
-by an ulp at many steps, not at one (measured: at most 0.2 times the sensitivity on the
-unstable shipped loops, on AVX-512 and AVX2 dispatch)."""
+by an ulp at many steps, not at one (measured: at most 0.12 times the sensitivity, with
+numpy's AVX-512 dispatch; 0.015 with AVX2 or its baseline)."""
 
 
 def bound(sensitivity: float) -> float:
