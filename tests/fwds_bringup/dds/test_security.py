@@ -142,22 +142,31 @@ def _counts(bag: Path) -> dict[str, int]:
         return {c.topic: c.msgcount for c in reader.connections}
 
 
-@pytest.mark.timeout(180)
-def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batch_run(
-        tmp_path: Path) -> None:
-    path = short_scenario(tmp_path, "default", 5.0, leader_conflict="ignore")
-    scenario = load_scenario(path)
+def _forged_lockstep(tmp_path: Path, seconds: float, copies: int = 1) -> list[int]:
+    """A lockstep run of the default scenario (``leader_conflict: ignore``) with a forger of
+    the posture, follower1's commands and the clock (each ``copies`` a message seen), which
+    equals the batch run as if none were there; how many each forged."""
+    scenario = load_scenario(short_scenario(tmp_path, "default", seconds,
+                                            leader_conflict="ignore"))
     domain_id = domain()
-    with _intruders(domain_id, "posture", "command:follower1", "clock") as intruders:
+    with _intruders(domain_id, "posture", "command:follower1", "clock",
+                    copies=copies) as intruders:
         result = run(scenario, RunOptions(tmp_path / "run", RunMode.LOCKSTEP, domain_id,
                                             figures=False))
     assert result.status is Status.OK
-    forged = [_forged(p) for p in intruders]
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
+    assert_postures_equal(batch, read_run(tmp_path / "run" / "bag"))
+    return [_forged(p) for p in intruders]
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batch_run(
+        tmp_path: Path) -> None:
+    forged = _forged_lockstep(tmp_path, 5.0)
     assert min(forged) > 100  # each forged most of the run's steps
 
     bag = tmp_path / "run" / "bag"
-    batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
-    assert_postures_equal(batch, read_run(bag))  # as if no intruder were there
+    scenario = load_scenario(tmp_path / "default.yaml")
 
     # Every forged message the recorder got is in the bag beside the real ones ...
     steps = scenario.timing.steps + 1
@@ -206,15 +215,7 @@ def test_a_lockstep_run_flooded_with_forgeries_loses_no_step_and_equals_the_batc
         tmp_path: Path) -> None:
     # Twenty forgeries of each message: a receiver that kept only its last few samples would
     # lose the real one under them, and the run would stall waiting for it.
-    path = short_scenario(tmp_path, "default", 3.0, leader_conflict="ignore")
-    scenario = load_scenario(path)
-    domain_id = domain()
-    with _intruders(domain_id, "posture", "command:follower1", "clock", copies=20):
-        result = run(scenario, RunOptions(tmp_path / "run", RunMode.LOCKSTEP, domain_id,
-                                            figures=False))
-    assert result.status is Status.OK
-    assert_postures_equal(simulate(scenario.formation, scenario.initial, scenario.timing),
-                          read_run(tmp_path / "run" / "bag"))
+    assert min(_forged_lockstep(tmp_path, 3.0, copies=20)) > 100
 
 
 def _realtime(tmp_path: Path, conflict: str, after: float, length: float,
