@@ -263,3 +263,16 @@ def test_every_run_failure_is_a_run_error_and_says_how_a_node_ended() -> None:
     assert issubclass(RunFailedError, RunError) and issubclass(RecontrolFailedError, RunError)
     assert "was killed by signal 9" in str(killed) and str(killed).endswith("last line")
     assert "exited with code 3" in str(ChildExitedError("c", 3, Path("c.log"), ""))
+
+
+def test_sim_says_which_samples_its_metrics_passed_over_and_why(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # delayed_link: follower1 hears the leader 200 ms late, so it has no target before then.
+    scenario = short_scenario(tmp_path, "delayed_link", 1.0)
+    assert main(["sim", str(scenario), "--out", str(tmp_path / "run"), "--no-figures"]) == (
+        EXIT_OK)
+    notes = [line for line in capsys.readouterr().err.splitlines()
+             if line.startswith("fwds: note: follower1: 20 samples of position_error_m")]
+    assert len(notes) == 1
+    assert "fwds/follower1/controller" in notes[0] and "before the first leader posture" in (
+        notes[0]) and "from 0.00 to 0.19 s" in notes[0]

@@ -52,13 +52,27 @@ class RunSummary:
         lines = [f"{'follower':<12} {'converged':<9} {'t_conv[s]':>9} {'final[m]':>10} "
                  f"{'max|nu|':>8} {'max|w|':>8} {'diverged':>8}"]
         for name, entry in self.metrics["followers"].items():
-            t_conv = entry["convergence_time_s"]
             lines.append(
                 f"{name:<12} {('yes' if entry['converged'] else 'no'):<9} "
-                f"{'-' if t_conv is None else f'{t_conv:.2f}':>9} "
-                f"{entry['final_position_error_m']:>10.2e} {entry['max_abs_nu']:>8.3f} "
-                f"{entry['max_abs_omega']:>8.3f} {('yes' if entry['diverged'] else 'no'):>8}")
+                f"{_number(entry['convergence_time_s'], '.2f'):>9} "
+                f"{_number(entry['final_position_error_m'], '.2e'):>10} "
+                f"{_number(entry['max_abs_nu'], '.3f'):>8} "
+                f"{_number(entry['max_abs_omega'], '.3f'):>8} "
+                f"{('yes' if entry['diverged'] else 'no'):>8}")
         return "\n".join(lines)
+
+    def notes(self) -> list[str]:
+        """What the metrics passed over, follower by follower: the samples that were not
+        finite, on which topic and field, when and why."""
+        return [f"{name}: {record['samples']} samples of {record['field']} on "
+                f"{record['topic']} from {record['first_time_s']:.2f} to "
+                f"{record['last_time_s']:.2f} s, {record['reason']}: left out of its metrics"
+                for name, entry in self.metrics["followers"].items()
+                for record in entry["non_finite"]]
+
+
+def _number(value: float | None, form: str) -> str:
+    return "-" if value is None else format(value, form)
 
 
 def preload_figures() -> None:

@@ -353,6 +353,8 @@ def _conclude(scenario: Scenario, mode: RunMode, recording: Recording, run_dir: 
           f"{steps}", flush=True)
     summary = _analyse(scenario, mode, recording, run_dir.root, figures)
     print(summary.table())
+    for note in summary.notes():
+        print(f"fwds: note: {note}", file=sys.stderr)
     print(f"bag:     {bag} ({recording.messages} messages)\nmetrics: {summary.metrics_file}")
     if summary.figures:
         print("figures: " + ", ".join(str(p) for p in summary.figures))

@@ -39,6 +39,8 @@ def main(args: argparse.Namespace) -> int:
     for warning in summary.warnings:
         print(f"fwds: warning: {warning}", file=sys.stderr)
     print(summary.table())
+    for note in (note for run in summary.runs.values() for note in run.notes()):
+        print(f"fwds: note: {note}", file=sys.stderr)
     for label, run in summary.runs.items():
         drawn = "; figures " + ", ".join(str(p) for p in run.figures) if run.figures else ""
         print(f"{label}: metrics {run.metrics_file}{drawn}")

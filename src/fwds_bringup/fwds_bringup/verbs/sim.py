@@ -59,6 +59,8 @@ def main(args: argparse.Namespace) -> int:
     for warning in outputs.feasibility_warnings(result):
         print(f"fwds: warning: {warning}", file=sys.stderr)
     print(summary.table())
+    for note in summary.notes():
+        print(f"fwds: note: {note}", file=sys.stderr)
     print(f"bag:     {summary.bag}\nmetrics: {summary.metrics_file}")
     if summary.figures:
         print("figures: " + ", ".join(str(p) for p in summary.figures))
