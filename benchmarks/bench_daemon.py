@@ -2,7 +2,7 @@
 (``fwds daemon start``) against without it (``FWDS_NO_DAEMON=1``), alternated run by run so
 that the machine's drift weighs on both alike: ``fwds sim default`` with and without figures,
 ``fwds report`` of its bag with and without figures, ``fwds info``. Prints the medians, the
-ratio (median of the pairs' ratios) and the issue's goal beside each. The daemon is one of
+ratio (median of the pairs' ratios) and the goal beside each. The daemon is one of
 its own (a temporary socket directory), stopped at the end. Writes the "daemon" section of
 docs/performance.md (``--no-publish``: prints it instead).
 
@@ -52,7 +52,8 @@ def body(rows: list[list[str]], repeats: int) -> str:
         f"Wall time of each whole `./fwds` command (D: a scratch folder, the bag "
         f"`fwds sim default` wrote) in its own process (`FWDS_NO_DAEMON=1`) and through a warm "
         f"daemon (`fwds daemon start`), alternated run by run, medians of {repeats} pairs; the "
-        f"ratio is the median of the pairs' daemon / no-daemon ratios, the goal the issue's.",
+        f"ratio is the median of the pairs' daemon / no-daemon ratios; the goal is the time "
+        f"the command should take without the daemon.",
         table(["command", "goal", "no daemon", "daemon", "ratio"], rows),
         f"Measured with `./fwds-env python benchmarks/bench_daemon.py --repeats {repeats}`."])
 

@@ -136,7 +136,9 @@ def measure(path: Path, setting: Setting, loss: float, out: Path) -> Outcome:
     ready = READY.search(done.stdout)
     metrics_file = out / "metrics.json"
     if ready is None or not metrics_file.exists():
-        return Outcome(note=f"exit {done.returncode}")
+        said = (done.stderr.strip().splitlines() or [""])[0][:120].replace("|", "/")
+        return Outcome(note=f"exit {done.returncode}: {said}" if said else
+                       f"exit {done.returncode}")
     metrics = json.loads(metrics_file.read_text())
     follower = metrics["followers"]["follower1"]
     inputs = follower["input"]
