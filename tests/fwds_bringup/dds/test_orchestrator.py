@@ -22,6 +22,7 @@ from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.lockstep import step_of
 from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.layout import Layout
 from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import load_scenario
@@ -51,7 +52,8 @@ ROBOTS = ("leader", "follower1", "follower2")
 def test_lockstep_equals_the_batch_simulator_and_converges(tmp_path: Path) -> None:
     scenario = load_scenario(short_scenario(tmp_path, "default", 5.0))
     out = tmp_path / "run"
-    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain()))
+    # One process per node: each has its params file and its log.
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.PER_NODE))
     assert result.status is Status.OK
     assert result.summary is not None
     assert result.summary.metrics["all_converged"] is True
@@ -158,7 +160,8 @@ def test_a_node_refusing_its_parameters_fails_the_run_naming_it(
              if spec.name == "controller_follower1" else spec
              for spec in node_specs(scenario, RunMode.LOCKSTEP)]
     out = tmp_path / "run"
-    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain()), nodes)
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.PER_NODE),
+                 nodes)
     assert result.status is Status.FAILED
     printed = capfd.readouterr().err
     assert "node controller_follower1 exited with code 2" in printed
