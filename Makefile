@@ -82,7 +82,7 @@ test: setup system-packages
 	cd "$(ROOT)" && failed=0; \
 	  ./fwds-env pytest -m "not dds" -n 2 --durations=15 || failed=$$?; \
 	  while read -r level; do \
-	    NPY_DISABLE_CPU_FEATURES="$$level" ./fwds-env pytest -m engines -n 2 -q || failed=$$?; \
+	    NPY_DISABLE_CPU_FEATURES="$$level" ./fwds-env pytest -m engines -n 2 || failed=$$?; \
 	  done < <(./fwds-env python -m tests.support.dispatch); \
 	  ./fwds-env pytest -m dds --durations=15 || failed=$$?; \
 	  exit $$failed
