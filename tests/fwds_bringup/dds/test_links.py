@@ -177,10 +177,11 @@ def test_a_realtime_outage_is_stale_input_a_stop_and_a_reconvergence_and_delays_
     robot = run_data.robots["follower1"]
     stopped = (robot.time > first + STOP_TIME + 0.1) & (robot.time < 6.0)
     assert np.abs(robot.speed[stopped]).max() < 0.02
-    # The others go on: follower2 (a 150 ms link) never stale once its first posture is in.
+    # The others go on: follower2 (a 150 ms link) never stale once its first posture is in
+    # (when depends on how soon its link node started: up to a second on a busy machine).
     other = run_data.followers["follower2"]
-    assert Mode.STALE_INPUT not in [m for t, m in zip(other.time, other.mode, strict=True)
-                                    if t > 0.5]
+    first_in = np.flatnonzero(np.isfinite(other.posture_age))[0]
+    assert Mode.STALE_INPUT not in other.mode[first_in:]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["followers"]["follower1"]["converged"] is True  # re-converged by the end
     assert status.position_error[-1] < yaml.safe_load(
