@@ -98,7 +98,7 @@ def test_every_document_a_file_names_is_in_the_repository(path: Path) -> None:
 def test_the_check_sees_a_missing_page_a_missing_section_and_a_dead_link(
         tmp_path: Path) -> None:
     page = tmp_path / "probe.md"
-    page.write_text('See MATH.md, docs/math.md, "No such heading", [x](nowhere.md), '
+    page.write_text('See NOWHERE.md, docs/math.md, "No such heading", [x](nowhere.md), '
                     "[y](../../work/main/docs/math.md#no-anchor), docs/nothing.md and "
                     '[z](https://example.org/x.md) beside docs/math.md, "Notation".\n')
     assert len(_broken(page)) == 5
