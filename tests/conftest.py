@@ -52,8 +52,8 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     before, since = _SHM_BEFORE.get("locks", set()), _SHM_BEFORE.get("since", time.time())
     assert isinstance(before, set) and isinstance(since, float)
     left = {str(leftover.lock) for leftover in leftovers() if leftover.lock not in before}
-    left |= {str(port.lock) for domain_id in DOMAIN_IDS  # the tests' runs' and their own
-             for port in unlocked_ports(domain_id, since)}
+    # The tests' runs' domains and the tests' own.
+    left |= {str(port.lock) for port in unlocked_ports(DOMAIN_IDS, since)}
     if left:
         print("\nthe tests left Fast DDS shared-memory files in /dev/shm: "
               f"{', '.join(sorted(left))}", file=sys.stderr)

@@ -68,7 +68,7 @@ def test_a_port_without_a_lock_goes_only_if_it_is_the_runs_new_and_unmapped(
         "fastrtps_port7001", "fastrtps_port7003", "fastrtps_port7005")
     os.utime(old, (since - 60.0, since - 60.0))
     with mapped.open("r+b") as file, mmap.mmap(file.fileno(), 0):
-        found = {leftover.lock.name for leftover in unlocked_ports(7, since, tmp_path)}
+        found = {leftover.lock.name for leftover in unlocked_ports((7,), since, tmp_path)}
         assert found == {mine.name, process.name}
         assert {p.name for p in remove_leftovers(tmp_path, domain_id=7, since=since)} == found
     assert other.exists() and old.exists() and mapped.exists()
@@ -86,4 +86,4 @@ def test_a_run_one_of_whose_processes_is_killed_leaves_none_of_its_files(
     assert {leftover.lock for leftover in leftovers()} <= before
     assert isinstance(process.args, list)
     (domain,) = re.findall(r"--domain-id (\d+)", " ".join(process.args))
-    assert unlocked_ports(int(domain), since) == []
+    assert unlocked_ports((int(domain),), since) == []

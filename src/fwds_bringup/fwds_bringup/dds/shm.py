@@ -25,6 +25,7 @@ import errno
 import fcntl
 import os
 import re
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,18 +107,20 @@ def _mapped(shm: Path) -> set[str]:
     return names
 
 
-def unlocked_ports(domain_id: int, since: float, shm: Path = SHM) -> list[Leftover]:
-    """The ports in ``shm`` without a lock file of domain ``domain_id`` (or of
+def unlocked_ports(domain_ids: Collection[int], since: float, shm: Path = SHM
+                   ) -> list[Leftover]:
+    """The ports in ``shm`` without a lock file of the domains ``domain_ids`` (or of
     :data:`PROCESS_PORTS`), written since ``since`` (s, epoch), that no process maps."""
     try:
         names = set(os.listdir(shm))
     except OSError:
         return []
+    numbers = {port for domain_id in domain_ids for port in domain_ports(domain_id)}
+    numbers.update(PROCESS_PORTS)
     ours = [name for name in sorted(names)
             if (match := _PORT.match(name)) is not None
             and not {f"{name}_el", f"{name}_sl"} & names
-            and (int(match["number"]) in domain_ports(domain_id)
-                 or int(match["number"]) in PROCESS_PORTS)
+            and int(match["number"]) in numbers
             and _written_since(shm / name, since)]
     if not ours:
         return []
@@ -140,7 +143,7 @@ def remove_leftovers(shm: Path = SHM, *, domain_id: int | None = None,
     and start time ``since`` (s, epoch), its :func:`unlocked_ports`; the files removed."""
     removed = []
     unlocked = ([] if domain_id is None or since is None
-                else unlocked_ports(domain_id, since, shm))
+                else unlocked_ports((domain_id,), since, shm))
     for leftover in leftovers(shm) + unlocked:
         if leftover.lock.name.endswith(("_el", "_sl")) and _held(leftover.lock):
             continue

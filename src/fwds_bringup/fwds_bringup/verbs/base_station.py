@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from fwds_bringup.verbs.common import (
-    REALTIME_ONLY,
+    REALTIME_RULES,
     RUN_MODES,
     add_no_figures,
     add_realtime_qos,
@@ -79,8 +79,7 @@ def run_options(args: argparse.Namespace) -> RunOptions:
     from fwds_bringup.launch.options import RunOptions
     from fwds_sim.wire.contract import RunMode
 
-    refuse_inapplicable(args, {"--realtime-inputs": REALTIME_ONLY,
-                               "--history-depth": REALTIME_ONLY})
+    refuse_inapplicable(args, REALTIME_RULES)
     return RunOptions(args.out, RunMode(args.mode), args.domain_id, overwrite=args.overwrite,
                       figures=args.figures, realtime=realtime_qos(args))
 

@@ -90,7 +90,8 @@ def add_no_figures(parser: argparse.ArgumentParser) -> None:
 
 
 REALTIME_ONLY = Applies("--mode realtime", lambda args: args.mode == "realtime")
-"""The rule of :func:`add_realtime_qos`'s options."""
+REALTIME_RULES = {"--realtime-inputs": REALTIME_ONLY, "--history-depth": REALTIME_ONLY}
+"""The rules of :func:`add_realtime_qos`'s options: realtime only."""
 
 
 def add_realtime_qos(parser: argparse.ArgumentParser | Any) -> None:

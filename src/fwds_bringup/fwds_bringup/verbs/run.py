@@ -36,7 +36,7 @@ from pathlib import Path
 
 from fwds_bringup.verbs.common import (
     ENGINES,
-    REALTIME_ONLY,
+    REALTIME_RULES,
     RUN_MODES,
     Applies,
     add_no_figures,
@@ -68,8 +68,7 @@ MAX_HEARTBEAT = 60.0
 ACROSS_HOSTS = Applies("--hosts per-robot", lambda args: args.hosts == "per-robot")
 ON_ONE_HOST = Applies("--hosts one (a process is on one host)",
                       lambda args: args.hosts == "one")
-RULES = {"--realtime-inputs": REALTIME_ONLY, "--history-depth": REALTIME_ONLY,
-         "--discovery": ACROSS_HOSTS, "--heartbeat-period": ACROSS_HOSTS,
+RULES = {**REALTIME_RULES, "--discovery": ACROSS_HOSTS, "--heartbeat-period": ACROSS_HOSTS,
          "--link-loss": ACROSS_HOSTS, "--link-rate": ACROSS_HOSTS,
          "--link-outage": ACROSS_HOSTS, "--layout": ON_ONE_HOST}
 """Which options apply when; any other is refused (exit 2) when given."""
