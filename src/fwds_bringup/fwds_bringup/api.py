@@ -22,8 +22,9 @@ from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.launch.options import HostOptions, RunOptions
-from fwds_bringup.scenario.scenario import Scenario, default_controller, load_scenario
-from fwds_bringup.scenario.shipped import resolve, shipped_names
+from fwds_bringup.scenario.scenario import Scenario
+from fwds_bringup.scenario.shipped import shipped_names
+from fwds_bringup.verbs.common import load
 from fwds_kinematics.batch import SimResult
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, run
 from fwds_kinematics.controllers import ControllerName
@@ -50,9 +51,7 @@ def scenario(name_or_path: str | Path, controller: ControllerName | None = None)
     """A shipped scenario by name, or a scenario file, validated (a :class:`ConfigError` names
     the file and the field); ``controller``: every follower on that law at its default
     gains."""
-    loaded = load_scenario(resolve(str(name_or_path)))
-    return loaded if controller is None else loaded.with_controller(
-        default_controller(controller))
+    return load(str(name_or_path), None if controller is None else controller.value)
 
 
 def simulate(run_scenario: Scenario, engine: Engine = DEFAULT_ENGINE,
