@@ -274,5 +274,5 @@ def test_sim_says_which_samples_its_metrics_passed_over_and_why(
     notes = [line for line in capsys.readouterr().err.splitlines()
              if line.startswith("fwds: note: follower1: 20 samples of position_error_m")]
     assert len(notes) == 1
-    assert "fwds/follower1/controller" in notes[0] and "before the first leader posture" in (
+    assert "/follower1/controller_state" in notes[0] and "before the first leader posture" in (
         notes[0]) and "from 0.00 to 0.19 s" in notes[0]

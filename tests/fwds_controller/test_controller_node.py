@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -28,11 +28,21 @@ from fwds_sim.wire.contract import (
     ControllerKey,
     Mode,
     cmd_drive_topic,
+    controller_state_topic,
     controller_status_name,
     joint_states_topic,
     odom_topic,
 )
-from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least, statuses, values
+from fwds_sim.wire.controller_state import ControllerState
+from tests.support.ros_support import (
+    NodeProcess,
+    Probe,
+    RosDomain,
+    at_least,
+    controller_state,
+    statuses,
+    values,
+)
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 MODULE = "fwds_controller.controller_node"
@@ -49,7 +59,8 @@ STALE_TIMEOUT = 0.3
 def _parameters(**changes: object) -> dict[str, object]:
     limits = ROBOT.limits
     return {"robot": "f1", "mode": "lockstep", "dt": DT, "rate_hz": 50.0,
-            "subscribers": [f"{cmd_drive_topic('f1')}=1", f"{DIAGNOSTICS_TOPIC}=1"],
+            "subscribers": [f"{cmd_drive_topic('f1')}=1", f"{controller_state_topic('f1')}=1",
+                            f"{DIAGNOSTICS_TOPIC}=1"],
             "publishers": [f"{LEADER_POSTURE_TOPIC}=1", f"{odom_topic('f1')}=1",
                            f"{joint_states_topic('f1')}=1"],
             "model": "fwds", "wheelbase": ROBOT.wheelbase, "wheel_radius": ROBOT.wheel_radius,
@@ -72,6 +83,7 @@ class _Controller:
         self.probe = probe
         self.commands: list[Any] = probe.collect(JointState, cmd_drive_topic("f1"))
         self.diagnostics: list[Any] = probe.collect(DiagnosticArray, DIAGNOSTICS_TOPIC)
+        self.states: list[Any] = probe.collect(JointState, controller_state_topic("f1"))
         # The controller requests a deadline in realtime: the posture must offer one as short.
         qos = deadline_qos(STALE_TIMEOUT) if changes.get("mode") == "realtime" else DATA_QOS
         self.posture = probe.publisher(JointState, LEADER_POSTURE_TOPIC, qos)
@@ -98,8 +110,8 @@ class _Controller:
     def statuses(self) -> list[Any]:
         return list(statuses(self.diagnostics, controller_status_name("f1")))
 
-    def has_statuses(self, count: int) -> Callable[[], bool]:
-        return lambda: len(self.statuses()) >= count
+    def state(self, k: int) -> ControllerState:
+        return controller_state(self.states[k])
 
 
 def _decoded(sent: tuple[Any, Any, Any]) -> tuple[LeaderMotion, Posture]:
@@ -143,10 +155,11 @@ def test_lockstep_answers_a_triple_with_the_command_of_follower_control(
         assert command.stamp_ns == msgs.nanoseconds(k * DT)
         assert controller.commands[k].velocity[0] == float(expected.nu) / ROBOT.wheel_radius
         assert float(command.command.omega) == float(expected.omega)
-        assert probe.spin_until(controller.has_statuses(k + 1), TIMEOUT)
-        status = values(controller.statuses()[k])
-        assert float(status[ControllerKey.POSITION_ERROR]) == float(report.position_error)
-        assert status[ControllerKey.MODE] == Mode.TRACKING
+        assert probe.spin_until(at_least(controller.states, k + 1), TIMEOUT)
+        state = controller.state(k)
+        assert state.stamp_ns == command.stamp_ns
+        assert state.position_error == float(report.position_error)
+        assert state.mode == Mode.TRACKING
     assert float(expected.nu) != 0.0
 
 
@@ -216,6 +229,13 @@ def test_a_silent_leader_in_realtime_is_stale_input_a_stop_and_a_resume(
     drive_for(0.2, leader_speaks=True)
     assert mode() == Mode.TRACKING
     assert float(msgs.parse_cmd_drive(controller.commands[-1], ROBOT).command.nu) > 0.0
+    # A state with each command; a status at most every 100 ms but on a change of health.
+    assert probe.spin_until(lambda: len(controller.states) == len(controller.commands), TIMEOUT)
+    sent = [(msgs.from_time(a.header.stamp), s.level, values(s)[ControllerKey.MODE])
+            for a in controller.diagnostics for s in a.status]
+    assert 3 * len(sent) < len(controller.states)
+    assert all(t1 - t0 >= 100_000_000 for (t0, *h0), (t1, *h1) in itertools.pairwise(sent)
+               if h0 == h1)
     assert controller.process.stop() == 0
     output = controller.process.output()
     assert "deadline missed" in output  # the QoS event fired, not only the stamp check

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
@@ -25,13 +26,16 @@ from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
+    ControllerKey,
     DriverKey,
     Mode,
     cmd_drive_topic,
+    controller_state_topic,
     driver_status_name,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import INDEX, controller_state_payloads, state_values
 from tests.support.ros_support import NodeProcess, Probe, RosDomain, at_least, statuses, values
 
 pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
@@ -48,10 +52,10 @@ def _parameters(**changes: object) -> dict[str, object]:
     return {"robot": "lead", "mode": "lockstep", "dt": DT, "rate_hz": 50.0,
             "subscribers": [f"{cmd_drive_topic('lead')}=1", f"{LEADER_POSTURE_TOPIC}=1",
                             f"{MARKERS_TOPIC}=1"],
-            # The probe's leader state, statuses and clock; /diagnostics: the driver's own
-            # status too. (Realtime has no /clock: the entry is dropped there.)
+            # The probe's leader state, f1's controller state and the clock. (Realtime has no
+            # /clock: the entry is dropped there.)
             "publishers": [f"{odom_topic('lead')}=1", f"{joint_states_topic('lead')}=1",
-                           f"{DIAGNOSTICS_TOPIC}=2",
+                           f"{controller_state_topic('f1')}=1",
                            *([f"{CLOCK_TOPIC}=1"] if changes.get("mode") != "realtime" else [])],
             "model": "fwds", "wheelbase": LEADER.wheelbase, "wheel_radius": LEADER.wheel_radius,
             "limits.max_speed": limits.max_speed, "limits.max_steer_rate": limits.max_steer_rate,
@@ -77,8 +81,8 @@ class _Driver:
         self.markers: list[Any] = probe.collect(MarkerArray, MARKERS_TOPIC)
         self.odom = probe.publisher(Odometry, odom_topic("lead"))
         self.joints = probe.publisher(JointState, joint_states_topic("lead"))
-        self.diagnostics = probe.publisher(DiagnosticArray, DIAGNOSTICS_TOPIC)
-        self.publishers = [self.odom, self.joints, self.diagnostics]
+        self.follower_state = probe.publisher(JointState, controller_state_topic("f1"))
+        self.publishers = [self.odom, self.joints, self.follower_state]
         if changes.get("mode") != "realtime":
             self.clock_pub = probe.publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
             self.publishers.append(self.clock_pub)
@@ -98,15 +102,15 @@ class _Driver:
 
     def status(self, stamp_ns: int, state: Posture, target: tuple[float, float],
                damaged: bool = False) -> None:
-        """f1's controller status: its state and its target (``damaged``: a state's number
-        that is not one)."""
+        """f1's controller state: its state and its target (``damaged``: a mode that is not
+        one)."""
         status = msgs.ControllerStatus("f1", 0.1, 0.0, Posture.of(*target, 0.0, 0.0), state,
                                        Mode.TRACKING, 0, False, False, False, False, False)
-        message = msgs.controller_status(status)
+        values = state_values(status)
         if damaged:
-            for pair in message.values:
-                pair.value = "north" if pair.key.startswith("state_") else pair.value
-        self.diagnostics.publish(msgs.diagnostic_array(stamp_ns, [message]))
+            values[INDEX[ControllerKey.MODE]] = 9.0
+        (raw,) = controller_state_payloads(np.array([stamp_ns]), np.array([values]))
+        self.follower_state.publish(raw)
 
 
 def test_an_invalid_profile_exits_2_naming_the_parameter(
@@ -116,7 +120,7 @@ def test_an_invalid_profile_exits_2_naming_the_parameter(
         ({"profile.kind": ["straight", "spiral"]}, "profile.kind"),
         ({"robots": ["f1", "f2"]}, "robots"),
         ({"engine": "jax"}, "engine"),
-        # It does not subscribe the followers' states (the markers take their statuses).
+        # It does not subscribe the followers' odometry (the markers take their states).
         ({"publishers": [f"{odom_topic('f1')}=1"]}, "publishers")]
     drivers = [NodeProcess(MODULE, f"leader_driver{i}", _parameters(**changes), ros_domain,
                            tmp_path) for i, (changes, _) in enumerate(cases)]

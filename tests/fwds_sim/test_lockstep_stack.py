@@ -15,7 +15,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -42,15 +41,13 @@ from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     LEADER_POSTURE_TOPIC,
     MARKERS_TOPIC,
-    ControllerKey,
     cmd_drive_topic,
-    controller_status_name,
+    controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
-from tests.support.ros_support import Probe, RosDomain, statuses, values
+from tests.support.ros_support import Probe, RosDomain, controller_state
 
-pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 DT, STEPS, CONTROL_EVERY = 0.01, 300, 2
 LIMITS = Limits(3.0, 3.0, math.radians(89.0), math.radians(85.0))
 FWDS = RobotParams(ModelKind.FWDS, 0.5, 0.05, LIMITS)
@@ -96,7 +93,7 @@ def _nodes(domain: RosDomain) -> list[Node]:
                         "initial.phi": float(posture.phi),
                         "subscribers": [f"{odom_topic(spec.name)}={readers}",
                                         f"{joint_states_topic(spec.name)}={readers}",
-                                        f"{DIAGNOSTICS_TOPIC}=2"],
+                                        f"{DIAGNOSTICS_TOPIC}=1"],
                         "publishers": [f"{cmd_drive_topic(spec.name)}=1"]}))))
     segment = lead.profile.segments[0]
     assert isinstance(segment, Circle)
@@ -108,10 +105,10 @@ def _nodes(domain: RosDomain) -> list[Node]:
         "profile.period": [0.0], "robots": list(ROBOTS),
         "wheelbases": [FWDS.wheelbase, FWDS.wheelbase, CONVENTIONAL.wheelbase],
         "subscribers": [f"{cmd_drive_topic(lead.name)}=2", f"{LEADER_POSTURE_TOPIC}=3",
-                        f"{MARKERS_TOPIC}=1", f"{DIAGNOSTICS_TOPIC}=2"],
-        # /diagnostics: 3 cars, 2 controllers and the driver itself.
+                        f"{MARKERS_TOPIC}=1", f"{DIAGNOSTICS_TOPIC}=1"],
         "publishers": [f"{odom_topic(lead.name)}=1", f"{joint_states_topic(lead.name)}=1",
-                       f"{DIAGNOSTICS_TOPIC}=6", f"{CLOCK_TOPIC}=1"]})))
+                       *(f"{controller_state_topic(f.name)}=1" for f in followers),
+                       f"{CLOCK_TOPIC}=1"]})))
     for spec in followers:
         gains = {f"gains.{f.name}": float(getattr(spec.controller.gains, f.name))
                  for f in dataclasses.fields(spec.controller.gains)}
@@ -125,7 +122,8 @@ def _nodes(domain: RosDomain) -> list[Node]:
                 "reference": spec.controller.reference.value, **gains,
                 "control_dt": DT * CONTROL_EVERY, "divergence_distance": 50.0,
                 "subscribers": [f"{cmd_drive_topic(spec.name)}=2",
-                                f"{DIAGNOSTICS_TOPIC}=2"],
+                                f"{controller_state_topic(spec.name)}=2",
+                                f"{DIAGNOSTICS_TOPIC}=1"],
                 "publishers": [f"{LEADER_POSTURE_TOPIC}=1", f"{odom_topic(spec.name)}=1",
                                f"{joint_states_topic(spec.name)}=1"]})))
     return nodes
@@ -155,7 +153,9 @@ def test_a_lockstep_run_over_dds_equals_the_batch_run(probe: Probe, ros_domain: 
     commands = {r: probe.collect(JointState, cmd_drive_topic(r)) for r in ROBOTS}
     probe.collect(JointState, LEADER_POSTURE_TOPIC)
     markers: list[Any] = probe.collect(MarkerArray, MARKERS_TOPIC)
-    diagnostics: list[Any] = probe.collect(DiagnosticArray, DIAGNOSTICS_TOPIC)
+    probe.collect(DiagnosticArray, DIAGNOSTICS_TOPIC)
+    controller_states = {f: probe.collect(JointState, controller_state_topic(f))
+                         for f in ROBOTS[1:]}
     nodes = _nodes(ros_domain)
     for node in nodes:
         probe.add(node)
@@ -187,18 +187,17 @@ def test_a_lockstep_run_over_dds_equals_the_batch_run(probe: Probe, ros_domain: 
         np.testing.assert_allclose([float(c.command.omega) for c in sent], trace.command.omega,
                                    rtol=0, atol=1e-9)
     for follower in batch.followers:
-        reported = [values(s) for s in statuses(diagnostics, controller_status_name(
-            follower.car.name))]
+        reported = [controller_state(m)
+                    for m in controller_states[follower.car.name]]
         assert len(reported) == STEPS + 1
-        np.testing.assert_allclose([float(v[ControllerKey.POSITION_ERROR]) for v in reported],
+        np.testing.assert_allclose([s.position_error for s in reported],
                                    follower.position_error, rtol=0, atol=1e-9)
-        for key, batch_values in ((ControllerKey.STATE_X, follower.car.posture.x),
-                                  (ControllerKey.STATE_PHI, follower.car.posture.phi)):
-            np.testing.assert_allclose([float(v[key]) for v in reported], batch_values,
-                                       rtol=0, atol=1e-9)
-        assert [v[ControllerKey.SATURATED] == "true" for v in reported] == (
-            follower.car.saturated.tolist())
-        assert [int(v[ControllerKey.FRAME_SWITCHES]) for v in reported] == (
+        np.testing.assert_allclose([float(s.state.x) for s in reported],
+                                   follower.car.posture.x, rtol=0, atol=1e-9)
+        np.testing.assert_allclose([float(s.state.phi) for s in reported],
+                                   follower.car.posture.phi, rtol=0, atol=1e-9)
+        assert [s.saturated for s in reported] == follower.car.saturated.tolist()
+        assert [s.frame_switches for s in reported] == (
             follower.frame_switches.astype(int).tolist())
     assert len(markers) == STEPS // 10 + 1  # every 0.1 s of sim time, steps 0, 10, ..., 300
     for node in nodes:

@@ -33,6 +33,7 @@ from fwds_bringup.launch.params import ros_params_yaml
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.qos import DATA_QOS, GATE_QOS
 from fwds_sim.wire.contract import READY_TOPIC, START_TOPIC
+from fwds_sim.wire.controller_state import ControllerState, state_of, state_row
 from tests.support.dds_guard import refuse_unmarked
 
 DOMAIN_IDS = range(50, 100)
@@ -194,6 +195,12 @@ def at_least(items: list[Any], count: int) -> Callable[[], bool]:
 def statuses(arrays: list[Any], name: str) -> Iterator[Any]:
     """Every DiagnosticStatus called ``name`` in the collected DiagnosticArrays."""
     return (s for array in arrays for s in array.status if s.name == name)
+
+
+def controller_state(message: Any) -> ControllerState:
+    """A received ``controller_state`` message (rclpy's), read by joint name."""
+    return state_of(msgs.from_time(message.header.stamp),
+                    state_row(message.name, message.position))
 
 
 def values(status: Any) -> dict[str, str]:

@@ -1,7 +1,10 @@
 """One follower's controller (docs/dds_stack.md): ``follower.start`` / ``follower.control``.
 
-Publishes ``/<robot>/cmd_drive`` and its controller status on ``/diagnostics``; subscribes
-``/formation/leader_posture``, ``/<robot>/odom`` and ``/<robot>/joint_states``.
+Publishes ``/<robot>/cmd_drive`` and, with each command, ``/<robot>/controller_state``
+(:mod:`fwds_sim.wire.controller_state`); its status on ``/diagnostics`` at most 10 Hz, at once
+on a change of mode, level, rejections or conflicts (:class:`fwds_sim.wire.status.
+HealthThrottle`); subscribes ``/formation/leader_posture``, ``/<robot>/odom`` and
+``/<robot>/joint_states``.
 
 - lockstep: once the posture, odometry and joint states stamped ``t_k`` are in, it answers step
   ``k`` (``follower.start`` at k = 0; ``follower.control`` every ``control_every = control_dt /
@@ -84,12 +87,15 @@ from fwds_sim.wire.contract import (
     Mode,
     RunMode,
     cmd_drive_topic,
+    controller_state_topic,
     joint_states_topic,
     link_topics,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import controller_state_cdr
 from fwds_sim.wire.encode_cdr import cmd_drive_cdr, controller_status_cdr
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
+from fwds_sim.wire.status import HealthThrottle, controller_health
 from fwds_sim.wire.status_cdr import link_step
 from fwds_sim.wire.time import NS_PER_S
 
@@ -172,7 +178,8 @@ class ControllerConfig:
         linked = p.flag("link", "the leader's postures come through this follower's link "
                         "node", False)
         postures = link_topics(name, Carried.POSTURE).inputs(linked, common.mode)
-        common.check_topics(p, [cmd_drive_topic(name), DIAGNOSTICS_TOPIC],
+        common.check_topics(p, [cmd_drive_topic(name), controller_state_topic(name),
+                                DIAGNOSTICS_TOPIC],
                             [*postures, odom_topic(name), joint_states_topic(name)])
         robot = read_robot(p)
         leader = p.string("leader", "the leader's name", pattern=ROS_NAME,
@@ -267,7 +274,10 @@ class FollowerControllerNode(GuardedNode):
 
         outputs = c.common.output_qos
         self._cmd_pub = self.create_publisher(JointState, cmd_drive_topic(robot), outputs)
+        self._state_pub = self.create_publisher(JointState, controller_state_topic(robot),
+                                                outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
+        self._health = HealthThrottle()
         inputs = c.common.input_qos
         posture_qos = inputs if self._lockstep else deadline_qos(c.stale_timeout,
                                                                  c.common.input_spec)
@@ -286,8 +296,8 @@ class FollowerControllerNode(GuardedNode):
         if c.linked and self._lockstep:
             self._subs.append(subscribe(DiagnosticArray, c.link.status, self._on_link_status,
                                         DATA_QOS, raw=True))
-        self._gate = StartGate(self, [self._cmd_pub, self._status_pub], self._subs, c.common,
-                               self._on_start)
+        self._gate = StartGate(self, [self._cmd_pub, self._state_pub, self._status_pub],
+                               self._subs, c.common, self._on_start)
 
     # --- inputs ------------------------------------------------------------------------------
 
@@ -335,11 +345,12 @@ class FollowerControllerNode(GuardedNode):
                 self._state = (stamp_ns, _car_posture(own))
 
     def _status_now(self) -> None:
-        """Publish the status at once (a rejection, a conflict), once started: with the last
-        answer's stamp (lockstep) or the wall time (realtime)."""
+        """Publish the status on a rejection or a conflict (a change of health: at once),
+        once started: with the last answer's stamp (lockstep) or the wall time (realtime)."""
         if self._gate.started:
-            self._publish_status(self._step_ns(max(self._step - 1, 0)) if self._lockstep
-                                 else clock_ns(self.get_clock()), self._last_mode)
+            stamp_ns = (self._step_ns(max(self._step - 1, 0)) if self._lockstep
+                        else clock_ns(self.get_clock()))
+            self._publish_status(stamp_ns, self._status(self._last_mode))
 
     def _take_copy(self, msg: bytes) -> None:
         """Lockstep over a link: hold a copy for the step it came in; a damaged one counts
@@ -474,22 +485,26 @@ class FollowerControllerNode(GuardedNode):
         self._last_mode = mode
         self._cmd_pub.publish(cmd_drive_cdr(self.config.spec.robot, stamp_ns, self._command))
         self._posture_age = posture_age
-        self._publish_status(stamp_ns, mode, car_cut)
+        status = self._status(mode, car_cut)
+        self._state_pub.publish(controller_state_cdr(stamp_ns, status))
+        self._publish_status(stamp_ns, status)
 
-    def _publish_status(self, stamp_ns: int, mode: str, car_cut: bool = False) -> None:
+    def _status(self, mode: str, car_cut: bool = False) -> msgs.ControllerStatus:
         robot, report, memory = self.config.common.robot, self._report, self._memory
         if report is None or memory is None:
             # No leader posture yet: nothing to measure the errors against.
-            status = msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE,
-                                           self._answered, mode, 0, car_cut, False, False,
-                                           False, False, self._rejections.counts(),
-                                           self._posture_age, self._origins.conflicts())
-        else:
-            status = msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
-                                              bool(report.saturated) or car_cut,
-                                              self._rejections.counts(),
-                                              self._posture_age, self._origins.conflicts())
-        self._status_pub.publish(controller_status_cdr(stamp_ns, status))
+            return msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE,
+                                         self._answered, mode, 0, car_cut, False, False,
+                                         False, False, self._rejections.counts(),
+                                         self._posture_age, self._origins.conflicts())
+        return msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
+                                        bool(report.saturated) or car_cut,
+                                        self._rejections.counts(), self._posture_age,
+                                        self._origins.conflicts())
+
+    def _publish_status(self, stamp_ns: int, status: msgs.ControllerStatus) -> None:
+        if self._health.due(stamp_ns, controller_health(status)):
+            self._status_pub.publish(controller_status_cdr(stamp_ns, status))
 
     def _step_ns(self, k: int) -> int:
         return msgs.nanoseconds(k * self.config.common.dt)

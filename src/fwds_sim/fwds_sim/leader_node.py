@@ -2,19 +2,19 @@
 
 Publishes ``/<leader>/cmd_drive``, ``/formation/leader_posture``, ``/formation/markers`` and its
 status on ``/diagnostics``; subscribes the leader's ``odom`` and ``joint_states`` (to drive it),
-``/diagnostics`` (each follower's controller status: its state and target, for the markers) and,
-in lockstep, ``/clock``.
+each follower's ``controller_state`` (its state and target, for the markers) and, in lockstep,
+``/clock``.
 
 - lockstep: step ``k`` is answered once the leader's state stamped ``t_k`` is in and ``/clock``
   has reached ``t_k``: the recorder publishes it once every car's state of the step is in, so
   no robot runs ahead of the others and no topic has more than one message of the run in
-  flight. Markers every ``marker_period`` of sim time, once every follower's status of that
-  step is in too; off the marker steps the statuses are skipped by their stamp (the
-  subscription is raw, so they are not deserialized).
+  flight. Markers every ``marker_period`` of sim time, once every follower's state of that
+  step is in too; off the marker steps the states are skipped by their stamp (the
+  subscriptions are raw, so they are not read).
 - realtime: each leader state is answered as it comes, at profile time ``stamp - start``;
   markers and status on a wall-clock timer every ``marker_period``, drawing each follower's
-  newest status since the last (its name read on arrival, the rest at the tick: a status
-  superseded in between is never read, nor one that is not a follower's). The posture
+  newest state since the last (read at the tick: a state superseded in between is never
+  read). The posture
   publisher offers a QoS deadline of ``stale_timeout``, which must not exceed any follower's.
 
 Run by hand: ``python -m fwds_sim.leader_node --ros-args --params-file FILE``.
@@ -75,12 +75,12 @@ from fwds_sim.wire.contract import (
     ROS_NAME,
     RunMode,
     cmd_drive_topic,
-    controller_status_name,
+    controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import read_controller_state
 from fwds_sim.wire.encode_cdr import cmd_drive_cdr, driver_status_cdr, leader_posture_cdr
-from fwds_sim.wire.status_cdr import single_status_name
 from fwds_sim.wire.time import NS_PER_S
 
 SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")
@@ -173,11 +173,11 @@ class DriverConfig:
                                  POSITIVE)
         engine = read_engine(p)
         clock = [CLOCK_TOPIC] if common.mode is RunMode.LOCKSTEP else []
+        states = [controller_state_topic(r) for r in robots if r != common.robot]
         common.check_topics(
             p, [cmd_drive_topic(common.robot), LEADER_POSTURE_TOPIC, MARKERS_TOPIC,
                 DIAGNOSTICS_TOPIC],
-            [odom_topic(common.robot), joint_states_topic(common.robot), DIAGNOSTICS_TOPIC,
-             *clock])
+            [odom_topic(common.robot), joint_states_topic(common.robot), *states, *clock])
         p.reject_unknown()
         return DriverConfig(common, robot, profile, robots, wheelbases, marker_period,
                             stale_timeout, engine)
@@ -223,10 +223,9 @@ class LeaderDriverNode(GuardedNode):
         latest."""
         self._wheel_angle = 0.0
         self._seen: dict[str, _Shown] = {}
-        """Realtime: each follower's latest status."""
+        """Realtime: each follower's latest state."""
         self._unread: dict[str, bytes] = {}
-        """Realtime: each follower's newest status since the markers' last tick, unread."""
-        self._status_names = {controller_status_name(f): f for f in self._followers}
+        """Realtime: each follower's newest state since the markers' last tick, unread."""
         self._marker_inputs = StampPairing[_Shown](c.robots)
         self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
@@ -246,8 +245,8 @@ class LeaderDriverNode(GuardedNode):
                       raw=True),
             subscribe(JointState, joint_states_topic(leader), self._on_joints,
                       c.common.input_qos, raw=True),
-            subscribe(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics, DATA_QOS,
-                      raw=True)]
+            *(subscribe(JointState, controller_state_topic(f), self._state_taker(f), DATA_QOS,
+                        raw=True) for f in self._followers)]
         if self._lockstep:
             self._subs.append(subscribe(Clock, CLOCK_TOPIC, self._on_clock, CLOCK_QOS))
         self._gate = StartGate(self, [self._cmd_pub, self._posture_pub, self._markers_pub,
@@ -296,49 +295,31 @@ class LeaderDriverNode(GuardedNode):
         self._theta = theta
         return replace(posture, theta=np.array(theta))
 
-    def _on_diagnostics(self, raw: bytes) -> None:
-        stamp_ns = msgs.header_stamp_ns(raw)
-        if self._lockstep and not self._is_marker_step(stamp_ns):
-            return  # lockstep takes the followers' statuses only for the markers
-        if not self._lockstep:
-            # Realtime draws each follower's newest status at the markers' tick: a status of
-            # one follower waits there unread, and one of anyone else is not read.
-            try:
-                name = single_status_name(raw)
-            except msgs.BadMessageError as error:
-                self._reject(DIAGNOSTICS_TOPIC, error)
+    def _state_taker(self, follower: str) -> Callable[[bytes], None]:
+        def take(raw: bytes) -> None:
+            if not self._lockstep:
+                self._unread[follower] = raw  # read at the markers' tick, if still newest
                 return
-            if name is not None:
-                follower = self._status_names.get(name)
-                if follower is not None:
-                    self._unread[follower] = raw
-                return
-        self._read_statuses(stamp_ns, raw)
+            stamp_ns = msgs.header_stamp_ns(raw)
+            if self._is_marker_step(stamp_ns):  # lockstep reads them only for the markers
+                self._read_state(follower, stamp_ns, raw)
+        return take
 
-    def _read_statuses(self, stamp_ns: int, raw: bytes) -> None:
-        """The followers' states and targets in a ``/diagnostics`` payload, for the markers."""
+    def _read_state(self, follower: str, stamp_ns: int, raw: bytes) -> None:
+        """A follower's state and target in its controller state, for the markers."""
         try:
-            _, statuses = msgs.parse_diagnostic_array(raw)
+            parsed = read_controller_state(raw)
         except msgs.BadMessageError as error:
-            self._reject(DIAGNOSTICS_TOPIC, error)
+            self._reject(controller_state_topic(follower), error)
             return
-        for status in statuses:
-            follower = self._status_names.get(status.name)
-            if follower is None:
-                continue
-            try:
-                parsed = msgs.parse_controller_status(status)
-            except msgs.BadMessageError as error:
-                self._reject(DIAGNOSTICS_TOPIC, error)
-                continue
-            state, ref = parsed.state, parsed.reference
-            if not all(math.isfinite(float(v)) for v in (state.x, state.y, state.theta)):
-                continue  # no state answered yet: nothing to draw
-            shown = _Shown(state, (float(ref.x), float(ref.y)))
-            if self._lockstep:
-                self._marker_put(follower, stamp_ns, shown)
-            else:
-                self._seen[follower] = shown
+        state, ref = parsed.state, parsed.reference
+        if not all(math.isfinite(float(v)) for v in (state.x, state.y, state.theta)):
+            return  # no state answered yet: nothing to draw
+        shown = _Shown(state, (float(ref.x), float(ref.y)))
+        if self._lockstep:
+            self._marker_put(follower, stamp_ns, shown)
+        else:
+            self._seen[follower] = shown
 
     def _on_clock(self, msg: Clock) -> None:
         self._clock_ns = msgs.parse_clock(msg)
@@ -398,8 +379,8 @@ class LeaderDriverNode(GuardedNode):
 
     def _realtime_markers(self) -> None:
         now_ns = clock_ns(self.get_clock())
-        for raw in self._unread.values():
-            self._read_statuses(now_ns, raw)
+        for follower, raw in self._unread.items():
+            self._read_state(follower, now_ns, raw)
         self._unread.clear()
         self._publish_status(now_ns)
         if self._posture is not None and len(self._seen) == len(self._followers):

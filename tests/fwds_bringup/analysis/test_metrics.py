@@ -216,7 +216,7 @@ def test_metrics_json_has_no_nan_and_statistics_pass_over_samples_that_are_not_f
     assert follower["non_finite_samples"] == 1 + TIME.size
     records = {r["field"]: r for r in follower["non_finite"]}
     assert records["position_error_m"] == {
-        "topic": "/diagnostics (fwds/f1/controller)", "field": "position_error_m",
+        "topic": "/f1/controller_state", "field": "position_error_m",
         "reason": "not finite", "samples": 1, "first_time_s": 10.0, "last_time_s": 10.0}
     assert records["heading_error_rad"]["samples"] == TIME.size
 

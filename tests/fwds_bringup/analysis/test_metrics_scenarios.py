@@ -18,7 +18,7 @@ from fwds_bringup.dds.recontrol import statuses
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import SimResult, simulate
-from fwds_sim.wire.contract import DIAGNOSTICS_TOPIC
+from fwds_sim.wire.contract import controller_state_topic
 from tests.support.metrics_support import valid_metrics
 
 
@@ -67,7 +67,7 @@ def test_a_follower_stopped_by_the_guard_from_the_start_is_never_saturated(
     scenario = _scenario("straight_line",
                          timing={"dt": 0.01, "duration": 3.0, "divergence_distance": 0.1})
     result, metrics = _sim(scenario, tmp_path)
-    raws = [m.raw for m in read_bag(tmp_path / "bag").messages if m.topic == DIAGNOSTICS_TOPIC]
+    messages = read_bag(tmp_path / "bag").messages
     for trace in result.followers:
         assert trace.diverged.all()
         assert not np.any(trace.car.command.nu)
@@ -76,7 +76,8 @@ def test_a_follower_stopped_by_the_guard_from_the_start_is_never_saturated(
         assert (entry["diverged"], entry["diverged_time_s"]) == (True, 0.0)
         assert entry["saturation_time_s"] == 0.0
         # recontrol's comparison times saturation as metrics.json does.
-        samples = statuses(raws, trace.car.name)
+        topic = controller_state_topic(trace.car.name)
+        samples = statuses([m.raw for m in messages if m.topic == topic])
         assert len(samples) == result.time.size
         assert not any(sample.saturated for sample in samples)
 

@@ -369,7 +369,6 @@ def test_report_on_a_missing_bag_exits_2(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("dropped", "named"), [
-    ({"/diagnostics"}, "/diagnostics"),
     ({"/follower1/odom"}, "/follower1/odom"),
     # In the scenario file's robot order (short_scenario writes its keys sorted).
     ({"/follower2/cmd_drive", "/leader/joint_states"}, "/follower2/cmd_drive, "

@@ -203,11 +203,22 @@ def test_a_bare_mcap_file_reads_back_as_its_bag_directory(bag: Path, run: RunDat
 
 
 def test_a_bag_lacking_topics_a_report_needs_names_them(bag: Path, tmp_path: Path) -> None:
-    copy = copy_without(bag, tmp_path / "bag", {"/f2/joint_states", "/diagnostics"})
-    with pytest.raises(BagError, match="lacks topics a report needs: /f2/joint_states, "
-                                       "/diagnostics") as caught:
+    copy = copy_without(bag, tmp_path / "bag", {"/f2/joint_states", "/f1/cmd_drive"})
+    with pytest.raises(BagError, match=r"lacks topics a report needs: /f1/cmd_drive, "
+                                        r"/f2/joint_states$") as caught:
         read_run(copy)
     assert caught.value.path == copy
+
+
+def test_a_bag_without_controller_states_names_the_topic_and_without_one_the_robots(
+        bag: Path, run: RunData, tmp_path: Path) -> None:
+    states = {f"/{f}/controller_state" for f in run.followers}
+    with pytest.raises(BagError, match="no controller state topic "
+                                       r"\(/<robot>/controller_state"):
+        read_run(copy_without(bag, tmp_path / "none", states))
+    one = sorted(states)[0]
+    with pytest.raises(BagError, match="expected one robot without a controller state"):
+        read_run(copy_without(bag, tmp_path / "one", {one}))
 
 
 def test_the_states_a_car_published_that_the_bag_lacks_are_counted(

@@ -43,18 +43,20 @@ from fwds_sim.wire.contract import (
     WORLD_FRAME,
     CarKey,
     ControllerKey,
-    Mode,
     base_frame,
     car_status_name,
     cmd_drive_topic,
+    controller_state_topic,
     controller_status_name,
     delivered_posture_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import INDEX, STATE_NAMES, controller_state_cdr
 from fwds_sim.wire.decode import parse_leader_posture
 from fwds_sim.wire.encode import Encoder, front_speed
 from fwds_sim.wire.errors import BadMessageError
+from fwds_sim.wire.status import controller_health
 from tests.support.bringup_support import mixed_formation
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -122,8 +124,11 @@ def test_custom_data_carries_the_scenario_text_and_name(bag: Path) -> None:
 
 def test_every_topic_has_its_expected_message_count(bag: Path) -> None:
     every_period = math.ceil(SAMPLES / PERIOD_SAMPLES)
+    controller_statuses = sum(len(_statuses(bag, controller_status_name(f))) for f in ("f1", "f2"))
     expected = {CLOCK_TOPIC: SAMPLES, LEADER_POSTURE_TOPIC: SAMPLES,
-                DIAGNOSTICS_TOPIC: 2 * SAMPLES + every_period, MARKERS_TOPIC: every_period}
+                DIAGNOSTICS_TOPIC: every_period + controller_statuses,
+                MARKERS_TOPIC: every_period,
+                controller_state_topic("f1"): SAMPLES, controller_state_topic("f2"): SAMPLES}
     for robot in ("leader", "f1", "f2"):
         for topic in (odom_topic(robot), joint_states_topic(robot), cmd_drive_topic(robot)):
             expected[topic] = SAMPLES
@@ -216,20 +221,48 @@ def test_leader_posture_is_one_joint_state_with_the_planar_joint(
     np.testing.assert_allclose(velocity[:, 3], result.leader.command.omega, rtol=0, atol=1e-12)
 
 
-def test_controller_status_carries_every_controller_key(bag: Path, result: SimResult) -> None:
+def test_the_controller_state_holds_every_sample_by_joint_name(
+        bag: Path, result: SimResult) -> None:
     follower = result.followers[0]
-    statuses = _statuses(bag, controller_status_name("f1"))
-    assert len(statuses) == SAMPLES
+    states = [message for _, message in _messages(bag, controller_state_topic("f1"))]
+    assert len(states) == SAMPLES
+    assert {tuple(m.name) for m in states} == {STATE_NAMES}
+    assert {m.header.frame_id for m in states} == {WORLD_FRAME}
+    values = np.array([m.position for m in states])
+    assert np.array_equal(values[:, INDEX[ControllerKey.POSITION_ERROR]],
+                          follower.position_error)
+    assert np.array_equal(values[:, INDEX[ControllerKey.SATURATED]] == 1.0,
+                          follower.car.saturated)
+    assert not values[:, INDEX[ControllerKey.REJECTED]].any()
+
+
+def test_each_controller_state_is_what_the_node_publishes_for_its_status(
+        result: SimResult) -> None:
+    stamps = np.rint(result.time * 1e9).astype(np.int64)
+    for follower in result.followers:
+        packed = batch_writer.controller_state_cdr(follower, stamps)
+        assert packed == [controller_state_cdr(int(t), batch_writer._controller_status(follower, k))
+                          for k, t in enumerate(stamps)]
+
+
+def test_controller_statuses_go_at_most_every_100_ms_but_at_once_on_a_change_of_health(
+        bag: Path, result: SimResult) -> None:
     keys = {v for k, v in vars(ControllerKey).items() if k.isupper()}
-    values = [{kv.key: kv.value for kv in s.values} for s in statuses]
-    assert {frozenset(v) for v in values} == {frozenset(keys)}
-    assert {s.hardware_id for s in statuses} == {"f1"}
-    assert {s.message for s in statuses} == {Mode.TRACKING}
-    errors = np.array([float(v[ControllerKey.POSITION_ERROR]) for v in values])
-    assert np.array_equal(errors, follower.position_error)  # repr round-trips exactly
-    assert [v[ControllerKey.SATURATED] for v in values] == [
-        "true" if s else "false" for s in follower.car.saturated]
-    assert {v[ControllerKey.REJECTED] for v in values} == {"0"}
+    for follower in result.followers:
+        name = controller_status_name(follower.car.name)
+        sent = [round(ns / (DT * 1e9)) for ns, array in _messages(bag, DIAGNOSTICS_TOPIC)
+                if any(status.name == name for status in array.status)]
+        health = [controller_health(batch_writer._controller_status(follower, k))
+                  for k in range(SAMPLES)]
+        expected, last = [], None
+        for k in range(SAMPLES):
+            if last is None or health[k] != health[last] or k - last >= PERIOD_SAMPLES:
+                expected.append(k)
+                last = k
+        assert sent == expected
+        assert len(expected) < SAMPLES / 2  # the rule does thin them out here
+        statuses = _statuses(bag, name)
+        assert {frozenset(kv.key for kv in st.values) for st in statuses} == {frozenset(keys)}
 
 
 def test_car_status_is_sent_every_status_period_for_every_robot(bag: Path) -> None:

@@ -58,6 +58,7 @@ from fwds_sim.wire.contract import (
     LEADER_POSTURE_TOPIC,
     RunMode,
     cmd_drive_topic,
+    controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
@@ -204,7 +205,8 @@ def test_the_controller_gets_the_parameters_fwds_run_gives_it_with_this_graphs_g
     assert {k: v for k, v in node.parameters.items() if k not in gate} == {
         k: v for k, v in run_node.parameters.items() if k not in gate}
     assert node.parameters["control_dt"] == pytest.approx(0.02)  # control_every 2
-    assert node.parameters["subscribers"] == ["/follower2/cmd_drive=1", "/diagnostics=1"]
+    assert node.parameters["subscribers"] == ["/follower2/cmd_drive=1",
+                                              "/follower2/controller_state=1", "/diagnostics=1"]
     assert node.parameters["publishers"] == [
         "/formation/leader_posture=1", "/follower2/odom=1", "/follower2/joint_states=1"]
     # The posture comes from this process, not from a leader driver.
@@ -394,7 +396,8 @@ def test_the_recorded_controller_reproduces_the_recorded_commands(
         assert _raws(new_bag, topic) == _raws(source_bag, topic)
     assert [m.log_ns for m in new_bag.messages if m.topic == cmd_drive_topic(follower)] == [
         k * 10_000_000 for k in range(STEPS)]
-    assert len(_raws(new_bag, DIAGNOSTICS_TOPIC)) >= STEPS
+    assert len(_raws(new_bag, controller_state_topic(follower))) == STEPS
+    assert 0 < len(_raws(new_bag, DIAGNOSTICS_TOPIC)) < STEPS  # at most 10 Hz, and on changes
     assert read_scenario(new_bag).formation == read_scenario(source_bag).formation
 
 

@@ -130,28 +130,29 @@ def test_realtime_controllers_step_by_their_period() -> None:
 def test_subscriber_counts_include_every_subscription_and_the_recorder() -> None:
     nodes = _by_name(node_specs(_default(), RunMode.LOCKSTEP))
     # Leader odometry: the driver and the recorder; a follower's: its controller and the
-    # recorder. /diagnostics: the driver (the followers' states and targets) and the recorder.
+    # recorder. A controller state: the driver (the follower's state and target, for the
+    # markers) and the recorder. /diagnostics: the recorder only.
     assert _counts(nodes["car_leader"]) == {
-        "/leader/odom": 2, "/leader/joint_states": 2, "/diagnostics": 2}
+        "/leader/odom": 2, "/leader/joint_states": 2, "/diagnostics": 1}
     assert _counts(nodes["car_follower2"]) == {
-        "/follower2/odom": 2, "/follower2/joint_states": 2, "/diagnostics": 2}
+        "/follower2/odom": 2, "/follower2/joint_states": 2, "/diagnostics": 1}
     assert _counts(nodes[LEADER_NODE]) == {
         "/leader/cmd_drive": 2, "/formation/leader_posture": 3, "/formation/markers": 1,
-        "/diagnostics": 2}
+        "/diagnostics": 1}
     assert _counts(nodes["controller_follower1"]) == {
-        "/follower1/cmd_drive": 2, "/diagnostics": 2}
+        "/follower1/cmd_drive": 2, "/follower1/controller_state": 2, "/diagnostics": 1}
 
 
 def test_publisher_counts_cover_every_subscription() -> None:
     nodes = _by_name(node_specs(_default(), RunMode.LOCKSTEP))
     assert _counts(nodes["car_follower1"], "publishers") == {"/follower1/cmd_drive": 1}
     driver = _counts(nodes[LEADER_NODE], "publishers")
-    # Three cars, the driver itself and two controllers publish diagnostics; the recorder the
-    # clock the driver waits for in lockstep.
-    assert driver["/diagnostics"] == 6
+    # Each controller its state; the recorder the clock the driver waits for in lockstep.
+    assert driver["/follower1/controller_state"] == driver["/follower2/controller_state"] == 1
     assert driver["/clock"] == 1
     assert driver["/leader/odom"] == 1
-    assert "/follower2/odom" not in driver  # the markers take the followers' statuses
+    assert "/diagnostics" not in driver
+    assert "/follower2/odom" not in driver  # the markers take the followers' states
     assert _counts(nodes["controller_follower2"], "publishers") == {
         "/formation/leader_posture": 1, "/follower2/odom": 1, "/follower2/joint_states": 1}
     realtime = _by_name(node_specs(_default(), RunMode.REALTIME))[LEADER_NODE]

@@ -38,11 +38,10 @@ from fwds_kinematics.formation import Slot, target_point
 from fwds_kinematics.link import COMMAND_STREAMS, Link, LinkSpec
 from fwds_kinematics.state import Posture
 from fwds_sim.wire.contract import (
-    DIAGNOSTICS_TOPIC,
     ControllerKey,
     Mode,
     cmd_drive_topic,
-    controller_status_name,
+    controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
@@ -253,7 +252,7 @@ NOT_FINITE = "not finite"
 def _non_finite(c: ControllerSeries, robot: RobotSeries) -> list[NonFiniteRecord]:
     """Where the series the metrics read hold samples that are not finite: by topic, field
     and why, each with how many and when (s)."""
-    status = f"{DIAGNOSTICS_TOPIC} ({controller_status_name(robot.name)})"
+    status = controller_state_topic(robot.name)
     first_posture = np.flatnonzero(np.isfinite(c.posture_age))
     answered_from = float(c.time[first_posture[0]]) if first_posture.size else math.inf
     found: list[NonFiniteRecord] = []

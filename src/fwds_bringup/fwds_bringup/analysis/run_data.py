@@ -25,7 +25,7 @@ from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar, cast
+from typing import Any, cast
 
 import numpy as np
 import yaml
@@ -47,7 +47,7 @@ from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
-from fwds_kinematics.state import Posture, RobotParams
+from fwds_kinematics.state import RobotParams
 from fwds_sim.wire import cdr
 from fwds_sim.wire.contract import (
     DIAGNOSTIC_ARRAY_TYPE,
@@ -62,27 +62,21 @@ from fwds_sim.wire.contract import (
     ControllerKey,
     car_status_name,
     cmd_drive_topic,
-    controller_status_name,
+    controller_state_topic,
     delivered_command_topic,
     delivered_posture_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import StateColumns, read_state_columns
 from fwds_sim.wire.decode import (
     DRIVE_JOINT_NAMES,
     parse_cmd_drive,
     parse_leader_posture,
     yaw_of,
 )
-from fwds_sim.wire.errors import BadMessageError
-from fwds_sim.wire.status import (
-    CarStatus,
-    ControllerStatus,
-    StatusFields,
-    controller_fields,
-    parse_car_status,
-    parse_controller_status,
-)
+from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.status import CarStatus, StatusFields, parse_car_status
 from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
 
 _ROSBAG2_METADATA = "rosbag2"
@@ -146,6 +140,8 @@ def _kind(topic: str, msgtype: str) -> tuple[str, str] | None:
             return "delivered", robot
         if robot := _robot_of(topic, delivered_command_topic):
             return "delivered_cmd", robot
+        if robot := _robot_of(topic, controller_state_topic):
+            return "state", robot
     return None
 
 
@@ -234,6 +230,10 @@ class _Collector:
         """(kind, robot) -> that topic's rows, after :meth:`finish`."""
         self.statuses: dict[str, list[tuple[int, StatusFields]]] = defaultdict(list)
         """Status name -> (stamp, fields) of every status on ``/diagnostics``."""
+        self._state_payloads: dict[str, list[bytes]] = defaultdict(list)
+        """Follower -> its controller states, raw until :meth:`finish`."""
+        self.states: dict[str, StateColumns] = {}
+        """Follower -> its controller states, after :meth:`finish`."""
         self.command_delays: list[tuple[int, int]] = []
         """(stamp, log time - stamp) of every command (ns), in the bag's order."""
         self.sent: list[int] = []
@@ -259,6 +259,9 @@ class _Collector:
             payloads.append(raw)
             self._taken += 1
             return
+        if kind == "state":
+            self._state_payloads[robot].append(raw)
+            return
         if kind == "sent":
             self.sent.append(header_stamp_ns(raw))
             return
@@ -282,6 +285,15 @@ class _Collector:
         """Keep one ``/diagnostics`` message's statuses, stamped ``stamp_ns``."""
         for status in statuses:
             self.statuses[status.name].append((stamp_ns, status))
+
+    def _state_fields(self, raw: bytes) -> tuple[int, list[str], list[float]]:
+        """A controller state of another layout, through rosbags."""
+        try:
+            message = cast(Any, TYPESTORE.deserialize_cdr(raw, JOINT_STATE_TYPE))
+        except DECODE_ERRORS as exc:
+            raise BadMessageError(RejectReason.MALFORMED, repr(exc)) from exc
+        return (from_time(message.header.stamp), list(message.name),
+                message.position.tolist())
 
     def _decoded(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> object:
         try:
@@ -329,6 +341,13 @@ class _Collector:
                 done = self.rows[kind, robot]
                 delays.append((done.order, done.stamps, done.log - done.stamps))
         self._raw.clear()
+        for robot, payloads in self._state_payloads.items():
+            try:
+                self.states[robot] = read_state_columns(payloads, self._state_fields)
+            except BadMessageError as error:
+                raise BagError(self._bag, f"{controller_state_topic(robot)}: "
+                                          f"{error.detail}") from None
+        self._state_payloads.clear()
         if delays:
             bag_order, stamps, delay = (np.concatenate(parts)
                                         for parts in zip(*delays, strict=True))
@@ -373,6 +392,9 @@ class _Collector:
             self.rows[key] = rows.clipped(horizon_ns)
         for name, statuses in self.statuses.items():
             self.statuses[name] = [row for row in statuses if row[0] <= horizon_ns]
+        for robot, states in self.states.items():
+            keep = states.stamps_ns <= horizon_ns
+            self.states[robot] = StateColumns(states.stamps_ns[keep], states.values[keep])
         self.command_delays = [row for row in self.command_delays if row[0] <= horizon_ns]
 
 
@@ -415,9 +437,6 @@ def _columns(rows: _Rows, width: int, origin_ns: int) -> list[FloatArray]:
     return [stamps / NS_PER_S, *(values[:, i] for i in range(width))]
 
 
-_Status = TypeVar("_Status", ControllerStatus, CarStatus)
-
-
 def _by_stamp(rows: list[tuple[int, StatusFields]],
               origin_ns: int) -> tuple[FloatArray, list[StatusFields]]:
     """One status name's samples sorted by stamp: the times (s from ``origin_ns``) and the
@@ -427,102 +446,36 @@ def _by_stamp(rows: list[tuple[int, StatusFields]],
             [status for _, status in rows])
 
 
-def _parse_each(bag: Path, name: str, statuses: list[StatusFields],
-                parse: Callable[[StatusFields], _Status]) -> list[_Status]:
-    """The records of ``statuses``, read by the wire's own parser."""
+def _parsed(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
+            origin_ns: int) -> tuple[FloatArray, list[CarStatus]]:
+    """One car status name's samples, sorted by stamp: the times (s from ``origin_ns``) and
+    the records, read by the wire's own parser."""
+    time, statuses = _by_stamp(rows, origin_ns)
     try:
-        return [parse(status) for status in statuses]
+        return time, [parse_car_status(status) for status in statuses]
     except BadMessageError as error:
         raise BagError(bag, f"status {name!r}: {error.detail}") from None
 
 
-def _parsed(bag: Path, name: str, rows: list[tuple[int, StatusFields]], origin_ns: int,
-            parse: Callable[[StatusFields], _Status]) -> tuple[FloatArray, list[_Status]]:
-    """One status name's samples, sorted by stamp: the times (s from ``origin_ns``) and the
-    records, read by the wire's own parser."""
-    time, statuses = _by_stamp(rows, origin_ns)
-    return time, _parse_each(bag, name, statuses, parse)
-
-
-_PLAIN_FLOATS = {
-    "position_error": ControllerKey.POSITION_ERROR, "heading_error": ControllerKey.HEADING_ERROR,
-    "reference_x": ControllerKey.REFERENCE_X, "reference_y": ControllerKey.REFERENCE_Y,
-    "reference_theta": ControllerKey.REFERENCE_THETA,
-    "reference_phi": ControllerKey.REFERENCE_PHI, "posture_age": ControllerKey.POSTURE_AGE}
-_PLAIN_FLAGS = {"saturated": ControllerKey.SATURATED, "guarded": ControllerKey.GUARDED,
-                "blown_up": ControllerKey.BLOWN_UP, "infeasible": ControllerKey.INFEASIBLE,
-                "diverged": ControllerKey.DIVERGED}
-_STATE_KEYS = (ControllerKey.STATE_X, ControllerKey.STATE_Y, ControllerKey.STATE_THETA,
-               ControllerKey.STATE_PHI)
-_PLAIN_KEY_COUNT = len(controller_fields(ControllerStatus(
-    "r", 0.0, 0.0, Posture.of(0, 0, 0, 0), Posture.of(0, 0, 0, 0), "tracking", 0, False, False,
-    False, False, False)).values)
-"""How many values a controller status has with no rejection and no conflict to tell."""
-
-
-def _plain_controller_columns(statuses: list[StatusFields]) -> dict[str, Any] | None:
-    """The series' columns of controller statuses that all have exactly the plain keys (no
-    rejection, no conflict: every sample of a clean run), parsed column by column; None when
-    one does not, or holds a value the per-sample parser would refuse (it then says which)."""
-    tables = [dict(status.values) for status in statuses]
-    if any(len(table) != _PLAIN_KEY_COUNT for table in tables):
-        return None
-    if not all(ControllerKey.REJECTED in table for table in tables):  # then no other key
-        return None
-    count = len(tables)
-    try:
-        columns: dict[str, Any] = {
-            name: np.fromiter((float(table[key]) for table in tables), np.float64, count)
-            for name, key in _PLAIN_FLOATS.items()}
-        for name, key in _PLAIN_FLAGS.items():
-            flags = [table[key] for table in tables]
-            if not set(flags) <= {"true", "false"}:
-                return None
-            columns[name] = np.fromiter((flag == "true" for flag in flags), np.bool_, count)
-        columns["frame_switches"] = np.fromiter(
-            (int(table[ControllerKey.FRAME_SWITCHES]) for table in tables), np.int64, count)
-        columns["mode"] = tuple(table[ControllerKey.MODE] for table in tables)
-        for key in _STATE_KEYS:  # not in the series, but refused by the parser if bad
-            for table in tables:
-                float(table[key])
-    except (KeyError, ValueError):
-        return None
-    columns["rejected"] = np.zeros(count, dtype=np.int64)  # no reason keys: none rejected
-    return columns
-
-
-def _controller_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
-                       origin_ns: int) -> ControllerSeries:
-    time, statuses = _by_stamp(rows, origin_ns)
-    columns = _plain_controller_columns(statuses)
-    if columns is not None:
-        return ControllerSeries(time=time, **columns)
-    samples = _parse_each(bag, name, statuses, parse_controller_status)
-
-    def floats(values: list[float]) -> FloatArray:
-        return np.array(values, dtype=np.float64)
-
+def _controller_series(states: StateColumns, origin_ns: int) -> ControllerSeries:
+    by_stamp = np.argsort(states.stamps_ns, kind="stable")
+    s = StateColumns(states.stamps_ns[by_stamp], states.values[by_stamp])
+    k = ControllerKey
     return ControllerSeries(
-        time=time, position_error=floats([s.position_error for s in samples]),
-        heading_error=floats([s.heading_error for s in samples]),
-        reference_x=floats([float(s.reference.x) for s in samples]),
-        reference_y=floats([float(s.reference.y) for s in samples]),
-        reference_theta=floats([float(s.reference.theta) for s in samples]),
-        reference_phi=floats([float(s.reference.phi) for s in samples]),
-        mode=tuple(s.mode for s in samples),
-        frame_switches=np.array([s.frame_switches for s in samples], dtype=np.int64),
-        saturated=np.array([s.saturated for s in samples], dtype=np.bool_),
-        guarded=np.array([s.guarded for s in samples], dtype=np.bool_),
-        blown_up=np.array([s.blown_up for s in samples], dtype=np.bool_),
-        infeasible=np.array([s.infeasible for s in samples], dtype=np.bool_),
-        diverged=np.array([s.diverged for s in samples], dtype=np.bool_),
-        rejected=np.array([sum(s.rejected.values()) for s in samples], dtype=np.int64),
-        posture_age=floats([s.posture_age for s in samples]))
+        time=(s.stamps_ns - origin_ns) / NS_PER_S,
+        position_error=s.column(k.POSITION_ERROR), heading_error=s.column(k.HEADING_ERROR),
+        reference_x=s.column(k.REFERENCE_X), reference_y=s.column(k.REFERENCE_Y),
+        reference_theta=s.column(k.REFERENCE_THETA), reference_phi=s.column(k.REFERENCE_PHI),
+        mode=s.modes(), frame_switches=s.counts(k.FRAME_SWITCHES),
+        saturated=s.flags(k.SATURATED), guarded=s.flags(k.GUARDED),
+        blown_up=s.flags(k.BLOWN_UP), infeasible=s.flags(k.INFEASIBLE),
+        diverged=s.flags(k.DIVERGED), rejected=s.counts(k.REJECTED),
+        posture_age=s.column(k.POSTURE_AGE))
 
 
 def _car_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],
                 origin_ns: int) -> CarSeries:
-    time, samples = _parsed(bag, name, rows, origin_ns, parse_car_status)
+    time, samples = _parsed(bag, name, rows, origin_ns)
     return CarSeries(time=time, jammed=np.array([s.jammed for s in samples], dtype=np.bool_),
                      jam_events=np.array([s.jam_events for s in samples], dtype=np.int64),
                      saturated=np.array([s.saturated for s in samples], dtype=np.bool_),
@@ -555,8 +508,7 @@ def _recorder_dropouts(bag: Path, seen: _Collector, robots: Sequence[str]) -> in
         if not rows:
             continue
         stamp_ns, status = max(rows, key=lambda row: row[0])
-        published = _parsed(bag, status.name, [(stamp_ns, status)], 0,
-                            parse_car_status)[1][0].states_published
+        published = _parsed(bag, status.name, [(stamp_ns, status)], 0)[1][0].states_published
         if published is None:
             continue
         counted = True
@@ -711,27 +663,24 @@ def _run_data(bag: Path, seen: _Collector, scenario: tuple[str, str],
                for present, make in ((odometry, odom_topic), (joints, joint_states_topic),
                                      (commands, cmd_drive_topic))
                if robot not in present]
-    if DIAGNOSTICS_TOPIC not in seen.kinds:
-        missing.append(DIAGNOSTICS_TOPIC)
     if missing:
         raise BagError(bag, f"the bag lacks topics a report needs: {', '.join(missing)}")
-    if not any(controller_status_name(robot) in seen.statuses for robot in robots):
-        raise BagError(bag, f"no controller status ({controller_status_name('<robot>')}) on "
-                            f"{DIAGNOSTICS_TOPIC}: a report needs one per follower")
+    if not any(robot in seen.states for robot in robots):
+        raise BagError(bag, f"no controller state topic ({controller_state_topic('<robot>')},"
+                            f" {JOINT_STATE_TYPE}): a report needs one per follower")
     if truncation is not None:
         # The last stamp every robot topic and controller reached: a common end to analyse to.
         stamps = [seen.rows_of(kind, robot).stamps.tolist()
                   for robot in robots for kind in ("odom", "joints", "cmd")]
-        stamps += [[t for t, _ in seen.statuses.get(controller_status_name(robot), [])]
-                   for robot in robots]
+        stamps += [seen.states[robot].stamps_ns.tolist() for robot in robots
+                   if robot in seen.states]
         seen.clip(min(max(series) for series in stamps if series))
     origin_ns = seen.start_ns or 0
-    followers = {robot: _controller_series(bag, name, seen.statuses[name], origin_ns)
-                 for robot in robots
-                 if (name := controller_status_name(robot)) in seen.statuses}
+    followers = {robot: _controller_series(seen.states[robot], origin_ns)
+                 for robot in robots if robot in seen.states}
     leaders = [robot for robot in robots if robot not in followers]
     if len(leaders) != 1:
-        raise BagError(bag, f"expected one robot without a controller status (the "
+        raise BagError(bag, f"expected one robot without a controller state (the "
                             f"leader), found {leaders}")
     cars = {robot: _car_series(bag, name, seen.statuses[name], origin_ns)
             if (name := car_status_name(robot)) in seen.statuses else _empty_car()

@@ -13,7 +13,9 @@ MCAP storage, CDR, no compression; the scenario's YAML text and name in the meta
 sample ``k`` at ``t_k`` (s) is logged and stamped at ``round(t_k * 1e9)`` ns.
 
 Per sample: ``/clock``; per robot odometry, joint states and the command answering that
-sample; the leader's broadcast posture; one controller status per follower. Every
+sample; the leader's broadcast posture; per follower its controller state
+(:mod:`fwds_sim.wire.controller_state`, packed a whole topic at once) and, when due as the
+node sends it (:class:`fwds_sim.wire.status.HealthThrottle`), its controller status. Every
 ``status_period`` one car status per robot, every ``marker_period`` the markers.
 
 A sample's odometry and joint velocities are those of the command answering it (the input the
@@ -52,12 +54,15 @@ from fwds_sim.wire.contract import (
     MARKERS_TOPIC,
     ODOMETRY_TYPE,
     Carried,
+    ControllerKey,
     Mode,
     cmd_drive_topic,
+    controller_state_topic,
     joint_states_topic,
     link_topics,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import STATE_NAMES, controller_state_payloads, mode_code
 from fwds_sim.wire.damage import damage
 from fwds_sim.wire.encode import CarState
 from fwds_sim.wire.encode_cdr import (
@@ -73,9 +78,11 @@ from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
+    HealthThrottle,
     StatusFields,
     car_fields,
     controller_fields,
+    controller_health,
 )
 from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 from fwds_sim.wire.time import NS_PER_S
@@ -152,6 +159,30 @@ def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
         rejected={} if link is None else _rejections(link, k),
         # Without a link, step k answers the posture sent at t_k.
         posture_age=0.0 if link is None else float(link.age[k]))
+
+
+def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
+    """Every sample's controller state: :func:`_controller_status`'s numbers, a whole topic
+    at once."""
+    link, diverged = trace.link, trace.diverged
+    none = np.zeros(len(stamps))
+    stale = none.astype(np.bool_) if link is None else link.stale
+    ref, own = trace.reference, trace.car.posture
+    k = ControllerKey
+    columns = {
+        k.POSITION_ERROR: trace.position_error, k.HEADING_ERROR: trace.heading_error,
+        k.REFERENCE_X: ref.x, k.REFERENCE_Y: ref.y, k.REFERENCE_THETA: ref.theta,
+        k.REFERENCE_PHI: ref.phi, k.STATE_X: own.x, k.STATE_Y: own.y,
+        k.STATE_THETA: own.theta, k.STATE_PHI: own.phi,
+        k.MODE: np.where(diverged, mode_code(Mode.STOPPED),
+                         np.where(stale, mode_code(Mode.STALE_INPUT), mode_code(Mode.TRACKING))),
+        k.FRAME_SWITCHES: trace.frame_switches, k.SATURATED: trace.car.saturated,
+        k.GUARDED: trace.guarded, k.BLOWN_UP: trace.blown_up, k.INFEASIBLE: trace.infeasible,
+        k.DIVERGED: diverged, k.POSTURE_AGE: none if link is None else link.age,
+        k.REJECTED: none if link is None else (link.duplicates + link.out_of_order
+                                               + link.corrupted)}
+    return controller_state_payloads(stamps, np.column_stack(
+        [np.asarray(columns[name], dtype=np.float64) for name in STATE_NAMES]))
 
 
 def _car_status(car: _Car, k: int) -> CarStatus:
@@ -244,6 +275,8 @@ def write_sim_bag(
                     connect(joint_states_topic(c.name), JOINT_STATE_TYPE),
                     connect(cmd_drive_topic(c.name), JOINT_STATE_TYPE)) for c in cars]
         posture = connect(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE)
+        states = [connect(controller_state_topic(f.car.name), JOINT_STATE_TYPE)
+                  for f in result.followers]
         diagnostics = connect(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE)
         markers = connect(MARKERS_TOPIC, MARKER_ARRAY_TYPE)
 
@@ -261,14 +294,20 @@ def write_sim_bag(
         packed = _fixed_layout_cdr(cars, time)
         fixed = [(connection, packed[connection.topic]) for connection in
                  [clock, *(c for topics in per_car for c in topics), posture]]
+        stamps = _nanoseconds(time)
+        fixed += [(connection, controller_state_cdr(follower, stamps))
+                  for connection, follower in zip(states, result.followers, strict=True)]
+        health = [HealthThrottle() for _ in result.followers]
         arrivals = _arrivals(result, packed, dt, connect)
-        for k, ns in enumerate(_nanoseconds(time).tolist()):
+        for k, ns in enumerate(stamps.tolist()):
             for connection, payloads in fixed:
                 put(connection, ns, payloads[k])
             for connection, raw in arrivals.get(k, ()):
                 put(connection, ns, raw)
-            for follower in result.followers:
-                put_statuses(ns, [controller_fields(_controller_status(follower, k))])
+            for follower, throttle in zip(result.followers, health, strict=True):
+                status = _controller_status(follower, k)
+                if throttle.due(ns, controller_health(status)):
+                    put_statuses(ns, [controller_fields(status)])
             if k % status_stride == 0:
                 put_statuses(ns, [car_fields(_car_status(car, k)) for car in cars])
             if k % marker_stride == 0:

@@ -11,9 +11,9 @@ awaited. It is **open loop**: the follower's states are the recorded ones, so th
 do not move it; what is compared is what each controller commands from the same states.
 
 DIR gets ``bag/`` (the inputs as published, the new commands, the new controller's
-``/diagnostics`` and the start gate's ``/fwds/ready`` and ``/fwds/start``, at their sim-time
-stamps like a lockstep ``fwds run``; the scenario with the override in its metadata),
-``comparison.json`` (:func:`compare`), ``params/`` and ``logs/``.
+``controller_state`` and ``/diagnostics`` and the start gate's ``/fwds/ready`` and
+``/fwds/start``, at their sim-time stamps like a lockstep ``fwds run``; the scenario with
+the override in its metadata), ``comparison.json`` (:func:`compare`), ``params/`` and ``logs/``.
 
 The planning (:func:`plan`, :func:`compare`) is pure and needs no DDS; :func:`recontrol` is
 the shell.
@@ -41,7 +41,7 @@ from std_msgs.msg import Header
 
 from fwds_bringup.analysis.metrics import held_time, max_abs, rms
 from fwds_bringup.bag.errors import BagError
-from fwds_bringup.bag.format import TYPESTORE, diagnostics
+from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
 from fwds_bringup.bag.run_directory import RunDirectory
@@ -78,12 +78,13 @@ from fwds_sim.wire.contract import (
     STRING_TYPE,
     RunMode,
     cmd_drive_topic,
-    controller_status_name,
+    controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
+from fwds_sim.wire.controller_state import read_controller_state
+from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.qos import QosKind
-from fwds_sim.wire.status import parse_controller_status
 from fwds_sim.wire.time import NS_PER_S, first_stamp_ns
 
 SOURCE_KEY = "fwds.recontrol.source"
@@ -111,7 +112,7 @@ class Step:
 
 @dataclass(frozen=True)
 class StatusSample:
-    """What the comparison reads from one controller status: stamp (ns), whether a limit cut
+    """What the comparison reads from one controller state: stamp (ns), whether a limit cut
     a command it sent (not while stopped by the divergence guard), frame switches so far."""
 
     stamp_ns: int
@@ -178,7 +179,8 @@ def controller_params(scenario: Scenario, follower: str) -> NodeSpec:
     inputs = (LEADER_POSTURE_TOPIC, odom_topic(follower), joint_states_topic(follower))
     return dataclasses.replace(spec, parameters={
         **spec.parameters,
-        "subscribers": [f"{cmd_drive_topic(follower)}=1", f"{DIAGNOSTICS_TOPIC}=1"],
+        "subscribers": [f"{cmd_drive_topic(follower)}=1",
+                        f"{controller_state_topic(follower)}=1", f"{DIAGNOSTICS_TOPIC}=1"],
         "publishers": [f"{topic}=1" for topic in inputs],
         "sources": [f"{LEADER_POSTURE_TOPIC}=/{RECONTROL_NODE}"]})
 
@@ -217,18 +219,14 @@ def lockstep_steps(bag: Bag, follower: str, dt: float) -> tuple[Step, ...]:
     return tuple(steps)
 
 
-def statuses(raws: Sequence[bytes], follower: str) -> tuple[StatusSample, ...]:
-    """``follower``'s controller statuses among ``/diagnostics`` messages, by stamp."""
-    name = controller_status_name(follower)
+def statuses(raws: Sequence[bytes]) -> tuple[StatusSample, ...]:
+    """A follower's controller states (its ``controller_state`` messages), by stamp."""
     found = []
     for raw in raws:
-        stamp, array = diagnostics(raw)
-        for status in array:
-            if status.name == name:
-                parsed = parse_controller_status(status)
-                # Stopped by the guard the command is zero: not saturated (as metrics.json).
-                found.append(StatusSample(stamp, parsed.saturated and not parsed.diverged,
-                                          parsed.frame_switches))
+        state = read_controller_state(raw)
+        # Stopped by the guard the command is zero: not saturated (as metrics.json).
+        found.append(StatusSample(state.stamp_ns, state.saturated and not state.diverged,
+                                  state.frame_switches))
     return tuple(sorted(found, key=lambda s: s.stamp_ns))
 
 
@@ -260,12 +258,12 @@ def plan(bag_path: Path, follower: str, controller: ControllerName | None = None
     spec = override(recorded, controller, gains, reference)
     changed = scenario.with_controller(spec, follower)
     timing = scenario.timing
-    diagnostics = [m.raw for m in bag.messages if m.topic == DIAGNOSTICS_TOPIC]
+    topic = controller_state_topic(follower)
     try:
-        recorded_statuses = statuses(diagnostics, follower)
-    except (KeyError, ValueError, IndexError) as error:
-        raise BagError(bag_path, f"a {controller_status_name(follower)} status on "
-                       f"{DIAGNOSTICS_TOPIC} cannot be read: {error!r}") from error
+        recorded_statuses = statuses([m.raw for m in bag.messages if m.topic == topic])
+    except BadMessageError as error:
+        raise BagError(bag_path, f"a {topic} message cannot be read: {error.detail}"
+                       ) from error
     return Plan(bag_path, follower, recorded, spec, changed, controller_params(changed, follower),
                 lockstep_steps(bag, follower, timing.dt), timing.steps + 1,
                 _by_stamp(bag, cmd_drive_topic(follower), JOINT_STATE_TYPE), recorded_statuses)
@@ -375,16 +373,18 @@ class _Driver:
         follower = plan.follower
         self.node_name = plan.node.name
         self.commands: dict[int, bytes] = {}
-        self.diagnostics: list[bytes] = []
+        self.states: list[bytes] = []
         self.ready = False
         self._step_ns = 0
         self._cmd = Topic(cmd_drive_topic(follower), JOINT_STATE_TYPE, QosKind.DATA)
+        self._state = Topic(controller_state_topic(follower), JOINT_STATE_TYPE, QosKind.DATA)
         self._inputs = (Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
                         Topic(odom_topic(follower), ODOMETRY_TYPE, QosKind.DATA),
                         Topic(joint_states_topic(follower), JOINT_STATE_TYPE, QosKind.DATA))
         self._start_topic = Topic(START_TOPIC, HEADER_TYPE, QosKind.GATE)
         self.recorder = BagRecorder(
-            (self._cmd, Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
+            (self._cmd, self._state,
+             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
              Topic(READY_TOPIC, STRING_TYPE, QosKind.GATE)),
             bag, domain_id, node_name=RECONTROL_NODE,
             custom_data={SCENARIO_KEY: plan.scenario.text,
@@ -416,8 +416,8 @@ class _Driver:
             stamp = first_stamp_ns(raw, topic.msgtype)
             assert stamp is not None
             self.commands[stamp] = raw
-        else:
-            self.diagnostics.append(raw)
+        elif topic.name == self._state.name:
+            self.states.append(raw)
 
     def can_start(self) -> bool:
         """The gate can open: the controller is ready, and every input publisher and output
@@ -480,9 +480,9 @@ def _drive(plan: Plan, bag: Path, domain: int, children: Children, log: Path,
             seconds = time.monotonic() - started
             print(f"fwds recontrol: {len(plan.steps)} steps in {seconds:.2f} s "
                   f"({len(plan.steps) / seconds:,.0f} steps/s)", flush=True)
-            # Its status of the last step follows the last command.
+            # Its state of the last step follows the last command.
             driver.recorder.drain()
-        return dict(driver.commands), list(driver.diagnostics)
+        return dict(driver.commands), list(driver.states)
     finally:
         driver.close()
 
@@ -503,7 +503,7 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
         children = Children(domain)
         try:
             children.start(child, env)  # before this process's own DDS participant
-            commands, diagnostics = _drive(plan, bag, domain, children, log, stop, step_timeout)
+            commands, states = _drive(plan, bag, domain, children, log, stop, step_timeout)
         except (ChildExitedError, RecontrolFailedError) as error:
             print(f"fwds: failed: {error}\nbag (cut short): {bag}", file=sys.stderr, flush=True)
             return RecontrolResult(Status.FAILED, bag)
@@ -513,7 +513,7 @@ def recontrol(plan: Plan, out: Path, domain_id: int | None = None, *, overwrite:
         print(f"fwds: stopped by {signal.Signals(stop.signal).name} after {len(commands)} of "
               f"{len(plan.steps)} steps; bag (cut short): {bag}", file=sys.stderr, flush=True)
         return RecontrolResult(Status.INTERRUPTED, bag, signal=stop.signal)
-    comparison = compare(plan, commands, statuses(diagnostics, plan.follower))
+    comparison = compare(plan, commands, statuses(states))
     run_dir.comparison.write_text(json.dumps(comparison, indent=2, allow_nan=False)
                                          + "\n", encoding="utf-8")
     print(summary_table(comparison))

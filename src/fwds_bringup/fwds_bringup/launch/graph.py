@@ -33,6 +33,7 @@ from fwds_sim.wire.contract import (
     LinkTopics,
     RunMode,
     cmd_drive_topic,
+    controller_state_topic,
     joint_states_topic,
     link_topics,
     odom_topic,
@@ -128,10 +129,12 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
                  for make, msgtype in ((odom_topic, ODOMETRY_TYPE),
                                        (joint_states_topic, JOINT_STATE_TYPE),
                                        (cmd_drive_topic, JOINT_STATE_TYPE))]
+    states = [Topic(controller_state_topic(f.name), JOINT_STATE_TYPE, QosKind.DATA)
+              for f in scenario.formation.followers]
     links = [Topic(name, msgtype, QosKind.DATA) for link in _links(scenario)
              for name, msgtype in ((link.delivered, JOINT_STATE_TYPE),
                                    (link.status, DIAGNOSTIC_ARRAY_TYPE))]
-    return (*per_robot, *links,
+    return (*per_robot, *states, *links,
             Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
             Topic(MARKERS_TOPIC, MARKER_ARRAY_TYPE, QosKind.DATA),
@@ -157,13 +160,16 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     driver = Endpoints(
         LEADER_NODE,
         (cmd_drive_topic(leader), LEADER_POSTURE_TOPIC, MARKERS_TOPIC, DIAGNOSTICS_TOPIC),
-        (odom_topic(leader), joint_states_topic(leader), DIAGNOSTICS_TOPIC, *clock))
+        (odom_topic(leader), joint_states_topic(leader),
+         *(controller_state_topic(f.name) for f in scenario.formation.followers), *clock))
     impaired = linked(scenario)
     links = [Endpoints(node, (link.delivered, link.status), (link.sent,))
              for node, link in zip((*map(link_node, impaired),
                                     *map(command_link_node, commanded)),
                                    _links(scenario), strict=True)]
-    controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name), DIAGNOSTICS_TOPIC),
+    controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name),
+                                                       controller_state_topic(f.name),
+                                                       DIAGNOSTICS_TOPIC),
                              (*link_topics(f.name, Carried.POSTURE).inputs(f.name in impaired,
                                                                            mode),
                               odom_topic(f.name), joint_states_topic(f.name)))

@@ -154,6 +154,12 @@ def controller_status_name(robot: str) -> str:
     return f"fwds/{robot}/controller"
 
 
+def controller_state_topic(robot: str) -> str:
+    """sensor_msgs/JointState: follower ``robot``'s controller numbers at the control rate
+    (:mod:`fwds_sim.wire.controller_state`)."""
+    return f"/{robot}/controller_state"
+
+
 def car_status_name(robot: str) -> str:
     """diagnostic_msgs/DiagnosticStatus.name of a simulated car."""
     return f"fwds/{robot}/car"
@@ -234,7 +240,8 @@ class DriverKey:
 
 
 class Mode:
-    """Values of ``ControllerKey.MODE``."""
+    """Values of ``ControllerKey.MODE`` (on the controller state topic, the index in
+    :data:`MODES`)."""
 
     TRACKING = "tracking"
     STALE_INPUT = "stale input"
@@ -242,3 +249,7 @@ class Mode:
     LEADER_CONFLICT = "leader conflict"
     """The leader posture has a publisher besides the leader's driver: slowing to a stop
     (``leader_conflict: hold``)."""
+
+
+MODES = (Mode.TRACKING, Mode.STALE_INPUT, Mode.LEADER_CONFLICT, Mode.STOPPED)
+"""The modes in the order of their codes on the controller state topic."""

@@ -11,7 +11,7 @@ so the nodes, the bag analysis and ``fwds recontrol`` decode statuses one way.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -146,14 +146,48 @@ class ControllerStatus:
             dict(rejected), posture_age, conflicts)
 
 
-def controller_fields(status: ControllerStatus) -> StatusFields:
+def controller_level(status: ControllerStatus) -> int:
     """ERROR once diverged; WARN while a limit, guard, blow-up, infeasible target or
-    conflict shows, or the mode is not tracking; OK otherwise. The message is the mode."""
-    ref, state = status.reference, status.state
+    conflict shows, or the mode is not tracking; OK otherwise."""
     warn = (status.saturated or status.guarded or status.infeasible or status.blown_up
             or status.mode != Mode.TRACKING or bool(status.conflicts))
-    level = (ERROR if status.diverged
-             else WARN if warn else OK)
+    return ERROR if status.diverged else WARN if warn else OK
+
+
+def controller_health(status: ControllerStatus) -> Hashable:
+    """What a change of sends a controller's status at once (:class:`HealthThrottle`): its
+    level, mode, rejections and conflicts."""
+    return (controller_level(status), status.mode, frozenset(status.rejected.items()),
+            status.conflicts)
+
+
+HEALTH_PERIOD_NS = 100_000_000
+"""A status on ``/diagnostics`` at most this often (ns of its stamps: 10 Hz), but at once on
+a change of its health."""
+
+
+class HealthThrottle:
+    """When a node's next status is due on ``/diagnostics``: the first, each one whose health
+    (any hashable summary) differs from the last sent, and one at least
+    :data:`HEALTH_PERIOD_NS` after the last sent, by stamp (so a lockstep node and the batch
+    bag writer send the same ones)."""
+
+    def __init__(self) -> None:
+        self._last: tuple[int, Hashable] | None = None
+
+    def due(self, stamp_ns: int, health: Hashable) -> bool:
+        """Whether to send the status stamped ``stamp_ns`` (if so, it counts as sent)."""
+        last = self._last
+        if last is None or health != last[1] or stamp_ns - last[0] >= HEALTH_PERIOD_NS:
+            self._last = (stamp_ns, health)
+            return True
+        return False
+
+
+def controller_fields(status: ControllerStatus) -> StatusFields:
+    """The status at :func:`controller_level`; the message is the mode."""
+    ref, state = status.reference, status.state
+    level = controller_level(status)
     k = ControllerKey
     values = [
         (k.POSITION_ERROR, repr(status.position_error)),
