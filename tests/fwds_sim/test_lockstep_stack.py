@@ -15,6 +15,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -48,6 +49,7 @@ from fwds_sim.wire.contract import (
 )
 from tests.support.ros_support import Probe, RosDomain, controller_state
 
+pytestmark = [pytest.mark.dds, pytest.mark.timeout(60)]  # each test: a few seconds
 DT, STEPS, CONTROL_EVERY = 0.01, 300, 2
 LIMITS = Limits(3.0, 3.0, math.radians(89.0), math.radians(85.0))
 FWDS = RobotParams(ModelKind.FWDS, 0.5, 0.05, LIMITS)

@@ -27,7 +27,7 @@ from fwds_sim.wire.contract import (
     car_status_name,
     controller_status_name,
 )
-from fwds_sim.wire.origin import CONFLICT_KEY, Conflict
+from fwds_sim.wire.origin import CONFLICT_KEY, Conflict, parse_conflicts
 
 FWDS = RobotParams(ModelKind.FWDS, 0.5, 0.05)
 CONVENTIONAL = RobotParams(ModelKind.CONVENTIONAL, 0.4, 0.08, Limits())
@@ -141,7 +141,7 @@ def _controller_status(**changes: object) -> msgs.ControllerStatus:
     return dataclasses.replace(base, **changes)  # type: ignore[arg-type]
 
 
-def test_a_controller_status_round_trips_with_every_key_and_its_level() -> None:
+def test_a_controller_status_has_every_key_and_its_level() -> None:
     status = _controller_status(rejected={RejectReason.WRONG_STAMP: 2})
     msg = msgs.controller_status(status)
     keys = {v for k, v in vars(ControllerKey).items() if k.isupper()}
@@ -149,12 +149,12 @@ def test_a_controller_status_round_trips_with_every_key_and_its_level() -> None:
     assert (msg.name, msg.message, msg.hardware_id) == (controller_status_name("f1"),
                                                         Mode.TRACKING, "f1")
     assert msg.level == msg.OK
-    back = msgs.parse_controller_status(msgs.fields_of(msg))
-    assert back.rejected == {RejectReason.WRONG_STAMP: 2}
-    assert {kv.key: kv.value for kv in msg.values}[ControllerKey.REJECTED] == "2"
-    assert (back.position_error, back.heading_error, back.frame_switches) == (0.25, -0.125, 3)
-    assert float(back.reference.theta) == 3.0
-    assert back.state == status.state
+    values = {kv.key: kv.value for kv in msg.values}
+    assert (values["rejected.wrong_stamp"], values[ControllerKey.REJECTED]) == ("2", "2")
+    assert [float(values[k]) for k in (ControllerKey.POSITION_ERROR, ControllerKey.HEADING_ERROR,
+                                       ControllerKey.REFERENCE_THETA, ControllerKey.STATE_PHI)
+            ] == [0.25, -0.125, 3.0, 0.75]
+    assert values[ControllerKey.FRAME_SWITCHES] == "3"
     assert msgs.controller_status(_controller_status(saturated=True)).level == msg.WARN
     assert msgs.controller_status(_controller_status(mode=Mode.STALE_INPUT)).level == msg.WARN
     assert msgs.controller_status(_controller_status(diverged=True)).level == msg.ERROR
@@ -241,7 +241,7 @@ def test_a_status_carries_its_conflicts_warns_and_round_trips() -> None:
     status = _controller_status(conflicts=(conflict, dataclasses.replace(conflict, gid="ff")))
     msg = msgs.controller_status(status)
     assert msg.level == msg.WARN
-    assert msgs.parse_controller_status(msgs.fields_of(msg)).conflicts == status.conflicts
+    assert parse_conflicts(dict(msgs.fields_of(msg).values)) == status.conflicts
     car = msgs.CarStatus("c", False, 0, False, conflicts=(conflict,))
     car_msg = msgs.car_status(car)
     assert (car_msg.level, car_msg.message) == (car_msg.WARN, "publisher conflict")
@@ -249,8 +249,8 @@ def test_a_status_carries_its_conflicts_warns_and_round_trips() -> None:
 
 
 def test_a_malformed_conflict_is_refused_as_malformed() -> None:
-    fields = msgs.fields_of(msgs.controller_status(_controller_status()))
+    fields = msgs.fields_of(msgs.car_status(msgs.CarStatus("c", False, 0, False)))
     broken = dataclasses.replace(fields, values=[*fields.values, (CONFLICT_KEY, "garbage")])
     with pytest.raises(BadMessageError) as caught:
-        msgs.parse_controller_status(broken)
+        msgs.parse_car_status(broken)
     assert caught.value.reason is RejectReason.MALFORMED

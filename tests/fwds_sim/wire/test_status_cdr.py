@@ -29,7 +29,6 @@ from fwds_sim.wire.status import (
 from fwds_sim.wire.status_cdr import (
     diagnostic_array_cdr,
     parse_diagnostic_array,
-    single_status_name,
 )
 from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
 
@@ -101,25 +100,6 @@ def test_a_payload_cut_anywhere_is_refused_as_malformed() -> None:
         with pytest.raises(BadMessageError) as caught:
             parse_diagnostic_array(raw[:end])
         assert caught.value.reason is RejectReason.MALFORMED
-
-
-@pytest.mark.parametrize("kind", ARRAYS)
-def test_the_single_status_name_is_the_parsed_one_or_none_for_another_count(kind: str) -> None:
-    raw = diagnostic_array_cdr(STAMPS[3], _fields(kind))
-    _, statuses = parse_diagnostic_array(raw)
-    assert single_status_name(raw) == (statuses[0].name if len(statuses) == 1 else None)
-
-
-def test_the_single_status_name_refuses_a_payload_cut_before_it() -> None:
-    raw = diagnostic_array_cdr(STAMPS[1], _fields("one controller"))
-    name = _fields("one controller")[0].name
-    for end in range(len(raw)):
-        try:
-            read = single_status_name(raw[:end])
-        except BadMessageError as error:
-            assert error.reason is RejectReason.MALFORMED
-        else:
-            assert read == name  # cut after the name: the rest is parse_diagnostic_array's
 
 
 def test_a_string_without_its_nul_or_trailing_bytes_are_refused() -> None:

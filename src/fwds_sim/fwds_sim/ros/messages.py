@@ -50,7 +50,6 @@ from fwds_sim.wire.status import (
     DriverStatus,
     fields_of,
     parse_car_status,
-    parse_controller_status,
 )
 from fwds_sim.wire.status_cdr import parse_diagnostic_array
 from fwds_sim.wire.time import from_time, header_stamp_ns, nanoseconds
@@ -148,6 +147,6 @@ __all__ = [
     "controller_status", "diagnostic_array", "driver_status", "fields_of", "from_time",
     "header_stamp_ns", "joint_states", "leader_posture", "marker_array_cdr", "message_class",
     "nanoseconds", "odometry", "parse_car_status", "parse_clock", "parse_cmd_drive",
-    "parse_controller_status", "parse_diagnostic_array", "parse_joint_states",
+    "parse_diagnostic_array", "parse_joint_states",
     "parse_leader_posture", "parse_odometry", "robot_colours",
 ]

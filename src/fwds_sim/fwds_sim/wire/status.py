@@ -5,7 +5,9 @@ A record (:class:`ControllerStatus`, :class:`CarStatus`, :class:`DriverStatus`) 
 :mod:`fwds_sim.wire.contract`), which the encoders turn into a ``DiagnosticStatus`` and
 :mod:`fwds_sim.wire.status_cdr` into its bytes; the parsers read :class:`StatusFields` (from
 those bytes, or from a message of either library by :func:`fields_of`) back into the record,
-so the nodes, the bag analysis and ``fwds recontrol`` decode statuses one way.
+so the nodes and the bag analysis decode statuses one way. A controller's numbers at the
+control rate go on its state topic (:mod:`fwds_sim.wire.controller_state`); its status here
+is its health, sent when :class:`HealthThrottle` says.
 """
 
 from __future__ import annotations
@@ -14,8 +16,6 @@ import math
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 from fwds_kinematics.follower import FollowerMemory, FollowerReport
 from fwds_kinematics.state import Posture
@@ -213,34 +213,6 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
     ]
     return StatusFields(level, controller_status_name(status.robot), status.mode, status.robot,
                    values)
-
-
-_POSTURE_KEYS = (
-    (ControllerKey.REFERENCE_X, ControllerKey.REFERENCE_Y, ControllerKey.REFERENCE_THETA,
-     ControllerKey.REFERENCE_PHI),
-    (ControllerKey.STATE_X, ControllerKey.STATE_Y, ControllerKey.STATE_THETA,
-     ControllerKey.STATE_PHI))
-"""The keys of a controller status's reference and state postures, (x, y, theta, phi)."""
-
-
-def parse_controller_status(status: StatusFields) -> ControllerStatus:
-    """Read a controller status back (raises :class:`BadMessageError` on a missing or bad value)."""
-    values, k = _values(status), ControllerKey
-    try:
-        # Each field a 0-d array, as Posture.of gives, without its broadcasting (per sample).
-        ref, state = (Posture(*(np.asarray(float(_lookup(values, key))) for key in keys))
-                      for keys in _POSTURE_KEYS)
-        return ControllerStatus(
-            status.hardware_id, float(_lookup(values, k.POSITION_ERROR)),
-            float(_lookup(values, k.HEADING_ERROR)), ref, state, _lookup(values, k.MODE),
-            int(_lookup(values, k.FRAME_SWITCHES)), _parse_flag(_lookup(values, k.SATURATED)),
-            _parse_flag(_lookup(values, k.GUARDED)), _parse_flag(_lookup(values, k.BLOWN_UP)),
-            _parse_flag(_lookup(values, k.INFEASIBLE)), _parse_flag(_lookup(values, k.DIVERGED)),
-            _parse_rejections(values),
-            # Recordings made before the key existed have no age to tell.
-            float(values.get(k.POSTURE_AGE, "nan")), _parse_conflicts(values))
-    except ValueError as error:
-        raise BadMessageError(RejectReason.MALFORMED, str(error)) from None
 
 
 @dataclass(frozen=True)

@@ -120,25 +120,6 @@ def parse_diagnostic_array(raw: bytes) -> tuple[int, list[StatusFields]]:
     return sec * NS_PER_S + nanosec, statuses
 
 
-def single_status_name(raw: bytes) -> str | None:
-    """The name of the one status of a ``/diagnostics`` payload, None if it holds none or
-    several; :class:`BadMessageError` (malformed) if what it reads to there is damaged. The
-    rest of the payload is not read: :func:`parse_diagnostic_array` checks it."""
-    if raw[:len(ENCAPSULATION)] != ENCAPSULATION:
-        raise BadMessageError(RejectReason.MALFORMED,
-                              f"encapsulation {bytes(raw[:4]).hex()} is not CDR little endian")
-    try:
-        _, at = _strings(raw, len(ENCAPSULATION) + _STAMP.size, 1)
-        count, at = _count(raw, at)
-        if count != 1:
-            return None
-        (name,), _ = _strings(raw, at + 1, 1)
-    except (struct.error, IndexError, ValueError) as error:
-        raise BadMessageError(RejectReason.MALFORMED,
-                              f"damaged DiagnosticArray: {error}") from None
-    return name
-
-
 def link_step(raw: bytes, name: str) -> tuple[int, int]:
     """A link node's status (the CDR bytes of its DiagnosticArray): its stamp (ns) and how
     many copies the status called ``name`` says the link delivered at it."""
