@@ -93,10 +93,9 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.controller_state import controller_state_cdr
-from fwds_sim.wire.encode_cdr import cmd_drive_cdr, controller_status_cdr
+from fwds_sim.wire.encode_cdr import cmd_drive_cdr
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
-from fwds_sim.wire.status import HealthThrottle, controller_health
-from fwds_sim.wire.status_cdr import link_step
+from fwds_sim.wire.status import HealthThrottle, controller_health, controller_status_cdr, link_step
 from fwds_sim.wire.time import NS_PER_S
 
 STEP_TOLERANCE = 1e-9

@@ -80,7 +80,8 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.controller_state import read_controller_state
-from fwds_sim.wire.encode_cdr import cmd_drive_cdr, driver_status_cdr, leader_posture_cdr
+from fwds_sim.wire.encode_cdr import cmd_drive_cdr, leader_posture_cdr
+from fwds_sim.wire.status import driver_status_cdr
 from fwds_sim.wire.time import NS_PER_S
 
 SEGMENT_KINDS = ("constant", "circle", "straight", "figure_eight")

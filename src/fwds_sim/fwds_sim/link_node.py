@@ -56,8 +56,7 @@ from fwds_sim.ros.spin import run
 from fwds_sim.wire.contract import Carried, LinkTopics, RunMode, link_topics
 from fwds_sim.wire.damage import damage
 from fwds_sim.wire.errors import BadMessageError, RejectReason
-from fwds_sim.wire.status import LinkStatus, link_fields
-from fwds_sim.wire.status_cdr import diagnostic_array_cdr
+from fwds_sim.wire.status import LinkStatus, diagnostic_array_cdr, link_fields
 from fwds_sim.wire.time import NS_PER_S, header_stamp_ns, nanoseconds
 
 REALTIME_TICK = 0.002

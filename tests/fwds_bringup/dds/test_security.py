@@ -46,8 +46,7 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.errors import RejectReason, reason_key
 from fwds_sim.wire.origin import CONFLICT_KEY, parse_conflicts
-from fwds_sim.wire.status import StatusFields
-from fwds_sim.wire.status_cdr import parse_diagnostic_array
+from fwds_sim.wire.status import StatusFields, parse_diagnostic_array
 from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
 from tests.support.bringup_support import short_scenario
 from tests.support.cdr_support import TYPESTORE

@@ -10,7 +10,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
@@ -21,8 +20,6 @@ from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotP
 from fwds_sim.ros import messages as msgs
 from fwds_sim.wire import encode_cdr
 from fwds_sim.wire.encode import CarState, Encoder
-from fwds_sim.wire.errors import RejectReason
-from fwds_sim.wire.status import CarStatus, ControllerStatus, DriverStatus
 from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
 
 ROSBAGS = Encoder(ROSBAGS_KIT)
@@ -72,20 +69,3 @@ def test_a_jammed_car_and_a_nan_go_through_as_the_encoder_writes_them() -> None:
     state = CarState(Posture.of(math.nan, 0.0, 0.0, 1.2), DriveInput.of(1.0, 0.0), True, 0.0)
     ours = encode_cdr.odometry_cdr("c", robot, 5, state)
     assert ours == serialize(ROSBAGS.odometry("c", robot, 5, state))
-
-
-@pytest.mark.parametrize("status", [
-    ControllerStatus("f1", 0.1, -0.2, Posture.of(1.0, 2.0, 3.0, 0.1),
-                     Posture.of(0.0, 0.0, 0.0, 0.0), "tracking", 2, True, False, False, False,
-                     False, {RejectReason.FOREIGN_PUBLISHER: 3}, 0.01),
-    CarStatus("f1", True, 1, False),
-    DriverStatus("leader", False, False),
-], ids=["controller", "car", "driver"])
-def test_a_status_is_the_diagnostic_array_rosbags_writes(status: Any) -> None:
-    array: dict[type, tuple[Callable[..., bytes], Callable[..., Any]]] = {
-             ControllerStatus: (encode_cdr.controller_status_cdr, ROSBAGS.controller_status),
-             CarStatus: (encode_cdr.car_status_cdr, ROSBAGS.car_status),
-             DriverStatus: (encode_cdr.driver_status_cdr, ROSBAGS.driver_status)}
-    ours, build = array[type(status)]
-    assert ours(1_500_000_000, status) == serialize(
-        ROSBAGS.diagnostic_array(1_500_000_000, [build(status)]))

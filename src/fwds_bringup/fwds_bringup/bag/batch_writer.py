@@ -4,8 +4,8 @@ The bag carries the topics of a live run (docs/dds_stack.md, "Topics"; every nam
 :mod:`fwds_sim.wire.contract`), without rclpy: the fixed-layout topics (clock, odometry, joint
 states, commands, leader posture) packed a whole topic at once by :mod:`fwds_sim.wire.cdr`
 into the bytes the nodes' message builders (:mod:`fwds_sim.wire.encode`) serialize to
-(tested), the diagnostics written from their status fields by :mod:`fwds_sim.wire.status_cdr`
-(the same bytes, tested), the markers by :mod:`fwds_sim.wire.markers_cdr` as the leader
+(tested), the diagnostics written from their status fields by :mod:`fwds_sim.wire.status`
+(the same bytes, tested), the markers by :mod:`fwds_sim.wire.markers` as the leader
 driver publishes them; so reports, replay and Foxglove treat a batch run and a run recorded
 over DDS alike. Format: a rosbag2 directory, version 9,
 MCAP storage, CDR, no compression; the scenario's YAML text and name in the metadata's
@@ -72,8 +72,7 @@ from fwds_sim.wire.encode_cdr import (
     odometry_layout,
 )
 from fwds_sim.wire.errors import RejectReason
-from fwds_sim.wire.markers import Artist, robot_colours
-from fwds_sim.wire.markers_cdr import marker_array_cdr
+from fwds_sim.wire.markers import Artist, marker_array_cdr, robot_colours
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import (
     CarStatus,
@@ -83,8 +82,8 @@ from fwds_sim.wire.status import (
     car_fields,
     controller_fields,
     controller_health,
+    diagnostic_array_cdr,
 )
-from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 from fwds_sim.wire.time import NS_PER_S
 
 _DATA_QOS = offered(QOS[QosKind.DATA])
@@ -221,7 +220,7 @@ def _check(result: SimResult, formation: Formation) -> None:
 
 class Tap(Protocol):
     """Sees what the writer writes, as it writes it: each message, but the ``/diagnostics``
-    ones as the status fields their bytes encode (:mod:`fwds_sim.wire.status_cdr` reads them
+    ones as the status fields their bytes encode (:mod:`fwds_sim.wire.status` reads them
     back equal), so a batch run is analysed without reading its bag back."""
 
     def message(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> None:

@@ -27,8 +27,7 @@ from rosbags.typesys import Stores, get_typestore
 from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE
 from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.qos import QosSpec
-from fwds_sim.wire.status import StatusFields, fields_of
-from fwds_sim.wire.status_cdr import parse_diagnostic_array
+from fwds_sim.wire.status import StatusFields, fields_of, parse_diagnostic_array
 from fwds_sim.wire.time import NS_PER_S
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -120,7 +119,7 @@ def serialize(message: Any) -> bytes:
 
 def diagnostics(raw: bytes) -> tuple[int, list[StatusFields]]:
     """A ``/diagnostics`` payload's stamp (ns) and statuses: read directly
-    (:mod:`fwds_sim.wire.status_cdr`), or by rosbags where that refuses it (another encoding,
+    (:mod:`fwds_sim.wire.status`), or by rosbags where that refuses it (another encoding,
     from another tool). Raises :class:`BadMessageError` if neither can read it."""
     try:
         return parse_diagnostic_array(raw)

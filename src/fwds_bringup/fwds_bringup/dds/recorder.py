@@ -61,7 +61,7 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.qos import QosKind
-from fwds_sim.wire.status_cdr import link_step
+from fwds_sim.wire.status import link_step
 from fwds_sim.wire.time import NS_PER_S, first_stamp_ns
 
 GATE_TIMEOUT = 60.0

@@ -41,17 +41,17 @@ from fwds_sim.wire.markers import (
     TRAIL_LENGTH,
     WHEEL_ID,
     Artist,
+    marker_array_cdr,
     robot_colours,
 )
-from fwds_sim.wire.markers_cdr import marker_array_cdr
 from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
     DriverStatus,
     fields_of,
     parse_car_status,
+    parse_diagnostic_array,
 )
-from fwds_sim.wire.status_cdr import parse_diagnostic_array
 from fwds_sim.wire.time import from_time, header_stamp_ns, nanoseconds
 
 

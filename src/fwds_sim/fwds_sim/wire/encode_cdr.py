@@ -31,15 +31,6 @@ from fwds_sim.wire.encode import (
     odometry_numbers,
     posture_numbers,
 )
-from fwds_sim.wire.status import (
-    CarStatus,
-    ControllerStatus,
-    DriverStatus,
-    car_fields,
-    controller_fields,
-    driver_fields,
-)
-from fwds_sim.wire.status_cdr import diagnostic_array_cdr
 
 
 @cache
@@ -120,18 +111,3 @@ def leader_posture_cdr(robot: RobotParams, stamp_ns: int, motion: LeaderMotion,
     """:meth:`~fwds_sim.wire.encode.Encoder.leader_posture`, serialized."""
     return posture_stencil(robot.model).pack(stamp_ns,
                                       posture_numbers(robot, motion, command, wheel_angle))
-
-
-def controller_status_cdr(stamp_ns: int, status: ControllerStatus) -> bytes:
-    """``/diagnostics`` with one controller status, serialized."""
-    return diagnostic_array_cdr(stamp_ns, [controller_fields(status)])
-
-
-def car_status_cdr(stamp_ns: int, status: CarStatus) -> bytes:
-    """``/diagnostics`` with one car status, serialized."""
-    return diagnostic_array_cdr(stamp_ns, [car_fields(status)])
-
-
-def driver_status_cdr(stamp_ns: int, status: DriverStatus) -> bytes:
-    """``/diagnostics`` with the driver's status, serialized."""
-    return diagnostic_array_cdr(stamp_ns, [driver_fields(status)])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import pytest
@@ -21,14 +22,15 @@ from fwds_sim.wire.status import (
     LinkStatus,
     StatusFields,
     car_fields,
+    car_status_cdr,
     controller_fields,
-    driver_fields,
-    link_fields,
-    parse_link_status,
-)
-from fwds_sim.wire.status_cdr import (
+    controller_status_cdr,
     diagnostic_array_cdr,
+    driver_fields,
+    driver_status_cdr,
+    link_fields,
     parse_diagnostic_array,
+    parse_link_status,
 )
 from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
 
@@ -135,3 +137,20 @@ def test_a_link_status_reads_back_as_written_and_warns_once_the_link_lost_anythi
     with pytest.raises(BadMessageError, match="delivered_now"):
         parse_link_status(StatusFields(broken.level, broken.name, broken.message,
                                        broken.hardware_id, list(broken.values)[1:]))
+
+
+@pytest.mark.parametrize("status", [
+    ControllerStatus("f1", 0.1, -0.2, Posture.of(1.0, 2.0, 3.0, 0.1),
+                     Posture.of(0.0, 0.0, 0.0, 0.0), "tracking", 2, True, False, False, False,
+                     False, {RejectReason.FOREIGN_PUBLISHER: 3}, 0.01),
+    CarStatus("f1", True, 1, False),
+    DriverStatus("leader", False, False),
+], ids=["controller", "car", "driver"])
+def test_a_status_is_the_diagnostic_array_rosbags_writes(status: Any) -> None:
+    array: dict[type, tuple[Callable[..., bytes], Callable[..., Any]]] = {
+             ControllerStatus: (controller_status_cdr, ROSBAGS.controller_status),
+             CarStatus: (car_status_cdr, ROSBAGS.car_status),
+             DriverStatus: (driver_status_cdr, ROSBAGS.driver_status)}
+    ours, build = array[type(status)]
+    assert ours(1_500_000_000, status) == serialize(
+        ROSBAGS.diagnostic_array(1_500_000_000, [build(status)]))
