@@ -43,6 +43,7 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import DECODE_ERRORS, TYPESTORE, diagnostics
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY, publisher_notes
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
+from fwds_bringup.bag.metadata import MCAP_RECORD, BagMetadata, parse_metadata, read_metadata
 from fwds_bringup.bag.run_directory import RunDirectory
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
@@ -79,31 +80,14 @@ from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.status import CarStatus, StatusFields, parse_car_status
 from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
 
-_ROSBAG2_METADATA = "rosbag2"
-"""Name of the MCAP metadata record holding the bag's metadata.yaml text (at the file's end)."""
 
-
-def _metadata(bag_dir: Path) -> dict[str, Any] | None:
-    """The ``rosbag2_bagfile_information`` of the bag's metadata.yaml; None if it has none."""
-    meta = bag_dir / "metadata.yaml"
-    try:
-        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
-    except FileNotFoundError:
-        return None
-    except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError) as exc:
-        raise BagError(bag_dir, f"unreadable metadata.yaml: {exc}") from exc
-    if not isinstance(info, dict):
-        raise BagError(bag_dir, "unreadable metadata.yaml: no rosbag2_bagfile_information")
-    return info
-
-
-def _scenario_keys(bag: Path, info: dict[str, Any]) -> tuple[str, str]:
+def _scenario_keys(bag: Path, metadata: BagMetadata) -> tuple[str, str]:
     """The scenario's name and text from a bag's metadata (``custom_data``)."""
-    custom = info.get("custom_data") or {}
+    custom = metadata.custom_data
     missing = [key for key in (SCENARIO_KEY, SCENARIO_NAME_KEY) if key not in custom]
     if missing:
         raise BagError(bag, f"metadata.yaml custom_data lacks {missing} (the scenario)")
-    return str(custom[SCENARIO_NAME_KEY]), str(custom[SCENARIO_KEY])
+    return custom[SCENARIO_NAME_KEY], custom[SCENARIO_KEY]
 
 
 def _scenario_robots(scenario_yaml: str) -> list[str]:
@@ -539,12 +523,12 @@ def _read_linearly(files: list[Path], seen: _Collector) -> tuple[Truncation | No
         for channel in scan.channels.values():
             seen.wants(channel.topic, channel.msgtype)
         truncation = scan.truncation or truncation
-        text = scan.metadata.get(_ROSBAG2_METADATA, {}).get("serialized_metadata")
+        text = scan.metadata.get(MCAP_RECORD, {}).get("serialized_metadata")
         if text is not None:
             # metadata.yaml's rosbag2_bagfile_information, as the file's writer had it; a
             # whole file without our scenario is analysed without one.
-            with contextlib.suppress(yaml.YAMLError, AttributeError, BagError):
-                scenario = _scenario_keys(file, yaml.safe_load(text))
+            with contextlib.suppress(BagError):
+                scenario = _scenario_keys(file, parse_metadata(text, file))
     return truncation, scenario
 
 
@@ -620,14 +604,14 @@ def read_run(bag: Path) -> RunData:
     if bag.is_file() and bag.suffix == ".mcap":
         truncation, scenario = _read_linearly([bag], seen)
     elif bag.is_dir():
-        info = _metadata(bag)
-        if info is not None:
-            scenario = _scenario_keys(bag, info)
-            publishers = publisher_notes(bag, info.get("custom_data") or {})
-        files = mcap_files(bag, info)
-        if info is None and not files:
+        metadata = read_metadata(bag)
+        if metadata is not None:
+            scenario = _scenario_keys(bag, metadata)
+            publishers = publisher_notes(bag, metadata.custom_data)
+        files = mcap_files(bag, metadata)
+        if metadata is None and not files:
             raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")
-        unreadable = "no metadata.yaml" if info is None else _read_rosbag2(bag, seen)
+        unreadable = "no metadata.yaml" if metadata is None else _read_rosbag2(bag, seen)
         if unreadable is not None:
             if not files:
                 raise BagError(bag, f"cannot open the bag: {unreadable}")

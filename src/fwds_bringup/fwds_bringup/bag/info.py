@@ -20,7 +20,6 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.summary import Summary
@@ -28,6 +27,7 @@ from mcap.summary import Summary
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.keys import publisher_notes
 from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
+from fwds_bringup.bag.metadata import METADATA_FILE, read_metadata
 from fwds_sim.wire.time import NS_PER_S
 
 
@@ -98,24 +98,20 @@ def bag_info(path: Path) -> BagInfo:
     if not path.is_dir():
         raise BagError(path, "no such bag" if not path.exists()
                        else "expected a rosbag2 directory or an .mcap file")
-    metadata_path = path / "metadata.yaml"
-    if not metadata_path.is_file():
+    metadata = read_metadata(path)
+    if metadata is None:
         files = mcap_files(path, None)
         if files:  # a recording whose writer was killed before it wrote metadata.yaml
             return _scanned_info(path, files)
         raise BagError(path, "no metadata.yaml: not a rosbag2 bag, or its writer was killed "
                              "before closing it")
+    information = dict(metadata.information)
+    files = mcap_files(path, metadata)
     try:
-        metadata = yaml.load(metadata_path.read_text(encoding="utf-8"), Loader=_LOADER)
-        information = metadata["rosbag2_bagfile_information"]
-        files = mcap_files(path, information)
         names, size = _files(path)
-        missing = [str(name) for name in information["relative_file_paths"]
-                   if Path(str(name)).name not in names]
-    except (OSError, ValueError) as error:  # unreadable, or not UTF-8
+    except OSError as error:
         raise BagError(path, f"cannot read the bag: {error}") from error
-    except (KeyError, TypeError, yaml.YAMLError) as error:
-        raise BagError(path, f"cannot read the bag's metadata: {error}") from error
+    missing = [name for name in metadata.relative_file_paths if Path(name).name not in names]
     if missing:
         raise BagError(path, f"cannot read the bag: storage files missing: {missing}")
     if not all(_summary(file) for file in files):
@@ -124,10 +120,6 @@ def bag_info(path: Path) -> BagInfo:
         return _metadata_info(path, information, names, size)
     except (KeyError, TypeError, ValueError) as error:
         raise BagError(path, f"cannot read the bag's metadata: {error}") from error
-
-
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-"""libyaml's safe loader where PyYAML was built with it (its wheels are), else PyYAML's own."""
 
 
 def _metadata_info(path: Path, information: dict[str, Any], names: tuple[str, ...],
@@ -157,7 +149,7 @@ def _summary(file: Path) -> Summary | None:
 
 def _files(bag_dir: Path) -> tuple[tuple[str, ...], int]:
     """The storage files of a bag directory (all but metadata.yaml) and their total size."""
-    names = tuple(sorted(p.name for p in bag_dir.iterdir() if p.name != "metadata.yaml"))
+    names = tuple(sorted(p.name for p in bag_dir.iterdir() if p.name != METADATA_FILE))
     return names, sum((bag_dir / name).stat().st_size for name in names)
 
 

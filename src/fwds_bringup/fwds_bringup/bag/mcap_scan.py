@@ -9,13 +9,13 @@ import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from mcap.exceptions import McapError
 from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.metadata import BagMetadata
 
 _READ_ERRORS = (McapError, struct.error, ValueError, KeyError, IndexError)
 """What the mcap library raises on a file that ends or turns to garbage inside a record."""
@@ -110,9 +110,9 @@ def _natural(name: str) -> list[int | str]:
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", name)]
 
 
-def mcap_files(bag_dir: Path, info: dict[str, Any] | None) -> list[Path]:
+def mcap_files(bag_dir: Path, metadata: BagMetadata | None) -> list[Path]:
     """The bag's MCAP files, in order: metadata.yaml's list, else every ``*.mcap`` there."""
-    if info is not None:
-        names = [Path(str(name)).name for name in info.get("relative_file_paths") or []]
+    if metadata is not None:
+        names = [Path(name).name for name in metadata.relative_file_paths]
         return [bag_dir / name for name in names if name.endswith(".mcap")]
     return sorted(bag_dir.glob("*.mcap"), key=lambda p: _natural(p.name))

@@ -7,11 +7,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-import yaml
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
 from rosbags.interfaces import (
     Connection,
     ConnectionExtRosbag2,
@@ -22,6 +18,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import Reader, ReaderError
 
 from fwds_bringup.bag.errors import BagError
+from fwds_bringup.bag.metadata import METADATA_FILE, read_metadata
 from fwds_sim.wire.qos import QOS, QosKind, QosSpec
 
 
@@ -76,33 +73,12 @@ def _qos(connections: Sequence[Connection]) -> QosSpec:
         keep_all=any(p.history is QosHistory.KEEP_ALL for p in profiles))
 
 
-def _information(document: object) -> Mapping[str, Any]:
-    """The bag information of a rosbag2 metadata document, with or without its root key."""
-    if isinstance(document, dict):
-        inner = document.get("rosbag2_bagfile_information", document)
-        if isinstance(inner, dict):
-            return inner
-    return {}
-
-
 def read_custom_data(path: Path) -> dict[str, str]:
-    """The ``custom_data`` of the bag at ``path``: from ``metadata.yaml`` of a rosbag2
-    directory, or from the ``rosbag2`` metadata record rosbag2 writes into a bare ``.mcap``
-    file; empty if there is none. Raises :class:`BagError` if it cannot be read."""
-    try:
-        if path.is_dir():
-            information = _information(
-                yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8")))
-        else:
-            with path.open("rb") as stream:
-                records = [m.metadata.get("serialized_metadata", "")
-                           for m in make_reader(stream).iter_metadata() if m.name == "rosbag2"]
-            information = _information(yaml.safe_load(records[0])) if records else {}
-    except (OSError, yaml.YAMLError, McapError, ValueError) as error:
-        raise BagError(path, f"cannot read the bag's metadata: {error}") from error
-    custom = information.get("custom_data") or {}
-    return {str(key): str(value) for key, value in custom.items()} if isinstance(
-        custom, dict) else {}
+    """The ``custom_data`` of the bag at ``path`` (:func:`~fwds_bringup.bag.metadata.
+    read_metadata`); empty if it has no metadata. Raises :class:`BagError` if it cannot be
+    read."""
+    metadata = read_metadata(path)
+    return {} if metadata is None else metadata.custom_data
 
 
 def read_bag(path: Path) -> Bag:
@@ -113,7 +89,7 @@ def read_bag(path: Path) -> Bag:
     """
     if not path.exists():
         raise BagError(path, "no such bag")
-    if path.is_dir() and not (path / "metadata.yaml").is_file():
+    if path.is_dir() and not (path / METADATA_FILE).is_file():
         raise BagError(path, "no metadata.yaml: not a rosbag2 bag, or its writer was killed "
                              "before closing it")
     if path.is_file() and path.suffix != ".mcap":
