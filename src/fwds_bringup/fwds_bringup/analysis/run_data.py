@@ -6,12 +6,11 @@ or one recorded over DDS, as a rosbag2 directory or a bare ``.mcap`` file. Every
 its messages' ``header.stamp`` (s), sorted by it, measured from the run's start: a bag recorded
 by ``fwds run`` holds ``/fwds/start``, whose stamp (0 in lockstep, the start's wall time in
 realtime) is subtracted; a batch bag starts at 0. The robots are those with an odometry topic;
-the followers are those with a controller status on ``/diagnostics``; the leader is the one
-robot without.
+the followers are those with a controller state topic; the leader is the one robot without.
 
 A bag cut short (its writer killed: an MCAP file without its footer and summary, and often no
-``metadata.yaml``) is read linearly with the mcap library up to its last complete record
-(:func:`scan_mcap`); :attr:`RunData.truncation` says where the file ends, and every series
+``metadata.yaml``) is read up to its last complete record (:mod:`fwds_bringup.bag.stream`);
+:attr:`RunData.truncation` says where the file ends, and every series
 stops at the last stamp all of them reach, so the run is analysed as if it had ended there.
 """
 
@@ -20,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-import struct
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,8 +27,6 @@ from typing import Any, cast
 
 import numpy as np
 import yaml
-from rosbags.rosbag2 import Reader
-from rosbags.rosbag2.errors import ReaderError
 
 from fwds_bringup.analysis.series import (
     CarSeries,
@@ -42,9 +38,10 @@ from fwds_bringup.analysis.series import (
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import DECODE_ERRORS, TYPESTORE, diagnostics
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY, publisher_notes
-from fwds_bringup.bag.mcap_scan import McapTopic, Truncation, mcap_files, scan_mcap
-from fwds_bringup.bag.metadata import MCAP_RECORD, BagMetadata, parse_metadata, read_metadata
+from fwds_bringup.bag.mcap_scan import Truncation
+from fwds_bringup.bag.metadata import BagMetadata
 from fwds_bringup.bag.run_directory import RunDirectory
+from fwds_bringup.bag.stream import stream_bag
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
@@ -507,53 +504,6 @@ def _empty_car() -> CarSeries:
                      np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64))
 
 
-def _read_linearly(files: list[Path], seen: _Collector) -> tuple[Truncation | None,
-                                                                 tuple[str, str] | None]:
-    """Stream MCAP files into ``seen`` record by record; where one was cut short, and the
-    scenario from the rosbag2 metadata a whole file carries at its end (if any)."""
-    truncation: Truncation | None = None
-    scenario: tuple[str, str] | None = None
-
-    def take(channel: McapTopic, log_ns: int, raw: bytes) -> None:
-        if seen.wants(channel.topic, channel.msgtype):
-            seen.take(channel.topic, channel.msgtype, log_ns, raw)
-
-    for file in files:
-        scan = scan_mcap(file, take)
-        for channel in scan.channels.values():
-            seen.wants(channel.topic, channel.msgtype)
-        truncation = scan.truncation or truncation
-        text = scan.metadata.get(MCAP_RECORD, {}).get("serialized_metadata")
-        if text is not None:
-            # metadata.yaml's rosbag2_bagfile_information, as the file's writer had it; a
-            # whole file without our scenario is analysed without one.
-            with contextlib.suppress(BagError):
-                scenario = _scenario_keys(file, parse_metadata(text, file))
-    return truncation, scenario
-
-
-def _read_rosbag2(bag_dir: Path, seen: _Collector) -> str | None:
-    """Stream a whole rosbag2 directory into ``seen`` with rosbags; why its storage cannot be
-    opened (an MCAP file without its footer, say: nothing is read then), or None."""
-    try:
-        reader = Reader(bag_dir)
-        reader.open()
-    except (ReaderError, OSError) as exc:
-        return str(exc)
-    try:
-        wanted = [c for c in reader.connections if seen.wants(c.topic, c.msgtype)]
-        if not wanted:
-            return None  # (no connections would mean every message to reader.messages)
-        try:
-            for connection, timestamp, raw in reader.messages(connections=wanted):
-                seen.take(connection.topic, connection.msgtype, timestamp, raw)
-        except (ReaderError, ValueError, IndexError, struct.error) as exc:
-            raise BagError(bag_dir, f"damaged bag: {exc!r}") from exc
-    finally:
-        reader.close()
-    return None
-
-
 class BatchTap:
     """The run a batch bag holds, collected while :func:`fwds_bringup.bag.batch_writer.
     write_sim_bag` writes it (its ``tap``): the same collection :func:`read_run` makes from
@@ -598,28 +548,20 @@ def read_run(bag: Path) -> RunData:
     the controller statuses, a leader, or a status key.
     """
     seen = _Collector(bag)
-    truncation: Truncation | None = None
+    streamed = stream_bag(bag, seen.wants, seen.take)
+    truncation, metadata = streamed.truncation, streamed.metadata
     scenario: tuple[str, str] | None = None
     publishers: tuple[dict[str, str | bool], ...] = ()
-    if bag.is_file() and bag.suffix == ".mcap":
-        truncation, scenario = _read_linearly([bag], seen)
-    elif bag.is_dir():
-        metadata = read_metadata(bag)
-        if metadata is not None:
+    if metadata is not None and streamed.directory_metadata:
+        scenario = _scenario_keys(bag, metadata)
+        publishers = publisher_notes(bag, metadata.custom_data)
+    elif metadata is not None:
+        # A whole file's own copy of metadata.yaml; without our scenario it is analysed
+        # without one.
+        with contextlib.suppress(BagError):
             scenario = _scenario_keys(bag, metadata)
-            publishers = publisher_notes(bag, metadata.custom_data)
-        files = mcap_files(bag, metadata)
-        if metadata is None and not files:
-            raise BagError(bag, "no metadata.yaml and no .mcap file: not a rosbag2 bag")
-        unreadable = "no metadata.yaml" if metadata is None else _read_rosbag2(bag, seen)
-        if unreadable is not None:
-            if not files:
-                raise BagError(bag, f"cannot open the bag: {unreadable}")
-            truncation, embedded = _read_linearly(files, seen)
-            scenario = scenario or embedded or _run_directory_scenario(bag)
-    else:
-        raise BagError(bag, "not a rosbag2 directory nor an .mcap file" if bag.exists()
-                       else "no such bag (a rosbag2 directory or an .mcap file)")
+    if scenario is None and bag.is_dir():
+        scenario = _run_directory_scenario(bag)
     try:
         return dataclasses.replace(_run_data(bag, seen, scenario or ("", ""), truncation),
                                    publishers=publishers)
