@@ -1,4 +1,5 @@
-"""metrics.json against docs/metrics.schema.json (imported as ``tests.support.metrics_support``)."""
+"""metrics.json against docs/metrics.schema.json and recontrol's comparison.json against
+docs/comparison.schema.json (imported as ``tests.support.metrics_support``)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,10 @@ from typing import Any, cast
 import jsonschema  # type: ignore[import-untyped]
 
 from fwds_bringup.analysis.metrics_model import Metrics
+from fwds_bringup.analysis.recontrol import Comparison
 
 SCHEMA_FILE = Path(__file__).resolve().parents[2] / "docs" / "metrics.schema.json"
+COMPARISON_SCHEMA_FILE = SCHEMA_FILE.with_name("comparison.schema.json")
 
 
 @functools.cache
@@ -39,3 +42,13 @@ def valid_metrics(path: Path) -> Metrics:
 def valid_document(path: Path) -> dict[str, Any]:
     """:func:`valid_metrics` as a plain dict, for tests that index it by computed keys."""
     return cast(dict[str, Any], valid_metrics(path))
+
+
+def valid_comparison(path: Path) -> Comparison:
+    """comparison.json at ``path``, parsed; raises ``jsonschema.ValidationError`` unless it
+    matches docs/comparison.schema.json (the schema itself checked first)."""
+    schema = json.loads(COMPARISON_SCHEMA_FILE.read_text(encoding="utf-8"))
+    jsonschema.Draft202012Validator.check_schema(schema)
+    document = json.loads(path.read_text(encoding="utf-8"))
+    jsonschema.Draft202012Validator(schema).validate(document)
+    return cast(Comparison, document)

@@ -13,8 +13,8 @@ import yaml
 from fwds_bringup.analysis.metrics import held_time
 from fwds_bringup.analysis.metrics_model import Metrics
 from fwds_bringup.analysis.pipeline import feasibility_warnings, write_all
+from fwds_bringup.analysis.recontrol import statuses
 from fwds_bringup.bag.reader import read_bag
-from fwds_bringup.dds.recontrol import statuses
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import SimResult, simulate

@@ -90,8 +90,10 @@ def test_sim_and_report_without_figures_do_not_load_matplotlib(tmp_path: Path) -
 
 
 @pytest.mark.slow  # whole verbs in a fresh interpreter: seconds
-def test_recontrol_does_load_rclpy_so_the_probe_would_see_it(tmp_path: Path) -> None:
+def test_recontrol_refuses_a_bad_bag_before_rclpy_and_a_dry_run_loads_it_as_the_probe_sees(
+        tmp_path: Path) -> None:
     garbage = tmp_path / "x.mcap"
     garbage.write_bytes(b"garbage")
     loaded = _loaded(["recontrol", str(garbage), "--follower", "f", "--out", str(tmp_path)])
-    assert "rclpy" in _ros(loaded)
+    assert not _ros(loaded)  # its plan reads the bag first
+    assert "rclpy" in _ros(_loaded(["run", "default", "--dry-run", "--out", str(tmp_path / "r")]))

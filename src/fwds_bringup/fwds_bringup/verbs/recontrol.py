@@ -52,14 +52,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    # dds.recontrol loads rclpy, but its plan reads and checks the bag before any DDS starts.
-    from fwds_bringup.dds import recontrol as rc
+    # The plan reads and checks the bag before dds.recontrol (which loads rclpy) is imported.
+    from fwds_bringup.analysis.recontrol import plan
     from fwds_kinematics.controllers import ControllerName
     from fwds_kinematics.reference import ReferenceKind
 
-    plan = rc.plan(args.bag, args.follower,
+    checked = plan(args.bag, args.follower,
                    None if args.controller is None else ControllerName(args.controller),
                    tuple(args.gain),
                    None if args.reference is None else ReferenceKind(args.reference))
-    result = rc.recontrol(plan, args.out, args.domain_id, overwrite=args.overwrite)
+    from fwds_bringup.dds.recontrol import recontrol
+
+    result = recontrol(checked, args.out, args.domain_id, overwrite=args.overwrite)
     return run_exit_code(result.status, result.signal)
