@@ -3,7 +3,7 @@ path measured in the same run, and the wall times of ``fwds sim default`` and ``
 
 The default scenario (leader + 2 followers, 40 s at dt 0.01 s) is simulated once. Write:
 its fixed-layout topics (clock, odometry, joint states, commands, leader posture) through
-rosbags' MCAP writer, each message built by the nodes' encoders and serialized by rosbags (the
+rosbags' MCAP writer, each message built by its module over rosbags' kit and serialized (the
 per-message path) or packed a topic at a time (:mod:`fwds_sim.wire.cdr`); then the whole bag
 (every topic: diagnostics and markers stay per message). Read: the whole bag into run data
 (:func:`read_run`), the fixed-layout topics decoded a topic at a time, or every message through
@@ -41,6 +41,9 @@ from fwds_kinematics.batch import SimResult, simulate
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.wire import cdr
+from fwds_sim.wire.car_state import CarState, front_speed
+from fwds_sim.wire.clock import clock_message
+from fwds_sim.wire.cmd_drive import cmd_drive_message
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
@@ -48,14 +51,16 @@ from fwds_sim.wire.contract import (
     LEADER_POSTURE_TOPIC,
     ODOMETRY_TYPE,
 )
-from fwds_sim.wire.encode import CarState, Encoder, front_speed
+from fwds_sim.wire.joint_states import joint_states_message
+from fwds_sim.wire.leader_posture import leader_posture_message
+from fwds_sim.wire.odometry import odometry_message
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _per_message_cdr(result: SimResult, scenario: Any) -> dict[str, list[bytes]]:
     """The fixed-layout topics built and serialized one message at a time (the old path)."""
-    encode = Encoder(ROSBAGS_KIT)
+    kit = ROSBAGS_KIT
     cars = [(result.leader, scenario.formation.leader.robot)] + [
         (f.car, spec.robot) for f, spec in zip(result.followers, scenario.formation.followers,
                                                strict=True)]
@@ -64,18 +69,18 @@ def _per_message_cdr(result: SimResult, scenario: Any) -> dict[str, list[bytes]]
         trace.command.nu[:-1] / robot.wheel_radius * np.diff(result.time)))) for trace, robot
         in cars}
     for k, ns in enumerate(np.rint(result.time * 1e9).astype(np.int64).tolist()):
-        out.setdefault(CLOCK_TOPIC, []).append(serialize(encode.clock(ns)))
+        out.setdefault(CLOCK_TOPIC, []).append(serialize(clock_message(kit, ns)))
         for trace, robot in cars:
             p, c = trace.posture, trace.command
             state = CarState(Posture(p.x[k], p.y[k], p.theta[k], p.phi[k]),
                              DriveInput(c.nu[k], c.omega[k]), bool(trace.jammed[k]),
                              float(angles[trace.name][k]))
             for topic, message in ((f"/{trace.name}/odom",
-                                    encode.odometry(trace.name, robot, ns, state)),
+                                    odometry_message(kit, trace.name, robot, ns, state)),
                                    (f"/{trace.name}/joint_states",
-                                    encode.joint_states(robot, ns, state)),
+                                    joint_states_message(kit, robot, ns, state)),
                                    (f"/{trace.name}/cmd_drive",
-                                    encode.cmd_drive(robot, ns, state.command))):
+                                    cmd_drive_message(kit, robot, ns, state.command))):
                 out.setdefault(topic, []).append(serialize(message))
             if trace is result.leader:
                 speed = front_speed(robot, state.command, float(state.posture.phi),
@@ -83,7 +88,8 @@ def _per_message_cdr(result: SimResult, scenario: Any) -> dict[str, list[bytes]]
                 motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
                                       robot.wheelbase, robot.model)
                 out.setdefault(LEADER_POSTURE_TOPIC, []).append(serialize(
-                    encode.leader_posture(robot, ns, motion, state.command, state.wheel_angle)))
+                    leader_posture_message(kit, robot, ns, motion, state.command,
+                                           state.wheel_angle)))
     return out
 
 

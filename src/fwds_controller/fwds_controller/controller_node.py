@@ -79,6 +79,7 @@ from fwds_sim.ros.params import (
 )
 from fwds_sim.ros.qos import DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
+from fwds_sim.wire.cmd_drive import cmd_drive_cdr
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,
     ROS_NAME,
@@ -93,7 +94,6 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.controller_state import controller_state_cdr
-from fwds_sim.wire.encode_cdr import cmd_drive_cdr
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
 from fwds_sim.wire.status import HealthThrottle, controller_health, controller_status_cdr, link_step
 from fwds_sim.wire.time import NS_PER_S

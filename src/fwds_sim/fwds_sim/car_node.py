@@ -69,7 +69,8 @@ from fwds_sim.wire.contract import (
     link_topics,
     odom_topic,
 )
-from fwds_sim.wire.encode_cdr import joint_states_cdr, odometry_cdr
+from fwds_sim.wire.joint_states import joint_states_cdr
+from fwds_sim.wire.odometry import odometry_cdr
 from fwds_sim.wire.status import car_status_cdr, link_step
 from fwds_sim.wire.time import NS_PER_S
 

@@ -67,6 +67,7 @@ from fwds_sim.ros.params import (
 )
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS, deadline_qos
 from fwds_sim.ros.spin import run
+from fwds_sim.wire.cmd_drive import cmd_drive_cdr
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -80,7 +81,7 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.controller_state import read_controller_state
-from fwds_sim.wire.encode_cdr import cmd_drive_cdr, leader_posture_cdr
+from fwds_sim.wire.leader_posture import leader_posture_cdr
 from fwds_sim.wire.status import driver_status_cdr
 from fwds_sim.wire.time import NS_PER_S
 

@@ -32,6 +32,9 @@ from fwds_kinematics.link import CorruptionKind, Links, LinkSpec
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS
+from fwds_sim.wire.car_state import front_speed
+from fwds_sim.wire.clock import clock_message
+from fwds_sim.wire.cmd_drive import cmd_drive_message
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     DIAGNOSTICS_TOPIC,
@@ -53,9 +56,10 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.controller_state import INDEX, STATE_NAMES, controller_state_cdr
-from fwds_sim.wire.decode import parse_leader_posture
-from fwds_sim.wire.encode import Encoder, front_speed
 from fwds_sim.wire.errors import BadMessageError
+from fwds_sim.wire.joint_states import joint_states_message
+from fwds_sim.wire.leader_posture import leader_posture_message, parse_leader_posture
+from fwds_sim.wire.odometry import odometry_message
 from fwds_sim.wire.status import controller_health
 from tests.support.bringup_support import mixed_formation
 
@@ -349,8 +353,8 @@ def test_a_batch_of_scenarios_is_refused(formation: Formation, tmp_path: Path) -
 
 def _per_message_cdr(result: SimResult, formation: Formation) -> dict[str, list[bytes]]:
     """The fixed-layout topics as the per-message path wrote them: each message built by the
-    nodes' encoders over the rosbags kit and serialized by rosbags."""
-    encode = Encoder(ROSBAGS_KIT)
+    nodes' message builders over the rosbags kit and serialized by rosbags."""
+    kit = ROSBAGS_KIT
     specs = [formation.leader.robot, *(f.robot for f in formation.followers)]
     traces = [result.leader, *(f.car for f in result.followers)]
     cars = [batch_writer._car(trace, robot, result.time)
@@ -361,18 +365,19 @@ def _per_message_cdr(result: SimResult, formation: Formation) -> dict[str, list[
         out.setdefault(topic, []).append(serialize(message))
 
     for k, ns in enumerate(np.rint(result.time * 1e9).astype(np.int64).tolist()):
-        put(CLOCK_TOPIC, encode.clock(ns))
+        put(CLOCK_TOPIC, clock_message(kit, ns))
         for car in cars:
             state = car.state(k)
-            put(odom_topic(car.name), encode.odometry(car.name, car.robot, ns, state))
-            put(joint_states_topic(car.name), encode.joint_states(car.robot, ns, state))
-            put(cmd_drive_topic(car.name), encode.cmd_drive(car.robot, ns, state.command))
+            put(odom_topic(car.name), odometry_message(kit, car.name, car.robot, ns, state))
+            put(joint_states_topic(car.name), joint_states_message(kit, car.robot, ns, state))
+            put(cmd_drive_topic(car.name),
+                cmd_drive_message(kit, car.robot, ns, state.command))
         state, robot = cars[0].state(k), cars[0].robot
         speed = front_speed(robot, state.command, float(state.posture.phi), state.jammed)
         motion = LeaderMotion(state.posture, np.asarray(speed), state.command.omega,
                               robot.wheelbase, robot.model)
-        put(LEADER_POSTURE_TOPIC, encode.leader_posture(robot, ns, motion, state.command,
-                                                        state.wheel_angle))
+        put(LEADER_POSTURE_TOPIC, leader_posture_message(kit, robot, ns, motion, state.command,
+                                                         state.wheel_angle))
     return out
 
 

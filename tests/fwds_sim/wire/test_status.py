@@ -12,8 +12,8 @@ from fwds_bringup.bag.format import ROSBAGS_KIT, TYPESTORE, diagnostics, seriali
 from fwds_kinematics.state import Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.wire.contract import DIAGNOSTIC_ARRAY_TYPE, Mode, link_status_name
-from fwds_sim.wire.encode import Encoder
 from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.kit import MessageKit
 from fwds_sim.wire.status import (
     WARN,
     CarStatus,
@@ -26,6 +26,8 @@ from fwds_sim.wire.status import (
     controller_fields,
     controller_status_cdr,
     diagnostic_array_cdr,
+    diagnostic_array_message,
+    diagnostic_status_message,
     driver_fields,
     driver_status_cdr,
     link_fields,
@@ -34,7 +36,6 @@ from fwds_sim.wire.status import (
 )
 from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
 
-ROSBAGS = Encoder(ROSBAGS_KIT)
 STAMPS = [0, 10_000_000, 1_999_999_999, 1_765_000_000_123_456_789]
 
 _CONTROLLER = ControllerStatus(
@@ -45,35 +46,35 @@ _CARS = [CarStatus("leader", True, 2, False), CarStatus("f_ü", False, 0, True, 
 _DRIVER = DriverStatus("leader", saturated=True, jammed=False,
                        rejected={RejectReason.MALFORMED: 4})
 
-# Each record with the encoder that builds it as a message, so both paths start from one value.
-ARRAYS: dict[str, list[tuple[Any, Any, StatusFields]]] = {
-    "one controller": [(_CONTROLLER, Encoder.controller_status, controller_fields(_CONTROLLER))],
-    "cars": [(car, Encoder.car_status, car_fields(car)) for car in _CARS],
-    "driver": [(_DRIVER, Encoder.driver_status, driver_fields(_DRIVER))],
+# Each array's statuses as fields, from which both paths start: the bytes, and the message.
+ARRAYS: dict[str, list[StatusFields]] = {
+    "one controller": [controller_fields(_CONTROLLER)],
+    "cars": [car_fields(car) for car in _CARS],
+    "driver": [driver_fields(_DRIVER)],
     "none": [],
 }
 
 
-def _message(encoder: Encoder, stamp: int, kind: str) -> Any:
-    return encoder.diagnostic_array(stamp, [build(encoder, record)
-                                            for record, build, _ in ARRAYS[kind]])
+def _message(kit: MessageKit, stamp: int, kind: str) -> Any:
+    return diagnostic_array_message(kit, stamp, [diagnostic_status_message(kit, fields)
+                                                 for fields in ARRAYS[kind]])
 
 
 def _fields(kind: str) -> list[StatusFields]:
-    return [fields for _, _, fields in ARRAYS[kind]]
+    return ARRAYS[kind]
 
 
 @pytest.mark.parametrize("kind", ARRAYS)
 @pytest.mark.parametrize("stamp", STAMPS)
 def test_the_bytes_are_those_rosbags_serializes_the_message_to(kind: str, stamp: int) -> None:
     assert diagnostic_array_cdr(stamp, _fields(kind)) == serialize(
-        _message(ROSBAGS, stamp, kind))
+        _message(ROSBAGS_KIT, stamp, kind))
 
 
 @pytest.mark.parametrize("kind", ARRAYS)
 def test_the_bytes_are_rclpys_but_for_the_padding_rclpy_leaves_uninitialised(kind: str) -> None:
     stamp = STAMPS[2]
-    theirs, ours = serialize_message(_message(msgs.ENCODE, stamp, kind)), diagnostic_array_cdr(
+    theirs, ours = serialize_message(_message(msgs.KIT, stamp, kind)), diagnostic_array_cdr(
         stamp, _fields(kind))
     assert_rclpy_bytes_but_for_padding(theirs, ours, 4)
     assert parse_diagnostic_array(theirs) == (stamp, _fields(kind))
@@ -114,7 +115,7 @@ def test_a_string_without_its_nul_or_trailing_bytes_are_refused() -> None:
 
 
 def test_a_big_endian_payload_is_refused_directly_and_read_through_rosbags() -> None:
-    message = _message(ROSBAGS, STAMPS[2], "cars")
+    message = _message(ROSBAGS_KIT, STAMPS[2], "cars")
     big = bytes(TYPESTORE.serialize_cdr(message, DIAGNOSTIC_ARRAY_TYPE, little_endian=False))
     with pytest.raises(BadMessageError, match="little endian"):
         parse_diagnostic_array(big)
@@ -147,10 +148,10 @@ def test_a_link_status_reads_back_as_written_and_warns_once_the_link_lost_anythi
     DriverStatus("leader", False, False),
 ], ids=["controller", "car", "driver"])
 def test_a_status_is_the_diagnostic_array_rosbags_writes(status: Any) -> None:
-    array: dict[type, tuple[Callable[..., bytes], Callable[..., Any]]] = {
-             ControllerStatus: (controller_status_cdr, ROSBAGS.controller_status),
-             CarStatus: (car_status_cdr, ROSBAGS.car_status),
-             DriverStatus: (driver_status_cdr, ROSBAGS.driver_status)}
-    ours, build = array[type(status)]
-    assert ours(1_500_000_000, status) == serialize(
-        ROSBAGS.diagnostic_array(1_500_000_000, [build(status)]))
+    array: dict[type, tuple[Callable[..., bytes], Callable[..., StatusFields]]] = {
+             ControllerStatus: (controller_status_cdr, controller_fields),
+             CarStatus: (car_status_cdr, car_fields),
+             DriverStatus: (driver_status_cdr, driver_fields)}
+    ours, fields = array[type(status)]
+    assert ours(1_500_000_000, status) == serialize(diagnostic_array_message(
+        ROSBAGS_KIT, 1_500_000_000, [diagnostic_status_message(ROSBAGS_KIT, fields(status))]))

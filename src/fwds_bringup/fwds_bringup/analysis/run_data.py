@@ -47,6 +47,7 @@ from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire import cdr
+from fwds_sim.wire.cmd_drive import cmd_drive_columns, parse_cmd_drive
 from fwds_sim.wire.contract import (
     DIAGNOSTIC_ARRAY_TYPE,
     DIAGNOSTICS_TOPIC,
@@ -67,13 +68,11 @@ from fwds_sim.wire.contract import (
     odom_topic,
 )
 from fwds_sim.wire.controller_state import StateColumns, read_state_columns
-from fwds_sim.wire.decode import (
-    DRIVE_JOINT_NAMES,
-    parse_cmd_drive,
-    parse_leader_posture,
-    yaw_of,
-)
 from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.joint_states import joint_states_columns
+from fwds_sim.wire.joints import DRIVE_JOINT_NAMES
+from fwds_sim.wire.leader_posture import parse_leader_posture
+from fwds_sim.wire.odometry import odometry_columns, yaw_of
 from fwds_sim.wire.status import CarStatus, StatusFields, parse_car_status
 from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
 
@@ -162,34 +161,16 @@ def _layout_of(kind: str, message: Any) -> tuple[cdr.Layout, tuple[str, ...]] | 
         return None
 
 
-def _each(function: Callable[[float, float], float], a: FloatArray,
-          b: FloatArray) -> FloatArray:
-    """``function`` (a ``math`` one) of each pair: the per-message path's exact floats."""
-    return np.fromiter(map(function, a.tolist(), b.tolist()), dtype=np.float64, count=len(a))
-
-
 def _extracted(kind: str, names: tuple[str, ...],
                recs: cdr.Records) -> tuple[IntArray, FloatArray]:
     """The stamps (ns) and values (:data:`_WIDTH`) of decoded records, as :meth:`_Collector.
     _values` gives them one message at a time; ``ValueError`` or ``IndexError`` where it
     would raise."""
-    stamps = recs["sec"].astype(np.int64) * NS_PER_S + recs["nanosec"].astype(np.int64)
     if kind == "odom":
-        q = recs["orientation"]
-        yaw = 2.0 * _each(math.atan2, q[:, 2], q[:, 3])
-        position, linear = recs["position"], recs["linear"]
-        return stamps, np.column_stack((position[:, 0], position[:, 1], yaw, linear[:, 0],
-                                        linear[:, 1], recs["angular"][:, 2]))
-    steer = names.index(STEER_JOINT)
-    drive = next((i for i, name in enumerate(names) if name in DRIVE_JOINT_NAMES), None)
+        return odometry_columns(recs)
     if kind == "joints":
-        held = (np.full(len(recs), math.nan) if drive is None
-                else np.asarray(recs["velocity"][:, drive], dtype=np.float64))
-        return stamps, np.column_stack((recs["position"][:, steer], held))
-    if drive is None:
-        msg = f"no drive joint ({sorted(DRIVE_JOINT_NAMES)}) among {list(names)}"
-        raise ValueError(msg)
-    return stamps, np.column_stack((recs["velocity"][:, drive], recs["velocity"][:, steer]))
+        return joint_states_columns(names, recs)
+    return cmd_drive_columns(names, recs)
 
 
 class _Collector:

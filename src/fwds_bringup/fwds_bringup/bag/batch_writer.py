@@ -2,9 +2,9 @@
 
 The bag carries the topics of a live run (docs/dds_stack.md, "Topics"; every name from
 :mod:`fwds_sim.wire.contract`), without rclpy: the fixed-layout topics (clock, odometry, joint
-states, commands, leader posture) packed a whole topic at once by :mod:`fwds_sim.wire.cdr`
-into the bytes the nodes' message builders (:mod:`fwds_sim.wire.encode`) serialize to
-(tested), the diagnostics written from their status fields by :mod:`fwds_sim.wire.status`
+states, commands, leader posture, controller states) packed a whole topic at once by each
+message's module in :mod:`fwds_sim.wire` into the bytes the nodes publish (tested), the
+diagnostics written from their status fields by :mod:`fwds_sim.wire.status`
 (the same bytes, tested), the markers by :mod:`fwds_sim.wire.markers` as the leader
 driver publishes them; so reports, replay and Foxglove treat a batch run and a run recorded
 over DDS alike. Format: a rosbag2 directory, version 9,
@@ -25,7 +25,6 @@ reports the command it held up to ``t_k`` (docs/dds_stack.md, "Lockstep").
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +41,9 @@ from fwds_kinematics.batch import FollowerTrace, Formation, LinkTrace, RobotTrac
 from fwds_kinematics.link import CorruptionKind
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
-from fwds_sim.wire import cdr
+from fwds_sim.wire.car_state import CarState
+from fwds_sim.wire.clock import clock_payloads
+from fwds_sim.wire.cmd_drive import cmd_drive_payloads
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
@@ -64,15 +65,11 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.controller_state import STATE_NAMES, controller_state_payloads, mode_code
 from fwds_sim.wire.damage import damage
-from fwds_sim.wire.encode import CarState
-from fwds_sim.wire.encode_cdr import (
-    cmd_drive_layout,
-    joint_states_layout,
-    leader_posture_layout,
-    odometry_layout,
-)
 from fwds_sim.wire.errors import RejectReason
+from fwds_sim.wire.joint_states import joint_states_payloads
+from fwds_sim.wire.leader_posture import leader_posture_payloads
 from fwds_sim.wire.markers import Artist, marker_array_cdr, robot_colours
+from fwds_sim.wire.odometry import odometry_payloads
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import (
     CarStatus,
@@ -88,7 +85,6 @@ from fwds_sim.wire.time import NS_PER_S
 
 _DATA_QOS = offered(QOS[QosKind.DATA])
 _CLOCK_QOS = offered(QOS[QosKind.CLOCK])
-_CLOCK = cdr.clock_layout()
 
 
 
@@ -363,79 +359,25 @@ def fixed_layout_cdr(result: SimResult, formation: Formation) -> dict[str, list[
 
 def _fixed_layout_cdr(cars: list[_Car], time: FloatArray) -> dict[str, list[bytes]]:
     stamps = _nanoseconds(time)
-    packed = {CLOCK_TOPIC: _clock_cdr(stamps)}
+    packed = {CLOCK_TOPIC: clock_payloads(stamps)}
     for car in cars:
-        packed[odom_topic(car.name)] = _odometry_cdr(car, stamps)
-        packed[joint_states_topic(car.name)] = _joint_states_cdr(car, stamps)
-        packed[cmd_drive_topic(car.name)] = _cmd_drive_cdr(car, stamps)
-    packed[LEADER_POSTURE_TOPIC] = _leader_posture_cdr(cars[0], stamps)
+        p, c = car.trace.posture, car.trace.command
+        packed[odom_topic(car.name)] = odometry_payloads(car.name, car.robot, stamps, p,
+                                                         _speed(car))
+        packed[joint_states_topic(car.name)] = joint_states_payloads(
+            car.robot, stamps, p.phi, car.wheel_angle, c.nu, c.omega)
+        packed[cmd_drive_topic(car.name)] = cmd_drive_payloads(car.robot, stamps, car.sent.nu,
+                                                               car.sent.omega)
+    leader = cars[0]
+    p, c = leader.trace.posture, leader.trace.command
+    packed[LEADER_POSTURE_TOPIC] = leader_posture_payloads(
+        leader.robot, stamps, p, leader.wheel_angle, _speed(leader), c.nu, c.omega)
     return packed
 
 
-def _each(function: Callable[[float], float], values: FloatArray) -> FloatArray:
-    """``function`` (a ``math`` one) of each value: the per-message encoders' exact floats."""
-    return np.fromiter(map(function, values.tolist()), dtype=np.float64, count=len(values))
-
-
 def _speed(car: _Car) -> FloatArray:
-    """The front point's speed (m/s) at each sample, 0 when jammed (as :func:`front_speed`)."""
+    """The front point's speed (m/s) at each sample, 0 when jammed (as
+    :func:`~fwds_sim.wire.car_state.front_speed`)."""
     p, c = car.trace.posture, car.trace.command
     moving = np.asarray(MODELS[car.robot.model].front_speed(c.nu, p.phi), dtype=np.float64)
     return np.where(car.trace.jammed, 0.0, moving)
-
-
-def _clock_cdr(stamps: IntArray) -> list[bytes]:
-    recs = cdr.records(_CLOCK, len(stamps))
-    cdr.stamp_fields(recs, stamps)
-    return cdr.pack(recs)
-
-
-def _odometry_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
-    """:meth:`Encoder.odometry` of every sample."""
-    p = car.trace.posture
-    speed = _speed(car)
-    recs = cdr.records(odometry_layout(car.name), len(stamps))
-    cdr.stamp_fields(recs, stamps)
-    recs["position"][:, 0], recs["position"][:, 1] = p.x, p.y
-    recs["orientation"][:, 2] = _each(math.sin, 0.5 * p.theta)
-    recs["orientation"][:, 3] = _each(math.cos, 0.5 * p.theta)
-    sin_phi = _each(math.sin, p.phi)
-    recs["linear"][:, 0] = speed * _each(math.cos, p.phi)
-    recs["linear"][:, 1] = speed * sin_phi
-    recs["angular"][:, 2] = speed * sin_phi / car.robot.wheelbase
-    return cdr.pack(recs)
-
-
-def _joint_states_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
-    """:meth:`Encoder.joint_states` of every sample."""
-    c = car.trace.command
-    recs = cdr.records(joint_states_layout(car.robot.model), len(stamps))
-    cdr.stamp_fields(recs, stamps)
-    recs["position"][:, 0], recs["position"][:, 1] = car.trace.posture.phi, car.wheel_angle
-    recs["velocity"][:, 0], recs["velocity"][:, 1] = c.omega, c.nu / car.robot.wheel_radius
-    return cdr.pack(recs)
-
-
-def _cmd_drive_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
-    """:meth:`Encoder.cmd_drive` of every sample sent."""
-    c = car.sent
-    recs = cdr.records(cmd_drive_layout(car.robot.model), len(stamps))
-    cdr.stamp_fields(recs, stamps)
-    recs["velocity"][:, 0], recs["velocity"][:, 1] = c.nu / car.robot.wheel_radius, c.omega
-    return cdr.pack(recs)
-
-
-def _leader_posture_cdr(car: _Car, stamps: IntArray) -> list[bytes]:
-    """:meth:`Encoder.leader_posture` of every sample."""
-    p, c = car.trace.posture, car.trace.command
-    speed, psi = _speed(car), p.theta + p.phi
-    recs = cdr.records(leader_posture_layout(car.robot.model), len(stamps))
-    cdr.stamp_fields(recs, stamps)
-    position, velocity = recs["position"], recs["velocity"]
-    position[:, 0], position[:, 1], position[:, 2], position[:, 3] = p.x, p.y, p.theta, p.phi
-    position[:, 4] = car.wheel_angle
-    velocity[:, 0] = speed * _each(math.cos, psi)
-    velocity[:, 1] = speed * _each(math.sin, psi)
-    velocity[:, 2] = speed * _each(math.sin, p.phi) / car.robot.wheelbase
-    velocity[:, 3], velocity[:, 4] = c.omega, c.nu / car.robot.wheel_radius
-    return cdr.pack(recs)

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from fwds_bringup.bag.format import ROSBAGS_KIT, serialize
 from fwds_bringup.bag.reader import Bag, BagTopic
 from fwds_kinematics.errors import ConfigError
+from fwds_sim.wire.clock import clock_message
 from fwds_sim.wire.contract import CLOCK_TOPIC, CLOCK_TYPE
-from fwds_sim.wire.encode import Encoder
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.time import NS_PER_S
 
@@ -62,11 +62,9 @@ class ReplayPlan:
     period: float
     """Wall time (s) of one pass: from the start to the last message."""
 
-_ENCODE = Encoder(ROSBAGS_KIT)
-
 
 def _clock_cdr(bag_ns: int) -> bytes:
-    return serialize(_ENCODE.clock(bag_ns))
+    return serialize(clock_message(ROSBAGS_KIT, bag_ns))
 
 
 def _check_names(bag: Bag, names: Sequence[str], option: str) -> None:

@@ -3,7 +3,7 @@ wire's readers and records, under one name for the nodes (``from fwds_sim.ros im
 messages as msgs``).
 
 The readers of the nodes' inputs take an rclpy message or its CDR (a raw subscription's):
-CDR of the contract's layout is read in place (:mod:`fwds_sim.wire.decode_cdr`), any other
+CDR of the contract's layout is read in place (each message's module's ``read_*``), any other
 deserialized by rclpy and read by field; the same checks and readings either way."""
 
 from __future__ import annotations
@@ -15,25 +15,20 @@ from typing import Any, TypeVar
 
 from rclpy.serialization import deserialize_message
 
-from fwds_kinematics.state import ModelKind, RobotParams
-from fwds_sim.wire import decode
+from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.state import DriveInput, ModelKind, RobotParams
+from fwds_sim.wire import cmd_drive as cmd_drive_wire
+from fwds_sim.wire import joint_states as joint_states_wire
+from fwds_sim.wire import leader_posture as leader_posture_wire
+from fwds_sim.wire import odometry as odometry_wire
+from fwds_sim.wire.car_state import CarState, car_posture
+from fwds_sim.wire.clock import clock_message, parse_clock
+from fwds_sim.wire.cmd_drive import CommandReading, read_cmd_drive
 from fwds_sim.wire.contract import JOINT_STATE_TYPE, ODOMETRY_TYPE
-from fwds_sim.wire.decode import (
-    CommandReading,
-    JointReading,
-    OdomReading,
-    PostureReading,
-    car_posture,
-    parse_clock,
-)
-from fwds_sim.wire.decode_cdr import (
-    read_cmd_drive,
-    read_joint_states,
-    read_leader_posture,
-    read_odometry,
-)
-from fwds_sim.wire.encode import CarState, Encoder
 from fwds_sim.wire.errors import BadMessageError, RejectReason
+from fwds_sim.wire.joint_states import JointReading, read_joint_states
+from fwds_sim.wire.kit import stamp_message
+from fwds_sim.wire.leader_posture import PostureReading, read_leader_posture
 from fwds_sim.wire.markers import (
     BODY_ID,
     TARGET_ID,
@@ -44,10 +39,16 @@ from fwds_sim.wire.markers import (
     marker_array_cdr,
     robot_colours,
 )
+from fwds_sim.wire.odometry import OdomReading, read_odometry
 from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,
     DriverStatus,
+    car_fields,
+    controller_fields,
+    diagnostic_array_message,
+    diagnostic_status_message,
+    driver_fields,
     fields_of,
     parse_car_status,
     parse_diagnostic_array,
@@ -101,46 +102,87 @@ def _read(msg: Any, in_place: Callable[[bytes], R | None], msgtype: str,
 
 
 def parse_odometry(msg: Any, name: str) -> OdomReading:
-    """:func:`fwds_sim.wire.decode.parse_odometry` of a message or its CDR."""
+    """:func:`fwds_sim.wire.odometry.parse_odometry` of a message or its CDR."""
     return _read(msg, lambda raw: read_odometry(raw, name), ODOMETRY_TYPE,
-                 lambda m: decode.parse_odometry(m, name))
+                 lambda m: odometry_wire.parse_odometry(m, name))
 
 
 def parse_joint_states(msg: Any, model: ModelKind | None) -> JointReading:
-    """:func:`fwds_sim.wire.decode.parse_joint_states` of a message or its CDR."""
+    """:func:`fwds_sim.wire.joint_states.parse_joint_states` of a message or its CDR."""
     return _read(msg, lambda raw: read_joint_states(raw, model), JOINT_STATE_TYPE,
-                 lambda m: decode.parse_joint_states(m, model))
+                 lambda m: joint_states_wire.parse_joint_states(m, model))
 
 
 def parse_cmd_drive(msg: Any, robot: RobotParams) -> CommandReading:
-    """:func:`fwds_sim.wire.decode.parse_cmd_drive` of a message or its CDR."""
+    """:func:`fwds_sim.wire.cmd_drive.parse_cmd_drive` of a message or its CDR."""
     return _read(msg, lambda raw: read_cmd_drive(raw, robot), JOINT_STATE_TYPE,
-                 lambda m: decode.parse_cmd_drive(m, robot))
+                 lambda m: cmd_drive_wire.parse_cmd_drive(m, robot))
 
 
 def parse_leader_posture(msg: Any, wheelbase: float) -> PostureReading:
-    """:func:`fwds_sim.wire.decode.parse_leader_posture` of a message or its CDR."""
+    """:func:`fwds_sim.wire.leader_posture.parse_leader_posture` of a message or its CDR."""
     return _read(msg, lambda raw: read_leader_posture(raw, wheelbase), JOINT_STATE_TYPE,
-                 lambda m: decode.parse_leader_posture(m, wheelbase))
+                 lambda m: leader_posture_wire.parse_leader_posture(m, wheelbase))
 
 
-ENCODE = Encoder(RclpyKit())
-"""The contract's encoders, building rclpy messages."""
+KIT = RclpyKit()
+"""The kit the contract's messages are built with here."""
 
-clock = ENCODE.clock
-odometry = ENCODE.odometry
-joint_states = ENCODE.joint_states
-cmd_drive = ENCODE.cmd_drive
-leader_posture = ENCODE.leader_posture
-controller_status = ENCODE.controller_status
-car_status = ENCODE.car_status
-driver_status = ENCODE.driver_status
-diagnostic_array = ENCODE.diagnostic_array
-to_time = ENCODE.time
+
+def clock(stamp_ns: int) -> Any:
+    """:func:`fwds_sim.wire.clock.clock_message`, an rclpy message."""
+    return clock_message(KIT, stamp_ns)
+
+
+def odometry(name: str, robot: RobotParams, stamp_ns: int, state: CarState) -> Any:
+    """:func:`fwds_sim.wire.odometry.odometry_message`, an rclpy message."""
+    return odometry_wire.odometry_message(KIT, name, robot, stamp_ns, state)
+
+
+def joint_states(robot: RobotParams, stamp_ns: int, state: CarState) -> Any:
+    """:func:`fwds_sim.wire.joint_states.joint_states_message`, an rclpy message."""
+    return joint_states_wire.joint_states_message(KIT, robot, stamp_ns, state)
+
+
+def cmd_drive(robot: RobotParams, stamp_ns: int, command: DriveInput) -> Any:
+    """:func:`fwds_sim.wire.cmd_drive.cmd_drive_message`, an rclpy message."""
+    return cmd_drive_wire.cmd_drive_message(KIT, robot, stamp_ns, command)
+
+
+def leader_posture(robot: RobotParams, stamp_ns: int, motion: LeaderMotion,
+                   command: DriveInput, wheel_angle: float) -> Any:
+    """:func:`fwds_sim.wire.leader_posture.leader_posture_message`, an rclpy message."""
+    return leader_posture_wire.leader_posture_message(KIT, robot, stamp_ns, motion, command,
+                                                      wheel_angle)
+
+
+def controller_status(status: ControllerStatus) -> Any:
+    """A follower controller's ``DiagnosticStatus``, an rclpy message."""
+    return diagnostic_status_message(KIT, controller_fields(status))
+
+
+def car_status(status: CarStatus) -> Any:
+    """A simulated car's ``DiagnosticStatus``, an rclpy message."""
+    return diagnostic_status_message(KIT, car_fields(status))
+
+
+def driver_status(status: DriverStatus) -> Any:
+    """The leader driver's ``DiagnosticStatus``, an rclpy message."""
+    return diagnostic_status_message(KIT, driver_fields(status))
+
+
+def diagnostic_array(stamp_ns: int, statuses: list[Any]) -> Any:
+    """One ``/diagnostics`` message, an rclpy message."""
+    return diagnostic_array_message(KIT, stamp_ns, statuses)
+
+
+def to_time(stamp_ns: int) -> Any:
+    """``builtin_interfaces/Time``, an rclpy message."""
+    return stamp_message(KIT, stamp_ns)
 
 
 __all__ = [
-    "BODY_ID", "ENCODE", "TARGET_ID", "TRAIL_ID", "TRAIL_LENGTH", "WHEEL_ID", "Artist",
+    "BODY_ID", "KIT", "TARGET_ID", "TRAIL_ID", "TRAIL_LENGTH", "WHEEL_ID", "Artist",
     "BadMessageError", "CarState", "CarStatus", "CommandReading", "ControllerStatus",
     "DriverStatus", "JointReading", "OdomReading", "PostureReading", "RclpyKit", "RejectReason",
     "car_posture", "car_status", "clock", "cmd_drive",

@@ -1,6 +1,10 @@
 """The topic contract on the wire, without rclpy or any message package: names, keys and
-message types (:mod:`~fwds_sim.wire.contract`), the QoS table, stamps, rejection reasons, the
-encoders over a message kit, the decoders, the status records and the markers. Nodes use it
+message types (:mod:`~fwds_sim.wire.contract`), the QoS table, stamps, rejection reasons, and
+one module per message (its layout, build over a message kit, bytes, reading and whole-topic
+packing): :mod:`~fwds_sim.wire.odometry`, :mod:`~fwds_sim.wire.joint_states`,
+:mod:`~fwds_sim.wire.cmd_drive`, :mod:`~fwds_sim.wire.leader_posture`,
+:mod:`~fwds_sim.wire.clock`, :mod:`~fwds_sim.wire.controller_state`,
+:mod:`~fwds_sim.wire.status` (``/diagnostics``) and :mod:`~fwds_sim.wire.markers`. Nodes use it
 through :mod:`fwds_sim.ros.messages`; the bag layer through its rosbags kit.
 """
 

@@ -21,7 +21,7 @@ zeros (as rosbags does); :func:`unpack` ignores it (rclpy leaves it uninitialise
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -211,6 +211,20 @@ class Stencil:
 
 
 _STAMP = struct.Struct("<iI")
+
+
+def stamps(recs: Records) -> np.ndarray[Any, np.dtype[np.int64]]:
+    """Every record's stamp (ns) from its ``sec``/``nanosec``."""
+    return recs["sec"].astype(np.int64) * 1_000_000_000 + recs["nanosec"].astype(np.int64)
+
+
+def exactly(function: Callable[..., float], *columns: np.ndarray[Any, Any]
+            ) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """``function`` (a ``math`` one) of each element of ``columns`` (of each tuple of their
+    elements): the floats a per-message writer or reader computes, where numpy's own SIMD
+    functions may round the last bit otherwise."""
+    return np.fromiter(map(function, *(column.tolist() for column in columns)),
+                       dtype=np.float64, count=len(columns[0]))
 
 
 def records(layout: Layout, count: int) -> Records:

@@ -1,6 +1,6 @@
 """A corrupted ``sensor_msgs/JointState`` (the leader's posture on an imperfect link,
 :class:`fwds_kinematics.link.CorruptionKind`): its CDR bytes damaged so that the receiver's own
-validation (:func:`fwds_sim.wire.decode.parse_leader_posture`) refuses it, every time.
+validation (:func:`fwds_sim.wire.leader_posture.parse_leader_posture`) refuses it, every time.
 
 - ``nan``: one of its positions or velocities becomes NaN: refused as not finite.
 - ``bits``: one of the five low bits of one character of a joint name flips: the name stays

@@ -2,7 +2,8 @@
 
 A record (:class:`ControllerStatus`, :class:`CarStatus`, :class:`DriverStatus`) becomes
 :class:`StatusFields` (level, name, message, hardware id, key-value pairs; keys from
-:mod:`fwds_sim.wire.contract`), which the encoders turn into a ``DiagnosticStatus`` and
+:mod:`fwds_sim.wire.contract`), which :func:`diagnostic_status_message` turns into a
+``DiagnosticStatus`` over a message kit and
 :func:`diagnostic_array_cdr` into its bytes; the parsers read :class:`StatusFields` (from
 those bytes, or from a message of either library by :func:`fields_of`) back into the record,
 so the nodes and the bag analysis decode statuses one way. A controller's numbers at the
@@ -36,6 +37,7 @@ from fwds_kinematics.follower import FollowerMemory, FollowerReport
 from fwds_kinematics.state import Posture
 from fwds_sim.wire.cdr import ENCAPSULATION
 from fwds_sim.wire.contract import (
+    DIAGNOSTIC_ARRAY_TYPE,
     CarKey,
     ControllerKey,
     DriverKey,
@@ -46,6 +48,7 @@ from fwds_sim.wire.contract import (
     driver_status_name,
 )
 from fwds_sim.wire.errors import BadMessageError, Rejections, RejectReason, reason_key
+from fwds_sim.wire.kit import MessageKit, header_message
 from fwds_sim.wire.origin import Conflict, conflict_values, parse_conflicts
 from fwds_sim.wire.time import NS_PER_S, stamp_parts
 
@@ -92,7 +95,8 @@ def _parse_conflicts(values: Mapping[str, str]) -> tuple[Conflict, ...]:
 
 @dataclass(frozen=True)
 class StatusFields:
-    """A ``diagnostic_msgs/DiagnosticStatus`` as plain values (the encoders build the message)."""
+    """A ``diagnostic_msgs/DiagnosticStatus`` as plain values (:func:`diagnostic_status_message`
+builds the message)."""
 
     level: int
     name: str
@@ -467,6 +471,21 @@ def link_step(raw: bytes, name: str) -> tuple[int, int]:
         if status.name == name:
             return stamp_ns, parse_link_status(status).delivered_now
     raise BadMessageError(RejectReason.MALFORMED, f"no status {name!r} in the link's status")
+
+
+def diagnostic_status_message(kit: MessageKit, fields: StatusFields) -> Any:
+    """``diagnostic_msgs/DiagnosticStatus`` of plain status fields, built with ``kit``."""
+    return kit.make("diagnostic_msgs/msg/DiagnosticStatus", level=fields.level,
+                    name=fields.name, message=fields.message, hardware_id=fields.hardware_id,
+                    values=[kit.make("diagnostic_msgs/msg/KeyValue", key=k, value=v)
+                            for k, v in fields.values])
+
+
+def diagnostic_array_message(kit: MessageKit, stamp_ns: int, statuses: Sequence[Any]) -> Any:
+    """One ``/diagnostics`` message of ``statuses`` (``DiagnosticStatus`` messages of the
+    same kit)."""
+    return kit.make(DIAGNOSTIC_ARRAY_TYPE, header=header_message(kit, stamp_ns),
+                    status=list(statuses))
 
 
 def controller_status_cdr(stamp_ns: int, status: ControllerStatus) -> bytes:

@@ -1,4 +1,4 @@
-"""Reading the nodes' inputs straight from their CDR (:mod:`fwds_sim.wire.decode_cdr`, and
+"""Reading the nodes' inputs straight from their CDR (each message module's ``read_*``, and
 :mod:`fwds_sim.ros.messages`' readers of raw subscriptions): the readings equal those of the
 deserialized message for both car models, any numbers and stamps; the same refusals; a
 message of another layout is left to the per-message path, which reads it as before."""
@@ -17,8 +17,8 @@ from rclpy.serialization import serialize_message
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 from fwds_sim.ros import messages as msgs
-from fwds_sim.wire import decode, decode_cdr, encode_cdr
-from fwds_sim.wire.encode import CarState
+from fwds_sim.wire import cmd_drive, joint_states, leader_posture, odometry
+from fwds_sim.wire.car_state import CarState
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 
 ROBOTS = {kind: RobotParams(kind, 0.45, 0.06, Limits()) for kind in ModelKind}
@@ -35,21 +35,21 @@ def _readings(kind: ModelKind, stamp: int, x: float, y: float, theta: float, phi
     command = DriveInput.of(nu, omega)
     state = CarState(posture, command, False, x * 3.0)
     motion = LeaderMotion(posture, np.asarray(nu * 0.9), np.asarray(omega), WHEELBASE, kind)
-    odometry = encode_cdr.odometry_cdr("f1", robot, stamp, state)
-    joints = encode_cdr.joint_states_cdr(robot, stamp, state)
-    drive = encode_cdr.cmd_drive_cdr(robot, stamp, command)
-    leader = encode_cdr.leader_posture_cdr(robot, stamp, motion, command, y)
+    odom_raw = odometry.odometry_cdr("f1", robot, stamp, state)
+    joints = joint_states.joint_states_cdr(robot, stamp, state)
+    drive = cmd_drive.cmd_drive_cdr(robot, stamp, command)
+    leader = leader_posture.leader_posture_cdr(robot, stamp, motion, command, y)
     return [
-        (decode_cdr.read_odometry(odometry, "f1"),
-         decode.parse_odometry(msgs.odometry("f1", robot, stamp, state), "f1")),
-        (decode_cdr.read_joint_states(joints, kind),
-         decode.parse_joint_states(msgs.joint_states(robot, stamp, state), kind)),
-        (decode_cdr.read_joint_states(joints, None),
-         decode.parse_joint_states(msgs.joint_states(robot, stamp, state), None)),
-        (decode_cdr.read_cmd_drive(drive, robot),
-         decode.parse_cmd_drive(msgs.cmd_drive(robot, stamp, command), robot)),
-        (decode_cdr.read_leader_posture(leader, WHEELBASE),
-         decode.parse_leader_posture(msgs.leader_posture(robot, stamp, motion, command, y),
+        (odometry.read_odometry(odom_raw, "f1"),
+         odometry.parse_odometry(msgs.odometry("f1", robot, stamp, state), "f1")),
+        (joint_states.read_joint_states(joints, kind),
+         joint_states.parse_joint_states(msgs.joint_states(robot, stamp, state), kind)),
+        (joint_states.read_joint_states(joints, None),
+         joint_states.parse_joint_states(msgs.joint_states(robot, stamp, state), None)),
+        (cmd_drive.read_cmd_drive(drive, robot),
+         cmd_drive.parse_cmd_drive(msgs.cmd_drive(robot, stamp, command), robot)),
+        (leader_posture.read_leader_posture(leader, WHEELBASE),
+         leader_posture.parse_leader_posture(msgs.leader_posture(robot, stamp, motion, command, y),
                                      WHEELBASE)),
     ]
 
@@ -62,7 +62,7 @@ def test_each_input_read_from_its_cdr_equals_the_deserialized_messages_reading(
         omega: float) -> None:
     for in_place, by_field in _readings(kind, stamp, x, y, theta, phi, nu, omega):
         assert in_place is not None
-        if isinstance(in_place, decode.PostureReading):
+        if isinstance(in_place, leader_posture.PostureReading):
             assert (in_place.stamp_ns, in_place.wheel_angle, in_place.wheel_rate) == (
                 by_field.stamp_ns, by_field.wheel_angle, by_field.wheel_rate)
             assert in_place.motion.model is by_field.motion.model
@@ -84,10 +84,10 @@ def _state(phi: float = 0.2, x: float = 1.0) -> CarState:
 def test_a_nan_or_a_steering_angle_past_90_degrees_is_refused_with_the_reason_either_way(
         ) -> None:
     robot = ROBOTS[ModelKind.FWDS]
-    nan_odometry = encode_cdr.odometry_cdr("f1", robot, 5, _state(x=math.nan))
-    past = encode_cdr.joint_states_cdr(robot, 5, _state(phi=1.6))
+    nan_odometry = odometry.odometry_cdr("f1", robot, 5, _state(x=math.nan))
+    past = joint_states.joint_states_cdr(robot, 5, _state(phi=1.6))
     with pytest.raises(BadMessageError) as error:
-        decode_cdr.read_odometry(nan_odometry, "f1")
+        odometry.read_odometry(nan_odometry, "f1")
     assert error.value.reason is RejectReason.NOT_FINITE
     with pytest.raises(BadMessageError) as error:
         msgs.parse_odometry(nan_odometry, "f1")
@@ -107,16 +107,16 @@ def test_another_layout_is_left_to_the_per_message_path_which_reads_it() -> None
                                           position=joints.position[::-1],
                                           velocity=joints.velocity[::-1])):
         raw = serialize_message(message)
-        assert decode_cdr.read_joint_states(raw, ModelKind.FWDS) is None
-        assert msgs.parse_joint_states(raw, ModelKind.FWDS) == decode.parse_joint_states(
+        assert joint_states.read_joint_states(raw, ModelKind.FWDS) is None
+        assert msgs.parse_joint_states(raw, ModelKind.FWDS) == joint_states.parse_joint_states(
             joints, ModelKind.FWDS)
     # A car of the other model's joints, or another robot's odometry frame, is not this one's.
-    assert decode_cdr.read_joint_states(
-        encode_cdr.joint_states_cdr(other, 7, state), ModelKind.FWDS) is None
-    assert decode_cdr.read_cmd_drive(encode_cdr.cmd_drive_cdr(other, 7, state.command),
+    assert joint_states.read_joint_states(
+        joint_states.joint_states_cdr(other, 7, state), ModelKind.FWDS) is None
+    assert cmd_drive.read_cmd_drive(cmd_drive.cmd_drive_cdr(other, 7, state.command),
                                      robot) is None
-    wrong_frame = encode_cdr.odometry_cdr("f2", robot, 7, state)
-    assert decode_cdr.read_odometry(wrong_frame, "f1") is None
+    wrong_frame = odometry.odometry_cdr("f2", robot, 7, state)
+    assert odometry.read_odometry(wrong_frame, "f1") is None
     with pytest.raises(BadMessageError) as error:
         msgs.parse_odometry(wrong_frame, "f1")
     assert error.value.reason is RejectReason.WRONG_FRAME
