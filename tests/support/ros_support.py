@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -108,8 +109,16 @@ class NodeProcess:
         domain.processes.append(self)
 
     def wait(self, timeout: float) -> int:
-        """The exit code, once the process has ended by itself."""
-        return self.process.wait(timeout)
+        """The exit code, once the process has ended by itself; if it has not within
+        ``timeout`` (s), an AssertionError with its output and where each of its threads
+        waits (:func:`stacks`)."""
+        try:
+            return self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            where = stacks(self.process.pid)
+            message = (f"{self.name} did not end within {timeout:g} s; its output: "
+                       f"{self.output()!r}; its threads:\n{where}")
+            raise AssertionError(message) from None
 
     def stop(self) -> int:
         """SIGINT, as Ctrl-C would; killed if it does not end in time. The exit code."""
@@ -125,6 +134,20 @@ class NodeProcess:
     def output(self) -> str:
         """What it wrote to stdout and stderr (ROS logs go to stderr)."""
         return self._out.read_text() + self._err.read_text()
+
+
+def stacks(pid: int) -> str:
+    """Every thread's native stack of process ``pid`` (gdb's backtraces), to tell where a hung
+    process waits; what stopped it if gdb is not there or fails."""
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return "(no gdb on this machine to show them)"
+    try:
+        done = subprocess.run([gdb, "-p", str(pid), "-batch", "-ex", "thread apply all bt"],
+                              capture_output=True, text=True, timeout=60, check=False)
+    except subprocess.TimeoutExpired:
+        return "(gdb did not answer within 60 s)"
+    return done.stdout + done.stderr
 
 
 class Probe:
