@@ -8,7 +8,8 @@ QoS, and answers in the protocol's order (docs/dds_stack.md, "Lockstep"):
   its status every 10th step;
 - the driver answers once it has the leader's state and ``/clock`` of the step: the leader's
   command and posture, and on every 10th step its status and the markers;
-- a controller answers the posture and its car's state with a command and a status;
+- a controller answers the posture and its car's state with a command and its controller
+  state, and its status every 10th step;
 - the recorder (this process) takes every message and publishes ``/clock`` once it has every
   car's state of the step.
 
@@ -69,6 +70,7 @@ from fwds_sim.wire.contract import (
     MARKERS_TOPIC,
     RunMode,
     cmd_drive_topic,
+    controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
@@ -227,12 +229,15 @@ def _controller(node: StandIn, robot: str, inputs: int) -> None:
         if arrived[step] == inputs:
             del arrived[step]
             node.publish(cmd_drive_topic(robot), step)
-            node.publish(DIAGNOSTICS_TOPIC, step)
+            node.publish(controller_state_topic(robot), step)
+            if step % EVERY == 0:
+                node.publish(DIAGNOSTICS_TOPIC, step)
 
     node.on_message = on_message
 
 
 def _driver(node: StandIn, leader: str, states: int) -> None:
+    watched = {CLOCK_TOPIC, odom_topic(leader), joint_states_topic(leader)}
     arrived: Counter[int] = Counter()
     clock, step = [-1], [0]
 
@@ -249,8 +254,8 @@ def _driver(node: StandIn, leader: str, states: int) -> None:
         step[0] += 1
 
     def on_message(topic: str, raw: bytes) -> None:
-        if topic == DIAGNOSTICS_TOPIC:
-            return
+        if topic not in watched:
+            return  # the followers' states: for the markers, which the stand-in does not draw
         if topic == CLOCK_TOPIC:
             clock[0] = _step_of(raw)
         else:
@@ -269,8 +274,7 @@ def _serve(name: str, folder: Path) -> None:
     mine = next(e for e in everyone if e.node == name)
     robots = robot_names(scenario)
     if name == LEADER_NODE:
-        states = [t for t in mine.subscribes if t not in (CLOCK_TOPIC, DIAGNOSTICS_TOPIC)]
-        _driver(node, robots[0], len(states))
+        _driver(node, robots[0], 2)  # the leader's odometry and joint states
     elif name in {controller_node(r) for r in robots}:
         _controller(node, name.removeprefix(controller_node("")), len(mine.subscribes))
     else:
