@@ -15,7 +15,8 @@ PYTHON ?= python3
 PIP_STAMP := $(VENV)/.requirements.stamp
 BUILD_STAMP := $(ROOT)/install/.colcon-build.stamp
 COMPILED := $(ROOT)/src/fwds_kinematics/fwds_kinematics/compiled
-COMPILED_SOURCES := $(wildcard $(COMPILED)/*.py)
+# The kernels compile these sources; a law written once (controllers/front_point.py) is one.
+COMPILED_SOURCES := $(wildcard $(COMPILED)/*.py $(ROOT)/src/fwds_kinematics/fwds_kinematics/controllers/*.py)
 KERNEL_STAMP := $(COMPILED)/__pycache__/.kernels.stamp
 # With --symlink-install, edits to modules need no rebuild; only what setup.py reads does,
 # including which top-level packages exist (src/<pkg>/<pkg>/__init__.py).

@@ -3,11 +3,13 @@ and the speed-scaled cascade on the corrected chain (eqs. 10, 14-16 with its inv
 map), and the front-point law (docs/math.md).
 
 Operation for operation like :mod:`fwds_kinematics.controllers` and
-:mod:`fwds_kinematics.chained`. Every law takes the follower's posture ``(x, y, theta, phi)``
-and its reference posture (m, rad) in the caller's frame, the reference speed ``nu_d`` (m/s),
-steering rate ``omega_d`` (rad/s) and path-direction rate ``psi_rate`` (rad/s), the wheelbase
-``d`` (m) and a gains array, and returns ``(V, omega, guarded)``: the front point's speed
-(m/s), the steering rate (rad/s) and whether a guard changed the output.
+:mod:`fwds_kinematics.chained`; the front-point law is not written here but compiled from the
+numpy engine's own (:func:`fwds_kinematics.controllers.front_point.law`). Every law takes the
+follower's posture ``(x, y, theta, phi)`` and its reference posture (m, rad) in the caller's
+frame, the reference speed ``nu_d`` (m/s), steering rate ``omega_d`` (rad/s) and
+path-direction rate ``psi_rate`` (rad/s), the wheelbase ``d`` (m) and a gains array, and
+returns ``(V, omega, guarded)``: the front point's speed (m/s), the steering rate (rad/s) and
+whether a guard changed the output.
 
 Gains arrays: paper ``(k1, k2)``; backstepping ``(k1, k2, min_denominator)``; cascade
 ``(k0, lam, lam**2, lam**3)`` (the powers computed by Python, as the numpy path does);
@@ -22,8 +24,9 @@ import numpy as np
 
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.compiled.jit import kernel
-from fwds_kinematics.compiled.kinematics import clip, square, wrap
+from fwds_kinematics.compiled.kinematics import clip, square
 from fwds_kinematics.controllers.chain_law import MIN_COS
+from fwds_kinematics.controllers.front_point import law as front_point_law
 
 PAPER, BACKSTEPPING, CASCADE, FRONT_POINT = range(4)
 MAX_FLOORED = float(np.arccos(MIN_COS))
@@ -128,20 +131,18 @@ def cascade(x: float, y: float, th: float, ph: float, rx: float, ry: float, rth:
     return _from_chain(u1, u2, th, ph, d, False, two, scalar)
 
 
+_front_point = kernel(front_point_law)
+"""The numpy engine's own front-point law, compiled for floats."""
+
+
 @kernel
 def front_point(x: float, y: float, th: float, ph: float, rx: float, ry: float, rth: float,
                 rph: float, nu_d: float, psi_rate_d: float, d: float, gains: FloatArray
                 ) -> tuple[float, float, bool]:
-    """``V = nu_d cos(e_psi) + k_x e_x``, ``psi' = psi_d' + nu_d (k_y e_y + k_psi sin e_psi)``,
-    ``omega = psi' - V sin(phi) / d`` (takes the path-direction rate, not ``omega_d``)."""
-    psi = th + ph
-    dx, dy = rx - x, ry - y
-    c, s = math.cos(psi), math.sin(psi)
-    e_x, e_y = c * dx + s * dy, -s * dx + c * dy
-    e_psi = wrap(rth + rph - psi)
-    speed = nu_d * math.cos(e_psi) + gains[0] * e_x
-    psi_rate = psi_rate_d + nu_d * (gains[1] * e_y + gains[2] * math.sin(e_psi))
-    omega = psi_rate - speed * math.sin(ph) / d
+    """:func:`fwds_kinematics.controllers.front_point.law` (takes the path-direction rate, not
+    ``omega_d``); never guarded."""
+    speed, omega = _front_point(x, y, th, ph, rx, ry, rth, rph, nu_d, psi_rate_d, d, gains[0],
+                                gains[1], gains[2])
     return speed, omega, False
 
 
