@@ -15,8 +15,9 @@ PYTHON ?= python3
 PIP_STAMP := $(VENV)/.requirements.stamp
 BUILD_STAMP := $(ROOT)/install/.colcon-build.stamp
 COMPILED := $(ROOT)/src/fwds_kinematics/fwds_kinematics/compiled
-# The kernels compile these sources; a law written once (controllers/front_point.py) is one.
-COMPILED_SOURCES := $(wildcard $(COMPILED)/*.py $(ROOT)/src/fwds_kinematics/fwds_kinematics/controllers/*.py)
+# The kernels compile these sources: the laws are written once, in controllers/.
+COMPILED_SOURCES := $(wildcard $(COMPILED)/*.py $(ROOT)/src/fwds_kinematics/fwds_kinematics/controllers/*.py \
+                              $(ROOT)/src/fwds_kinematics/fwds_kinematics/both_engines.py)
 KERNEL_STAMP := $(COMPILED)/__pycache__/.kernels.stamp
 # With --symlink-install, edits to modules need no rebuild; only what setup.py reads does,
 # including which top-level packages exist (src/<pkg>/<pkg>/__init__.py).
@@ -52,9 +53,11 @@ $(BUILD_STAMP): $(PIP_STAMP) $(BUILD_INPUTS)
 	touch "$@"
 
 # The nodes' numba kernels into numba's disk cache (beside their sources), once: else every
-# process of the first run after a clone compiles them at once. numba itself recompiles a
-# kernel whose source changed; the stamp only saves running this when nothing did.
+# process of the first run after a clone compiles them at once. numba recompiles a kernel
+# whose own source changed, but not one whose callee did (a law in controllers/ inlined in the
+# loop's kernels): so when any of the sources changed, the whole cache goes first.
 $(KERNEL_STAMP): $(BUILD_STAMP) $(COMPILED_SOURCES)
+	find "$(ROOT)/src/fwds_kinematics" -name '*.nbi' -delete -o -name '*.nbc' -delete
 	cd "$(ROOT)" && ./fwds-env python -m fwds_kinematics.compiled
 	touch "$@"
 

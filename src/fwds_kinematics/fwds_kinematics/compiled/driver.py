@@ -136,7 +136,7 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     dt, steps = float(timing.dt), int(timing.steps)
     every, distance = int(timing.control_every), float(timing.divergence_distance)
     if shape:
-        # numpy squares arrays by a product (kinematics.square)
+        # numpy squares arrays by a product (both_engines.square)
         loop.simulate_many(leader_car, segments, rows, slots, leader0, followers0, dt, steps,
                            every, distance, leader_out, follower_out, 2.0, False)
     else:

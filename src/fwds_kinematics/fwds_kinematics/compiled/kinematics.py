@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.both_engines import square
 from fwds_kinematics.compiled.jit import kernel
 
 FWDS = 0
@@ -46,17 +47,6 @@ def clip(value: float, low: float, high: float) -> float:
     if value > high:
         value = high
     return value
-
-
-@kernel
-def square(value: float, two: float, scalar: bool) -> float:
-    """``value**2`` as the numpy path rounds it: numpy squares an array by a product, but a
-    numpy scalar (the path of one scenario) through libm's ``pow``, which differs in the last
-    bit now and then. ``two`` is 2.0 passed at run time, so that the compiler cannot fold the
-    ``pow`` call into a product."""
-    if scalar:
-        return float(value**two)
-    return value * value
 
 
 @kernel
@@ -118,7 +108,7 @@ def yaw_rate_slope(car: FloatArray, nu: float, phi: float, two: float, scalar: b
     """d(theta')/d(phi) at held drive: ``nu cos(phi) / d`` (FWDS), ``nu / (d cos^2 phi)``."""
     d = float(car[WHEELBASE])
     if car[MODEL] == CONVENTIONAL:
-        return nu / (d * square(math.cos(phi), two, scalar))
+        return float(nu / (d * square(math.cos(phi), two, scalar)))
     return nu * math.cos(phi) / d
 
 

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import math
 
+from fwds_kinematics.both_engines import square
 from fwds_kinematics.compiled.jit import kernel
 from fwds_kinematics.compiled.kinematics import (
     circular_mean,
     clip,
     front_speed_rate,
-    square,
     wrap,
 )
 from fwds_kinematics.frame import MAX_WINDOW, SWITCH_MARGIN, SWITCH_WINDOW

@@ -28,9 +28,10 @@ from fwds_kinematics.reference import Feasibility, TrailerState
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 
 _TWO = 2.0
-"""``two`` of the kernels, passed at run time (:func:`kinematics.square`)."""
+"""``two`` of the kernels, passed at run time (:func:`fwds_kinematics.both_engines.square`)."""
 _SCALAR = True
-"""A node's fields are scalars, which numpy squares through ``pow`` (:func:`kinematics.square`)."""
+"""A node's fields are scalars, which numpy squares through ``pow``
+(:func:`fwds_kinematics.both_engines.square`)."""
 
 
 @functools.cache

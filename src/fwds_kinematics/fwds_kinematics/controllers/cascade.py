@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.both_engines import Real
 from fwds_kinematics.controllers.base import LawOutput
 from fwds_kinematics.controllers.chain_law import ChainTerms, apply_chain_law
 from fwds_kinematics.reference import Reference
@@ -28,16 +29,23 @@ class CascadeGains:
     lam: float = 2.0
 
 
+def law(xi1: Real, xi2: Real, xi3: Real, xi4: Real, u1d: Real, u2d: Real, k0: float,
+        lam: float, lam2: float, lam3: float) -> tuple[Real, Real]:
+    """``(u1, u2)`` on numbers, ``lam2`` and ``lam3`` the powers of ``lam`` (numpy's arrays,
+    or floats under numba: :mod:`fwds_kinematics.compiled.laws` compiles this same function)."""
+    speed = np.abs(u1d)
+    u1 = u1d - k0 * xi4
+    u2 = u2d - 3.0 * lam * speed * xi3 - 3.0 * lam2 * u1d * xi2 - (lam3 * speed * xi1)
+    return u1, u2
+
+
 def chain_inputs(
     gains: CascadeGains, terms: ChainTerms
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
-    """``(u1, u2, guarded)``; nothing is ever guarded."""
-    xi, u1d, lam = terms.xi, terms.u1d, gains.lam
-    speed = np.abs(u1d)
-    u1 = u1d - gains.k0 * xi.xi4
-    u2 = terms.u2d - 3.0 * lam * speed * xi.xi3 - 3.0 * lam**2 * u1d * xi.xi2 - (
-        lam**3 * speed * xi.xi1
-    )
+    """``(u1, u2, guarded)`` (:func:`law`); nothing is ever guarded."""
+    xi, lam = terms.xi, gains.lam
+    u1, u2 = law(xi.xi1, xi.xi2, xi.xi3, xi.xi4, terms.u1d, terms.u2d, gains.k0, lam, lam**2,
+                 lam**3)
     return u1, u2, np.zeros(np.shape(u1), dtype=np.bool_)
 
 

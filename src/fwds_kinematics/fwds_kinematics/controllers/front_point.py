@@ -19,10 +19,10 @@ promise").
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from fwds_kinematics.both_engines import Real
 from fwds_kinematics.controllers.base import LawOutput
 from fwds_kinematics.reference import Reference
 from fwds_kinematics.state import Posture
@@ -36,9 +36,6 @@ class FrontPointGains:
     k_y: float = 4.0
     k_psi: float = 4.0
 
-
-Real = Any
-"""A float64 array (the numpy engine) or a float (the compiled one, under numba)."""
 
 TWO_PI = 2.0 * np.pi
 
