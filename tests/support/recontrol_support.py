@@ -10,6 +10,13 @@ import yaml
 from fwds_bringup.cli import main
 from tests.support.bringup_support import short_scenario
 
+STEPS = 201
+"""Steps 0 .. 200 of the 2 s scenario at dt = 0.01 s."""
+REPRODUCED = 1e-9
+"""Largest |new - recorded| (rad/s) allowed with the recorded controller."""
+DRIVE_JOINT = {"follower1": "front_wheel", "follower2": "rear_wheel"}
+"""Each follower's drive joint in the recontrol scenario."""
+
 
 def recontrol_scenario(folder: Path, duration: float) -> Path:
     """The default scenario, ``duration`` s, the law every second step: follower1 on the

@@ -46,14 +46,10 @@ from tests.support.dds_support import (
     processes_naming,
 )
 from tests.support.metrics_support import valid_comparison, valid_document
+from tests.support.recontrol_support import DRIVE_JOINT, REPRODUCED, STEPS
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _JOINT_STATE = "sensor_msgs/msg/JointState"
-STEPS = 201
-"""Steps 0 .. 200 of the 2 s scenario at dt = 0.01 s."""
-REPRODUCED = 1e-9
-"""Largest |new - recorded| (rad/s) allowed with the recorded controller."""
-DRIVE_JOINT = {"follower1": "front_wheel", "follower2": "rear_wheel"}
 
 
 @pytest.fixture(scope="module")
