@@ -15,9 +15,11 @@ PYTHON ?= python3
 PIP_STAMP := $(VENV)/.requirements.stamp
 BUILD_STAMP := $(ROOT)/install/.colcon-build.stamp
 COMPILED := $(ROOT)/src/fwds_kinematics/fwds_kinematics/compiled
-# The kernels compile these sources: the laws are written once, in controllers/.
+# The kernels compile these sources: the laws (controllers/) and the models (*_model.py) are
+# written once, for both engines.
 COMPILED_SOURCES := $(wildcard $(COMPILED)/*.py $(ROOT)/src/fwds_kinematics/fwds_kinematics/controllers/*.py \
-                              $(ROOT)/src/fwds_kinematics/fwds_kinematics/both_engines.py)
+                              $(ROOT)/src/fwds_kinematics/fwds_kinematics/both_engines.py \
+                              $(ROOT)/src/fwds_kinematics/fwds_kinematics/*_model.py)
 KERNEL_STAMP := $(COMPILED)/__pycache__/.kernels.stamp
 # With --symlink-install, edits to modules need no rebuild; only what setup.py reads does,
 # including which top-level packages exist (src/<pkg>/<pkg>/__init__.py).

@@ -1,9 +1,11 @@
 """Compiled car kinematics: eq. (4) (FWDS), eq. (2) at the front point (conventional, with the
 jam), the actuator limits and one RK4 step with zero-order-hold inputs.
 
-Scalar numba kernels written operation for operation like :mod:`fwds_kinematics.fwds_model`,
-:mod:`fwds_kinematics.conventional_model` and :mod:`fwds_kinematics.integrate`, so that they
-round as the numpy path does. A car is described by a flat float64 array ``car``:
+Scalar numba kernels: the models' equations are their modules' own ``derivative``
+(:mod:`fwds_kinematics.fwds_model`, :mod:`fwds_kinematics.conventional_model`), compiled; the
+limits, the jam and the RK4 step written operation for operation like
+:mod:`fwds_kinematics.integrate`, so that they round as the numpy path does. A car is described
+by a flat float64 array ``car``:
 
     car = (model, d, max_speed, max_steer_rate, max_steer, jam_angle)
 
@@ -14,7 +16,10 @@ angles in rad and rates in rad/s. A posture is ``(x, y, theta, phi)`` (m, m, rad
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import cast
 
+from fwds_kinematics import conventional_model, fwds_model
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.both_engines import square
 from fwds_kinematics.compiled.jit import kernel
@@ -112,17 +117,23 @@ def yaw_rate_slope(car: FloatArray, nu: float, phi: float, two: float, scalar: b
     return nu * math.cos(phi) / d
 
 
+# The models' own derivatives, compiled for floats (numpy's functions on numbers, so numba
+# takes them as they are): the model's equations are written once.
+Derivative = Callable[[float, float, float, float, float], tuple[float, float, float, float]]
+_fwds_derivative = cast(Derivative, kernel(fwds_model.derivative))
+_conventional_derivative = cast(Derivative, kernel(conventional_model.derivative))
+
+
 @kernel
 def _rates(conventional: bool, theta: float, phi: float, nu: float, omega: float, d: float,
            moving: float) -> tuple[float, float, float, float]:
-    """Eq. (4) or eq. (2) at the front point, the body's rates scaled by ``moving``."""
-    psi = theta + phi
+    """The model's own eq. (4) or eq. (2) at the front point (its module's ``derivative``,
+    compiled), the body's rates scaled by ``moving``."""
     if conventional:
-        front = nu / math.cos(phi)
-        dx, dy, dth = front * math.cos(psi), front * math.sin(psi), nu * math.tan(phi) / d
+        dx, dy, dth, dph = _conventional_derivative(theta, phi, nu, omega, d)
     else:
-        dx, dy, dth = nu * math.cos(psi), nu * math.sin(psi), nu * math.sin(phi) / d
-    return dx * moving, dy * moving, dth * moving, omega
+        dx, dy, dth, dph = _fwds_derivative(theta, phi, nu, omega, d)
+    return dx * moving, dy * moving, dth * moving, dph
 
 
 @kernel
