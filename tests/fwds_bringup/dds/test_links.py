@@ -166,8 +166,10 @@ def test_a_realtime_outage_is_stale_input_a_stop_and_a_reconvergence_and_delays_
     assert process.returncode == 0, output
     run_data = read_run(out / "bag")
     status = run_data.followers["follower1"]
-    # Stale before its first posture is in, then for the outage only.
-    stale = np.array([mode == Mode.STALE_INPUT for mode in status.mode]) & (status.time > 0.5)
+    # Stale before its first posture is in (when depends on how soon its link node started: up
+    # to a second on a busy machine), then for the outage only.
+    answered = np.arange(status.time.size) >= np.flatnonzero(np.isfinite(status.posture_age))[0]
+    stale = np.array([mode == Mode.STALE_INPUT for mode in status.mode]) & answered
     assert stale.any(), output
     first = float(status.time[stale][0])
     # Stale once no posture has come for the timeout (a controller tick late at most).
