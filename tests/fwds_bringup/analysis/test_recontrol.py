@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import pytest
 from builtin_interfaces.msg import Time
@@ -29,7 +29,7 @@ from fwds_bringup.analysis.recontrol import (
     summary_table,
 )
 from fwds_bringup.bag.keys import SCENARIO_KEY
-from fwds_bringup.bag.reader import Bag, read_bag
+from fwds_bringup.bag.reader import read_bag
 from fwds_bringup.cli import EXIT_BAD_INPUT, main
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import Scenario
@@ -65,20 +65,6 @@ def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _scenario(run_dir: Path) -> Scenario:
     return read_scenario(read_bag(run_dir / "bag"))
-
-
-def _velocities(bag: Bag, topic: str) -> dict[str, list[float]]:
-    columns: dict[str, list[float]] = {}
-    for message in bag.messages:
-        if message.topic == topic:
-            joints = cast(Any, _TYPESTORE.deserialize_cdr(message.raw, _JOINT_STATE))
-            for name, value in zip(joints.name, joints.velocity, strict=True):
-                columns.setdefault(str(name), []).append(float(value))
-    return columns
-
-
-def _raws(bag: Bag, topic: str) -> list[bytes]:
-    return [m.raw for m in bag.messages if m.topic == topic]
 
 
 # --- the plan (no DDS) -----------------------------------------------------------------------

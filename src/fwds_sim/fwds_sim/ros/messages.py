@@ -21,7 +21,7 @@ from fwds_sim.wire import cmd_drive as cmd_drive_wire
 from fwds_sim.wire import joint_states as joint_states_wire
 from fwds_sim.wire import leader_posture as leader_posture_wire
 from fwds_sim.wire import odometry as odometry_wire
-from fwds_sim.wire.car_state import CarState, car_posture
+from fwds_sim.wire.car_state import CarState
 from fwds_sim.wire.clock import clock_message, parse_clock
 from fwds_sim.wire.cmd_drive import CommandReading, read_cmd_drive
 from fwds_sim.wire.contract import JOINT_STATE_TYPE, ODOMETRY_TYPE
@@ -39,7 +39,7 @@ from fwds_sim.wire.markers import (
     marker_array_cdr,
     robot_colours,
 )
-from fwds_sim.wire.odometry import OdomReading, read_odometry
+from fwds_sim.wire.odometry import OdomReading, car_posture, read_odometry
 from fwds_sim.wire.status import (
     CarStatus,
     ControllerStatus,

@@ -1,20 +1,15 @@
 """What a car reports at one instant, which its odometry (:mod:`fwds_sim.wire.odometry`) and
-joint states (:mod:`fwds_sim.wire.joint_states`) carry, and its posture read back from the two.
+joint states (:mod:`fwds_sim.wire.joint_states`) carry.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
-
-if TYPE_CHECKING:
-    from fwds_sim.wire.joint_states import JointReading
-    from fwds_sim.wire.odometry import OdomReading
 
 
 @dataclass(frozen=True)
@@ -38,8 +33,3 @@ def front_speed(robot: RobotParams, command: DriveInput, phi: float, jammed: boo
     if jammed:
         return 0.0
     return float(MODELS[robot.model].front_speed(command.nu, np.asarray(phi)))
-
-
-def car_posture(odom: OdomReading, joints: JointReading) -> Posture:
-    """A car's posture from its odometry and joint states (of the same stamp)."""
-    return Posture.of(odom.x, odom.y, odom.theta, joints.phi)

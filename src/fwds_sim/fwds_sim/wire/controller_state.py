@@ -196,8 +196,7 @@ def read_state_columns(payloads: Sequence[bytes], decode: Decoded | None = None
     count = len(payloads)
     stamps = np.zeros(count, dtype=np.int64)
     values = np.zeros((count, len(STATE_NAMES)), dtype=np.float64)
-    stamps[matched] = (recs["sec"].astype(np.int64) * 1_000_000_000
-                       + recs["nanosec"].astype(np.int64))
+    stamps[matched] = cdr.stamps(recs)
     values[matched] = recs["position"]
     for i in np.flatnonzero(~matched).tolist():
         if decode is None:

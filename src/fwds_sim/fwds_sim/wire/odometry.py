@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.joints import require_finite
 from fwds_sim.wire.kit import MessageKit, header_message
 from fwds_sim.wire.time import from_time
+
+if TYPE_CHECKING:
+    from fwds_sim.wire.joint_states import JointReading
 
 _QUATERNION_TOLERANCE = 1e-6
 
@@ -181,3 +184,9 @@ def odometry_columns(recs: cdr.Records) -> tuple[IntArray, FloatArray]:
     position, linear = recs["position"], recs["linear"]
     return cdr.stamps(recs), np.column_stack((position[:, 0], position[:, 1], yaw,
                                               linear[:, 0], linear[:, 1], recs["angular"][:, 2]))
+
+
+def car_posture(odom: OdomReading, joints: JointReading) -> Posture:
+    """A car's posture from its odometry and joint states (of the same stamp): the front point
+    and heading of the one, the steering angle of the other."""
+    return Posture.of(odom.x, odom.y, odom.theta, joints.phi)
