@@ -49,7 +49,6 @@ from std_msgs.msg import Header
 
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
-from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
@@ -233,11 +232,8 @@ class FollowerControllerNode(GuardedNode):
 
     def __init__(self, node_name: str = "follower_controller", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        try:
-            self.config = ControllerConfig.read(Parameters(self))
-        except ConfigError:
-            self.destroy_node()
-            raise
+        # A refusal leaves the node to the process's exit (spin.run_nodes says why).
+        self.config = ControllerConfig.read(Parameters(self))
         c = self.config
         robot = c.common.robot
         self._lockstep = c.common.mode is RunMode.LOCKSTEP

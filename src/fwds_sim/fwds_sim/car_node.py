@@ -33,7 +33,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from fwds_kinematics.compiled.engine import Engine, stepper
-from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.integrate import CarStep
 from fwds_kinematics.leader_input import NewestInput, stale_steps
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
@@ -142,11 +141,8 @@ class CarNode(GuardedNode):
 
     def __init__(self, node_name: str = "car", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        try:
-            self.config = CarConfig.read(Parameters(self))
-        except ConfigError:
-            self.destroy_node()
-            raise
+        # A refusal leaves the node to the process's exit (spin.run_nodes says why).
+        self.config = CarConfig.read(Parameters(self))
         c = self.config
         robot = c.common.robot
         logger = self.get_logger()  # type: ignore[no-untyped-call]

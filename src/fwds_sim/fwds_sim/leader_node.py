@@ -36,7 +36,6 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
-from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.leader import (
     Circle,
     ConstantInputs,
@@ -198,11 +197,8 @@ class LeaderDriverNode(GuardedNode):
 
     def __init__(self, node_name: str = "leader_driver", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        try:
-            self.config = DriverConfig.read(Parameters(self))
-        except ConfigError:
-            self.destroy_node()
-            raise
+        # A refusal leaves the node to the process's exit (spin.run_nodes says why).
+        self.config = DriverConfig.read(Parameters(self))
         c = self.config
         leader = c.common.robot
         self._limit = stepper(c.engine, c.robot,

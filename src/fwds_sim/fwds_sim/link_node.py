@@ -144,11 +144,8 @@ class LinkNode(GuardedNode):
 
     def __init__(self, node_name: str = "link", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        try:
-            self.config = LinkConfig.read(Parameters(self))
-        except ConfigError:
-            self.destroy_node()
-            raise
+        # A refusal leaves the node to the process's exit (spin.run_nodes says why).
+        self.config = LinkConfig.read(Parameters(self))
         c = self.config
         self._lockstep = c.common.mode is RunMode.LOCKSTEP
         self._link = Link(c.spec, c.stream)

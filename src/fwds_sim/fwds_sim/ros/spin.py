@@ -5,6 +5,7 @@ host several nodes on the one executor (:func:`run_nodes`).
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -65,8 +66,11 @@ def run_nodes(node_factories: Sequence[Callable[[], Node]],
         while not stop.is_set():
             executor.spin_once(timeout_sec=SPIN_SLICE)
     except ConfigError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return EXIT_BAD_PARAMETER
+        print(f"error: {error}", file=sys.stderr, flush=True)
+        # No clean-up: destroying a participant whose discovery is still in flight can spin
+        # for ever in Fast DDS's set_listener (seen under gdb, once in some hundred refusals).
+        # What the process leaves in /dev/shm is removed as a dead owner's (dds/shm.py).
+        os._exit(EXIT_BAD_PARAMETER)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
