@@ -4,6 +4,7 @@ panel (inspected through the Figure it draws, not its pixels), and the side-by-s
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import threading
 from pathlib import Path
 
@@ -221,7 +222,7 @@ def test_with_another_thread_running_the_runs_pngs_are_drawn_without_forking(
     def refuse(*_args: object, **_kwargs: object) -> None:
         raise AssertionError("forked with a thread running")
 
-    monkeypatch.setattr(figures, "ProcessPoolExecutor", refuse)
+    monkeypatch.setattr(multiprocessing, "get_context", refuse)
     release = threading.Event()
     other = threading.Thread(target=release.wait)
     other.start()

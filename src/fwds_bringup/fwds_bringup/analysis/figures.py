@@ -21,7 +21,6 @@ import multiprocessing
 import os
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -319,19 +318,13 @@ def run_figure(name: str, run: RunData, threshold: float = DEFAULT_THRESHOLD) ->
     return draw[name](run)
 
 
-_inherited: tuple[RunData, Path, float] | None = None
-"""A forked worker's job, set by its initializer: inherited with the fork, never pickled."""
-
-
-def _inherit(run: RunData, out_dir: Path, threshold: float) -> None:
-    global _inherited  # one job per worker process, set once
-    _inherited = (run, out_dir, threshold)
-
-
-def _write_inherited(name: str) -> Path:
-    assert _inherited is not None
-    run, out_dir, threshold = _inherited
+def _write_one(job: tuple[str, RunData, Path, float]) -> Path:
+    name, run, out_dir, threshold = job
     return save_figure(run_figure(name, run, threshold), out_dir / name)
+
+
+def _import_backend() -> None:
+    import matplotlib.backends.backend_agg  # noqa: F401
 
 
 def forkable() -> bool:
@@ -342,24 +335,49 @@ def forkable() -> bool:
 
 def figure_jobs() -> int:
     """Processes to draw a run's figures in: one per core this process may use, at most one
-    per figure (on 2 idle cores the five took 0.59-0.77 s against 0.94-1.11 s one after the
-    other, benchmarks/bench_figures.py)."""
+    per figure (benchmarks/bench_figures.py measures them against one after the other)."""
     return max(1, min(len(RUN_FIGURES), len(os.sched_getaffinity(0))))
+
+
+class FigureWorkers:
+    """Where a run's figures are drawn: in ``jobs`` processes forked when this is made, where
+    fork is safe, else in this one (the same bytes either way). Made before a bag is read, the
+    workers import matplotlib while this process reads it; each job then carries its run
+    (pickled: about 2 MB for the default scenario's, a millisecond). A context manager."""
+
+    def __init__(self, jobs: int = 1) -> None:
+        self._pool = (multiprocessing.get_context("fork").Pool(jobs, _import_backend)
+                      if jobs > 1 and forkable() else None)
+
+    def write_run(self, run: RunData, out_dir: Path, *,
+                  threshold: float = DEFAULT_THRESHOLD) -> list[Path]:
+        """Write :data:`RUN_FIGURES` into ``out_dir`` (created) and return their paths."""
+        out_dir.mkdir(parents=True, exist_ok=True)
+        jobs = [(name, run, out_dir, threshold) for name in RUN_FIGURES]
+        if self._pool is None:
+            return [_write_one(job) for job in jobs]
+        return self._pool.map(_write_one, jobs, chunksize=1)
+
+    def close(self) -> None:
+        """Stop the workers (idempotent)."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool.join()
+            self._pool = None
+
+    def __enter__(self) -> FigureWorkers:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
 
 
 def write_run_figures(run: RunData, out_dir: Path, *, threshold: float = DEFAULT_THRESHOLD,
                       jobs: int = 1) -> list[Path]:
     """Write :data:`RUN_FIGURES` into ``out_dir`` (created) and return their paths; with
-    ``jobs`` > 1 drawn in that many forked processes (the same bytes), where fork is safe."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if jobs < 2 or not forkable():
-        return [save_figure(run_figure(name, run, threshold), out_dir / name)
-                for name in RUN_FIGURES]
-    # Imported before the fork, so no worker pays matplotlib's import again.
-    import matplotlib.backends.backend_agg  # noqa: F401
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"),
-                             initializer=_inherit, initargs=(run, out_dir, threshold)) as pool:
-        return list(pool.map(_write_inherited, RUN_FIGURES))
+    ``jobs`` > 1 drawn in that many forked processes (:class:`FigureWorkers`)."""
+    with FigureWorkers(jobs) as workers:
+        return workers.write_run(run, out_dir, threshold=threshold)
 
 
 def _grid(count: int) -> tuple[int, int]:

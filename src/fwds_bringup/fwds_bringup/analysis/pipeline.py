@@ -7,6 +7,7 @@ same way a run over DDS does, so both are analysed by one path (:func:`analyse`)
 
 from __future__ import annotations
 
+import contextlib
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fwds_bringup.analysis.figures import figure_jobs, write_comparison, write_run_figures
+from fwds_bringup.analysis.figures import FigureWorkers, figure_jobs, write_comparison
 from fwds_bringup.analysis.metrics import (
     compute_metrics,
     convergence_threshold,
@@ -83,16 +84,22 @@ def preload_figures() -> None:
 
 def analyse(bag: Path, out: Path, threshold: float, *, figures: bool = True) -> RunSummary:
     """Metrics and (if ``figures``) figures from a recorded bag."""
-    return _analysed(read_run(bag), bag, out, threshold, figures)
+    with _workers(figures) as workers:
+        return _analysed(read_run(bag), bag, out, threshold, workers)
+
+
+def _workers(figures: bool) -> contextlib.AbstractContextManager[FigureWorkers | None]:
+    """The figure workers a command draws with (None without figures), to be made before it
+    reads its bags: they import matplotlib meanwhile."""
+    return FigureWorkers(figure_jobs()) if figures else contextlib.nullcontext()
 
 
 def _analysed(run: RunData, bag: Path, out: Path, threshold: float,
-              figures: bool) -> RunSummary:
+              workers: FigureWorkers | None) -> RunSummary:
     metrics = compute_metrics(run, threshold)
     metrics_file = RunDirectory(out).metrics
     write_metrics(metrics, metrics_file)
-    drawn = (write_run_figures(run, out, threshold=threshold, jobs=figure_jobs()) if figures
-             else [])
+    drawn = [] if workers is None else workers.write_run(run, out, threshold=threshold)
     return RunSummary(bag, metrics_file, drawn, metrics)
 
 
@@ -202,12 +209,13 @@ def report(bags: Sequence[Path], out: Path, labels: Sequence[str] | None = None,
     """
     labels = list(labels) if labels is not None else default_labels(bags)
     check_labels(labels, bags)
-    runs = [read_run(bag) for bag in bags]
-    out.mkdir(parents=True, exist_ok=True)
-    single = len(runs) == 1
-    summaries = {label: _analysed(run, run.bag, out if single else out / label,
-                                  convergence_threshold(run), figures)
-                 for label, run in zip(labels, runs, strict=True)}
+    with _workers(figures) as workers:
+        runs = [read_run(bag) for bag in bags]
+        out.mkdir(parents=True, exist_ok=True)
+        single = len(runs) == 1
+        summaries = {label: _analysed(run, run.bag, out if single else out / label,
+                                      convergence_threshold(run), workers)
+                     for label, run in zip(labels, runs, strict=True)}
     labelled = list(zip(labels, runs, strict=True))
     comparison = [] if single or not figures else write_comparison(labelled, out)
     page_runs = [PageRun(label, run.bag, run.scenario_name, _controllers(run), _robots(run),
@@ -243,6 +251,7 @@ def write_all(scenario: Scenario, result: SimResult, out: Path, *,
     ``figures``), collected as it is written."""
     bag = RunDirectory(out).bag
     tap = BatchTap(bag)
-    write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag, tap=tap)
-    return _analysed(tap.run(scenario.name, scenario.text), bag, out,
-                     scenario.convergence_threshold, figures)
+    with _workers(figures) as workers:
+        write_sim_bag(result, scenario.formation, scenario.name, scenario.text, bag, tap=tap)
+        return _analysed(tap.run(scenario.name, scenario.text), bag, out,
+                         scenario.convergence_threshold, workers)
