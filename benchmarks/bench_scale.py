@@ -41,10 +41,11 @@ from protocol_floor import floor_rate
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.layout import Layout
 from fwds_bringup.launch.options import RunOptions
-from fwds_bringup.scenario.generate import Shape, new_scenario
+from fwds_bringup.scenario.generate import new_scenario
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.errors import FwdsError
+from fwds_kinematics.shapes import Shape
 from fwds_sim.wire.contract import RunMode
 
 LOCKSTEP_FOLLOWERS = (2, 5, 10, 20, 50)

@@ -74,8 +74,9 @@ from fwds_bringup.launch.graph import (
     graph,
     robot_names,
 )
-from fwds_bringup.scenario.generate import Shape, new_scenario
+from fwds_bringup.scenario.generate import new_scenario
 from fwds_bringup.scenario.scenario import Scenario, parse_scenario
+from fwds_kinematics.shapes import Shape
 from fwds_sim.ros.qos import GATE_QOS
 from fwds_sim.wire.contract import (
     DIAGNOSTICS_TOPIC,

@@ -18,7 +18,8 @@ PACKAGES = ("fwds_kinematics", "fwds_sim", "fwds_controller", "fwds_bringup")
 ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "yaml": "python3-yaml",
                "matplotlib": "python3-matplotlib", "jinja2": "python3-jinja2",
                "markupsafe": "python3-markupsafe", "mcap": "python3-mcap",
-               "rosbags": "python3-rosbags", "rclpy": "rclpy"}
+               "rosbags": "python3-rosbags", "rclpy": "rclpy",
+               "scipy": "python3-scipy"}
 """The package.xml key of each third-party module a package may import (rosdep's names)."""
 
 DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",

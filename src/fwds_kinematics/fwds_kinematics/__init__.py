@@ -27,6 +27,8 @@ if TYPE_CHECKING:
     from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight, Turn
     from fwds_kinematics.link import Links, LinkSpec
     from fwds_kinematics.reference import ReferenceKind
+    from fwds_kinematics.reshape import SlotTransition, TransitionLimits, least_travel
+    from fwds_kinematics.shapes import Shape, shape_points, shape_slots
     from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 
 _EXPORTS = {
@@ -42,6 +44,12 @@ _EXPORTS = {
     "Timing": "fwds_kinematics.batch",
     "simulate": "fwds_kinematics.batch",
     "Slot": "fwds_kinematics.formation",
+    "Shape": "fwds_kinematics.shapes",
+    "shape_points": "fwds_kinematics.shapes",
+    "shape_slots": "fwds_kinematics.shapes",
+    "least_travel": "fwds_kinematics.reshape",
+    "SlotTransition": "fwds_kinematics.reshape",
+    "TransitionLimits": "fwds_kinematics.reshape",
     "ControllerSpec": "fwds_kinematics.follower",
     "FollowerSpec": "fwds_kinematics.follower",
     "ControllerName": "fwds_kinematics.controllers",
@@ -84,11 +92,17 @@ __all__ = [
     "Profile",
     "ReferenceKind",
     "RobotParams",
+    "Shape",
     "SimResult",
     "Slot",
+    "SlotTransition",
     "Straight",
     "Timing",
+    "TransitionLimits",
     "Turn",
+    "least_travel",
+    "shape_points",
+    "shape_slots",
     "simulate",
 ]
 

@@ -15,7 +15,8 @@ import pytest
 import yaml
 
 from fwds_bringup.cli import EXIT_OK, main
-from fwds_bringup.scenario.generate import Shape, new_scenario
+from fwds_bringup.scenario.generate import new_scenario
+from fwds_kinematics.shapes import Shape
 
 pytestmark = pytest.mark.dds
 
@@ -24,7 +25,7 @@ FOLLOWERS = 20
 
 @pytest.mark.timeout(240)
 def test_twenty_followers_in_realtime_converge_and_are_recorded_whole(tmp_path: Path) -> None:
-    document = yaml.safe_load(new_scenario(FOLLOWERS, Shape.LINE, 2.0))
+    document = yaml.safe_load(new_scenario(FOLLOWERS, Shape.COLUMN, 2.0))
     document["timing"]["duration"] = 20.0
     document["realtime"] = {"car_rate_hz": 20, "controller_rate_hz": 10}
     path = tmp_path / "twenty.yaml"

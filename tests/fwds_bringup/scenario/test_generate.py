@@ -12,33 +12,17 @@ import pytest
 import yaml
 
 from fwds_bringup.cli import EXIT_BAD_INPUT, main
-from fwds_bringup.scenario.generate import (
-    WHEELBASE,
-    Profile,
-    Shape,
-    new_scenario,
-    slot_points,
-)
+from fwds_bringup.scenario.generate import WHEELBASE, Profile, new_scenario
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_bringup.verbs.scenario import PROFILES, SHAPES
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.formation import target_point
+from fwds_kinematics.shapes import Shape, shape_points
 from fwds_kinematics.state import Posture
 
 
 def _closest(points: list[tuple[float, float]]) -> float:
     return min(math.dist(a, b) for a, b in itertools.combinations(points, 2))
-
-
-@pytest.mark.parametrize("shape", list(Shape))
-@pytest.mark.parametrize("followers", [1, 2, 5, 7, 20, 50])
-def test_slots_are_the_spacing_apart_from_each_other_and_the_leader(
-        shape: Shape, followers: int) -> None:
-    points = slot_points(shape, followers, 2.0)
-    assert len(points) == followers
-    assert min(math.hypot(x, y) for x, y in points) >= 2.0 - 1e-9
-    if followers > 1:
-        assert _closest(points) >= 2.0 - 1e-9
 
 
 @pytest.mark.parametrize(("shape", "profile"), list(itertools.product(Shape, Profile)))
@@ -49,7 +33,7 @@ def test_every_shape_and_profile_is_a_valid_scenario_whose_slots_are_where_eq_11
     assert len(followers) == 20
     leader = Posture.of(0.0, 0.0, 0.0, 0.0)
     targets = [tuple(float(v) for v in target_point(leader, f.slot)) for f in followers]
-    np.testing.assert_allclose(targets, slot_points(shape, 20, 2.0), atol=1e-5)
+    np.testing.assert_allclose(targets, shape_points(shape, 20, 2.0), atol=1e-5)
     # At the start, no two footprints (discs of one wheelbase) overlap, the leader's neither.
     starts = [(0.0, 0.0)] + [(float(p.x), float(p.y)) for p in scenario.initial.followers]
     assert _closest(starts) > 2.0 * WHEELBASE
@@ -58,7 +42,7 @@ def test_every_shape_and_profile_is_a_valid_scenario_whose_slots_are_where_eq_11
 def test_the_same_seed_gives_the_same_scenario_and_another_seed_another_start() -> None:
     assert new_scenario(10, Shape.GRID, 2.0, seed=1) == new_scenario(10, Shape.GRID, 2.0, seed=1)
     one, two = (yaml.safe_load(new_scenario(10, Shape.GRID, 2.0, seed=s)) for s in (1, 2))
-    assert one["robots"]["follower1"]["slot"] == two["robots"]["follower1"]["slot"]
+    assert one["shape"] == two["shape"] == {"kind": "grid", "spacing": 2.0}
     assert one["robots"]["follower1"]["initial"] != two["robots"]["follower1"]["initial"]
 
 

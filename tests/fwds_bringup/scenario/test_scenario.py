@@ -14,6 +14,7 @@ from fwds_kinematics.controllers import BacksteppingGains, ControllerName
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.shapes import Shape, shape_slots
 from fwds_kinematics.state import ModelKind
 from fwds_sim.wire.origin import ConflictPolicy
 
@@ -170,3 +171,41 @@ def test_a_shorter_run_is_written_into_the_scenario_text_the_bag_keeps() -> None
     assert shorter.timing.duration == scenario.timing.duration / 2
     assert reread.timing == shorter.timing
     assert (reread.formation, reread.initial) == (scenario.formation, scenario.initial)
+
+
+def _shaped(shape: object, *, keep_slot: bool = False) -> str:
+    document = yaml.safe_load(yaml.safe_dump(MINIMAL))
+    document["robots"]["f2"] = {"follows": "lead",
+                                "initial": {"x": -1.0, "y": -0.5, "theta_deg": 0.0,
+                                            "phi_deg": 0.0}}
+    if not keep_slot:
+        del document["robots"]["f1"]["slot"]
+    document["shape"] = shape
+    return yaml.safe_dump(document)
+
+
+def test_a_shape_gives_the_followers_its_slots_in_the_order_listed() -> None:
+    scenario = parse_scenario(_shaped({"kind": "v", "spacing": 2.5}), "v.yaml")
+    assert [f.slot for f in scenario.formation.followers] == shape_slots(Shape.V, 2, 2.5)
+    # The spacing defaults to three wheelbases of the longest robot.
+    default = parse_scenario(_shaped({"kind": "column"}), "column.yaml")
+    assert [f.slot.distance for f in default.formation.followers] == pytest.approx([1.5, 3.0])
+
+
+@pytest.mark.parametrize(("shape", "keep_slot", "field", "allowed"), [
+    ({"kind": "wedge"}, False, "shape.kind", "one of line, column, v, triangle, diamond"),
+    ({"kind": "ring", "spacing": 0}, False, "shape.spacing", "a finite number > 0"),
+    ({"kind": "ring", "gap": 1}, False, "shape.gap", "one of the known keys"),
+    ({"kind": "ring"}, True, "robots.f1.slot", "no slot: the scenario's `shape:`"),
+])
+def test_a_bad_shape_or_a_slot_beside_one_is_refused_naming_the_field(
+        shape: object, keep_slot: bool, field: str, allowed: str) -> None:
+    error = _error(_shaped(shape, keep_slot=keep_slot))
+    assert error.field == field
+    assert allowed in error.allowed
+
+
+def test_without_a_shape_every_follower_needs_its_slot() -> None:
+    document = yaml.safe_load(yaml.safe_dump(MINIMAL))
+    del document["robots"]["f1"]["slot"]
+    assert _error(yaml.safe_dump(document)).field == "robots.f1.slot"

@@ -1,13 +1,11 @@
-"""Formations of many followers (pure): ``fwds scenario new`` writes a scenario whose slots
-(eq. 11) hold the followers in a line, a V, a grid or a ring round the leader, ``spacing``
-apart, each starting near its slot.
+"""Formations of many followers (pure): ``fwds scenario new`` writes a scenario whose
+``shape:`` (one of :mod:`fwds_kinematics.shapes`) holds the followers ``spacing`` apart, each
+starting near its slot.
 
-Slots are placed in the leader's frame (x ahead, y to the left): a point ``(bx, by)`` is the
-slot ``distance = hypot(bx, by)``, ``bearing = atan2(-by, -bx)`` (eq. 11 puts the target at the
-leader's position minus ``distance`` along ``theta + bearing``). Every two slots, and every slot
-and the leader, are at least ``spacing`` apart; a follower starts at its slot of the leader's
-initial posture moved by at most :data:`START_SCATTER` ``* spacing`` along each axis (seeded),
-so that no two robots' footprints (discs of radius one wheelbase) overlap at the start.
+Every two slots, and every slot and the leader, are at least ``spacing`` apart; a follower
+starts at its slot of the leader's initial posture moved by at most :data:`START_SCATTER`
+``* spacing`` along each axis (seeded), so that no two robots' footprints (discs of radius one
+wheelbase) overlap at the start.
 """
 
 from __future__ import annotations
@@ -19,6 +17,7 @@ import numpy as np
 import yaml
 
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.shapes import Shape, shape_points
 
 START_SCATTER = 0.1
 """How far (in units of the spacing, per axis) a follower may start from its slot."""
@@ -31,41 +30,12 @@ LEADER_SPEED = 1.0
 MAX_FOLLOWERS = 200
 
 
-class Shape(enum.Enum):
-    """How the slots are laid out behind (or round) the leader."""
-
-    LINE = "line"
-    V = "v"
-    GRID = "grid"
-    RING = "ring"
-
-
 class Profile(enum.Enum):
     """The leader's path."""
 
     CIRCLE = "circle"
     EIGHT = "eight"
     STRAIGHT = "straight"
-
-
-def slot_points(shape: Shape, followers: int, spacing: float) -> list[tuple[float, float]]:
-    """Each follower's slot in the leader's frame (m): x ahead, y to the left."""
-    if shape is Shape.LINE:
-        return [(-spacing * (i + 1), 0.0) for i in range(followers)]
-    if shape is Shape.V:
-        arm = math.radians(45.0)
-        return [(-spacing * (i // 2 + 1) * math.cos(arm),
-                 (1.0 if i % 2 == 0 else -1.0) * spacing * (i // 2 + 1) * math.sin(arm))
-                for i in range(followers)]
-    if shape is Shape.GRID:
-        columns = math.ceil(math.sqrt(followers))
-        return [(-spacing * (i // columns + 1), spacing * ((columns - 1) / 2 - i % columns))
-                for i in range(followers)]
-    # A ring round the leader, its chords at least the spacing, starting straight behind.
-    radius = spacing if followers < 6 else spacing / (2.0 * math.sin(math.pi / followers))
-    return [(radius * math.cos(math.pi + 2.0 * math.pi * i / followers),
-             radius * math.sin(math.pi + 2.0 * math.pi * i / followers))
-            for i in range(followers)]
 
 
 def _leader_profile(profile: Profile, extent: float) -> tuple[dict[str, object], float]:
@@ -92,8 +62,8 @@ def new_scenario(followers: int, shape: Shape, spacing: float,
     if not least <= spacing <= 100.0:
         raise ConfigError("--spacing", "--spacing", f"metres in [{least:g}, 100] (at least "
                           f"{SPACING_IN_WHEELBASES:g} wheelbases)", spacing)
-    points = slot_points(shape, followers, spacing)
-    extent = max(math.hypot(x, y) for x, y in points)
+    points = shape_points(shape, followers, spacing)
+    extent = float(np.max(np.hypot(points[:, 0], points[:, 1])))
     segment, leader_phi = _leader_profile(profile, extent)
     rng = np.random.default_rng(seed)
     robots: dict[str, object] = {
@@ -103,9 +73,7 @@ def new_scenario(followers: int, shape: Shape, spacing: float,
         dx, dy = rng.uniform(-START_SCATTER, START_SCATTER, 2) * spacing
         robots[f"follower{i + 1}"] = {
             "follows": "leader",
-            "slot": {"distance": round(math.hypot(bx, by), 6),
-                     "bearing_deg": round(math.degrees(math.atan2(-by, -bx)), 6)},
-            "initial": {"x": round(bx + float(dx), 4), "y": round(by + float(dy), 4),
+            "initial": {"x": round(float(bx + dx), 4), "y": round(float(by + dy), 4),
                         "theta_deg": round(float(rng.uniform(-15.0, 15.0)), 3),
                         "phi_deg": 0.0}}
     document = {
@@ -117,6 +85,7 @@ def new_scenario(followers: int, shape: Shape, spacing: float,
                      "limits": {"max_speed": 3.0, "max_steer_rate": 3.0,
                                 "max_steer_deg": 89.0}},
         "robots": robots,
+        "shape": {"kind": shape.value, "spacing": spacing},
         "leader_profile": [segment],
         "controller": {"name": "front_point"},
         "timing": {"dt": 0.01, "duration": 60.0},

@@ -18,6 +18,8 @@ allowed. Layout (angles in degrees in the file, radians inside; SI units otherwi
         follows: leader
         slot: {distance: 1.9, bearing_deg: -45}
         controller: {...}                  # optional, overrides the top-level controller
+    shape: {kind: triangle, spacing: 1.9}  # instead of every follower's slot: the followers
+                                           # take the shape's slots in the order listed
     leader_profile:                        # one segment or a list, driven in order
       - {kind: circle, speed: 1.0, radius: 5.0, turn: left}   # duration: s (not on the last)
     controller: {name: front_point, reference: feasible, gains: {k_x: 1.0, ...}}
@@ -27,7 +29,9 @@ allowed. Layout (angles in degrees in the file, radians inside; SI units otherwi
     links: {posture: {delay: 0.1, loss: 0.05, ...}, command: {...}}   # scenario/links.py
 
 Segment kinds: ``constant`` (nu, omega), ``circle`` (speed, radius, turn: left|right),
-``straight`` (speed), ``figure_eight`` (speed, period).
+``straight`` (speed), ``figure_eight`` (speed, period). Shapes (:mod:`fwds_kinematics.shapes`):
+line, column, v, triangle, diamond, ring, grid; ``spacing`` (m) defaults to
+:data:`SHAPE_SPACING_IN_WHEELBASES` of the longest robot.
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ from fwds_kinematics.leader import (
 )
 from fwds_kinematics.link import Links
 from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.shapes import Shape, shape_slots
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.wire.contract import ROS_NAME
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
@@ -158,7 +163,8 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     defaults = _robot_params(defaults_section, BUILTIN_ROBOT)
     defaults_section.close()
     controller = _controller(root.section("controller"))
-    leader, followers = _robots(root.section("robots"), defaults, controller)
+    shape = root.section("shape") if root.has("shape") else None
+    leader, followers = _robots(root.section("robots"), defaults, controller, shape)
     profile_sections = root.sections("leader_profile")
     profile = Profile(tuple(_segment(s, last=i == len(profile_sections) - 1)
                             for i, s in enumerate(profile_sections)))
@@ -214,8 +220,32 @@ def _posture(section: Section) -> Posture:
     return posture
 
 
+SHAPE_SPACING_IN_WHEELBASES = 3.0
+"""A shape's default spacing, in wheelbases of the longest robot (as ``fwds scenario new``)."""
+SHAPE_NAMES = tuple(shape.value for shape in Shape)
+
+
+def _slot(section: Section) -> Slot:
+    slot = Slot(section.number("distance", positive=True),
+                math.radians(section.number("bearing_deg", minimum=-180.0, maximum=180.0)))
+    section.close()
+    return slot
+
+
+def _shaped(shape: Section, followers: list[tuple[FollowerSpec, Posture]],
+            leader: RobotParams) -> list[tuple[FollowerSpec, Posture]]:
+    """The followers placed in the ``shape:`` section's slots, in the order listed."""
+    kind = Shape(shape.string("kind", choices=SHAPE_NAMES))
+    longest = max([leader.wheelbase, *(spec.robot.wheelbase for spec, _ in followers)])
+    spacing = shape.number("spacing", SHAPE_SPACING_IN_WHEELBASES * longest, positive=True)
+    shape.close()
+    slots = shape_slots(kind, len(followers), spacing)
+    return [(dataclasses.replace(spec, slot=slot), posture)
+            for (spec, posture), slot in zip(followers, slots, strict=True)]
+
+
 def _robots(
-    robots: Section, defaults: RobotParams, controller: ControllerSpec
+    robots: Section, defaults: RobotParams, controller: ControllerSpec, shape: Section | None
 ) -> tuple[tuple[str, RobotParams, Posture], list[tuple[FollowerSpec, Posture]]]:
     names = robots.keys()
     leaders = [n for n in names if not robots.section(n).has("follows")]
@@ -238,11 +268,11 @@ def _robots(
             follows = section.string("follows")
             if follows != leader_name:
                 raise section.error("follows", f"the leader's name ({leader_name})", follows)
-            slot_section = section.section("slot")
-            slot = Slot(slot_section.number("distance", positive=True),
-                        math.radians(slot_section.number("bearing_deg", minimum=-180.0,
-                                                         maximum=180.0)))
-            slot_section.close()
+            if shape is not None and section.has("slot"):
+                raise section.error("slot", "no slot: the scenario's `shape:` places every "
+                                    "follower", "a slot")
+            # Placed by the shape below, once every follower is known.
+            slot = Slot(0.0, 0.0) if shape is not None else _slot(section.section("slot"))
             own = _controller(section.section("controller")) if section.has(
                 "controller") else controller
             followers.append((FollowerSpec(name, params, slot, own), posture))
@@ -250,7 +280,7 @@ def _robots(
     if not followers:
         raise robots.error("(followers)", "at least one robot with `follows`", names)
     assert leader is not None
-    return leader, followers
+    return leader, followers if shape is None else _shaped(shape, followers, leader[1])
 
 
 CONTROLLER_NAMES = tuple(name.value for name in ControllerName)

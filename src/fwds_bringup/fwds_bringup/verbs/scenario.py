@@ -3,9 +3,10 @@ scenario of a formation of many followers.
 
 ``list`` prints each shipped scenario with the first sentence of its description; ``show
 SCENARIO`` prints a scenario's YAML (a shipped name or a path, validated), to copy and edit;
-``new --followers N --shape line|v|grid|ring --out FILE`` writes N FWDS followers in a line
-behind the leader, a V (two arms at 45°), a grid or a ring round it, every two slots and every
-slot and the leader at least ``--spacing`` m apart (at least 3 wheelbases, the default), each
+``new --followers N --shape SHAPE --out FILE`` writes N FWDS followers in one of the shapes of
+:mod:`fwds_kinematics.shapes` (a line abreast, a column, a V, a triangle, a diamond, a ring or a
+grid), every two slots and every slot and the leader at least ``--spacing`` m apart (at least 3
+wheelbases, the default), each
 starting within a tenth of the spacing of its slot (seeded by ``--seed``), the leader at 1 m/s
 on a circle wide enough for the formation, a figure eight or a straight line
 (:mod:`fwds_bringup.scenario.generate`)."""
@@ -21,8 +22,9 @@ from fwds_bringup.verbs.common import EXIT_OK
 from fwds_kinematics.errors import ConfigError
 
 HELP = "list the shipped scenarios, show one, or write a new one"
-SHAPES = ("line", "v", "grid", "ring")
-"""The values of :class:`fwds_bringup.scenario.generate.Shape` (tested equal)."""
+SHAPES = ("line", "column", "v", "triangle", "diamond", "ring", "grid")
+"""The values of :class:`fwds_kinematics.shapes.Shape` (tested equal): named here so that
+``--help`` imports no numpy."""
 PROFILES = ("circle", "eight", "straight")
 """The values of :class:`fwds_bringup.scenario.generate.Profile` (tested equal)."""
 DEFAULT_SPACING = 1.5
@@ -88,8 +90,9 @@ def show(args: argparse.Namespace) -> int:
 
 
 def new(args: argparse.Namespace) -> int:
-    from fwds_bringup.scenario.generate import Profile, Shape, new_scenario
+    from fwds_bringup.scenario.generate import Profile, new_scenario
     from fwds_bringup.scenario.scenario import parse_scenario
+    from fwds_kinematics.shapes import Shape
 
     if args.out.exists() and not args.overwrite:
         raise ConfigError(str(args.out), "--out", "a file that does not exist yet (or "
