@@ -3,6 +3,7 @@ traces are what the car and controller functions produce."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import fields
 
@@ -18,9 +19,10 @@ from fwds_kinematics.batch import (
     simulate,
 )
 from fwds_kinematics.controllers import ControllerName
-from fwds_kinematics.formation import Slot
+from fwds_kinematics.formation import Slot, target_point
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Circle, ConstantInputs, Profile, Straight, leader_input
+from fwds_kinematics.reshape import SlotChange, SlotPlan, TransitionLimits, plan_table
 from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
 from tests.support.kinematics_support import WHEELBASE, follower_spec, formation_behind
 
@@ -199,3 +201,37 @@ def test_the_leader_trace_reports_when_its_profile_asks_beyond_the_limits() -> N
                       InitialState(START.leader, START.followers[:1]), Timing(0.01, 0.5))
     assert np.all(result.leader.command.nu == FWDS.limits.max_speed)
     assert np.all(result.leader.saturated)
+
+
+def test_a_moving_slot_carries_the_reference_along_its_plan_to_the_new_slot() -> None:
+    limits = TransitionLimits(0.5, math.radians(30.0))
+    plan = SlotPlan((SlotChange(500, Slot(3.0, 0.0)),), limits)
+    moving = dataclasses.replace(
+        formation((ControllerName.FRONT_POINT, ControllerName.FRONT_POINT), TRIANGLE),
+        plans=(plan, None))
+    timing = Timing(0.01, 20.0)
+    result = simulate(moving, START, timing)
+    table = plan_table(TRIANGLE[0], plan, timing.steps, timing.dt)
+    # The reference point is eq. (11)'s on the plan's slot at every step.
+    x_d, y_d = target_point(result.leader.posture, Slot(table[:, 0], table[:, 1]))
+    follower = result.followers[0]
+    np.testing.assert_allclose(follower.reference.x, x_d, atol=1e-12)
+    np.testing.assert_allclose(follower.reference.y, y_d, atol=1e-12)
+    # It holds until step 500, then moves within its limits, and the follower gets there.
+    assert np.all(table[:501, :2] == (TRIANGLE[0].distance, TRIANGLE[0].bearing))
+    assert np.all(np.abs(np.diff(table[:, 0])) <= limits.distance_rate * timing.dt * (1 + 1e-12))
+    assert np.all(np.abs(np.diff(table[:, 1])) <= limits.bearing_rate * timing.dt * (1 + 1e-12))
+    assert np.allclose(table[-1], (3.0, 0.0, 0.0, 0.0))
+    assert follower.position_error[-1] < 0.01
+    # The follower that holds its slot runs as it would without the plan.
+    still = simulate(dataclasses.replace(moving, plans=()), START, timing)
+    np.testing.assert_array_equal(result.followers[1].car.posture.x,
+                                  still.followers[1].car.posture.x)
+
+
+def test_a_plan_with_a_batch_of_scenarios_is_refused() -> None:
+    moving = dataclasses.replace(
+        formation((ControllerName.FRONT_POINT,), (Slot(np.array([1.9, 2.0]), 0.0),)),
+        plans=(SlotPlan((), TransitionLimits(1.0, 1.0)),))
+    with pytest.raises(ValueError, match="runs one scenario, not a batch"):
+        simulate(moving, InitialState(START.leader, START.followers[:1]), Timing(0.01, 0.1))

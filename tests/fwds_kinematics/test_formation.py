@@ -101,6 +101,38 @@ def test_target_derivatives_agree_with_finite_differences_along_a_leader_traject
     np.testing.assert_allclose(motion.speed_rate, rate(speed_along), atol=1e-6)
 
 
+@settings(max_examples=15, deadline=None)
+@given(
+    model=st.sampled_from(list(ModelKind)),
+    nu=st.floats(0.3, 3.0),
+    omega=st.floats(-0.5, 0.5),
+    theta0=angles,
+    distance=st.floats(0.5, 3.0),
+    bearing=angles,
+    stretch=st.floats(-0.4, 0.4),
+    turn=st.floats(-0.6, 0.6),
+)
+def test_target_derivatives_of_a_moving_slot_agree_with_finite_differences(
+    model: ModelKind, nu: float, omega: float, theta0: float, distance: float, bearing: float,
+    stretch: float, turn: float,
+) -> None:
+    # The slot moving at constant rates, as during a transition (reshape.py).
+    times, q = car_trajectory(model, steady_inputs(nu, omega), (1.0, -2.0, theta0, 0.3), 0.6,
+                              1.0)
+    moving = Slot(distance + stretch * times, bearing + turn * times, stretch, turn)
+    x_d, y_d = target_point(Posture.from_array(q), moving)
+    leader = Posture.from_array(q[:, INTERIOR])
+    now = Slot(distance + stretch * times[INTERIOR], bearing + turn * times[INTERIOR],
+               stretch, turn)
+    front_speed = MODELS[model].front_speed(np.full(leader.x.shape, nu), leader.phi)
+    motion = LeaderMotion(leader, front_speed, np.full(leader.x.shape, omega), 0.6, model)
+    dx, dy, ddx, ddy = target_derivatives(motion, now)
+    np.testing.assert_allclose(dx, rate(x_d), atol=1e-7)
+    np.testing.assert_allclose(dy, rate(y_d), atol=1e-7)
+    np.testing.assert_allclose(ddx, second_rate(x_d), atol=1e-4)
+    np.testing.assert_allclose(ddy, second_rate(y_d), atol=1e-4)
+
+
 @settings(max_examples=300, deadline=None)
 @given(p=postures, q=postures)
 def test_tracking_error_is_posture_minus_desired_with_wrapped_angles(

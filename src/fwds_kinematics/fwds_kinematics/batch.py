@@ -22,6 +22,7 @@ plain loop above, unchanged.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -34,7 +35,7 @@ from fwds_kinematics.follower import (
     control,
     start,
 )
-from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.integrate import advance
 from fwds_kinematics.leader import Profile, drive
 from fwds_kinematics.leader_input import (
@@ -48,6 +49,7 @@ from fwds_kinematics.leader_input import (
 from fwds_kinematics.link import COMMAND_STREAMS, Delivery, Links, LinkSpec
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
+from fwds_kinematics.reshape import SlotPlan, plan_table
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -62,10 +64,24 @@ class LeaderSpec:
 
 @dataclass(frozen=True)
 class Formation:
-    """A leader and its followers."""
+    """A leader and its followers; ``plans``, if any, one per follower (None: its slot holds),
+    move the followers' slots during the run (a scenario's events,
+    :mod:`fwds_kinematics.reshape`), for one scenario only (no batch shape)."""
 
     leader: LeaderSpec
     followers: tuple[FollowerSpec, ...]
+    plans: tuple[SlotPlan | None, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.plans and len(self.plans) != len(self.followers):
+            raise ValueError(f"Formation.plans: one per follower ({len(self.followers)}), "
+                             f"got {len(self.plans)}")
+
+    def slot_tables(self, steps: int, dt: float) -> list[FloatArray | None]:
+        """Each follower's slot at every step (:func:`plan_table`), None where it holds."""
+        plans = self.plans or (None,) * len(self.followers)
+        return [None if plan is None else plan_table(spec.slot, plan, steps, dt)
+                for spec, plan in zip(self.followers, plans, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -208,6 +224,9 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
         *(np.shape(f.slot.distance) for f in formation.followers),
         *(np.shape(f.slot.bearing) for f in formation.followers),
     )
+    if formation.plans and shape:
+        raise ValueError(f"a formation whose slots move runs one scenario, not a batch {shape}")
+    tables = formation.slot_tables(timing.steps, timing.dt)
     samples = timing.steps + 1
     lead_rec = _Recorder(samples, shape)
     follow_recs = [_Recorder(samples, shape) for _ in formation.followers]
@@ -236,6 +255,9 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                      saturated=driven.saturated | lead_step.saturated, jammed=lead_step.jammed,
                      car_saturated=lead_step.saturated)
         for i, spec in enumerate(formation.followers):
+            table = tables[i]
+            if table is not None:
+                spec = dataclasses.replace(spec, slot=Slot(*map(float, table[k])))
             rec, view = follow_recs[i], views.get(i)
             if view is None:
                 if k == 0:

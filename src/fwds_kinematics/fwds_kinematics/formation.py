@@ -25,10 +25,14 @@ from fwds_kinematics.state import ModelKind, Posture
 
 @dataclass(frozen=True)
 class Slot:
-    """A follower's place in the formation: distance ``l`` (m) and bearing ``varphi`` (rad)."""
+    """A follower's place in the formation: distance ``l`` (m) and bearing ``varphi`` (rad),
+    and their rates ``l'`` (m/s) and ``varphi'`` (rad/s) while the slot moves
+    (:mod:`fwds_kinematics.reshape`; 0 for a slot that holds)."""
 
     distance: float | FloatArray
     bearing: float | FloatArray
+    distance_rate: float | FloatArray = 0.0
+    bearing_rate: float | FloatArray = 0.0
 
 
 @dataclass(frozen=True)
@@ -70,14 +74,17 @@ def eq11_posture(leader: Posture, slot: Slot) -> Posture:
 def target_derivatives(
     leader: LeaderMotion, slot: Slot
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``(x_d', y_d', x_d'', y_d'')``: eq. (11) differentiated along the leader's motion.
+    """``(x_d', y_d', x_d'', y_d'')``: eq. (11) differentiated along the leader's motion and
+    the slot's.
 
-    With ``a = theta_L + varphi``, ``psi_L = theta_L + phi_L`` and the leader's inputs held:
-    ``p_d' = V_L u(psi_L) - l theta_L' u_perp(a)`` and
-    ``p_d'' = V_L' u(psi_L) + V_L psi_L' u_perp(psi_L) - l theta_L'' u_perp(a)
-    + l theta_L'^2 u(a)``, where ``theta_L'' = (V_L' sin(phi_L) + V_L cos(phi_L) omega_L) / d_L``,
+    With ``a = theta_L + varphi``, ``psi_L = theta_L + phi_L``, the leader's inputs and the
+    slot's rates held (``l'' = varphi'' = 0``, as during a transition) and
+    ``a' = theta_L' + varphi'``:
+    ``p_d' = V_L u(psi_L) - l' u(a) - l a' u_perp(a)`` and
+    ``p_d'' = V_L' u(psi_L) + V_L psi_L' u_perp(psi_L) - 2 l' a' u_perp(a) - l theta_L'' u_perp(a)
+    + l a'^2 u(a)``, where ``theta_L'' = (V_L' sin(phi_L) + V_L cos(phi_L) omega_L) / d_L``,
     ``V_L'`` is :attr:`LeaderMotion.speed_rate`, ``u(a) = (cos a, sin a)`` and
-    ``u_perp(a) = (-sin a, cos a)``.
+    ``u_perp(a) = (-sin a, cos a)``. A slot that holds adds exact zeros.
     """
     p = leader.posture
     a = p.theta + slot.bearing
@@ -89,12 +96,14 @@ def target_derivatives(
     psi_rate = yaw_rate + leader.omega
     ca, sa, cp, sp = np.cos(a), np.sin(a), np.cos(psi), np.sin(psi)
     l = slot.distance  # noqa: E741 - the paper's symbol
-    dx = leader.speed * cp + l * yaw_rate * sa
-    dy = leader.speed * sp - l * yaw_rate * ca
-    ddx = (speed_rate * cp - leader.speed * psi_rate * sp + l * yaw_accel * sa
-           + l * yaw_rate**2 * ca)
-    ddy = (speed_rate * sp + leader.speed * psi_rate * cp - l * yaw_accel * ca
-           + l * yaw_rate**2 * sa)
+    stretch = slot.distance_rate
+    turn = yaw_rate + slot.bearing_rate
+    dx = leader.speed * cp - stretch * ca + l * turn * sa
+    dy = leader.speed * sp - stretch * sa - l * turn * ca
+    ddx = (speed_rate * cp - leader.speed * psi_rate * sp + 2.0 * stretch * turn * sa
+           + l * yaw_accel * sa + l * turn**2 * ca)
+    ddy = (speed_rate * sp + leader.speed * psi_rate * cp - 2.0 * stretch * turn * ca
+           - l * yaw_accel * ca + l * turn**2 * sa)
     return dx, dy, ddx, ddy
 
 

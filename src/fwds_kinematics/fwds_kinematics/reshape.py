@@ -110,3 +110,71 @@ class SlotTransition:
             return 0.0, 0.0
         return ((float(self.end.distance) - float(self.start.distance)) / duration,
                 self.turn / duration)
+
+
+@dataclass(frozen=True)
+class SlotChange:
+    """A new slot for a follower from step ``step`` on: its transition starts there."""
+
+    step: int
+    slot: Slot
+
+
+@dataclass(frozen=True)
+class SlotPlan:
+    """A follower's slot changes over a run, in step order, each moving within ``limits``
+    from wherever the slot is at its step."""
+
+    changes: tuple[SlotChange, ...]
+    limits: TransitionLimits
+
+    def __post_init__(self) -> None:
+        steps = [change.step for change in self.changes]
+        if steps != sorted(steps) or any(step < 0 for step in steps):
+            raise ValueError(f"SlotPlan.changes must be in step order from 0, got {steps}")
+
+
+class MovingSlot:
+    """A slot as a run moves it: :meth:`change` starts a transition (within ``limits``) at a
+    step from where the slot is then, :meth:`at` says where it is at a step, with its rates.
+    Steps are of ``dt`` (s); the controller node and the batch engines both use this."""
+
+    def __init__(self, slot: Slot, limits: TransitionLimits, dt: float) -> None:
+        self._move = SlotTransition(Slot(float(slot.distance), float(slot.bearing)),
+                                    Slot(float(slot.distance), float(slot.bearing)), 0.0,
+                                    limits)
+        self._limits = limits
+        self._dt = dt
+
+    @property
+    def target(self) -> Slot:
+        """Where the slot is going (where it is, once there)."""
+        return self._move.end
+
+    def change(self, step: int, slot: Slot) -> None:
+        """Move towards ``slot`` from step ``step`` on."""
+        here = self.at(step)
+        self._move = SlotTransition(Slot(here.distance, here.bearing),
+                                    Slot(float(slot.distance), float(slot.bearing)),
+                                    step * self._dt, self._limits)
+
+    def at(self, step: int) -> Slot:
+        """The slot at step ``step``, with its rates (0 unless moving)."""
+        t = step * self._dt
+        slot = self._move.at(t)
+        distance_rate, bearing_rate = self._move.rates(t)
+        return Slot(slot.distance, slot.bearing, distance_rate, bearing_rate)
+
+
+def plan_table(slot: Slot, plan: SlotPlan, steps: int, dt: float) -> FloatArray:
+    """The slot ``(l, varphi, l', varphi')`` at each step ``0..steps`` of a follower that starts
+    on ``slot`` and follows ``plan``: shape ``(steps + 1, 4)``."""
+    moving = MovingSlot(slot, plan.limits, dt)
+    pending = list(plan.changes)
+    table = np.empty((steps + 1, 4))
+    for k in range(steps + 1):
+        while pending and pending[0].step <= k:
+            moving.change(k, pending.pop(0).slot)
+        now = moving.at(k)
+        table[k] = (now.distance, now.bearing, now.distance_rate, now.bearing_rate)
+    return table

@@ -25,6 +25,7 @@ from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight, Turn
 from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.reshape import SlotChange, SlotPlan, TransitionLimits
 from fwds_kinematics.state import ModelKind, Posture
 from tests.support.engine_support import FLOOR, beyond_promise, nudged_followers, sensitivities
 from tests.support.kinematics_support import follower_spec, formation_behind
@@ -229,3 +230,18 @@ def test_a_second_process_loads_the_compiled_kernels_from_the_disk_cache() -> No
                               check=True, timeout=300)
     hits, misses = (int(v) for v in done.stdout.split())
     assert (hits, misses) == (1, 0)
+
+
+@pytest.mark.parametrize("reference", list(ReferenceKind))
+def test_a_formation_whose_slots_move_runs_alike_on_both_engines(
+        reference: ReferenceKind) -> None:
+    scenario = load_scenario(resolve("default"))
+    law = default_controller(ControllerName.FRONT_POINT)
+    followers = tuple(dataclasses.replace(f, controller=dataclasses.replace(
+        law, reference=reference)) for f in scenario.formation.followers)
+    limits = TransitionLimits(0.5, math.radians(30.0))
+    plans = (SlotPlan((SlotChange(100, Slot(3.0, 0.0)), SlotChange(250, Slot(1.9, -0.6))),
+                      limits),
+             None)
+    formation = dataclasses.replace(scenario.formation, followers=followers, plans=plans)
+    assert engines_part(formation, scenario.initial, Timing(0.01, SCALAR_SECONDS)) == {}

@@ -116,6 +116,8 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     )
     if len(shape) > 1:
         raise NotCompiledError(f"batch shape {shape}: the compiled engine takes () or (B,)")
+    if formation.plans and shape:
+        raise ValueError(f"a formation whose slots move runs one scenario, not a batch {shape}")
     batch = int(np.prod(shape)) if shape else 1
     leader_car = np.array(car_row(formation.leader.robot), dtype=np.float64)
     segments = np.array([_segment(s) for s in formation.leader.profile.segments],
@@ -123,12 +125,17 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     rows = np.array([follower_row(f.robot, f.controller) for f in specs],
                     dtype=np.float64).reshape(len(specs), loop.FOLLOWER_FIELDS)
     count = len(specs)
-    slots = np.zeros((batch, count, 2))
+    slots = np.zeros((batch, count, 4))
     followers0 = np.zeros((batch, count, 4))
     for i, spec in enumerate(specs):
         slots[:, i, 0] = np.broadcast_to(spec.slot.distance, shape).reshape(batch)
         slots[:, i, 1] = np.broadcast_to(spec.slot.bearing, shape).reshape(batch)
         followers0[:, i, :] = _pose_rows(initial.followers[i], shape, batch)
+    plan = np.zeros((0, count, 4))
+    if formation.plans:
+        plan = np.empty((timing.steps + 1, count, 4))
+        for i, table in enumerate(formation.slot_tables(timing.steps, timing.dt)):
+            plan[:, i, :] = slots[0, i] if table is None else table
     leader0 = _pose_rows(initial.leader, shape, batch)
     samples = timing.steps + 1
     leader_out = np.empty((loop.LEADER_CHANNELS, samples, batch))
@@ -137,12 +144,12 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     every, distance = int(timing.control_every), float(timing.divergence_distance)
     if shape:
         # numpy squares arrays by a product (both_engines.square)
-        loop.simulate_many(leader_car, segments, rows, slots, leader0, followers0, dt, steps,
-                           every, distance, leader_out, follower_out, 2.0, False)
+        loop.simulate_many(leader_car, segments, rows, slots, plan, leader0, followers0, dt,
+                           steps, every, distance, leader_out, follower_out, 2.0, False)
     else:
         # and numpy scalars, one scenario's, through pow
-        loop.simulate_block(leader_car, segments, rows, slots, leader0, followers0, dt, steps,
-                            every, distance, leader_out, follower_out, 2.0, True)
+        loop.simulate_block(leader_car, segments, rows, slots, plan, leader0, followers0, dt,
+                            steps, every, distance, leader_out, follower_out, 2.0, True)
 
     def series(out: FloatArray, channel: str, names: tuple[str, ...]) -> FloatArray:
         values: FloatArray = out[names.index(channel)]

@@ -13,8 +13,10 @@ Inputs, all float64:
   ``(speed, period)``;
 - ``followers`` (F, FOLLOWER_FIELDS): the car, then ``law``, ``reference`` (0 feasible, 1 eq11)
   and four gains (:mod:`fwds_kinematics.compiled.laws`);
-- ``slots`` (F, 2): ``(l, varphi)`` (m, rad); ``leader0`` (4,) and ``followers0`` (F, 4):
-  initial postures (m, rad).
+- ``slots`` (F, 4): ``(l, varphi, l', varphi')`` (m, rad, m/s, rad/s), each lane's, held for
+  the run, unless ``plan`` (K + 1, F, 4), shared by the lanes, gives them step by step (a
+  scenario's events, :mod:`fwds_kinematics.reshape`; no rows: no plan); ``leader0`` (4,) and
+  ``followers0`` (F, 4): initial postures (m, rad).
 
 Outputs: ``leader_out`` (LEADER_CHANNELS, K + 1, L) and ``follower_out`` (F,
 FOLLOWER_CHANNELS, K + 1, L) for L scenarios (lanes), one series per channel (names below),
@@ -101,22 +103,23 @@ def leader_input(segments: FloatArray, car: FloatArray, phi: float, t: float, dt
 
 
 @kernel
-def follower_start(spec: FloatArray, distance: float, bearing: float, lth: float, lph: float,
+def follower_start(spec: FloatArray, slot: FloatArray, lth: float, lph: float,
                    lspeed: float, lomega: float, ld: float, lmodel: float, theta: float,
                    two: float, scalar: bool) -> tuple[float, float, float]:
     """:func:`fwds_kinematics.follower.start`: the trailer ``(theta_d, psi_d)`` and the frame
     angle ``beta`` (rad) at the follower's first leader posture (the leader's heading,
-    steering, front-point speed, steering rate, wheelbase and model; the own heading)."""
+    steering, front-point speed, steering rate, wheelbase and model; the own heading), on
+    ``slot`` = ``(l, varphi, l', varphi')``."""
     if spec[REFERENCE] == FEASIBLE:
-        theta_d, psi_d = start_trailer(lth, lph, lspeed, lomega, ld, lmodel, distance, bearing,
-                                       spec[WHEELBASE], two, scalar)
+        theta_d, psi_d = start_trailer(lth, lph, lspeed, lomega, ld, lmodel, slot[0], slot[1],
+                                       slot[2], slot[3], spec[WHEELBASE], two, scalar)
     else:
         theta_d, psi_d = lth, lth + lph
     return theta_d, psi_d, circular_mean(theta, theta_d)
 
 
 @kernel
-def follower_control(spec: FloatArray, distance: float, bearing: float, lx: float, ly: float,
+def follower_control(spec: FloatArray, slot: FloatArray, lx: float, ly: float,
                      lth: float, lph: float, lspeed: float, lomega: float, ld: float,
                      lmodel: float, x: float, y: float, th: float, ph: float, theta_d: float,
                      psi_d: float, beta: float, diverged: bool, control_dt: float,
@@ -124,21 +127,21 @@ def follower_control(spec: FloatArray, distance: float, bearing: float, lx: floa
                      ) -> tuple[float, float, float, float, float, bool, bool, bool, float,
                                 float, float, float, float, float, bool, bool, bool, bool,
                                 bool, bool]:
-    """:func:`fwds_kinematics.follower.control`, one step of ``control_dt`` (s) from the
-    memory ``(theta_d, psi_d, beta, diverged)``. Returns the command ``(nu, omega)``, the next
-    memory ``(theta_d, psi_d, beta)``, whether the frame switched, ``diverged``, whether the
-    limits cut the command, and the report: the reference ``(x, y, theta, phi)``, position and
-    heading errors, guarded, blown up, not finite, inside the turning radius, steering beyond
-    its limit, stalled."""
+    """:func:`fwds_kinematics.follower.control`, one step of ``control_dt`` (s) on ``slot``
+    = ``(l, varphi, l', varphi')`` from the memory ``(theta_d, psi_d, beta, diverged)``.
+    Returns the command ``(nu, omega)``, the next memory ``(theta_d, psi_d, beta)``, whether
+    the frame switched, ``diverged``, whether the limits cut the command, and the report: the
+    reference ``(x, y, theta, phi)``, position and heading errors, guarded, blown up, not
+    finite, inside the turning radius, steering beyond its limit, stalled."""
     law = int(spec[LAW])
     fd = spec[WHEELBASE]
     if spec[REFERENCE] == FEASIBLE:
         (rx, ry, rth, rph, nu_d, omega_d, psi_rate_d, theta_d, psi_d,
          inside, beyond, stalled) = feasible_reference(
-            lx, ly, lth, lph, lspeed, lomega, ld, lmodel, distance, bearing, theta_d, psi_d,
-            fd, spec[MAX_STEER], control_dt, two, scalar)
+            lx, ly, lth, lph, lspeed, lomega, ld, lmodel, slot[0], slot[1], slot[2], slot[3],
+            theta_d, psi_d, fd, spec[MAX_STEER], control_dt, two, scalar)
     else:
-        rx, ry = target_point(lx, ly, lth, distance, bearing)
+        rx, ry = target_point(lx, ly, lth, slot[0], slot[1])
         rth, rph = lth, lph
         nu_d, omega_d = lspeed, lomega
         psi_rate_d = lspeed * math.sin(lph) / ld + lomega
@@ -167,12 +170,12 @@ def follower_control(spec: FloatArray, distance: float, bearing: float, lx: floa
 
 @kernel
 def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-                   slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
-                   steps: int, control_every: int, divergence_distance: float,
-                   leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
-                   ) -> None:
+                   slots: FloatArray, plan: FloatArray, leader0: FloatArray,
+                   followers0: FloatArray, dt: float, steps: int, control_every: int,
+                   divergence_distance: float, leader_out: FloatArray,
+                   follower_out: FloatArray, two: float, scalar: bool) -> None:
     """Run L independent scenarios (lanes) side by side for ``steps`` steps: ``slots``
-    (L, F, 2), ``leader0`` (L, 4), ``followers0`` (L, F, 4), the outputs with a trailing lane
+    (L, F, 4), ``leader0`` (L, 4), ``followers0`` (L, F, 4), the outputs with a trailing lane
     axis, written sample by sample across the lanes."""
     lanes, count = leader0.shape[0], followers.shape[0]
     lead = leader0.copy()
@@ -191,7 +194,7 @@ def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: Floa
     for k in range(steps + 1):
         t = k * dt
         for n in range(lanes):
-            _step(leader_car, segments, followers, slots[n], lead[n], pose[n], trailer[n],
+            _step(leader_car, segments, followers, slots[n], plan, lead[n], pose[n], trailer[n],
                   beta[n], switches[n], diverged[n], command[n], report[n], held_saturated[n],
                   k, t, dt, control_dt, control_every, divergence_distance, lmodel, ld,
                   leader_out, follower_out, n, count, two, scalar)
@@ -199,12 +202,12 @@ def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: Floa
 
 @kernel
 def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-          slots: FloatArray, lead: FloatArray, pose: FloatArray, trailer: FloatArray,
-          beta: FloatArray, switches: FloatArray, diverged: FloatArray, command: FloatArray,
-          report: FloatArray, held_saturated: FloatArray, k: int, t: float, dt: float,
-          control_dt: float, control_every: int, divergence_distance: float, lmodel: float,
-          ld: float, leader_out: FloatArray, follower_out: FloatArray, n: int, count: int,
-          two: float, scalar: bool) -> None:
+          slots: FloatArray, plan: FloatArray, lead: FloatArray, pose: FloatArray,
+          trailer: FloatArray, beta: FloatArray, switches: FloatArray, diverged: FloatArray,
+          command: FloatArray, report: FloatArray, held_saturated: FloatArray, k: int, t: float,
+          dt: float, control_dt: float, control_every: int, divergence_distance: float,
+          lmodel: float, ld: float, leader_out: FloatArray, follower_out: FloatArray, n: int,
+          count: int, two: float, scalar: bool) -> None:
     """Step ``k`` of lane ``n``: the leader's driver, each follower's control, every car."""
     lx, ly, lth, lph = lead[0], lead[1], lead[2], lead[3]
     wanted_nu, wanted_omega = leader_input(segments, leader_car, lph, t, dt, two, scalar)
@@ -221,16 +224,16 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
     leader_out[8, k, n] = 1.0 if sat else 0.0
     for i in range(count):
         spec = followers[i]
-        distance, bearing = slots[i, 0], slots[i, 1]
+        slot = plan[k, i] if plan.shape[0] > 0 else slots[i]
         x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
         if k == 0:
             trailer[i, 0], trailer[i, 1], beta[i] = follower_start(
-                spec, distance, bearing, lth, lph, lspeed, lomega, ld, lmodel, th, two, scalar)
+                spec, slot, lth, lph, lspeed, lomega, ld, lmodel, th, two, scalar)
         if k % control_every == 0:
             (command[i, 0], command[i, 1], trailer[i, 0], trailer[i, 1], beta[i], switched,
              diverged[i], held_saturated[i], rx, ry, rth, rph, error, heading, guarded,
              blown_up, _, inside, beyond, stalled) = follower_control(
-                spec, distance, bearing, lx, ly, lth, lph, lspeed, lomega, ld, lmodel,
+                spec, slot, lx, ly, lth, lph, lspeed, lomega, ld, lmodel,
                 x, y, th, ph, trailer[i, 0], trailer[i, 1], beta[i], diverged[i], control_dt,
                 divergence_distance, two, scalar)
             if switched:
@@ -267,10 +270,10 @@ BLOCK = 32
 
 @parallel_kernel
 def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-                  slots: FloatArray, leader0: FloatArray, followers0: FloatArray, dt: float,
-                  steps: int, control_every: int, divergence_distance: float,
-                  leader_out: FloatArray, follower_out: FloatArray, two: float, scalar: bool
-                  ) -> None:
+                  slots: FloatArray, plan: FloatArray, leader0: FloatArray,
+                  followers0: FloatArray, dt: float, steps: int, control_every: int,
+                  divergence_distance: float, leader_out: FloatArray,
+                  follower_out: FloatArray, two: float, scalar: bool) -> None:
     """:func:`simulate_block` over blocks of BLOCK lanes, spread over the cores (the outputs'
     trailing axis is the batch's, so each series is one contiguous (K + 1, B) block, as the
     numpy path returns it)."""
@@ -278,6 +281,6 @@ def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: Float
     blocks = (total + BLOCK - 1) // BLOCK
     for j in prange(blocks):
         lo, hi = j * BLOCK, min(total, (j + 1) * BLOCK)
-        simulate_block(leader_car, segments, followers, slots[lo:hi], leader0[lo:hi],
+        simulate_block(leader_car, segments, followers, slots[lo:hi], plan, leader0[lo:hi],
                        followers0[lo:hi], dt, steps, control_every, divergence_distance,
                        leader_out[:, :, lo:hi], follower_out[:, :, :, lo:hi], two, scalar)

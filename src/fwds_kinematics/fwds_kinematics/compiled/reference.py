@@ -6,7 +6,7 @@ frame").
 Operation for operation like :mod:`fwds_kinematics.formation`, :mod:`fwds_kinematics.reference`
 and :mod:`fwds_kinematics.frame`. The leader's motion is ``(x, y, theta, phi)`` (m, rad), its
 front-point speed ``V`` (m/s), steering rate ``omega`` (rad/s), wheelbase (m) and model code;
-a slot is ``(l, varphi)`` (m, rad).
+a slot is ``(l, varphi)`` (m, rad) with its rates ``(l', varphi')`` (m/s, rad/s).
 """
 
 from __future__ import annotations
@@ -35,10 +35,11 @@ def target_point(x: float, y: float, theta: float, distance: float, bearing: flo
 
 @kernel
 def target_path(theta: float, phi: float, speed: float, omega: float, wheelbase: float,
-                model: float, distance: float, bearing: float, two: float, scalar: bool
+                model: float, distance: float, bearing: float, distance_rate: float,
+                bearing_rate: float, two: float, scalar: bool
                 ) -> tuple[float, float, float, float, float, bool]:
     """The target point's path: ``(speed, psi, psi_rate, speed_rate, curvature, moving)``
-    from eq. (11) differentiated along the leader's held inputs."""
+    from eq. (11) differentiated along the leader's held inputs and the slot's rates."""
     a = theta + bearing
     psi_l = theta + phi
     yaw_rate = speed * math.sin(phi) / wheelbase
@@ -47,11 +48,15 @@ def target_path(theta: float, phi: float, speed: float, omega: float, wheelbase:
     psi_rate_l = yaw_rate + omega
     ca, sa, cp, sp = math.cos(a), math.sin(a), math.cos(psi_l), math.sin(psi_l)
     l = distance  # noqa: E741 - the paper's symbol
-    yaw_rate_sq = square(yaw_rate, two, scalar)
-    dx = speed * cp + l * yaw_rate * sa
-    dy = speed * sp - l * yaw_rate * ca
-    ddx = speed_rate * cp - speed * psi_rate_l * sp + l * yaw_accel * sa + l * yaw_rate_sq * ca
-    ddy = speed_rate * sp + speed * psi_rate_l * cp - l * yaw_accel * ca + l * yaw_rate_sq * sa
+    stretch = distance_rate
+    turn = yaw_rate + bearing_rate
+    turn_sq = square(turn, two, scalar)
+    dx = speed * cp - stretch * ca + l * turn * sa
+    dy = speed * sp - stretch * sa - l * turn * ca
+    ddx = (speed_rate * cp - speed * psi_rate_l * sp + 2.0 * stretch * turn * sa
+           + l * yaw_accel * sa + l * turn_sq * ca)
+    ddy = (speed_rate * sp + speed * psi_rate_l * cp - 2.0 * stretch * turn * ca
+           - l * yaw_accel * ca + l * turn_sq * sa)
     path_speed = math.hypot(dx, dy)
     moving = path_speed > MIN_REFERENCE_SPEED
     safe = path_speed if moving else 1.0
@@ -63,11 +68,13 @@ def target_path(theta: float, phi: float, speed: float, omega: float, wheelbase:
 
 @kernel
 def start_trailer(theta: float, phi: float, speed: float, omega: float, wheelbase: float,
-                  model: float, distance: float, bearing: float, follower_wheelbase: float,
-                  two: float, scalar: bool) -> tuple[float, float]:
+                  model: float, distance: float, bearing: float, distance_rate: float,
+                  bearing_rate: float, follower_wheelbase: float, two: float, scalar: bool
+                  ) -> tuple[float, float]:
     """The trailer ``(theta_d, psi_d)`` in steady state on the target's current curvature."""
     _, psi, _, _, curvature, moving = target_path(theta, phi, speed, omega, wheelbase, model,
-                                                  distance, bearing, two, scalar)
+                                                  distance, bearing, distance_rate,
+                                                  bearing_rate, two, scalar)
     phi0 = math.asin(clip(follower_wheelbase * curvature, -1.0, 1.0))
     psi_d = psi if moving else theta
     return wrap(psi_d - phi0), psi_d
@@ -82,7 +89,8 @@ def _trailer_rate(theta: float, s: float, speed: float, speed_rate: float, psi: 
 @kernel
 def feasible_reference(x: float, y: float, theta: float, phi: float, speed: float,
                        omega: float, wheelbase: float, model: float, distance: float,
-                       bearing: float, theta_d: float, psi_d: float,
+                       bearing: float, distance_rate: float, bearing_rate: float,
+                       theta_d: float, psi_d: float,
                        follower_wheelbase: float, max_steer: float, dt: float, two: float,
                        scalar: bool) -> tuple[float, float, float, float, float, float, float,
                                   float, float, bool, bool, bool]:
@@ -91,7 +99,8 @@ def feasible_reference(x: float, y: float, theta: float, phi: float, speed: floa
     inside_turning_radius, steering_beyond_limit, stalled)``."""
     x_d, y_d = target_point(x, y, theta, distance, bearing)
     path_speed, path_psi, psi_rate, speed_rate, curvature, moving = target_path(
-        theta, phi, speed, omega, wheelbase, model, distance, bearing, two, scalar)
+        theta, phi, speed, omega, wheelbase, model, distance, bearing, distance_rate,
+        bearing_rate, two, scalar)
     d = follower_wheelbase
     psi = path_psi if moving else psi_d
     phi_d = wrap(psi - theta_d)

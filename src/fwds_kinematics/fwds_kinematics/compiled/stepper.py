@@ -111,13 +111,17 @@ def _leader(leader: LeaderMotion) -> tuple[float, float, float, float, float, fl
             float(leader.omega), leader.wheelbase, float(MODEL_CODES[leader.model]))
 
 
+def _slot(slot: Slot) -> FloatArray:
+    return np.array((float(slot.distance), float(slot.bearing), float(slot.distance_rate),
+                     float(slot.bearing_rate)))
+
+
 def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> FollowerMemory:
     """:func:`fwds_kinematics.follower.start` of one follower."""
     _, _, lth, lph, lspeed, lomega, ld, lmodel = _leader(leader)
     theta_d, psi_d, beta = loop.follower_start(
-        _follower(spec.robot, spec.controller), float(spec.slot.distance),
-        float(spec.slot.bearing), lth, lph, lspeed, lomega, ld, lmodel, float(posture.theta),
-        _TWO, _SCALAR)
+        _follower(spec.robot, spec.controller), _slot(spec.slot), lth, lph, lspeed, lomega, ld,
+        lmodel, float(posture.theta), _TWO, _SCALAR)
     return FollowerMemory(TrailerState(_float(theta_d), _float(psi_d)), _float(beta),
                           _float(0.0), _bool(False))
 
@@ -129,8 +133,8 @@ def control(
     """:func:`fwds_kinematics.follower.control` of one follower."""
     (nu, omega, theta_d, psi_d, beta, switched, diverged, limited, rx, ry, rth, rph, error,
      heading, guarded, blown_up, not_finite, inside, beyond, stalled) = loop.follower_control(
-        _follower(spec.robot, spec.controller), float(spec.slot.distance),
-        float(spec.slot.bearing), *_leader(leader), float(posture.x), float(posture.y),
+        _follower(spec.robot, spec.controller), _slot(spec.slot), *_leader(leader),
+        float(posture.x), float(posture.y),
         float(posture.theta), float(posture.phi), float(memory.trailer.theta_d),
         float(memory.trailer.psi_d), float(memory.beta), bool(memory.diverged), dt,
         divergence_distance, _TWO, _SCALAR)
