@@ -18,6 +18,8 @@ import yaml
 
 from fwds_bringup.analysis.metrics_model import (
     CommandLinkMetrics,
+    EventFollowerMetrics,
+    EventMetrics,
     FollowerMetrics,
     LatencyMetrics,
     LinkMetrics,
@@ -63,9 +65,11 @@ def _schema_types(entry: dict[str, Any]) -> set[str]:
                                               (LinkMetrics, ("link",)),
                                               (CommandLinkMetrics, ("command_link",)),
                                               (PublisherRecord, ("publisher",)),
-                                              (NonFiniteRecord, ("non_finite",))],
+                                              (NonFiniteRecord, ("non_finite",)),
+                                              (EventMetrics, ("event",)),
+                                              (EventFollowerMetrics, ("event_follower",))],
                          ids=["top", "follower", "latency", "link", "command_link",
-                              "publisher", "non_finite"])
+                              "publisher", "non_finite", "event", "event_follower"])
 def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         model: Any, where: tuple[str, ...]) -> None:
     schema = metrics_schema()
@@ -78,9 +82,9 @@ def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         assert _schema_types(node["properties"][key]) == _json_types(annotation), key
 
 
-def test_the_realtime_and_the_publisher_keys_are_optional_and_come_in_pairs() -> None:
+def test_the_realtime_publisher_and_event_keys_are_optional_and_come_in_pairs() -> None:
     assert Metrics.__optional_keys__ == {"latency", "missed_deadlines", "recorder_dropouts",
-                                         "publishers", "unexpected_publishers"}
+                                         "publishers", "unexpected_publishers", "events"}
     assert metrics_schema()["dependentRequired"] == {
         "latency": ["missed_deadlines"], "missed_deadlines": ["latency"],
         "publishers": ["unexpected_publishers"], "unexpected_publishers": ["publishers"]}

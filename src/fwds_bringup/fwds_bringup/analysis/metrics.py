@@ -23,6 +23,8 @@ import numpy as np
 
 from fwds_bringup.analysis.metrics_model import (
     CommandLinkMetrics,
+    EventFollowerMetrics,
+    EventMetrics,
     FollowerMetrics,
     InputMetrics,
     LatencyMetrics,
@@ -352,6 +354,45 @@ def latency_metrics(latencies_ns: Sequence[int] | IntArray, deadline: float | No
                 np.count_nonzero(values > deadline * 1e3))}
 
 
+def _in_window(time: FloatArray, start: float, stop: float, last: bool) -> BoolArray:
+    """The samples of ``time`` from ``start`` to ``stop`` (s), ``stop`` itself only in the
+    run's last window."""
+    return np.asarray((time >= start) & ((time <= stop) if last else (time < stop)))
+
+
+def _event_follower(c: ControllerSeries, robot: RobotSeries, start: float, stop: float,
+                    last: bool, threshold: float) -> EventFollowerMetrics:
+    window = _in_window(c.time, start, stop, last)
+    settled = convergence_index(c.position_error[window], threshold)
+    times = c.time[window]
+    return {
+        "reconvergence_time_s": None if settled is None else float(times[settled] - start),
+        "peak_position_error_m": max_abs(c.position_error[window]),
+        "max_abs_nu": max_abs(robot.speed[_in_window(robot.time, start, stop, last)]),
+        "max_abs_omega": max_abs(robot.cmd_omega[_in_window(robot.cmd_time, start, stop,
+                                                            last)]),
+        "saturation_time_s": held_time(times, (c.saturated & ~c.diverged)[window]),
+    }
+
+
+def event_metrics(run: RunData, threshold: float) -> list[EventMetrics]:
+    """Each event of the scenario the bag carries (none without one): over its window, every
+    follower it touched (:class:`EventFollowerMetrics`)."""
+    scenario = run.scenario
+    if scenario is None or not scenario.events:
+        return []
+    dt = scenario.timing.dt
+    end = float(run.robots[run.leader].time[-1])
+    starts = [event.step * dt for event in scenario.events]
+    stops = [*starts[1:], end]
+    return [{"t_s": start, "kind": event.kind.value, "window_end_s": stop,
+             "followers": {name: _event_follower(run.followers[name], run.robots[name], start,
+                                                 stop, i == len(starts) - 1, threshold)
+                           for name in event.followers if name in run.followers}}
+            for i, (event, start, stop) in enumerate(zip(scenario.events, starts, stops,
+                                                         strict=True))]
+
+
 def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metrics:
     """The run's metrics (:class:`~fwds_bringup.analysis.metrics_model.Metrics`); ``threshold``
     in m."""
@@ -387,6 +428,9 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
         metrics["publishers"] = [cast(PublisherRecord, dict(note)) for note in run.publishers]
         metrics["unexpected_publishers"] = sum(not note.get("expected")
                                                for note in run.publishers)
+    events = event_metrics(run, threshold)
+    if events:
+        metrics["events"] = events
     return metrics
 
 

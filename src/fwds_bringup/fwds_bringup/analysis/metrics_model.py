@@ -185,6 +185,36 @@ class PublisherRecord(TypedDict):
     """The run started it: the run's graph names its node as a publisher of the topic."""
 
 
+class EventFollowerMetrics(TypedDict):
+    """One follower an event touched, over the event's window (from the event to the next
+    one, or the end)."""
+
+    reconvergence_time_s: float | None
+    """From the event until the position error is below the threshold for the rest of the
+    window (s); null if it is not by the window's end."""
+    peak_position_error_m: float | None
+    """The largest position error in the window (m); null without a finite one."""
+    max_abs_nu: float | None
+    """The largest drive speed the car applied in the window (m/s)."""
+    max_abs_omega: float | None
+    """The largest steering rate commanded in the window (rad/s)."""
+    saturation_time_s: float
+    """How long the limits cut the command in the window (s)."""
+
+
+class EventMetrics(TypedDict):
+    """One event of the scenario's timeline."""
+
+    t_s: float
+    """When the event took effect (s): the first step at or after its stated time."""
+    kind: str
+    """slot or shape."""
+    window_end_s: float
+    """The end of its window (s): the next event, or the run's end."""
+    followers: dict[str, EventFollowerMetrics]
+    """Each follower it touched, by name."""
+
+
 class Metrics(TypedDict):
     """The whole of metrics.json."""
 
@@ -213,6 +243,8 @@ class Metrics(TypedDict):
     """Runs over DDS: every publisher seen on the run's topics."""
     unexpected_publishers: NotRequired[int]
     """Runs over DDS: how many of ``publishers`` the run did not start."""
+    events: NotRequired[list[EventMetrics]]
+    """Scenarios with an ``events:`` timeline: each event, in time order."""
 
 
 def read_metrics(path: Path) -> Metrics:

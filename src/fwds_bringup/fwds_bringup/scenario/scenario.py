@@ -27,6 +27,9 @@ allowed. Layout (angles in degrees in the file, radians inside; SI units otherwi
     realtime: {car_rate_hz: 100, controller_rate_hz: 50}
     convergence_threshold: 0.05            # m
     links: {posture: {delay: 0.1, loss: 0.05, ...}, command: {...}}   # scenario/links.py
+    transition: {distance_rate: 0.5, bearing_rate_deg: 30}             # scenario/events.py
+    events: [{t: 10, slot: {robot: follower1, distance: 3, bearing_deg: 0}},
+             {t: 20, shape: {kind: column, spacing: 2}}]
 
 Segment kinds: ``constant`` (nu, omega), ``circle`` (speed, radius, turn: left|right),
 ``straight`` (speed), ``figure_eight`` (speed, period). Shapes (:mod:`fwds_kinematics.shapes`):
@@ -44,6 +47,7 @@ from typing import Any
 
 import yaml
 
+from fwds_bringup.scenario.events import Event, parse_events
 from fwds_bringup.scenario.links import parse_links
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
@@ -94,6 +98,8 @@ class Scenario:
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What followers do while the leader posture has a publisher besides the leader's
     driver (over DDS; docs/security.md)."""
+    events: tuple[Event, ...] = ()
+    """The ``events:`` timeline, resolved (its slot plans are the formation's)."""
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:
@@ -169,6 +175,12 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     profile = Profile(tuple(_segment(s, last=i == len(profile_sections) - 1)
                             for i, s in enumerate(profile_sections)))
     timing = _timing(root.section("timing"))
+    specs = tuple(spec for spec, _ in followers)
+    # A shape event spaces its robots as the scenario's shape does, unless it says.
+    spacing = _spacing_default(leader[1], specs)
+    if shape is not None:
+        spacing = shape.number("spacing", spacing, positive=True)
+    events, plans = parse_events(root, specs, timing, spacing)
     rates_section = root.section("realtime", {})
     rates = Rates(rates_section.number("car_rate_hz", 100.0, positive=True),
                   rates_section.number("controller_rate_hz", 50.0, positive=True))
@@ -179,11 +191,10 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
                                                  choices=tuple(p.value for p in ConflictPolicy)))
     root.close()
     leader_name, leader_robot, leader_initial = leader
-    formation = Formation(LeaderSpec(leader_name, leader_robot, profile),
-                          tuple(spec for spec, _ in followers))
+    formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs, plans)
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
-                    text, links, leader_conflict)
+                    text, links, leader_conflict, events)
 
 
 BUILTIN_ROBOT = RobotParams(ModelKind.FWDS, wheelbase=0.5, wheel_radius=0.05, limits=Limits())
@@ -232,12 +243,18 @@ def _slot(section: Section) -> Slot:
     return slot
 
 
+def _spacing_default(leader: RobotParams, followers: tuple[FollowerSpec, ...]) -> float:
+    """A shape's spacing unless it names one (m): see :data:`SHAPE_SPACING_IN_WHEELBASES`."""
+    return SHAPE_SPACING_IN_WHEELBASES * max(
+        [leader.wheelbase, *(spec.robot.wheelbase for spec in followers)])
+
+
 def _shaped(shape: Section, followers: list[tuple[FollowerSpec, Posture]],
             leader: RobotParams) -> list[tuple[FollowerSpec, Posture]]:
     """The followers placed in the ``shape:`` section's slots, in the order listed."""
     kind = Shape(shape.string("kind", choices=SHAPE_NAMES))
-    longest = max([leader.wheelbase, *(spec.robot.wheelbase for spec, _ in followers)])
-    spacing = shape.number("spacing", SHAPE_SPACING_IN_WHEELBASES * longest, positive=True)
+    spacing = shape.number("spacing", _spacing_default(
+        leader, tuple(spec for spec, _ in followers)), positive=True)
     shape.close()
     slots = shape_slots(kind, len(followers), spacing)
     return [(dataclasses.replace(spec, slot=slot), posture)

@@ -1,0 +1,174 @@
+"""A scenario's ``events:`` timeline and ``transition:`` limits, validated and resolved into
+each follower's slot plan (:class:`fwds_kinematics.reshape.SlotPlan`).
+
+Layout (angles in degrees in the file)::
+
+    transition: {distance_rate: 0.5, bearing_rate_deg: 30}   # optional (defaults below)
+    events:                                                   # in time order
+      - {t: 10.0, slot: {robot: follower1, distance: 3.0, bearing_deg: 0}}
+      - {t: 20.0, shape: {kind: column, spacing: 2.0}}
+
+An event takes effect at the first step at or after its time ``t`` (s): a ``slot`` event moves
+one follower's slot; a ``shape`` event gives every follower a slot of the shape, assigned by
+least total travel from where the slots are then (:func:`fwds_kinematics.reshape.least_travel`).
+Each slot then moves there within the transition limits. The defaults: a slot's distance changes
+at :data:`DEFAULT_RATE_SHARE` of the slowest follower's top speed, and its bearing so that the
+farthest slot of the run sweeps sideways no faster.
+"""
+
+from __future__ import annotations
+
+import enum
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fwds_bringup.scenario.schema import Section
+from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.batch import Timing
+from fwds_kinematics.follower import FollowerSpec
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.reshape import (
+    MovingSlot,
+    SlotChange,
+    SlotPlan,
+    TransitionLimits,
+    least_travel,
+)
+from fwds_kinematics.shapes import Shape, point_slot, shape_points, slot_point
+
+DEFAULT_RATE_SHARE = 0.2
+"""A transition's default distance rate, as a share of the slowest follower's top speed."""
+STEP_TOLERANCE = 1e-9
+"""An event within this many steps after a step takes effect at that step (rounding of t)."""
+
+
+class EventKind(enum.Enum):
+    """What an event changes."""
+
+    SLOT = "slot"
+    SHAPE = "shape"
+
+
+EVENT_KINDS = tuple(kind.value for kind in EventKind)
+
+
+@dataclass(frozen=True)
+class Event:
+    """One event as the scenario states it: its time (s), the step it takes effect at, its
+    kind, and the followers whose slots it sets, each with its new slot."""
+
+    t: float
+    step: int
+    kind: EventKind
+    slots: tuple[tuple[str, Slot], ...]
+
+    @property
+    def followers(self) -> tuple[str, ...]:
+        """The followers the event touches."""
+        return tuple(name for name, _ in self.slots)
+
+
+@dataclass(frozen=True)
+class _Stated:
+    """An event as parsed, before shapes are assigned."""
+
+    t: float
+    step: int
+    kind: EventKind
+    section: Section
+    slot: tuple[str, Slot] | None = None
+    shape: tuple[Shape, float] | None = None
+
+
+def event_step(t: float, dt: float) -> int:
+    """The first step (of ``dt`` s) at or after time ``t`` (s)."""
+    return max(0, math.ceil(t / dt - STEP_TOLERANCE))
+
+
+def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
+                 default_spacing: float) -> tuple[tuple[Event, ...], tuple[SlotPlan | None, ...]]:
+    """The ``events:`` and ``transition:`` of the scenario ``root``: the events (resolved,
+    in time order) and one slot plan per follower (None where no event touches it; no plans
+    at all without events)."""
+    sections = [Section(root.source, f"events[{i}]", item)
+                for i, item in enumerate(root.sequence("events", []))]
+    stated = [_stated(section, followers, timing, default_spacing) for section in sections]
+    for before, after in itertools.pairwise(stated):
+        if after.t < before.t:
+            raise after.section.error("t", f"a time at or after the event before it "
+                                      f"({before.t:g} s): events in time order", after.t)
+    limits = _limits(root.section("transition", {}), followers, stated)
+    if not stated:
+        return (), ()
+    moving = {f.name: MovingSlot(f.slot, limits, timing.dt) for f in followers}
+    changes: dict[str, list[SlotChange]] = {f.name: [] for f in followers}
+    events = []
+    for event in stated:
+        slots = [event.slot] if event.slot is not None else _assigned(event, moving)
+        for name, slot in slots:
+            moving[name].change(event.step, slot)
+            changes[name].append(SlotChange(event.step, slot))
+        events.append(Event(event.t, event.step, event.kind, tuple(slots)))
+    plans = tuple(SlotPlan(tuple(changes[f.name]), limits) if changes[f.name] else None
+                  for f in followers)
+    return tuple(events), plans
+
+
+def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
+            default_spacing: float) -> _Stated:
+    t = section.number("t", minimum=0.0, maximum=timing.duration)
+    kinds = [kind for kind in EventKind if section.has(kind.value)]
+    if len(kinds) != 1:
+        raise section.error("(kind)", f"exactly one of {', '.join(EVENT_KINDS)}",
+                            [kind.value for kind in kinds] or "none")
+    kind, step = kinds[0], event_step(t, timing.dt)
+    body = section.section(kind.value)
+    if kind is EventKind.SLOT:
+        names = tuple(f.name for f in followers)
+        robot = body.string("robot", choices=names)
+        slot = Slot(body.number("distance", positive=True),
+                    math.radians(body.number("bearing_deg", minimum=-180.0, maximum=180.0)))
+        body.close()
+        section.close()
+        return _Stated(t, step, kind, section, slot=(robot, slot))
+    shape = Shape(body.string("kind", choices=tuple(s.value for s in Shape)))
+    spacing = body.number("spacing", default_spacing, positive=True)
+    body.close()
+    section.close()
+    return _Stated(t, step, kind, section, shape=(shape, spacing))
+
+
+def _assigned(event: _Stated, moving: dict[str, MovingSlot]) -> list[tuple[str, Slot]]:
+    """A shape event's slots: the shape's, assigned by least travel from the slots where they
+    are at the event's step."""
+    assert event.shape is not None
+    shape, spacing = event.shape
+    names = list(moving)
+    goals = shape_points(shape, len(names), spacing)
+    here = np.array([slot_point(moving[name].at(event.step)) for name in names])
+    taken = least_travel(here, goals)
+    return [(name, point_slot(float(goals[j, 0]), float(goals[j, 1])))
+            for name, j in zip(names, taken, strict=True)]
+
+
+def _extent(points: FloatArray) -> float:
+    """The farthest of ``points`` from the followed robot (m)."""
+    return float(np.max(np.hypot(points[:, 0], points[:, 1])))
+
+
+def _limits(section: Section, followers: tuple[FollowerSpec, ...],
+            stated: list[_Stated]) -> TransitionLimits:
+    """The ``transition:`` limits, defaulted from the robots (see the module)."""
+    distance_default = DEFAULT_RATE_SHARE * min(f.robot.limits.max_speed for f in followers)
+    distance_rate = section.number("distance_rate", distance_default, positive=True)
+    farthest = max([float(f.slot.distance) for f in followers]
+                   + [float(e.slot[1].distance) for e in stated if e.slot is not None]
+                   + [_extent(shape_points(e.shape[0], len(followers), e.shape[1]))
+                      for e in stated if e.shape is not None])
+    bearing_rate = math.radians(section.number(
+        "bearing_rate_deg", math.degrees(distance_rate / farthest), positive=True))
+    section.close()
+    return TransitionLimits(distance_rate, bearing_rate)

@@ -1,0 +1,120 @@
+"""A scenario's events and transition limits (scenario/events.py): resolved into each
+follower's slot plan, and refused naming the field when wrong."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+
+from fwds_bringup.scenario.events import EventKind, event_step
+from fwds_bringup.scenario.scenario import parse_scenario
+from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.reshape import SlotChange
+from fwds_kinematics.shapes import Shape, shape_points, slot_point
+
+DOCUMENT = {
+    "robots": {
+        "lead": {"initial": {"x": 0.0, "y": 0.0, "theta_deg": 0.0, "phi_deg": 0.0}},
+        "f1": {"follows": "lead", "initial": {"x": -1.0, "y": 1.0, "theta_deg": 0.0,
+                                              "phi_deg": 0.0}},
+        "f2": {"follows": "lead", "initial": {"x": -1.0, "y": -1.0, "theta_deg": 0.0,
+                                              "phi_deg": 0.0}},
+    },
+    "defaults": {"limits": {"max_speed": 2.5}},
+    "shape": {"kind": "triangle", "spacing": 2.0},
+    "leader_profile": {"kind": "straight", "speed": 1.0},
+    "controller": {"name": "front_point"},
+    "timing": {"dt": 0.01, "duration": 30.0},
+}
+
+
+def _scenario(events: object, transition: object = None) -> str:
+    document = yaml.safe_load(yaml.safe_dump(DOCUMENT))
+    document["events"] = events
+    if transition is not None:
+        document["transition"] = transition
+    return yaml.safe_dump(document)
+
+
+def _error(events: object, transition: object = None) -> ConfigError:
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario(_scenario(events, transition), "events.yaml")
+    return caught.value
+
+
+def test_a_slot_event_plans_one_followers_slot_from_its_step() -> None:
+    scenario = parse_scenario(_scenario([
+        {"t": 5.003, "slot": {"robot": "f2", "distance": 3.0, "bearing_deg": 10.0}}]), "s.yaml")
+    (event,) = scenario.events
+    assert (event.kind, event.step, event.followers) == (EventKind.SLOT, 501, ("f2",))
+    plans = scenario.formation.plans
+    assert plans[0] is None and plans[1] is not None
+    assert plans[1].changes == (SlotChange(501, Slot(3.0, math.radians(10.0))),)
+
+
+def test_a_shape_event_gives_every_follower_the_slot_nearest_it() -> None:
+    # A line abreast: f1 (triangle's left) takes the left place, f2 the right.
+    scenario = parse_scenario(_scenario([{"t": 2.0, "shape": {"kind": "line"}}]), "s.yaml")
+    (event,) = scenario.events
+    assert event.kind is EventKind.SHAPE and event.followers == ("f1", "f2")
+    line = shape_points(Shape.LINE, 2, 2.0)
+    for (_, slot), point in zip(event.slots, line, strict=True):
+        assert slot_point(slot) == pytest.approx(tuple(point))
+    # Swapped, they stay on their own sides: the least travel, not the order.
+    swapped = parse_scenario(_scenario([{"t": 1.0, "slot": {"robot": "f1", "distance": 2.0,
+                                                            "bearing_deg": 60.0}},
+                                        {"t": 9.0, "slot": {"robot": "f2", "distance": 2.0,
+                                                            "bearing_deg": -60.0}},
+                                        {"t": 20.0, "shape": {"kind": "line"}}]), "s.yaml")
+    _, _, shape = swapped.events
+    assert [slot_point(slot)[1] < 0 for _, slot in shape.slots] == [True, False]
+
+
+def test_transition_limits_default_to_a_share_of_the_slowest_top_speed() -> None:
+    scenario = parse_scenario(_scenario([{"t": 2.0, "slot": {"robot": "f1", "distance": 4.0,
+                                                             "bearing_deg": 0.0}}]), "s.yaml")
+    plan = scenario.formation.plans[0]
+    assert plan is not None
+    assert plan.limits.distance_rate == pytest.approx(0.2 * 2.5)
+    assert plan.limits.bearing_rate == pytest.approx(0.2 * 2.5 / 4.0)
+    given = parse_scenario(_scenario([{"t": 2.0, "shape": {"kind": "v"}}],
+                                     {"distance_rate": 0.3, "bearing_rate_deg": 12.0}), "s.yaml")
+    limits = given.formation.plans[0].limits  # type: ignore[union-attr]
+    assert (limits.distance_rate, limits.bearing_rate) == (0.3, pytest.approx(math.radians(12)))
+
+
+def test_without_events_there_are_no_plans() -> None:
+    scenario = parse_scenario(_scenario([]), "s.yaml")
+    assert scenario.events == () and scenario.formation.plans == ()
+
+
+@pytest.mark.parametrize(("events", "transition", "field", "allowed"), [
+    ([{"t": 5.0, "shape": {"kind": "v"}}, {"t": 4.0, "shape": {"kind": "line"}}], None,
+     "events[1].t", "in time order"),
+    ([{"t": 31.0, "shape": {"kind": "v"}}], None, "events[0].t", "<= 30"),
+    ([{"t": 1.0, "slot": {"robot": "lead", "distance": 2.0, "bearing_deg": 0.0}}], None,
+     "events[0].slot.robot", "one of f1, f2"),
+    ([{"t": 1.0, "slot": {"robot": "f1", "distance": -2.0, "bearing_deg": 0.0}}], None,
+     "events[0].slot.distance", "> 0"),
+    ([{"t": 1.0, "shape": {"kind": "v"}, "slot": {"robot": "f1"}}], None,
+     "events[0].(kind)", "exactly one of slot, shape"),
+    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape"),
+    ([{"t": 1.0, "shape": {"kind": "blob"}}], None, "events[0].shape.kind", "one of line"),
+    ([{"t": 1.0, "shape": {"kind": "v"}, "why": 1}], None, "events[0].why", "known keys"),
+    ([], {"distance_rate": 0.0}, "transition.distance_rate", "> 0"),
+    ([], {"speed": 1.0}, "transition.speed", "known keys"),
+    ({"t": 1.0}, None, "events", "a list"),
+])
+def test_a_bad_event_or_limit_is_refused_naming_the_field(
+        events: object, transition: object, field: str, allowed: str) -> None:
+    error = _error(events, transition)
+    assert error.field == field
+    assert allowed in error.allowed
+
+
+def test_an_event_takes_effect_at_the_first_step_at_or_after_its_time() -> None:
+    assert [event_step(t, 0.01) for t in (0.0, 0.3, 0.304, 10.0, 0.30000000001)] == [
+        0, 30, 31, 1000, 30]
