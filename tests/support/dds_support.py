@@ -39,11 +39,12 @@ def domain() -> int:
     return free_domain(participants=10)
 
 
-def start_run(scenario: Path, out: Path, *args: str,
-              env: dict[str, str] | None = None) -> subprocess.Popen[str]:
-    """``fwds run SCENARIO --out OUT --domain-id <free> ARGS`` as a child process."""
+def start_run(scenario: Path, out: Path, *args: str, env: dict[str, str] | None = None,
+              domain_id: int | None = None) -> subprocess.Popen[str]:
+    """``fwds run SCENARIO --out OUT --domain-id <free, or domain_id> ARGS`` as a child
+    process."""
     command = [sys.executable, "-m", "fwds_bringup.cli", "run", str(scenario), "--out", str(out),
-               "--domain-id", str(domain()), *args]
+               "--domain-id", str(domain() if domain_id is None else domain_id), *args]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env if env is not None else dict(os.environ), cwd=ROOT)
 

@@ -14,6 +14,7 @@ from fwds_bringup.verbs import (
     base_station,
     daemon,
     info,
+    param,
     recontrol,
     replay,
     report,
@@ -40,8 +41,8 @@ class Verb(Protocol):
 
 VERBS: dict[str, Verb] = {
     "sim": sim, "run": run, "base-station": base_station, "report": report, "info": info,
-    "recontrol": recontrol, "replay": replay, "reproduce": reproduce, "scenario": scenario,
-    "daemon": daemon,
+    "recontrol": recontrol, "replay": replay, "param": param, "reproduce": reproduce,
+    "scenario": scenario, "daemon": daemon,
 }
 """The verbs, in the order ``fwds --help`` lists them."""
 

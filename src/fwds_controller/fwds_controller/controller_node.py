@@ -47,12 +47,14 @@ from rclpy.event_handler import QoSRequestedDeadlineMissedInfo, SubscriptionEven
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from fwds_controller.live_slot import LiveSlot, read_limits, read_plan, read_slot
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
-from fwds_kinematics.formation import LeaderMotion, Slot
+from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.reshape import SlotPlan, TransitionLimits
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -71,7 +73,6 @@ from fwds_sim.ros.params import (
     POSITIVE,
     Common,
     Parameters,
-    Range,
     read_common,
     read_engine,
     read_robot,
@@ -145,6 +146,10 @@ class ControllerConfig:
     """The postures come through a link node."""
     prediction_horizon: float
     """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
+    transition: TransitionLimits
+    """How fast the slot moves to a new value."""
+    plan: SlotPlan | None
+    """The scenario's timeline of this follower's slot (None: none)."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What the follower does while its posture topic has a publisher it does not trust."""
     engine: Engine = DEFAULT_ENGINE
@@ -186,9 +191,9 @@ class ControllerConfig:
             raise p.error("leader", "a robot name other than this one's", leader)
         leader_wheelbase = p.number("leader_wheelbase", "the leader's wheelbase (m)", None,
                                     POSITIVE)
-        slot = Slot(p.number("slot.distance", "slot distance l (m), eq. (11)", None, POSITIVE),
-                    p.number("slot.bearing", "slot bearing varphi (rad), eq. (11)", None,
-                             Range(-math.pi, math.pi)))
+        slot = read_slot(p)
+        limits = read_limits(p, robot.limits.max_speed, float(slot.distance))
+        plan = read_plan(p, limits)
         controller = _read_controller(p)
         control_dt = p.number("control_dt", "lockstep: the law's period (s), a whole number "
                               "of dt (realtime: 1 / rate_hz is used)", common.dt, POSITIVE)
@@ -213,7 +218,8 @@ class ControllerConfig:
         p.reject_unknown()
         return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
                                 leader, leader_wheelbase, control_every, divergence,
-                                stale_timeout, max_decel, linked, horizon, conflict, engine)
+                                stale_timeout, max_decel, linked, horizon, limits, plan,
+                                conflict, engine)
 
 
 @dataclass(frozen=True)
@@ -239,6 +245,10 @@ class FollowerControllerNode(GuardedNode):
         self._lockstep = c.common.mode is RunMode.LOCKSTEP
         logger = self.get_logger()  # type: ignore[no-untyped-call]
         self._steps = stepper(c.engine, c.spec.robot, c.spec.controller, notice=logger.warning)
+        self._start_ns: int | None = None
+        """Realtime: when the run started (the step of a slot change counts from it)."""
+        self._slot = LiveSlot(self, c.spec.slot, c.transition, c.common.dt, c.plan,
+                              self._step_now)
         self._rejections = RejectionCounter(self)
         self._step = 0
         """Lockstep: the step k the controller waits for."""
@@ -374,6 +384,7 @@ class FollowerControllerNode(GuardedNode):
 
     def _on_start(self, start: Header) -> None:
         if not self._lockstep:
+            self._start_ns = clock_ns(self.get_clock())
             self.create_timer(self.config.common.period, self._tick)
         elif self._held_inputs is not None:
             self._lockstep_answer(self._held_inputs)
@@ -403,6 +414,7 @@ class FollowerControllerNode(GuardedNode):
             return
         self._held_inputs = None
         c = self.config
+        self._slot.apply_due(self._step)
         stale, age = False, 0.0  # without a link, step k answers the posture stamped t_k
         held = self._held()
         if inputs.leader is None:  # over a link
@@ -429,6 +441,7 @@ class FollowerControllerNode(GuardedNode):
             return
         c = self.config
         stamp_ns, posture = self._state
+        self._slot.apply_due(self._step_now())
         now_ns = clock_ns(self.get_clock())
         stale = self._deadline_missed or self._leader.stale(now_ns,
                                                             round(c.stale_timeout * NS_PER_S))
@@ -455,10 +468,21 @@ class FollowerControllerNode(GuardedNode):
 
     def _control(self, motion: LeaderMotion, posture: Posture) -> None:
         c = self.config
+        spec = dataclasses.replace(c.spec, slot=self._slot.at(self._step_now()))
         if self._memory is None:
-            self._memory = self._steps.start(c.spec, motion, posture)
+            self._memory = self._steps.start(spec, motion, posture)
         self._command, self._memory, self._report = self._steps.control(
-            c.spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
+            spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
+
+    def _step_now(self) -> int:
+        """The step the controller is at: lockstep, the one it answers; realtime, the wall
+        time since the start in steps (0 before it)."""
+        if self._lockstep:
+            return self._step
+        if self._start_ns is None:
+            return 0
+        return round((clock_ns(self.get_clock()) - self._start_ns)
+                     / (self.config.common.dt * NS_PER_S))
 
     def _held(self) -> bool:
         """Whether to hold still: the leader's posture topic has a publisher the follower

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -27,9 +28,11 @@ from fwds_bringup.analysis.figures import (
     write_run_figures,
     write_steering,
 )
+from fwds_bringup.analysis.pipeline import write_all
 from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.analysis.series import RunData
 from fwds_bringup.bag.batch_writer import write_sim_bag
+from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.batch import InitialState, Timing, simulate
@@ -233,3 +236,22 @@ def test_with_another_thread_running_the_runs_pngs_are_drawn_without_forking(
         other.join()
     assert [p.name for p in paths] == list(figures.RUN_FIGURES)
     assert all(p.read_bytes().startswith(PNG_SIGNATURE) for p in paths)
+
+
+def test_the_time_panels_mark_each_event_of_the_scenario_and_none_without(
+        run: RunData, tmp_path: Path) -> None:
+    document = yaml.safe_load(resolve("reshape").read_text(encoding="utf-8"))
+    document["timing"]["duration"] = 12.0
+    document["events"] = document["events"][:1]
+    scenario = parse_scenario(yaml.safe_dump(document), "reshape (12 s)")
+    write_all(scenario, simulate(scenario.formation, scenario.initial, scenario.timing),
+              tmp_path, figures=False)
+    reshaped = read_run(tmp_path / "bag")
+    for draw in (figures.velocities_figure, figures.heading_error_figure,
+                 figures.position_error_figure, figures.steering_figure):
+        (axes,) = draw(reshaped).axes
+        lines = _lines(axes, f"{figures.EVENT_GID}:shape")
+        assert [float(np.asarray(line.get_xdata())[0]) for line in lines] == [10.0], draw.__name__
+        (bare,) = draw(run).axes
+        assert not [line for line in bare.get_lines()
+                    if str(line.get_gid()).startswith(figures.EVENT_GID)]

@@ -67,7 +67,7 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
         "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
         "divergence_distance", "stale_timeout", "max_decel", "link", "prediction_horizon",
-        "leader_conflict", "engine"}
+        "leader_conflict", "engine", "transition.distance_rate", "transition.bearing_rate"}
     assert set(nodes["car_leader"].parameters) == car
     assert set(nodes[LEADER_NODE].parameters) == driver
     assert set(nodes["controller_follower2"].parameters) == controller

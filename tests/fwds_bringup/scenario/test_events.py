@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from fwds_bringup.scenario.events import EventKind, event_step
-from fwds_bringup.scenario.scenario import parse_scenario
+from fwds_bringup.scenario.scenario import load_scenario, parse_scenario
+from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.reshape import SlotChange
@@ -118,3 +119,10 @@ def test_a_bad_event_or_limit_is_refused_naming_the_field(
 def test_an_event_takes_effect_at_the_first_step_at_or_after_its_time() -> None:
     assert [event_step(t, 0.01) for t in (0.0, 0.3, 0.304, 10.0, 0.30000000001)] == [
         0, 30, 31, 1000, 30]
+
+
+def test_a_scenario_cut_short_keeps_only_the_events_before_its_end() -> None:
+    scenario = load_scenario(resolve("reshape"))
+    assert [event.t for event in scenario.events] == [10.0, 22.0, 30.0]
+    assert [event.t for event in scenario.with_duration(25.0).events] == [10.0, 22.0]
+    assert scenario.with_duration(5.0).formation.plans == ()

@@ -15,6 +15,7 @@ from fwds_bringup.cli import EXIT_BAD_INPUT, main
 from fwds_bringup.scenario.generate import WHEELBASE, Profile, new_scenario
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_bringup.verbs.scenario import PROFILES, SHAPES
+from fwds_kinematics.compiled.engine import Engine, run
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.formation import target_point
 from fwds_kinematics.shapes import Shape, shape_points
@@ -72,3 +73,12 @@ def test_the_verb_writes_a_scenario_and_refuses_to_overwrite_one(
 def test_the_verbs_choices_are_the_enums_values() -> None:
     assert tuple(s.value for s in Shape) == SHAPES
     assert tuple(p.value for p in Profile) == PROFILES
+
+
+@pytest.mark.parametrize("shape", list(Shape))
+def test_twelve_followers_of_every_shape_converge(shape: Shape) -> None:
+    scenario = parse_scenario(new_scenario(12, shape, 2.0, seed=5), "generated")
+    result = run(Engine.NUMBA, scenario.formation, scenario.initial, scenario.timing)
+    for follower in result.followers:
+        assert not follower.diverged.any(), follower.car.name
+        assert follower.position_error[-1] < scenario.convergence_threshold, follower.car.name

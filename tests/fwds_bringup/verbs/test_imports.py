@@ -68,7 +68,7 @@ def test_scenario_list_loads_no_analysis_matplotlib_scipy_nor_rclpy() -> None:
     modules = _modules(["scenario", "list"])
     assert not {m for m in modules if m.startswith("fwds_bringup.analysis")}
     assert {m.split(".")[0] for m in modules}.isdisjoint({"matplotlib", "scipy", "rclpy"})
-    assert "fwds_bringup.scenario.scenario" in modules  # it did list the scenarios
+    assert "fwds_bringup.scenario.shipped" in modules  # it did list the scenarios
 
 
 def test_info_on_a_bag_loads_neither_numpy_matplotlib_nor_rosbags(tmp_path: Path) -> None:

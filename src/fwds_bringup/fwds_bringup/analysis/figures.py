@@ -52,6 +52,8 @@ JAM_ANGLE_GID = "jam-angle"
 SATURATED_GID = "saturated"
 FRAME_SWITCH_GID = "frame-switch"
 JAM_GID = "jam"
+EVENT_GID = "event"
+"""The vertical lines of the time panels at the scenario's events (``event:<kind>``)."""
 
 FOOTPRINTS = 5
 """Car footprints drawn along each trajectory, evenly spaced in samples (start and end)."""
@@ -179,6 +181,21 @@ def trajectories_figure(run: RunData) -> Figure:
     return figure
 
 
+def _event_lines(axes: Axes, run: RunData) -> None:
+    """A vertical line at each event of the scenario the bag carries, named by its kind."""
+    scenario = run.scenario
+    if scenario is None:
+        return
+    for k, event in enumerate(scenario.events):
+        t = event.step * scenario.timing.dt
+        axes.axvline(t, color="0.35", linestyle=(0, (4, 2)), linewidth=0.9,
+                     gid=f"{EVENT_GID}:{event.kind.value}",
+                     label="events" if k == 0 else "_nolegend_")
+        axes.annotate(event.kind.value, (t, 1.0), xycoords=("data", "axes fraction"),
+                      xytext=(2, -2), textcoords="offset points", va="top",
+                      fontsize="x-small", color="0.35")
+
+
 def velocities_figure(run: RunData) -> Figure:
     """Figure 4b: the front-point speed V (m/s) of the leader (dashed) and the followers."""
     figure, axes = _single("Front-point speeds", "time (s)", "speed V (m/s)")
@@ -189,6 +206,7 @@ def velocities_figure(run: RunData) -> Figure:
     for name in run.followers:
         robot = run.robots[name]
         axes.plot(robot.time, robot.speed, color=colours[name], label=name)
+    _event_lines(axes, run)
     _legend(axes)
     return figure
 
@@ -201,6 +219,7 @@ def position_error_figure(run: RunData, threshold: float = DEFAULT_THRESHOLD) ->
         axes.plot(series.time, series.position_error, color=colours[name], label=name)
     axes.axhline(threshold, color="0.5", linestyle="--", linewidth=1.0,
                  label=f"threshold {threshold:g} m")
+    _event_lines(axes, run)
     _legend(axes)
     return figure
 
@@ -212,6 +231,7 @@ def heading_error_figure(run: RunData) -> Figure:
     for name, series in run.followers.items():
         axes.plot(series.time, np.rad2deg(series.heading_error), color=colours[name],
                   label=name)
+    _event_lines(axes, run)
     _legend(axes)
     return figure
 
@@ -251,6 +271,7 @@ def _draw_steering(axes: Axes, run: RunData) -> None:
         axes.axhline(sign * 90.0, color="tab:red", linestyle="--", linewidth=1.0,
                      gid=RIGHT_ANGLE_GID, label="±90°" if sign > 0 else "_nolegend_")
     _limit_lines(axes, run)
+    _event_lines(axes, run)
     for name, series in run.followers.items():
         colour = colours[name]
         for k, (start, end) in enumerate(held_intervals(series.time, series.saturated)):

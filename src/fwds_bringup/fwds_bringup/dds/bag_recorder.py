@@ -46,6 +46,7 @@ from fwds_sim.ros.origin import (
     utc_now,
 )
 from fwds_sim.ros.qos import PROFILES
+from fwds_sim.wire.contract import PARAMETER_EVENTS_TOPIC
 from fwds_sim.wire.origin import PublisherNote
 from fwds_sim.wire.time import NS_PER_S
 
@@ -211,8 +212,10 @@ class BagRecorder:
             self._foreign_log_time = foreign_log_time or log_time
             self.subscriptions = {topic.name: self._subscribe(topic, (trusted or {}).get(
                 topic.name)) for topic in topics}
+            # Every node publishes parameter events (this one too): no run's authority.
             self._publishers = None if expected_publishers is None else PublisherLog(
-                self.node, [topic.name for topic in topics], expected_publishers,
+                self.node, [topic.name for topic in topics
+                            if topic.name != PARAMETER_EVENTS_TOPIC], expected_publishers,
                 self._matched)
             self._writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
             for key, value in (custom_data or {}).items():

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fwds_kinematics.errors import FwdsError
+from fwds_kinematics.errors import ConfigError, FwdsError
 
 
 class RunError(FwdsError):
@@ -39,3 +39,13 @@ class ChildExitedError(RunError):
 
 class RecontrolFailedError(RunError):
     """The controller did not answer a step in time, or the gate did not open."""
+
+
+class ParameterRefusedError(ConfigError):
+    """A running node refused a parameter's value (``fwds param set``: exit code 2, as bad
+    input): ``reason`` is the node's own."""
+
+    def __init__(self, node: str, name: str, value: str, reason: str) -> None:
+        super().__init__(node, name, f"a value the node accepts (it says: "
+                         f"{reason or 'no reason given'})", value)
+        self.reason = reason

@@ -26,6 +26,8 @@ from fwds_sim.wire.contract import (
     MARKER_ARRAY_TYPE,
     MARKERS_TOPIC,
     ODOMETRY_TYPE,
+    PARAMETER_EVENT_TYPE,
+    PARAMETER_EVENTS_TOPIC,
     READY_TOPIC,
     START_TOPIC,
     STRING_TYPE,
@@ -50,7 +52,7 @@ LEADER_NODE = "leader_driver"
 """The one leader driver's node name."""
 
 
-ParamValue = bool | int | float | str | list[str] | list[float]
+ParamValue = bool | int | float | str | list[str] | list[float] | list[int]
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,7 @@ def robot_names(scenario: Scenario) -> tuple[str, ...]:
 
 def topics(scenario: Scenario) -> tuple[Topic, ...]:
     """Every topic of a run of ``scenario``: the contract's (with both sides of each impaired
-    link), ``/clock`` and the start gate's."""
+    link), ``/clock``, ``/parameter_events`` and the start gate's."""
     per_robot = [Topic(make(robot), msgtype, QosKind.DATA)
                  for robot in robot_names(scenario)
                  for make, msgtype in ((odom_topic, ODOMETRY_TYPE),
@@ -139,6 +141,7 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
             Topic(MARKERS_TOPIC, MARKER_ARRAY_TYPE, QosKind.DATA),
             Topic(CLOCK_TOPIC, CLOCK_TYPE, QosKind.CLOCK),
+            Topic(PARAMETER_EVENTS_TOPIC, PARAMETER_EVENT_TYPE, QosKind.DATA),
             Topic(READY_TOPIC, STRING_TYPE, QosKind.GATE),
             Topic(START_TOPIC, HEADER_TYPE, QosKind.GATE))
 

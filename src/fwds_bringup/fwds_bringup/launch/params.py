@@ -41,6 +41,7 @@ from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
 from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec
+from fwds_kinematics.reshape import SlotPlan
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire.contract import RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, RealtimeQos
@@ -209,6 +210,9 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "leader_wheelbase": float(leader.robot.wheelbase),
         "slot.distance": float(f.slot.distance),
         "slot.bearing": float(f.slot.bearing),
+        "transition.distance_rate": float(scenario.transition.distance_rate),
+        "transition.bearing_rate": float(scenario.transition.bearing_rate),
+        **_plan(plan),
         **_controller(f),
         "control_dt": float(control_dt),
         "divergence_distance": float(timing.divergence_distance),
@@ -218,8 +222,19 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "prediction_horizon": float(scenario.links.prediction_horizon),
         "leader_conflict": scenario.leader_conflict.value,
         "engine": engine.value,
-    }) for f in formation.followers]
+    }) for f, plan in zip(formation.followers, formation.plans or (None,) * len(
+        formation.followers), strict=True)]
     return (*cars, driver, *links, *controllers)
+
+
+def _plan(plan: SlotPlan | None) -> dict[str, ParamValue]:
+    """A follower's timeline of slots as its controller's ``events.*`` arrays (none without
+    one: an empty list would reach the node as unset)."""
+    if plan is None or not plan.changes:
+        return {}
+    return {"events.steps": [change.step for change in plan.changes],
+            "events.distances": [float(change.slot.distance) for change in plan.changes],
+            "events.bearings": [float(change.slot.bearing) for change in plan.changes]}
 
 
 class _Text(str):

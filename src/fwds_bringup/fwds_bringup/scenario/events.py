@@ -88,11 +88,20 @@ def event_step(t: float, dt: float) -> int:
     return max(0, math.ceil(t / dt - STEP_TOLERANCE))
 
 
+@dataclass(frozen=True)
+class Timeline:
+    """A scenario's events (resolved, in time order), one slot plan per follower (None where
+    no event touches it; no plans at all without events), and the transition limits (which a
+    slot set while a run goes on keeps to as well)."""
+
+    events: tuple[Event, ...]
+    plans: tuple[SlotPlan | None, ...]
+    limits: TransitionLimits
+
+
 def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
-                 default_spacing: float) -> tuple[tuple[Event, ...], tuple[SlotPlan | None, ...]]:
-    """The ``events:`` and ``transition:`` of the scenario ``root``: the events (resolved,
-    in time order) and one slot plan per follower (None where no event touches it; no plans
-    at all without events)."""
+                 default_spacing: float) -> Timeline:
+    """The ``events:`` and ``transition:`` of the scenario ``root``."""
     sections = [Section(root.source, f"events[{i}]", item)
                 for i, item in enumerate(root.sequence("events", []))]
     stated = [_stated(section, followers, timing, default_spacing) for section in sections]
@@ -102,7 +111,7 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
                                       f"({before.t:g} s): events in time order", after.t)
     limits = _limits(root.section("transition", {}), followers, stated)
     if not stated:
-        return (), ()
+        return Timeline((), (), limits)
     moving = {f.name: MovingSlot(f.slot, limits, timing.dt) for f in followers}
     changes: dict[str, list[SlotChange]] = {f.name: [] for f in followers}
     events = []
@@ -114,7 +123,7 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
         events.append(Event(event.t, event.step, event.kind, tuple(slots)))
     plans = tuple(SlotPlan(tuple(changes[f.name]), limits) if changes[f.name] else None
                   for f in followers)
-    return tuple(events), plans
+    return Timeline(tuple(events), plans, limits)
 
 
 def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timing,

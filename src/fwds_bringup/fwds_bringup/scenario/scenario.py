@@ -66,6 +66,7 @@ from fwds_kinematics.leader import (
 )
 from fwds_kinematics.link import Links
 from fwds_kinematics.reference import ReferenceKind
+from fwds_kinematics.reshape import TransitionLimits
 from fwds_kinematics.shapes import Shape, shape_slots
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.wire.contract import ROS_NAME
@@ -95,11 +96,13 @@ class Scenario:
     text: str
     links: Links
     """The followers' leader-posture and command links (perfect unless ``links:`` says)."""
+    events: tuple[Event, ...]
+    """The ``events:`` timeline, resolved (its slot plans are the formation's)."""
+    transition: TransitionLimits
+    """How fast a slot moves to a new value (``transition:``, defaulted from the robots)."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What followers do while the leader posture has a publisher besides the leader's
     driver (over DDS; docs/security.md)."""
-    events: tuple[Event, ...] = ()
-    """The ``events:`` timeline, resolved (its slot plans are the formation's)."""
 
     def with_controller(self, controller: ControllerSpec, follower: str | None = None
                         ) -> Scenario:
@@ -114,9 +117,12 @@ class Scenario:
         return self._rewritten(document)
 
     def with_duration(self, duration: float) -> Scenario:
-        """The same scenario run for ``duration`` (s)."""
+        """The same scenario run for ``duration`` (s), without the events after its end."""
         document = yaml.safe_load(self.text)
         document["timing"]["duration"] = duration
+        if "events" in document:
+            document["events"] = [event for event in document["events"]
+                                  if event["t"] <= duration]
         return self._rewritten(document)
 
     def _rewritten(self, document: dict[str, Any]) -> Scenario:
@@ -180,7 +186,7 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     spacing = _spacing_default(leader[1], specs)
     if shape is not None:
         spacing = shape.number("spacing", spacing, positive=True)
-    events, plans = parse_events(root, specs, timing, spacing)
+    timeline = parse_events(root, specs, timing, spacing)
     rates_section = root.section("realtime", {})
     rates = Rates(rates_section.number("car_rate_hz", 100.0, positive=True),
                   rates_section.number("controller_rate_hz", 50.0, positive=True))
@@ -191,10 +197,11 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
                                                  choices=tuple(p.value for p in ConflictPolicy)))
     root.close()
     leader_name, leader_robot, leader_initial = leader
-    formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs, plans)
+    formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs,
+                          timeline.plans)
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
-                    text, links, leader_conflict, events)
+                    text, links, timeline.events, timeline.limits, leader_conflict)
 
 
 BUILTIN_ROBOT = RobotParams(ModelKind.FWDS, wheelbase=0.5, wheel_radius=0.05, limits=Limits())

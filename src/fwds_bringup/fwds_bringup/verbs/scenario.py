@@ -68,7 +68,8 @@ def summary(description: str, width: int) -> str:
 
 
 def list_shipped(_: argparse.Namespace) -> int:
-    from fwds_bringup.scenario.scenario import load_scenario
+    import yaml
+
     from fwds_bringup.scenario.shipped import resolve, shipped_names
 
     names = shipped_names()
@@ -76,8 +77,9 @@ def list_shipped(_: argparse.Namespace) -> int:
     # At least 20 characters of description, however narrow the terminal.
     room = max(shutil.get_terminal_size((_WIDTH, 24)).columns - name_width - 2, 20)
     for name in names:
-        line = f"{name:<{name_width}}  {summary(load_scenario(resolve(name)).description, room)}"
-        print(line.rstrip())
+        # The description alone (the tests validate every shipped scenario whole).
+        description = yaml.safe_load(resolve(name).read_text(encoding="utf-8"))["description"]
+        print(f"{name:<{name_width}}  {summary(description, room)}".rstrip())
     return EXIT_OK
 
 

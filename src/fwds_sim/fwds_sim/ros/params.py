@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TypeGuard
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -90,16 +90,24 @@ class Parameters:
         """The error for parameter ``name``."""
         return ConfigError(self._node.get_name(), name, allowed, found)
 
-    def _value(self, name: str, description: str, default: object, allowed: str) -> object:
-        """Declare ``name`` and return its value (``None``: not set, nor defaulted)."""
+    def _value(self, name: str, description: str, default: object, allowed: str,
+               live: Range | None = None) -> object:
+        """Declare ``name`` and return its value (``None``: not set, nor defaulted); read-only
+        unless ``live`` gives the range it may be set to while the node runs (a closed finite
+        range is also the descriptor's, which ``ros2 param describe`` shows)."""
         descriptor = ParameterDescriptor(description=description,
                                          additional_constraints=allowed,
-                                         dynamic_typing=True, read_only=True)
+                                         dynamic_typing=True, read_only=live is None)
+        if (live is not None and math.isfinite(live.low) and math.isfinite(live.high)
+                and not (live.low_open or live.high_open)):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=live.low, to_value=live.high, step=0.0)]
         self._declared.append(name)
         return self._node.declare_parameter(name, default, descriptor).value
 
-    def _declare(self, name: str, description: str, default: object, allowed: str) -> object:
-        value = self._value(name, description, default, allowed)
+    def _declare(self, name: str, description: str, default: object, allowed: str,
+                 live: Range | None = None) -> object:
+        value = self._value(name, description, default, allowed, live)
         if value is None:
             raise self.error(name, f"{allowed} (required)", None)
         return value
@@ -117,16 +125,25 @@ class Parameters:
         return value
 
     def number(self, name: str, description: str, default: float | None = None,
-               valid: Range = ANY, *, infinite: bool = False) -> float:
-        """A float in ``valid``; infinities only when ``infinite``."""
+               valid: Range = ANY, *, infinite: bool = False, live: bool = False) -> float:
+        """A float in ``valid``; infinities only when ``infinite``; settable while the node
+        runs when ``live`` (the node checks such a value with :func:`checked_number`)."""
         allowed = valid.describe(infinite)
-        value = self._declare(name, description, default, allowed)
-        if not _is_number(value):
-            raise self.error(name, allowed, value)
-        number = float(value)
-        if math.isnan(number) or (math.isinf(number) and not infinite) or number not in valid:
+        value = self._declare(name, description, default, allowed, valid if live else None)
+        number = checked_number(value, valid, infinite)
+        if number is None:
             raise self.error(name, allowed, value)
         return number
+
+    def integers(self, name: str, description: str, *, minimum: int = 0,
+                 default: Sequence[int] = ()) -> tuple[int, ...]:
+        """An array of integers, each >= ``minimum`` (an empty one may come as unset)."""
+        allowed = f"an array of integers, each >= {minimum}"
+        value = self._declare_array(name, description, default, allowed)
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v >= minimum
+                   for v in value):
+            raise self.error(name, allowed, value)
+        return tuple(int(v) for v in value)  # type: ignore[call-overload]
 
     def integer(self, name: str, description: str, default: int | None = None, *,
                 minimum: int = 0) -> int:
@@ -188,6 +205,17 @@ class Parameters:
         if unknown:
             raise self.error(unknown[0], "one of the declared parameters "
                              + ", ".join(sorted(self._declared)), overrides[unknown[0]].value)
+
+
+def checked_number(value: object, valid: Range, infinite: bool = False) -> float | None:
+    """``value`` as a float if it is a number in ``valid`` (infinities only when ``infinite``),
+    else None."""
+    if not _is_number(value):
+        return None
+    number = float(value)
+    if math.isnan(number) or (math.isinf(number) and not infinite) or number not in valid:
+        return None
+    return number
 
 
 def _is_number(value: object) -> TypeGuard[int | float]:

@@ -34,6 +34,7 @@ MARKER_ARRAY_TYPE = "visualization_msgs/msg/MarkerArray"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 HEADER_TYPE = "std_msgs/msg/Header"
 STRING_TYPE = "std_msgs/msg/String"
+PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 
 STAMP_OFFSET = {ODOMETRY_TYPE: 4, JOINT_STATE_TYPE: 4, DIAGNOSTIC_ARRAY_TYPE: 4, HEADER_TYPE: 4,
                 CLOCK_TYPE: 4}
@@ -45,6 +46,9 @@ LEADER_POSTURE_TOPIC = "/formation/leader_posture"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 MARKERS_TOPIC = "/formation/markers"
 CLOCK_TOPIC = "/clock"
+PARAMETER_EVENTS_TOPIC = "/parameter_events"
+"""rcl_interfaces/ParameterEvent: every rclpy node's, on each parameter it declares or sets
+(a slot set while running, docs/dds_stack.md); recorded, outside the run's publisher census."""
 READY_TOPIC = "/fwds/ready"
 """std_msgs/String: a node's name, once its publishers have matched (docs/dds_stack.md)."""
 START_TOPIC = "/fwds/start"

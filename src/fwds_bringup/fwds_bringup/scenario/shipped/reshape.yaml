@@ -1,0 +1,37 @@
+name: reshape
+description: >
+  Three FWDS followers pass a gap in file: the leader drives straight at 1 m/s, then a gentle
+  left curve; the triangle behind it becomes a column at 10 s, and the third follower's slot
+  moves out at 22 s before the formation takes its triangle again at 30 s. Every change moves
+  the slots within the transition limits, each follower to the new slot nearest it.
+defaults:
+  model: fwds
+  wheelbase: 0.5
+  wheel_radius: 0.05
+  limits: {max_speed: 3.0, max_steer_rate: 3.0, max_steer_deg: 89.0}
+robots:
+  leader:
+    initial: {x: 0.0, y: 0.0, theta_deg: 0.0, phi_deg: 0.0}
+  follower1:
+    follows: leader
+    initial: {x: -1.8, y: 1.0, theta_deg: -10.0, phi_deg: 0.0}
+  follower2:
+    follows: leader
+    initial: {x: -1.8, y: -1.0, theta_deg: 10.0, phi_deg: 0.0}
+  follower3:
+    follows: leader
+    initial: {x: -3.4, y: 1.8, theta_deg: 0.0, phi_deg: 0.0}
+shape: {kind: triangle, spacing: 2.0}
+transition: {distance_rate: 0.5, bearing_rate_deg: 15.0}
+events:
+  - {t: 10.0, shape: {kind: column}}
+  - {t: 22.0, slot: {robot: follower3, distance: 5.0, bearing_deg: 20.0}}
+  - {t: 30.0, shape: {kind: triangle}}
+leader_profile:
+  - {kind: straight, speed: 1.0, duration: 18.0}
+  - {kind: circle, speed: 1.0, radius: 15.0, turn: left}
+controller:
+  name: front_point
+timing: {dt: 0.01, duration: 45.0}
+realtime: {car_rate_hz: 100, controller_rate_hz: 50}
+convergence_threshold: 0.05
