@@ -28,8 +28,8 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/*/resource/* $(ROOT)/src/*/*/__init__.py \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
-.PHONY: setup system-packages demo test test-fast bench reproduction links-study cli-doc clean \
-	distclean
+.PHONY: setup system-packages demo test test-fast bench reproduction links-study cli-doc \
+	scenario-figures clean distclean
 
 setup: $(BUILD_STAMP) $(KERNEL_STAMP)
 
@@ -106,6 +106,15 @@ bench: setup
 # the checked-in page is what this makes).
 reproduction: setup
 	cd "$(ROOT)" && ./fwds reproduce
+
+# The shipped reshape scenario's trajectories and position errors, which README.md and
+# docs/scenarios.md show.
+scenario-figures: setup
+	cd "$(ROOT)" && tmp="$$(mktemp -d)" && ./fwds sim reshape --out "$$tmp/run" >/dev/null && \
+	  mkdir -p docs/figures && \
+	  cp "$$tmp/run/fig4a_trajectories.png" docs/figures/reshape_trajectories.png && \
+	  cp "$$tmp/run/fig4c_position_error.png" docs/figures/reshape_position_error.png && \
+	  rm -rf "$$tmp"
 
 # docs/cli.md from the parser and the verbs' docstrings (a test checks the checked-in page is
 # what this makes).
