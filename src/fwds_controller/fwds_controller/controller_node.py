@@ -47,7 +47,14 @@ from rclpy.event_handler import QoSRequestedDeadlineMissedInfo, SubscriptionEven
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from fwds_controller.live_slot import LiveSlot, read_limits, read_plan, read_slot
+from fwds_controller.live import (
+    LiveGains,
+    LiveSlot,
+    read_limits,
+    read_plan,
+    read_retunes,
+    read_slot,
+)
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
@@ -55,6 +62,7 @@ from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import SlotPlan, TransitionLimits
+from fwds_kinematics.retune import GainChange
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -123,8 +131,8 @@ def _read_controller(p: Parameters) -> ControllerSpec:
         "reference", "reference the law tracks: feasible (virtual trailer) or eq11",
         law.default_reference.value, choices=[kind.value for kind in ReferenceKind]))
     defaults = law.gains_type()
-    gains = {f.name: p.number(f"gains.{f.name}", f"{name.value} gain {f.name}",
-                              getattr(defaults, f.name), POSITIVE)
+    gains = {f.name: p.number(f"gains.{f.name}", f"{name.value} gain {f.name}; may be set "
+                              "while running", getattr(defaults, f.name), POSITIVE, live=True)
              for f in dataclasses.fields(defaults)}
     return ControllerSpec(name, law.gains_type(**gains), reference)
 
@@ -150,6 +158,8 @@ class ControllerConfig:
     """How fast the slot moves to a new value."""
     plan: SlotPlan | None
     """The scenario's timeline of this follower's slot (None: none)."""
+    retunes: tuple[GainChange, ...]
+    """The scenario's timeline of this follower's gains."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What the follower does while its posture topic has a publisher it does not trust."""
     engine: Engine = DEFAULT_ENGINE
@@ -195,6 +205,7 @@ class ControllerConfig:
         limits = read_limits(p, robot.limits.max_speed, float(slot.distance))
         plan = read_plan(p, limits)
         controller = _read_controller(p)
+        retunes = read_retunes(p, controller)
         control_dt = p.number("control_dt", "lockstep: the law's period (s), a whole number "
                               "of dt (realtime: 1 / rate_hz is used)", common.dt, POSITIVE)
         ratio = control_dt / common.dt
@@ -219,7 +230,7 @@ class ControllerConfig:
         return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
                                 leader, leader_wheelbase, control_every, divergence,
                                 stale_timeout, max_decel, linked, horizon, limits, plan,
-                                conflict, engine)
+                                retunes, conflict, engine)
 
 
 @dataclass(frozen=True)
@@ -249,6 +260,7 @@ class FollowerControllerNode(GuardedNode):
         """Realtime: when the run started (the step of a slot change counts from it)."""
         self._slot = LiveSlot(self, c.spec.slot, c.transition, c.common.dt, c.plan,
                               self._step_now)
+        self._gains = LiveGains(self, c.spec.controller, c.retunes)
         self._rejections = RejectionCounter(self)
         self._step = 0
         """Lockstep: the step k the controller waits for."""
@@ -414,7 +426,7 @@ class FollowerControllerNode(GuardedNode):
             return
         self._held_inputs = None
         c = self.config
-        self._slot.apply_due(self._step)
+        self._apply_due(self._step)
         stale, age = False, 0.0  # without a link, step k answers the posture stamped t_k
         held = self._held()
         if inputs.leader is None:  # over a link
@@ -441,7 +453,7 @@ class FollowerControllerNode(GuardedNode):
             return
         c = self.config
         stamp_ns, posture = self._state
-        self._slot.apply_due(self._step_now())
+        self._apply_due(self._step_now())
         now_ns = clock_ns(self.get_clock())
         stale = self._deadline_missed or self._leader.stale(now_ns,
                                                             round(c.stale_timeout * NS_PER_S))
@@ -468,11 +480,17 @@ class FollowerControllerNode(GuardedNode):
 
     def _control(self, motion: LeaderMotion, posture: Posture) -> None:
         c = self.config
-        spec = dataclasses.replace(c.spec, slot=self._slot.at(self._step_now()))
+        spec = dataclasses.replace(c.spec, slot=self._slot.at(self._step_now()),
+                                   controller=self._gains.controller)
         if self._memory is None:
             self._memory = self._steps.start(spec, motion, posture)
         self._command, self._memory, self._report = self._steps.control(
             spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
+
+    def _apply_due(self, step: int) -> None:
+        """The timeline's changes due by ``step``, as parameter sets."""
+        self._slot.apply_due(step)
+        self._gains.apply_due(step)
 
     def _step_now(self) -> int:
         """The step the controller is at: lockstep, the one it answers; realtime, the wall

@@ -29,6 +29,7 @@ import numpy as np
 
 from fwds_kinematics.arrays import BoolArray, FloatArray
 from fwds_kinematics.follower import (
+    ControllerSpec,
     FollowerMemory,
     FollowerReport,
     FollowerSpec,
@@ -50,6 +51,7 @@ from fwds_kinematics.link import COMMAND_STREAMS, Delivery, Links, LinkSpec
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.reshape import SlotPlan, plan_table
+from fwds_kinematics.retune import GainChange, controller_at, controllers_by_step
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -71,11 +73,21 @@ class Formation:
     leader: LeaderSpec
     followers: tuple[FollowerSpec, ...]
     plans: tuple[SlotPlan | None, ...] = ()
+    retunes: tuple[tuple[GainChange, ...], ...] = ()
+    """If any, one per follower: its gain changes, in step order (:mod:`.retune`)."""
 
     def __post_init__(self) -> None:
-        if self.plans and len(self.plans) != len(self.followers):
-            raise ValueError(f"Formation.plans: one per follower ({len(self.followers)}), "
-                             f"got {len(self.plans)}")
+        for name in ("plans", "retunes"):
+            given = getattr(self, name)
+            if given and len(given) != len(self.followers):
+                raise ValueError(f"Formation.{name}: one per follower "
+                                 f"({len(self.followers)}), got {len(given)}")
+
+    def controller_schedules(self) -> list[list[tuple[int, ControllerSpec]]]:
+        """Each follower's controller by step (:func:`controllers_by_step`)."""
+        retunes = self.retunes or ((),) * len(self.followers)
+        return [controllers_by_step(spec.controller, changes)
+                for spec, changes in zip(self.followers, retunes, strict=True)]
 
     def slot_tables(self, steps: int, dt: float) -> list[FloatArray | None]:
         """Each follower's slot at every step (:func:`plan_table`), None where it holds."""
@@ -224,9 +236,10 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
         *(np.shape(f.slot.distance) for f in formation.followers),
         *(np.shape(f.slot.bearing) for f in formation.followers),
     )
-    if formation.plans and shape:
+    if (formation.plans or formation.retunes) and shape:
         raise ValueError(f"a formation whose slots move runs one scenario, not a batch {shape}")
     tables = formation.slot_tables(timing.steps, timing.dt)
+    schedules = formation.controller_schedules()
     samples = timing.steps + 1
     lead_rec = _Recorder(samples, shape)
     follow_recs = [_Recorder(samples, shape) for _ in formation.followers]
@@ -258,6 +271,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             table = tables[i]
             if table is not None:
                 spec = dataclasses.replace(spec, slot=Slot(*map(float, table[k])))
+            if len(schedules[i]) > 1:
+                spec = dataclasses.replace(spec, controller=controller_at(schedules[i], k))
             rec, view = follow_recs[i], views.get(i)
             if view is None:
                 if k == 0:

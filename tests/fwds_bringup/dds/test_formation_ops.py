@@ -38,25 +38,27 @@ from tests.support.metrics_support import valid_document
 pytestmark = pytest.mark.dds
 
 EVENTS = [{"t": 2.0, "slot": {"robot": "follower1", "distance": 2.6, "bearing_deg": -10.0}},
+          {"t": 3.0, "gains": {"robot": "follower2", "k_x": 2.0, "k_psi": 6.0}},
           {"t": 4.0, "shape": {"kind": "column", "spacing": 1.9}}]
 
 
-def _slot_changes(bag: Path) -> list[tuple[str, int, dict[str, float]]]:
-    """Each parameter event in the bag that changed a slot: node, log time (ns), values."""
+def _slot_changes(bag: Path, prefix: str = "slot.") -> list[tuple[str, int, dict[str, float]]]:
+    """Each parameter event in the bag that changed a parameter named ``prefix...`` (a slot,
+    by default): node, log time (ns), values."""
     changes = []
     with Reader(bag) as reader:
         wanted = [c for c in reader.connections if c.topic == PARAMETER_EVENTS_TOPIC]
         for connection, log_ns, raw in reader.messages(connections=wanted):
             event = cast(Any, TYPESTORE.deserialize_cdr(raw, connection.msgtype))
             values = {p.name: float(p.value.double_value) for p in event.changed_parameters
-                      if p.name.startswith("slot.")}
+                      if p.name.startswith(prefix)}
             if values:
                 changes.append((event.node, log_ns, values))
     return changes
 
 
 @pytest.mark.timeout(180)
-def test_lockstep_with_slot_and_shape_events_equals_batch_and_records_each_change(
+def test_lockstep_with_slot_gain_and_shape_events_equals_batch_and_records_each_change(
         tmp_path: Path) -> None:
     scenario = load_scenario(short_scenario(tmp_path, "default", 7.0, events=EVENTS))
     out = tmp_path / "run"
@@ -72,9 +74,13 @@ def test_lockstep_with_slot_and_shape_events_equals_batch_and_records_each_chang
     # Each change is logged at its step's sim time (within a step of it).
     assert [round(log_ns / 1e7) for _, log_ns, _ in changes] == pytest.approx(
         [200, 400, 400], abs=1)
+    (retuned,) = _slot_changes(out / "bag", "gains.")
+    assert retuned[0] == "/controller_follower2" and round(retuned[1] / 1e7) == pytest.approx(
+        300, abs=1)
+    assert retuned[2] == {"gains.k_x": 2.0, "gains.k_y": 4.0, "gains.k_psi": 6.0}
     metrics = valid_document(out / "metrics.json")
-    assert [event["kind"] for event in metrics["events"]] == ["slot", "shape"]
-    assert np.isfinite(metrics["events"][1]["followers"]["follower2"]["peak_position_error_m"])
+    assert [event["kind"] for event in metrics["events"]] == ["slot", "gains", "shape"]
+    assert np.isfinite(metrics["events"][2]["followers"]["follower2"]["peak_position_error_m"])
 
 
 def _param(*args: str, domain_id: int, timeout: float = 5.0) -> subprocess.CompletedProcess[str]:
@@ -85,7 +91,7 @@ def _param(*args: str, domain_id: int, timeout: float = 5.0) -> subprocess.Compl
 
 
 @pytest.mark.timeout(240)
-def test_fwds_param_retunes_a_realtime_slot_refusing_bad_values_and_the_bag_has_it(
+def test_fwds_param_moves_a_realtime_slot_and_retunes_refusing_bad_values_in_the_bag(
         tmp_path: Path) -> None:
     domain_id = domain()
     out = tmp_path / "run"
@@ -102,8 +108,13 @@ def test_fwds_param_retunes_a_realtime_slot_refusing_bad_values_and_the_bag_has_
         negative = _param("set", node, "slot.distance", "-1.0", domain_id=domain_id)
         assert negative.returncode == EXIT_BAD_INPUT
         assert "slot.distance: a finite number > 0" in negative.stderr
-        frozen = _param("set", node, "gains.k_x", "2.0", domain_id=domain_id)
+        frozen = _param("set", node, "controller", "cascade", domain_id=domain_id)
         assert frozen.returncode == EXIT_BAD_INPUT and "read-only" in frozen.stderr
+        zero = _param("set", node, "gains.k_y", "0", domain_id=domain_id)
+        assert zero.returncode == EXIT_BAD_INPUT and "gains.k_y: a finite number > 0" in (
+            zero.stderr)
+        retuned = _param("set", node, "gains.k_y", "5.0", domain_id=domain_id)
+        assert retuned.returncode == 0, retuned.stderr
         moved = _param("set", node, "slot.distance", "3.0", domain_id=domain_id)
         assert moved.returncode == 0, moved.stderr
         dump = _param("dump", node, domain_id=domain_id)
@@ -117,6 +128,8 @@ def test_fwds_param_retunes_a_realtime_slot_refusing_bad_values_and_the_bag_has_
     assert process.returncode == 0, output
     changes = [values for name, _, values in _slot_changes(out / "bag") if name == node]
     assert changes == [{"slot.distance": 3.0}]
+    assert [values for name, _, values in _slot_changes(out / "bag", "gains.")
+            if name == node] == [{"gains.k_y": 5.0}]
     # The follower holds its new slot at the end: 3 m from the leader's front point.
     recorded = read_run(out / "bag")
     follower, leader = recorded.robots["follower1"], recorded.robots["leader"]

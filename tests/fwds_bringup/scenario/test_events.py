@@ -101,8 +101,8 @@ def test_without_events_there_are_no_plans() -> None:
     ([{"t": 1.0, "slot": {"robot": "f1", "distance": -2.0, "bearing_deg": 0.0}}], None,
      "events[0].slot.distance", "> 0"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "slot": {"robot": "f1"}}], None,
-     "events[0].(kind)", "exactly one of slot, shape"),
-    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape"),
+     "events[0].(kind)", "exactly one of slot, shape, gains"),
+    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains"),
     ([{"t": 1.0, "shape": {"kind": "blob"}}], None, "events[0].shape.kind", "one of line"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "why": 1}], None, "events[0].why", "known keys"),
     ([], {"distance_rate": 0.0}, "transition.distance_rate", "> 0"),
@@ -123,6 +123,31 @@ def test_an_event_takes_effect_at_the_first_step_at_or_after_its_time() -> None:
 
 def test_a_scenario_cut_short_keeps_only_the_events_before_its_end() -> None:
     scenario = load_scenario(resolve("reshape"))
-    assert [event.t for event in scenario.events] == [10.0, 22.0, 30.0]
+    assert [event.t for event in scenario.events] == [10.0, 22.0, 26.0, 30.0]
     assert [event.t for event in scenario.with_duration(25.0).events] == [10.0, 22.0]
-    assert scenario.with_duration(5.0).formation.plans == ()
+    cut = scenario.with_duration(5.0)
+    assert cut.formation.plans == () == cut.formation.retunes
+
+
+def test_a_gains_event_retunes_one_follower_from_its_step_keeping_the_other_gains() -> None:
+    scenario = parse_scenario(_scenario([
+        {"t": 3.0, "gains": {"robot": "f2", "k_x": 2.0}},
+        {"t": 6.0, "gains": {"robot": "f2", "k_y": 5.0}}]), "s.yaml")
+    assert [(e.kind, e.followers) for e in scenario.events] == [
+        (EventKind.GAINS, ("f2",)), (EventKind.GAINS, ("f2",))]
+    none, (first, second) = scenario.formation.retunes
+    assert none == ()
+    assert (first.step, first.gains.k_x, first.gains.k_y) == (300, 2.0, 4.0)
+    assert (second.step, second.gains.k_x, second.gains.k_y) == (600, 2.0, 5.0)
+    assert scenario.formation.plans == ()
+
+
+@pytest.mark.parametrize(("gains", "field", "allowed"), [
+    ({"robot": "f2", "k_z": 1.0}, "events[0].gains.k_z", "known keys"),
+    ({"robot": "f2", "k_x": 0.0}, "events[0].gains.k_x", "> 0"),
+    ({"robot": "boss", "k_x": 1.0}, "events[0].gains.robot", "one of f1, f2"),
+])
+def test_a_bad_gains_event_is_refused_naming_the_field(
+        gains: object, field: str, allowed: str) -> None:
+    error = _error([{"t": 1.0, "gains": gains}])
+    assert error.field == field and allowed in error.allowed

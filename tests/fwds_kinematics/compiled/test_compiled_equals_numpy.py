@@ -20,12 +20,13 @@ from fwds_bringup.scenario.shipped import resolve, shipped_names
 from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
 from fwds_kinematics.compiled.driver import simulate_compiled
 from fwds_kinematics.compiled.engine import Engine, run
-from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.controllers import ControllerName, FrontPointGains
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight, Turn
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import SlotChange, SlotPlan, TransitionLimits
+from fwds_kinematics.retune import GainChange
 from fwds_kinematics.state import ModelKind, Posture
 from tests.support.engine_support import FLOOR, beyond_promise, nudged_followers, sensitivities
 from tests.support.kinematics_support import follower_spec, formation_behind
@@ -233,7 +234,7 @@ def test_a_second_process_loads_the_compiled_kernels_from_the_disk_cache() -> No
 
 
 @pytest.mark.parametrize("reference", list(ReferenceKind))
-def test_a_formation_whose_slots_move_runs_alike_on_both_engines(
+def test_a_formation_whose_slots_move_and_gains_change_runs_alike_on_both_engines(
         reference: ReferenceKind) -> None:
     scenario = load_scenario(resolve("default"))
     law = default_controller(ControllerName.FRONT_POINT)
@@ -243,5 +244,17 @@ def test_a_formation_whose_slots_move_runs_alike_on_both_engines(
     plans = (SlotPlan((SlotChange(100, Slot(3.0, 0.0)), SlotChange(250, Slot(1.9, -0.6))),
                       limits),
              None)
-    formation = dataclasses.replace(scenario.formation, followers=followers, plans=plans)
+    gains = FrontPointGains()  # the law's defaults, which the follower has
+    assert followers[1].controller.gains == gains
+    retunes = ((), (GainChange(150, dataclasses.replace(gains, k_x=2.5, k_y=6.0)),
+                    GainChange(300, dataclasses.replace(gains, k_psi=2.0))))
+    formation = dataclasses.replace(scenario.formation, followers=followers, plans=plans,
+                                    retunes=retunes)
     assert engines_part(formation, scenario.initial, Timing(0.01, SCALAR_SECONDS)) == {}
+    # The changes did something: without them follower2 drives otherwise.
+    still = simulate(dataclasses.replace(formation, retunes=()), scenario.initial,
+                     Timing(0.01, SCALAR_SECONDS))
+    moved = simulate(formation, scenario.initial, Timing(0.01, SCALAR_SECONDS))
+    assert not np.array_equal(still.followers[1].car.posture.x, moved.followers[1].car.posture.x)
+    assert np.array_equal(still.followers[1].car.posture.x[:151],
+                          moved.followers[1].car.posture.x[:151])

@@ -42,6 +42,7 @@ from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile,
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
 from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec
 from fwds_kinematics.reshape import SlotPlan
+from fwds_kinematics.retune import GainChange
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire.contract import RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, RealtimeQos
@@ -213,6 +214,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "transition.distance_rate": float(scenario.transition.distance_rate),
         "transition.bearing_rate": float(scenario.transition.bearing_rate),
         **_plan(plan),
+        **_retunes(retunes),
         **_controller(f),
         "control_dt": float(control_dt),
         "divergence_distance": float(timing.divergence_distance),
@@ -222,9 +224,20 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "prediction_horizon": float(scenario.links.prediction_horizon),
         "leader_conflict": scenario.leader_conflict.value,
         "engine": engine.value,
-    }) for f, plan in zip(formation.followers, formation.plans or (None,) * len(
-        formation.followers), strict=True)]
+    }) for f, plan, retunes in zip(
+        formation.followers, formation.plans or (None,) * len(formation.followers),
+        formation.retunes or ((),) * len(formation.followers), strict=True)]
     return (*cars, driver, *links, *controllers)
+
+
+def _retunes(changes: tuple[GainChange, ...]) -> dict[str, ParamValue]:
+    """A follower's gain timeline as its controller's ``retune.*`` arrays (none without)."""
+    if not changes:
+        return {}
+    names = [f.name for f in dataclasses.fields(changes[0].gains)]
+    return {"retune.steps": [change.step for change in changes],
+            **{f"retune.{name}": [float(getattr(change.gains, name)) for change in changes]
+               for name in names}}
 
 
 def _plan(plan: SlotPlan | None) -> dict[str, ParamValue]:

@@ -7,21 +7,26 @@ Layout (angles in degrees in the file)::
     events:                                                   # in time order
       - {t: 10.0, slot: {robot: follower1, distance: 3.0, bearing_deg: 0}}
       - {t: 20.0, shape: {kind: column, spacing: 2.0}}
+      - {t: 25.0, gains: {robot: follower2, k_x: 2.0}}
 
 An event takes effect at the first step at or after its time ``t`` (s): a ``slot`` event moves
 one follower's slot; a ``shape`` event gives every follower a slot of the shape, assigned by
 least total travel from where the slots are then (:func:`fwds_kinematics.reshape.least_travel`).
-Each slot then moves there within the transition limits. The defaults: a slot's distance changes
+Each slot then moves there within the transition limits. A ``gains`` event sets some of one
+follower's gains (its law's, by name, each > 0; the others keep their values) from its step
+on (:mod:`fwds_kinematics.retune`). The defaults: a slot's distance changes
 at :data:`DEFAULT_RATE_SHARE` of the slowest follower's top speed, and its bearing so that the
 farthest slot of the run sweeps sideways no faster.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +42,7 @@ from fwds_kinematics.reshape import (
     TransitionLimits,
     least_travel,
 )
+from fwds_kinematics.retune import GainChange
 from fwds_kinematics.shapes import Shape, point_slot, shape_points, slot_point
 
 DEFAULT_RATE_SHARE = 0.2
@@ -50,6 +56,7 @@ class EventKind(enum.Enum):
 
     SLOT = "slot"
     SHAPE = "shape"
+    GAINS = "gains"
 
 
 EVENT_KINDS = tuple(kind.value for kind in EventKind)
@@ -64,11 +71,9 @@ class Event:
     step: int
     kind: EventKind
     slots: tuple[tuple[str, Slot], ...]
-
-    @property
-    def followers(self) -> tuple[str, ...]:
-        """The followers the event touches."""
-        return tuple(name for name, _ in self.slots)
+    """Each follower's new slot (none for a gains event)."""
+    followers: tuple[str, ...]
+    """The followers the event touches."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,7 @@ class _Stated:
     section: Section
     slot: tuple[str, Slot] | None = None
     shape: tuple[Shape, float] | None = None
+    gains: tuple[str, Any] | None = None
 
 
 def event_step(t: float, dt: float) -> int:
@@ -97,6 +103,8 @@ class Timeline:
     events: tuple[Event, ...]
     plans: tuple[SlotPlan | None, ...]
     limits: TransitionLimits
+    retunes: tuple[tuple[GainChange, ...], ...]
+    """One per follower (none at all without a gains event): its gain changes."""
 
 
 def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
@@ -104,30 +112,44 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
     """The ``events:`` and ``transition:`` of the scenario ``root``."""
     sections = [Section(root.source, f"events[{i}]", item)
                 for i, item in enumerate(root.sequence("events", []))]
-    stated = [_stated(section, followers, timing, default_spacing) for section in sections]
+    gains_now: dict[str, Any] = {f.name: f.controller.gains for f in followers}
+    stated = [_stated(section, followers, timing, default_spacing, gains_now)
+              for section in sections]
     for before, after in itertools.pairwise(stated):
         if after.t < before.t:
             raise after.section.error("t", f"a time at or after the event before it "
                                       f"({before.t:g} s): events in time order", after.t)
     limits = _limits(root.section("transition", {}), followers, stated)
     if not stated:
-        return Timeline((), (), limits)
+        return Timeline((), (), limits, ())
     moving = {f.name: MovingSlot(f.slot, limits, timing.dt) for f in followers}
     changes: dict[str, list[SlotChange]] = {f.name: [] for f in followers}
+    retunes: dict[str, list[GainChange]] = {f.name: [] for f in followers}
     events = []
     for event in stated:
+        if event.gains is not None:
+            name, gains = event.gains
+            retunes[name].append(GainChange(event.step, gains))
+            events.append(Event(event.t, event.step, event.kind, (), (name,)))
+            continue
         slots = [event.slot] if event.slot is not None else _assigned(event, moving)
         for name, slot in slots:
             moving[name].change(event.step, slot)
             changes[name].append(SlotChange(event.step, slot))
-        events.append(Event(event.t, event.step, event.kind, tuple(slots)))
+        events.append(Event(event.t, event.step, event.kind, tuple(slots),
+                            tuple(name for name, _ in slots)))
     plans = tuple(SlotPlan(tuple(changes[f.name]), limits) if changes[f.name] else None
                   for f in followers)
-    return Timeline(tuple(events), plans, limits)
+    retuned = (tuple(tuple(retunes[f.name]) for f in followers)
+               if any(retunes.values()) else ())
+    return Timeline(tuple(events), plans if any(p is not None for p in plans) else (), limits,
+                    retuned)
 
 
 def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
-            default_spacing: float) -> _Stated:
+            default_spacing: float, gains_now: dict[str, Any]) -> _Stated:
+    """One event as stated; ``gains_now`` (each follower's gains so far, in time order) is
+    updated by a gains event."""
     t = section.number("t", minimum=0.0, maximum=timing.duration)
     kinds = [kind for kind in EventKind if section.has(kind.value)]
     if len(kinds) != 1:
@@ -135,6 +157,16 @@ def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timin
                             [kind.value for kind in kinds] or "none")
     kind, step = kinds[0], event_step(t, timing.dt)
     body = section.section(kind.value)
+    if kind is EventKind.GAINS:
+        robot = body.string("robot", choices=tuple(f.name for f in followers))
+        current = gains_now[robot]
+        changed = {field.name: body.number(field.name, getattr(current, field.name),
+                                           positive=True)
+                   for field in dataclasses.fields(current)}
+        body.close()
+        section.close()
+        gains_now[robot] = dataclasses.replace(current, **changed)
+        return _Stated(t, step, kind, section, gains=(robot, gains_now[robot]))
     if kind is EventKind.SLOT:
         names = tuple(f.name for f in followers)
         robot = body.string("robot", choices=names)

@@ -29,7 +29,7 @@ allowed. Layout (angles in degrees in the file, radians inside; SI units otherwi
     links: {posture: {delay: 0.1, loss: 0.05, ...}, command: {...}}   # scenario/links.py
     transition: {distance_rate: 0.5, bearing_rate_deg: 30}             # scenario/events.py
     events: [{t: 10, slot: {robot: follower1, distance: 3, bearing_deg: 0}},
-             {t: 20, shape: {kind: column, spacing: 2}}]
+             {t: 20, shape: {kind: column, spacing: 2}}, {t: 25, gains: {robot: f2, k_x: 2}}]
 
 Segment kinds: ``constant`` (nu, omega), ``circle`` (speed, radius, turn: left|right),
 ``straight`` (speed), ``figure_eight`` (speed, period). Shapes (:mod:`fwds_kinematics.shapes`):
@@ -198,7 +198,7 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     root.close()
     leader_name, leader_robot, leader_initial = leader
     formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs,
-                          timeline.plans)
+                          timeline.plans, timeline.retunes)
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
                     text, links, timeline.events, timeline.limits, leader_conflict)

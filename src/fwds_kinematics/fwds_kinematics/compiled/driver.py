@@ -116,7 +116,7 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     )
     if len(shape) > 1:
         raise NotCompiledError(f"batch shape {shape}: the compiled engine takes () or (B,)")
-    if formation.plans and shape:
+    if (formation.plans or formation.retunes) and shape:
         raise ValueError(f"a formation whose slots move runs one scenario, not a batch {shape}")
     batch = int(np.prod(shape)) if shape else 1
     leader_car = np.array(car_row(formation.leader.robot), dtype=np.float64)
@@ -136,6 +136,14 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
         plan = np.empty((timing.steps + 1, count, 4))
         for i, table in enumerate(formation.slot_tables(timing.steps, timing.dt)):
             plan[:, i, :] = slots[0, i] if table is None else table
+    retuned = np.zeros((0, count, loop.FOLLOWER_FIELDS))
+    if formation.retunes:
+        retuned = np.empty((timing.steps + 1, count, loop.FOLLOWER_FIELDS))
+        for i, (spec, schedule) in enumerate(zip(specs, formation.controller_schedules(),
+                                                 strict=True)):
+            ends = [start for start, _ in schedule[1:]] + [timing.steps + 1]
+            for (start, controller), end in zip(schedule, ends, strict=True):
+                retuned[start:end, i, :] = follower_row(spec.robot, controller)
     leader0 = _pose_rows(initial.leader, shape, batch)
     samples = timing.steps + 1
     leader_out = np.empty((loop.LEADER_CHANNELS, samples, batch))
@@ -144,12 +152,13 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     every, distance = int(timing.control_every), float(timing.divergence_distance)
     if shape:
         # numpy squares arrays by a product (both_engines.square)
-        loop.simulate_many(leader_car, segments, rows, slots, plan, leader0, followers0, dt,
-                           steps, every, distance, leader_out, follower_out, 2.0, False)
+        loop.simulate_many(leader_car, segments, rows, slots, plan, retuned, leader0, followers0,
+                           dt, steps, every, distance, leader_out, follower_out, 2.0, False)
     else:
         # and numpy scalars, one scenario's, through pow
-        loop.simulate_block(leader_car, segments, rows, slots, plan, leader0, followers0, dt,
-                            steps, every, distance, leader_out, follower_out, 2.0, True)
+        loop.simulate_block(leader_car, segments, rows, slots, plan, retuned, leader0,
+                            followers0, dt, steps, every, distance, leader_out, follower_out,
+                            2.0, True)
 
     def series(out: FloatArray, channel: str, names: tuple[str, ...]) -> FloatArray:
         values: FloatArray = out[names.index(channel)]

@@ -15,8 +15,10 @@ Inputs, all float64:
   and four gains (:mod:`fwds_kinematics.compiled.laws`);
 - ``slots`` (F, 4): ``(l, varphi, l', varphi')`` (m, rad, m/s, rad/s), each lane's, held for
   the run, unless ``plan`` (K + 1, F, 4), shared by the lanes, gives them step by step (a
-  scenario's events, :mod:`fwds_kinematics.reshape`; no rows: no plan); ``leader0`` (4,) and
-  ``followers0`` (F, 4): initial postures (m, rad).
+  scenario's events, :mod:`fwds_kinematics.reshape`; no rows: no plan); likewise ``rows``
+  (K + 1, F, FOLLOWER_FIELDS) the followers' rows step by step when their gains change
+  (:mod:`fwds_kinematics.retune`); ``leader0`` (4,) and ``followers0`` (F, 4): initial
+  postures (m, rad).
 
 Outputs: ``leader_out`` (LEADER_CHANNELS, K + 1, L) and ``follower_out`` (F,
 FOLLOWER_CHANNELS, K + 1, L) for L scenarios (lanes), one series per channel (names below),
@@ -170,8 +172,9 @@ def follower_control(spec: FloatArray, slot: FloatArray, lx: float, ly: float,
 
 @kernel
 def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-                   slots: FloatArray, plan: FloatArray, leader0: FloatArray,
-                   followers0: FloatArray, dt: float, steps: int, control_every: int,
+                   slots: FloatArray, plan: FloatArray, rows: FloatArray,
+                   leader0: FloatArray, followers0: FloatArray, dt: float, steps: int,
+                   control_every: int,
                    divergence_distance: float, leader_out: FloatArray,
                    follower_out: FloatArray, two: float, scalar: bool) -> None:
     """Run L independent scenarios (lanes) side by side for ``steps`` steps: ``slots``
@@ -194,15 +197,16 @@ def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: Floa
     for k in range(steps + 1):
         t = k * dt
         for n in range(lanes):
-            _step(leader_car, segments, followers, slots[n], plan, lead[n], pose[n], trailer[n],
-                  beta[n], switches[n], diverged[n], command[n], report[n], held_saturated[n],
-                  k, t, dt, control_dt, control_every, divergence_distance, lmodel, ld,
-                  leader_out, follower_out, n, count, two, scalar)
+            _step(leader_car, segments, followers, slots[n], plan, rows, lead[n], pose[n],
+                  trailer[n], beta[n], switches[n], diverged[n], command[n], report[n],
+                  held_saturated[n], k, t, dt, control_dt, control_every, divergence_distance,
+                  lmodel, ld, leader_out, follower_out, n, count, two, scalar)
 
 
 @kernel
 def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-          slots: FloatArray, plan: FloatArray, lead: FloatArray, pose: FloatArray,
+          slots: FloatArray, plan: FloatArray, rows: FloatArray, lead: FloatArray,
+          pose: FloatArray,
           trailer: FloatArray, beta: FloatArray, switches: FloatArray, diverged: FloatArray,
           command: FloatArray, report: FloatArray, held_saturated: FloatArray, k: int, t: float,
           dt: float, control_dt: float, control_every: int, divergence_distance: float,
@@ -223,7 +227,7 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
     leader_out[7, k, n] = 1.0 if jam else 0.0
     leader_out[8, k, n] = 1.0 if sat else 0.0
     for i in range(count):
-        spec = followers[i]
+        spec = rows[k, i] if rows.shape[0] > 0 else followers[i]
         slot = plan[k, i] if plan.shape[0] > 0 else slots[i]
         x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
         if k == 0:
@@ -270,8 +274,9 @@ BLOCK = 32
 
 @parallel_kernel
 def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-                  slots: FloatArray, plan: FloatArray, leader0: FloatArray,
-                  followers0: FloatArray, dt: float, steps: int, control_every: int,
+                  slots: FloatArray, plan: FloatArray, rows: FloatArray,
+                  leader0: FloatArray, followers0: FloatArray, dt: float, steps: int,
+                  control_every: int,
                   divergence_distance: float, leader_out: FloatArray,
                   follower_out: FloatArray, two: float, scalar: bool) -> None:
     """:func:`simulate_block` over blocks of BLOCK lanes, spread over the cores (the outputs'
@@ -281,6 +286,7 @@ def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: Float
     blocks = (total + BLOCK - 1) // BLOCK
     for j in prange(blocks):
         lo, hi = j * BLOCK, min(total, (j + 1) * BLOCK)
-        simulate_block(leader_car, segments, followers, slots[lo:hi], plan, leader0[lo:hi],
+        simulate_block(leader_car, segments, followers, slots[lo:hi], plan, rows,
+                       leader0[lo:hi],
                        followers0[lo:hi], dt, steps, control_every, divergence_distance,
                        leader_out[:, :, lo:hi], follower_out[:, :, :, lo:hi], two, scalar)

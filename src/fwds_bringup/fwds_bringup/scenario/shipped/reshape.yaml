@@ -2,8 +2,9 @@ name: reshape
 description: >
   Three FWDS followers pass a gap in file: the leader drives straight at 1 m/s, then a gentle
   left curve; the triangle behind it becomes a column at 10 s, and the third follower's slot
-  moves out at 22 s before the formation takes its triangle again at 30 s. Every change moves
-  the slots within the transition limits, each follower to the new slot nearest it.
+  moves out at 22 s, the second follower's law is retuned at 26 s, and the formation takes its
+  triangle again at 30 s. Every change moves the slots within the transition limits, each
+  follower to the new slot nearest it.
 defaults:
   model: fwds
   wheelbase: 0.5
@@ -26,6 +27,7 @@ transition: {distance_rate: 0.5, bearing_rate_deg: 15.0}
 events:
   - {t: 10.0, shape: {kind: column}}
   - {t: 22.0, slot: {robot: follower3, distance: 5.0, bearing_deg: 20.0}}
+  - {t: 26.0, gains: {robot: follower2, k_x: 1.5, k_y: 6.0}}
   - {t: 30.0, shape: {kind: triangle}}
 leader_profile:
   - {kind: straight, speed: 1.0, duration: 18.0}
