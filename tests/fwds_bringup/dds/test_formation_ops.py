@@ -39,7 +39,8 @@ pytestmark = pytest.mark.dds
 
 EVENTS = [{"t": 2.0, "slot": {"robot": "follower1", "distance": 2.6, "bearing_deg": -10.0}},
           {"t": 3.0, "gains": {"robot": "follower2", "k_x": 2.0, "k_psi": 6.0}},
-          {"t": 4.0, "shape": {"kind": "column", "spacing": 1.9}}]
+          {"t": 4.0, "shape": {"kind": "column", "spacing": 1.9}},
+          {"t": 5.0, "leader_profile": {"kind": "circle", "speed": 1.2, "radius": 7.0}}]
 
 
 def _slot_changes(bag: Path, prefix: str = "slot.") -> list[tuple[str, int, dict[str, float]]]:
@@ -58,7 +59,7 @@ def _slot_changes(bag: Path, prefix: str = "slot.") -> list[tuple[str, int, dict
 
 
 @pytest.mark.timeout(180)
-def test_lockstep_with_slot_gain_and_shape_events_equals_batch_and_records_each_change(
+def test_lockstep_with_every_kind_of_event_equals_batch_and_records_each_change(
         tmp_path: Path) -> None:
     scenario = load_scenario(short_scenario(tmp_path, "default", 7.0, events=EVENTS))
     out = tmp_path / "run"
@@ -79,7 +80,8 @@ def test_lockstep_with_slot_gain_and_shape_events_equals_batch_and_records_each_
         300, abs=1)
     assert retuned[2] == {"gains.k_x": 2.0, "gains.k_y": 4.0, "gains.k_psi": 6.0}
     metrics = valid_document(out / "metrics.json")
-    assert [event["kind"] for event in metrics["events"]] == ["slot", "gains", "shape"]
+    assert [event["kind"] for event in metrics["events"]] == ["slot", "gains", "shape",
+                                                              "leader_profile"]
     assert np.isfinite(metrics["events"][2]["followers"]["follower2"]["peak_position_error_m"])
 
 

@@ -13,6 +13,7 @@ from fwds_bringup.scenario.scenario import load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.formation import Slot
+from fwds_kinematics.leader import Circle
 from fwds_kinematics.reshape import SlotChange
 from fwds_kinematics.shapes import Shape, shape_points, slot_point
 
@@ -101,8 +102,8 @@ def test_without_events_there_are_no_plans() -> None:
     ([{"t": 1.0, "slot": {"robot": "f1", "distance": -2.0, "bearing_deg": 0.0}}], None,
      "events[0].slot.distance", "> 0"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "slot": {"robot": "f1"}}], None,
-     "events[0].(kind)", "exactly one of slot, shape, gains"),
-    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains"),
+     "events[0].(kind)", "exactly one of slot, shape, gains, leader_profile"),
+    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains, leader_profile"),
     ([{"t": 1.0, "shape": {"kind": "blob"}}], None, "events[0].shape.kind", "one of line"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "why": 1}], None, "events[0].why", "known keys"),
     ([], {"distance_rate": 0.0}, "transition.distance_rate", "> 0"),
@@ -151,3 +152,23 @@ def test_a_bad_gains_event_is_refused_naming_the_field(
         gains: object, field: str, allowed: str) -> None:
     error = _error([{"t": 1.0, "gains": gains}])
     assert error.field == field and allowed in error.allowed
+
+
+def test_a_leader_profile_event_ends_the_segment_driven_then_and_starts_its_own() -> None:
+    document = yaml.safe_load(_scenario([
+        {"t": 12.004, "leader_profile": {"kind": "circle", "speed": 1.5, "radius": 6.0}}]))
+    document["leader_profile"] = [{"kind": "straight", "speed": 1.0, "duration": 5.0},
+                                  {"kind": "constant", "nu": 0.5, "omega": 0.1}]
+    scenario = parse_scenario(yaml.safe_dump(document), "s.yaml")
+    first, second, third = scenario.formation.leader.profile.segments
+    assert first.duration == 5.0 and second.duration == pytest.approx(7.01)
+    assert isinstance(third, Circle) and (third.speed, third.radius) == (1.5, 6.0)
+    assert math.isinf(third.duration)
+    (event,) = scenario.events
+    assert event.kind is EventKind.LEADER_PROFILE and event.followers == ("f1", "f2")
+
+
+def test_a_leader_profile_event_with_a_duration_is_refused() -> None:
+    error = _error([{"t": 1.0, "leader_profile": {"kind": "straight", "speed": 1.0,
+                                                   "duration": 3.0}}])
+    assert error.field == "events[0].leader_profile.duration"

@@ -1,5 +1,6 @@
 """A scenario's ``events:`` timeline and ``transition:`` limits, validated and resolved into
-each follower's slot plan (:class:`fwds_kinematics.reshape.SlotPlan`).
+each follower's slot plan (:class:`fwds_kinematics.reshape.SlotPlan`) and gain changes, and the
+leader's new segments.
 
 Layout (angles in degrees in the file)::
 
@@ -8,15 +9,20 @@ Layout (angles in degrees in the file)::
       - {t: 10.0, slot: {robot: follower1, distance: 3.0, bearing_deg: 0}}
       - {t: 20.0, shape: {kind: column, spacing: 2.0}}
       - {t: 25.0, gains: {robot: follower2, k_x: 2.0}}
+      - {t: 30.0, leader_profile: {kind: circle, speed: 1.0, radius: 8.0}}
 
 An event takes effect at the first step at or after its time ``t`` (s): a ``slot`` event moves
 one follower's slot; a ``shape`` event gives every follower a slot of the shape, assigned by
 least total travel from where the slots are then (:func:`fwds_kinematics.reshape.least_travel`).
 Each slot then moves there within the transition limits. A ``gains`` event sets some of one
 follower's gains (its law's, by name, each > 0; the others keep their values) from its step
-on (:mod:`fwds_kinematics.retune`). The defaults: a slot's distance changes
-at :data:`DEFAULT_RATE_SHARE` of the slowest follower's top speed, and its bearing so that the
-farthest slot of the run sweeps sideways no faster.
+on (:mod:`fwds_kinematics.retune`). A ``leader_profile`` event ends the leader's segment then
+driven at its step and starts the segment it gives (as a ``leader_profile`` entry without a
+duration), which lasts until the next such event or the end; it touches every follower.
+
+The transition's defaults: a slot's distance changes at :data:`DEFAULT_RATE_SHARE` of the
+slowest follower's top speed, and its bearing so that the farthest slot of the run sweeps
+sideways no faster.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import dataclasses
 import enum
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,6 +42,7 @@ from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.batch import Timing
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.formation import Slot
+from fwds_kinematics.leader import Segment
 from fwds_kinematics.reshape import (
     MovingSlot,
     SlotChange,
@@ -57,6 +65,7 @@ class EventKind(enum.Enum):
     SLOT = "slot"
     SHAPE = "shape"
     GAINS = "gains"
+    LEADER_PROFILE = "leader_profile"
 
 
 EVENT_KINDS = tuple(kind.value for kind in EventKind)
@@ -87,6 +96,7 @@ class _Stated:
     slot: tuple[str, Slot] | None = None
     shape: tuple[Shape, float] | None = None
     gains: tuple[str, Any] | None = None
+    segment: Segment | None = None
 
 
 def event_step(t: float, dt: float) -> int:
@@ -105,15 +115,18 @@ class Timeline:
     limits: TransitionLimits
     retunes: tuple[tuple[GainChange, ...], ...]
     """One per follower (none at all without a gains event): its gain changes."""
+    segments: tuple[tuple[int, Segment], ...]
+    """The leader's new segments, each with the step it starts at."""
 
 
 def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
-                 default_spacing: float) -> Timeline:
-    """The ``events:`` and ``transition:`` of the scenario ``root``."""
+                 default_spacing: float, segment: Callable[[Section], Segment]) -> Timeline:
+    """The ``events:`` and ``transition:`` of the scenario ``root``; ``segment`` reads a
+    leader-profile segment that lasts to the end."""
     sections = [Section(root.source, f"events[{i}]", item)
                 for i, item in enumerate(root.sequence("events", []))]
     gains_now: dict[str, Any] = {f.name: f.controller.gains for f in followers}
-    stated = [_stated(section, followers, timing, default_spacing, gains_now)
+    stated = [_stated(section, followers, timing, default_spacing, gains_now, segment)
               for section in sections]
     for before, after in itertools.pairwise(stated):
         if after.t < before.t:
@@ -121,12 +134,18 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
                                       f"({before.t:g} s): events in time order", after.t)
     limits = _limits(root.section("transition", {}), followers, stated)
     if not stated:
-        return Timeline((), (), limits, ())
+        return Timeline((), (), limits, (), ())
     moving = {f.name: MovingSlot(f.slot, limits, timing.dt) for f in followers}
     changes: dict[str, list[SlotChange]] = {f.name: [] for f in followers}
     retunes: dict[str, list[GainChange]] = {f.name: [] for f in followers}
     events = []
+    segments = []
+    everyone = tuple(f.name for f in followers)
     for event in stated:
+        if event.segment is not None:
+            segments.append((event.step, event.segment))
+            events.append(Event(event.t, event.step, event.kind, (), everyone))
+            continue
         if event.gains is not None:
             name, gains = event.gains
             retunes[name].append(GainChange(event.step, gains))
@@ -143,11 +162,12 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
     retuned = (tuple(tuple(retunes[f.name]) for f in followers)
                if any(retunes.values()) else ())
     return Timeline(tuple(events), plans if any(p is not None for p in plans) else (), limits,
-                    retuned)
+                    retuned, tuple(segments))
 
 
 def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
-            default_spacing: float, gains_now: dict[str, Any]) -> _Stated:
+            default_spacing: float, gains_now: dict[str, Any],
+            segment: Callable[[Section], Segment]) -> _Stated:
     """One event as stated; ``gains_now`` (each follower's gains so far, in time order) is
     updated by a gains event."""
     t = section.number("t", minimum=0.0, maximum=timing.duration)
@@ -157,6 +177,10 @@ def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timin
                             [kind.value for kind in kinds] or "none")
     kind, step = kinds[0], event_step(t, timing.dt)
     body = section.section(kind.value)
+    if kind is EventKind.LEADER_PROFILE:
+        new = segment(body)
+        section.close()
+        return _Stated(t, step, kind, section, segment=new)
     if kind is EventKind.GAINS:
         robot = body.string("robot", choices=tuple(f.name for f in followers))
         current = gains_now[robot]

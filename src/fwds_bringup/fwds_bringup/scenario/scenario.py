@@ -186,7 +186,10 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     spacing = _spacing_default(leader[1], specs)
     if shape is not None:
         spacing = shape.number("spacing", spacing, positive=True)
-    timeline = parse_events(root, specs, timing, spacing)
+    timeline = parse_events(root, specs, timing, spacing,
+                            lambda section: _segment(section, last=True))
+    for step, segment in timeline.segments:
+        profile = _switched(profile, step * timing.dt, segment)
     rates_section = root.section("realtime", {})
     rates = Rates(rates_section.number("car_rate_hz", 100.0, positive=True),
                   rates_section.number("controller_rate_hz", 50.0, positive=True))
@@ -355,6 +358,21 @@ def _segment(section: Section, *, last: bool) -> Segment:
                               duration)
     section.close()
     return segment
+
+
+def _switched(profile: Profile, at: float, segment: Segment) -> Profile:
+    """``profile`` up to time ``at`` (s), then ``segment`` to the end."""
+    kept: list[Segment] = []
+    start = 0.0
+    for driven in profile.segments:
+        if start + driven.duration < at:
+            kept.append(driven)
+            start += driven.duration
+            continue
+        if at > start:
+            kept.append(dataclasses.replace(driven, duration=at - start))
+        break
+    return Profile((*kept, segment))
 
 
 def _timing(section: Section) -> Timing:
