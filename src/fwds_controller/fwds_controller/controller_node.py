@@ -49,11 +49,14 @@ from std_msgs.msg import Header
 
 from fwds_controller.live import (
     LiveGains,
+    LiveParameters,
     LiveSlot,
+    Timeline,
+    gain_columns,
     read_limits,
-    read_plan,
-    read_retunes,
     read_slot,
+    read_timeline,
+    slot_columns,
 )
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
@@ -61,8 +64,7 @@ from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerRep
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
-from fwds_kinematics.reshape import SlotPlan, TransitionLimits
-from fwds_kinematics.retune import GainChange
+from fwds_kinematics.reshape import TransitionLimits
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -81,6 +83,7 @@ from fwds_sim.ros.params import (
     POSITIVE,
     Common,
     Parameters,
+    Range,
     read_common,
     read_engine,
     read_robot,
@@ -156,10 +159,10 @@ class ControllerConfig:
     """How far (s) the leader's posture is predicted forward by its age (0: not at all)."""
     transition: TransitionLimits
     """How fast the slot moves to a new value."""
-    plan: SlotPlan | None
-    """The scenario's timeline of this follower's slot (None: none)."""
-    retunes: tuple[GainChange, ...]
-    """The scenario's timeline of this follower's gains."""
+    timeline: Timeline
+    """The scenario's timeline of this follower's slot and gains, as parameter sets."""
+    live: dict[str, Range]
+    """The parameters that may be set while it runs, with their ranges."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What the follower does while its posture topic has a publisher it does not trust."""
     engine: Engine = DEFAULT_ENGINE
@@ -203,9 +206,9 @@ class ControllerConfig:
                                     POSITIVE)
         slot = read_slot(p)
         limits = read_limits(p, robot.limits.max_speed, float(slot.distance))
-        plan = read_plan(p, limits)
         controller = _read_controller(p)
-        retunes = read_retunes(p, controller)
+        timeline = (*read_timeline(p, "events.steps", slot_columns()),
+                    *read_timeline(p, "retune.steps", gain_columns(controller)))
         control_dt = p.number("control_dt", "lockstep: the law's period (s), a whole number "
                               "of dt (realtime: 1 / rate_hz is used)", common.dt, POSITIVE)
         ratio = control_dt / common.dt
@@ -229,8 +232,8 @@ class ControllerConfig:
         p.reject_unknown()
         return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
                                 leader, leader_wheelbase, control_every, divergence,
-                                stale_timeout, max_decel, linked, horizon, limits, plan,
-                                retunes, conflict, engine)
+                                stale_timeout, max_decel, linked, horizon, limits, timeline,
+                                p.live, conflict, engine)
 
 
 @dataclass(frozen=True)
@@ -258,9 +261,9 @@ class FollowerControllerNode(GuardedNode):
         self._steps = stepper(c.engine, c.spec.robot, c.spec.controller, notice=logger.warning)
         self._start_ns: int | None = None
         """Realtime: when the run started (the step of a slot change counts from it)."""
-        self._slot = LiveSlot(self, c.spec.slot, c.transition, c.common.dt, c.plan,
-                              self._step_now)
-        self._gains = LiveGains(self, c.spec.controller, c.retunes)
+        self._live = LiveParameters(self, c.live, c.timeline)
+        self._slot = LiveSlot(self, c.spec.slot, c.transition, c.common.dt, self._step_now)
+        self._gains = LiveGains(self, c.spec.controller)
         self._rejections = RejectionCounter(self)
         self._step = 0
         """Lockstep: the step k the controller waits for."""
@@ -426,7 +429,7 @@ class FollowerControllerNode(GuardedNode):
             return
         self._held_inputs = None
         c = self.config
-        self._apply_due(self._step)
+        self._live.apply_due(self._step)
         stale, age = False, 0.0  # without a link, step k answers the posture stamped t_k
         held = self._held()
         if inputs.leader is None:  # over a link
@@ -453,7 +456,7 @@ class FollowerControllerNode(GuardedNode):
             return
         c = self.config
         stamp_ns, posture = self._state
-        self._apply_due(self._step_now())
+        self._live.apply_due(self._step_now())
         now_ns = clock_ns(self.get_clock())
         stale = self._deadline_missed or self._leader.stale(now_ns,
                                                             round(c.stale_timeout * NS_PER_S))
@@ -486,11 +489,6 @@ class FollowerControllerNode(GuardedNode):
             self._memory = self._steps.start(spec, motion, posture)
         self._command, self._memory, self._report = self._steps.control(
             spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
-
-    def _apply_due(self, step: int) -> None:
-        """The timeline's changes due by ``step``, as parameter sets."""
-        self._slot.apply_due(step)
-        self._gains.apply_due(step)
 
     def _step_now(self) -> int:
         """The step the controller is at: lockstep, the one it answers; realtime, the wall

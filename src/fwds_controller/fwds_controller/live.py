@@ -1,20 +1,21 @@
 """A follower's slot and gains as ROS parameters that may change while the controller runs.
 
 ``slot.distance`` (m, > 0), ``slot.bearing`` (rad, [-pi, pi]) and the law's ``gains.*`` (> 0)
-are the node's only writable parameters. A value set (``ros2 param set``, ``fwds param set``,
-or the scenario's timeline, which the node applies itself at the exact step) is checked here
-and refused with its reason, or accepted: the slot then moves from where it is to the new
-value within the transition limits (``transition.*``,
+are the node's only writable parameters (declared ``live``: :attr:`fwds_sim.ros.params.
+Parameters.live`). A value set (``ros2 param set``, ``fwds param set``, or the scenario's
+timeline, which the node applies itself at the exact step) is checked against its range and
+refused with the reason (:class:`LiveParameters`), or accepted: the slot then moves from where
+it is to the new value within the transition limits (``transition.*``,
 :class:`fwds_kinematics.reshape.MovingSlot`), from the step the node is at, as the batch
-engines move it; new gains hold from that step (:mod:`fwds_kinematics.retune`). Every
-accepted change is on ``/parameter_events``.
+engines move it (:class:`LiveSlot`); new gains hold from that step (:class:`LiveGains`,
+:mod:`fwds_kinematics.retune`). Every accepted change is on ``/parameter_events``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from rcl_interfaces.msg import SetParametersResult
@@ -23,14 +24,17 @@ from rclpy.parameter import Parameter
 
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import Slot
-from fwds_kinematics.reshape import MovingSlot, SlotChange, SlotPlan, TransitionLimits
-from fwds_kinematics.retune import GainChange
+from fwds_kinematics.reshape import MovingSlot, TransitionLimits
 from fwds_sim.ros.params import POSITIVE, Parameters, Range, checked_number
 
 DISTANCE = "slot.distance"
 BEARING = "slot.bearing"
 BEARINGS = Range(-math.pi, math.pi)
 """The bearings a slot may have (rad)."""
+GAINS_PREFIX = "gains."
+
+Timeline = tuple[tuple[int, dict[str, float]], ...]
+"""Parameter sets due at steps, in step order: ``(step, {name: value})``."""
 
 
 def read_slot(p: Parameters) -> Slot:
@@ -51,64 +55,82 @@ def read_limits(p: Parameters, max_speed: float, distance: float) -> TransitionL
                                            POSITIVE))
 
 
-def read_plan(p: Parameters, limits: TransitionLimits) -> SlotPlan | None:
-    """The follower's timeline: ``events.steps`` (in order) with ``events.distances`` and
-    ``events.bearings``, one each (None without)."""
-    steps = p.integers("events.steps", "the steps at which the slot changes, in order")
-    distances = p.numbers("events.distances", "the slot distance (m) from each of those "
-                          "steps", POSITIVE, default=())
-    bearings = p.numbers("events.bearings", "the slot bearing (rad) from each of those steps",
-                         BEARINGS, default=())
-    if len(distances) != len(steps) or len(bearings) != len(steps):
-        raise p.error("events.distances", f"as many distances and bearings as events.steps "
-                      f"({len(steps)})", (len(distances), len(bearings)))
+def read_timeline(p: Parameters, steps_name: str, columns: Mapping[str, str]) -> Timeline:
+    """A timeline given as parallel arrays: ``steps_name`` (integers, in order) and, for
+    each ``column -> target`` of ``columns``, the array ``column`` of the values the writable
+    parameter ``target`` takes at those steps (each within ``target``'s range)."""
+    steps = p.integers(steps_name, "the steps at which the parameters below change, in order")
     if list(steps) != sorted(steps):
-        raise p.error("events.steps", "steps in order", list(steps))
-    if not steps:
-        return None
-    return SlotPlan(tuple(SlotChange(step, Slot(distance, bearing))
-                          for step, distance, bearing in zip(steps, distances, bearings,
-                                                             strict=True)), limits)
+        raise p.error(steps_name, "steps in order", list(steps))
+    values = {target: p.numbers(column, f"{target} from each step of {steps_name}",
+                                p.live[target], default=())
+              for column, target in columns.items()}
+    for column, target in columns.items():
+        if len(values[target]) != len(steps):
+            raise p.error(column, f"one value per step of {steps_name} ({len(steps)})",
+                          list(values[target]))
+    return tuple((step, {target: values[target][i] for target in values})
+                 for i, step in enumerate(steps))
 
 
-class LiveSlot:
-    """The slot of a running controller ``node``: :meth:`at` a step, with its rates; the
-    timeline applied by :meth:`apply_due`; ``step_now`` says which step a change set from
-    outside starts at."""
+def slot_columns() -> dict[str, str]:
+    """The slot timeline's arrays (``events.*``) and the parameters they set."""
+    return {"events.distances": DISTANCE, "events.bearings": BEARING}
 
-    def __init__(self, node: Node, slot: Slot, limits: TransitionLimits, dt: float,
-                 plan: SlotPlan | None, step_now: Callable[[], int]) -> None:
+
+def gain_columns(controller: ControllerSpec) -> dict[str, str]:
+    """The gain timeline's arrays (``retune.<gain>``) and the parameters they set."""
+    return {f"retune.{f.name}": GAINS_PREFIX + f.name
+            for f in dataclasses.fields(controller.gains)}
+
+
+class LiveParameters:
+    """The writable parameters of a running ``node`` (``ranges``: name -> range): a value
+    set outside its range, or not a number, is refused with the reason; :meth:`apply_due`
+    sets the ``timeline``'s values as they fall due."""
+
+    def __init__(self, node: Node, ranges: Mapping[str, Range], timeline: Timeline) -> None:
         self._node = node
-        self._moving = MovingSlot(slot, limits, dt)
-        self._pending = list(plan.changes) if plan is not None else []
-        self._step_now = step_now
+        self._ranges = dict(ranges)
+        self._pending = sorted(timeline, key=lambda change: change[0])
         node.add_on_set_parameters_callback(self._check)
-        node.add_post_set_parameters_callback(self._changed)
-
-    def at(self, step: int) -> Slot:
-        """The slot at ``step``."""
-        return self._moving.at(step)
 
     def apply_due(self, step: int) -> None:
-        """Set the slot parameters of every timeline change due by ``step``."""
-        while self._pending and self._pending[0].step <= step:
-            slot = self._pending.pop(0).slot
+        """Set the values of every timeline change due by ``step``."""
+        while self._pending and self._pending[0][0] <= step:
+            _, values = self._pending.pop(0)
             result = self._node.set_parameters_atomically([
-                Parameter(DISTANCE, value=float(slot.distance)),  # type: ignore[no-untyped-call]
-                Parameter(BEARING, value=float(slot.bearing))])  # type: ignore[no-untyped-call]
+                Parameter(name, value=value)  # type: ignore[no-untyped-call]
+                for name, value in values.items()])
             if not result.successful:  # the scenario's values were checked: not expected
                 self._node.get_logger().error(  # type: ignore[no-untyped-call]
-                    f"the timeline's slot was refused: {result.reason}")
+                    f"the timeline's values were refused: {result.reason}")
 
     def _check(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         for parameter in parameters:
-            valid = {DISTANCE: POSITIVE, BEARING: BEARINGS}.get(parameter.name)
+            valid = self._ranges.get(parameter.name)
             if valid is not None and checked_number(parameter.value, valid) is None:
                 return SetParametersResult(
                     successful=False,
                     reason=f"{parameter.name}: {valid.describe(False)}, not "
                            f"{parameter.value!r}")
         return SetParametersResult(successful=True)
+
+
+class LiveSlot:
+    """The slot of a running controller ``node``: :meth:`at` a step, with its rates; an
+    accepted change of the slot parameters starts a move at the step ``step_now`` says."""
+
+    def __init__(self, node: Node, slot: Slot, limits: TransitionLimits, dt: float,
+                 step_now: Callable[[], int]) -> None:
+        self._node = node
+        self._moving = MovingSlot(slot, limits, dt)
+        self._step_now = step_now
+        node.add_post_set_parameters_callback(self._changed)
+
+    def at(self, step: int) -> Slot:
+        """The slot at ``step``."""
+        return self._moving.at(step)
 
     def _changed(self, parameters: Sequence[Parameter]) -> None:
         values = {p.name: float(p.value) for p in parameters if p.name in (DISTANCE, BEARING)}
@@ -124,59 +146,14 @@ class LiveSlot:
             f"{step}")
 
 
-GAINS_PREFIX = "gains."
-
-
-def read_retunes(p: Parameters, controller: ControllerSpec) -> tuple[GainChange, ...]:
-    """The follower's gain timeline: ``retune.steps`` (in order) and, per gain of its law,
-    ``retune.<gain>`` (one value each)."""
-    steps = p.integers("retune.steps", "the steps at which the gains change, in order")
-    if list(steps) != sorted(steps):
-        raise p.error("retune.steps", "steps in order", list(steps))
-    names = [f.name for f in dataclasses.fields(controller.gains)]
-    columns = {name: p.numbers(f"retune.{name}", f"gain {name} from each of those steps",
-                               POSITIVE, default=()) for name in names}
-    for name, values in columns.items():
-        if len(values) != len(steps):
-            raise p.error(f"retune.{name}", f"one value per step of retune.steps "
-                          f"({len(steps)})", list(values))
-    gains: Any = controller.gains  # one law's gains dataclass
-    return tuple(GainChange(step, dataclasses.replace(
-        gains, **{name: columns[name][i] for name in names})) for i, step in enumerate(steps))
-
-
 class LiveGains:
     """The gains of a running controller ``node``'s law: :attr:`controller` is the law with
-    them; the timeline's changes applied by :meth:`apply_due`."""
+    the gains accepted last."""
 
-    def __init__(self, node: Node, controller: ControllerSpec,
-                 changes: tuple[GainChange, ...]) -> None:
+    def __init__(self, node: Node, controller: ControllerSpec) -> None:
         self._node = node
         self.controller = controller
-        self._pending = list(changes)
-        self._names = [f.name for f in dataclasses.fields(controller.gains)]
-        node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._changed)
-
-    def apply_due(self, step: int) -> None:
-        """Set the gain parameters of every timeline change due by ``step``."""
-        while self._pending and self._pending[0].step <= step:
-            gains = self._pending.pop(0).gains
-            result = self._node.set_parameters_atomically([
-                Parameter(GAINS_PREFIX + name, value=float(getattr(gains, name)))  # type: ignore[no-untyped-call]
-                for name in self._names])
-            if not result.successful:  # the scenario's values were checked: not expected
-                self._node.get_logger().error(  # type: ignore[no-untyped-call]
-                    f"the timeline's gains were refused: {result.reason}")
-
-    def _check(self, parameters: Sequence[Parameter]) -> SetParametersResult:
-        for parameter in parameters:
-            if (parameter.name.startswith(GAINS_PREFIX)
-                    and checked_number(parameter.value, POSITIVE) is None):
-                return SetParametersResult(
-                    successful=False, reason=f"{parameter.name}: {POSITIVE.describe(False)}, "
-                                             f"not {parameter.value!r}")
-        return SetParametersResult(successful=True)
 
     def _changed(self, parameters: Sequence[Parameter]) -> None:
         changed: dict[str, Any] = {

@@ -85,6 +85,8 @@ class Parameters:
     def __init__(self, node: Node) -> None:
         self._node = node
         self._declared: list[str] = []
+        self.live: dict[str, Range] = {}
+        """The parameters declared settable while the node runs, with their ranges."""
 
     def error(self, name: str, allowed: str, found: object) -> ConfigError:
         """The error for parameter ``name``."""
@@ -98,10 +100,12 @@ class Parameters:
         descriptor = ParameterDescriptor(description=description,
                                          additional_constraints=allowed,
                                          dynamic_typing=True, read_only=live is None)
-        if (live is not None and math.isfinite(live.low) and math.isfinite(live.high)
-                and not (live.low_open or live.high_open)):
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=live.low, to_value=live.high, step=0.0)]
+        if live is not None:
+            self.live[name] = live
+            if (math.isfinite(live.low) and math.isfinite(live.high)
+                    and not (live.low_open or live.high_open)):
+                descriptor.floating_point_range = [FloatingPointRange(
+                    from_value=live.low, to_value=live.high, step=0.0)]
         self._declared.append(name)
         return self._node.declare_parameter(name, default, descriptor).value
 
