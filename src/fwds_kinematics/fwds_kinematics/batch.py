@@ -83,6 +83,13 @@ class Formation:
                 raise ValueError(f"Formation.{name}: one per follower "
                                  f"({len(self.followers)}), got {len(given)}")
 
+    def check_batch_shape(self, shape: tuple[int, ...]) -> None:
+        """Refuse (ValueError) a batch ``shape`` for a formation that changes during the run:
+        its plans and retunes are one scenario's."""
+        if (self.plans or self.retunes) and shape:
+            raise ValueError(f"a formation that changes during the run runs one scenario, "
+                             f"not a batch {shape}")
+
     def controller_schedules(self) -> list[list[tuple[int, ControllerSpec]]]:
         """Each follower's controller by step (:func:`controllers_by_step`)."""
         retunes = self.retunes or ((),) * len(self.followers)
@@ -236,8 +243,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
         *(np.shape(f.slot.distance) for f in formation.followers),
         *(np.shape(f.slot.bearing) for f in formation.followers),
     )
-    if (formation.plans or formation.retunes) and shape:
-        raise ValueError(f"a formation whose slots move runs one scenario, not a batch {shape}")
+    formation.check_batch_shape(shape)
     tables = formation.slot_tables(timing.steps, timing.dt)
     schedules = formation.controller_schedules()
     samples = timing.steps + 1

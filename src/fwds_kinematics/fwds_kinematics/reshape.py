@@ -22,6 +22,7 @@ step.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,6 +113,12 @@ class SlotTransition:
                 self.turn / duration)
 
 
+def check_step_order(steps: Sequence[int], what: str) -> None:
+    """Refuse (ValueError naming ``what``) steps that are not in order from 0."""
+    if list(steps) != sorted(steps) or any(step < 0 for step in steps):
+        raise ValueError(f"{what} must be in step order from 0, got {list(steps)}")
+
+
 @dataclass(frozen=True)
 class SlotChange:
     """A new slot for a follower from step ``step`` on: its transition starts there."""
@@ -129,9 +136,7 @@ class SlotPlan:
     limits: TransitionLimits
 
     def __post_init__(self) -> None:
-        steps = [change.step for change in self.changes]
-        if steps != sorted(steps) or any(step < 0 for step in steps):
-            raise ValueError(f"SlotPlan.changes must be in step order from 0, got {steps}")
+        check_step_order([change.step for change in self.changes], "SlotPlan.changes")
 
 
 class MovingSlot:
@@ -140,10 +145,8 @@ class MovingSlot:
     Steps are of ``dt`` (s); the controller node and the batch engines both use this."""
 
     def __init__(self, slot: Slot, limits: TransitionLimits, dt: float) -> None:
-        self._move = SlotTransition(Slot(float(slot.distance), float(slot.bearing)),
-                                    Slot(float(slot.distance), float(slot.bearing)), 0.0,
-                                    limits)
-        self._limits = limits
+        here = Slot(float(slot.distance), float(slot.bearing))
+        self._move = SlotTransition(here, here, 0.0, limits)
         self._dt = dt
 
     @property
@@ -156,7 +159,7 @@ class MovingSlot:
         here = self.at(step)
         self._move = SlotTransition(Slot(here.distance, here.bearing),
                                     Slot(float(slot.distance), float(slot.bearing)),
-                                    step * self._dt, self._limits)
+                                    step * self._dt, self._move.limits)
 
     def at(self, step: int) -> Slot:
         """The slot at step ``step``, with its rates (0 unless moving)."""

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from fwds_kinematics.follower import ControllerSpec
+from fwds_kinematics.reshape import check_step_order
 
 
 @dataclass(frozen=True)
@@ -27,9 +28,7 @@ def controllers_by_step(controller: ControllerSpec, changes: tuple[GainChange, .
                         ) -> list[tuple[int, ControllerSpec]]:
     """The follower's controller from each step on: ``(0, controller)`` and one entry per
     change, in step order."""
-    steps = [change.step for change in changes]
-    if steps != sorted(steps) or any(step < 0 for step in steps):
-        raise ValueError(f"gain changes must be in step order from 0, got {steps}")
+    check_step_order([change.step for change in changes], "gain changes")
     return [(0, controller), *((change.step, dataclasses.replace(controller, gains=change.gains))
                                for change in changes)]
 

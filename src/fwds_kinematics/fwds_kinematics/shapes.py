@@ -108,6 +108,11 @@ def shape_points(shape: Shape, count: int, spacing: float) -> FloatArray:
     return np.array(_LAYOUTS[shape](count, spacing), dtype=float).reshape(count, 2)
 
 
+def extent(points: FloatArray) -> float:
+    """How far the farthest of ``points`` (``(n, 2)``) is from the followed robot (m)."""
+    return float(np.max(np.hypot(points[:, 0], points[:, 1])))
+
+
 def point_slot(x: float, y: float) -> Slot:
     """The slot (distance m, bearing rad) whose eq. (11) target is the point ``(x, y)`` of the
     followed robot's frame."""

@@ -116,8 +116,7 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     )
     if len(shape) > 1:
         raise NotCompiledError(f"batch shape {shape}: the compiled engine takes () or (B,)")
-    if (formation.plans or formation.retunes) and shape:
-        raise ValueError(f"a formation whose slots move runs one scenario, not a batch {shape}")
+    formation.check_batch_shape(shape)
     batch = int(np.prod(shape)) if shape else 1
     leader_car = np.array(car_row(formation.leader.robot), dtype=np.float64)
     segments = np.array([_segment(s) for s in formation.leader.profile.segments],
