@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 
 from fwds_bringup.scenario.schema import Section
-from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.batch import Timing
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.formation import Slot
@@ -51,7 +50,7 @@ from fwds_kinematics.reshape import (
     least_travel,
 )
 from fwds_kinematics.retune import GainChange
-from fwds_kinematics.shapes import Shape, point_slot, shape_points, slot_point
+from fwds_kinematics.shapes import Shape, extent, point_slot, shape_points, slot_point
 
 DEFAULT_RATE_SHARE = 0.2
 """A transition's default distance rate, as a share of the slowest follower's top speed."""
@@ -97,6 +96,13 @@ class _Stated:
     shape: tuple[Shape, float] | None = None
     gains: tuple[str, Any] | None = None
     segment: Segment | None = None
+
+
+def read_slot(section: Section) -> Slot:
+    """A slot's ``distance`` (m, > 0) and ``bearing_deg`` (deg, [-180, 180]) in ``section``
+    (which the caller closes): a follower's ``slot:`` and a slot event's."""
+    return Slot(section.number("distance", positive=True),
+                math.radians(section.number("bearing_deg", minimum=-180.0, maximum=180.0)))
 
 
 def event_step(t: float, dt: float) -> int:
@@ -177,12 +183,13 @@ def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timin
                             [kind.value for kind in kinds] or "none")
     kind, step = kinds[0], event_step(t, timing.dt)
     body = section.section(kind.value)
+    names = tuple(f.name for f in followers)
     if kind is EventKind.LEADER_PROFILE:
         new = segment(body)
         section.close()
         return _Stated(t, step, kind, section, segment=new)
     if kind is EventKind.GAINS:
-        robot = body.string("robot", choices=tuple(f.name for f in followers))
+        robot = body.string("robot", choices=names)
         current = gains_now[robot]
         changed = {field.name: body.number(field.name, getattr(current, field.name),
                                            positive=True)
@@ -192,10 +199,8 @@ def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timin
         gains_now[robot] = dataclasses.replace(current, **changed)
         return _Stated(t, step, kind, section, gains=(robot, gains_now[robot]))
     if kind is EventKind.SLOT:
-        names = tuple(f.name for f in followers)
         robot = body.string("robot", choices=names)
-        slot = Slot(body.number("distance", positive=True),
-                    math.radians(body.number("bearing_deg", minimum=-180.0, maximum=180.0)))
+        slot = read_slot(body)
         body.close()
         section.close()
         return _Stated(t, step, kind, section, slot=(robot, slot))
@@ -219,11 +224,6 @@ def _assigned(event: _Stated, moving: dict[str, MovingSlot]) -> list[tuple[str, 
             for name, j in zip(names, taken, strict=True)]
 
 
-def _extent(points: FloatArray) -> float:
-    """The farthest of ``points`` from the followed robot (m)."""
-    return float(np.max(np.hypot(points[:, 0], points[:, 1])))
-
-
 def _limits(section: Section, followers: tuple[FollowerSpec, ...],
             stated: list[_Stated]) -> TransitionLimits:
     """The ``transition:`` limits, defaulted from the robots (see the module)."""
@@ -231,7 +231,7 @@ def _limits(section: Section, followers: tuple[FollowerSpec, ...],
     distance_rate = section.number("distance_rate", distance_default, positive=True)
     farthest = max([float(f.slot.distance) for f in followers]
                    + [float(e.slot[1].distance) for e in stated if e.slot is not None]
-                   + [_extent(shape_points(e.shape[0], len(followers), e.shape[1]))
+                   + [extent(shape_points(e.shape[0], len(followers), e.shape[1]))
                       for e in stated if e.shape is not None])
     bearing_rate = math.radians(section.number(
         "bearing_rate_deg", math.degrees(distance_rate / farthest), positive=True))

@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from fwds_kinematics.errors import ConfigError
-from fwds_kinematics.shapes import Shape, shape_points
+from fwds_kinematics.shapes import Shape, extent, shape_points
 
 START_SCATTER = 0.1
 """How far (in units of the spacing, per axis) a follower may start from its slot."""
@@ -38,16 +38,16 @@ class Profile(enum.Enum):
     STRAIGHT = "straight"
 
 
-def _leader_profile(profile: Profile, extent: float) -> tuple[dict[str, object], float]:
+def _leader_profile(profile: Profile, reach: float) -> tuple[dict[str, object], float]:
     """The leader's profile segment and its initial steering angle (rad). The circle is wide
     enough that the outermost slot moves at most half again the leader's speed."""
     if profile is Profile.CIRCLE:
-        radius = round(max(5.0, 2.0 * extent), 1)
+        radius = round(max(5.0, 2.0 * reach), 1)
         return ({"kind": "circle", "speed": LEADER_SPEED, "radius": radius, "turn": "left"},
                 math.atan(WHEELBASE / radius))
     if profile is Profile.EIGHT:
         return {"kind": "figure_eight", "speed": LEADER_SPEED,
-                "period": round(max(40.0, 8.0 * extent), 1)}, 0.0
+                "period": round(max(40.0, 8.0 * reach), 1)}, 0.0
     return {"kind": "straight", "speed": LEADER_SPEED}, 0.0
 
 
@@ -63,8 +63,7 @@ def new_scenario(followers: int, shape: Shape, spacing: float,
         raise ConfigError("--spacing", "--spacing", f"metres in [{least:g}, 100] (at least "
                           f"{SPACING_IN_WHEELBASES:g} wheelbases)", spacing)
     points = shape_points(shape, followers, spacing)
-    extent = float(np.max(np.hypot(points[:, 0], points[:, 1])))
-    segment, leader_phi = _leader_profile(profile, extent)
+    segment, leader_phi = _leader_profile(profile, extent(points))
     rng = np.random.default_rng(seed)
     robots: dict[str, object] = {
         "leader": {"initial": {"x": 0.0, "y": 0.0, "theta_deg": 0.0,

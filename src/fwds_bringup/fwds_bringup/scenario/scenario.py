@@ -47,7 +47,7 @@ from typing import Any
 
 import yaml
 
-from fwds_bringup.scenario.events import Event, parse_events
+from fwds_bringup.scenario.events import Event, parse_events, read_slot
 from fwds_bringup.scenario.links import parse_links
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
@@ -176,16 +176,17 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     defaults_section.close()
     controller = _controller(root.section("controller"))
     shape = root.section("shape") if root.has("shape") else None
-    leader, followers = _robots(root.section("robots"), defaults, controller, shape)
+    leader, followers = _robots(root.section("robots"), defaults, controller,
+                                shaped=shape is not None)
+    # A shape's spacing, unless it names one; a shape event's too, unless it names one.
+    spacing = _spacing_default(leader[1], tuple(spec for spec, _ in followers))
+    if shape is not None:
+        followers, spacing = _shaped(shape, followers, spacing)
     profile_sections = root.sections("leader_profile")
     profile = Profile(tuple(_segment(s, last=i == len(profile_sections) - 1)
                             for i, s in enumerate(profile_sections)))
     timing = _timing(root.section("timing"))
     specs = tuple(spec for spec, _ in followers)
-    # A shape event spaces its robots as the scenario's shape does, unless it says.
-    spacing = _spacing_default(leader[1], specs)
-    if shape is not None:
-        spacing = shape.number("spacing", spacing, positive=True)
     timeline = parse_events(root, specs, timing, spacing,
                             lambda section: _segment(section, last=True))
     for step, segment in timeline.segments:
@@ -247,8 +248,7 @@ SHAPE_NAMES = tuple(shape.value for shape in Shape)
 
 
 def _slot(section: Section) -> Slot:
-    slot = Slot(section.number("distance", positive=True),
-                math.radians(section.number("bearing_deg", minimum=-180.0, maximum=180.0)))
+    slot = read_slot(section)
     section.close()
     return slot
 
@@ -260,20 +260,22 @@ def _spacing_default(leader: RobotParams, followers: tuple[FollowerSpec, ...]) -
 
 
 def _shaped(shape: Section, followers: list[tuple[FollowerSpec, Posture]],
-            leader: RobotParams) -> list[tuple[FollowerSpec, Posture]]:
-    """The followers placed in the ``shape:`` section's slots, in the order listed."""
+            spacing_default: float) -> tuple[list[tuple[FollowerSpec, Posture]], float]:
+    """The followers placed in the ``shape:`` section's slots, in the order listed, and the
+    shape's spacing (m)."""
     kind = Shape(shape.string("kind", choices=SHAPE_NAMES))
-    spacing = shape.number("spacing", _spacing_default(
-        leader, tuple(spec for spec, _ in followers)), positive=True)
+    spacing = shape.number("spacing", spacing_default, positive=True)
     shape.close()
     slots = shape_slots(kind, len(followers), spacing)
     return [(dataclasses.replace(spec, slot=slot), posture)
-            for (spec, posture), slot in zip(followers, slots, strict=True)]
+            for (spec, posture), slot in zip(followers, slots, strict=True)], spacing
 
 
 def _robots(
-    robots: Section, defaults: RobotParams, controller: ControllerSpec, shape: Section | None
+    robots: Section, defaults: RobotParams, controller: ControllerSpec, *, shaped: bool
 ) -> tuple[tuple[str, RobotParams, Posture], list[tuple[FollowerSpec, Posture]]]:
+    """The leader and the followers; with ``shaped``, the followers give no slot (the
+    scenario's shape places them: their slots are placeholders until then)."""
     names = robots.keys()
     leaders = [n for n in names if not robots.section(n).has("follows")]
     if len(leaders) != 1:
@@ -295,11 +297,10 @@ def _robots(
             follows = section.string("follows")
             if follows != leader_name:
                 raise section.error("follows", f"the leader's name ({leader_name})", follows)
-            if shape is not None and section.has("slot"):
+            if shaped and section.has("slot"):
                 raise section.error("slot", "no slot: the scenario's `shape:` places every "
                                     "follower", "a slot")
-            # Placed by the shape below, once every follower is known.
-            slot = Slot(0.0, 0.0) if shape is not None else _slot(section.section("slot"))
+            slot = Slot(0.0, 0.0) if shaped else _slot(section.section("slot"))
             own = _controller(section.section("controller")) if section.has(
                 "controller") else controller
             followers.append((FollowerSpec(name, params, slot, own), posture))
@@ -307,7 +308,7 @@ def _robots(
     if not followers:
         raise robots.error("(followers)", "at least one robot with `follows`", names)
     assert leader is not None
-    return leader, followers if shape is None else _shaped(shape, followers, leader[1])
+    return leader, followers
 
 
 CONTROLLER_NAMES = tuple(name.value for name in ControllerName)
