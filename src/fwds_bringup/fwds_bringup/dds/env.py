@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import errno
 import ipaddress
+import os
 import random
 import socket
 import xml.etree.ElementTree as ET
@@ -91,6 +92,18 @@ def free_domain(participants: int, candidates: Iterable[int] | None = None,
         tried.append(domain_id)
     raise ConfigError(_SOURCE, "ROS_DOMAIN_ID", "a domain whose DDS ports on 127.0.0.1 are free "
                       "(pass --domain-id)", f"all busy: {tried}")
+
+
+def given_domain(domain_id: int | None) -> int:
+    """The domain a tool that joins a running formation uses (``fwds replay``, ``fwds
+    param``): ``domain_id``, else ``ROS_DOMAIN_ID``, else ROS's 0."""
+    if domain_id is not None:
+        return domain_id
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip() or "0"
+    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+        raise ConfigError("environment", "ROS_DOMAIN_ID", f"an integer 0..{MAX_DOMAIN_ID}",
+                          text)
+    return int(text)
 
 
 def child_environment(base: Mapping[str, str], domain_id: int,

@@ -22,9 +22,8 @@ from rclpy.duration import Duration
 from rclpy.signals import SignalHandlerOptions
 
 from fwds_bringup.bag.schedule import ReplayPlan, timeline
-from fwds_bringup.dds.env import MAX_DOMAIN_ID, check_confined
+from fwds_bringup.dds.env import check_confined
 from fwds_bringup.dds.session import StopRequest, message_class, stop_on_signals
-from fwds_kinematics.errors import ConfigError
 from fwds_sim.ros.qos import profile
 from fwds_sim.wire.time import NS_PER_S
 
@@ -85,17 +84,6 @@ class ReplayResult:
 
     published: int
     interrupted_by: int | None
-
-
-def replay_domain(domain_id: int | None) -> int:
-    """The domain to replay into: ``domain_id``, else ``ROS_DOMAIN_ID``, else ROS's 0."""
-    if domain_id is not None:
-        return domain_id
-    text = os.environ.get("ROS_DOMAIN_ID", "").strip() or "0"
-    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
-        raise ConfigError("environment", "ROS_DOMAIN_ID", f"an integer 0..{MAX_DOMAIN_ID}",
-                          text)
-    return int(text)
 
 
 def play(plan: ReplayPlan, loop: bool, domain_id: int) -> ReplayResult:

@@ -43,10 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     import yaml
 
+    from fwds_bringup.dds.env import given_domain
     from fwds_bringup.dds.param_client import parameter_session
-    from fwds_bringup.dds.player import replay_domain
 
-    with parameter_session(args.node, replay_domain(args.domain_id), args.timeout) as node:
+    with parameter_session(args.node, given_domain(args.domain_id), args.timeout) as node:
         if args.action == "list":
             print("\n".join(node.names()))
         elif args.action == "get":

@@ -48,8 +48,9 @@ def main(args: argparse.Namespace) -> int:
     plan = plan_replay(read_bag(args.bag), options)
     # Only once the bag is read: a bad bag is refused without loading rclpy.
     from fwds_bringup.dds import player
+    from fwds_bringup.dds.env import given_domain
 
-    domain = player.replay_domain(args.domain_id)
+    domain = given_domain(args.domain_id)
     print(f"fwds replay: {len(plan.messages)} messages on {len(plan.topics)} topics, "
           f"{plan.period:.3f} s a pass, domain {domain}", flush=True)
     result = player.play(plan, options.loop, domain)
