@@ -27,7 +27,17 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
+from fwds_kinematics.chains import (
+    LEADER,
+    ChainError,
+    FollowChange,
+    answer_order,
+    broadcast_motion,
+    order_table,
+    source_table,
+    sources_of,
+)
 from fwds_kinematics.follower import (
     ControllerSpec,
     FollowerMemory,
@@ -75,9 +85,12 @@ class Formation:
     plans: tuple[SlotPlan | None, ...] = ()
     retunes: tuple[tuple[GainChange, ...], ...] = ()
     """If any, one per follower: its gain changes, in step order (:mod:`.retune`)."""
+    refollows: tuple[tuple[FollowChange, ...], ...] = ()
+    """If any, one per follower: whom it follows from a step on, in step order (:mod:`.chains`)."""
 
     def __post_init__(self) -> None:
-        for name in ("plans", "retunes"):
+        self.sources()
+        for name in ("plans", "retunes", "refollows"):
             given = getattr(self, name)
             if given and len(given) != len(self.followers):
                 raise ValueError(f"Formation.{name}: one per follower "
@@ -86,9 +99,32 @@ class Formation:
     def check_batch_shape(self, shape: tuple[int, ...]) -> None:
         """Refuse (ValueError) a batch ``shape`` for a formation that changes during the run:
         its plans and retunes are one scenario's."""
-        if (self.plans or self.retunes) and shape:
+        if (self.plans or self.retunes or self.refollows) and shape:
             raise ValueError(f"a formation that changes during the run runs one scenario, "
                              f"not a batch {shape}")
+
+    def sources(self) -> tuple[int, ...]:
+        """Each follower's source at the start (:func:`sources_of`; ValueError if a follower
+        does not reach the leader)."""
+        names = [spec.name for spec in self.followers]
+        return sources_of(self.leader.name, names,
+                          [spec.follows or self.leader.name for spec in self.followers])
+
+    def source_table(self, steps: int) -> IntArray:
+        """Each follower's source at every step (:func:`source_table`); ValueError if a change
+        leaves a follower that does not reach the leader."""
+        names = [spec.name for spec in self.followers]
+        index = {name: i for i, name in enumerate(names)} | {self.leader.name: LEADER}
+        for change in (change for changes in self.refollows for change in changes):
+            if change.follows not in index:
+                raise ChainError(f"a follows change to {change.follows!r}, which is neither "
+                                 f"the leader nor a follower")
+        changes = [[(change.step, index[change.follows]) for change in follower_changes]
+                   for follower_changes in self.refollows]
+        table = source_table(self.sources(), changes, steps)
+        for row in {tuple(row) for row in table.tolist()}:
+            answer_order(row, names)
+        return table
 
     def controller_schedules(self) -> list[list[tuple[int, ControllerSpec]]]:
         """Each follower's controller by step (:func:`controllers_by_step`)."""
@@ -246,14 +282,18 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
     formation.check_batch_shape(shape)
     tables = formation.slot_tables(timing.steps, timing.dt)
     schedules = formation.controller_schedules()
+    following = formation.source_table(timing.steps)
+    orders = order_table(following)
+    followed = set(following.ravel().tolist()) - {LEADER}
     samples = timing.steps + 1
     lead_rec = _Recorder(samples, shape)
     follow_recs = [_Recorder(samples, shape) for _ in formation.followers]
     leader_posture = _broadcast(initial.leader, shape)
     postures = [_broadcast(p, shape) for p in initial.followers]
-    memories: list[FollowerMemory | None] = []
-    commands: list[DriveInput] = []
-    reports: list[FollowerReport] = []
+    count = len(formation.followers)
+    memories: list[FollowerMemory | None] = [None] * count
+    commands = [DriveInput(np.zeros(shape), np.zeros(shape)) for _ in range(count)]
+    reports = [_no_report(shape) for _ in range(count)]
     control_dt = timing.dt * timing.control_every
     links = links or Links()
     views = {i: LinkedInput[LeaderMotion](links.of(spec.name), i, timing.dt)
@@ -268,12 +308,16 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
         t = k * timing.dt
         driven = drive(leader.profile, leader.robot, leader_posture, t, timing.dt)
         lead_step = advance(leader.robot, leader_posture, driven.command, timing.dt)
-        applied, motion = lead_step.applied, driven.motion
+        applied = lead_step.applied
         _record_posture(lead_rec, k, "p_", leader_posture)
         lead_rec.put(k, nu=applied.nu, omega=applied.omega,
                      saturated=driven.saturated | lead_step.saturated, jammed=lead_step.jammed,
                      car_saturated=lead_step.saturated)
-        for i, spec in enumerate(formation.followers):
+        broadcasts = {LEADER: driven.motion}
+        next_postures = list(postures)
+        for i in orders[k].tolist():
+            spec = formation.followers[i]
+            motion = broadcasts[int(following[k, i])]
             table = tables[i]
             if table is not None:
                 spec = dataclasses.replace(spec, slot=Slot(*map(float, table[k])))
@@ -282,22 +326,12 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             rec, view = follow_recs[i], views.get(i)
             if view is None:
                 if k == 0:
-                    memories.append(start(spec, motion, postures[i]))
+                    memories[i] = start(spec, motion, postures[i])
                 if k % timing.control_every == 0:
-                    command, memory, report = control(spec, _started(memories[i]), motion,
-                                                      postures[i], control_dt,
-                                                      timing.divergence_distance)
-                    if k == 0:
-                        commands.append(command)
-                        reports.append(report)
-                    else:
-                        commands[i], reports[i] = command, report
-                    memories[i] = memory
+                    commands[i], memories[i], reports[i] = control(
+                        spec, _started(memories[i]), motion, postures[i], control_dt,
+                        timing.divergence_distance)
             else:
-                if k == 0:
-                    memories.append(None)
-                    commands.append(DriveInput(np.zeros(shape), np.zeros(shape)))
-                    reports.append(_no_report(shape))
                 view.broadcast(motion)
                 view.receive(k)
                 stale = view.stale(k, STALE_TIMEOUT)
@@ -314,6 +348,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                             spec, memory, heard, postures[i], control_dt,
                             timing.divergence_distance)
                 _record_link(rec, k, "", view, shape, STALE_TIMEOUT)
+            if i in followed:
+                broadcasts[i] = broadcast_motion(spec.robot, postures[i], commands[i])
             memory_now = memories[i]
             _record_posture(rec, k, "r_", reports[i].reference)
             rec.put(k, position_error=reports[i].position_error,
@@ -336,7 +372,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                     car_saturated=step.saturated,
                     diverged=np.zeros(shape, dtype=np.bool_) if memory_now is None
                     else memory_now.diverged)
-            postures[i] = step.posture
+            next_postures[i] = step.posture
+        postures = next_postures
         leader_posture = lead_step.posture
 
     follower_traces = tuple(

@@ -45,12 +45,14 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class FollowerSpec:
-    """One follower: its name (ROS namespace), car, formation slot and controller."""
+    """One follower: its name (ROS namespace), car, formation slot and controller, and the
+    robot it holds its slot behind by name (None: the leader; :mod:`fwds_kinematics.chains`)."""
 
     name: str
     robot: RobotParams
     slot: Slot
     controller: ControllerSpec
+    follows: str | None = None
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwds_kinematics.arrays import BoolArray, FloatArray
+from fwds_kinematics.chains import broadcast_motion
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import Saturated, saturate
 from fwds_kinematics.models import MODELS
@@ -151,6 +152,5 @@ def drive(profile: Profile, robot: RobotParams, posture: Posture, t: float, dt: 
     limited = limit(wanted, posture.phi, robot.limits, dt)
     command = limited.command
     jammed = model.jammed(posture.phi, command.nu, robot.limits.jam_angle)
-    speed = np.where(jammed, 0.0, model.front_speed(command.nu, posture.phi))
-    motion = LeaderMotion(posture, speed, command.omega, robot.wheelbase, robot.model)
-    return LeaderStep(command, motion, limited.saturated, jammed)
+    return LeaderStep(command, broadcast_motion(robot, posture, command), limited.saturated,
+                      jammed)

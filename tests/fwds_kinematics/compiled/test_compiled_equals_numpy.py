@@ -18,6 +18,7 @@ import pytest
 from fwds_bringup.scenario.scenario import Scenario, default_controller, load_scenario
 from fwds_bringup.scenario.shipped import resolve, shipped_names
 from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
+from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.driver import simulate_compiled
 from fwds_kinematics.compiled.engine import Engine, run
 from fwds_kinematics.controllers import ControllerName, FrontPointGains
@@ -258,3 +259,13 @@ def test_a_formation_whose_slots_move_and_gains_change_runs_alike_on_both_engine
     assert not np.array_equal(still.followers[1].car.posture.x, moved.followers[1].car.posture.x)
     assert np.array_equal(still.followers[1].car.posture.x[:151],
                           moved.followers[1].car.posture.x[:151])
+
+
+def test_a_chain_whose_links_change_runs_alike_on_both_engines() -> None:
+    scenario = load_scenario(resolve("default"))
+    first, second = scenario.formation.followers
+    followers = (first, dataclasses.replace(second, follows=first.name,
+                                            slot=Slot(1.5, math.radians(-30.0))))
+    formation = dataclasses.replace(scenario.formation, followers=followers,
+                                    refollows=((), (FollowChange(200, "leader"),)))
+    assert engines_part(formation, scenario.initial, Timing(0.01, SCALAR_SECONDS)) == {}

@@ -21,6 +21,7 @@ from fwds_kinematics.batch import (
     SimResult,
     Timing,
 )
+from fwds_kinematics.chains import order_table
 from fwds_kinematics.compiled import loop
 from fwds_kinematics.compiled.kinematics import CONVENTIONAL, FWDS
 from fwds_kinematics.compiled.laws import BACKSTEPPING, CASCADE, FRONT_POINT, PAPER
@@ -143,6 +144,8 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
             ends = [start for start, _ in schedule[1:]] + [timing.steps + 1]
             for (start, controller), end in zip(schedule, ends, strict=True):
                 retuned[start:end, i, :] = follower_row(spec.robot, controller)
+    sources = formation.source_table(timing.steps)
+    order = order_table(sources)
     leader0 = _pose_rows(initial.leader, shape, batch)
     samples = timing.steps + 1
     leader_out = np.empty((loop.LEADER_CHANNELS, samples, batch))
@@ -151,13 +154,14 @@ def simulate_compiled(formation: Formation, initial: InitialState, timing: Timin
     every, distance = int(timing.control_every), float(timing.divergence_distance)
     if shape:
         # numpy squares arrays by a product (both_engines.square)
-        loop.simulate_many(leader_car, segments, rows, slots, plan, retuned, leader0, followers0,
+        loop.simulate_many(leader_car, segments, rows, slots, plan, retuned, sources, order,
+                           leader0, followers0,
                            dt, steps, every, distance, leader_out, follower_out, 2.0, False)
     else:
         # and numpy scalars, one scenario's, through pow
-        loop.simulate_block(leader_car, segments, rows, slots, plan, retuned, leader0,
-                            followers0, dt, steps, every, distance, leader_out, follower_out,
-                            2.0, True)
+        loop.simulate_block(leader_car, segments, rows, slots, plan, retuned, sources, order,
+                            leader0, followers0, dt, steps, every, distance, leader_out,
+                            follower_out, 2.0, True)
 
     def series(out: FloatArray, channel: str, names: tuple[str, ...]) -> FloatArray:
         values: FloatArray = out[names.index(channel)]

@@ -17,8 +17,10 @@ Inputs, all float64:
   the run, unless ``plan`` (K + 1, F, 4), shared by the lanes, gives them step by step (a
   scenario's events, :mod:`fwds_kinematics.reshape`; no rows: no plan); likewise ``rows``
   (K + 1, F, FOLLOWER_FIELDS) the followers' rows step by step when their gains change
-  (:mod:`fwds_kinematics.retune`); ``leader0`` (4,) and ``followers0`` (F, 4): initial
-  postures (m, rad).
+  (:mod:`fwds_kinematics.retune`); ``sources`` and ``order`` (K + 1, F), int64: whom each
+  follower follows at each step (-1 the leader, ``j`` follower ``j``) and the order they
+  answer in (:mod:`fwds_kinematics.chains`); ``leader0`` (4,) and ``followers0`` (F, 4):
+  initial postures (m, rad).
 
 Outputs: ``leader_out`` (LEADER_CHANNELS, K + 1, L) and ``follower_out`` (F,
 FOLLOWER_CHANNELS, K + 1, L) for L scenarios (lanes), one series per channel (names below),
@@ -31,7 +33,7 @@ import math
 
 import numpy as np
 
-from fwds_kinematics.arrays import FloatArray
+from fwds_kinematics.arrays import FloatArray, IntArray
 from fwds_kinematics.compiled.jit import kernel, parallel_kernel, prange
 from fwds_kinematics.compiled.kinematics import (
     CAR_FIELDS,
@@ -173,6 +175,7 @@ def follower_control(spec: FloatArray, slot: FloatArray, lx: float, ly: float,
 @kernel
 def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
                    slots: FloatArray, plan: FloatArray, rows: FloatArray,
+                   sources: IntArray, order: IntArray,
                    leader0: FloatArray, followers0: FloatArray, dt: float, steps: int,
                    control_every: int,
                    divergence_distance: float, leader_out: FloatArray,
@@ -183,6 +186,7 @@ def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: Floa
     lanes, count = leader0.shape[0], followers.shape[0]
     lead = leader0.copy()
     pose = followers0.copy()
+    after = followers0.copy()
     # Per lane and follower: trailer (theta_d, psi_d), beta, frame switches, diverged, held
     # command (nu, omega), held report (reference posture, errors, flags) and its saturation.
     trailer = np.zeros((lanes, count, 2))
@@ -197,22 +201,25 @@ def simulate_block(leader_car: FloatArray, segments: FloatArray, followers: Floa
     for k in range(steps + 1):
         t = k * dt
         for n in range(lanes):
-            _step(leader_car, segments, followers, slots[n], plan, rows, lead[n], pose[n],
-                  trailer[n], beta[n], switches[n], diverged[n], command[n], report[n],
+            _step(leader_car, segments, followers, slots[n], plan, rows, sources[k], order[k],
+                  lead[n], pose[n], after[n], trailer[n], beta[n], switches[n], diverged[n],
+                  command[n], report[n],
                   held_saturated[n], k, t, dt, control_dt, control_every, divergence_distance,
-                  lmodel, ld, leader_out, follower_out, n, count, two, scalar)
+                  lmodel, ld, leader_out, follower_out, n, two, scalar)
 
 
 @kernel
 def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
-          slots: FloatArray, plan: FloatArray, rows: FloatArray, lead: FloatArray,
-          pose: FloatArray,
+          slots: FloatArray, plan: FloatArray, rows: FloatArray, sources: IntArray,
+          order: IntArray, lead: FloatArray, pose: FloatArray, after: FloatArray,
           trailer: FloatArray, beta: FloatArray, switches: FloatArray, diverged: FloatArray,
           command: FloatArray, report: FloatArray, held_saturated: FloatArray, k: int, t: float,
           dt: float, control_dt: float, control_every: int, divergence_distance: float,
           lmodel: float, ld: float, leader_out: FloatArray, follower_out: FloatArray, n: int,
-          count: int, two: float, scalar: bool) -> None:
-    """Step ``k`` of lane ``n``: the leader's driver, each follower's control, every car."""
+          two: float, scalar: bool) -> None:
+    """Step ``k`` of lane ``n``: the leader's driver, each follower's control (in ``order``,
+    each from its source's broadcast: ``sources`` -1 for the leader's, ``j`` for follower
+    ``j``'s posture and command), every car."""
     lx, ly, lth, lph = lead[0], lead[1], lead[2], lead[3]
     wanted_nu, wanted_omega = leader_input(segments, leader_car, lph, t, dt, two, scalar)
     cmd_nu, cmd_omega, cut = saturate(wanted_nu, wanted_omega, lph, leader_car, dt)
@@ -226,18 +233,29 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
     leader_out[6, k, n] = 1.0 if (cut or sat) else 0.0
     leader_out[7, k, n] = 1.0 if jam else 0.0
     leader_out[8, k, n] = 1.0 if sat else 0.0
-    for i in range(count):
+    for i in order:
         spec = rows[k, i] if rows.shape[0] > 0 else followers[i]
         slot = plan[k, i] if plan.shape[0] > 0 else slots[i]
         x, y, th, ph = pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3]
+        j = sources[i]
+        if j < 0:
+            sx, sy, sth, sph, sspeed, somega, sd, smodel = (lx, ly, lth, lph, lspeed, lomega,
+                                                            ld, lmodel)
+        else:
+            source = rows[k, j] if rows.shape[0] > 0 else followers[j]
+            sx, sy, sth, sph = pose[j, 0], pose[j, 1], pose[j, 2], pose[j, 3]
+            somega = command[j, 1]
+            sspeed = (0.0 if jammed(source, sph, command[j, 0])
+                      else front_speed(source, command[j, 0], sph))
+            sd, smodel = source[WHEELBASE], source[MODEL]
         if k == 0:
             trailer[i, 0], trailer[i, 1], beta[i] = follower_start(
-                spec, slot, lth, lph, lspeed, lomega, ld, lmodel, th, two, scalar)
+                spec, slot, sth, sph, sspeed, somega, sd, smodel, th, two, scalar)
         if k % control_every == 0:
             (command[i, 0], command[i, 1], trailer[i, 0], trailer[i, 1], beta[i], switched,
              diverged[i], held_saturated[i], rx, ry, rth, rph, error, heading, guarded,
              blown_up, _, inside, beyond, stalled) = follower_control(
-                spec, slot, lx, ly, lth, lph, lspeed, lomega, ld, lmodel,
+                spec, slot, sx, sy, sth, sph, sspeed, somega, sd, smodel,
                 x, y, th, ph, trailer[i, 0], trailer[i, 1], beta[i], diverged[i], control_dt,
                 divergence_distance, two, scalar)
             if switched:
@@ -264,7 +282,8 @@ def _step(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
             out[15 + c, k, n] = report[i, 6 + c]
         out[20, k, n] = 1.0 if diverged[i] else 0.0
         out[21, k, n] = 1.0 if fsat else 0.0
-        pose[i, 0], pose[i, 1], pose[i, 2], pose[i, 3] = px, py, pth, pph
+        after[i, 0], after[i, 1], after[i, 2], after[i, 3] = px, py, pth, pph
+    pose[:, :] = after
     lead[0], lead[1], lead[2], lead[3] = nx, ny, nth, nph
 
 
@@ -275,6 +294,7 @@ BLOCK = 32
 @parallel_kernel
 def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: FloatArray,
                   slots: FloatArray, plan: FloatArray, rows: FloatArray,
+                  sources: IntArray, order: IntArray,
                   leader0: FloatArray, followers0: FloatArray, dt: float, steps: int,
                   control_every: int,
                   divergence_distance: float, leader_out: FloatArray,
@@ -286,7 +306,7 @@ def simulate_many(leader_car: FloatArray, segments: FloatArray, followers: Float
     blocks = (total + BLOCK - 1) // BLOCK
     for j in prange(blocks):
         lo, hi = j * BLOCK, min(total, (j + 1) * BLOCK)
-        simulate_block(leader_car, segments, followers, slots[lo:hi], plan, rows,
-                       leader0[lo:hi],
+        simulate_block(leader_car, segments, followers, slots[lo:hi], plan, rows, sources,
+                       order, leader0[lo:hi],
                        followers0[lo:hi], dt, steps, control_every, divergence_distance,
                        leader_out[:, :, lo:hi], follower_out[:, :, :, lo:hi], two, scalar)

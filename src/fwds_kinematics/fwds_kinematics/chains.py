@@ -1,0 +1,133 @@
+"""Chains: whom each follower follows (the leader or another follower), checked and ordered.
+
+A follower holds its eq. (11) slot behind one robot, from that robot's broadcast posture and
+inputs: the leader's (:class:`fwds_kinematics.leader.LeaderStep`), or a followed follower's
+(:func:`broadcast_motion`: its posture at the step and the command it answers it with). Every
+follower must reach the leader by following: no follower follows itself, none is in a cycle.
+
+**Order within a step.** A followed follower's broadcast of step ``k`` carries its command of
+step ``k``, so the followers answer in an order where each comes after the robot it follows:
+by depth in the chain, ties by index (:func:`answer_order`; deterministic, and the order a
+lockstep run over DDS waits in).
+
+**Points.** A shape's points are in the leader's frame (:mod:`fwds_kinematics.shapes`). A
+chained follower's slot is taken from its point and its followed robot's point as if that
+robot sat on its own point with the leader's heading (:func:`chain_slots`, and back,
+:func:`chain_points`): exact on a straight line once the formation holds, which is what a
+shape describes.
+
+Sources are indices: :data:`LEADER` for the leader, ``j >= 0`` for follower ``j``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from fwds_kinematics.arrays import FloatArray, IntArray
+from fwds_kinematics.formation import LeaderMotion, Slot
+from fwds_kinematics.models import MODELS
+from fwds_kinematics.reshape import check_step_order
+from fwds_kinematics.shapes import point_slot, slot_point
+from fwds_kinematics.state import DriveInput, Posture, RobotParams
+
+LEADER = -1
+"""The source index of the leader."""
+
+
+class ChainError(ValueError):
+    """A follows relation that does not reach the leader from every follower."""
+
+
+@dataclass(frozen=True)
+class FollowChange:
+    """Follower from step ``step`` on follows the robot named ``follows``."""
+
+    step: int
+    follows: str
+
+
+def sources_of(leader: str, followers: Sequence[str], follows: Sequence[str]) -> tuple[int, ...]:
+    """Each follower's source index from the name it follows (:class:`ChainError` for an
+    unknown name, a follower following itself, or a cycle)."""
+    index = {name: i for i, name in enumerate(followers)}
+    sources = []
+    for name, followed in zip(followers, follows, strict=True):
+        if followed == name:
+            raise ChainError(f"{name} follows itself")
+        if followed != leader and followed not in index:
+            raise ChainError(f"{name} follows {followed!r}, which is neither the leader "
+                             f"({leader}) nor a follower ({', '.join(followers)})")
+        sources.append(LEADER if followed == leader else index[followed])
+    answer_order(sources, followers)
+    return tuple(sources)
+
+
+def answer_order(sources: Sequence[int], names: Sequence[str] = ()) -> tuple[int, ...]:
+    """The followers in the order they answer a step: by depth, ties by index
+    (:class:`ChainError` naming the cycle if some follower does not reach the leader)."""
+    depths = [_depth(i, sources, names) for i in range(len(sources))]
+    return tuple(sorted(range(len(sources)), key=lambda i: (depths[i], i)))
+
+
+def _depth(i: int, sources: Sequence[int], names: Sequence[str]) -> int:
+    seen = [i]
+    while sources[seen[-1]] != LEADER:
+        followed = sources[seen[-1]]
+        if followed in seen:
+            cycle = [*seen[seen.index(followed):], followed]
+            raise ChainError("a cycle in follows: " + " -> ".join(
+                names[j] if names else str(j) for j in cycle))
+        seen.append(followed)
+    return len(seen)
+
+
+def source_table(sources: Sequence[int], changes: Sequence[Sequence[tuple[int, int]]],
+                 steps: int) -> IntArray:
+    """Each follower's source at each step ``0..steps``: ``(steps + 1, F)``, from the initial
+    ``sources`` and, per follower, ``(step, source)`` changes in step order."""
+    table = np.tile(np.asarray(sources, dtype=np.int64), (steps + 1, 1))
+    for i, follower_changes in enumerate(changes):
+        check_step_order([step for step, _ in follower_changes], "follows changes")
+        for step, source in follower_changes:
+            table[step:, i] = source
+    return table
+
+
+def order_table(table: IntArray) -> IntArray:
+    """:func:`answer_order` of every row of a :func:`source_table`."""
+    orders: dict[tuple[int, ...], tuple[int, ...]] = {}
+    rows = [orders.setdefault(tuple(row), answer_order(tuple(row))) for row in table.tolist()]
+    return np.asarray(rows, dtype=np.int64).reshape(table.shape)
+
+
+def broadcast_motion(robot: RobotParams, posture: Posture, command: DriveInput) -> LeaderMotion:
+    """What a followed robot tells its followers at a step: its posture and the command it
+    answers it with (after its limits), as a front-point speed (0 while jammed) and a
+    steering rate, as the leader's driver does."""
+    model = MODELS[robot.model]
+    jammed = model.jammed(posture.phi, command.nu, robot.limits.jam_angle)
+    speed = np.where(jammed, 0.0, model.front_speed(command.nu, posture.phi))
+    return LeaderMotion(posture, speed, command.omega, robot.wheelbase, robot.model)
+
+
+def chain_points(slots: Sequence[Slot], sources: Sequence[int]) -> FloatArray:
+    """Each follower's point in the leader's frame, ``(F, 2)`` (see the module)."""
+    points = np.zeros((len(slots), 2))
+    for i in answer_order(sources):
+        base = np.zeros(2) if sources[i] == LEADER else points[sources[i]]
+        points[i] = base + np.asarray(slot_point(slots[i]))
+    return points
+
+
+def chain_slots(points: FloatArray, sources: Sequence[int]) -> list[Slot]:
+    """The slots that put each follower on its point of the leader's frame (``(F, 2)``),
+    each behind its own source (see the module)."""
+    slots = []
+    for i, source in enumerate(sources):
+        base = np.zeros(2) if source == LEADER else points[source]
+        x, y = points[i] - base
+        slots.append(point_slot(float(x), float(y)))
+    return slots
