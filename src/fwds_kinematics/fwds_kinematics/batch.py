@@ -34,9 +34,9 @@ from fwds_kinematics.chains import (
     FollowChange,
     answer_order,
     broadcast_motion,
+    follower_sources,
     order_table,
     source_table,
-    sources_of,
 )
 from fwds_kinematics.follower import (
     ControllerSpec,
@@ -106,9 +106,7 @@ class Formation:
     def sources(self) -> tuple[int, ...]:
         """Each follower's source at the start (:func:`sources_of`; ValueError if a follower
         does not reach the leader)."""
-        names = [spec.name for spec in self.followers]
-        return sources_of(self.leader.name, names,
-                          [spec.follows or self.leader.name for spec in self.followers])
+        return follower_sources(self.leader.name, self.followers)
 
     def source_table(self, steps: int) -> IntArray:
         """Each follower's source at every step (:func:`source_table`); ValueError if a change
@@ -118,7 +116,7 @@ class Formation:
         for change in (change for changes in self.refollows for change in changes):
             if change.follows not in index:
                 raise ChainError(f"a follows change to {change.follows!r}, which is neither "
-                                 f"the leader nor a follower")
+                                 f"the leader nor a follower", change.follows)
         changes = [[(change.step, index[change.follows]) for change in follower_changes]
                    for follower_changes in self.refollows]
         table = source_table(self.sources(), changes, steps)

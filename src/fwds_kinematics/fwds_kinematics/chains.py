@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwds_kinematics.arrays import FloatArray, IntArray
+from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.reshape import check_step_order
@@ -38,7 +39,12 @@ LEADER = -1
 
 
 class ChainError(ValueError):
-    """A follows relation that does not reach the leader from every follower."""
+    """A follows relation that does not reach the leader from every follower; ``follower``
+    names the first follower at fault (its index without names)."""
+
+    def __init__(self, message: str, follower: str) -> None:
+        super().__init__(message)
+        self.follower = follower
 
 
 @dataclass(frozen=True)
@@ -56,10 +62,10 @@ def sources_of(leader: str, followers: Sequence[str], follows: Sequence[str]) ->
     sources = []
     for name, followed in zip(followers, follows, strict=True):
         if followed == name:
-            raise ChainError(f"{name} follows itself")
+            raise ChainError(f"{name} follows itself", name)
         if followed != leader and followed not in index:
             raise ChainError(f"{name} follows {followed!r}, which is neither the leader "
-                             f"({leader}) nor a follower ({', '.join(followers)})")
+                             f"({leader}) nor a follower ({', '.join(followers)})", name)
         sources.append(LEADER if followed == leader else index[followed])
     answer_order(sources, followers)
     return tuple(sources)
@@ -77,9 +83,9 @@ def _depth(i: int, sources: Sequence[int], names: Sequence[str]) -> int:
     while sources[seen[-1]] != LEADER:
         followed = sources[seen[-1]]
         if followed in seen:
-            cycle = [*seen[seen.index(followed):], followed]
-            raise ChainError("a cycle in follows: " + " -> ".join(
-                names[j] if names else str(j) for j in cycle))
+            cycle = [names[j] if names else str(j)
+                     for j in [*seen[seen.index(followed):], followed]]
+            raise ChainError("a cycle in follows: " + " -> ".join(cycle), cycle[0])
         seen.append(followed)
     return len(seen)
 
@@ -131,3 +137,9 @@ def chain_slots(points: FloatArray, sources: Sequence[int]) -> list[Slot]:
         x, y = points[i] - base
         slots.append(point_slot(float(x), float(y)))
     return slots
+
+
+def follower_sources(leader: str, followers: Sequence[FollowerSpec]) -> tuple[int, ...]:
+    """:func:`sources_of` the followers' own ``follows`` (None: the leader)."""
+    return sources_of(leader, [spec.name for spec in followers],
+                      [spec.follows or leader for spec in followers])

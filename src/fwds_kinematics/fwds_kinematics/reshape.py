@@ -121,10 +121,13 @@ def check_step_order(steps: Sequence[int], what: str) -> None:
 
 @dataclass(frozen=True)
 class SlotChange:
-    """A new slot for a follower from step ``step`` on: its transition starts there."""
+    """A new slot for a follower from step ``step`` on: its transition starts there, or with
+    ``jump`` it is there at once (a follower re-anchored behind another robot keeps its place:
+    its slot jumps while its target does not)."""
 
     step: int
     slot: Slot
+    jump: bool = False
 
 
 @dataclass(frozen=True)
@@ -161,6 +164,15 @@ class MovingSlot:
                                     Slot(float(slot.distance), float(slot.bearing)),
                                     step * self._dt, self._move.limits)
 
+    def jump(self, step: int, slot: Slot) -> None:
+        """Be at ``slot`` from step ``step`` on, without a transition."""
+        here = Slot(float(slot.distance), float(slot.bearing))
+        self._move = SlotTransition(here, here, step * self._dt, self._move.limits)
+
+    def apply(self, step: int, change: SlotChange) -> None:
+        """Take ``change`` at ``step``: :meth:`jump` or :meth:`change` as it says."""
+        (self.jump if change.jump else self.change)(step, change.slot)
+
     def at(self, step: int) -> Slot:
         """The slot at step ``step``, with its rates (0 unless moving)."""
         t = step * self._dt
@@ -177,7 +189,7 @@ def plan_table(slot: Slot, plan: SlotPlan, steps: int, dt: float) -> FloatArray:
     table = np.empty((steps + 1, 4))
     for k in range(steps + 1):
         while pending and pending[0].step <= k:
-            moving.change(k, pending.pop(0).slot)
+            moving.apply(k, pending.pop(0))
         now = moving.at(k)
         table[k] = (now.distance, now.bearing, now.distance_rate, now.bearing_rate)
     return table

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import yaml
 
@@ -75,6 +76,68 @@ def test_a_shape_event_gives_every_follower_the_slot_nearest_it() -> None:
     assert [slot_point(slot)[1] < 0 for _, slot in shape.slots] == [True, False]
 
 
+def _chained(events: list[object]) -> str:
+    document = yaml.safe_load(_scenario(events))
+    document["robots"]["f3"] = {"follows": "f1", "initial": {"x": -3.0, "y": 1.0,
+                                                            "theta_deg": 0.0, "phi_deg": 0.0}}
+    document["shape"]["kind"] = "column"
+    return yaml.safe_dump(document)
+
+
+def test_a_shape_places_a_chained_follower_behind_the_robot_it_follows() -> None:
+    scenario = parse_scenario(_chained([]), "s.yaml")
+    f1, f2, f3 = scenario.formation.followers
+    assert f3.follows == "f1"
+    column = shape_points(Shape.COLUMN, 3, 2.0)
+    assert slot_point(f1.slot) == pytest.approx(tuple(column[0]))
+    assert slot_point(f3.slot) == pytest.approx(tuple(column[2] - column[0]))
+
+
+def test_a_follows_event_re_anchors_the_follower_on_the_point_it_holds() -> None:
+    scenario = parse_scenario(_chained([{"t": 4.0, "follows": {"robot": "f3",
+                                                               "follows": "f2"}}]), "s.yaml")
+    (event,) = scenario.events
+    assert (event.kind, event.followers) == (EventKind.FOLLOWS, ("f3",))
+    assert scenario.formation.refollows[2][0].follows == "f2"
+    column = shape_points(Shape.COLUMN, 3, 2.0)
+    (change,) = scenario.formation.plans[2].changes  # type: ignore[union-attr]
+    assert change.jump and slot_point(change.slot) == pytest.approx(
+        tuple(column[2] - column[1]))
+
+
+def test_a_shape_event_on_a_chain_gives_each_point_behind_its_followed_robot() -> None:
+    scenario = parse_scenario(_chained([{"t": 2.0, "shape": {"kind": "line"}}]), "s.yaml")
+    (event,) = scenario.events
+    slots = dict(event.slots)
+    line = shape_points(Shape.LINE, 3, 2.0)
+    points = {"f1": np.array(slot_point(slots["f1"])), "f2": np.array(slot_point(slots["f2"]))}
+    points["f3"] = points["f1"] + slot_point(slots["f3"])
+    assert sorted(map(tuple, np.round(list(points.values()), 9))) == sorted(
+        map(tuple, np.round(line, 9)))
+
+
+@pytest.mark.parametrize(("follows", "at"), [("ghost", "robots.f3.follows"),
+                                             ("f3", "robots.f3.follows")])
+def test_a_follower_that_follows_no_robot_or_itself_is_refused_naming_it(
+        follows: str, at: str) -> None:
+    document = yaml.safe_load(_chained([]))
+    document["robots"]["f3"]["follows"] = follows
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario(yaml.safe_dump(document), "s.yaml")
+    assert caught.value.field == at
+    assert caught.value.allowed.startswith("one of ") and set(
+        caught.value.allowed.removeprefix("one of ").split(", ")) == {"lead", "f1", "f2"}
+
+
+def test_a_cycle_in_follows_is_refused_naming_a_robot_in_it() -> None:
+    document = yaml.safe_load(_chained([]))
+    document["robots"]["f1"]["follows"] = "f3"
+    with pytest.raises(ConfigError) as caught:
+        parse_scenario(yaml.safe_dump(document), "s.yaml")
+    assert caught.value.field == "robots.f1.follows"
+    assert "f1 -> f3 -> f1" in str(caught.value)
+
+
 def test_transition_limits_default_to_a_share_of_the_slowest_top_speed() -> None:
     scenario = parse_scenario(_scenario([{"t": 2.0, "slot": {"robot": "f1", "distance": 4.0,
                                                              "bearing_deg": 0.0}}]), "s.yaml")
@@ -102,8 +165,13 @@ def test_without_events_there_are_no_plans() -> None:
     ([{"t": 1.0, "slot": {"robot": "f1", "distance": -2.0, "bearing_deg": 0.0}}], None,
      "events[0].slot.distance", "> 0"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "slot": {"robot": "f1"}}], None,
-     "events[0].(kind)", "exactly one of slot, shape, gains, leader_profile"),
-    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains, leader_profile"),
+     "events[0].(kind)", "exactly one of slot, shape, gains, follows, leader_profile"),
+    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains, follows"),
+    ([{"t": 1.0, "follows": {"robot": "f1", "follows": "f1"}}], None,
+     "events[0].follows.follows", "one of lead, f2"),
+    ([{"t": 1.0, "follows": {"robot": "f1", "follows": "f2"}},
+      {"t": 2.0, "follows": {"robot": "f2", "follows": "f1"}}], None,
+     "events[1].follows.follows", "reaches the leader"),
     ([{"t": 1.0, "shape": {"kind": "blob"}}], None, "events[0].shape.kind", "one of line"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "why": 1}], None, "events[0].why", "known keys"),
     ([], {"distance_rate": 0.0}, "transition.distance_rate", "> 0"),

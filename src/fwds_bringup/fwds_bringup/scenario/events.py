@@ -9,12 +9,17 @@ Layout (angles in degrees in the file)::
       - {t: 10.0, slot: {robot: follower1, distance: 3.0, bearing_deg: 0}}
       - {t: 20.0, shape: {kind: column, spacing: 2.0}}
       - {t: 25.0, gains: {robot: follower2, k_x: 2.0}}
+      - {t: 28.0, follows: {robot: follower3, follows: follower1}}
       - {t: 30.0, leader_profile: {kind: circle, speed: 1.0, radius: 8.0}}
 
 An event takes effect at the first step at or after its time ``t`` (s): a ``slot`` event moves
-one follower's slot; a ``shape`` event gives every follower a slot of the shape, assigned by
-least total travel from where the slots are then (:func:`fwds_kinematics.reshape.least_travel`).
-Each slot then moves there within the transition limits. A ``gains`` event sets some of one
+one follower's slot; a ``shape`` event gives every follower a point of the shape, assigned by
+least total travel from where the followers' points are then
+(:func:`fwds_kinematics.reshape.least_travel`), each as a slot behind the robot it follows
+(:func:`fwds_kinematics.chains.chain_slots`). Each slot then moves there within the
+transition limits. A ``follows`` event has a follower follow another robot from its step on
+(refused if that makes a cycle) and keeps its place: its slot jumps to the one behind the new
+robot that puts it on the same point, so its target does not. A ``gains`` event sets some of one
 follower's gains (its law's, by name, each > 0; the others keep their values) from its step
 on (:mod:`fwds_kinematics.retune`). A ``leader_profile`` event ends the leader's segment then
 driven at its step and starts the segment it gives (as a ``leader_profile`` entry without a
@@ -38,7 +43,15 @@ from typing import Any
 import numpy as np
 
 from fwds_bringup.scenario.schema import Section
+from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.batch import Timing
+from fwds_kinematics.chains import (
+    ChainError,
+    FollowChange,
+    chain_points,
+    chain_slots,
+    sources_of,
+)
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Segment
@@ -50,7 +63,7 @@ from fwds_kinematics.reshape import (
     least_travel,
 )
 from fwds_kinematics.retune import GainChange
-from fwds_kinematics.shapes import Shape, extent, point_slot, shape_points, slot_point
+from fwds_kinematics.shapes import Shape, extent, point_slot, shape_points
 
 DEFAULT_RATE_SHARE = 0.2
 """A transition's default distance rate, as a share of the slowest follower's top speed."""
@@ -64,6 +77,7 @@ class EventKind(enum.Enum):
     SLOT = "slot"
     SHAPE = "shape"
     GAINS = "gains"
+    FOLLOWS = "follows"
     LEADER_PROFILE = "leader_profile"
 
 
@@ -95,6 +109,7 @@ class _Stated:
     slot: tuple[str, Slot] | None = None
     shape: tuple[Shape, float] | None = None
     gains: tuple[str, Any] | None = None
+    follows: tuple[str, str] | None = None
     segment: Segment | None = None
 
 
@@ -121,18 +136,23 @@ class Timeline:
     limits: TransitionLimits
     retunes: tuple[tuple[GainChange, ...], ...]
     """One per follower (none at all without a gains event): its gain changes."""
+    refollows: tuple[tuple[FollowChange, ...], ...]
+    """One per follower (none at all without a follows event): whom it follows from when."""
     segments: tuple[tuple[int, Segment], ...]
     """The leader's new segments, each with the step it starts at."""
 
 
-def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
-                 default_spacing: float, segment: Callable[[Section], Segment]) -> Timeline:
-    """The ``events:`` and ``transition:`` of the scenario ``root``; ``segment`` reads a
-    leader-profile segment that lasts to the end."""
+def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...],
+                 timing: Timing, default_spacing: float,
+                 segment: Callable[[Section], Segment]) -> Timeline:
+    """The ``events:`` and ``transition:`` of the scenario ``root`` (whose leader is named
+    ``leader``); ``segment`` reads a leader-profile segment that lasts to the end."""
     sections = [Section(root.source, f"events[{i}]", item)
                 for i, item in enumerate(root.sequence("events", []))]
     gains_now: dict[str, Any] = {f.name: f.controller.gains for f in followers}
-    stated = [_stated(section, followers, timing, default_spacing, gains_now, segment)
+    follows_now = {f.name: f.follows or leader for f in followers}
+    stated = [_stated(section, leader, followers, timing, default_spacing, gains_now,
+                      follows_now, segment)
               for section in sections]
     for before, after in itertools.pairwise(stated):
         if after.t < before.t:
@@ -140,10 +160,12 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
                                       f"({before.t:g} s): events in time order", after.t)
     limits = _limits(root.section("transition", {}), followers, stated)
     if not stated:
-        return Timeline((), (), limits, (), ())
+        return Timeline((), (), limits, (), (), ())
     moving = {f.name: MovingSlot(f.slot, limits, timing.dt) for f in followers}
     changes: dict[str, list[SlotChange]] = {f.name: [] for f in followers}
     retunes: dict[str, list[GainChange]] = {f.name: [] for f in followers}
+    refollows: dict[str, list[FollowChange]] = {f.name: [] for f in followers}
+    follows = {f.name: f.follows or leader for f in followers}
     events = []
     segments = []
     everyone = tuple(f.name for f in followers)
@@ -157,7 +179,17 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
             retunes[name].append(GainChange(event.step, gains))
             events.append(Event(event.t, event.step, event.kind, (), (name,)))
             continue
-        slots = [event.slot] if event.slot is not None else _assigned(event, moving)
+        if event.follows is not None:
+            name, followed = event.follows
+            slot = _reanchored(event.step, name, followed, leader, moving, follows)
+            follows[name] = followed
+            refollows[name].append(FollowChange(event.step, followed))
+            moving[name].jump(event.step, slot)
+            changes[name].append(SlotChange(event.step, slot, jump=True))
+            events.append(Event(event.t, event.step, event.kind, ((name, slot),), (name,)))
+            continue
+        slots = ([event.slot] if event.slot is not None
+                 else _assigned(event, leader, moving, follows))
         for name, slot in slots:
             moving[name].change(event.step, slot)
             changes[name].append(SlotChange(event.step, slot))
@@ -167,15 +199,17 @@ def parse_events(root: Section, followers: tuple[FollowerSpec, ...], timing: Tim
                   for f in followers)
     retuned = (tuple(tuple(retunes[f.name]) for f in followers)
                if any(retunes.values()) else ())
+    refollowed = (tuple(tuple(refollows[f.name]) for f in followers)
+                  if any(refollows.values()) else ())
     return Timeline(tuple(events), plans if any(p is not None for p in plans) else (), limits,
-                    retuned, tuple(segments))
+                    retuned, refollowed, tuple(segments))
 
 
-def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timing,
-            default_spacing: float, gains_now: dict[str, Any],
-            segment: Callable[[Section], Segment]) -> _Stated:
-    """One event as stated; ``gains_now`` (each follower's gains so far, in time order) is
-    updated by a gains event."""
+def _stated(section: Section, leader: str, followers: tuple[FollowerSpec, ...],
+            timing: Timing, default_spacing: float, gains_now: dict[str, Any],
+            follows_now: dict[str, str], segment: Callable[[Section], Segment]) -> _Stated:
+    """One event as stated; ``gains_now`` and ``follows_now`` (each follower's gains and
+    the robot it follows so far, in time order) are updated by a gains or follows event."""
     t = section.number("t", minimum=0.0, maximum=timing.duration)
     kinds = [kind for kind in EventKind if section.has(kind.value)]
     if len(kinds) != 1:
@@ -198,6 +232,20 @@ def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timin
         section.close()
         gains_now[robot] = dataclasses.replace(current, **changed)
         return _Stated(t, step, kind, section, gains=(robot, gains_now[robot]))
+    if kind is EventKind.FOLLOWS:
+        robot = body.string("robot", choices=names)
+        followed = body.string("follows", choices=tuple(
+            n for n in (leader, *names) if n != robot))
+        body.close()
+        section.close()
+        after = follows_now | {robot: followed}
+        try:
+            sources_of(leader, names, [after[n] for n in names])
+        except ChainError as error:
+            raise body.error("follows", "a robot whose chain of follows reaches the leader",
+                             str(error)) from error
+        follows_now[robot] = followed
+        return _Stated(t, step, kind, section, follows=(robot, followed))
     if kind is EventKind.SLOT:
         robot = body.string("robot", choices=names)
         slot = read_slot(body)
@@ -211,17 +259,36 @@ def _stated(section: Section, followers: tuple[FollowerSpec, ...], timing: Timin
     return _Stated(t, step, kind, section, shape=(shape, spacing))
 
 
-def _assigned(event: _Stated, moving: dict[str, MovingSlot]) -> list[tuple[str, Slot]]:
-    """A shape event's slots: the shape's, assigned by least travel from the slots where they
-    are at the event's step."""
+def _points(step: int, leader: str, moving: dict[str, MovingSlot], follows: dict[str, str]
+            ) -> tuple[FloatArray, tuple[int, ...]]:
+    """Where each follower's slot puts it at ``step`` in the leader's frame, and the
+    followers' sources (:mod:`fwds_kinematics.chains`)."""
+    names = list(moving)
+    sources = sources_of(leader, names, [follows[n] for n in names])
+    return chain_points([moving[n].at(step) for n in names], sources), sources
+
+
+def _assigned(event: _Stated, leader: str, moving: dict[str, MovingSlot],
+              follows: dict[str, str]) -> list[tuple[str, Slot]]:
+    """A shape event's slots: the shape's points, assigned by least travel from where the
+    followers' points are at the event's step, each behind the robot it follows."""
     assert event.shape is not None
     shape, spacing = event.shape
     names = list(moving)
     goals = shape_points(shape, len(names), spacing)
-    here = np.array([slot_point(moving[name].at(event.step)) for name in names])
-    taken = least_travel(here, goals)
-    return [(name, point_slot(float(goals[j, 0]), float(goals[j, 1])))
-            for name, j in zip(names, taken, strict=True)]
+    here, sources = _points(event.step, leader, moving, follows)
+    slots = chain_slots(goals[least_travel(here, goals)], sources)
+    return list(zip(names, slots, strict=True))
+
+
+def _reanchored(step: int, name: str, followed: str, leader: str,
+                moving: dict[str, MovingSlot], follows: dict[str, str]) -> Slot:
+    """The slot behind ``followed`` that keeps follower ``name`` on its point at ``step``."""
+    here, _ = _points(step, leader, moving, follows)
+    names = list(moving)
+    base = np.zeros(2) if followed == leader else here[names.index(followed)]
+    x, y = here[names.index(name)] - base
+    return point_slot(float(x), float(y))
 
 
 def _limits(section: Section, followers: tuple[FollowerSpec, ...],

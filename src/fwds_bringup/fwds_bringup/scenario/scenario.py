@@ -51,6 +51,7 @@ from fwds_bringup.scenario.events import Event, parse_events, read_slot
 from fwds_bringup.scenario.links import parse_links
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
+from fwds_kinematics.chains import ChainError, chain_slots, follower_sources
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
@@ -67,7 +68,7 @@ from fwds_kinematics.leader import (
 from fwds_kinematics.link import Links
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import TransitionLimits
-from fwds_kinematics.shapes import Shape, shape_slots
+from fwds_kinematics.shapes import Shape, shape_points
 from fwds_kinematics.state import Limits, ModelKind, Posture, RobotParams
 from fwds_sim.wire.contract import ROS_NAME
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
@@ -181,13 +182,13 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     # A shape's spacing, unless it names one; a shape event's too, unless it names one.
     spacing = _spacing_default(leader[1], tuple(spec for spec, _ in followers))
     if shape is not None:
-        followers, spacing = _shaped(shape, followers, spacing)
+        followers, spacing = _shaped(shape, leader[0], followers, spacing)
     profile_sections = root.sections("leader_profile")
     profile = Profile(tuple(_segment(s, last=i == len(profile_sections) - 1)
                             for i, s in enumerate(profile_sections)))
     timing = _timing(root.section("timing"))
     specs = tuple(spec for spec, _ in followers)
-    timeline = parse_events(root, specs, timing, spacing,
+    timeline = parse_events(root, leader[0], specs, timing, spacing,
                             lambda section: _segment(section, last=True))
     for step, segment in timeline.segments:
         profile = _switched(profile, step * timing.dt, segment)
@@ -202,7 +203,7 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     root.close()
     leader_name, leader_robot, leader_initial = leader
     formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs,
-                          timeline.plans, timeline.retunes)
+                          timeline.plans, timeline.retunes, timeline.refollows)
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
                     text, links, timeline.events, timeline.limits, leader_conflict)
@@ -259,14 +260,15 @@ def _spacing_default(leader: RobotParams, followers: tuple[FollowerSpec, ...]) -
         [leader.wheelbase, *(spec.robot.wheelbase for spec in followers)])
 
 
-def _shaped(shape: Section, followers: list[tuple[FollowerSpec, Posture]],
+def _shaped(shape: Section, leader: str, followers: list[tuple[FollowerSpec, Posture]],
             spacing_default: float) -> tuple[list[tuple[FollowerSpec, Posture]], float]:
-    """The followers placed in the ``shape:`` section's slots, in the order listed, and the
-    shape's spacing (m)."""
+    """The followers placed in the ``shape:`` section's points, in the order listed, each
+    slot behind the robot it follows (:func:`chain_slots`), and the shape's spacing (m)."""
     kind = Shape(shape.string("kind", choices=SHAPE_NAMES))
     spacing = shape.number("spacing", spacing_default, positive=True)
     shape.close()
-    slots = shape_slots(kind, len(followers), spacing)
+    slots = chain_slots(shape_points(kind, len(followers), spacing),
+                        follower_sources(leader, [spec for spec, _ in followers]))
     return [(dataclasses.replace(spec, slot=slot), posture)
             for (spec, posture), slot in zip(followers, slots, strict=True)], spacing
 
@@ -294,20 +296,24 @@ def _robots(
         if name == leader_name:
             leader = (name, params, posture)
         else:
-            follows = section.string("follows")
-            if follows != leader_name:
-                raise section.error("follows", f"the leader's name ({leader_name})", follows)
+            follows = section.string("follows", choices=tuple(n for n in names if n != name))
             if shaped and section.has("slot"):
                 raise section.error("slot", "no slot: the scenario's `shape:` places every "
                                     "follower", "a slot")
             slot = Slot(0.0, 0.0) if shaped else _slot(section.section("slot"))
             own = _controller(section.section("controller")) if section.has(
                 "controller") else controller
-            followers.append((FollowerSpec(name, params, slot, own), posture))
+            followers.append((FollowerSpec(name, params, slot, own, follows), posture))
         section.close()
     if not followers:
         raise robots.error("(followers)", "at least one robot with `follows`", names)
     assert leader is not None
+    try:
+        follower_sources(leader_name, [spec for spec, _ in followers])
+    except ChainError as error:
+        raise robots.section(error.follower).error(
+            "follows", "a robot whose chain of follows reaches the leader", str(error)
+        ) from error
     return leader, followers
 
 
