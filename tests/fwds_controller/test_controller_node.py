@@ -66,7 +66,7 @@ def _parameters(**changes: object) -> dict[str, object]:
             "model": "fwds", "wheelbase": ROBOT.wheelbase, "wheel_radius": ROBOT.wheel_radius,
             "limits.max_speed": limits.max_speed, "limits.max_steer_rate": limits.max_steer_rate,
             "limits.max_steer": limits.max_steer, "limits.jam_angle": limits.jam_angle,
-            "leader": "lead", "leader_wheelbase": LEADER_WHEELBASE,
+            "leader": "lead", "followable": ["lead"], "followable_wheelbases": [LEADER_WHEELBASE],
             "slot.distance": 1.9, "slot.bearing": math.radians(-45.0),
             "controller": "front_point", "reference": "feasible", "gains.k_x": GAINS.k_x,
             "gains.k_y": GAINS.k_y, "gains.k_psi": GAINS.k_psi, "control_dt": DT,
@@ -131,7 +131,8 @@ def test_invalid_parameters_exit_2_naming_them(ros_domain: RosDomain, tmp_path: 
     cases: list[tuple[dict[str, object], str]] = [
         ({"gains.k_x": -1.0}, "gains.k_x"), ({"control_dt": 0.015}, "control_dt"),
         ({"gains.k1": 2.0}, "gains.k1"), ({"controller": "pid"}, "controller"),
-        ({"leader": "f1"}, "leader"), ({"publishers": ["/f2/odom=1"]}, "publishers")]
+        ({"leader": "f1"}, "leader"), ({"publishers": ["/f2/odom=1"]}, "publishers"),
+        ({"followable": ["f1"]}, "followable"), ({"follows": "f9"}, "follows")]
     controllers = [NodeProcess(MODULE, f"controller{i}", _parameters(**changes), ros_domain,
                                tmp_path) for i, (changes, _) in enumerate(cases)]
     for controller, (_, named) in zip(controllers, cases, strict=True):

@@ -35,6 +35,7 @@ Run by hand: ``python -m fwds_controller.controller_node --ros-args --params-fil
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -48,16 +49,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from fwds_controller.live import (
+    LiveFollows,
     LiveGains,
     LiveParameters,
     LiveSlot,
     Timeline,
     gain_columns,
+    read_follows,
     read_limits,
     read_slot,
     read_timeline,
     slot_columns,
 )
+from fwds_kinematics.chains import broadcast_motion
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
@@ -98,13 +102,16 @@ from fwds_sim.wire.contract import (
     LinkTopics,
     Mode,
     RunMode,
+    broadcast_topic,
     cmd_drive_topic,
     controller_state_topic,
+    followed_topic,
     joint_states_topic,
     link_topics,
     odom_topic,
 )
 from fwds_sim.wire.controller_state import controller_state_cdr
+from fwds_sim.wire.leader_posture import leader_posture_cdr
 from fwds_sim.wire.origin import DEFAULT_CONFLICT_POLICY, ConflictPolicy
 from fwds_sim.wire.status import HealthThrottle, controller_health, controller_status_cdr, link_step
 from fwds_sim.wire.time import NS_PER_S
@@ -147,7 +154,10 @@ class ControllerConfig:
     common: Common
     spec: FollowerSpec
     leader: str
-    leader_wheelbase: float
+    wheelbases: dict[str, float]
+    """The robots it may follow (``followable``), with their wheelbases (m)."""
+    broadcast: bool
+    """Some follower follows this one: it broadcasts its posture with each answer."""
     control_every: int
     """Lockstep: the law runs every this many steps (``control_dt / dt``)."""
     divergence_distance: float
@@ -161,8 +171,8 @@ class ControllerConfig:
     """How fast the slot moves to a new value."""
     timeline: Timeline
     """The scenario's timeline of this follower's slot and gains, as parameter sets."""
-    live: dict[str, Range]
-    """The parameters that may be set while it runs, with their ranges."""
+    live: dict[str, Range | tuple[str, ...]]
+    """The parameters that may be set while it runs, with their ranges (or choices)."""
     leader_conflict: ConflictPolicy = DEFAULT_CONFLICT_POLICY
     """What the follower does while its posture topic has a publisher it does not trust."""
     engine: Engine = DEFAULT_ENGINE
@@ -170,13 +180,21 @@ class ControllerConfig:
 
     @cached_property
     def link(self) -> LinkTopics:
-        """The topics of the follower's posture link."""
-        return link_topics(self.common.robot, Carried.POSTURE)
+        """The topics of the follower's posture link (from the robot it follows first)."""
+        return link_topics(self.common.robot, Carried.POSTURE,
+                           followed_topic(self.spec.follows or self.leader, self.leader))
 
     @cached_property
-    def posture_topic(self) -> str:
-        """Where the leader's postures come from: the leader, or the follower's link."""
-        return self.link.delivered if self.linked else self.link.sent
+    def posture_topics(self) -> dict[str, str]:
+        """Where the followed robots' postures come from, and whose each is: their
+        broadcasts, or the follower's link."""
+        if self.linked:
+            return {self.link.delivered: self.spec.follows or self.leader}
+        return {followed_topic(robot, self.leader): robot for robot in self.wheelbases}
+
+    def posture_topic(self, robot: str) -> str:
+        """Where the postures of ``robot`` come from (:attr:`posture_topics`)."""
+        return self.link.delivered if self.linked else followed_topic(robot, self.leader)
 
     @cached_property
     def control_dt(self) -> float:
@@ -191,24 +209,31 @@ class ControllerConfig:
         """Declare, read and check the parameters (raises ConfigError)."""
         common = read_common(p)
         name = common.robot
-        linked = p.flag("link", "the leader's postures come through this follower's link "
-                        "node", False)
-        postures = link_topics(name, Carried.POSTURE).inputs(linked, common.mode)
-        common.check_topics(p, [cmd_drive_topic(name), controller_state_topic(name),
-                                DIAGNOSTICS_TOPIC],
-                            [*postures, odom_topic(name), joint_states_topic(name)])
-        robot = read_robot(p)
+        linked = p.flag("link", "the followed robot's postures come through this follower's "
+                        "link node", False)
         leader = p.string("leader", "the leader's name", pattern=ROS_NAME,
                           allowed="a robot name other than this one's")
         if leader == common.robot:
             raise p.error("leader", "a robot name other than this one's", leader)
-        leader_wheelbase = p.number("leader_wheelbase", "the leader's wheelbase (m)", None,
-                                    POSITIVE)
+        follows, wheelbases, follows_timeline = read_follows(p, name)
+        if linked and len(wheelbases) > 1:
+            raise p.error("followable", "one robot over a link (a link node carries one "
+                          "robot's broadcast)", list(wheelbases))
+        broadcast = p.flag("broadcast", "some follower follows this one: broadcast the "
+                           "posture with each answer", False)
+        postures = (link_topics(name, Carried.POSTURE, followed_topic(follows, leader)).inputs(
+            True, common.mode) if linked else [followed_topic(r, leader) for r in wheelbases])
+        common.check_topics(p, [cmd_drive_topic(name), controller_state_topic(name),
+                                DIAGNOSTICS_TOPIC,
+                                *([broadcast_topic(name)] if broadcast else [])],
+                            [*postures, odom_topic(name), joint_states_topic(name)])
+        robot = read_robot(p)
         slot = read_slot(p)
         limits = read_limits(p, robot.limits.max_speed, float(slot.distance))
         controller = _read_controller(p)
         timeline = (*read_timeline(p, "events.steps", slot_columns()),
-                    *read_timeline(p, "retune.steps", gain_columns(controller)))
+                    *read_timeline(p, "retune.steps", gain_columns(controller)),
+                    *follows_timeline)
         control_dt = p.number("control_dt", "lockstep: the law's period (s), a whole number "
                               "of dt (realtime: 1 / rate_hz is used)", common.dt, POSITIVE)
         ratio = control_dt / common.dt
@@ -230,8 +255,9 @@ class ControllerConfig:
             DEFAULT_CONFLICT_POLICY.value, choices=[c.value for c in ConflictPolicy]))
         engine = read_engine(p)
         p.reject_unknown()
-        return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller),
-                                leader, leader_wheelbase, control_every, divergence,
+        return ControllerConfig(common, FollowerSpec(common.robot, robot, slot, controller,
+                                                     follows),
+                                leader, wheelbases, broadcast, control_every, divergence,
                                 stale_timeout, max_decel, linked, horizon, limits, timeline,
                                 p.live, conflict, engine)
 
@@ -264,6 +290,8 @@ class FollowerControllerNode(GuardedNode):
         self._live = LiveParameters(self, c.live, c.timeline)
         self._slot = LiveSlot(self, c.spec.slot, c.transition, c.common.dt, self._step_now)
         self._gains = LiveGains(self, c.spec.controller)
+        self._follows = LiveFollows(self, c.spec.follows or c.leader, c.timeline,
+                                    self._step_now)
         self._rejections = RejectionCounter(self)
         self._step = 0
         """Lockstep: the step k the controller waits for."""
@@ -288,6 +316,8 @@ class FollowerControllerNode(GuardedNode):
         self._memory: FollowerMemory | None = None
         self._report: FollowerReport | None = None
         self._command = DriveInput.of(0.0, 0.0)
+        self._wheel_angle = 0.0
+        """The own drive wheel's angle (rad) in the newest joint states (its broadcast's)."""
         # Until its first answer the follower has no leader posture: it is on stale input (a
         # status sent before it, on a rejection or a conflict, says so, as the batch run's do).
         self._last_mode: str = Mode.STALE_INPUT
@@ -297,6 +327,11 @@ class FollowerControllerNode(GuardedNode):
         self._state_pub = self.create_publisher(JointState, controller_state_topic(robot),
                                                 outputs)
         self._status_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, outputs)
+        # The leader posture's QoS: in realtime, the deadline its followers request.
+        broadcast_qos = outputs if self._lockstep else deadline_qos(c.stale_timeout,
+                                                                    c.common.output_spec)
+        self._broadcast_pub = (self.create_publisher(JointState, broadcast_topic(robot),
+                                                     broadcast_qos) if c.broadcast else None)
         self._health = HealthThrottle()
         inputs = c.common.input_qos
         posture_qos = inputs if self._lockstep else deadline_qos(c.stale_timeout,
@@ -307,8 +342,9 @@ class FollowerControllerNode(GuardedNode):
         subscribe = self._origins.subscribe
         self._subs = [
             # Raw: the readers take the contract's CDR in place (msgs.parse_*).
-            subscribe(JointState, c.posture_topic, self._on_posture, posture_qos, raw=True,
-                      event_callbacks=events),
+            *(subscribe(JointState, topic, functools.partial(self._on_posture, robot=followed),
+                        posture_qos, raw=True, event_callbacks=events)
+              for topic, followed in c.posture_topics.items()),
             subscribe(Odometry, odom_topic(robot), self._on_odom, inputs, raw=True),
             subscribe(JointState, joint_states_topic(robot), self._on_joints, inputs,
                       raw=True),
@@ -316,18 +352,20 @@ class FollowerControllerNode(GuardedNode):
         if c.linked and self._lockstep:
             self._subs.append(subscribe(DiagnosticArray, c.link.status, self._on_link_status,
                                         DATA_QOS, raw=True))
-        self._gate = StartGate(self, [self._cmd_pub, self._state_pub, self._status_pub],
-                               self._subs, c.common, self._on_start)
+        publishers = [self._cmd_pub, self._state_pub, self._status_pub]
+        if self._broadcast_pub is not None:
+            publishers.append(self._broadcast_pub)
+        self._gate = StartGate(self, publishers, self._subs, c.common, self._on_start)
 
     # --- inputs ------------------------------------------------------------------------------
 
-    def _on_posture(self, msg: bytes) -> None:
+    def _on_posture(self, msg: bytes, robot: str) -> None:
         c = self.config
         if self._lockstep and c.linked:
             self._take_copy(msg)
             return
-        self._take(c.posture_topic, "posture",
-                   lambda: msgs.parse_leader_posture(msg, c.leader_wheelbase))
+        self._take(c.posture_topic(robot), "posture",
+                   lambda: msgs.parse_leader_posture(msg, c.wheelbases[robot]), robot)
 
     def _on_odom(self, msg: bytes) -> None:
         robot = self.config.common.robot
@@ -341,10 +379,15 @@ class FollowerControllerNode(GuardedNode):
         link = self.config.link
         self._take(link.status, "link", lambda: _LinkStep(*link_step(raw, link.status_name)))
 
-    def _take(self, topic: str, key: str, parse: Callable[[], Reading]) -> None:
+    def _take(self, topic: str, key: str, parse: Callable[[], Reading],
+              source: str | None = None) -> None:
+        """Take a reading of ``topic`` as input ``key`` (a posture from robot ``source``:
+        only if the follower follows it at the reading's step)."""
         try:
             reading = parse()
             stamp_ns = reading.stamp_ns
+            if source is not None and source != self._follows.at(self._step_at(stamp_ns)):
+                return
             self._check_stamp(stamp_ns)
             if not self._lockstep and isinstance(reading, msgs.PostureReading):
                 refuse_not_newer(self._leader.offer(stamp_ns, reading), "leader posture",
@@ -353,6 +396,8 @@ class FollowerControllerNode(GuardedNode):
             self._rejections.reject(topic, error)
             self._status_now()
             return
+        if isinstance(reading, msgs.JointReading):
+            self._wheel_angle = reading.wheel_angle
         if self._lockstep:
             inputs = self._pairing.put(key, stamp_ns, reading)
             if inputs is not None:
@@ -377,9 +422,9 @@ class FollowerControllerNode(GuardedNode):
         (as rejected) among the step's copies. Its status comes with the step's answer."""
         copy: msgs.PostureReading | None = None
         try:
-            copy = msgs.parse_leader_posture(msg, self.config.leader_wheelbase)
+            copy = msgs.parse_leader_posture(msg, self.config.wheelbases[self._followed()])
         except msgs.BadMessageError as error:
-            self._rejections.reject(self.config.posture_topic, error)
+            self._rejections.reject(self.config.link.delivered, error)
         for stamp_ns, copies in self._copies.copy(copy):
             self._answer_linked(stamp_ns, copies)
 
@@ -420,7 +465,7 @@ class FollowerControllerNode(GuardedNode):
         c = self.config
         assert self._own_posture is not None  # the status is counted once the step is paired
         take_by_step(self._leader, copies, c.common.dt, "leader posture", self._rejections,
-                     c.posture_topic)
+                     c.link.delivered)
         self._lockstep_answer(_Inputs(stamp_ns, None, self._own_posture))
 
     def _lockstep_answer(self, inputs: _Inputs) -> None:
@@ -500,11 +545,21 @@ class FollowerControllerNode(GuardedNode):
         return round((clock_ns(self.get_clock()) - self._start_ns)
                      / (self.config.common.dt * NS_PER_S))
 
+    def _step_at(self, stamp_ns: int) -> int:
+        """The step of an input stamped ``stamp_ns``: lockstep, its stamp's; realtime, now."""
+        if self._lockstep:
+            return round(stamp_ns / (self.config.common.dt * NS_PER_S))
+        return self._step_now()
+
+    def _followed(self) -> str:
+        """The robot followed at the step the controller is at."""
+        return self._follows.at(self._step_now())
+
     def _held(self) -> bool:
         """Whether to hold still: the leader's posture topic has a publisher the follower
         does not trust (itself, or its link node upstream), and the policy says hold."""
         return (self.config.leader_conflict is ConflictPolicy.HOLD
-                and bool(self._origins.conflicts(self.config.posture_topic)))
+                and bool(self._origins.conflicts(self.config.posture_topic(self._followed()))))
 
     def _mode(self, stale: bool, held: bool) -> str:
         if self._memory is not None and bool(self._memory.diverged):
@@ -518,7 +573,12 @@ class FollowerControllerNode(GuardedNode):
             self.get_logger().info(  # type: ignore[no-untyped-call]
                 f"mode: {mode}")
         self._last_mode = mode
-        self._cmd_pub.publish(cmd_drive_cdr(self.config.spec.robot, stamp_ns, self._command))
+        robot = self.config.spec.robot
+        self._cmd_pub.publish(cmd_drive_cdr(robot, stamp_ns, self._command))
+        if self._broadcast_pub is not None:
+            self._broadcast_pub.publish(leader_posture_cdr(
+                robot, stamp_ns, broadcast_motion(robot, self._answered, self._command),
+                self._command, self._wheel_angle))
         self._posture_age = posture_age
         status = self._status(mode, car_cut)
         self._state_pub.publish(controller_state_cdr(stamp_ns, status))

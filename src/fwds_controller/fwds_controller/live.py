@@ -1,14 +1,18 @@
 """A follower's slot and gains as ROS parameters that may change while the controller runs.
 
-``slot.distance`` (m, > 0), ``slot.bearing`` (rad, [-pi, pi]) and the law's ``gains.*`` (> 0)
-are the node's only writable parameters (declared ``live``: :attr:`fwds_sim.ros.params.
+``slot.distance`` (m, > 0), ``slot.bearing`` (rad, [-pi, pi]), the law's ``gains.*`` (> 0)
+and ``follows`` (one of the robots whose broadcasts it reads, ``followable``) are the node's
+only writable parameters (declared ``live``: :attr:`fwds_sim.ros.params.
 Parameters.live`). A value set (``ros2 param set``, ``fwds param set``, or the scenario's
 timeline, which the node applies itself at the exact step) is checked against its range and
 refused with the reason (:class:`LiveParameters`), or accepted: the slot then moves from where
 it is to the new value within the transition limits (``transition.*``,
 :class:`fwds_kinematics.reshape.MovingSlot`), from the step the node is at, as the batch
 engines move it (:class:`LiveSlot`); new gains hold from that step (:class:`LiveGains`,
-:mod:`fwds_kinematics.retune`). Every accepted change is on ``/parameter_events``.
+:mod:`fwds_kinematics.retune`); a new ``follows`` takes that robot's broadcast from that step
+(:class:`LiveFollows`), and a slot set with it jumps there (the scenario's follows events
+re-anchor the follower so: :mod:`fwds_kinematics.chains`). The timeline's sets due at one
+step go in one atomic set. Every accepted change is on ``/parameter_events``.
 """
 
 from __future__ import annotations
@@ -32,8 +36,9 @@ BEARING = "slot.bearing"
 BEARINGS = Range(-math.pi, math.pi)
 """The bearings a slot may have (rad)."""
 GAINS_PREFIX = "gains."
+FOLLOWS = "follows"
 
-Timeline = tuple[tuple[int, dict[str, float]], ...]
+Timeline = tuple[tuple[int, dict[str, float | str]], ...]
 """Parameter sets due at steps, in step order: ``(step, {name: value})``."""
 
 
@@ -63,7 +68,7 @@ def read_timeline(p: Parameters, steps_name: str, columns: Mapping[str, str]) ->
     if list(steps) != sorted(steps):
         raise p.error(steps_name, "steps in order", list(steps))
     values = {target: p.numbers(column, f"{target} from each step of {steps_name}",
-                                p.live[target], default=())
+                                _range(p, target), default=())
               for column, target in columns.items()}
     for column, target in columns.items():
         if len(values[target]) != len(steps):
@@ -71,6 +76,40 @@ def read_timeline(p: Parameters, steps_name: str, columns: Mapping[str, str]) ->
                           list(values[target]))
     return tuple((step, {target: values[target][i] for target in values})
                  for i, step in enumerate(steps))
+
+
+def _range(p: Parameters, name: str) -> Range:
+    """The range of the writable number ``name``."""
+    valid = p.live[name]
+    assert isinstance(valid, Range)  # a number's (a string's are choices)
+    return valid
+
+
+def read_follows(p: Parameters, robot: str) -> tuple[str, dict[str, float], Timeline]:
+    """``follows`` (writable), the robots it may follow with their wheelbases
+    (``followable``, ``followable_wheelbases``: the broadcasts the node reads), and the
+    follows timeline (``refollow.steps``, ``refollow.robots``)."""
+    followable = p.strings("followable", "the robots this follower may follow during the run "
+                           "(whose posture broadcasts it reads)")
+    if not followable or robot in followable:
+        raise p.error("followable", "one or more robot names, not this one's", list(followable))
+    wheelbases = p.numbers("followable_wheelbases", "the wheelbase (m) of each robot of "
+                           "followable", POSITIVE)
+    if len(wheelbases) != len(followable):
+        raise p.error("followable_wheelbases", f"one per robot of followable "
+                      f"({len(followable)})", list(wheelbases))
+    follows = p.string(FOLLOWS, "the robot whose slot this follower holds; may be set while "
+                       "running", followable[0], choices=followable, live=True)
+    steps = p.integers("refollow.steps", "the steps at which follows changes, in order")
+    robots = p.strings("refollow.robots", "follows from each step of refollow.steps", ())
+    if list(steps) != sorted(steps):
+        raise p.error("refollow.steps", "steps in order", list(steps))
+    if len(robots) != len(steps) or any(r not in followable for r in robots):
+        raise p.error("refollow.robots", f"one robot of followable per step of "
+                      f"refollow.steps ({len(steps)})", list(robots))
+    timeline: Timeline = tuple((step, {FOLLOWS: name})
+                               for step, name in zip(steps, robots, strict=True))
+    return follows, dict(zip(followable, wheelbases, strict=True)), timeline
 
 
 def slot_columns() -> dict[str, str]:
@@ -89,16 +128,20 @@ class LiveParameters:
     set outside its range, or not a number, is refused with the reason; :meth:`apply_due`
     sets the ``timeline``'s values as they fall due."""
 
-    def __init__(self, node: Node, ranges: Mapping[str, Range], timeline: Timeline) -> None:
+    def __init__(self, node: Node, ranges: Mapping[str, Range | tuple[str, ...]],
+                 timeline: Timeline) -> None:
         self._node = node
         self._ranges = dict(ranges)
         self._pending = sorted(timeline, key=lambda change: change[0])
         node.add_on_set_parameters_callback(self._check)
 
     def apply_due(self, step: int) -> None:
-        """Set the values of every timeline change due by ``step``."""
+        """Set the values of every timeline change due by ``step``, those of one step at
+        once."""
         while self._pending and self._pending[0][0] <= step:
-            _, values = self._pending.pop(0)
+            due, values = self._pending.pop(0)
+            while self._pending and self._pending[0][0] == due:
+                values = values | self._pending.pop(0)[1]
             result = self._node.set_parameters_atomically([
                 Parameter(name, value=value)  # type: ignore[no-untyped-call]
                 for name, value in values.items()])
@@ -109,7 +152,11 @@ class LiveParameters:
     def _check(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         for parameter in parameters:
             valid = self._ranges.get(parameter.name)
-            if valid is not None and checked_number(parameter.value, valid) is None:
+            if isinstance(valid, tuple) and parameter.value not in valid:
+                return SetParametersResult(
+                    successful=False, reason=f"{parameter.name}: one of {', '.join(valid)}, "
+                                             f"not {parameter.value!r}")
+            if isinstance(valid, Range) and checked_number(parameter.value, valid) is None:
                 return SetParametersResult(
                     successful=False,
                     reason=f"{parameter.name}: {valid.describe(False)}, not "
@@ -140,7 +187,10 @@ class LiveSlot:
         slot = Slot(values.get(DISTANCE, float(target.distance)),
                     values.get(BEARING, float(target.bearing)))
         step = self._step_now()
-        self._moving.change(step, slot)
+        if any(p.name == FOLLOWS for p in parameters):
+            self._moving.jump(step, slot)
+        else:
+            self._moving.change(step, slot)
         self._node.get_logger().info(  # type: ignore[no-untyped-call]
             f"slot {slot.distance:g} m at {math.degrees(float(slot.bearing)):g} deg from step "
             f"{step}")
@@ -164,3 +214,33 @@ class LiveGains:
                 self.controller, gains=dataclasses.replace(self.controller.gains, **changed))
             self._node.get_logger().info(  # type: ignore[no-untyped-call]
                 f"gains {self.controller.gains}")
+
+
+class LiveFollows:
+    """Whom a running controller ``node`` follows at each step: ``follows`` from step 0, the
+    ``timeline``'s changes from their steps (known ahead, so a broadcast that comes before
+    the node applies its step is taken from the right robot), and an accepted set of
+    ``follows`` from the step ``step_now`` says."""
+
+    def __init__(self, node: Node, follows: str, timeline: Timeline,
+                 step_now: Callable[[], int]) -> None:
+        self._node = node
+        self._changes = [(0, follows), *((step, str(values[FOLLOWS]))
+                                         for step, values in timeline if FOLLOWS in values)]
+        self._step_now = step_now
+        node.add_post_set_parameters_callback(self._changed)
+
+    def at(self, step: int) -> str:
+        """The robot followed at ``step``."""
+        return max((change for change in self._changes if change[0] <= step),
+                   key=lambda change: change[0])[1]
+
+    def _changed(self, parameters: Sequence[Parameter]) -> None:
+        for parameter in parameters:
+            if parameter.name == FOLLOWS:
+                step = self._step_now()
+                self._changes = [c for c in self._changes if c[0] < step] + [
+                    (step, str(parameter.value)),
+                    *(c for c in self._changes if c[0] > step)]
+                self._node.get_logger().info(  # type: ignore[no-untyped-call]
+                    f"follows {parameter.value} from step {step}")

@@ -108,6 +108,13 @@ class Formation:
         does not reach the leader)."""
         return follower_sources(self.leader.name, self.followers)
 
+    def broadcasters(self) -> tuple[str, ...]:
+        """The followers that some follower follows during the run: each broadcasts its
+        posture (:func:`broadcast_motion`)."""
+        followed = {spec.follows for spec in self.followers} | {
+            change.follows for changes in self.refollows for change in changes}
+        return tuple(spec.name for spec in self.followers if spec.name in followed)
+
     def source_table(self, steps: int) -> IntArray:
         """Each follower's source at every step (:func:`source_table`); ValueError if a change
         leaves a follower that does not reach the leader."""
@@ -282,7 +289,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
     schedules = formation.controller_schedules()
     following = formation.source_table(timing.steps)
     orders = order_table(following)
-    followed = set(following.ravel().tolist()) - {LEADER}
+    broadcasting = formation.broadcasters()
+    followed = {i for i, spec in enumerate(formation.followers) if spec.name in broadcasting}
     samples = timing.steps + 1
     lead_rec = _Recorder(samples, shape)
     follow_recs = [_Recorder(samples, shape) for _ in formation.followers]

@@ -2,7 +2,9 @@
 delays, drops, duplicates, reorders and damages what it passes on: its posture link
 (``carries: posture``) or its command link (``carries: command``).
 
-Subscribes the sent side (raw CDR): ``/formation/leader_posture``, or ``/<robot>/cmd_drive``;
+Subscribes the sent side (raw CDR): the posture broadcast of the robot the follower follows
+(``source``: ``/formation/leader_posture`` or ``/formation/<robot>/posture``), or
+``/<robot>/cmd_drive``;
 republishes each copy that the link model (:mod:`fwds_kinematics.link`, the batch
 simulator's) lets through, its bytes as sent or damaged (:mod:`fwds_sim.wire.damage`), on
 ``/<robot>/leader_posture`` or ``/<robot>/cmd_drive_delivered``, and after each message its
@@ -53,7 +55,14 @@ from fwds_sim.ros.origin import GuardedNode
 from fwds_sim.ros.params import NON_NEGATIVE, POSITIVE, Common, Parameters, Range, read_common
 from fwds_sim.ros.qos import deadline_qos
 from fwds_sim.ros.spin import run
-from fwds_sim.wire.contract import Carried, LinkTopics, RunMode, link_topics
+from fwds_sim.wire.contract import (
+    LEADER_POSTURE_TOPIC,
+    Carried,
+    LinkTopics,
+    RunMode,
+    is_posture_broadcast,
+    link_topics,
+)
 from fwds_sim.wire.damage import damage
 from fwds_sim.wire.errors import BadMessageError, RejectReason
 from fwds_sim.wire.status import LinkStatus, diagnostic_array_cdr, link_fields
@@ -113,11 +122,13 @@ class LinkConfig:
     spec: LinkSpec
     stream: int
     stale_timeout: float
+    source: str = LEADER_POSTURE_TOPIC
+    """A posture link's sent side: the broadcast of the robot the follower follows."""
 
     @property
     def topics(self) -> LinkTopics:
         """The link's topics and status name."""
-        return link_topics(self.common.robot, self.carries)
+        return link_topics(self.common.robot, self.carries, self.source)
 
     @staticmethod
     def read(p: Parameters) -> LinkConfig:
@@ -127,7 +138,13 @@ class LinkConfig:
             "carries", "what the link carries: the leader's posture to the follower, or its "
             "controller's commands to its car", Carried.POSTURE.value,
             choices=[c.value for c in Carried]))
-        topics = link_topics(common.robot, carries)
+        source = p.string("source", "a posture link's sent side: the posture broadcast of the "
+                          "robot the follower follows", LEADER_POSTURE_TOPIC,
+                          allowed="the leader's or a followed follower's posture topic")
+        if not is_posture_broadcast(source):
+            raise p.error("source", "the leader's or a followed follower's posture topic",
+                          source)
+        topics = link_topics(common.robot, carries, source)
         common.check_topics(p, [topics.delivered, topics.status], [topics.sent])
         spec = read_link(p)
         stream = p.integer("stream", "the link's stream among links sharing a spec (the "
@@ -135,7 +152,7 @@ class LinkConfig:
         stale_timeout = p.number("stale_timeout", "realtime: the posture deadline offered to "
                                  "the follower (s)", 0.5, POSITIVE)
         p.reject_unknown()
-        return LinkConfig(common, carries, spec, stream, stale_timeout)
+        return LinkConfig(common, carries, spec, stream, stale_timeout, source)
 
 
 class LinkNode(GuardedNode):

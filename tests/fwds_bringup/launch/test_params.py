@@ -64,7 +64,8 @@ def test_every_node_has_exactly_the_documented_parameters() -> None:
         "kind", "duration", "nu", "omega", "speed", "radius", "turn", "period")} | {
         "robots", "wheelbases", "marker_period", "stale_timeout", "engine"}
     controller = COMMON_KEYS | ROBOT_KEYS | {
-        "leader", "leader_wheelbase", "slot.distance", "slot.bearing", "controller",
+        "leader", "follows", "followable", "followable_wheelbases", "broadcast",
+        "slot.distance", "slot.bearing", "controller",
         "reference", "gains.k_x", "gains.k_y", "gains.k_psi", "control_dt",
         "divergence_distance", "stale_timeout", "max_decel", "link", "prediction_horizon",
         "leader_conflict", "engine", "transition.distance_rate", "transition.bearing_rate"}

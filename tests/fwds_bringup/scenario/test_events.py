@@ -86,7 +86,7 @@ def _chained(events: list[object]) -> str:
 
 def test_a_shape_places_a_chained_follower_behind_the_robot_it_follows() -> None:
     scenario = parse_scenario(_chained([]), "s.yaml")
-    f1, f2, f3 = scenario.formation.followers
+    f1, _, f3 = scenario.formation.followers
     assert f3.follows == "f1"
     column = shape_points(Shape.COLUMN, 3, 2.0)
     assert slot_point(f1.slot) == pytest.approx(tuple(column[0]))

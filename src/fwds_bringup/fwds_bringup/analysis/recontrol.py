@@ -24,7 +24,7 @@ from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_bringup.bag.reader import Bag, read_bag
-from fwds_bringup.launch.graph import NodeSpec, controller_node
+from fwds_bringup.launch.graph import NodeSpec, controller_node, followed_robots
 from fwds_bringup.launch.params import node_specs
 from fwds_bringup.scenario.scenario import (
     Scenario,
@@ -140,7 +140,9 @@ def controller_params(scenario: Scenario, follower: str) -> NodeSpec:
         "subscribers": [f"{cmd_drive_topic(follower)}=1",
                         f"{controller_state_topic(follower)}=1", f"{DIAGNOSTICS_TOPIC}=1"],
         "publishers": [f"{topic}=1" for topic in inputs],
-        "sources": [f"{LEADER_POSTURE_TOPIC}=/{RECONTROL_NODE}"]})
+        "sources": [f"{LEADER_POSTURE_TOPIC}=/{RECONTROL_NODE}"],
+        # Alone, it broadcasts to no one.
+        "broadcast": False})
 
 
 def _by_stamp(bag: Bag, topic: str, msgtype: str) -> dict[int, bytes]:
@@ -212,6 +214,10 @@ def plan(bag_path: Path, follower: str, controller: ControllerName | None = None
         # The controller would get the leader's postures as sent, not what its link let by.
         raise ConfigError(str(bag_path), "--follower", "a follower whose links were perfect "
                           "(recontrol feeds it the recorded leader postures directly)", follower)
+    if followed_robots(scenario, followers[follower]) != (scenario.formation.leader.name,):
+        raise ConfigError(str(bag_path), "--follower", "a follower that follows the leader "
+                          "throughout (recontrol feeds it the recorded leader postures)",
+                          follower)
     recorded = followers[follower].controller
     spec = override(recorded, controller, gains, reference)
     changed = scenario.with_controller(spec, follower)

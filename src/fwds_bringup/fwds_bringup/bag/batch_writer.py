@@ -38,6 +38,7 @@ from fwds_bringup.bag.format import TYPESTORE, offered
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.batch import FollowerTrace, Formation, LinkTrace, RobotTrace, SimResult
+from fwds_kinematics.chains import broadcast_motion
 from fwds_kinematics.link import CorruptionKind
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
@@ -57,6 +58,7 @@ from fwds_sim.wire.contract import (
     Carried,
     ControllerKey,
     Mode,
+    broadcast_topic,
     cmd_drive_topic,
     controller_state_topic,
     joint_states_topic,
@@ -270,6 +272,8 @@ def write_sim_bag(
                     connect(joint_states_topic(c.name), JOINT_STATE_TYPE),
                     connect(cmd_drive_topic(c.name), JOINT_STATE_TYPE)) for c in cars]
         posture = connect(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE)
+        broadcasts = [connect(broadcast_topic(name), JOINT_STATE_TYPE)
+                      for name in formation.broadcasters()]
         states = [connect(controller_state_topic(f.car.name), JOINT_STATE_TYPE)
                   for f in result.followers]
         diagnostics = connect(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE)
@@ -286,9 +290,9 @@ def write_sim_bag(
                 tap.statuses(ns, statuses)
 
         # The fixed layouts, packed a topic at a time (fwds_sim.wire.cdr); the rest per message.
-        packed = _fixed_layout_cdr(cars, time)
+        packed = _fixed_layout_cdr(cars, time, formation.broadcasters())
         fixed = [(connection, packed[connection.topic]) for connection in
-                 [clock, *(c for topics in per_car for c in topics), posture]]
+                 [clock, *(c for topics in per_car for c in topics), posture, *broadcasts]]
         stamps = _nanoseconds(time)
         fixed += [(connection, controller_state_cdr(follower, stamps))
                   for connection, follower in zip(states, result.followers, strict=True)]
@@ -351,13 +355,15 @@ def _cars(result: SimResult, formation: Formation) -> list[_Car]:
 
 def fixed_layout_cdr(result: SimResult, formation: Formation) -> dict[str, list[bytes]]:
     """The CDR of every sample's message on each fixed-layout topic of the bag (clock; each
-    robot's odometry, joint states and command; the leader's posture), by topic name: the
+    robot's odometry, joint states and command; the leader's posture and each followed
+    follower's), by topic name: the
     bytes the nodes' encoders serialize to, packed a whole topic at a time."""
     _check(result, formation)
-    return _fixed_layout_cdr(_cars(result, formation), result.time)
+    return _fixed_layout_cdr(_cars(result, formation), result.time, formation.broadcasters())
 
 
-def _fixed_layout_cdr(cars: list[_Car], time: FloatArray) -> dict[str, list[bytes]]:
+def _fixed_layout_cdr(cars: list[_Car], time: FloatArray,
+                      broadcasting: tuple[str, ...]) -> dict[str, list[bytes]]:
     stamps = _nanoseconds(time)
     packed = {CLOCK_TOPIC: clock_payloads(stamps)}
     for car in cars:
@@ -372,6 +378,13 @@ def _fixed_layout_cdr(cars: list[_Car], time: FloatArray) -> dict[str, list[byte
     p, c = leader.trace.posture, leader.trace.command
     packed[LEADER_POSTURE_TOPIC] = leader_posture_payloads(
         leader.robot, stamps, p, leader.wheel_angle, _speed(leader), c.nu, c.omega)
+    for car in (car for car in cars if car.name in broadcasting):
+        # What its controller broadcast: its posture under the command it sent.
+        p = car.trace.posture
+        told = broadcast_motion(car.robot, p, car.sent)
+        packed[broadcast_topic(car.name)] = leader_posture_payloads(
+            car.robot, stamps, p, car.wheel_angle, np.asarray(told.speed), car.sent.nu,
+            car.sent.omega)
     return packed
 
 

@@ -63,7 +63,7 @@ from fwds_bringup.launch.layout import Layout, Process, processes, read_layout
 from fwds_bringup.launch.options import HostOptions, RunOptions, base_station_command
 from fwds_bringup.launch.params import node_specs, write_params
 from fwds_bringup.scenario.scenario import Scenario
-from fwds_sim.wire.contract import CLOCK_TOPIC, LEADER_POSTURE_TOPIC, RunMode
+from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode, is_posture_broadcast
 from fwds_sim.wire.qos import DEFAULT_REALTIME, QosKind, RealtimeQos
 
 
@@ -103,7 +103,7 @@ def record_plan(scenario: Scenario, mode: RunMode, nodes: Sequence[NodeSpec],
     # the trusted publishers' (realtime reads none of them; the posture and clock, neither).
     guarded = {} if mode is RunMode.REALTIME else {
         topic: nodes for topic, nodes in sources(scenario, mode).items()
-        if topic not in (LEADER_POSTURE_TOPIC, CLOCK_TOPIC)}
+        if not is_posture_broadcast(topic) and topic != CLOCK_TOPIC}
     return RecordPlan(mode=mode, topics=read, nodes=tuple(n.name for n in nodes),
                       publishers=publisher_counts(scenario, mode),
                       clock_subscribers=subscription_counts(scenario, mode).get(CLOCK_TOPIC, 0),

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.follower import FollowerSpec
 from fwds_sim.wire.contract import (
     CLOCK_TOPIC,
     CLOCK_TYPE,
@@ -34,8 +35,10 @@ from fwds_sim.wire.contract import (
     Carried,
     LinkTopics,
     RunMode,
+    broadcast_topic,
     cmd_drive_topic,
     controller_state_topic,
+    followed_topic,
     joint_states_topic,
     link_topics,
     odom_topic,
@@ -117,6 +120,33 @@ def command_linked(scenario: Scenario) -> tuple[str, ...]:
     return tuple(scenario.links.impaired_commands)
 
 
+def followed_robots(scenario: Scenario, follower: FollowerSpec) -> tuple[str, ...]:
+    """Every robot ``follower`` follows during a run of ``scenario``: at the start, then
+    after each follows event, without repeats."""
+    formation = scenario.formation
+    index = [f.name for f in formation.followers].index(follower.name)
+    changes = formation.refollows[index] if formation.refollows else ()
+    return tuple(dict.fromkeys([follower.follows or formation.leader.name,
+                                *(change.follows for change in changes)]))
+
+
+def followed_topics(scenario: Scenario, follower: FollowerSpec) -> tuple[str, ...]:
+    """The broadcasts ``follower`` reads (:func:`followed_robots`' topics)."""
+    leader = scenario.formation.leader.name
+    return tuple(followed_topic(r, leader) for r in followed_robots(scenario, follower))
+
+
+def broadcasters(scenario: Scenario) -> tuple[str, ...]:
+    """The followers some follower follows during the run: each broadcasts its posture."""
+    return scenario.formation.broadcasters()
+
+
+def posture_link(scenario: Scenario, follower: FollowerSpec) -> LinkTopics:
+    """``follower``'s posture link's topics, from the broadcast it reads (a linked follower
+    follows one robot for the whole run: the scenario refuses a follows event for it)."""
+    return link_topics(follower.name, Carried.POSTURE, followed_topics(scenario, follower)[0])
+
+
 def robot_names(scenario: Scenario) -> tuple[str, ...]:
     """The leader first, then the followers in the scenario's order."""
     formation = scenario.formation
@@ -136,8 +166,10 @@ def topics(scenario: Scenario) -> tuple[Topic, ...]:
     links = [Topic(name, msgtype, QosKind.DATA) for link in _links(scenario)
              for name, msgtype in ((link.delivered, JOINT_STATE_TYPE),
                                    (link.status, DIAGNOSTIC_ARRAY_TYPE))]
+    broadcasts = [Topic(broadcast_topic(name), JOINT_STATE_TYPE, QosKind.DATA)
+                  for name in broadcasters(scenario)]
     return (*per_robot, *states, *links,
-            Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA),
+            Topic(LEADER_POSTURE_TOPIC, JOINT_STATE_TYPE, QosKind.DATA), *broadcasts,
             Topic(DIAGNOSTICS_TOPIC, DIAGNOSTIC_ARRAY_TYPE, QosKind.DATA),
             Topic(MARKERS_TOPIC, MARKER_ARRAY_TYPE, QosKind.DATA),
             Topic(CLOCK_TOPIC, CLOCK_TYPE, QosKind.CLOCK),
@@ -170,12 +202,13 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
              for node, link in zip((*map(link_node, impaired),
                                     *map(command_link_node, commanded)),
                                    _links(scenario), strict=True)]
-    controllers = [Endpoints(controller_node(f.name), (cmd_drive_topic(f.name),
-                                                       controller_state_topic(f.name),
-                                                       DIAGNOSTICS_TOPIC),
-                             (*link_topics(f.name, Carried.POSTURE).inputs(f.name in impaired,
-                                                                           mode),
-                              odom_topic(f.name), joint_states_topic(f.name)))
+    broadcasting = broadcasters(scenario)
+    controllers = [Endpoints(controller_node(f.name), (
+        cmd_drive_topic(f.name), controller_state_topic(f.name), DIAGNOSTICS_TOPIC,
+        *((broadcast_topic(f.name),) if f.name in broadcasting else ())),
+        (*(posture_link(scenario, f).inputs(True, mode) if f.name in impaired
+           else followed_topics(scenario, f)),
+         odom_topic(f.name), joint_states_topic(f.name)))
                    for f in scenario.formation.followers]
     recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
     recorder = Endpoints(RECORDER, clock, recorded)
@@ -187,6 +220,7 @@ def guarded_topics(scenario: Scenario) -> frozenset[str]:
     leader posture and each posture link's copies of it, each car's commands and each command
     link's copies of them, and ``/clock``."""
     return frozenset({LEADER_POSTURE_TOPIC, CLOCK_TOPIC,
+                      *map(broadcast_topic, broadcasters(scenario)),
                       *map(cmd_drive_topic, robot_names(scenario)),
                       *(link.delivered for link in _links(scenario))})
 
@@ -212,7 +246,8 @@ def sources(scenario: Scenario, mode: RunMode) -> dict[str, tuple[str, ...]]:
 
 def _links(scenario: Scenario) -> list[LinkTopics]:
     """The impaired links' topics: the posture links, then the command links."""
-    return ([link_topics(f, Carried.POSTURE) for f in linked(scenario)]
+    followers = {f.name: f for f in scenario.formation.followers}
+    return ([posture_link(scenario, followers[f]) for f in linked(scenario)]
             + [link_topics(f, Carried.COMMAND) for f in command_linked(scenario)])
 
 

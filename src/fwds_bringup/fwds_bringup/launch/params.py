@@ -23,19 +23,23 @@ from fwds_bringup.launch.graph import (
     LINK_MODULE,
     NodeSpec,
     ParamValue,
+    broadcasters,
     car_node,
     command_link_node,
     command_linked,
     controller_node,
+    followed_robots,
     graph,
     link_node,
     linked,
+    posture_link,
     publisher_counts,
     robot_names,
     sources,
     subscription_counts,
 )
 from fwds_bringup.scenario.scenario import Scenario
+from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
@@ -186,10 +190,13 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "engine": engine.value,
     })
     impaired = linked(scenario)
+    broadcasting = broadcasters(scenario)
+    followers_by_name = {f.name: f for f in formation.followers}
     streams = {f.name: i for i, f in enumerate(formation.followers)}
     links = [NodeSpec(link_node(name), LINK_MODULE, {
         **common(name, link_node(name), rates.car_hz),
         "carries": "posture",
+        "source": posture_link(scenario, followers_by_name[name]).sent,
         **link_parameters(scenario.links.of(name)),
         "stream": streams[name],
         "stale_timeout": STALE_TIMEOUT,
@@ -208,7 +215,8 @@ def node_specs(scenario: Scenario, mode: RunMode,
         **common(f.name, controller_node(f.name), rates.controller_hz),
         **_robot(f.robot),
         "leader": leader.name,
-        "leader_wheelbase": float(leader.robot.wheelbase),
+        **_follows(scenario, f, robots, refollows),
+        "broadcast": f.name in broadcasting,
         "slot.distance": float(f.slot.distance),
         "slot.bearing": float(f.slot.bearing),
         "transition.distance_rate": float(scenario.transition.distance_rate),
@@ -224,9 +232,10 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "prediction_horizon": float(scenario.links.prediction_horizon),
         "leader_conflict": scenario.leader_conflict.value,
         "engine": engine.value,
-    }) for f, plan, retunes in zip(
+    }) for f, plan, retunes, refollows in zip(
         formation.followers, formation.plans or (None,) * len(formation.followers),
-        formation.retunes or ((),) * len(formation.followers), strict=True)]
+        formation.retunes or ((),) * len(formation.followers),
+        formation.refollows or ((),) * len(formation.followers), strict=True)]
     return (*cars, driver, *links, *controllers)
 
 
@@ -238,6 +247,21 @@ def _retunes(changes: tuple[GainChange, ...]) -> dict[str, ParamValue]:
     return {"retune.steps": [change.step for change in changes],
             **{f"retune.{name}": [float(getattr(change.gains, name)) for change in changes]
                for name in names}}
+
+
+def _follows(scenario: Scenario, follower: FollowerSpec, robots: dict[str, RobotParams],
+             changes: tuple[FollowChange, ...]) -> dict[str, ParamValue]:
+    """Whom a follower follows (``follows``), every robot it may follow during the run
+    (``followable``, with their wheelbases) and its timeline of follows changes
+    (``refollow.*``, none without)."""
+    followable = followed_robots(scenario, follower)
+    robots_later: list[str] = [_Text(change.follows) for change in changes]
+    timeline: dict[str, ParamValue] = {} if not changes else {
+        "refollow.steps": [change.step for change in changes], "refollow.robots": robots_later}
+    names: list[str] = [_Text(r) for r in followable]
+    return {"follows": _Text(followable[0]), "followable": names,
+            "followable_wheelbases": [float(robots[r].wheelbase) for r in followable],
+            **timeline}
 
 
 def _plan(plan: SlotPlan | None) -> dict[str, ParamValue]:

@@ -201,6 +201,10 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     leader_conflict = ConflictPolicy(root.string("leader_conflict", DEFAULT_CONFLICT_POLICY.value,
                                                  choices=tuple(p.value for p in ConflictPolicy)))
     root.close()
+    for i, spec in enumerate(specs):
+        if timeline.refollows and timeline.refollows[i] and spec.name in links.impaired_postures:
+            raise root.error("events", "follows events only for followers whose posture link "
+                             "is perfect (a link node carries one robot's broadcast)", spec.name)
     leader_name, leader_robot, leader_initial = leader
     formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs,
                           timeline.plans, timeline.retunes, timeline.refollows)

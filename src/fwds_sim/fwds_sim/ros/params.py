@@ -85,15 +85,16 @@ class Parameters:
     def __init__(self, node: Node) -> None:
         self._node = node
         self._declared: list[str] = []
-        self.live: dict[str, Range] = {}
-        """The parameters declared settable while the node runs, with their ranges."""
+        self.live: dict[str, Range | tuple[str, ...]] = {}
+        """The parameters declared settable while the node runs, with their ranges (a
+        string's: its choices)."""
 
     def error(self, name: str, allowed: str, found: object) -> ConfigError:
         """The error for parameter ``name``."""
         return ConfigError(self._node.get_name(), name, allowed, found)
 
     def _value(self, name: str, description: str, default: object, allowed: str,
-               live: Range | None = None) -> object:
+               live: Range | tuple[str, ...] | None = None) -> object:
         """Declare ``name`` and return its value (``None``: not set, nor defaulted); read-only
         unless ``live`` gives the range it may be set to while the node runs (a closed finite
         range is also the descriptor's, which ``ros2 param describe`` shows)."""
@@ -102,7 +103,7 @@ class Parameters:
                                          dynamic_typing=True, read_only=live is None)
         if live is not None:
             self.live[name] = live
-            if (math.isfinite(live.low) and math.isfinite(live.high)
+            if isinstance(live, Range) and (math.isfinite(live.low) and math.isfinite(live.high)
                     and not (live.low_open or live.high_open)):
                 descriptor.floating_point_range = [FloatingPointRange(
                     from_value=live.low, to_value=live.high, step=0.0)]
@@ -110,7 +111,7 @@ class Parameters:
         return self._node.declare_parameter(name, default, descriptor).value
 
     def _declare(self, name: str, description: str, default: object, allowed: str,
-                 live: Range | None = None) -> object:
+                 live: Range | tuple[str, ...] | None = None) -> object:
         value = self._value(name, description, default, allowed, live)
         if value is None:
             raise self.error(name, f"{allowed} (required)", None)
@@ -118,11 +119,14 @@ class Parameters:
 
     def string(self, name: str, description: str, default: str | None = None, *,
                choices: Sequence[str] | None = None,
-               pattern: re.Pattern[str] | None = None, allowed: str = "a string") -> str:
-        """A string; ``choices`` or ``pattern`` restrict it."""
+               pattern: re.Pattern[str] | None = None, allowed: str = "a string",
+               live: bool = False) -> str:
+        """A string; ``choices`` or ``pattern`` restrict it; settable while the node runs,
+        to one of ``choices``, when ``live``."""
         if choices is not None:
             allowed = "one of " + ", ".join(choices)
-        value = self._declare(name, description, default, allowed)
+        value = self._declare(name, description, default, allowed,
+                              tuple(choices) if live and choices is not None else None)
         if (not isinstance(value, str) or (choices is not None and value not in choices)
                 or (pattern is not None and not pattern.match(value))):
             raise self.error(name, allowed, value)

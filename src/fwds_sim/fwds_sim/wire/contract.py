@@ -79,6 +79,24 @@ def cmd_drive_topic(robot: str) -> str:
     return f"/{robot}/cmd_drive"
 
 
+def broadcast_topic(robot: str) -> str:
+    """sensor_msgs/JointState: a followed follower's posture, broadcast to the robots that
+    follow it (the message and QoS of :data:`LEADER_POSTURE_TOPIC`, from its controller)."""
+    return f"/formation/{robot}/posture"
+
+
+def followed_topic(followed: str, leader: str) -> str:
+    """Where the robot ``followed`` broadcasts its posture: the leader on
+    :data:`LEADER_POSTURE_TOPIC`, a follower on :func:`broadcast_topic`."""
+    return LEADER_POSTURE_TOPIC if followed == leader else broadcast_topic(followed)
+
+
+def is_posture_broadcast(topic: str) -> bool:
+    """Whether ``topic`` is the leader's posture or a followed follower's."""
+    return topic == LEADER_POSTURE_TOPIC or (topic.startswith("/formation/")
+                                             and topic.endswith("/posture"))
+
+
 def delivered_posture_topic(robot: str) -> str:
     """The leader postures a follower's impaired link delivered to it (each copy as it
     arrived, corrupted ones damaged), beside what the leader sent on
@@ -139,10 +157,11 @@ class LinkTopics:
         return (self.delivered, *((self.status,) if mode is RunMode.LOCKSTEP else ()))
 
 
-def link_topics(robot: str, carries: Carried) -> LinkTopics:
-    """Follower ``robot``'s link that ``carries`` postures or commands."""
+def link_topics(robot: str, carries: Carried, source: str = LEADER_POSTURE_TOPIC) -> LinkTopics:
+    """Follower ``robot``'s link that ``carries`` postures (from the ``source`` broadcast: the
+    robot it follows) or commands."""
     if carries is Carried.POSTURE:
-        return LinkTopics(LEADER_POSTURE_TOPIC, delivered_posture_topic(robot),
+        return LinkTopics(source, delivered_posture_topic(robot),
                           link_status_topic(robot), link_status_name(robot))
     return LinkTopics(cmd_drive_topic(robot), delivered_command_topic(robot),
                       command_link_status_topic(robot), command_link_status_name(robot))

@@ -1,0 +1,74 @@
+"""Chains over DDS: a follower that follows another follower reads that follower's posture
+broadcast (its controller's, on /formation/<robot>/posture), in lockstep exactly as the batch
+engine computes it, with a follows change at its step; in realtime the chain holds."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+
+from fwds_bringup.analysis.run_data import read_run
+from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.layout import Layout
+from fwds_bringup.launch.options import RunOptions
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_kinematics.batch import simulate
+from fwds_sim.wire.contract import RunMode, broadcast_topic
+from tests.support.bringup_support import short_scenario
+from tests.support.dds_support import assert_postures_equal, domain
+
+pytestmark = pytest.mark.dds
+
+SLOT = {"distance": 1.9, "bearing_deg": 0.0}
+ROBOTS: dict[str, Any] = {
+    "leader": {"initial": {"x": 2.0, "y": 1.0, "theta_deg": 30.0, "phi_deg": 5.74}},
+    "follower1": {"follows": "leader", "slot": SLOT,
+                  "initial": {"x": 0.5, "y": 0.2, "theta_deg": 20.0, "phi_deg": 0.0}},
+    "follower2": {"follows": "follower1", "slot": SLOT,
+                  "initial": {"x": -1.2, "y": -0.5, "theta_deg": 10.0, "phi_deg": 0.0}},
+    "follower3": {"follows": "follower1", "slot": {"distance": 1.9, "bearing_deg": 45.0},
+                  "initial": {"x": -0.8, "y": 1.2, "theta_deg": 10.0, "phi_deg": 0.0}},
+}
+EVENTS = [{"t": 3.0, "follows": {"robot": "follower3", "follows": "follower2"}}]
+
+
+def _messages(bag: Path, topic: str) -> int:
+    with Reader(bag) as reader:
+        return sum(c.msgcount for c in reader.connections if c.topic == topic)
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_on_a_chain_with_a_follows_change_equals_batch(tmp_path: Path) -> None:
+    scenario = load_scenario(short_scenario(tmp_path, "default", 5.0, robots=ROBOTS,
+                                            events=EVENTS))
+    out = tmp_path / "run"
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
+    assert result.status is Status.OK
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
+    assert_postures_equal(batch, read_run(out / "bag"))
+    steps = scenario.timing.steps + 1
+    assert _messages(out / "bag", broadcast_topic("follower1")) == steps
+    assert _messages(out / "bag", broadcast_topic("follower2")) == steps
+    assert _messages(out / "bag", broadcast_topic("follower3")) == 0
+
+
+@pytest.mark.timeout(180)
+def test_a_realtime_chain_holds_each_slot_behind_the_robot_followed(tmp_path: Path) -> None:
+    robots = {name: dict(robot) for name, robot in ROBOTS.items()}
+    robots["follower3"]["follows"] = "follower2"
+    scenario = load_scenario(short_scenario(tmp_path, "default", 16.0, robots=robots))
+    out = tmp_path / "run"
+    result = run(scenario, RunOptions(out, RunMode.REALTIME, domain(), layout=Layout.SINGLE))
+    assert result.status is Status.OK
+    recorded = read_run(out / "bag")
+    for name, ahead in (("follower1", "leader"), ("follower2", "follower1"),
+                        ("follower3", "follower2")):
+        follower, followed = recorded.robots[name], recorded.robots[ahead]
+        at = np.searchsorted(followed.time, follower.time[-1]) - 1
+        gap = math.hypot(follower.x[-1] - followed.x[at], follower.y[-1] - followed.y[at])
+        assert gap == pytest.approx(1.9, abs=0.15), name
