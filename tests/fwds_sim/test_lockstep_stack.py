@@ -117,7 +117,7 @@ def _nodes(domain: RosDomain) -> list[Node]:
         nodes.append(FollowerControllerNode(
             f"controller_{spec.name}", context=domain.context, parameter_overrides=_overrides({
                 **common, "robot": spec.name, **_robot(spec.robot), "leader": lead.name,
-                "leader_wheelbase": lead.robot.wheelbase,
+                "followable": [lead.name], "followable_wheelbases": [lead.robot.wheelbase],
                 "slot.distance": float(spec.slot.distance),
                 "slot.bearing": float(spec.slot.bearing),
                 "controller": spec.controller.name.value,

@@ -192,8 +192,8 @@ def test_an_event_takes_effect_at_the_first_step_at_or_after_its_time() -> None:
 
 def test_a_scenario_cut_short_keeps_only_the_events_before_its_end() -> None:
     scenario = load_scenario(resolve("reshape"))
-    assert [event.t for event in scenario.events] == [10.0, 22.0, 26.0, 30.0]
-    assert [event.t for event in scenario.with_duration(25.0).events] == [10.0, 22.0]
+    assert [event.t for event in scenario.events] == [10.0, 17.0, 22.0, 26.0, 30.0]
+    assert [event.t for event in scenario.with_duration(25.0).events] == [10.0, 17.0, 22.0]
     cut = scenario.with_duration(5.0)
     assert cut.formation.plans == () == cut.formation.retunes
 

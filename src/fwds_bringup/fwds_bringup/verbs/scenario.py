@@ -9,7 +9,13 @@ grid), every two slots and every slot and the leader at least ``--spacing`` m ap
 wheelbases, the default), each
 starting within a tenth of the spacing of its slot (seeded by ``--seed``), the leader at 1 m/s
 on a circle wide enough for the formation, a figure eight or a straight line
-(:mod:`fwds_bringup.scenario.generate`)."""
+(:mod:`fwds_bringup.scenario.generate`).
+
+In a scenario file, each follower ``follows:`` the leader or another follower (a chain; a
+cycle is refused), ``shape: {kind, spacing}`` places the followers instead of a ``slot:``
+each, and ``events:`` changes the formation at times ``t``: ``slot``, ``shape``, ``follows``,
+``gains`` or ``leader_profile`` (docs/scenarios.md, "Shapes, events and live slots"). Over
+DDS those changes are the controllers' parameters, which ``fwds param set`` also sets."""
 
 from __future__ import annotations
 
