@@ -49,6 +49,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from fwds_controller.live import (
+    GAINS_PREFIX,
     LiveFollows,
     LiveGains,
     LiveParameters,
@@ -56,6 +57,7 @@ from fwds_controller.live import (
     Timeline,
     gain_columns,
     read_follows,
+    read_laws,
     read_limits,
     read_slot,
     read_timeline,
@@ -69,6 +71,7 @@ from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import TransitionLimits
+from fwds_kinematics.retune import gain_union
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -132,19 +135,29 @@ Reading = msgs.PostureReading | msgs.OdomReading | msgs.JointReading | _LinkStep
 _NAN_POSTURE = Posture.of(math.nan, math.nan, math.nan, math.nan)
 
 
-def _read_controller(p: Parameters) -> ControllerSpec:
-    """``controller``, ``reference`` (default: the law's) and its ``gains.<name>``."""
-    name = ControllerName(p.string("controller", "tracking law",
-                                   choices=[n.value for n in ControllerName]))
+def _read_controller(p: Parameters) -> tuple[ControllerSpec, tuple[ControllerName, ...]]:
+    """``controller``, ``reference`` (default: the law's) and its ``gains.<name>``; with
+    ``laws`` (the laws it may switch among), ``controller`` is writable and every gain of
+    those laws is declared (:func:`fwds_kinematics.retune.gain_union`)."""
+    names = [n.value for n in ControllerName]
+    listed = p.strings("laws", "the laws it may switch to while running (absent: none)", ())
+    if any(law not in names for law in listed):
+        raise p.error("laws", "controller names: " + ", ".join(names), list(listed))
+    laws = tuple(ControllerName(law) for law in listed)
+    name = ControllerName(p.string("controller", "tracking law" + (
+        "; may be set while running, to one of laws" if laws else ""),
+        choices=listed or names, live=bool(laws)))
     law = LAWS[name]
     reference = ReferenceKind(p.string(
         "reference", "reference the law tracks: feasible (virtual trailer) or eq11",
         law.default_reference.value, choices=[kind.value for kind in ReferenceKind]))
-    defaults = law.gains_type()
-    gains = {f.name: p.number(f"gains.{f.name}", f"{name.value} gain {f.name}; may be set "
-                              "while running", getattr(defaults, f.name), POSITIVE, live=True)
-             for f in dataclasses.fields(defaults)}
-    return ControllerSpec(name, law.gains_type(**gains), reference)
+    own = law.gains_type()
+    defaults = gain_union(ControllerSpec(name, own, reference), laws)
+    values = {gain: p.number(f"{GAINS_PREFIX}{gain}", "gain " + gain + "; may be set while "
+                             "running", default, POSITIVE, live=True)
+              for gain, default in defaults.items()}
+    gains = law.gains_type(**{f.name: values[f.name] for f in dataclasses.fields(own)})
+    return ControllerSpec(name, gains, reference), laws
 
 
 @dataclass(frozen=True)
@@ -230,10 +243,10 @@ class ControllerConfig:
         robot = read_robot(p)
         slot = read_slot(p)
         limits = read_limits(p, robot.limits.max_speed, float(slot.distance))
-        controller = _read_controller(p)
-        timeline = (*read_timeline(p, "events.steps", slot_columns()),
-                    *read_timeline(p, "retune.steps", gain_columns(controller)),
-                    *follows_timeline)
+        controller, laws = _read_controller(p)
+        retunes = read_timeline(p, "retune.steps", gain_columns(controller, laws))
+        timeline = (*read_timeline(p, "events.steps", slot_columns()), *retunes,
+                    *read_laws(p, laws, retunes), *follows_timeline)
         control_dt = p.number("control_dt", "lockstep: the law's period (s), a whole number "
                               "of dt (realtime: 1 / rate_hz is used)", common.dt, POSITIVE)
         ratio = control_dt / common.dt

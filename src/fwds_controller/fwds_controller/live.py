@@ -26,9 +26,11 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.reshape import MovingSlot, TransitionLimits
+from fwds_kinematics.retune import gain_union
 from fwds_sim.ros.params import POSITIVE, Parameters, Range, checked_number
 
 DISTANCE = "slot.distance"
@@ -36,6 +38,7 @@ BEARING = "slot.bearing"
 BEARINGS = Range(-math.pi, math.pi)
 """The bearings a slot may have (rad)."""
 GAINS_PREFIX = "gains."
+CONTROLLER = "controller"
 FOLLOWS = "follows"
 
 Timeline = tuple[tuple[int, dict[str, float | str]], ...]
@@ -117,10 +120,29 @@ def slot_columns() -> dict[str, str]:
     return {"events.distances": DISTANCE, "events.bearings": BEARING}
 
 
-def gain_columns(controller: ControllerSpec) -> dict[str, str]:
-    """The gain timeline's arrays (``retune.<gain>``) and the parameters they set."""
-    return {f"retune.{f.name}": GAINS_PREFIX + f.name
-            for f in dataclasses.fields(controller.gains)}
+def gain_columns(controller: ControllerSpec, laws: tuple[ControllerName, ...]
+                 ) -> dict[str, str]:
+    """The gain timeline's arrays (``retune.<gain>``, every gain of the laws it runs) and
+    the parameters they set."""
+    return {f"retune.{name}": GAINS_PREFIX + name for name in gain_union(controller, laws)}
+
+
+def read_laws(p: Parameters, laws: tuple[ControllerName, ...], gains: Timeline) -> Timeline:
+    """The law at each step of the ``gains`` timeline (``retune.laws``, one of ``laws``, the
+    first the one it starts with; absent unless the follower switches law), as sets of
+    ``controller`` where it changes."""
+    steps = [step for step, _ in gains]
+    switched = p.strings("retune.laws", "the law from each step of retune.steps", ())
+    if not switched:
+        return ()
+    if len(switched) != len(steps) or any(law not in [n.value for n in laws]
+                                          for law in switched):
+        raise p.error("retune.laws", f"one of laws per step of retune.steps ({len(steps)})",
+                      list(switched))
+    before = [laws[0].value, *switched]
+    return tuple((step, {CONTROLLER: law})
+                 for step, law, previous in zip(steps, switched, before, strict=False)
+                 if law != previous)
 
 
 class LiveParameters:
@@ -197,8 +219,9 @@ class LiveSlot:
 
 
 class LiveGains:
-    """The gains of a running controller ``node``'s law: :attr:`controller` is the law with
-    the gains accepted last."""
+    """The law and gains of a running controller ``node``: :attr:`controller` is the law
+    named by its ``controller`` parameter with its gains from the ``gains.*`` parameters, as
+    accepted last."""
 
     def __init__(self, node: Node, controller: ControllerSpec) -> None:
         self._node = node
@@ -206,14 +229,18 @@ class LiveGains:
         node.add_post_set_parameters_callback(self._changed)
 
     def _changed(self, parameters: Sequence[Parameter]) -> None:
-        changed: dict[str, Any] = {
-            p.name.removeprefix(GAINS_PREFIX): float(p.value) for p in parameters
-            if p.name.startswith(GAINS_PREFIX)}
-        if changed:
-            self.controller = dataclasses.replace(
-                self.controller, gains=dataclasses.replace(self.controller.gains, **changed))
-            self._node.get_logger().info(  # type: ignore[no-untyped-call]
-                f"gains {self.controller.gains}")
+        if not any(p.name == CONTROLLER or p.name.startswith(GAINS_PREFIX)
+                   for p in parameters):
+            return
+        law = ControllerName(self._node.get_parameter(CONTROLLER).value)
+        gains_type = LAWS[law].gains_type
+        values: dict[str, Any] = {
+            f.name: float(self._node.get_parameter(GAINS_PREFIX + f.name).value)
+            for f in dataclasses.fields(gains_type())}
+        self.controller = dataclasses.replace(self.controller, name=law,
+                                              gains=gains_type(**values))
+        self._node.get_logger().info(  # type: ignore[no-untyped-call]
+            f"{law.value} {self.controller.gains}")
 
 
 class LiveFollows:

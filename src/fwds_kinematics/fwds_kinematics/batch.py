@@ -61,7 +61,7 @@ from fwds_kinematics.link import COMMAND_STREAMS, Delivery, Links, LinkSpec
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.reshape import SlotPlan, plan_table
-from fwds_kinematics.retune import GainChange, controller_at, controllers_by_step
+from fwds_kinematics.retune import ControllerChange, controller_at, controllers_by_step
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -83,8 +83,8 @@ class Formation:
     leader: LeaderSpec
     followers: tuple[FollowerSpec, ...]
     plans: tuple[SlotPlan | None, ...] = ()
-    retunes: tuple[tuple[GainChange, ...], ...] = ()
-    """If any, one per follower: its gain changes, in step order (:mod:`.retune`)."""
+    retunes: tuple[tuple[ControllerChange, ...], ...] = ()
+    """If any, one per follower: its law or gain changes, in step order (:mod:`.retune`)."""
     refollows: tuple[tuple[FollowChange, ...], ...] = ()
     """If any, one per follower: whom it follows from a step on, in step order (:mod:`.chains`)."""
 

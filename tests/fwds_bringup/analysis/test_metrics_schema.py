@@ -28,6 +28,7 @@ from fwds_bringup.analysis.metrics_model import (
     PublisherRecord,
 )
 from fwds_bringup.analysis.pipeline import report, write_all
+from fwds_bringup.scenario.events import EVENT_KINDS
 from fwds_bringup.scenario.scenario import parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import simulate
@@ -107,6 +108,25 @@ def test_the_metrics_json_fwds_sim_writes_matches_the_schema(sim_dir: Path) -> N
     assert metrics["scenario"] == "default"
     assert list(metrics["followers"]) == ["follower1", "follower2"]
     assert "latency" not in metrics  # a batch bag is not a realtime one
+
+
+def test_the_schema_names_every_kind_of_event_a_scenario_may_have() -> None:
+    kind = metrics_schema()["$defs"]["event"]["properties"]["kind"]
+    assert kind["enum"] == list(EVENT_KINDS)
+
+
+def test_the_shipped_reshape_s_metrics_with_every_follower_event_match_the_schema(
+        tmp_path: Path) -> None:
+    document = yaml.safe_load(resolve("reshape").read_text(encoding="utf-8"))
+    document["events"].append({"t": 34.0, "controller": {"robot": "follower1",
+                                                         "name": "cascade"}})
+    document["events"].sort(key=lambda event: event["t"])
+    scenario = parse_scenario(yaml.safe_dump(document), "reshape")
+    assert {event.kind.value for event in scenario.events} == set(EVENT_KINDS) - {
+        "leader_profile"}
+    write_all(scenario, simulate(scenario.formation, scenario.initial, scenario.timing),
+              tmp_path / "run", figures=False)
+    valid_metrics(tmp_path / "run" / "metrics.json")
 
 
 @pytest.mark.slow  # a whole batch run and report: seconds

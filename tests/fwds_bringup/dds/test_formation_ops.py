@@ -139,3 +139,31 @@ def test_fwds_param_moves_a_realtime_slot_and_retunes_refusing_bad_values_in_the
     gap = math.hypot(follower.x[-1] - leader.x[at], follower.y[-1] - leader.y[at])
     assert gap == pytest.approx(3.0, abs=0.1)
     assert valid_document(out / "metrics.json")["followers"]["follower1"]["converged"]
+
+
+def _controller_changes(bag: Path) -> list[tuple[str, str]]:
+    """Each parameter event in the bag that set a ``controller``: node, law."""
+    changes = []
+    with Reader(bag) as reader:
+        wanted = [c for c in reader.connections if c.topic == PARAMETER_EVENTS_TOPIC]
+        for connection, _, raw in reader.messages(connections=wanted):
+            event = cast(Any, TYPESTORE.deserialize_cdr(raw, connection.msgtype))
+            changes += [(event.node, p.value.string_value) for p in event.changed_parameters
+                        if p.name == "controller"]
+    return changes
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_with_a_law_switch_equals_batch_and_records_it(tmp_path: Path) -> None:
+    events = [{"t": 2.0, "controller": {"robot": "follower1", "name": "cascade",
+                                        "gains": {"k0": 2.0}}},
+              {"t": 3.0, "gains": {"robot": "follower1", "lam": 1.5}}]
+    scenario = load_scenario(short_scenario(tmp_path, "default", 5.0, events=events))
+    out = tmp_path / "run"
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
+    assert result.status is Status.OK
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
+    assert_postures_equal(batch, read_run(out / "bag"))
+    assert _controller_changes(out / "bag") == [("/controller_follower1", "cascade")]
+    lam = [values for node, _, values in _slot_changes(out / "bag", "gains.lam")]
+    assert lam[-1] == {"gains.lam": 1.5}

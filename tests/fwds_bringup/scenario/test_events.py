@@ -12,6 +12,7 @@ import yaml
 from fwds_bringup.scenario.events import EventKind, event_step
 from fwds_bringup.scenario.scenario import load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
+from fwds_kinematics.controllers import BacksteppingGains, ControllerName, FrontPointGains
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Circle
@@ -165,8 +166,8 @@ def test_without_events_there_are_no_plans() -> None:
     ([{"t": 1.0, "slot": {"robot": "f1", "distance": -2.0, "bearing_deg": 0.0}}], None,
      "events[0].slot.distance", "> 0"),
     ([{"t": 1.0, "shape": {"kind": "v"}, "slot": {"robot": "f1"}}], None,
-     "events[0].(kind)", "exactly one of slot, shape, gains, follows, leader_profile"),
-    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains, follows"),
+     "events[0].(kind)", "exactly one of slot, shape, gains, controller, follows, leader_profile"),
+    ([{"t": 1.0}], None, "events[0].(kind)", "exactly one of slot, shape, gains, controller"),
     ([{"t": 1.0, "follows": {"robot": "f1", "follows": "f1"}}], None,
      "events[0].follows.follows", "one of lead, f2"),
     ([{"t": 1.0, "follows": {"robot": "f1", "follows": "f2"}},
@@ -206,9 +207,31 @@ def test_a_gains_event_retunes_one_follower_from_its_step_keeping_the_other_gain
         (EventKind.GAINS, ("f2",)), (EventKind.GAINS, ("f2",))]
     none, (first, second) = scenario.formation.retunes
     assert none == ()
-    assert (first.step, first.gains.k_x, first.gains.k_y) == (300, 2.0, 4.0)
-    assert (second.step, second.gains.k_x, second.gains.k_y) == (600, 2.0, 5.0)
+    assert (first.step, first.controller.gains) == (300, FrontPointGains(k_x=2.0, k_y=4.0))
+    assert (second.step, second.controller.gains) == (600, FrontPointGains(k_x=2.0, k_y=5.0))
     assert scenario.formation.plans == ()
+
+
+def test_a_controller_event_switches_the_law_keeping_the_reference() -> None:
+    scenario = parse_scenario(_scenario([
+        {"t": 2.0, "controller": {"robot": "f1", "name": "backstepping",
+                                  "gains": {"k1": 2.5}}},
+        {"t": 4.0, "gains": {"robot": "f1", "k2": 7.0}}]), "s.yaml")
+    (switch, retune), none = scenario.formation.retunes
+    assert none == ()
+    first = scenario.formation.followers[0].controller
+    assert (switch.step, switch.controller.name) == (200, ControllerName.BACKSTEPPING)
+    assert switch.controller.reference is first.reference
+    assert switch.controller.gains == BacksteppingGains(k1=2.5)
+    assert retune.controller.gains == BacksteppingGains(k1=2.5, k2=7.0)
+    assert [e.kind for e in scenario.events] == [EventKind.CONTROLLER, EventKind.GAINS]
+
+
+def test_a_controller_event_that_changes_the_reference_is_refused_naming_it() -> None:
+    error = _error([{"t": 2.0, "controller": {"robot": "f1", "name": "cascade",
+                                              "reference": "eq11"}}])
+    assert error.field == "events[0].controller.reference"
+    assert error.allowed == "one of feasible"
 
 
 @pytest.mark.parametrize(("gains", "field", "allowed"), [

@@ -21,13 +21,13 @@ from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, si
 from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.driver import simulate_compiled
 from fwds_kinematics.compiled.engine import Engine, run
-from fwds_kinematics.controllers import ControllerName, FrontPointGains
+from fwds_kinematics.controllers import CascadeGains, ControllerName, FrontPointGains
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight, Turn
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import SlotChange, SlotPlan, TransitionLimits
-from fwds_kinematics.retune import GainChange
+from fwds_kinematics.retune import ControllerChange
 from fwds_kinematics.state import ModelKind, Posture
 from tests.support.engine_support import FLOOR, beyond_promise, nudged_followers, sensitivities
 from tests.support.kinematics_support import follower_spec, formation_behind
@@ -235,7 +235,7 @@ def test_a_second_process_loads_the_compiled_kernels_from_the_disk_cache() -> No
 
 
 @pytest.mark.parametrize("reference", list(ReferenceKind))
-def test_a_formation_whose_slots_move_and_gains_change_runs_alike_on_both_engines(
+def test_a_formation_whose_slots_move_gains_change_and_law_switches_runs_alike_on_both_engines(
         reference: ReferenceKind) -> None:
     scenario = load_scenario(resolve("default"))
     law = default_controller(ControllerName.FRONT_POINT)
@@ -247,8 +247,13 @@ def test_a_formation_whose_slots_move_and_gains_change_runs_alike_on_both_engine
              None)
     gains = FrontPointGains()  # the law's defaults, which the follower has
     assert followers[1].controller.gains == gains
-    retunes = ((), (GainChange(150, dataclasses.replace(gains, k_x=2.5, k_y=6.0)),
-                    GainChange(300, dataclasses.replace(gains, k_psi=2.0))))
+    law = followers[1].controller
+    retunes = ((), (ControllerChange(150, dataclasses.replace(
+                        law, gains=dataclasses.replace(gains, k_x=2.5, k_y=6.0))),
+                    ControllerChange(300, dataclasses.replace(
+                        law, gains=dataclasses.replace(gains, k_psi=2.0))),
+                    ControllerChange(350, ControllerSpec(
+                        ControllerName.CASCADE, CascadeGains(), law.reference))))
     formation = dataclasses.replace(scenario.formation, followers=followers, plans=plans,
                                     retunes=retunes)
     assert engines_part(formation, scenario.initial, Timing(0.01, SCALAR_SECONDS)) == {}

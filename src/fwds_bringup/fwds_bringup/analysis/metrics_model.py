@@ -208,7 +208,7 @@ class EventMetrics(TypedDict):
     t_s: float
     """When the event took effect (s): the first step at or after its stated time."""
     kind: str
-    """slot, shape, gains or leader_profile."""
+    """slot, shape, gains, controller, follows or leader_profile."""
     window_end_s: float
     """The end of its window (s): the next event, or the run's end."""
     followers: dict[str, EventFollowerMetrics]

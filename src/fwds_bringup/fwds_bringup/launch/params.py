@@ -38,7 +38,7 @@ from fwds_bringup.launch.graph import (
     sources,
     subscription_counts,
 )
-from fwds_bringup.scenario.scenario import Scenario
+from fwds_bringup.scenario.scenario import Scenario, gains_of
 from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.follower import FollowerSpec
@@ -46,7 +46,7 @@ from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile,
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
 from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec
 from fwds_kinematics.reshape import SlotPlan
-from fwds_kinematics.retune import GainChange
+from fwds_kinematics.retune import ControllerChange, gain_union, laws_run
 from fwds_kinematics.state import RobotParams
 from fwds_sim.wire.contract import RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, RealtimeQos
@@ -222,7 +222,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "transition.distance_rate": float(scenario.transition.distance_rate),
         "transition.bearing_rate": float(scenario.transition.bearing_rate),
         **_plan(plan),
-        **_retunes(retunes),
+        **_retunes(f, retunes),
         **_controller(f),
         "control_dt": float(control_dt),
         "divergence_distance": float(timing.divergence_distance),
@@ -239,14 +239,29 @@ def node_specs(scenario: Scenario, mode: RunMode,
     return (*cars, driver, *links, *controllers)
 
 
-def _retunes(changes: tuple[GainChange, ...]) -> dict[str, ParamValue]:
-    """A follower's gain timeline as its controller's ``retune.*`` arrays (none without)."""
+def _retunes(follower: FollowerSpec, changes: tuple[ControllerChange, ...]
+             ) -> dict[str, ParamValue]:
+    """A follower's controller timeline as its controller's ``retune.*`` arrays (none
+    without): at each step every gain of the laws it runs (one its law of that step lacks
+    keeps its value) and, if it switches law, the law (``retune.laws``), with the laws it runs
+    (``laws``)."""
     if not changes:
         return {}
-    names = [f.name for f in dataclasses.fields(changes[0].gains)]
-    return {"retune.steps": [change.step for change in changes],
-            **{f"retune.{name}": [float(getattr(change.gains, name)) for change in changes]
-               for name in names}}
+    laws = laws_run(follower.controller, changes)
+    values = gain_union(follower.controller, laws)
+    columns: dict[str, list[float]] = {name: [] for name in values}
+    for change in changes:
+        values.update(gains_of(change.controller))
+        for name, column in columns.items():
+            column.append(values[name])
+    params: dict[str, ParamValue] = {"retune.steps": [change.step for change in changes],
+                                     **{f"retune.{name}": column
+                                        for name, column in columns.items()}}
+    if len(laws) > 1:
+        named: list[str] = [_Text(law.value) for law in laws]
+        switched: list[str] = [_Text(change.controller.name.value) for change in changes]
+        params |= {"laws": named, "retune.laws": switched}
+    return params
 
 
 def _follows(scenario: Scenario, follower: FollowerSpec, robots: dict[str, RobotParams],

@@ -9,6 +9,7 @@ Layout (angles in degrees in the file)::
       - {t: 10.0, slot: {robot: follower1, distance: 3.0, bearing_deg: 0}}
       - {t: 20.0, shape: {kind: column, spacing: 2.0}}
       - {t: 25.0, gains: {robot: follower2, k_x: 2.0}}
+      - {t: 26.0, controller: {robot: follower1, name: backstepping, gains: {k1: 2.0}}}
       - {t: 28.0, follows: {robot: follower3, follows: follower1}}
       - {t: 30.0, leader_profile: {kind: circle, speed: 1.0, radius: 8.0}}
 
@@ -23,7 +24,10 @@ robot that puts it on the same point, so its target does not. A ``gains`` event 
 follower's gains (its law's, by name, each > 0; the others keep their values) from its step
 on (:mod:`fwds_kinematics.retune`). A ``leader_profile`` event ends the leader's segment then
 driven at its step and starts the segment it gives (as a ``leader_profile`` entry without a
-duration), which lasts until the next such event or the end; it touches every follower.
+duration), which lasts until the next such event or the end; it touches every follower. A
+``controller`` event switches one follower's law (``name``, and ``gains`` by name: those not
+given are the law's defaults, or the gains it has if it keeps its law) from its step on; the
+reference it tracks stays.
 
 The transition's defaults: a slot's distance changes at :data:`DEFAULT_RATE_SHARE` of the
 slowest follower's top speed, and its bearing so that the farthest slot of the run sweeps
@@ -52,7 +56,7 @@ from fwds_kinematics.chains import (
     chain_slots,
     sources_of,
 )
-from fwds_kinematics.follower import FollowerSpec
+from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Segment
 from fwds_kinematics.reshape import (
@@ -62,7 +66,7 @@ from fwds_kinematics.reshape import (
     TransitionLimits,
     least_travel,
 )
-from fwds_kinematics.retune import GainChange
+from fwds_kinematics.retune import ControllerChange
 from fwds_kinematics.shapes import Shape, extent, point_slot, shape_points
 
 DEFAULT_RATE_SHARE = 0.2
@@ -77,6 +81,7 @@ class EventKind(enum.Enum):
     SLOT = "slot"
     SHAPE = "shape"
     GAINS = "gains"
+    CONTROLLER = "controller"
     FOLLOWS = "follows"
     LEADER_PROFILE = "leader_profile"
 
@@ -93,7 +98,7 @@ class Event:
     step: int
     kind: EventKind
     slots: tuple[tuple[str, Slot], ...]
-    """Each follower's new slot (none for a gains event)."""
+    """Each follower's new slot (none for a gains or controller event)."""
     followers: tuple[str, ...]
     """The followers the event touches."""
 
@@ -108,7 +113,7 @@ class _Stated:
     section: Section
     slot: tuple[str, Slot] | None = None
     shape: tuple[Shape, float] | None = None
-    gains: tuple[str, Any] | None = None
+    controller: tuple[str, ControllerSpec] | None = None
     follows: tuple[str, str] | None = None
     segment: Segment | None = None
 
@@ -134,8 +139,8 @@ class Timeline:
     events: tuple[Event, ...]
     plans: tuple[SlotPlan | None, ...]
     limits: TransitionLimits
-    retunes: tuple[tuple[GainChange, ...], ...]
-    """One per follower (none at all without a gains event): its gain changes."""
+    retunes: tuple[tuple[ControllerChange, ...], ...]
+    """One per follower (none at all without a gains or controller event): its changes."""
     refollows: tuple[tuple[FollowChange, ...], ...]
     """One per follower (none at all without a follows event): whom it follows from when."""
     segments: tuple[tuple[int, Segment], ...]
@@ -144,15 +149,16 @@ class Timeline:
 
 def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...],
                  timing: Timing, default_spacing: float,
-                 segment: Callable[[Section], Segment]) -> Timeline:
+                 segment: Callable[[Section], Segment],
+                 controller: Callable[[Section, ControllerSpec], ControllerSpec]) -> Timeline:
     """The ``events:`` and ``transition:`` of the scenario ``root`` (whose leader is named
-    ``leader``); ``segment`` reads a leader-profile segment that lasts to the end."""
+    ``leader``); ``segment`` reads a leader-profile segment that lasts to the end,
+    ``controller`` a follower's new controller from its current one."""
     sections = [Section(root.source, f"events[{i}]", item)
                 for i, item in enumerate(root.sequence("events", []))]
-    gains_now: dict[str, Any] = {f.name: f.controller.gains for f in followers}
-    follows_now = {f.name: f.follows or leader for f in followers}
-    stated = [_stated(section, leader, followers, timing, default_spacing, gains_now,
-                      follows_now, segment)
+    now = _Now({f.name: f.controller for f in followers},
+               {f.name: f.follows or leader for f in followers}, segment, controller)
+    stated = [_stated(section, leader, followers, timing, default_spacing, now)
               for section in sections]
     for before, after in itertools.pairwise(stated):
         if after.t < before.t:
@@ -163,7 +169,7 @@ def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...]
         return Timeline((), (), limits, (), (), ())
     moving = {f.name: MovingSlot(f.slot, limits, timing.dt) for f in followers}
     changes: dict[str, list[SlotChange]] = {f.name: [] for f in followers}
-    retunes: dict[str, list[GainChange]] = {f.name: [] for f in followers}
+    retunes: dict[str, list[ControllerChange]] = {f.name: [] for f in followers}
     refollows: dict[str, list[FollowChange]] = {f.name: [] for f in followers}
     follows = {f.name: f.follows or leader for f in followers}
     events = []
@@ -174,9 +180,9 @@ def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...]
             segments.append((event.step, event.segment))
             events.append(Event(event.t, event.step, event.kind, (), everyone))
             continue
-        if event.gains is not None:
-            name, gains = event.gains
-            retunes[name].append(GainChange(event.step, gains))
+        if event.controller is not None:
+            name, spec = event.controller
+            retunes[name].append(ControllerChange(event.step, spec))
             events.append(Event(event.t, event.step, event.kind, (), (name,)))
             continue
         if event.follows is not None:
@@ -205,11 +211,20 @@ def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...]
                     retuned, refollowed, tuple(segments))
 
 
+@dataclass
+class _Now:
+    """While the events are read in time order: each follower's controller and whom it
+    follows so far, and the readers of a segment and of a controller section."""
+
+    controllers: dict[str, ControllerSpec]
+    follows: dict[str, str]
+    segment: Callable[[Section], Segment]
+    controller: Callable[[Section, ControllerSpec], ControllerSpec]
+
+
 def _stated(section: Section, leader: str, followers: tuple[FollowerSpec, ...],
-            timing: Timing, default_spacing: float, gains_now: dict[str, Any],
-            follows_now: dict[str, str], segment: Callable[[Section], Segment]) -> _Stated:
-    """One event as stated; ``gains_now`` and ``follows_now`` (each follower's gains and
-    the robot it follows so far, in time order) are updated by a gains or follows event."""
+            timing: Timing, default_spacing: float, now: _Now) -> _Stated:
+    """One event as stated; ``now`` is updated by a gains, controller or follows event."""
     t = section.number("t", minimum=0.0, maximum=timing.duration)
     kinds = [kind for kind in EventKind if section.has(kind.value)]
     if len(kinds) != 1:
@@ -219,32 +234,39 @@ def _stated(section: Section, leader: str, followers: tuple[FollowerSpec, ...],
     body = section.section(kind.value)
     names = tuple(f.name for f in followers)
     if kind is EventKind.LEADER_PROFILE:
-        new = segment(body)
+        new = now.segment(body)
         section.close()
         return _Stated(t, step, kind, section, segment=new)
     if kind is EventKind.GAINS:
         robot = body.string("robot", choices=names)
-        current = gains_now[robot]
-        changed = {field.name: body.number(field.name, getattr(current, field.name),
-                                           positive=True)
-                   for field in dataclasses.fields(current)}
+        current = now.controllers[robot]
+        changed: dict[str, Any] = {
+            field.name: body.number(field.name, getattr(current.gains, field.name),
+                                    positive=True)
+                   for field in dataclasses.fields(current.gains)}
         body.close()
         section.close()
-        gains_now[robot] = dataclasses.replace(current, **changed)
-        return _Stated(t, step, kind, section, gains=(robot, gains_now[robot]))
+        now.controllers[robot] = dataclasses.replace(
+            current, gains=dataclasses.replace(current.gains, **changed))
+        return _Stated(t, step, kind, section, controller=(robot, now.controllers[robot]))
+    if kind is EventKind.CONTROLLER:
+        robot = body.string("robot", choices=names)
+        now.controllers[robot] = now.controller(body, now.controllers[robot])
+        section.close()
+        return _Stated(t, step, kind, section, controller=(robot, now.controllers[robot]))
     if kind is EventKind.FOLLOWS:
         robot = body.string("robot", choices=names)
         followed = body.string("follows", choices=tuple(
             n for n in (leader, *names) if n != robot))
         body.close()
         section.close()
-        after = follows_now | {robot: followed}
+        after = now.follows | {robot: followed}
         try:
             sources_of(leader, names, [after[n] for n in names])
         except ChainError as error:
             raise body.error("follows", "a robot whose chain of follows reaches the leader",
                              str(error)) from error
-        follows_now[robot] = followed
+        now.follows[robot] = followed
         return _Stated(t, step, kind, section, follows=(robot, followed))
     if kind is EventKind.SLOT:
         robot = body.string("robot", choices=names)

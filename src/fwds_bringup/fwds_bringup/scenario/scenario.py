@@ -189,7 +189,7 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     timing = _timing(root.section("timing"))
     specs = tuple(spec for spec, _ in followers)
     timeline = parse_events(root, leader[0], specs, timing, spacing,
-                            lambda section: _segment(section, last=True))
+                            lambda section: _segment(section, last=True), _controller)
     for step, segment in timeline.segments:
         profile = _switched(profile, step * timing.dt, segment)
     rates_section = root.section("realtime", {})
@@ -325,13 +325,21 @@ CONTROLLER_NAMES = tuple(name.value for name in ControllerName)
 REFERENCE_NAMES = tuple(kind.value for kind in ReferenceKind)
 
 
-def _controller(section: Section) -> ControllerSpec:
+def _controller(section: Section, current: ControllerSpec | None = None) -> ControllerSpec:
+    """A ``controller:`` section (``name``, ``reference``, ``gains``); with ``current``, a
+    follower's new controller (a ``controller`` event): its reference stays, and the gains
+    not given are ``current``'s if the law stays, else the law's defaults."""
     name = ControllerName(section.string("name", choices=CONTROLLER_NAMES))
     law = LAWS[name]
-    reference = ReferenceKind(section.string("reference", law.default_reference.value,
-                                             choices=REFERENCE_NAMES))
+    if current is None:
+        reference = ReferenceKind(section.string("reference", law.default_reference.value,
+                                                 choices=REFERENCE_NAMES))
+    else:
+        reference = ReferenceKind(section.string("reference", current.reference.value,
+                                                 choices=(current.reference.value,)))
+    defaults = (current.gains if current is not None and current.name is name
+                else law.gains_type())
     gains_section = section.section("gains", {})
-    defaults = law.gains_type()
     values: dict[str, Any] = {
         field.name: gains_section.number(field.name, getattr(defaults, field.name),
                                          positive=True)

@@ -14,8 +14,9 @@ on a circle wide enough for the formation, a figure eight or a straight line
 In a scenario file, each follower ``follows:`` the leader or another follower (a chain; a
 cycle is refused), ``shape: {kind, spacing}`` places the followers instead of a ``slot:``
 each, and ``events:`` changes the formation at times ``t``: ``slot``, ``shape``, ``follows``,
-``gains`` or ``leader_profile`` (docs/scenarios.md, "Shapes, events and live slots"). Over
-DDS those changes are the controllers' parameters, which ``fwds param set`` also sets."""
+``gains``, ``controller`` or ``leader_profile`` (docs/scenarios.md, "Shapes, events and live
+slots"). Over DDS those changes are the controllers' parameters, which ``fwds param set`` also
+sets."""
 
 from __future__ import annotations
 
