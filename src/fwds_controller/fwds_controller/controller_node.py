@@ -599,16 +599,20 @@ class FollowerControllerNode(GuardedNode):
 
     def _status(self, mode: str, car_cut: bool = False) -> msgs.ControllerStatus:
         robot, report, memory = self.config.common.robot, self._report, self._memory
+        slot = self._slot.at(self._step_now())
+        settings = ((float(slot.distance), float(slot.bearing)),
+                    self._gains.controller.name.value, self._followed())
         if report is None or memory is None:
             # No leader posture yet: nothing to measure the errors against.
             return msgs.ControllerStatus(robot, math.nan, math.nan, _NAN_POSTURE,
                                          self._answered, mode, 0, car_cut, False, False,
                                          False, False, self._rejections.counts(),
-                                         self._posture_age, self._origins.conflicts())
+                                         self._posture_age, self._origins.conflicts(),
+                                         *settings)
         return msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
                                         bool(report.saturated) or car_cut,
                                         self._rejections.counts(), self._posture_age,
-                                        self._origins.conflicts())
+                                        self._origins.conflicts(), settings)
 
     def _publish_status(self, stamp_ns: int, status: msgs.ControllerStatus) -> None:
         if self._health.due(stamp_ns, controller_health(status)):

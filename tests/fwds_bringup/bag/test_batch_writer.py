@@ -241,22 +241,36 @@ def test_the_controller_state_holds_every_sample_by_joint_name(
 
 
 def test_each_controller_state_is_what_the_node_publishes_for_its_status(
-        result: SimResult) -> None:
+        result: SimResult, formation: Formation) -> None:
     stamps = np.rint(result.time * 1e9).astype(np.int64)
-    for follower in result.followers:
+    settings = batch_writer._settings(formation, SAMPLES - 1, DT)
+    for follower, setting in zip(result.followers, settings, strict=True):
         packed = batch_writer.controller_state_cdr(follower, stamps)
-        assert packed == [controller_state_cdr(int(t), batch_writer._controller_status(follower, k))
-                          for k, t in enumerate(stamps)]
+        assert packed == [controller_state_cdr(
+            int(t), batch_writer._controller_status(follower, k, setting))
+            for k, t in enumerate(stamps)]
+
+
+def test_a_controller_status_says_its_slot_law_and_the_robot_it_follows(
+        bag: Path, formation: Formation) -> None:
+    for spec in formation.followers:
+        (first, *_) = _statuses(bag, controller_status_name(spec.name))
+        values = {kv.key: kv.value for kv in first.values}
+        assert float(values[ControllerKey.SLOT_DISTANCE]) == float(spec.slot.distance)
+        assert float(values[ControllerKey.SLOT_BEARING]) == float(spec.slot.bearing)
+        assert values[ControllerKey.LAW] == spec.controller.name.value
+        assert values[ControllerKey.FOLLOWS] == formation.leader.name
 
 
 def test_controller_statuses_go_at_most_every_100_ms_but_at_once_on_a_change_of_health(
-        bag: Path, result: SimResult) -> None:
+        bag: Path, result: SimResult, formation: Formation) -> None:
     keys = {v for k, v in vars(ControllerKey).items() if k.isupper()}
-    for follower in result.followers:
+    settings = batch_writer._settings(formation, SAMPLES - 1, DT)
+    for follower, setting in zip(result.followers, settings, strict=True):
         name = controller_status_name(follower.car.name)
         sent = [round(ns / (DT * 1e9)) for ns, array in _messages(bag, DIAGNOSTICS_TOPIC)
                 if any(status.name == name for status in array.status)]
-        health = [controller_health(batch_writer._controller_status(follower, k))
+        health = [controller_health(batch_writer._controller_status(follower, k, setting))
                   for k in range(SAMPLES)]
         expected, last = [], None
         for k in range(SAMPLES):

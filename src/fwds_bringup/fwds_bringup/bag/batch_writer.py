@@ -41,6 +41,7 @@ from fwds_kinematics.batch import FollowerTrace, Formation, LinkTrace, RobotTrac
 from fwds_kinematics.chains import broadcast_motion
 from fwds_kinematics.link import CorruptionKind
 from fwds_kinematics.models import MODELS
+from fwds_kinematics.retune import controller_at
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 from fwds_sim.wire.car_state import CarState
 from fwds_sim.wire.clock import clock_payloads
@@ -140,10 +141,39 @@ def _rejections(link: LinkTrace, k: int) -> dict[RejectReason, int]:
     return {reason: int(n) for reason, n in counts.items() if n}
 
 
-def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
+@dataclass(frozen=True)
+class _Settings:
+    """What a follower's formation operations set at each step: its slot ``(l, varphi)``
+    (steps + 1, 2), law and the robot it follows."""
+
+    slots: FloatArray
+    laws: list[str]
+    follows: list[str]
+
+    def at(self, k: int) -> tuple[tuple[float, float], str, str]:
+        return (float(self.slots[k, 0]), float(self.slots[k, 1])), self.laws[k], self.follows[k]
+
+
+def _settings(formation: Formation, steps: int, dt: float) -> list[_Settings]:
+    """Each follower's :class:`_Settings` (as its controller node's status reports them)."""
+    names = [formation.leader.name, *(f.name for f in formation.followers)]
+    sources = formation.source_table(steps)
+    found = []
+    for i, (spec, table, schedule) in enumerate(zip(
+            formation.followers, formation.slot_tables(steps, dt),
+            formation.controller_schedules(), strict=True)):
+        slots = (np.tile([float(spec.slot.distance), float(spec.slot.bearing)], (steps + 1, 1))
+                 if table is None else table[:, :2])
+        laws = [controller_at(schedule, k).name.value for k in range(steps + 1)]
+        found.append(_Settings(slots, laws, [names[j + 1] for j in sources[:, i].tolist()]))
+    return found
+
+
+def _controller_status(trace: FollowerTrace, k: int, settings: _Settings) -> ControllerStatus:
     ref, own, diverged = trace.reference, trace.car.posture, bool(trace.diverged[k])
     link = trace.link
     stale = link is not None and bool(link.stale[k])
+    slot, law, follows = settings.at(k)
     return ControllerStatus(
         robot=trace.car.name, position_error=float(trace.position_error[k]),
         heading_error=float(trace.heading_error[k]),
@@ -155,7 +185,8 @@ def _controller_status(trace: FollowerTrace, k: int) -> ControllerStatus:
         infeasible=bool(trace.infeasible[k]), diverged=diverged,
         rejected={} if link is None else _rejections(link, k),
         # Without a link, step k answers the posture sent at t_k.
-        posture_age=0.0 if link is None else float(link.age[k]))
+        posture_age=0.0 if link is None else float(link.age[k]),
+        slot=slot, law=law, follows=follows)
 
 
 def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
@@ -297,14 +328,16 @@ def write_sim_bag(
         fixed += [(connection, controller_state_cdr(follower, stamps))
                   for connection, follower in zip(states, result.followers, strict=True)]
         health = [HealthThrottle() for _ in result.followers]
+        settings = _settings(formation, len(time) - 1, dt)
         arrivals = _arrivals(result, packed, dt, connect)
         for k, ns in enumerate(stamps.tolist()):
             for connection, payloads in fixed:
                 put(connection, ns, payloads[k])
             for connection, raw in arrivals.get(k, ()):
                 put(connection, ns, raw)
-            for follower, throttle in zip(result.followers, health, strict=True):
-                status = _controller_status(follower, k)
+            for follower, throttle, setting in zip(result.followers, health, settings,
+                                                   strict=True):
+                status = _controller_status(follower, k, setting)
                 if throttle.due(ns, controller_health(status)):
                     put_statuses(ns, [controller_fields(status)])
             if k % status_stride == 0:

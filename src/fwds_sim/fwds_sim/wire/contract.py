@@ -223,6 +223,14 @@ class ControllerKey:
     """How old the newest leader posture taken was when the sample was answered (realtime:
     by the wall clock; lockstep: whole steps); nan before the first."""
     REJECTED = "rejected_messages"
+    SLOT_DISTANCE = "slot_distance_m"
+    """The slot at the sample (moving during a transition); in the status only, as the next
+    three."""
+    SLOT_BEARING = "slot_bearing_rad"
+    LAW = "law"
+    """The law that answered the sample (a controller event or a set may switch it)."""
+    FOLLOWS = "follows"
+    """The robot whose broadcast the sample answered."""
 
 
 class CarKey:

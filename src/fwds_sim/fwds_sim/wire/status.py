@@ -134,8 +134,9 @@ class ControllerStatus:
     (:class:`fwds_sim.wire.contract.Mode`), the frame switches so far, whether a limit cut the
     command (in the controller or, with the same limits and step, in the car), the law's
     guard, blow-up and infeasibility flags, the latched divergence, the rejected inputs, and
-    the age (s) of the newest leader posture taken (nan before the first), and the conflicts
-    on its guarded inputs (:mod:`fwds_sim.wire.origin`).
+    the age (s) of the newest leader posture taken (nan before the first), the conflicts
+    on its guarded inputs (:mod:`fwds_sim.wire.origin`), and what the formation operations
+    set: the slot (distance m, bearing rad) of the sample, the law and the robot followed.
     """
 
     robot: str
@@ -153,18 +154,23 @@ class ControllerStatus:
     rejected: Rejections = field(default_factory=dict)
     posture_age: float = math.nan
     conflicts: tuple[Conflict, ...] = ()
+    slot: tuple[float, float] = (math.nan, math.nan)
+    law: str = ""
+    follows: str = ""
 
     @staticmethod
     def of(robot: str, report: FollowerReport, memory: FollowerMemory, state: Posture,
            mode: str, saturated: bool, rejected: Rejections,
-           posture_age: float, conflicts: tuple[Conflict, ...] = ()) -> ControllerStatus:
+           posture_age: float, conflicts: tuple[Conflict, ...] = (),
+           settings: tuple[tuple[float, float], str, str] = ((math.nan, math.nan), "", "")
+           ) -> ControllerStatus:
         """From one :func:`fwds_kinematics.follower.control` step (scalar fields) answering
-        the follower's ``state``."""
+        the follower's ``state``; ``settings`` the slot, law and robot followed."""
         return ControllerStatus(
             robot, float(report.position_error), float(report.heading_error), report.reference,
             state, mode, int(memory.frame_switches), saturated, bool(report.guarded),
             bool(report.blown_up), bool(report.infeasible), bool(memory.diverged),
-            dict(rejected), posture_age, conflicts)
+            dict(rejected), posture_age, conflicts, *settings)
 
 
 def controller_level(status: ControllerStatus) -> int:
@@ -231,6 +237,10 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
         (k.POSTURE_AGE, repr(float(status.posture_age))),
         *_rejection_values(k.REJECTED, status.rejected),
         *conflict_values(status.conflicts),
+        (k.SLOT_DISTANCE, repr(float(status.slot[0]))),
+        (k.SLOT_BEARING, repr(float(status.slot[1]))),
+        (k.LAW, status.law),
+        (k.FOLLOWS, status.follows),
     ]
     return StatusFields(level, controller_status_name(status.robot), status.mode, status.robot,
                    values)
