@@ -19,6 +19,7 @@ from fwds_kinematics.chains import (
     broadcast_motion,
     chain_points,
     chain_slots,
+    check_followable,
     order_table,
     source_table,
     sources_of,
@@ -129,3 +130,9 @@ def test_a_follows_change_into_a_cycle_is_refused() -> None:
     cyclic = dataclasses.replace(formation, refollows=((FollowChange(10, "f3"),), (), ()))
     with pytest.raises(ChainError, match="cycle"):
         cyclic.source_table(20)
+
+
+def test_robots_that_may_follow_one_another_during_a_run_are_refused() -> None:
+    check_followable({"f1": {"lead"}, "f2": {"f1", "lead"}, "f3": {"f2", "f1"}})
+    with pytest.raises(ChainError, match="f1 -> f3 -> f1"):
+        check_followable({"f1": {"lead", "f3"}, "f2": {"lead"}, "f3": {"f1"}})

@@ -169,3 +169,23 @@ def assert_postures_equal(batch: SimResult, recorded: RunData, tolerance: float 
         for axis in ("x", "y", "theta", "phi"):
             np.testing.assert_allclose(getattr(series, axis), getattr(trace.posture, axis),
                                        rtol=0, atol=tolerance, err_msg=f"{trace.name}.{axis}")
+
+
+def lockstep_equals_batch(scenario_file: Path, out: Path) -> Path:
+    """Run ``scenario_file`` in lockstep over DDS into ``out`` (one process), check that it
+    ends well and that every robot's recorded posture is the batch run's to 1e-9; return the
+    bag."""
+    from fwds_bringup.analysis.run_data import read_run
+    from fwds_bringup.dds.orchestrator import Status, run
+    from fwds_bringup.launch.layout import Layout
+    from fwds_bringup.launch.options import RunOptions
+    from fwds_bringup.scenario.scenario import load_scenario
+    from fwds_kinematics.batch import simulate
+    from fwds_sim.wire.contract import RunMode
+
+    scenario = load_scenario(scenario_file)
+    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
+    assert result.status is Status.OK
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
+    assert_postures_equal(batch, read_run(out / "bag"))
+    return out / "bag"

@@ -3,7 +3,7 @@ on a guarded topic, publishes a forged one with the same stamp and a QoS every s
 the topic matches.
 
 - ``posture``: the leader's posture shifted 3 m to the leader's left (the "shadowing" leader
-  of docs/security.md);
+  of docs/security.md); ``posture:ROBOT``: followed follower ROBOT's broadcast so shifted;
 - ``command:ROBOT``: ROBOT's command with the drive wheel reversed at full speed;
 - ``clock``: the clock 5 s ahead.
 
@@ -29,7 +29,12 @@ from rclpy.utilities import ok, try_shutdown
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from fwds_sim.wire.contract import CLOCK_TOPIC, LEADER_POSTURE_TOPIC, cmd_drive_topic
+from fwds_sim.wire.contract import (
+    CLOCK_TOPIC,
+    LEADER_POSTURE_TOPIC,
+    broadcast_topic,
+    cmd_drive_topic,
+)
 
 SHIFT = 3.0
 """How far (m) the forged postures are moved to the leader's left."""
@@ -126,7 +131,7 @@ class Intruder(Node):
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("kind", help="posture, clock or command:ROBOT")
+    parser.add_argument("kind", help="posture, posture:ROBOT, clock or command:ROBOT")
     parser.add_argument("--after", type=float, default=0.0)
     parser.add_argument("--for", dest="length", type=float, default=5.0)
     parser.add_argument("--timeout", type=float, default=120.0)
@@ -134,6 +139,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.kind == "posture":
         spec = (LEADER_POSTURE_TOPIC, JointState, _shifted, True)
+    elif args.kind.startswith("posture:"):
+        spec = (broadcast_topic(args.kind.removeprefix("posture:")), JointState, _shifted, True)
     elif args.kind == "clock":
         spec = (CLOCK_TOPIC, Clock, _ahead, False)
     else:

@@ -90,6 +90,27 @@ def _depth(i: int, sources: Sequence[int], names: Sequence[str]) -> int:
     return len(seen)
 
 
+def check_followable(followable: dict[str, set[str]]) -> None:
+    """Refuse (:class:`ChainError`) robots that may follow one another during a run: each
+    follower's ``followable`` set (every robot it follows at some time) taken together must
+    have no cycle, so that no choice among them while running can close one."""
+    done: set[str] = set()
+
+    def visit(name: str, path: list[str]) -> None:
+        if name in path:
+            cycle = [*path[path.index(name):], name]
+            raise ChainError("robots that may follow one another: " + " -> ".join(cycle),
+                             cycle[0])
+        if name in done:
+            return
+        for followed in sorted(followable.get(name, ())):
+            visit(followed, [*path, name])
+        done.add(name)
+
+    for name in sorted(followable):
+        visit(name, [])
+
+
 def source_table(sources: Sequence[int], changes: Sequence[Sequence[tuple[int, int]]],
                  steps: int) -> IntArray:
     """Each follower's source at each step ``0..steps``: ``(steps + 1, F)``, from the initial

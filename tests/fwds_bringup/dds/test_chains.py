@@ -22,14 +22,13 @@ from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.layout import Layout
 from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import load_scenario
-from fwds_kinematics.batch import simulate
 from fwds_sim.wire.contract import RunMode, broadcast_topic
 from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import (
     ROOT,
-    assert_postures_equal,
     domain,
     finish,
+    lockstep_equals_batch,
     start_run,
     wait_for_line,
 )
@@ -56,17 +55,12 @@ def _messages(bag: Path, topic: str) -> int:
 
 @pytest.mark.timeout(180)
 def test_lockstep_on_a_chain_with_a_follows_change_equals_batch(tmp_path: Path) -> None:
-    scenario = load_scenario(short_scenario(tmp_path, "default", 5.0, robots=ROBOTS,
-                                            events=EVENTS))
-    out = tmp_path / "run"
-    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
-    assert result.status is Status.OK
-    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
-    assert_postures_equal(batch, read_run(out / "bag"))
-    steps = scenario.timing.steps + 1
-    assert _messages(out / "bag", broadcast_topic("follower1")) == steps
-    assert _messages(out / "bag", broadcast_topic("follower2")) == steps
-    assert _messages(out / "bag", broadcast_topic("follower3")) == 0
+    bag = lockstep_equals_batch(short_scenario(tmp_path, "default", 5.0, robots=ROBOTS,
+                                               events=EVENTS), tmp_path / "run")
+    steps = 501  # samples of 5 s at dt = 0.01 s
+    assert _messages(bag, broadcast_topic("follower1")) == steps
+    assert _messages(bag, broadcast_topic("follower2")) == steps
+    assert _messages(bag, broadcast_topic("follower3")) == 0
 
 
 @pytest.mark.timeout(180)
@@ -125,3 +119,14 @@ def test_fwds_param_re_chains_a_running_follower_and_refuses_a_robot_it_cannot_f
     assert process.returncode == 0, output
     # Its slot kept its numbers, now behind follower2.
     assert _gap(out / "bag", "follower3", "follower2", 27.0) == pytest.approx(1.9, abs=0.15)
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_on_a_chain_over_an_impaired_link_equals_batch(tmp_path: Path) -> None:
+    # follower2's link carries follower1's broadcast: delayed, lossy, reordered.
+    links = {"followers": {"follower2": {"posture": {
+        "delay": 0.05, "loss": 0.1, "reorder": {"probability": 0.1, "delay": 0.02},
+        "seed": 3}}}}
+    bag = lockstep_equals_batch(short_scenario(tmp_path, "default", 5.0, robots=ROBOTS,
+                                               links=links), tmp_path / "run")
+    assert _messages(bag, "/follower2/leader_posture") > 0

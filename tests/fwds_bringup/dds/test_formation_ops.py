@@ -18,18 +18,13 @@ from rosbags.rosbag2 import Reader
 from fwds_bringup.analysis.run_data import read_run
 from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_FAILED
-from fwds_bringup.dds.orchestrator import Status, run
-from fwds_bringup.launch.layout import Layout
-from fwds_bringup.launch.options import RunOptions
-from fwds_bringup.scenario.scenario import load_scenario
-from fwds_kinematics.batch import simulate
-from fwds_sim.wire.contract import PARAMETER_EVENTS_TOPIC, RunMode
+from fwds_sim.wire.contract import PARAMETER_EVENTS_TOPIC
 from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import (
     ROOT,
-    assert_postures_equal,
     domain,
     finish,
+    lockstep_equals_batch,
     start_run,
     wait_for_line,
 )
@@ -61,12 +56,8 @@ def _slot_changes(bag: Path, prefix: str = "slot.") -> list[tuple[str, int, dict
 @pytest.mark.timeout(180)
 def test_lockstep_with_every_kind_of_event_equals_batch_and_records_each_change(
         tmp_path: Path) -> None:
-    scenario = load_scenario(short_scenario(tmp_path, "default", 7.0, events=EVENTS))
     out = tmp_path / "run"
-    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
-    assert result.status is Status.OK
-    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
-    assert_postures_equal(batch, read_run(out / "bag"))
+    lockstep_equals_batch(short_scenario(tmp_path, "default", 7.0, events=EVENTS), out)
     changes = _slot_changes(out / "bag")
     nodes = [node for node, _, _ in changes]
     assert nodes == ["/controller_follower1", "/controller_follower1", "/controller_follower2"]
@@ -158,12 +149,8 @@ def test_lockstep_with_a_law_switch_equals_batch_and_records_it(tmp_path: Path) 
     events = [{"t": 2.0, "controller": {"robot": "follower1", "name": "cascade",
                                         "gains": {"k0": 2.0}}},
               {"t": 3.0, "gains": {"robot": "follower1", "lam": 1.5}}]
-    scenario = load_scenario(short_scenario(tmp_path, "default", 5.0, events=events))
-    out = tmp_path / "run"
-    result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
-    assert result.status is Status.OK
-    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
-    assert_postures_equal(batch, read_run(out / "bag"))
-    assert _controller_changes(out / "bag") == [("/controller_follower1", "cascade")]
-    lam = [values for node, _, values in _slot_changes(out / "bag", "gains.lam")]
+    bag = lockstep_equals_batch(short_scenario(tmp_path, "default", 5.0, events=events),
+                                tmp_path / "run")
+    assert _controller_changes(bag) == [("/controller_follower1", "cascade")]
+    lam = [values for node, _, values in _slot_changes(bag, "gains.lam")]
     assert lam[-1] == {"gains.lam": 1.5}

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 from rosbags.rosbag2 import Reader
 
 from fwds_bringup.analysis.run_data import read_run
@@ -29,6 +30,7 @@ from fwds_bringup.dds.env import child_environment
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import load_scenario
+from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import simulate
 from fwds_kinematics.leader_input import STOP_TIME
 from fwds_sim.ros.origin import UNKNOWN_NODE
@@ -39,6 +41,7 @@ from fwds_sim.wire.contract import (
     START_TOPIC,
     Mode,
     RunMode,
+    broadcast_topic,
     car_status_name,
     cmd_drive_topic,
     controller_status_name,
@@ -207,6 +210,31 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
     assert unexpected == {(LEADER_POSTURE_TOPIC, INTRUDER), (CLOCK_TOPIC, INTRUDER),
                           (cmd_drive_topic("follower1"), INTRUDER)}
     assert metrics["unexpected_publishers"] == 3
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_refuses_a_forged_follower_broadcast_and_equals_the_batch_run(
+        tmp_path: Path) -> None:
+    # follower2 follows follower1: follower1's broadcast is guarded as the leader's posture.
+    document = yaml.safe_load(resolve("default").read_text(encoding="utf-8"))
+    robots = document["robots"]
+    robots["follower2"] = {**robots["follower2"], "follows": "follower1",
+                           "slot": {"distance": 1.9, "bearing_deg": 0.0}}
+    scenario = load_scenario(short_scenario(tmp_path, "default", 4.0, robots=robots,
+                                            leader_conflict="ignore"))
+    domain_id = domain()
+    with _intruders(domain_id, "posture:follower1") as intruders:
+        result = run(scenario, RunOptions(tmp_path / "run", RunMode.LOCKSTEP, domain_id,
+                                            figures=False))
+    assert result.status is Status.OK
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
+    bag = tmp_path / "run" / "bag"
+    assert_postures_equal(batch, read_run(bag))
+    assert _forged(intruders[0]) >= LANDED
+    values = _of(_statuses(bag), controller_status_name("follower2"))
+    assert int(values[-1][1].get(REFUSED, "0")) >= LANDED
+    conflicts = {(c.topic, c.node) for _, v in values for c in parse_conflicts(v)}
+    assert (broadcast_topic("follower1"), INTRUDER) in conflicts
 
 
 @pytest.mark.timeout(180)

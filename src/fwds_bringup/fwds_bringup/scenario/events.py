@@ -54,6 +54,7 @@ from fwds_kinematics.chains import (
     FollowChange,
     chain_points,
     chain_slots,
+    check_followable,
     sources_of,
 )
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
@@ -157,7 +158,8 @@ def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...]
     sections = [Section(root.source, f"events[{i}]", item)
                 for i, item in enumerate(root.sequence("events", []))]
     now = _Now({f.name: f.controller for f in followers},
-               {f.name: f.follows or leader for f in followers}, segment, controller)
+               {f.name: f.follows or leader for f in followers}, segment, controller,
+               {f.name: {f.follows or leader} for f in followers})
     stated = [_stated(section, leader, followers, timing, default_spacing, now)
               for section in sections]
     for before, after in itertools.pairwise(stated):
@@ -214,12 +216,15 @@ def parse_events(root: Section, leader: str, followers: tuple[FollowerSpec, ...]
 @dataclass
 class _Now:
     """While the events are read in time order: each follower's controller and whom it
-    follows so far, and the readers of a segment and of a controller section."""
+    follows so far, the readers of a segment and of a controller section, and whom each
+    follower has followed so far."""
 
     controllers: dict[str, ControllerSpec]
     follows: dict[str, str]
     segment: Callable[[Section], Segment]
     controller: Callable[[Section, ControllerSpec], ControllerSpec]
+    followable: dict[str, set[str]]
+    """Every robot each follower has followed so far (what its node may be set to follow)."""
 
 
 def _stated(section: Section, leader: str, followers: tuple[FollowerSpec, ...],
@@ -266,7 +271,14 @@ def _stated(section: Section, leader: str, followers: tuple[FollowerSpec, ...],
         except ChainError as error:
             raise body.error("follows", "a robot whose chain of follows reaches the leader",
                              str(error)) from error
+        try:
+            check_followable(now.followable | {robot: now.followable[robot] | {followed}})
+        except ChainError as error:
+            raise body.error("follows", "a robot that does not follow this one at any time "
+                             "of the run (so that no set of follows while running can close "
+                             "a cycle)", str(error)) from error
         now.follows[robot] = followed
+        now.followable[robot].add(followed)
         return _Stated(t, step, kind, section, follows=(robot, followed))
     if kind is EventKind.SLOT:
         robot = body.string("robot", choices=names)
