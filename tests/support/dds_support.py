@@ -186,6 +186,6 @@ def lockstep_equals_batch(scenario_file: Path, out: Path) -> Path:
     scenario = load_scenario(scenario_file)
     result = run(scenario, RunOptions(out, RunMode.LOCKSTEP, domain(), layout=Layout.SINGLE))
     assert result.status is Status.OK
-    batch = simulate(scenario.formation, scenario.initial, scenario.timing)
+    batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
     assert_postures_equal(batch, read_run(out / "bag"))
     return out / "bag"
