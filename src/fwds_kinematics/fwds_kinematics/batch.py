@@ -58,10 +58,20 @@ from fwds_kinematics.leader_input import (
     stop_decel,
 )
 from fwds_kinematics.link import COMMAND_STREAMS, Delivery, Links, LinkSpec
+from fwds_kinematics.obstacles import Obstacle
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.reshape import SlotPlan, plan_table
 from fwds_kinematics.retune import ControllerChange, controller_at, controllers_by_step
+from fwds_kinematics.safety import (
+    PAIR_SHARE,
+    STOPPED_SHARE,
+    Filtered,
+    Neighbour,
+    SafetySpec,
+    filter_command,
+    right_hand,
+)
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -87,6 +97,11 @@ class Formation:
     """If any, one per follower: its law or gain changes, in step order (:mod:`.retune`)."""
     refollows: tuple[tuple[FollowChange, ...], ...] = ()
     """If any, one per follower: whom it follows from a step on, in step order (:mod:`.chains`)."""
+    safety: SafetySpec | None = None
+    """The safety settings (None: none): with ``enabled``, the filter every follower's
+    command passes through (:mod:`.safety`)."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """The static obstacles the filter keeps the followers clear of."""
 
     def __post_init__(self) -> None:
         self.sources()
@@ -96,10 +111,15 @@ class Formation:
                 raise ValueError(f"Formation.{name}: one per follower "
                                  f"({len(self.followers)}), got {len(given)}")
 
+    @property
+    def safety_filter(self) -> SafetySpec | None:
+        """The safety filter's settings if it is on."""
+        return self.safety if self.safety is not None and self.safety.enabled else None
+
     def check_batch_shape(self, shape: tuple[int, ...]) -> None:
         """Refuse (ValueError) a batch ``shape`` for a formation that changes during the run:
         its plans and retunes are one scenario's."""
-        if (self.plans or self.retunes or self.refollows) and shape:
+        if (self.plans or self.retunes or self.refollows or self.safety_filter) and shape:
             raise ValueError(f"a formation that changes during the run runs one scenario, "
                              f"not a batch {shape}")
 
@@ -202,6 +222,20 @@ class LinkTrace:
 
 
 @dataclass(frozen=True)
+class SafetyTrace:
+    """What a follower's safety filter did at each sample: whether it changed the command,
+    whether no command kept every barrier (the car stopped), whether the follower was in
+    separation hold or deadlock (:mod:`fwds_kinematics.safety`), and whom the tightest
+    barrier was with (a robot's name, ``obstacle``, or "")."""
+
+    active: BoolArray
+    infeasible: BoolArray
+    hold: BoolArray
+    deadlock: BoolArray
+    binding: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class FollowerTrace:
     """A follower's car trace plus its controller's view at each sample (and its link's, if
     impaired)."""
@@ -222,6 +256,8 @@ class FollowerTrace:
     sent_command: DriveInput | None = None
     """With an impaired command link: the controller's commands, one per step (the car's
     ``command`` is what it applied of what arrived)."""
+    safety: SafetyTrace | None = None
+    """With the safety filter on: what it did."""
 
     @property
     def infeasible(self) -> BoolArray:
@@ -309,6 +345,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
         i: LinkedInput[DriveInput](links.command_of(spec.name), COMMAND_STREAMS + i, timing.dt)
         for i, spec in enumerate(formation.followers) if not links.command_of(spec.name).perfect}
     stopped = DriveInput(np.zeros(shape), np.zeros(shape))
+    guard = None if formation.safety_filter is None else _Guard(formation, timing.dt)
 
     for k in range(samples):
         t = k * timing.dt
@@ -354,8 +391,12 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                             spec, memory, heard, postures[i], control_dt,
                             timing.divergence_distance)
                 _record_link(rec, k, "", view, shape, STALE_TIMEOUT)
+            sent = commands[i] if guard is None else guard.filter(i, k, spec.robot,
+                                                                  postures[i], commands[i])
+            if guard is not None:
+                guard.record(rec, k, i)
             if i in followed:
-                broadcasts[i] = broadcast_motion(spec.robot, postures[i], commands[i])
+                broadcasts[i] = broadcast_motion(spec.robot, postures[i], sent)
             memory_now = memories[i]
             _record_posture(rec, k, "r_", reports[i].reference)
             rec.put(k, position_error=reports[i].position_error,
@@ -365,12 +406,12 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                     else memory_now.frame_switches,
                     **{f"f_{f.name}": getattr(reports[i].feasibility, f.name)
                        for f in fields(Feasibility)})
-            applied = commands[i]
+            applied = sent
             command_view = command_views.get(i)
             if command_view is not None:
-                applied = _over_command_link(command_view, commands[i], k, stopped)
+                applied = _over_command_link(command_view, sent, k, stopped)
                 _record_link(rec, k, "cmd_", command_view, shape, COMMAND_TIMEOUT)
-                rec.put(k, sent_nu=commands[i].nu, sent_omega=commands[i].omega)
+                rec.put(k, sent_nu=sent.nu, sent_omega=sent.omega)
             step = advance(spec.robot, postures[i], applied, timing.dt)
             _record_posture(rec, k, "p_", postures[i])
             rec.put(k, nu=step.applied.nu, omega=step.applied.omega,
@@ -379,6 +420,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                     diverged=np.zeros(shape, dtype=np.bool_) if memory_now is None
                     else memory_now.diverged)
             next_postures[i] = step.posture
+        if guard is not None:
+            guard.heard(driven.motion, formation, postures)
         postures = next_postures
         leader_posture = lead_step.posture
 
@@ -398,11 +441,88 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                           else None),
             sent_command=(DriveInput(rec.series["sent_nu"], rec.series["sent_omega"])
                           if i in command_views else None),
+            safety=None if guard is None else guard.trace(rec, i),
         )
         for i, (spec, rec) in enumerate(zip(formation.followers, follow_recs, strict=True))
     )
     time = np.arange(samples, dtype=np.float64) * timing.dt
     return SimResult(time, _car_trace(lead_rec, leader.name), follower_traces)
+
+
+class _Guard:
+    """The followers' safety filters over a run (:mod:`fwds_kinematics.safety`): each step
+    every follower filters its command from every other robot's broadcast of the step
+    before, predicted a step forward (what a node has heard by then), and the obstacles."""
+
+    def __init__(self, formation: Formation, dt: float) -> None:
+        assert formation.safety_filter is not None
+        self._spec, self._obstacles, self._dt = formation.safety_filter, formation.obstacles, dt
+        self._leader = formation.leader
+        self._followers = formation.followers
+        self._heard: list[LeaderMotion] = []
+        """The leader's and each follower's broadcast of the step before (none at step 0)."""
+        self._commands: list[DriveInput] = [DriveInput.of(0.0, 0.0)] * len(self._followers)
+        self._held = [0.0] * len(self._followers)
+        self._last: list[Filtered | None] = [None] * len(self._followers)
+        self._bindings: list[list[str]] = [[] for _ in self._followers]
+
+    def filter(self, i: int, k: int, robot: RobotParams, posture: Posture,
+               nominal: DriveInput) -> DriveInput:
+        """Follower ``i``'s command at step ``k``: ``nominal`` filtered."""
+        spec = self._spec
+        if self._yields(i, robot):
+            nominal = right_hand(robot, nominal)
+        neighbours = [] if not self._heard else [
+            Neighbour(name, car, predict(motion, self._dt, self._dt), share)
+            for name, car, motion, share in self._others(i)]
+        done = filter_command(spec, robot, posture, nominal, neighbours, self._obstacles,
+                              self._dt)
+        self._held[i] = self._held[i] + self._dt if done.active else 0.0
+        self._last[i] = done
+        self._commands[i] = done.command
+        self._bindings[i].append(done.binding)
+        return done.command
+
+    def _stopped(self, i: int, robot: RobotParams) -> bool:
+        return abs(float(self._commands[i].nu)) < STOPPED_SHARE * robot.limits.max_speed
+
+    def _yields(self, i: int, robot: RobotParams) -> bool:
+        """In deadlock with a follower listed before it (or an obstacle, or the leader)."""
+        last = self._last[i]
+        if last is None or not (self._held[i] > self._spec.hold_time
+                                and self._stopped(i, robot)):
+            return False
+        names = [spec.name for spec in self._followers]
+        return last.binding not in names or names.index(last.binding) < i
+
+    def _others(self, i: int) -> list[tuple[str, RobotParams, LeaderMotion, float]]:
+        leader = self._leader
+        others = [(leader.name, leader.robot, self._heard[0], 0.0)]
+        for j, spec in enumerate(self._followers):
+            if j != i:
+                others.append((spec.name, spec.robot, self._heard[j + 1], PAIR_SHARE))
+        return others
+
+    def record(self, rec: _Recorder, k: int, i: int) -> None:
+        done = self._last[i]
+        assert done is not None
+        held = self._held[i] > self._spec.hold_time
+        rec.put(k, safety_active=np.asarray(done.active), safety_infeasible=np.asarray(
+            done.infeasible), safety_hold=np.asarray(held),
+            safety_deadlock=np.asarray(held and self._stopped(i, self._followers[i].robot)))
+
+    def heard(self, leader: LeaderMotion, formation: Formation, postures: list[Posture]
+              ) -> None:
+        """Every robot's broadcast of the step just answered, for the next step's filters."""
+        self._heard = [leader, *(broadcast_motion(spec.robot, posture, command)
+                                 for spec, posture, command in zip(
+                                     formation.followers, postures, self._commands,
+                                     strict=True))]
+
+    def trace(self, rec: _Recorder, i: int) -> SafetyTrace:
+        s = rec.series
+        return SafetyTrace(s["safety_active"], s["safety_infeasible"], s["safety_hold"],
+                           s["safety_deadlock"], tuple(self._bindings[i]))
 
 
 def _started(memory: FollowerMemory | None) -> FollowerMemory:

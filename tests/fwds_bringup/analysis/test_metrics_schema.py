@@ -25,7 +25,9 @@ from fwds_bringup.analysis.metrics_model import (
     LinkMetrics,
     Metrics,
     NonFiniteRecord,
+    PairSeparation,
     PublisherRecord,
+    SeparationMetrics,
 )
 from fwds_bringup.analysis.pipeline import report, write_all
 from fwds_bringup.scenario.events import EVENT_KINDS
@@ -68,9 +70,12 @@ def _schema_types(entry: dict[str, Any]) -> set[str]:
                                               (PublisherRecord, ("publisher",)),
                                               (NonFiniteRecord, ("non_finite",)),
                                               (EventMetrics, ("event",)),
-                                              (EventFollowerMetrics, ("event_follower",))],
+                                              (EventFollowerMetrics, ("event_follower",)),
+                                              (SeparationMetrics, ("separation",)),
+                                              (PairSeparation, ("pair_separation",))],
                          ids=["top", "follower", "latency", "link", "command_link",
-                              "publisher", "non_finite", "event", "event_follower"])
+                              "publisher", "non_finite", "event", "event_follower", "separation",
+                              "pair_separation"])
 def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
         model: Any, where: tuple[str, ...]) -> None:
     schema = metrics_schema()
@@ -85,7 +90,8 @@ def test_the_schema_states_each_typeddict_key_for_key_and_type_for_type(
 
 def test_the_realtime_publisher_and_event_keys_are_optional_and_come_in_pairs() -> None:
     assert Metrics.__optional_keys__ == {"latency", "missed_deadlines", "recorder_dropouts",
-                                         "publishers", "unexpected_publishers", "events"}
+                                         "publishers", "unexpected_publishers", "events",
+                                         "separation"}
     assert metrics_schema()["dependentRequired"] == {
         "latency": ["missed_deadlines"], "missed_deadlines": ["latency"],
         "publishers": ["unexpected_publishers"], "unexpected_publishers": ["publishers"]}

@@ -93,6 +93,13 @@ def shorter(name: str, seconds: float) -> Scenario:
     return scenario
 
 
+def _compiled_shipped() -> list[str]:
+    """The shipped scenarios the compiled engine runs (not those with the safety filter, which
+    run on numpy: tested below)."""
+    return [name for name in shipped_names()
+            if load_scenario(resolve(name)).formation.safety_filter is None]
+
+
 def _fast_first(names: list[str]) -> list[object]:
     """The default scenario in the fast set, the others slow (seconds together)."""
     return [pytest.param(name, marks=[] if name == "default" else [pytest.mark.slow])
@@ -121,13 +128,13 @@ def test_the_bound_widens_for_a_loop_that_amplifies_rounding_and_not_for_a_stabl
     assert widest["default"] < FLOOR < 1e3 * FLOOR < widest["paper_simulation"]
 
 
-@pytest.mark.parametrize("name", shipped_names())
+@pytest.mark.parametrize("name", _compiled_shipped())
 def test_one_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
     scenario = shorter(name, SCALAR_SECONDS)
     assert engines_part(scenario.formation, scenario.initial, scenario.timing) == {}
 
 
-@pytest.mark.parametrize("name", _fast_first(shipped_names()))
+@pytest.mark.parametrize("name", _fast_first(_compiled_shipped()))
 def test_a_batch_of_a_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
     scenario = shorter(name, BATCH_SECONDS)
     initial = spread(scenario, BATCH)
@@ -139,7 +146,7 @@ def test_a_batch_of_a_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> N
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", shipped_names())
+@pytest.mark.parametrize("name", _compiled_shipped())
 def test_a_whole_shipped_scenario_runs_compiled_as_on_numpy(name: str) -> None:
     scenario = load_scenario(resolve(name))
     assert engines_part(scenario.formation, scenario.initial, scenario.timing) == {}
@@ -197,6 +204,15 @@ def test_a_batch_the_compiled_engine_cannot_run_falls_back_to_numpy_and_says_so(
     assert differences(expected, got) == {}
     assert len(said) == 1
     assert "numba" in said[0] and "numpy" in said[0] and "(2, 3)" in said[0]
+
+
+def test_a_formation_with_the_safety_filter_runs_on_numpy_and_says_so() -> None:
+    scenario = shorter("crossing", 1.0)
+    said: list[str] = []
+    got = run(Engine.NUMBA, scenario.formation, scenario.initial, scenario.timing, said.append)
+    assert differences(simulate(scenario.formation, scenario.initial, scenario.timing),
+                       got) == {}
+    assert len(said) == 1 and "safety filter" in said[0]
 
 
 def test_the_numpy_engine_is_the_reference_simulator() -> None:

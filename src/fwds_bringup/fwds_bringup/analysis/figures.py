@@ -29,6 +29,7 @@ import numpy as np
 from fwds_bringup.analysis.metrics import DEFAULT_THRESHOLD, convergence_threshold
 from fwds_bringup.analysis.series import RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
+from fwds_kinematics.obstacles import CircleObstacle
 from fwds_kinematics.state import ModelKind
 
 if TYPE_CHECKING:
@@ -159,7 +160,22 @@ def _footprints(axes: Axes, robot: RobotSeries, colour: str) -> None:
         axes.add_patch(Polygon(world, closed=True, fill=False, edgecolor=colour, alpha=0.6))
 
 
+def _obstacles(axes: Axes, run: RunData) -> None:
+    """The scenario's obstacles, filled grey."""
+    from matplotlib.patches import Circle, Polygon
+
+    obstacles = () if run.scenario is None else run.scenario.formation.obstacles
+    for k, obstacle in enumerate(obstacles):
+        label = "obstacle" if k == 0 else None
+        if isinstance(obstacle, CircleObstacle):
+            axes.add_patch(Circle((obstacle.x, obstacle.y), obstacle.radius, color="0.6",
+                                  label=label))
+        else:
+            axes.add_patch(Polygon(obstacle.vertices, closed=True, color="0.6", label=label))
+
+
 def _draw_trajectories(axes: Axes, run: RunData) -> None:
+    _obstacles(axes, run)
     colours = _colours(run)
     for name, robot in run.robots.items():
         colour = colours[name]
@@ -175,7 +191,7 @@ def _draw_trajectories(axes: Axes, run: RunData) -> None:
 
 def trajectories_figure(run: RunData) -> Figure:
     """Figure 4a: every robot's front-point path (m), car footprints at ``FOOTPRINTS``
-    evenly spaced samples, start and end marked."""
+    evenly spaced samples, start and end marked, and the scenario's obstacles."""
     figure, axes = _single("Trajectories of the front points", "x (m)", "y (m)")
     _draw_trajectories(axes, run)
     return figure

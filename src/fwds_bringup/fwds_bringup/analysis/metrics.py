@@ -34,6 +34,7 @@ from fwds_bringup.analysis.metrics_model import (
     PublisherRecord,
     RealtimeMetrics,
 )
+from fwds_bringup.analysis.separation import separation_metrics
 from fwds_bringup.analysis.series import ControllerSeries, LinkSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
 from fwds_kinematics.formation import Slot, target_point
@@ -431,6 +432,9 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
     events = event_metrics(run, threshold)
     if events:
         metrics["events"] = events
+    separation = separation_metrics(run)
+    if separation is not None:
+        metrics["separation"] = separation
     return metrics
 
 

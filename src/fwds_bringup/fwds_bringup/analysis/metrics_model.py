@@ -215,6 +215,32 @@ class EventMetrics(TypedDict):
     """Each follower it touched, by name."""
 
 
+class PairSeparation(TypedDict):
+    """Two robots' least footprint separation."""
+
+    robots: list[str]
+    """The pair, in the scenario's order."""
+    min_separation_m: float
+    """The least distance between their footprints (m; 0 when they touch or overlap)."""
+    at_s: float
+    """When (s)."""
+
+
+class SeparationMetrics(TypedDict):
+    """How close the robots came (scenarios with ``safety:`` or obstacles)."""
+
+    safety_filter: bool
+    """Whether the safety filter ran."""
+    pairs: list[PairSeparation]
+    """Every pair of robots."""
+    min_clearance_m: dict[str, float | None]
+    """Per follower, the least distance of its footprint from an obstacle (m; null without
+    obstacles)."""
+    contacts: list[str]
+    """Each pair that touched and each follower that touched an obstacle, in words: any
+    fails the run."""
+
+
 class Metrics(TypedDict):
     """The whole of metrics.json."""
 
@@ -245,6 +271,8 @@ class Metrics(TypedDict):
     """Runs over DDS: how many of ``publishers`` the run did not start."""
     events: NotRequired[list[EventMetrics]]
     """Scenarios with an ``events:`` timeline: each event, in time order."""
+    separation: NotRequired[SeparationMetrics]
+    """Scenarios with ``safety:`` or obstacles: how close the robots came."""
 
 
 def read_metrics(path: Path) -> Metrics:

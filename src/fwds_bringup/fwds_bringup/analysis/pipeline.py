@@ -48,6 +48,17 @@ class RunSummary:
         """Whether any follower diverged."""
         return self.metrics["any_diverged"]
 
+    @property
+    def contacts(self) -> list[str]:
+        """Each contact between robots or with an obstacle, in words."""
+        separation = self.metrics.get("separation")
+        return [] if separation is None else separation["contacts"]
+
+    @property
+    def failed(self) -> bool:
+        """Whether a follower diverged or anything touched."""
+        return self.any_diverged or bool(self.contacts)
+
     def table(self) -> str:
         """One line per follower: converged, convergence time, final error, peaks."""
         lines = [f"{'follower':<12} {'converged':<9} {'t_conv[s]':>9} {'final[m]':>10} "
@@ -60,6 +71,7 @@ class RunSummary:
                 f"{_number(entry['max_abs_nu'], '.3f'):>8} "
                 f"{_number(entry['max_abs_omega'], '.3f'):>8} "
                 f"{('yes' if entry['diverged'] else 'no'):>8}")
+        lines += [f"contact: {contact}" for contact in self.contacts]
         return "\n".join(lines)
 
     def notes(self) -> list[str]:
@@ -119,9 +131,9 @@ class ReportSummary:
     warnings: list[str]
 
     @property
-    def any_diverged(self) -> bool:
-        """Whether any follower of any bag diverged."""
-        return any(summary.any_diverged for summary in self.runs.values())
+    def failed(self) -> bool:
+        """Whether any follower of any bag diverged or anything in it touched."""
+        return any(summary.failed for summary in self.runs.values())
 
     def table(self) -> str:
         """Each bag's :meth:`RunSummary.table`, under its label when there are several."""

@@ -41,6 +41,7 @@ from fwds_bringup.launch.graph import (
 from fwds_bringup.scenario.scenario import Scenario, gains_of
 from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
+from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
@@ -145,6 +146,10 @@ def node_specs(scenario: Scenario, mode: RunMode,
     follower; in realtime their data topics as ``realtime`` says; the cars, the driver and the
     controllers stepping on ``engine``."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
+    if formation.safety_filter is not None:
+        raise ConfigError(scenario.source, "safety.enabled", "false for a run over DDS (the "
+                          "controller nodes do not run the safety filter; fwds sim does)",
+                          True)
     leader = formation.leader
     endpoints = {e.node: e for e in graph(scenario, mode)}
     subscriptions = subscription_counts(scenario, mode)

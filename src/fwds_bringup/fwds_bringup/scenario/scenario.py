@@ -49,6 +49,7 @@ import yaml
 
 from fwds_bringup.scenario.events import Event, parse_events, read_slot
 from fwds_bringup.scenario.links import parse_links
+from fwds_bringup.scenario.safety import parse_obstacles, parse_safety
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
 from fwds_kinematics.chains import ChainError, chain_slots, follower_sources
@@ -200,6 +201,8 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
     links = parse_links(root.section("links", {}), [spec.name for spec, _ in followers])
     leader_conflict = ConflictPolicy(root.string("leader_conflict", DEFAULT_CONFLICT_POLICY.value,
                                                  choices=tuple(p.value for p in ConflictPolicy)))
+    obstacles = parse_obstacles(root)
+    safety = parse_safety(root, [leader[1], *(spec.robot for spec in specs)])
     root.close()
     for i, spec in enumerate(specs):
         if timeline.refollows and timeline.refollows[i] and spec.name in links.impaired_postures:
@@ -207,7 +210,8 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
                              "is perfect (a link node carries one robot's broadcast)", spec.name)
     leader_name, leader_robot, leader_initial = leader
     formation = Formation(LeaderSpec(leader_name, leader_robot, profile), specs,
-                          timeline.plans, timeline.retunes, timeline.refollows)
+                          timeline.plans, timeline.retunes, timeline.refollows, safety,
+                          obstacles)
     initial = InitialState(leader_initial, tuple(posture for _, posture in followers))
     return Scenario(name, description, formation, initial, timing, rates, threshold, source,
                     text, links, timeline.events, timeline.limits, leader_conflict)

@@ -82,6 +82,13 @@ class Section:
             raise self.error(key, f"an integer >= {minimum}", value)
         return value
 
+    def flag(self, key: str, default: bool) -> bool:
+        """true or false."""
+        value = self._raw(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, "true or false", value)
+        return value
+
     def string(self, key: str, default: str | None = None, *,
                choices: tuple[str, ...] | None = None) -> str:
         """A string, optionally one of ``choices``."""

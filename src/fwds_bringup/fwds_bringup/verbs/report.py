@@ -47,4 +47,4 @@ def main(args: argparse.Namespace) -> int:
     if summary.comparison:
         print("comparison: " + ", ".join(str(p) for p in summary.comparison))
     print("report: " + ", ".join(str(p) for p in summary.pages))
-    return EXIT_FAILED if summary.any_diverged else EXIT_OK
+    return EXIT_FAILED if summary.failed else EXIT_OK

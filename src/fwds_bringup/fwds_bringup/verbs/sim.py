@@ -6,7 +6,7 @@ gets what ``fwds run`` writes: ``bag/`` (rosbag2, MCAP storage, every topic of t
 with the scenario in its metadata), ``metrics.json`` (docs/metrics.schema.json), the four
 panels of the paper's Figure 4 and the steering panel. Links (the scenario's ``links:``) run
 on numpy, saying so. ``--no-figures`` draws no PNGs and does not load matplotlib, for scripts.
-Exit code 1 if a follower diverged, 2 on bad input.
+Exit code 1 if a follower diverged or anything touched (a contact), 2 on bad input.
 """
 
 from __future__ import annotations
@@ -64,4 +64,4 @@ def main(args: argparse.Namespace) -> int:
     print(f"bag:     {summary.bag}\nmetrics: {summary.metrics_file}")
     if summary.figures:
         print("figures: " + ", ".join(str(p) for p in summary.figures))
-    return EXIT_FAILED if summary.any_diverged else EXIT_OK
+    return EXIT_FAILED if summary.failed else EXIT_OK

@@ -98,6 +98,8 @@ def follower_row(spec_robot: RobotParams, controller: ControllerSpec) -> list[fl
 
 def check(formation: Formation) -> None:
     """Raise :class:`NotCompiledError` if any part of ``formation`` is not compiled."""
+    if formation.safety_filter is not None:
+        raise NotCompiledError("the safety filter is not compiled")
     car_row(formation.leader.robot)
     for segment in formation.leader.profile.segments:
         _segment(segment)
