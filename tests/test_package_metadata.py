@@ -19,13 +19,15 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "yaml": "pyth
                "matplotlib": "python3-matplotlib", "jinja2": "python3-jinja2",
                "markupsafe": "python3-markupsafe", "mcap": "python3-mcap",
                "rosbags": "python3-rosbags", "rclpy": "rclpy",
-               "scipy": "python3-scipy"}
+               "scipy": "python3-scipy", "daqp": "python3-daqp-pip",
+               "shapely": "python3-shapely"}
 """The package.xml key of each third-party module a package may import (rosdep's names)."""
 
 DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
                  "matplotlib": "matplotlib", "jinja2": "Jinja2", "markupsafe": "MarkupSafe",
                  "mcap": "mcap", "rosbags": "rosbags", "rclpy": "ros-jazzy-rclpy",
-                 "scipy": "scipy", "jsonschema": "jsonschema", "mcap_ros2": "mcap-ros2-support",
+                 "scipy": "scipy", "daqp": "daqp", "shapely": "shapely",
+                 "jsonschema": "jsonschema", "mcap_ros2": "mcap-ros2-support",
                  "pytest": "pytest", "hypothesis": "hypothesis", "grimp": "grimp"}
 """The PyPI distribution of each third-party module the code or the tests import."""
 
