@@ -28,6 +28,7 @@ SECTIONS = {
     "realtime_floor": ("The realtime floor", "./fwds-env python benchmarks/realtime_floor.py"),
     "hosts": ("Discovery across hosts", "./fwds-env python benchmarks/bench_hosts.py"),
     "qos": ("QoS under loss", "./fwds-env python benchmarks/qos_study.py"),
+    "safety": ("The safety filter", "./fwds-env python benchmarks/bench_safety.py"),
 }
 """Each section's name, title and the command that writes it, in the page's order."""
 
