@@ -63,15 +63,7 @@ from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.reshape import SlotPlan, plan_table
 from fwds_kinematics.retune import ControllerChange, controller_at, controllers_by_step
-from fwds_kinematics.safety import (
-    PAIR_SHARE,
-    STOPPED_SHARE,
-    Filtered,
-    Neighbour,
-    SafetySpec,
-    filter_command,
-    right_hand,
-)
+from fwds_kinematics.safety import PAIR_SHARE, Guard, Neighbour, SafetySpec, guarded
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -391,8 +383,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                             spec, memory, heard, postures[i], control_dt,
                             timing.divergence_distance)
                 _record_link(rec, k, "", view, shape, STALE_TIMEOUT)
-            sent = commands[i] if guard is None else guard.filter(i, k, spec.robot,
-                                                                  postures[i], commands[i])
+            sent = commands[i] if guard is None else guard.filter(i, spec.robot, postures[i],
+                                                                  commands[i])
             if guard is not None:
                 guard.record(rec, k, i)
             if i in followed:
@@ -461,63 +453,45 @@ class _Guard:
         self._followers = formation.followers
         self._heard: list[LeaderMotion] = []
         """The leader's and each follower's broadcast of the step before (none at step 0)."""
-        self._commands: list[DriveInput] = [DriveInput.of(0.0, 0.0)] * len(self._followers)
-        self._held = [0.0] * len(self._followers)
-        self._last: list[Filtered | None] = [None] * len(self._followers)
+        self._guards = [Guard() for _ in self._followers]
         self._bindings: list[list[str]] = [[] for _ in self._followers]
 
-    def filter(self, i: int, k: int, robot: RobotParams, posture: Posture,
+    def filter(self, i: int, robot: RobotParams, posture: Posture,
                nominal: DriveInput) -> DriveInput:
-        """Follower ``i``'s command at step ``k``: ``nominal`` filtered."""
-        spec = self._spec
-        if self._yields(i, robot):
-            nominal = right_hand(robot, nominal)
+        """Follower ``i``'s command: ``nominal`` filtered."""
+        names = [spec.name for spec in self._followers]
         neighbours = [] if not self._heard else [
             Neighbour(name, car, predict(motion, self._dt, self._dt), share)
             for name, car, motion, share in self._others(i)]
-        done = filter_command(spec, robot, posture, nominal, neighbours, self._obstacles,
-                              self._dt)
-        self._held[i] = self._held[i] + self._dt if done.active else 0.0
-        self._last[i] = done
-        self._commands[i] = done.command
+        done, self._guards[i] = guarded(self._guards[i], self._spec, robot, posture, nominal,
+                                        neighbours, self._obstacles, self._dt,
+                                        set(names[i + 1:]))
         self._bindings[i].append(done.binding)
         return done.command
 
-    def _stopped(self, i: int, robot: RobotParams) -> bool:
-        return abs(float(self._commands[i].nu)) < STOPPED_SHARE * robot.limits.max_speed
-
-    def _yields(self, i: int, robot: RobotParams) -> bool:
-        """In deadlock with a follower listed before it (or an obstacle, or the leader)."""
-        last = self._last[i]
-        if last is None or not (self._held[i] > self._spec.hold_time
-                                and self._stopped(i, robot)):
-            return False
-        names = [spec.name for spec in self._followers]
-        return last.binding not in names or names.index(last.binding) < i
-
     def _others(self, i: int) -> list[tuple[str, RobotParams, LeaderMotion, float]]:
         leader = self._leader
-        others = [(leader.name, leader.robot, self._heard[0], 0.0)]
-        for j, spec in enumerate(self._followers):
-            if j != i:
-                others.append((spec.name, spec.robot, self._heard[j + 1], PAIR_SHARE))
-        return others
+        return [(leader.name, leader.robot, self._heard[0], 0.0), *(
+            (spec.name, spec.robot, self._heard[j + 1], PAIR_SHARE)
+            for j, spec in enumerate(self._followers) if j != i)]
 
     def record(self, rec: _Recorder, k: int, i: int) -> None:
-        done = self._last[i]
+        guard, spec = self._guards[i], self._spec
+        done = guard.last
         assert done is not None
-        held = self._held[i] > self._spec.hold_time
-        rec.put(k, safety_active=np.asarray(done.active), safety_infeasible=np.asarray(
-            done.infeasible), safety_hold=np.asarray(held),
-            safety_deadlock=np.asarray(held and self._stopped(i, self._followers[i].robot)))
+        rec.put(k, safety_active=np.asarray(done.active),
+                safety_infeasible=np.asarray(done.infeasible),
+                safety_hold=np.asarray(guard.hold(spec)),
+                safety_deadlock=np.asarray(guard.deadlock(spec, self._followers[i].robot)))
 
     def heard(self, leader: LeaderMotion, formation: Formation, postures: list[Posture]
               ) -> None:
         """Every robot's broadcast of the step just answered, for the next step's filters."""
+        commands = [guard.last.command if guard.last is not None else DriveInput.of(0.0, 0.0)
+                    for guard in self._guards]
         self._heard = [leader, *(broadcast_motion(spec.robot, posture, command)
                                  for spec, posture, command in zip(
-                                     formation.followers, postures, self._commands,
-                                     strict=True))]
+                                     formation.followers, postures, commands, strict=True))]
 
     def trace(self, rec: _Recorder, i: int) -> SafetyTrace:
         s = rec.series

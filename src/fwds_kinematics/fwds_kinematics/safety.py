@@ -34,7 +34,7 @@ until its hold clears, which breaks a head-on standoff the same way every time.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,13 +118,15 @@ def discs(robot: RobotParams, posture: Posture, lookahead: float) -> tuple[Disc,
 @dataclass(frozen=True)
 class Neighbour:
     """Another robot as a follower's filter sees it: its car, its motion (posture and
-    inputs, from its broadcast) and its share of each pair's barrier (0 for the leader,
-    which does not filter)."""
+    inputs, from its broadcast), its share of each pair's barrier (0 for the leader, which
+    does not filter), and how much wider (m) to keep from it (how far it can have moved
+    since a posture that old: 0 for one that is current)."""
 
     name: str
     robot: RobotParams
     motion: LeaderMotion
     their_share: float
+    widen: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,7 @@ def filter_command(spec: SafetySpec, robot: RobotParams, posture: Posture,
                 dx, dy = a.x - b.x, a.y - b.y
                 reach = max(math.hypot(dx, dy), 1e-9)
                 ux, uy = dx / reach, dy / reach
-                h = reach - (a.radius + b.radius + spec.margin)
+                h = reach - (a.radius + b.radius + spec.margin + other.widen)
                 # The leader does not filter: the whole barrier, its motion included.
                 vx, vy = b.velocity(speed, omega) if other.their_share == 0.0 else (0.0, 0.0)
                 rows.append((ux * a.dv[0] + uy * a.dv[1], ux * a.dw[0] + uy * a.dw[1],
@@ -218,3 +220,35 @@ def _solve(speed0: float, omega0: float, weight: float,
     if exitflag < 1:
         return None
     return float(x[0]), float(x[1])
+
+
+@dataclass(frozen=True)
+class Guard:
+    """A follower's filter from step to step: how long (s) the filter has been changing its
+    command, and its last answer."""
+
+    held: float = 0.0
+    last: Filtered | None = None
+
+    def hold(self, spec: SafetySpec) -> bool:
+        """In separation hold: changed for longer than ``hold_time``."""
+        return self.held > spec.hold_time
+
+    def deadlock(self, spec: SafetySpec, robot: RobotParams) -> bool:
+        """Held and nearly stopped."""
+        return self.hold(spec) and self.last is not None and abs(float(
+            self.last.command.nu)) < STOPPED_SHARE * robot.limits.max_speed
+
+
+def guarded(guard: Guard, spec: SafetySpec, robot: RobotParams, posture: Posture,
+            nominal: DriveInput, neighbours: Sequence[Neighbour],
+            obstacles: Sequence[Obstacle], dt: float, later: Collection[str]
+            ) -> tuple[Filtered, Guard]:
+    """One step of a follower's filter: :func:`filter_command`, after turning the nominal
+    command right (:func:`right_hand`) in a deadlock with anything but a follower of
+    ``later`` (those listed after it, which yield to it instead)."""
+    last = guard.last
+    if last is not None and guard.deadlock(spec, robot) and last.binding not in later:
+        nominal = right_hand(robot, nominal)
+    done = filter_command(spec, robot, posture, nominal, neighbours, obstacles, dt)
+    return done, Guard(guard.held + dt if done.active else 0.0, done)
