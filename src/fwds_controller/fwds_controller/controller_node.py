@@ -63,6 +63,7 @@ from fwds_controller.live import (
     read_timeline,
     slot_columns,
 )
+from fwds_controller.neighbours import Heard, SafetyConfig, read_safety
 from fwds_kinematics.chains import broadcast_motion
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
@@ -72,6 +73,7 @@ from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import TransitionLimits
 from fwds_kinematics.retune import gain_union
+from fwds_kinematics.safety import Guard, Neighbour, guarded
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -190,6 +192,8 @@ class ControllerConfig:
     """What the follower does while its posture topic has a publisher it does not trust."""
     engine: Engine = DEFAULT_ENGINE
     """Which step functions run the law (:func:`fwds_kinematics.compiled.engine.stepper`)."""
+    safety: SafetyConfig | None = None
+    """The safety filter's settings and the robots it keeps clear of (None: no filter)."""
 
     @cached_property
     def link(self) -> LinkTopics:
@@ -232,10 +236,15 @@ class ControllerConfig:
         if linked and len(wheelbases) > 1:
             raise p.error("followable", "one robot over a link (a link node carries one "
                           "robot's broadcast)", list(wheelbases))
-        broadcast = p.flag("broadcast", "some follower follows this one: broadcast the "
-                           "posture with each answer", False)
+        broadcast = p.flag("broadcast", "some follower follows this one, or the others' safety "
+                           "filters keep clear of it: broadcast the posture with each answer",
+                           False)
+        safety = read_safety(p, leader)
+        neighbours = [] if safety is None else [followed_topic(r, leader)
+                                                for r in safety.robots]
         postures = (link_topics(name, Carried.POSTURE, followed_topic(follows, leader)).inputs(
             True, common.mode) if linked else [followed_topic(r, leader) for r in wheelbases])
+        postures = list(dict.fromkeys([*postures, *neighbours]))
         common.check_topics(p, [cmd_drive_topic(name), controller_state_topic(name),
                                 DIAGNOSTICS_TOPIC,
                                 *([broadcast_topic(name)] if broadcast else [])],
@@ -272,7 +281,7 @@ class ControllerConfig:
                                                      follows),
                                 leader, wheelbases, broadcast, control_every, divergence,
                                 stale_timeout, max_decel, linked, horizon, limits, timeline,
-                                p.live, conflict, engine)
+                                p.live, conflict, engine, safety)
 
 
 @dataclass(frozen=True)
@@ -329,6 +338,13 @@ class FollowerControllerNode(GuardedNode):
         self._memory: FollowerMemory | None = None
         self._report: FollowerReport | None = None
         self._command = DriveInput.of(0.0, 0.0)
+        """The controller's command (held between control steps), before the safety filter."""
+        self._heard = None if c.safety is None else Heard(c.safety)
+        """The other robots' broadcasts the safety filter keeps clear of."""
+        self._guard = Guard()
+        self._waiting: _Inputs | None = None
+        """Lockstep with the filter: a step waiting for the others' broadcasts of the one
+        before."""
         self._wheel_angle = 0.0
         """The own drive wheel's angle (rad) in the newest joint states (its broadcast's)."""
         # Until its first answer the follower has no leader posture: it is on stale input (a
@@ -353,11 +369,17 @@ class FollowerControllerNode(GuardedNode):
             deadline=self._on_deadline_missed)
         self._origins = self.guard_inputs(c.common.sources, self._rejections, self._status_now)
         subscribe = self._origins.subscribe
+        # The others' broadcasts the filter reads that are not a posture topic already.
+        heard = {} if c.safety is None else {
+            followed_topic(r, c.leader): r for r in c.safety.robots
+            if c.linked or followed_topic(r, c.leader) not in c.posture_topics}
         self._subs = [
             # Raw: the readers take the contract's CDR in place (msgs.parse_*).
             *(subscribe(JointState, topic, functools.partial(self._on_posture, robot=followed),
                         posture_qos, raw=True, event_callbacks=events)
               for topic, followed in c.posture_topics.items()),
+            *(subscribe(JointState, topic, functools.partial(self._on_heard, robot=other),
+                        inputs, raw=True) for topic, other in heard.items()),
             subscribe(Odometry, odom_topic(robot), self._on_odom, inputs, raw=True),
             subscribe(JointState, joint_states_topic(robot), self._on_joints, inputs,
                       raw=True),
@@ -374,11 +396,27 @@ class FollowerControllerNode(GuardedNode):
 
     def _on_posture(self, msg: bytes, robot: str) -> None:
         c = self.config
+        if c.safety is not None and not c.linked and robot in c.safety.robots:
+            self._on_heard(msg, robot)
         if self._lockstep and c.linked:
             self._take_copy(msg)
             return
         self._take(c.posture_topic(robot), "posture",
                    lambda: msgs.parse_leader_posture(msg, c.wheelbases[robot]), robot)
+
+    def _on_heard(self, msg: bytes, robot: str) -> None:
+        """Another robot's broadcast, for the safety filter; a step waiting for it may go."""
+        c = self.config
+        assert c.safety is not None and self._heard is not None
+        try:
+            reading = msgs.parse_leader_posture(msg, c.safety.robots[robot][0])
+        except msgs.BadMessageError as error:
+            self._rejections.reject(followed_topic(robot, c.leader), error)
+            self._status_now()
+            return
+        self._heard.hear(robot, reading.stamp_ns, reading.motion)
+        if self._waiting is not None and self._heard.complete(self._step_ns(self._step - 1)):
+            self._lockstep_answer(self._waiting)
 
     def _on_odom(self, msg: bytes) -> None:
         robot = self.config.common.robot
@@ -487,6 +525,11 @@ class FollowerControllerNode(GuardedNode):
             return
         self._held_inputs = None
         c = self.config
+        if (self._heard is not None and self._step > 0
+                and not self._heard.complete(self._step_ns(self._step - 1))):
+            self._waiting = inputs
+            return
+        self._waiting = None
         self._live.apply_due(self._step)
         stale, age = False, 0.0  # without a link, step k answers the posture stamped t_k
         held = self._held()
@@ -501,11 +544,14 @@ class FollowerControllerNode(GuardedNode):
                 self._command = slow_to_stop(self._command, c.max_decel, c.control_dt)
             else:
                 self._control(inputs.leader.motion, inputs.posture)
+        sent = self._filtered(inputs.posture, [] if self._heard is None or self._step == 0
+                              else self._heard.of_step(self._step_ns(self._step - 1),
+                                                       c.common.dt))
         # What the car's own limits will do to the (possibly held) command over its step.
-        car_cut = bool(self._steps.saturate(self._command, inputs.posture.phi,
+        car_cut = bool(self._steps.saturate(sent, inputs.posture.phi,
                                             c.spec.robot.limits, c.common.dt).saturated)
         self._answered = inputs.posture
-        self._publish(inputs.stamp_ns, self._mode(stale, held), car_cut, age)
+        self._publish(inputs.stamp_ns, self._mode(stale, held), car_cut, age, sent)
         self._step += 1
 
     def _tick(self) -> None:
@@ -522,10 +568,12 @@ class FollowerControllerNode(GuardedNode):
         age = math.nan if age_ns is None else age_ns / NS_PER_S
         held = self._held()
         self._answer_newest(posture, stale or held, age)
-        car_cut = bool(self._steps.saturate(self._command, posture.phi, c.spec.robot.limits,
+        sent = self._filtered(posture, [] if self._heard is None else self._heard.newest_at(
+            now_ns, c.common.dt, c.stale_timeout))
+        car_cut = bool(self._steps.saturate(sent, posture.phi, c.spec.robot.limits,
                                             c.common.period).saturated)
         self._answered = posture
-        self._publish(stamp_ns, self._mode(stale, held), car_cut, age)
+        self._publish(stamp_ns, self._mode(stale, held), car_cut, age, sent)
 
     def _answer_newest(self, posture: Posture, stale: bool, age: float) -> None:
         """Track the newest posture taken, predicted forward by its ``age`` (s; nan: there
@@ -538,6 +586,17 @@ class FollowerControllerNode(GuardedNode):
         self._control(self._steps.predict(leader.motion, min(age, c.prediction_horizon),
                                           c.common.dt),
                       posture)
+
+    def _filtered(self, posture: Posture, neighbours: list[Neighbour]) -> DriveInput:
+        """The command the car gets: the controller's through the safety filter, if on."""
+        c = self.config
+        if c.safety is None:
+            return self._command
+        dt = c.common.dt if self._lockstep else c.common.period
+        done, self._guard = guarded(self._guard, c.safety.spec, c.spec.robot, posture,
+                                    self._command, neighbours, c.safety.obstacles, dt,
+                                    c.safety.later)
+        return done.command
 
     def _control(self, motion: LeaderMotion, posture: Posture) -> None:
         c = self.config
@@ -581,17 +640,18 @@ class FollowerControllerNode(GuardedNode):
 
     # --- publishing ---------------------------------------------------------------------------
 
-    def _publish(self, stamp_ns: int, mode: str, car_cut: bool, posture_age: float) -> None:
+    def _publish(self, stamp_ns: int, mode: str, car_cut: bool, posture_age: float,
+                 sent: DriveInput) -> None:
         if mode != self._last_mode:
             self.get_logger().info(  # type: ignore[no-untyped-call]
                 f"mode: {mode}")
         self._last_mode = mode
         robot = self.config.spec.robot
-        self._cmd_pub.publish(cmd_drive_cdr(robot, stamp_ns, self._command))
+        self._cmd_pub.publish(cmd_drive_cdr(robot, stamp_ns, sent))
         if self._broadcast_pub is not None:
             self._broadcast_pub.publish(leader_posture_cdr(
-                robot, stamp_ns, broadcast_motion(robot, self._answered, self._command),
-                self._command, self._wheel_angle))
+                robot, stamp_ns, broadcast_motion(robot, self._answered, sent), sent,
+                self._wheel_angle))
         self._posture_age = posture_age
         status = self._status(mode, car_cut)
         self._state_pub.publish(controller_state_cdr(stamp_ns, status))

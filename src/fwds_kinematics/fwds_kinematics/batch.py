@@ -121,11 +121,13 @@ class Formation:
         return follower_sources(self.leader.name, self.followers)
 
     def broadcasters(self) -> tuple[str, ...]:
-        """The followers that some follower follows during the run: each broadcasts its
-        posture (:func:`broadcast_motion`)."""
+        """The followers that broadcast their posture (:func:`broadcast_motion`): every one
+        with the safety filter on (the others' filters keep clear of it), else those some
+        follower follows during the run."""
         followed = {spec.follows for spec in self.followers} | {
             change.follows for changes in self.refollows for change in changes}
-        return tuple(spec.name for spec in self.followers if spec.name in followed)
+        return tuple(spec.name for spec in self.followers
+                     if spec.name in followed or self.safety_filter is not None)
 
     def source_table(self, steps: int) -> IntArray:
         """Each follower's source at every step (:func:`source_table`); ValueError if a change

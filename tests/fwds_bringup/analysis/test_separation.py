@@ -41,10 +41,3 @@ def test_the_crossing_touches_only_without_the_filter(
         assert separation["contacts"] == [f"follower1 and follower2 touch at "
                                           f"{pair['at_s']:.2f} s"]
         assert "contact: follower1 and follower2 touch" in said
-
-
-def test_a_run_over_dds_refuses_the_filter_naming_the_field(tmp_path: Path,
-                                                             capsys: pytest.CaptureFixture[str]
-                                                             ) -> None:
-    assert main(["run", str(_crossing(tmp_path, True)), "--out", str(tmp_path / "run")]) == 2
-    assert "safety.enabled" in capsys.readouterr().err

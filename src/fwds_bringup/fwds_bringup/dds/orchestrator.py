@@ -73,6 +73,8 @@ class Status(enum.Enum):
     OK = "ok"
     DIVERGED = "diverged"
     """It ran to the end, and a follower diverged."""
+    CONTACT = "contact"
+    """It ran to the end, and robots touched, or one touched an obstacle."""
     FAILED = "failed"
     """A node died, the gate did not open, the run stalled or lost data."""
     INTERRUPTED = "interrupted"
@@ -361,7 +363,9 @@ def _conclude(scenario: Scenario, mode: RunMode, recording: Recording, run_dir: 
     for name, folder in (("params", run_dir.params), ("logs", run_dir.logs)):
         if folder.is_dir():  # a base station's run has neither: its nodes ran elsewhere
             print(f"{name + ':':8} {folder}")
-    return RunResult(Status.DIVERGED if summary.any_diverged else Status.OK, bag, recording,
+    status = (Status.DIVERGED if summary.any_diverged else Status.CONTACT if summary.contacts
+              else Status.OK)
+    return RunResult(status, bag, recording,
                      summary=summary)
 
 

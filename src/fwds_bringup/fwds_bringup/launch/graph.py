@@ -136,6 +136,16 @@ def followed_topics(scenario: Scenario, follower: FollowerSpec) -> tuple[str, ..
     return tuple(followed_topic(r, leader) for r in followed_robots(scenario, follower))
 
 
+def neighbour_topics(scenario: Scenario, follower: FollowerSpec) -> tuple[str, ...]:
+    """The broadcasts ``follower``'s safety filter reads (every other robot's; none without
+    the filter)."""
+    formation = scenario.formation
+    if formation.safety_filter is None:
+        return ()
+    return (LEADER_POSTURE_TOPIC, *(broadcast_topic(f.name) for f in formation.followers
+                                    if f.name != follower.name))
+
+
 def broadcasters(scenario: Scenario) -> tuple[str, ...]:
     """The followers some follower follows during the run: each broadcasts its posture."""
     return scenario.formation.broadcasters()
@@ -206,9 +216,10 @@ def graph(scenario: Scenario, mode: RunMode) -> tuple[Endpoints, ...]:
     controllers = [Endpoints(controller_node(f.name), (
         cmd_drive_topic(f.name), controller_state_topic(f.name), DIAGNOSTICS_TOPIC,
         *((broadcast_topic(f.name),) if f.name in broadcasting else ())),
-        (*(posture_link(scenario, f).inputs(True, mode) if f.name in impaired
-           else followed_topics(scenario, f)),
-         odom_topic(f.name), joint_states_topic(f.name)))
+        tuple(dict.fromkeys([
+            *(posture_link(scenario, f).inputs(True, mode) if f.name in impaired
+              else followed_topics(scenario, f)), *neighbour_topics(scenario, f),
+            odom_topic(f.name), joint_states_topic(f.name)])))
                    for f in scenario.formation.followers]
     recorded = tuple(t.name for t in topics(scenario) if t.qos is not QosKind.GATE)
     recorder = Endpoints(RECORDER, clock, recorded)

@@ -41,11 +41,11 @@ from fwds_bringup.launch.graph import (
 from fwds_bringup.scenario.scenario import Scenario, gains_of
 from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
-from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
 from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec
+from fwds_kinematics.obstacles import CircleObstacle, PolygonObstacle
 from fwds_kinematics.reshape import SlotPlan
 from fwds_kinematics.retune import ControllerChange, gain_union, laws_run
 from fwds_kinematics.state import RobotParams
@@ -146,10 +146,6 @@ def node_specs(scenario: Scenario, mode: RunMode,
     follower; in realtime their data topics as ``realtime`` says; the cars, the driver and the
     controllers stepping on ``engine``."""
     formation, timing, rates = scenario.formation, scenario.timing, scenario.rates
-    if formation.safety_filter is not None:
-        raise ConfigError(scenario.source, "safety.enabled", "false for a run over DDS (the "
-                          "controller nodes do not run the safety filter; fwds sim does)",
-                          True)
     leader = formation.leader
     endpoints = {e.node: e for e in graph(scenario, mode)}
     subscriptions = subscription_counts(scenario, mode)
@@ -221,6 +217,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         **_robot(f.robot),
         "leader": leader.name,
         **_follows(scenario, f, robots, refollows),
+        **_safety(scenario, f),
         "broadcast": f.name in broadcasting,
         "slot.distance": float(f.slot.distance),
         "slot.bearing": float(f.slot.bearing),
@@ -266,6 +263,40 @@ def _retunes(follower: FollowerSpec, changes: tuple[ControllerChange, ...]
         named: list[str] = [_Text(law.value) for law in laws]
         switched: list[str] = [_Text(change.controller.name.value) for change in changes]
         params |= {"laws": named, "retune.laws": switched}
+    return params
+
+
+def _safety(scenario: Scenario, follower: FollowerSpec) -> dict[str, ParamValue]:
+    """A follower's safety filter (none without): its settings (``safety.*``), the other
+    robots it keeps clear of with their cars, the followers listed after it (which yield to
+    it), and the obstacles (``obstacles.*``)."""
+    formation = scenario.formation
+    spec = formation.safety_filter
+    if spec is None:
+        return {}
+    others = [(formation.leader.name, formation.leader.robot), *(
+        (f.name, f.robot) for f in formation.followers if f.name != follower.name)]
+    names = [f.name for f in formation.followers]
+    circles = [c for o in formation.obstacles if isinstance(o, CircleObstacle)
+               for c in (o.x, o.y, o.radius)]
+    polygons = [o for o in formation.obstacles if isinstance(o, PolygonObstacle)]
+    robots: list[str] = [_Text(name) for name, _ in others]
+    later: list[str] = [_Text(name) for name in names[names.index(follower.name) + 1:]]
+    params: dict[str, ParamValue] = {
+        "safety.margin": spec.margin, "safety.gamma": spec.gamma,
+        "safety.lookahead": spec.lookahead, "safety.hold_time": spec.hold_time,
+        "safety.robots": robots,
+        "safety.wheelbases": [robot.wheelbase for _, robot in others],
+        "safety.wheel_radii": [robot.wheel_radius for _, robot in others],
+        "safety.max_speeds": [robot.limits.max_speed for _, robot in others]}
+    if later:
+        params["safety.later"] = later
+    if circles:
+        params["obstacles.circles"] = circles
+    if polygons:
+        params["obstacles.polygons"] = [c for o in polygons for vertex in o.vertices
+                                        for c in vertex]
+        params["obstacles.polygon_sizes"] = [len(o.vertices) for o in polygons]
     return params
 
 

@@ -1,0 +1,43 @@
+"""The safety filter over DDS: each controller filters its command from the others' posture
+broadcasts of the step before (every follower broadcasting), so a lockstep run of the shipped
+crossing equals the batch run, filter and all; in realtime the followers keep apart."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from rosbags.rosbag2 import Reader
+
+from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.layout import Layout
+from fwds_bringup.launch.options import RunOptions
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_sim.wire.contract import RunMode, broadcast_topic
+from tests.support.bringup_support import short_scenario
+from tests.support.dds_support import domain, lockstep_equals_batch
+from tests.support.metrics_support import valid_metrics
+
+pytestmark = pytest.mark.dds
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_with_the_safety_filter_equals_batch(tmp_path: Path) -> None:
+    bag = lockstep_equals_batch(short_scenario(tmp_path, "crossing", 9.0), tmp_path / "run")
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts[broadcast_topic("follower1")] == counts[broadcast_topic("follower2")] == 901
+    separation = valid_metrics(tmp_path / "run" / "metrics.json")["separation"]
+    assert separation["safety_filter"] and separation["contacts"] == []
+
+
+@pytest.mark.timeout(180)
+def test_realtime_followers_with_the_filter_keep_apart(tmp_path: Path) -> None:
+    scenario = load_scenario(short_scenario(tmp_path, "crossing", 12.0))
+    out = tmp_path / "run"
+    result = run(scenario, RunOptions(out, RunMode.REALTIME, domain(), layout=Layout.SINGLE,
+                                      figures=False))
+    assert result.status is Status.OK
+    separation = valid_metrics(out / "metrics.json")["separation"]
+    (pair,) = [p for p in separation["pairs"] if p["robots"] == ["follower1", "follower2"]]
+    assert pair["min_separation_m"] > 0.1 and separation["contacts"] == []
