@@ -636,7 +636,13 @@ class FollowerControllerNode(GuardedNode):
     def _mode(self, stale: bool, held: bool) -> str:
         if self._memory is not None and bool(self._memory.diverged):
             return Mode.STOPPED
-        return Mode.LEADER_CONFLICT if held else Mode.STALE_INPUT if stale else Mode.TRACKING
+        if held or stale:
+            return Mode.LEADER_CONFLICT if held else Mode.STALE_INPUT
+        safety = self.config.safety
+        if safety is not None and self._guard.hold(safety.spec):
+            return (Mode.DEADLOCK if self._guard.deadlock(safety.spec, self.config.spec.robot)
+                    else Mode.SEPARATION_HOLD)
+        return Mode.TRACKING
 
     # --- publishing ---------------------------------------------------------------------------
 
@@ -669,10 +675,14 @@ class FollowerControllerNode(GuardedNode):
                                          False, False, self._rejections.counts(),
                                          self._posture_age, self._origins.conflicts(),
                                          *settings)
-        return msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
-                                        bool(report.saturated) or car_cut,
-                                        self._rejections.counts(), self._posture_age,
-                                        self._origins.conflicts(), settings)
+        status = msgs.ControllerStatus.of(robot, report, memory, self._answered, mode,
+                                          bool(report.saturated) or car_cut,
+                                          self._rejections.counts(), self._posture_age,
+                                          self._origins.conflicts(), settings)
+        safety, last = self.config.safety, self._guard.last
+        if safety is not None and last is not None and self._guard.hold(safety.spec):
+            return dataclasses.replace(status, yields_to=last.binding)
+        return status
 
     def _publish_status(self, stamp_ns: int, status: msgs.ControllerStatus) -> None:
         if self._health.due(stamp_ns, controller_health(status)):

@@ -236,6 +236,9 @@ class SeparationMetrics(TypedDict):
     min_clearance_m: dict[str, float | None]
     """Per follower, the least distance of its footprint from an obstacle (m; null without
     obstacles)."""
+    hold_time_s: dict[str, float]
+    """Per follower, how long (s) it was in separation hold or deadlock (its controller's
+    mode)."""
     contacts: list[str]
     """Each pair that touched and each follower that touched an obstacle, in words: any
     fails the run."""

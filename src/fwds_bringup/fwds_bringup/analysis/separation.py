@@ -47,7 +47,7 @@ def _shape(obstacle: Obstacle) -> Any:
 def separation_metrics(run: RunData) -> SeparationMetrics | None:
     """Per pair of robots the least footprint separation, per follower the least clearance
     from the obstacles, and the contacts (None for a scenario without ``safety:`` or
-    obstacles)."""
+    obstacles); the hold times are the metrics' to fill, from the controllers' modes."""
     import shapely
 
     scenario = run.scenario
@@ -80,4 +80,4 @@ def separation_metrics(run: RunData) -> SeparationMetrics | None:
         if gaps[k] <= 0.0:
             contacts.append(f"{name} touches an obstacle at {at[k]:.2f} s")
     return {"safety_filter": formation.safety_filter is not None, "pairs": pairs,
-            "min_clearance_m": clearances, "contacts": contacts}
+            "min_clearance_m": clearances, "hold_time_s": {}, "contacts": contacts}

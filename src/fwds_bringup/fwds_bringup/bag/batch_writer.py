@@ -172,21 +172,39 @@ def _settings(formation: Formation, steps: int, dt: float) -> list[_Settings]:
 def _controller_status(trace: FollowerTrace, k: int, settings: _Settings) -> ControllerStatus:
     ref, own, diverged = trace.reference, trace.car.posture, bool(trace.diverged[k])
     link = trace.link
-    stale = link is not None and bool(link.stale[k])
     slot, law, follows = settings.at(k)
     return ControllerStatus(
         robot=trace.car.name, position_error=float(trace.position_error[k]),
         heading_error=float(trace.heading_error[k]),
         reference=Posture(ref.x[k], ref.y[k], ref.theta[k], ref.phi[k]),
         state=Posture(own.x[k], own.y[k], own.theta[k], own.phi[k]),
-        mode=Mode.STOPPED if diverged else Mode.STALE_INPUT if stale else Mode.TRACKING,
+        mode=_mode(trace, k),
         frame_switches=int(trace.frame_switches[k]), saturated=bool(trace.car.saturated[k]),
         guarded=bool(trace.guarded[k]), blown_up=bool(trace.blown_up[k]),
         infeasible=bool(trace.infeasible[k]), diverged=diverged,
         rejected={} if link is None else _rejections(link, k),
         # Without a link, step k answers the posture sent at t_k.
         posture_age=0.0 if link is None else float(link.age[k]),
-        slot=slot, law=law, follows=follows)
+        slot=slot, law=law, follows=follows, yields_to=_yields_to(trace, k))
+
+
+def _yields_to(trace: FollowerTrace, k: int) -> str:
+    """In separation hold or deadlock, whom the tightest barrier was with."""
+    safety = trace.safety
+    return safety.binding[k] if safety is not None and safety.hold[k] else ""
+
+
+def _mode(trace: FollowerTrace, k: int) -> str:
+    """The controller's mode at sample ``k``, as its node says it: stopped once diverged,
+    stale input, then the safety filter's deadlock and separation hold, else tracking."""
+    safety = trace.safety
+    if trace.diverged[k]:
+        return Mode.STOPPED
+    if trace.link is not None and trace.link.stale[k]:
+        return Mode.STALE_INPUT
+    if safety is not None and safety.deadlock[k]:
+        return Mode.DEADLOCK
+    return Mode.SEPARATION_HOLD if safety is not None and safety.hold[k] else Mode.TRACKING
 
 
 def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
@@ -194,7 +212,6 @@ def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
     at once."""
     link, diverged = trace.link, trace.diverged
     none = np.zeros(len(stamps))
-    stale = none.astype(np.bool_) if link is None else link.stale
     ref, own = trace.reference, trace.car.posture
     k = ControllerKey
     columns = {
@@ -202,8 +219,7 @@ def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
         k.REFERENCE_X: ref.x, k.REFERENCE_Y: ref.y, k.REFERENCE_THETA: ref.theta,
         k.REFERENCE_PHI: ref.phi, k.STATE_X: own.x, k.STATE_Y: own.y,
         k.STATE_THETA: own.theta, k.STATE_PHI: own.phi,
-        k.MODE: np.where(diverged, mode_code(Mode.STOPPED),
-                         np.where(stale, mode_code(Mode.STALE_INPUT), mode_code(Mode.TRACKING))),
+        k.MODE: [mode_code(_mode(trace, i)) for i in range(len(stamps))],
         k.FRAME_SWITCHES: trace.frame_switches, k.SATURATED: trace.car.saturated,
         k.GUARDED: trace.guarded, k.BLOWN_UP: trace.blown_up, k.INFEASIBLE: trace.infeasible,
         k.DIVERGED: diverged, k.POSTURE_AGE: none if link is None else link.age,

@@ -231,6 +231,9 @@ class ControllerKey:
     """The law that answered the sample (a controller event or a set may switch it)."""
     FOLLOWS = "follows"
     """The robot whose broadcast the sample answered."""
+    YIELDS_TO = "yields_to"
+    """In separation hold or deadlock: whom its tightest safety barrier is with (a robot,
+    ``obstacle``); "" otherwise."""
 
 
 class CarKey:
@@ -280,7 +283,12 @@ class Mode:
     LEADER_CONFLICT = "leader conflict"
     """The leader posture has a publisher besides the leader's driver: slowing to a stop
     (``leader_conflict: hold``)."""
+    SEPARATION_HOLD = "separation hold"
+    """The safety filter has been changing the command for longer than its hold time."""
+    DEADLOCK = "deadlock"
+    """In separation hold and nearly stopped (:mod:`fwds_kinematics.safety`)."""
 
 
-MODES = (Mode.TRACKING, Mode.STALE_INPUT, Mode.LEADER_CONFLICT, Mode.STOPPED)
+MODES = (Mode.TRACKING, Mode.STALE_INPUT, Mode.LEADER_CONFLICT, Mode.STOPPED,
+         Mode.SEPARATION_HOLD, Mode.DEADLOCK)
 """The modes in the order of their codes on the controller state topic."""

@@ -157,6 +157,7 @@ class ControllerStatus:
     slot: tuple[float, float] = (math.nan, math.nan)
     law: str = ""
     follows: str = ""
+    yields_to: str = ""
 
     @staticmethod
     def of(robot: str, report: FollowerReport, memory: FollowerMemory, state: Posture,
@@ -241,6 +242,7 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
         (k.SLOT_BEARING, repr(float(status.slot[1]))),
         (k.LAW, status.law),
         (k.FOLLOWS, status.follows),
+        (k.YIELDS_TO, status.yields_to),
     ]
     return StatusFields(level, controller_status_name(status.robot), status.mode, status.robot,
                    values)
