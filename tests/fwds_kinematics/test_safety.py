@@ -100,9 +100,10 @@ def test_the_command_returned_keeps_every_barrier_in_random_scenes(
                 reach = math.hypot(dx, dy)
                 h = reach - a.radius - b.radius - SPEC.margin
                 vx, vy = a.velocity(speed, omega)
-                bx, by = (b.velocity(float(other.motion.speed), float(other.motion.omega))
-                          if other.their_share == 0.0 else (0.0, 0.0))
-                rate = (dx * (vx - bx) + dy * (vy - by)) / reach
+                bx, by = b.velocity(float(other.motion.speed), float(other.motion.omega))
+                away = (dx * bx + dy * by) / reach
+                credited = away if other.their_share == 0.0 else min(away, 0.0)
+                rate = (dx * vx + dy * vy) / reach - credited
                 assert rate >= -share * SPEC.gamma * h - 1e-7
 
 

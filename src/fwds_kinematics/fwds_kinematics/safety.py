@@ -17,10 +17,12 @@ steered wheels set).
 
 **Barriers.** For a disc a of this car and a disc b of another robot (or an obstacle),
 h = |c_a - c_b| - (R_a + R_b + margin) (m), and the filter asks h' >= -gamma h, h' the rate
-along the unit vector from b to a: for a robot that filters too (another follower) each takes
-half of -gamma h (together they keep the pair's barrier); for the leader, which does not
-filter, all of it, with the leader's own disc velocity from its broadcast inputs; an obstacle
-stands still (h from its nearest point, :func:`fwds_kinematics.obstacles.nearest`). The QP: least
+along the unit vector from b to a: for the leader, which does not filter, all of it, b moving
+as the leader's broadcast inputs say; for another follower, which filters too, half, b's
+moving away (by its broadcast inputs) counted and its coming nearer left to its own filter (so
+followers driving one behind another do not hold each other back, and two coming at each
+other each answer for their own approach); an obstacle stands still (h from its nearest
+point, :func:`fwds_kinematics.obstacles.nearest`). The QP: least
 (V - V0)^2 + lambda^2 (omega - omega0)^2 within the car's limits (speed, steering rate, and the
 steering angle reached over the step), solved by DAQP (imported when the filter runs). Without
 a command that keeps every barrier, the car stops (``infeasible``).
@@ -166,10 +168,14 @@ def filter_command(spec: SafetySpec, robot: RobotParams, posture: Posture,
                 reach = max(math.hypot(dx, dy), 1e-9)
                 ux, uy = dx / reach, dy / reach
                 h = reach - (a.radius + b.radius + spec.margin + other.widen)
-                # The leader does not filter: the whole barrier, its motion included.
-                vx, vy = b.velocity(speed, omega) if other.their_share == 0.0 else (0.0, 0.0)
+                # Its motion as it broadcast it: all of it for the leader, which does not
+                # filter; for a follower only its moving away (its own filter answers for
+                # its coming nearer).
+                vx, vy = b.velocity(speed, omega)
+                along = ux * vx + uy * vy
                 rows.append((ux * a.dv[0] + uy * a.dv[1], ux * a.dw[0] + uy * a.dw[1],
-                             -(1.0 - other.their_share) * spec.gamma * h + ux * vx + uy * vy,
+                             -(1.0 - other.their_share) * spec.gamma * h
+                             + (along if other.their_share == 0.0 else min(along, 0.0)),
                              other.name))
     for obstacle in obstacles:
         for a in own:

@@ -3,7 +3,7 @@ description: >
   Two FWDS followers swap sides behind a leader driving straight at 1 m/s: at 4 s the left
   follower's slot moves to the right and the right one's to the left, both through the slot
   straight behind the leader at once. Unfiltered their footprints overlap; the safety filter
-  keeps them apart (0.65 m at the closest), and both reach their new slots.
+  keeps them apart (0.56 m at the closest), and both reach their new slots.
 defaults:
   model: fwds
   wheelbase: 0.5
