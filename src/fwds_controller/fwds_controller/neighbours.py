@@ -4,9 +4,8 @@ the other robots' posture broadcasts it keeps clear of (:mod:`fwds_kinematics.sa
 Parameters (none without the filter): ``safety.margin``, ``safety.gamma``,
 ``safety.lookahead``, ``safety.hold_time``; ``safety.robots`` (every other robot, the leader
 first) with ``safety.wheelbases``, ``safety.wheel_radii`` and ``safety.max_speeds`` (one
-each); ``safety.later`` (the followers listed after this one, which yield to it); and
-``obstacles.circles`` (``x, y, radius`` each), ``obstacles.polygons`` (``x, y`` of every
-vertex) with ``obstacles.polygon_sizes`` (vertices per polygon).
+each); ``safety.later`` (the followers listed after this one, which yield to it); and the
+obstacles (:func:`fwds_sim.ros.params.read_obstacles`).
 
 In lockstep step ``k`` filters from every other robot's broadcast stamped ``t_{k-1}``,
 predicted a step on, as the batch engine does (:class:`Heard` says when they are all in); in
@@ -19,11 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from fwds_kinematics.formation import LeaderMotion
-from fwds_kinematics.obstacles import CircleObstacle, Obstacle, PolygonObstacle
+from fwds_kinematics.obstacles import Obstacle
 from fwds_kinematics.prediction import predict
 from fwds_kinematics.safety import PAIR_SHARE, Neighbour, SafetySpec
 from fwds_kinematics.state import RobotParams
-from fwds_sim.ros.params import POSITIVE, Parameters
+from fwds_sim.ros.params import POSITIVE, Parameters, read_obstacles
 from fwds_sim.wire.time import NS_PER_S
 
 
@@ -62,30 +61,10 @@ def read_safety(p: Parameters, leader: str) -> SafetyConfig | None:
                       p.number("safety.hold_time", "held this long (s): separation hold",
                                None, POSITIVE))
     later = p.strings("safety.later", "the followers listed after this one", ())
-    circles = p.numbers("obstacles.circles", "x, y, radius (m) of each circle", default=())
-    corners = p.numbers("obstacles.polygons", "x, y (m) of each polygon's vertices",
-                        default=())
-    sizes = p.integers("obstacles.polygon_sizes", "vertices of each polygon", minimum=3)
-    if len(circles) % 3:
-        raise p.error("obstacles.circles", "x, y, radius for each circle", list(circles))
-    if 2 * sum(sizes) != len(corners):
-        raise p.error("obstacles.polygons", f"x, y of the {sum(sizes)} vertices "
-                      "obstacles.polygon_sizes counts", list(corners))
-    try:
-        obstacles: list[Obstacle] = [CircleObstacle(*circles[i:i + 3])
-                                     for i in range(0, len(circles), 3)]
-        start = 0
-        for size in sizes:
-            points = corners[start:start + 2 * size]
-            obstacles.append(PolygonObstacle(tuple(zip(points[::2], points[1::2],
-                                                       strict=True))))
-            start += 2 * size
-    except ValueError as error:
-        raise p.error("obstacles", "circles and convex counter-clockwise polygons",
-                      str(error)) from error
+    obstacles = read_obstacles(p)
     return SafetyConfig(spec, {name: (wheelbase, radius, top) for name, wheelbase, radius, top
                                in zip(robots, *cars, strict=True)},
-                        frozenset(later), leader, tuple(obstacles))
+                        frozenset(later), leader, obstacles)
 
 
 @dataclass

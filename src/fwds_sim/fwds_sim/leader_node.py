@@ -47,6 +47,7 @@ from fwds_kinematics.leader import (
     Turn,
     drive,
 )
+from fwds_kinematics.obstacles import Obstacle
 from fwds_kinematics.state import Posture, RobotParams
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -62,6 +63,7 @@ from fwds_sim.ros.params import (
     Range,
     read_common,
     read_engine,
+    read_obstacles,
     read_robot,
 )
 from fwds_sim.ros.qos import CLOCK_QOS, DATA_QOS, deadline_qos
@@ -81,6 +83,7 @@ from fwds_sim.wire.contract import (
 )
 from fwds_sim.wire.controller_state import read_controller_state
 from fwds_sim.wire.leader_posture import leader_posture_cdr
+from fwds_sim.wire.markers import obstacle_shapes
 from fwds_sim.wire.status import driver_status_cdr
 from fwds_sim.wire.time import NS_PER_S
 
@@ -151,6 +154,8 @@ class DriverConfig:
     engine: Engine = DEFAULT_ENGINE
     """Which step functions limit the leader's commands
     (:func:`fwds_kinematics.compiled.engine.stepper`)."""
+    obstacles: tuple[Obstacle, ...] = ()
+    """The scenario's obstacles, drawn in the markers."""
 
     @staticmethod
     def read(p: Parameters) -> DriverConfig:
@@ -173,6 +178,7 @@ class DriverConfig:
                                  "rejected; the posture's offered QoS deadline (s)", 0.5,
                                  POSITIVE)
         engine = read_engine(p)
+        obstacles = read_obstacles(p)
         clock = [CLOCK_TOPIC] if common.mode is RunMode.LOCKSTEP else []
         states = [controller_state_topic(r) for r in robots if r != common.robot]
         common.check_topics(
@@ -181,7 +187,7 @@ class DriverConfig:
             [odom_topic(common.robot), joint_states_topic(common.robot), *states, *clock])
         p.reject_unknown()
         return DriverConfig(common, robot, profile, robots, wheelbases, marker_period,
-                            stale_timeout, engine)
+                            stale_timeout, engine, obstacles)
 
 
 @dataclass(frozen=True)
@@ -225,6 +231,7 @@ class LeaderDriverNode(GuardedNode):
         self._unread: dict[str, bytes] = {}
         """Realtime: each follower's newest state since the markers' last tick, unread."""
         self._marker_inputs = StampPairing[_Shown](c.robots)
+        self._obstacles = obstacle_shapes(c.obstacles)
         self._artists = {r: msgs.Artist(r, d, rgb) for r, d, rgb in zip(
             c.robots, c.wheelbases, msgs.robot_colours(len(c.robots) - 1), strict=True)}
 
@@ -387,7 +394,7 @@ class LeaderDriverNode(GuardedNode):
 
     def _publish_markers(self, stamp_ns: int, shown: dict[str, _Shown]) -> None:
         shapes = [s for robot in self.config.robots for s in self._artists[robot].shapes(
-            shown[robot].posture, shown[robot].target)]
+            shown[robot].posture, shown[robot].target)] + self._obstacles
         self._markers_pub.publish(msgs.marker_array_cdr(stamp_ns, shapes))
 
     def _publish_status(self, stamp_ns: int) -> None:

@@ -5,15 +5,18 @@ crossing equals the batch run, filter and all; in realtime the followers keep ap
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, cast
 
 import pytest
 from rosbags.rosbag2 import Reader
 
+from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.dds.orchestrator import Status, run
 from fwds_bringup.launch.layout import Layout
 from fwds_bringup.launch.options import RunOptions
 from fwds_bringup.scenario.scenario import load_scenario
-from fwds_sim.wire.contract import RunMode, broadcast_topic
+from fwds_sim.wire.contract import MARKER_ARRAY_TYPE, MARKERS_TOPIC, RunMode, broadcast_topic
+from fwds_sim.wire.markers import OBSTACLES_NS
 from tests.support.bringup_support import short_scenario
 from tests.support.dds_support import domain, lockstep_equals_batch
 from tests.support.metrics_support import valid_metrics
@@ -23,10 +26,17 @@ pytestmark = pytest.mark.dds
 
 @pytest.mark.timeout(180)
 def test_lockstep_with_the_safety_filter_equals_batch(tmp_path: Path) -> None:
-    bag = lockstep_equals_batch(short_scenario(tmp_path, "crossing", 9.0), tmp_path / "run")
+    post = [{"circle": {"x": 6.0, "y": 3.5, "radius": 1.0}}]
+    bag = lockstep_equals_batch(short_scenario(tmp_path, "crossing", 9.0, obstacles=post),
+                                tmp_path / "run")
     with Reader(bag) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
+        markers = [c for c in reader.connections if c.topic == MARKERS_TOPIC]
+        _, _, raw = next(reader.messages(connections=markers))
+        drawn = cast(Any, TYPESTORE.deserialize_cdr(raw, MARKER_ARRAY_TYPE))
     assert counts[broadcast_topic("follower1")] == counts[broadcast_topic("follower2")] == 901
+    # The leader's driver draws the obstacle too.
+    assert [m.ns for m in drawn.markers].count(OBSTACLES_NS) == 1
     separation = valid_metrics(tmp_path / "run" / "metrics.json")["separation"]
     assert separation["safety_filter"] and separation["contacts"] == []
 

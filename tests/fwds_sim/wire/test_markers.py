@@ -11,13 +11,16 @@ import pytest
 from rclpy.serialization import serialize_message
 
 from fwds_bringup.bag.format import ROSBAGS_KIT, TYPESTORE, serialize
+from fwds_kinematics.obstacles import CircleObstacle, PolygonObstacle
 from fwds_kinematics.state import Posture
 from fwds_sim.ros.messages import RclpyKit
 from fwds_sim.wire.contract import MARKER_ARRAY_TYPE, WORLD_FRAME
 from fwds_sim.wire.markers import (
     ARROW,
     BODY_ID,
+    CIRCLE_SIDES,
     LINE_STRIP,
+    OBSTACLES_NS,
     SPHERE,
     TARGET_ID,
     TRAIL_ID,
@@ -26,6 +29,7 @@ from fwds_sim.wire.markers import (
     Artist,
     Shape,
     marker_array_cdr,
+    obstacle_shapes,
     robot_colours,
 )
 from tests.support.cdr_support import assert_rclpy_bytes_but_for_padding
@@ -52,6 +56,16 @@ def test_the_body_outline_spans_the_rear_axle_to_the_front_point_with_a_margin()
     assert (min(xs), max(xs)) == (pytest.approx(-2.1), pytest.approx(0.1))
     assert (min(ys), max(ys)) == (pytest.approx(-0.4), pytest.approx(0.4))
     assert body.points[0] == body.points[-1]  # a closed line strip
+
+
+def test_each_obstacle_is_a_closed_outline_in_the_world_frame() -> None:
+    circle, square = obstacle_shapes([CircleObstacle(1.0, 2.0, 0.5), PolygonObstacle(
+        ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)))])
+    assert (circle.robot, circle.marker_id, circle.kind) == (OBSTACLES_NS, 0, LINE_STRIP)
+    assert len(circle.points) == CIRCLE_SIDES + 1 and circle.points[0] == circle.points[-1]
+    assert all(math.hypot(x - 1.0, y - 2.0) == pytest.approx(0.5) for x, y in circle.points)
+    assert square.marker_id == 1 and square.points == (
+        (0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0))
 
 
 def test_the_leader_has_its_colour_and_the_palette_repeats_for_many_followers() -> None:

@@ -71,7 +71,7 @@ from fwds_sim.wire.damage import damage
 from fwds_sim.wire.errors import RejectReason
 from fwds_sim.wire.joint_states import joint_states_payloads
 from fwds_sim.wire.leader_posture import leader_posture_payloads
-from fwds_sim.wire.markers import Artist, marker_array_cdr, robot_colours
+from fwds_sim.wire.markers import Artist, marker_array_cdr, obstacle_shapes, robot_colours
 from fwds_sim.wire.odometry import odometry_payloads
 from fwds_sim.wire.qos import QOS, QosKind
 from fwds_sim.wire.status import (
@@ -345,6 +345,7 @@ def write_sim_bag(
                   for connection, follower in zip(states, result.followers, strict=True)]
         health = [HealthThrottle() for _ in result.followers]
         settings = _settings(formation, len(time) - 1, dt)
+        walls = obstacle_shapes(formation.obstacles)
         arrivals = _arrivals(result, packed, dt, connect)
         for k, ns in enumerate(stamps.tolist()):
             for connection, payloads in fixed:
@@ -363,7 +364,7 @@ def write_sim_bag(
                          for s in artist.shapes(car.state(k).posture, None if target is None
                                                 else (float(target.reference.x[k]),
                                                       float(target.reference.y[k])))]
-                put(markers, ns, marker_array_cdr(ns, shown))
+                put(markers, ns, marker_array_cdr(ns, [*shown, *walls]))
     finally:
         writer.close()
 

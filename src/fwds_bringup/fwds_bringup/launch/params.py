@@ -45,7 +45,7 @@ from fwds_kinematics.follower import FollowerSpec
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight
 from fwds_kinematics.leader_input import COMMAND_TIMEOUT, STALE_TIMEOUT, stop_decel
 from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec
-from fwds_kinematics.obstacles import CircleObstacle, PolygonObstacle
+from fwds_kinematics.obstacles import CircleObstacle, Obstacle, PolygonObstacle
 from fwds_kinematics.reshape import SlotPlan
 from fwds_kinematics.retune import ControllerChange, gain_union, laws_run
 from fwds_kinematics.state import RobotParams
@@ -187,6 +187,7 @@ def node_specs(scenario: Scenario, mode: RunMode,
         "robots": list(robot_names(scenario)),
         "wheelbases": [float(robots[name].wheelbase) for name in robot_names(scenario)],
         "marker_period": MARKER_PERIOD,
+        **_obstacles(formation.obstacles),
         "stale_timeout": STALE_TIMEOUT,
         "engine": engine.value,
     })
@@ -277,9 +278,6 @@ def _safety(scenario: Scenario, follower: FollowerSpec) -> dict[str, ParamValue]
     others = [(formation.leader.name, formation.leader.robot), *(
         (f.name, f.robot) for f in formation.followers if f.name != follower.name)]
     names = [f.name for f in formation.followers]
-    circles = [c for o in formation.obstacles if isinstance(o, CircleObstacle)
-               for c in (o.x, o.y, o.radius)]
-    polygons = [o for o in formation.obstacles if isinstance(o, PolygonObstacle)]
     robots: list[str] = [_Text(name) for name, _ in others]
     later: list[str] = [_Text(name) for name in names[names.index(follower.name) + 1:]]
     params: dict[str, ParamValue] = {
@@ -291,6 +289,16 @@ def _safety(scenario: Scenario, follower: FollowerSpec) -> dict[str, ParamValue]
         "safety.max_speeds": [robot.limits.max_speed for _, robot in others]}
     if later:
         params["safety.later"] = later
+    return params | _obstacles(formation.obstacles)
+
+
+def _obstacles(obstacles: tuple[Obstacle, ...]) -> dict[str, ParamValue]:
+    """The obstacles as ``obstacles.*`` arrays (:func:`fwds_sim.ros.params.read_obstacles`;
+    none without)."""
+    circles = [c for o in obstacles if isinstance(o, CircleObstacle) for c in (o.x, o.y,
+                                                                               o.radius)]
+    polygons = [o for o in obstacles if isinstance(o, PolygonObstacle)]
+    params: dict[str, ParamValue] = {}
     if circles:
         params["obstacles.circles"] = circles
     if polygons:

@@ -16,6 +16,7 @@ from rclpy.qos import QoSProfile
 
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine
 from fwds_kinematics.errors import ConfigError
+from fwds_kinematics.obstacles import CircleObstacle, Obstacle, PolygonObstacle
 from fwds_kinematics.state import Limits, ModelKind, RobotParams
 from fwds_sim.ros.qos import profile
 from fwds_sim.wire.contract import ROS_NAME, RunMode
@@ -363,3 +364,29 @@ def read_common(p: Parameters) -> Common:
                       DEFAULT_REALTIME_DEPTH, minimum=1)
     return Common(robot, mode, dt, rate_hz, subscribers, publishers,
                   RealtimeQos(reading, depth), _sources(p))
+
+
+def read_obstacles(p: Parameters) -> tuple[Obstacle, ...]:
+    """``obstacles.circles`` (x, y, radius of each, m), ``obstacles.polygons`` (x, y of every
+    vertex, m) and ``obstacles.polygon_sizes`` (vertices of each polygon); none unset."""
+    circles = p.numbers("obstacles.circles", "x, y, radius (m) of each circle", default=())
+    corners = p.numbers("obstacles.polygons", "x, y (m) of each polygon's vertices",
+                        default=())
+    sizes = p.integers("obstacles.polygon_sizes", "vertices of each polygon", minimum=3)
+    if len(circles) % 3:
+        raise p.error("obstacles.circles", "x, y, radius for each circle", list(circles))
+    if 2 * sum(sizes) != len(corners):
+        raise p.error("obstacles.polygons", f"x, y of the {sum(sizes)} vertices "
+                      "obstacles.polygon_sizes counts", list(corners))
+    try:
+        found: list[Obstacle] = [CircleObstacle(*circles[i:i + 3])
+                                 for i in range(0, len(circles), 3)]
+        start = 0
+        for size in sizes:
+            points = corners[start:start + 2 * size]
+            found.append(PolygonObstacle(tuple(zip(points[::2], points[1::2], strict=True))))
+            start += 2 * size
+    except ValueError as error:
+        raise p.error("obstacles", "circles and convex counter-clockwise polygons",
+                      str(error)) from error
+    return tuple(found)

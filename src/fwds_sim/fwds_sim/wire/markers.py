@@ -1,4 +1,5 @@
-"""``/formation/markers``: each robot's footprint, front-wheel direction, trail and target, as
+"""``/formation/markers``: each robot's footprint, front-wheel direction, trail and target, and
+the scenario's obstacles, as
 ``visualization_msgs/MarkerArray`` (opens in Foxglove's 3D panel). An :class:`Artist` says what
 to draw as plain :class:`Shape` records; :func:`marker_array_cdr` writes them as the message's
 bytes, which the leader driver publishes and the batch bag writer records.
@@ -30,6 +31,7 @@ from functools import cache
 
 import numpy as np
 
+from fwds_kinematics.obstacles import CircleObstacle, Obstacle
 from fwds_kinematics.state import Posture
 from fwds_sim.wire.cdr import ENCAPSULATION
 from fwds_sim.wire.contract import WORLD_FRAME
@@ -118,6 +120,28 @@ class Artist:
             out.append(Shape(name, TARGET_ID, SPHERE, target[0], target[1], 0.0, self._sphere,
                              self._faint))
         return out
+
+
+OBSTACLES_NS = "obstacles"
+"""The namespace of the obstacles' outlines (marker id: the obstacle's place in the scenario)."""
+OBSTACLE_RGBA: Rgba = (0.45, 0.45, 0.45, 1.0)
+CIRCLE_SIDES = 48
+
+
+def obstacle_shapes(obstacles: Sequence[Obstacle]) -> list[Shape]:
+    """Each obstacle's outline, a closed line strip in the world frame (a circle as a polygon
+    of :data:`CIRCLE_SIDES`)."""
+    shapes = []
+    for i, obstacle in enumerate(obstacles):
+        if isinstance(obstacle, CircleObstacle):
+            turns = [2.0 * math.pi * k / CIRCLE_SIDES for k in range(CIRCLE_SIDES)]
+            points = [(obstacle.x + obstacle.radius * math.cos(a),
+                       obstacle.y + obstacle.radius * math.sin(a)) for a in turns]
+        else:
+            points = list(obstacle.vertices)
+        shapes.append(Shape(OBSTACLES_NS, i, LINE_STRIP, 0.0, 0.0, 0.0, (0.05, 0.0, 0.0),
+                            OBSTACLE_RGBA, (*points, points[0])))
+    return shapes
 
 
 # --- the message's bytes -------------------------------------------------------------------
