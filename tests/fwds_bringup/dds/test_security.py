@@ -315,8 +315,9 @@ def test_realtime_followers_ignoring_a_forger_converge_as_without_it(tmp_path: P
         entry, alone = metrics["followers"][follower], clean["followers"][follower]
         # Obeyed, the shadowing leader made follower1 take 20.6 s instead of 3.3 s, at up to
         # 2.9 m/s instead of 0.75: here as in the batch run, give or take realtime's timing
-        # (a loaded machine's latency delays the convergence by seconds, not the speeds).
-        assert entry["max_abs_nu"] <= 1.1 * alone["max_abs_nu"] + 0.05, entry
+        # (a loaded machine's latency delays the convergence by seconds; the start's timing
+        # moves the first transient's peak speed, seen at 1.59 m/s against the batch's 1.33).
+        assert entry["max_abs_nu"] <= 1.3 * alone["max_abs_nu"] + 0.1, entry
         assert entry["rms_position_error_m"] <= 1.5 * alone["rms_position_error_m"] + 0.05
         assert entry["final_position_error_m"] < clean["threshold_m"], entry
     statuses = _statuses(out / "bag")
