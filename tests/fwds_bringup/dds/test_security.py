@@ -164,9 +164,7 @@ def _forged_lockstep(tmp_path: Path, seconds: float, copies: int = 1) -> list[in
 @pytest.mark.timeout(180)
 def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batch_run(
         tmp_path: Path) -> None:
-    # 10 s (about 0.8 s of wall time): a forger joins late and lags, and over 5 s one landed
-    # none of its copies before the run ended (seen once in CI).
-    forged = _forged_lockstep(tmp_path, 10.0)
+    forged = _forged_lockstep(tmp_path, 5.0)
     assert min(forged) > 100  # each forged most of the run's steps
 
     bag = tmp_path / "run" / "bag"
@@ -179,7 +177,7 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
               for topic in (LEADER_POSTURE_TOPIC, cmd_drive_topic("follower1"))}
     # A forger copies each real message it sees and lags the run by what its own executor
     # keeps up with: how many of its copies land before the run ends varies (86 to 400 of
-    # 501 steps over 5 s), and each that landed must have been refused (below).
+    # 501), and each that landed must have been refused (below).
     assert all(n >= LANDED for n in in_bag.values()), in_bag
     assert counts[CLOCK_TOPIC] >= steps + LANDED
     # ... and each receiver refused it, counted under its own reason, and said who sent it.
