@@ -164,17 +164,24 @@ def _forged_lockstep(tmp_path: Path, seconds: float, copies: int = 1) -> list[in
 @pytest.mark.timeout(180)
 def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batch_run(
         tmp_path: Path) -> None:
-    forged = _forged_lockstep(tmp_path, 5.0)
+    # The forgers race a run of under a second: one that starts too late forges or lands
+    # nothing (seen in CI), and such a run says nothing of the receivers, so it is run again,
+    # at most twice. Every run equals the batch run (_forged_lockstep asserts it).
+    for attempt in range(3):
+        folder = tmp_path / f"attempt{attempt}"
+        folder.mkdir()
+        forged = _forged_lockstep(folder, 5.0)
+        bag = folder / "run" / "bag"
+        scenario = load_scenario(folder / "default.yaml")
+        # Every forged message the recorder got is in the bag beside the real ones ...
+        steps = scenario.timing.steps + 1
+        counts = _counts(bag)
+        in_bag = {topic: counts[topic] - steps
+                  for topic in (LEADER_POSTURE_TOPIC, cmd_drive_topic("follower1"))}
+        if (min(forged) > 100 and all(n >= LANDED for n in in_bag.values())
+                and counts[CLOCK_TOPIC] >= steps + LANDED):
+            break
     assert min(forged) > 100  # each forged most of the run's steps
-
-    bag = tmp_path / "run" / "bag"
-    scenario = load_scenario(tmp_path / "default.yaml")
-
-    # Every forged message the recorder got is in the bag beside the real ones ...
-    steps = scenario.timing.steps + 1
-    counts = _counts(bag)
-    in_bag = {topic: counts[topic] - steps
-              for topic in (LEADER_POSTURE_TOPIC, cmd_drive_topic("follower1"))}
     # A forger copies each real message it sees and lags the run by what its own executor
     # keeps up with: how many of its copies land before the run ends varies (86 to 400 of
     # 501), and each that landed must have been refused (below).
@@ -205,7 +212,7 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
         named = {c.gid for c in conflicts if c.node == INTRUDER}
         assert {c.gid for c in conflicts} == named, conflicts
     # The recorder noted the three forgers, and no other publisher the run did not start.
-    metrics = valid_document(tmp_path / "run" / "metrics.json")
+    metrics = valid_document(folder / "run" / "metrics.json")
     unexpected = {(p["topic"], p["node"]) for p in metrics["publishers"] if not p["expected"]}
     assert unexpected == {(LEADER_POSTURE_TOPIC, INTRUDER), (CLOCK_TOPIC, INTRUDER),
                           (cmd_drive_topic("follower1"), INTRUDER)}
