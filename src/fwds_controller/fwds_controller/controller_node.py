@@ -396,16 +396,25 @@ class FollowerControllerNode(GuardedNode):
 
     def _on_posture(self, msg: bytes, robot: str) -> None:
         c = self.config
-        if c.safety is not None and not c.linked and robot in c.safety.robots:
-            self._on_heard(msg, robot)
         if self._lockstep and c.linked:
             self._take_copy(msg)
             return
-        self._take(c.posture_topic(robot), "posture",
-                   lambda: msgs.parse_leader_posture(msg, c.wheelbases[robot]), robot)
+        topic = c.posture_topic(robot)
+        if c.safety is None or robot not in c.safety.robots:
+            self._take(topic, "posture", functools.partial(
+                msgs.parse_leader_posture, msg, c.wheelbases[robot]), robot)
+            return
+        # The filter's input too: read once (a bad one refused and counted once).
+        heard = self._hear(msg, robot)
+        if heard is not None:
+            self._take(topic, "posture", functools.partial(_read, heard), robot)
 
     def _on_heard(self, msg: bytes, robot: str) -> None:
-        """Another robot's broadcast, for the safety filter; a step waiting for it may go."""
+        self._hear(msg, robot)
+
+    def _hear(self, msg: bytes, robot: str) -> msgs.PostureReading | None:
+        """Another robot's broadcast, for the safety filter (a step waiting for it may go):
+        its reading, or None when it is refused."""
         c = self.config
         assert c.safety is not None and self._heard is not None
         try:
@@ -413,10 +422,11 @@ class FollowerControllerNode(GuardedNode):
         except msgs.BadMessageError as error:
             self._rejections.reject(followed_topic(robot, c.leader), error)
             self._status_now()
-            return
+            return None
         self._heard.hear(robot, reading.stamp_ns, reading.motion)
         if self._waiting is not None and self._heard.complete(self._step_ns(self._step - 1)):
             self._lockstep_answer(self._waiting)
+        return reading
 
     def _on_odom(self, msg: bytes) -> None:
         robot = self.config.common.robot
@@ -690,6 +700,11 @@ class FollowerControllerNode(GuardedNode):
 
     def _step_ns(self, k: int) -> int:
         return msgs.nanoseconds(k * self.config.common.dt)
+
+
+def _read(reading: Reading) -> Reading:
+    """A reading already made (for :meth:`FollowerControllerNode._take`)."""
+    return reading
 
 
 def _car_posture(readings: dict[str, Reading]) -> Posture:

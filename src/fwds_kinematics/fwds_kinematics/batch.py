@@ -457,17 +457,19 @@ class _Guard:
         """The leader's and each follower's broadcast of the step before (none at step 0)."""
         self._guards = [Guard() for _ in self._followers]
         self._bindings: list[list[str]] = [[] for _ in self._followers]
+        names = [spec.name for spec in self._followers]
+        self._later = [frozenset(names[i + 1:]) for i in range(len(names))]
+        """Each follower's followers listed after it (which yield to it)."""
 
     def filter(self, i: int, robot: RobotParams, posture: Posture,
                nominal: DriveInput) -> DriveInput:
         """Follower ``i``'s command: ``nominal`` filtered."""
-        names = [spec.name for spec in self._followers]
         neighbours = [] if not self._heard else [
             Neighbour(name, car, predict(motion, self._dt, self._dt), share)
             for name, car, motion, share in self._others(i)]
         done, self._guards[i] = guarded(self._guards[i], self._spec, robot, posture, nominal,
                                         neighbours, self._obstacles, self._dt,
-                                        set(names[i + 1:]))
+                                        self._later[i])
         self._bindings[i].append(done.binding)
         return done.command
 

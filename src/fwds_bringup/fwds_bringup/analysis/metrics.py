@@ -432,12 +432,11 @@ def compute_metrics(run: RunData, threshold: float = DEFAULT_THRESHOLD) -> Metri
     events = event_metrics(run, threshold)
     if events:
         metrics["events"] = events
-    separation = separation_metrics(run)
+    held = (Mode.SEPARATION_HOLD, Mode.DEADLOCK)
+    separation = separation_metrics(run, {
+        name: held_time(series.time, np.isin(np.asarray(series.mode), held))
+        for name, series in run.followers.items()})
     if separation is not None:
-        held = (Mode.SEPARATION_HOLD, Mode.DEADLOCK)
-        separation["hold_time_s"] = {
-            name: held_time(series.time, np.isin(np.asarray(series.mode), held))
-            for name, series in run.followers.items()}
         metrics["separation"] = separation
     return metrics
 

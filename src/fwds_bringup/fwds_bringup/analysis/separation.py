@@ -44,10 +44,12 @@ def _shape(obstacle: Obstacle) -> Any:
     return shapely.Polygon(obstacle.vertices)
 
 
-def separation_metrics(run: RunData) -> SeparationMetrics | None:
+def separation_metrics(run: RunData, hold_times: dict[str, float]
+                       ) -> SeparationMetrics | None:
     """Per pair of robots the least footprint separation, per follower the least clearance
-    from the obstacles, and the contacts (None for a scenario without ``safety:`` or
-    obstacles); the hold times are the metrics' to fill, from the controllers' modes."""
+    from the obstacles and its time in separation hold (``hold_times``, from its
+    controller's modes), and the contacts (None for a scenario without ``safety:`` or
+    obstacles)."""
     import shapely
 
     scenario = run.scenario
@@ -80,4 +82,4 @@ def separation_metrics(run: RunData) -> SeparationMetrics | None:
         if gaps[k] <= 0.0:
             contacts.append(f"{name} touches an obstacle at {at[k]:.2f} s")
     return {"safety_filter": formation.safety_filter is not None, "pairs": pairs,
-            "min_clearance_m": clearances, "hold_time_s": {}, "contacts": contacts}
+            "min_clearance_m": clearances, "hold_time_s": hold_times, "contacts": contacts}
