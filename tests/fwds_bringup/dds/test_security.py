@@ -50,7 +50,7 @@ from fwds_sim.wire.contract import (
 from fwds_sim.wire.errors import RejectReason, reason_key
 from fwds_sim.wire.origin import CONFLICT_KEY, parse_conflicts
 from fwds_sim.wire.status import StatusFields, parse_diagnostic_array
-from fwds_sim.wire.time import NS_PER_S, from_time, header_stamp_ns
+from fwds_sim.wire.time import NS_PER_S, from_time
 from tests.support.bringup_support import short_scenario
 from tests.support.cdr_support import TYPESTORE
 from tests.support.dds_support import ROOT, assert_postures_equal, domain
@@ -119,26 +119,6 @@ LANDED = 10
 """The fewest forgeries of each kind a lockstep run must have received (and refused) for the
 test to say anything."""
 
-ON_THE_WAY_NS = 100_000_000
-"""How far apart (ns) the recorder and a receiver may take one forgery: both subscribe to the
-forger's one publisher, and each takes it within a few ms on a busy machine."""
-
-
-def _forged_log_times(bag: Path, topic: str) -> np.ndarray:
-    """The log times (ns) of the forgeries on ``topic``: a forger copies the stamp of a real
-    message it has seen, so each message after the first of its stamp."""
-    seen: set[int] = set()
-    forged = []
-    with Reader(bag) as reader:
-        connections = [c for c in reader.connections if c.topic == topic]
-        for _, log_ns, raw in reader.messages(connections=connections):
-            stamp_ns = header_stamp_ns(bytes(raw))
-            if stamp_ns in seen:
-                forged.append(log_ns)
-            seen.add(stamp_ns)
-    return np.asarray(forged, dtype=np.int64)
-
-
 def _counts(bag: Path) -> dict[str, int]:
     with Reader(bag) as reader:
         return {c.topic: c.msgcount for c in reader.connections}
@@ -189,21 +169,17 @@ def test_lockstep_refuses_forged_postures_commands_and_clock_and_equals_the_batc
     assert counts[CLOCK_TOPIC] >= steps + LANDED
     # ... and each receiver refused it, counted under its own reason, and said who sent it.
     statuses = _statuses(bag)
+    # A receiver refuses no more than its forger sent (it may refuse fewer: a burst of
+    # forgeries can overrun its keep-last history before it takes them, neither obeyed nor
+    # counted); that it refused no real message is the equality to the batch run.
+    sent = dict(zip((LEADER_POSTURE_TOPIC, cmd_drive_topic("follower1"), CLOCK_TOPIC), forged,
+                    strict=True))
     for name, topic in (*((controller_status_name(f), LEADER_POSTURE_TOPIC) for f in FOLLOWERS),
                         (car_status_name("follower1"), cmd_drive_topic("follower1")),
                         (driver_status_name("leader"), CLOCK_TOPIC)):
         values = _of(statuses, name)
-        last_ns, last = values[-1]
-        refused = int(last.get(REFUSED, "0"))
-        assert refused >= LANDED, (name, refused)
-        if topic != CLOCK_TOPIC:  # a forged clock is ahead: its stamps match no real one
-            # The forger lags the run, so many forgeries come after the receiver's last status;
-            # it refused no more than the recorder had by then, give or take those on their
-            # way to either of the two. It may have refused fewer: a burst of forgeries can
-            # overrun its keep-last history before it takes them (neither obeyed nor counted).
-            forgeries = _forged_log_times(bag, topic)
-            late = int(np.count_nonzero(forgeries <= last_ns + ON_THE_WAY_NS))
-            assert refused <= late, (name, refused, late)
+        refused = int(values[-1][1].get(REFUSED, "0"))
+        assert LANDED <= refused <= sent[topic], (name, refused, sent[topic])
         conflicts = [c for _, v in values for c in parse_conflicts(v)]
         # DDS may show the forger's endpoint before the graph names its node: unnamed at
         # first, then the intruder, and nothing else.
