@@ -108,22 +108,25 @@ reproduction: setup
 	cd "$(ROOT)" && ./fwds reproduce
 
 # The shipped reshape scenario's trajectories and position errors, and the shipped crossing
-# without and with the safety filter side by side (the unfiltered one touches: fwds exits 1),
-# which README.md and docs/scenarios.md show.
+# and gap each without and with the safety filter side by side (the unfiltered ones touch:
+# fwds exits 1), which README.md and docs/scenarios.md show.
 scenario-figures: setup
 	cd "$(ROOT)" && tmp="$$(mktemp -d)" && ./fwds sim reshape --out "$$tmp/run" >/dev/null && \
 	  mkdir -p docs/figures && \
 	  cp "$$tmp/run/fig4a_trajectories.png" docs/figures/reshape_trajectories.png && \
 	  cp "$$tmp/run/fig4c_position_error.png" docs/figures/reshape_position_error.png && \
-	  ./fwds scenario show crossing | sed 's/enabled: true/enabled: false/' \
-	    > "$$tmp/crossing_unfiltered.yaml" && \
-	  { ./fwds sim "$$tmp/crossing_unfiltered.yaml" --out "$$tmp/off" --no-figures >/dev/null; \
-	    test $$? -eq 1; } && \
-	  ./fwds sim crossing --out "$$tmp/on" --no-figures >/dev/null && \
-	  { ./fwds report "$$tmp/off/bag" "$$tmp/on/bag" --label without_safety with_safety \
-	    --out "$$tmp/both" >/dev/null; test $$? -eq 1; } && \
-	  cp "$$tmp/both/compare_trajectories.png" docs/figures/crossing_with_and_without_safety.png && \
-	  rm -rf "$$tmp"
+	  for name in crossing gap; do \
+	    ./fwds scenario show "$$name" | sed 's/enabled: true/enabled: false/' \
+	      > "$$tmp/$${name}_unfiltered.yaml" && \
+	    { ./fwds sim "$$tmp/$${name}_unfiltered.yaml" --out "$$tmp/$$name/off" --no-figures \
+	      >/dev/null; test $$? -eq 1; } && \
+	    ./fwds sim "$$name" --out "$$tmp/$$name/on" --no-figures >/dev/null && \
+	    { ./fwds report "$$tmp/$$name/off/bag" "$$tmp/$$name/on/bag" \
+	      --label without_safety with_safety --out "$$tmp/$$name/both" >/dev/null; \
+	      test $$? -eq 1; } && \
+	    cp "$$tmp/$$name/both/compare_trajectories.png" \
+	      "docs/figures/$${name}_with_and_without_safety.png" || exit 1; \
+	  done && rm -rf "$$tmp"
 
 # docs/cli.md from the parser and the verbs' docstrings (a test checks the checked-in page is
 # what this makes).

@@ -155,3 +155,23 @@ def test_head_on_followers_pass_each_other_and_reach_their_slots() -> None:
     for trace in result.followers:
         assert float(trace.position_error[-1]) < 0.05
     assert disc_radius(ROBOT) == pytest.approx(math.hypot(0.25, 0.15))
+
+
+def _stopped_short_of(widen: float) -> float:
+    """How far apart (m, discs' least gap) a car driven straight at a standing robot, heard
+    with ``widen``, comes to rest."""
+    other = LeaderMotion(Posture.of(4.0, 0.0, 0.0, 0.0), np.asarray(0.0), np.asarray(0.0),
+                         ROBOT.wheelbase)
+    neighbour = Neighbour("other", ROBOT, other, 0.0, widen)
+    posture = Posture.of(0.0, 0.0, 0.0, 0.0)
+    for _ in range(int(8.0 / DT)):
+        done = filter_command(SPEC, ROBOT, posture, DriveInput.of(1.0, 0.0), [neighbour], [], DT)
+        posture = advance(ROBOT, posture, done.command, DT).posture
+    return min(math.hypot(a.x - b.x, a.y - b.y) - a.radius - b.radius
+               for a in discs(ROBOT, posture, SPEC.lookahead)
+               for b in discs(ROBOT, other.posture, SPEC.lookahead))
+
+
+@pytest.mark.parametrize("widen", [0.0, 0.3])
+def test_a_stale_neighbour_is_kept_further_from_by_its_widening(widen: float) -> None:
+    assert _stopped_short_of(widen) == pytest.approx(SPEC.margin + widen, abs=2e-3)

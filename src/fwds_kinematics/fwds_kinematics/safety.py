@@ -23,9 +23,11 @@ moving away (by its broadcast inputs) counted and its coming nearer left to its 
 followers driving one behind another do not hold each other back, and two coming at each
 other each answer for their own approach); an obstacle stands still (h from its nearest
 point, :func:`fwds_kinematics.obstacles.nearest`). The QP: least
-(V - V0)^2 + lambda^2 (omega - omega0)^2 within the car's limits (speed, steering rate, and the
-steering angle reached over the step), solved by DAQP (imported when the filter runs). Without
-a command that keeps every barrier, the car stops (``infeasible``).
+(V - V0)^2 + d^2 (omega - omega0)^2 within the car's limits (speed, steering rate, and the
+steering angle reached over the step), solved by DAQP (imported when the filter runs). The
+weight d^2, not the lambda^2 of q's own velocity, makes the filter brake before it swerves:
+with lambda^2 two followers crossing slide along each other side by side and never part.
+Without a command that keeps every barrier, the car stops (``infeasible``).
 
 **Who yields.** A follower whose command the filter changes for longer than ``hold_time`` is
 in separation hold; held and nearly stopped, it is in deadlock. In a deadlock between two

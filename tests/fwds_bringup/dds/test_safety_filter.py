@@ -1,6 +1,7 @@
 """The safety filter over DDS: each controller filters its command from the others' posture
 broadcasts of the step before (every follower broadcasting), so a lockstep run of the shipped
-crossing equals the batch run, filter and all; in realtime the followers keep apart."""
+crossing (and of the gap, polygons and a chain) equals the batch run, filter and all; in realtime
+the followers keep apart."""
 
 from __future__ import annotations
 
@@ -51,3 +52,13 @@ def test_realtime_followers_with_the_filter_keep_apart(tmp_path: Path) -> None:
     separation = valid_metrics(out / "metrics.json")["separation"]
     (pair,) = [p for p in separation["pairs"] if p["robots"] == ["follower1", "follower2"]]
     assert pair["min_separation_m"] > 0.1 and separation["contacts"] == []
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_through_the_gap_equals_batch_and_keeps_clear_of_the_walls(
+        tmp_path: Path) -> None:
+    # Past the triangle called at 22 s inside the gap, which clips the walls unfiltered.
+    lockstep_equals_batch(short_scenario(tmp_path, "gap", 26.0), tmp_path / "run")
+    separation = valid_metrics(tmp_path / "run" / "metrics.json")["separation"]
+    assert separation["contacts"] == []
+    assert all(c is not None and c > 0.1 for c in separation["min_clearance_m"].values())

@@ -1,12 +1,15 @@
-"""A scenario's obstacles and safety settings (scenario/safety.py): read, defaulted from the
-robots, and refused naming the field when wrong."""
+"""A scenario's obstacles and safety settings (scenario/safety.py): read, with obstacle maps
+from files beside it inlined, defaulted from the robots, and refused naming the file and field
+when wrong."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 import yaml
 
-from fwds_bringup.scenario.scenario import parse_scenario
+from fwds_bringup.scenario.scenario import load_scenario, parse_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.errors import ConfigError
 from fwds_kinematics.obstacles import CircleObstacle, PolygonObstacle
@@ -52,3 +55,47 @@ def test_a_bad_obstacle_or_safety_setting_is_refused_naming_the_field(
     with pytest.raises(ConfigError) as caught:
         parse_scenario(_scenario(**changes), "s.yaml")
     assert caught.value.field == field and allowed in caught.value.allowed
+
+
+WALLS = [{"polygon": [[14, 0.8], [22, 0.8], [22, 4], [14, 4]]},
+         {"circle": {"x": 30.0, "y": 0.0, "radius": 1.0}}]
+
+
+def _with_map(folder: Path, walls: object) -> Path:
+    (folder / "maps").mkdir()
+    (folder / "maps" / "walls.yaml").write_text(yaml.safe_dump(walls))
+    path = folder / "s.yaml"
+    path.write_text(_scenario(obstacles=[{"circle": {"x": 1.0, "y": 2.0, "radius": 0.5}},
+                                         {"map": "maps/walls.yaml"}]))
+    return path
+
+
+def test_an_obstacle_map_beside_the_scenario_is_read_and_inlined_in_its_text(
+        tmp_path: Path) -> None:
+    scenario = load_scenario(_with_map(tmp_path, {"obstacles": WALLS}))
+    expected = parse_scenario(_scenario(obstacles=[
+        {"circle": {"x": 1.0, "y": 2.0, "radius": 0.5}}, *WALLS]), "s.yaml").formation.obstacles
+    assert scenario.formation.obstacles == expected and len(expected) == 3
+    # The text a bag records names no other file: read back anywhere, it is the same.
+    assert "map" not in yaml.safe_load(scenario.text)["obstacles"][1]
+    assert parse_scenario(scenario.text, "bag").formation.obstacles == expected
+
+
+@pytest.mark.parametrize(("walls", "source", "field", "allowed"), [
+    (None, "s.yaml", "obstacles[1].map", "readable YAML file"),
+    ({"obstacles": [{"polygon": [[0, 0], [0, 1], [1, 1]]}]}, "maps/walls.yaml",
+     "obstacles[0].polygon", "counter-clockwise"),
+    ({"obstacles": [{"map": "other.yaml"}]}, "maps/walls.yaml", "obstacles[0].(kind)",
+     "exactly one of circle, polygon"),
+    ({"walls": WALLS}, "maps/walls.yaml", "walls", "known keys"),
+], ids=["missing", "bad-polygon", "nested-map", "unknown-key"])
+def test_a_bad_obstacle_map_is_refused_naming_its_file_and_field(
+        tmp_path: Path, walls: object, source: str, field: str, allowed: str) -> None:
+    path = _with_map(tmp_path, walls)
+    if walls is None:
+        (tmp_path / "maps" / "walls.yaml").unlink()
+    with pytest.raises(ConfigError) as caught:
+        load_scenario(path)
+    error = caught.value
+    assert error.source == str(tmp_path / source)
+    assert error.field == field and allowed in error.allowed, error

@@ -49,7 +49,7 @@ import yaml
 
 from fwds_bringup.scenario.events import Event, parse_events, read_slot
 from fwds_bringup.scenario.links import parse_links
-from fwds_bringup.scenario.safety import parse_obstacles, parse_safety
+from fwds_bringup.scenario.safety import inline_maps, parse_obstacles, parse_safety
 from fwds_bringup.scenario.schema import Section
 from fwds_kinematics.batch import Formation, InitialState, LeaderSpec, Timing
 from fwds_kinematics.chains import ChainError, chain_slots, follower_sources
@@ -168,6 +168,8 @@ def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Sc
         document = yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise ConfigError(source, "(document)", "valid YAML", str(error)) from error
+    if inline_maps(document, source):  # the text records what ran, maps and all
+        text = yaml.safe_dump(document, sort_keys=False)
     root = Section(source, "", document)
     name = root.string("name", default_name)
     if not ROS_NAME.match(name):
