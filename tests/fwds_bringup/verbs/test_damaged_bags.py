@@ -1,6 +1,6 @@
 """Every verb that reads a bag refuses a damaged one the same way: exit code 2 and a message
 naming the bag; replay and recontrol before any DDS starts (these tests are not marked dds, so
-tests/conftest.py would fail them if one did)."""
+tests/conftest.py would fail them if one did), view before it serves."""
 
 from __future__ import annotations
 
@@ -42,6 +42,7 @@ VERBS: dict[str, Callable[[Path, Path], list[str]]] = {
     "info": lambda bag, _: ["info", str(bag)],
     "report": lambda bag, out: ["report", str(bag), "--out", str(out)],
     "replay": lambda bag, _: ["replay", str(bag)],
+    "view": lambda bag, _: ["view", str(bag), "--port", "0"],
     "recontrol": lambda bag, out: ["recontrol", str(bag), "--follower", "follower1",
                                    "--out", str(out)],
 }

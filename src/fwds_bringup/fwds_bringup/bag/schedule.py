@@ -75,6 +75,16 @@ def _check_names(bag: Bag, names: Sequence[str], option: str) -> None:
                               f"a topic of the bag ({', '.join(sorted(known))})", name)
 
 
+def chosen_topics(bag: Bag, topics: Sequence[str], exclude: Sequence[str]
+                  ) -> tuple[BagTopic, ...]:
+    """The bag's topics named in ``topics`` (all of them when it is empty) but not in
+    ``exclude``; a name the bag lacks is refused naming its option."""
+    _check_names(bag, topics, "--topics")
+    _check_names(bag, exclude, "--exclude")
+    return tuple(t for t in bag.topics
+                 if (not topics or t.name in topics) and t.name not in exclude)
+
+
 def plan_replay(bag: Bag, options: ReplayOptions) -> ReplayPlan:
     """One pass of ``bag`` as ``options`` ask; a :class:`ConfigError` names a bad option."""
     if not options.rate > 0:
@@ -84,12 +94,9 @@ def plan_replay(bag: Bag, options: ReplayOptions) -> ReplayPlan:
         raise ConfigError(str(bag.path), "--start-offset",
                           f"seconds in [0, {span:.9g}] (the bag's duration)",
                           options.start_offset)
-    _check_names(bag, options.topics, "--topics")
     _check_names(bag, [source for source, _ in options.remaps], "--remap")
-    wanted = {t.name for t in bag.topics
-              if (not options.topics or t.name in options.topics)
-              and t.name not in options.exclude
-              and not (options.clock and t.name == CLOCK_TOPIC)}
+    wanted = {t.name for t in chosen_topics(bag, options.topics, options.exclude)
+              if not (options.clock and t.name == CLOCK_TOPIC)}
     remap = dict(options.remaps)
     published: dict[str, BagTopic] = {}
     for topic in bag.topics:

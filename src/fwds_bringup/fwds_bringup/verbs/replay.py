@@ -1,4 +1,5 @@
-"""``fwds replay BAG``: re-publish a bag over loopback DDS with its original timing.
+"""``fwds replay BAG``: re-publish a bag over loopback DDS with its original timing, or with
+``--live`` serve it to Foxglove instead (``fwds view``).
 
 Each message's raw CDR bytes on its topic, of the type the bag names, at its log time from the
 bag's start plus ``--start-offset``, scaled by ``1 / --rate``; each topic's publisher offers the
@@ -7,7 +8,9 @@ QoS recorded for it. ``--topics`` and ``--exclude`` choose topics by their names
 ``/clock`` at the bag's time (for nodes with ``use_sim_time``). It waits up to 5 s for a
 subscriber to show and for its publishers to match, so a waiting recorder misses nothing; on a
 terminal, space pauses and resumes. The environment is checked confined to loopback as for
-``fwds run``. Ctrl-C stops it (exit 0); a bad bag or a topic the bag lacks exits 2.
+``fwds run``. With ``--live`` (``--live-host``, ``--live-port``) the bag goes to Foxglove's
+WebSocket protocol as ``fwds view`` serves it, and the DDS options are refused. Ctrl-C stops
+it (exit 0); a bad bag or a topic the bag lacks exits 2.
 """
 
 from __future__ import annotations
@@ -15,42 +18,70 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fwds_bringup.verbs.common import EXIT_OK, domain_id, non_negative, pair, positive
+from fwds_bringup.verbs.common import (
+    EXIT_OK,
+    Applies,
+    add_repeatable,
+    domain_id,
+    non_negative,
+    pair,
+    positive,
+    refuse_inapplicable,
+    value,
+)
+from fwds_bringup.verbs.view import DEFAULT_HOST, DEFAULT_PORT, serve
 
-HELP = "re-publish a bag over loopback DDS"
+HELP = "re-publish a bag over loopback DDS (--live: to Foxglove)"
+OVER_DDS = Applies("a replay over DDS (not --live)", lambda args: not args.live)
+LIVE = Applies("--live", lambda args: args.live)
+RULES = {"--loop": OVER_DDS, "--start-offset": OVER_DDS, "--clock": OVER_DDS,
+         "--remap": OVER_DDS, "--domain-id": OVER_DDS, "--live-host": LIVE, "--live-port": LIVE}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", type=Path, help="rosbag2 directory or .mcap file")
     parser.add_argument("--rate", type=positive, default=1.0, metavar="R",
                         help="speed factor (default: 1)")
-    parser.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
-    parser.add_argument("--topics", nargs="+", default=[], metavar="T",
-                        help="only these topics")
-    parser.add_argument("--exclude", nargs="+", default=[], metavar="T",
-                        help="not these topics")
-    parser.add_argument("--start-offset", type=non_negative, default=0.0, metavar="S",
-                        help="skip the bag's first S seconds")
-    parser.add_argument("--clock", action="store_true",
-                        help="publish /clock at the bag's time (for use_sim_time)")
-    parser.add_argument("--remap", type=pair(":=", "FROM:=TO"), nargs="+", default=[],
-                        metavar="FROM:=TO", help="rename topics")
-    parser.add_argument("--domain-id", type=domain_id, metavar="N",
-                        help="ROS_DOMAIN_ID (default: the environment's, else 0)")
+    add_repeatable(parser, "--topics", metavar="T", help="only these topics")
+    add_repeatable(parser, "--exclude", metavar="T", help="not these topics")
+    dds = parser.add_argument_group("over DDS")
+    dds.add_argument("--loop", action="store_true", default=argparse.SUPPRESS,
+                     help="repeat until Ctrl-C")
+    dds.add_argument("--start-offset", type=non_negative, default=argparse.SUPPRESS,
+                     metavar="S", help="skip the bag's first S seconds (default: 0)")
+    dds.add_argument("--clock", action="store_true", default=argparse.SUPPRESS,
+                     help="publish /clock at the bag's time (for use_sim_time)")
+    add_repeatable(dds, "--remap", type=pair(":=", "FROM:=TO"), default=argparse.SUPPRESS,
+                   metavar="FROM:=TO", help="rename topics")
+    dds.add_argument("--domain-id", type=domain_id, default=argparse.SUPPRESS, metavar="N",
+                     help="ROS_DOMAIN_ID (default: the environment's, else 0)")
+    live = parser.add_argument_group("to Foxglove (as fwds view)")
+    live.add_argument("--live", action="store_true",
+                      help="serve the bag to Foxglove over WebSocket instead")
+    live.add_argument("--live-host", default=argparse.SUPPRESS, metavar="ADDRESS",
+                      help=f"address to bind (default: {DEFAULT_HOST})")
+    live.add_argument("--live-port", type=int, default=argparse.SUPPRESS, metavar="P",
+                      help=f"TCP port, 0 for a free one (default: {DEFAULT_PORT})")
 
 
 def main(args: argparse.Namespace) -> int:
+    refuse_inapplicable(args, RULES)
+    if args.live:
+        return serve(args.bag, value(args, "--live-host", DEFAULT_HOST),
+                     value(args, "--live-port", DEFAULT_PORT), args.rate, False, args.topics,
+                     args.exclude)
     from fwds_bringup.bag.reader import read_bag
     from fwds_bringup.bag.schedule import ReplayOptions, plan_replay
 
-    options = ReplayOptions(args.rate, args.loop, tuple(args.topics), tuple(args.exclude),
-                            args.start_offset, args.clock, tuple(args.remap))
+    options = ReplayOptions(args.rate, value(args, "--loop", False), tuple(args.topics),
+                            tuple(args.exclude), value(args, "--start-offset", 0.0),
+                            value(args, "--clock", False), tuple(value(args, "--remap", [])))
     plan = plan_replay(read_bag(args.bag), options)
     # Only once the bag is read: a bad bag is refused without loading rclpy.
     from fwds_bringup.dds import player
     from fwds_bringup.dds.env import given_domain
 
-    domain = given_domain(args.domain_id)
+    domain = given_domain(value(args, "--domain-id", None))
     print(f"fwds replay: {len(plan.messages)} messages on {len(plan.topics)} topics, "
           f"{plan.period:.3f} s a pass, domain {domain}", flush=True)
     result = player.play(plan, options.loop, domain)
