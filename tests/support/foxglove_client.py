@@ -13,6 +13,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
 from websockets.typing import Subprotocol
 
@@ -62,6 +63,10 @@ class Client:
             c["topic"]: c for c in self._json("advertise")["channels"]}
         self._ids = itertools.count(1)
         self.subscribed: dict[int, str] = {}
+        self.time_ns: int | None = None
+        """The server's time, as it last said."""
+        self.closed = False
+        """Whether the server has closed the connection."""
 
     def subscribe(self, *topics: str) -> None:
         wanted = []
@@ -78,15 +83,21 @@ class Client:
             "<BfBQI", command, speed, seek_ns is not None, seek_ns or 0, len(rid)) + rid)
 
     def next(self, timeout: float) -> Data | State | None:
-        """The next message data or playback state (time updates and JSON skipped); None
-        when nothing came within ``timeout`` (s)."""
+        """The next message data or playback state (time updates noted, JSON skipped); None
+        when nothing came within ``timeout`` (s) or the server closed the connection."""
         deadline = time.monotonic() + timeout
         while (left := deadline - time.monotonic()) > 0:
             try:
                 frame = self._ws.recv(timeout=left)
             except TimeoutError:
                 return None
-            if isinstance(frame, str) or frame[0] == TIME:
+            except ConnectionClosed:
+                self.closed = True
+                return None
+            if isinstance(frame, str):
+                continue
+            if frame[0] == TIME:
+                self.time_ns = struct.unpack_from("<Q", frame, 1)[0]
                 continue
             if frame[0] == MESSAGE_DATA:
                 subscription, log_ns = struct.unpack_from("<IQ", frame, 1)

@@ -14,16 +14,24 @@ from fwds_bringup.cli import EXIT_BAD_INPUT, build_parser, main
 from fwds_bringup.cli_reference import verb_help
 from fwds_bringup.launch.hosts import HEARTBEAT_PERIOD, Discovery
 from fwds_bringup.launch.layout import Layout
-from fwds_bringup.launch.options import HostOptions, RunOptions, base_station_command
+from fwds_bringup.launch.options import (
+    HostOptions,
+    LiveOptions,
+    RunOptions,
+    base_station_command,
+)
 from fwds_bringup.verbs import base_station, common, run
 from fwds_kinematics.errors import ConfigError
 from fwds_sim.wire.contract import RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, RealtimeInputs, RealtimeQos
 
-A_VALUE = {"--realtime-inputs": "reliable", "--history-depth": "5", "--discovery": "server",
-           "--heartbeat-period": "0.2", "--link-loss": "0.1", "--link-rate": "2mbit",
-           "--link-outage": "1:2", "--layout": "single"}
+A_VALUE = {"--realtime-inputs": ["reliable"], "--history-depth": ["5"],
+           "--discovery": ["server"], "--heartbeat-period": ["0.2"], "--link-loss": ["0.1"],
+           "--link-rate": ["2mbit"], "--link-outage": ["1:2"], "--layout": ["single"],
+           "--live": [], "--live-host": ["127.0.0.1"], "--live-port": ["0"]}
 """A valid value of each option that applies only sometimes."""
+WHERE_REFUSED = {"--layout": ["--hosts", "per-robot"], "--live": ["--dry-run"]}
+"""Where an option is refused, when not in a lockstep run on one host without --live."""
 
 
 def _refusal(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
@@ -38,10 +46,10 @@ def test_every_option_with_a_condition_has_a_value_to_try() -> None:
 @pytest.mark.parametrize("option", sorted(run.RULES))
 def test_an_option_that_does_not_apply_is_refused_naming_it_and_when_it_applies(
         option: str, capsys: pytest.CaptureFixture[str]) -> None:
-    # Lockstep on one host refuses every realtime and host option; across hosts, --layout.
-    where = ["--hosts", "per-robot"] if option == "--layout" else []
-    err = _refusal(["run", "no_such_scenario", "--out", "unused", *where, option,
-                    A_VALUE[option]], capsys)
+    # Lockstep on one host refuses every realtime, host and live option; across hosts,
+    # --layout; a dry run, --live.
+    err = _refusal(["run", "no_such_scenario", "--out", "unused",
+                    *WHERE_REFUSED.get(option, []), option, *A_VALUE[option]], capsys)
     assert option in err and f"only with {run.RULES[option].condition}" in err
     assert "no_such_scenario" not in err  # refused before the scenario is even looked for
 
@@ -69,6 +77,12 @@ def test_the_defaults_the_verbs_print_are_those_they_use() -> None:
     help_text = verb_help("run")
     assert "(default: best_effort)" in help_text and "(default: 10)" in help_text
     assert "README" not in help_text
+
+
+def test_a_run_across_hosts_is_served_live_on_loopback_only() -> None:
+    with pytest.raises(ConfigError, match="--live-host"):
+        RunOptions(Path("x"), hosts=HostOptions(), live=LiveOptions("0.0.0.0"))
+    assert RunOptions(Path("x"), hosts=HostOptions(), live=LiveOptions()).live is not None
 
 
 def test_options_across_hosts_take_no_layout_but_per_node() -> None:

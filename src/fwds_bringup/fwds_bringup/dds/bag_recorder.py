@@ -162,6 +162,11 @@ OnMessage = Callable[[Topic, bytes, int], None]
 left to the caller to write)."""
 
 
+Tee = Callable[[str, int, bytes], None]
+"""Handed each message the bag gets, as it is written (topic, log time in ns, CDR bytes): the
+live server of ``fwds run --live``."""
+
+
 def receive_time(_topic: Topic, _raw: bytes, received_ns: int) -> int:
     """The default log time: when the message arrived (ns since the epoch)."""
     return received_ns
@@ -185,8 +190,9 @@ class BagRecorder:
                  publishers: Mapping[str, int] | None = None,
                  expected_publishers: Mapping[str, Sequence[str]] | None = None,
                  trusted: Mapping[str, tuple[str, ...]] | None = None,
-                 foreign_log_time: LogTime | None = None) -> None:
+                 foreign_log_time: LogTime | None = None, tee: Tee | None = None) -> None:
         self.bag = bag
+        self._tee = tee
         self._pending = {topic.name: (topic, max((publishers or {}).get(topic.name, 1), 1))
                          for topic in topics}
         """Topics without a connection yet, with the publishers to wait for."""
@@ -306,6 +312,8 @@ class BagRecorder:
         """Write ``raw`` on ``topic`` at ``log_ns`` (also for what this process publishes)."""
         self._writer.write(self._connection(topic), log_ns, raw)
         self.messages += 1
+        if self._tee is not None:
+            self._tee(topic.name, log_ns, raw)
 
     def _connection(self, topic: Topic) -> Connection:
         connection = self._connections.get(topic.name)

@@ -60,8 +60,14 @@ from fwds_bringup.launch.hosts import (
     run_id,
 )
 from fwds_bringup.launch.layout import Layout, Process, processes, read_layout
-from fwds_bringup.launch.options import HostOptions, RunOptions, base_station_command
+from fwds_bringup.launch.options import (
+    HostOptions,
+    LiveOptions,
+    RunOptions,
+    base_station_command,
+)
 from fwds_bringup.launch.params import node_specs, write_params
+from fwds_bringup.live.server import LiveServer
 from fwds_bringup.scenario.scenario import Scenario
 from fwds_sim.wire.contract import CLOCK_TOPIC, RunMode, is_posture_broadcast
 from fwds_sim.wire.qos import DEFAULT_REALTIME, QosKind, RealtimeQos
@@ -278,7 +284,9 @@ def run(scenario: Scenario, options: RunOptions,
           f"{where}, ROS_DOMAIN_ID={domain}", flush=True)
     own_env, check = (env, check_confined) if placed is None else (
         placed.recorder_env, placed.check)
-    with stop_on_signals(stop), confined(own_env, check), _made(placed) as base:
+    # The live server binds before any host's namespace is entered: in the user's.
+    with (stop_on_signals(stop), _served(options.live, plan) as live,
+          confined(own_env, check), _made(placed) as base):
         running = Children(domain)
         outages = None if placed is None else Outages(placed.plan, placed.faults)
 
@@ -296,7 +304,7 @@ def run(scenario: Scenario, options: RunOptions,
             with base:
                 recording = record(plan, bag, domain, running.check, stop,
                                    None if outages is None else outages.start,
-                                   launch if placed is None else None)
+                                   launch if placed is None else None, live)
         except (ChildExitedError, RunFailedError) as error:
             print(f"fwds: failed: {error}\nbag (cut short): {bag}\nlogs: {run_dir.logs}",
                   file=sys.stderr, flush=True)
@@ -306,6 +314,22 @@ def run(scenario: Scenario, options: RunOptions,
                 outages.stop()
             running.stop()
     return _conclude(scenario, mode, recording, run_dir, options.figures)
+
+
+@contextlib.contextmanager
+def _served(live: LiveOptions | None, plan: RecordPlan) -> Iterator[LiveServer | None]:
+    """The run's live server while it runs (``--live``), said; none without."""
+    if live is None:
+        yield None
+        return
+    server = LiveServer([(t.name, t.msgtype) for t in plan.topics], live.host, live.port,
+                        clock=plan.mode is RunMode.LOCKSTEP)
+    print(f"fwds run: live at {server.url} (Foxglove: Open connection, Foxglove WebSocket)",
+          flush=True)
+    try:
+        yield server
+    finally:
+        server.close()
 
 
 def base_station(scenario: Scenario, options: RunOptions,

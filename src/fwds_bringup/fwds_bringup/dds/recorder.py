@@ -46,6 +46,7 @@ from fwds_bringup.dds.errors import RunFailedError
 from fwds_bringup.dds.lockstep import Lockstep, step_stamp
 from fwds_bringup.dds.session import StopRequest
 from fwds_bringup.launch.graph import Topic
+from fwds_bringup.live.server import LiveServer
 from fwds_sim.ros.inputs import StepCopies
 from fwds_sim.ros.qos import PROFILES
 from fwds_sim.wire.contract import (
@@ -145,8 +146,10 @@ class Recorder:
     that also runs the start gate and (lockstep) the clock. Use as a context manager: leaving
     it closes the bag."""
 
-    def __init__(self, plan: RecordPlan, bag: Path, domain_id: int) -> None:
+    def __init__(self, plan: RecordPlan, bag: Path, domain_id: int,
+                 live: LiveServer | None = None) -> None:
         self.plan = plan
+        self._live = live
         self.bag = bag
         self.started_at: float | None = None
         """Monotonic time of the start (s), once the gate opened."""
@@ -169,7 +172,8 @@ class Recorder:
             log_time=receive_time if self._realtime else self._sim_log_time,
             on_message=self._on_message, publishers=plan.publishers,
             expected_publishers=plan.publisher_nodes, trusted=plan.sources,
-            foreign_log_time=receive_time if self._realtime else self._stamp_log_time)
+            foreign_log_time=receive_time if self._realtime else self._stamp_log_time,
+            tee=None if live is None else live.log)
         try:
             node = self._recorder.node
             self._clock = (None if self._realtime else
@@ -307,6 +311,8 @@ class Recorder:
         assert self._clock is not None  # lockstep
         if not self._halted:
             self._clock.publish(Clock(clock=_time(self._sim_ns)))
+            if self._live is not None:
+                self._live.time(self._sim_ns)
 
     def halt(self) -> None:
         """Lockstep: publish no more ``/clock``, so the run stops within a step and what it
@@ -348,13 +354,14 @@ class _Progress:
 
 def record(plan: RecordPlan, bag: Path, domain_id: int, check: Callable[[], None],
            stop: StopRequest, on_start: Callable[[], None] | None = None,
-           launch: Callable[[], None] | None = None) -> Recording:
+           launch: Callable[[], None] | None = None, live: LiveServer | None = None
+           ) -> Recording:
     """Record a run from the gate to its end: ``launch`` (if given) starts the run's
     processes once the recorder's endpoints exist; ``check`` (raises if a child died) is called
-    between executor slices and ``on_start`` once the gate has opened; return early, with
-    what was recorded, on ``stop``."""
+    between executor slices and ``on_start`` once the gate has opened; each message recorded
+    also goes to ``live`` (if given); return early, with what was recorded, on ``stop``."""
     progress = _Progress(plan.duration, plan.mode)
-    with Recorder(plan, bag, domain_id) as recorder:
+    with Recorder(plan, bag, domain_id, live) as recorder:
         # Its endpoints are made before any peer exists: made after, each one waited on the
         # discovery of every participant (8 minutes for 200 of them with 101 nodes running).
         if launch is not None:

@@ -15,7 +15,7 @@ from fwds_kinematics.errors import ConfigError
 from fwds_sim.wire.contract import RunMode
 from fwds_sim.wire.qos import DEFAULT_REALTIME, RealtimeQos
 
-__all__ = ["HostOptions", "RunOptions", "base_station_command"]
+__all__ = ["HostOptions", "LiveOptions", "RunOptions", "base_station_command"]
 
 
 @dataclass(frozen=True)
@@ -29,13 +29,25 @@ class HostOptions:
     heartbeat: float = HEARTBEAT_PERIOD
 
 
+LOOPBACK = "127.0.0.1"
+
+
+@dataclass(frozen=True)
+class LiveOptions:
+    """``--live``: the run served to Foxglove over WebSocket on ``host:port`` as it is
+    recorded (port 0: a free one)."""
+
+    host: str = LOOPBACK
+    port: int = 8765
+
+
 @dataclass(frozen=True)
 class RunOptions:
     """One run over DDS: into ``out`` (``overwrite``: replacing a run there), in ``mode``, in
     ROS domain ``domain_id`` (None: a free one), the figures drawn or not; a realtime run's
     data topics written and read as ``realtime`` says; on one host, or on ``hosts``; which
     nodes share a process (``layout``, one host only; None: the fastest measured); the cars'
-    and controllers' step functions (``engine``)."""
+    and controllers' step functions (``engine``); served live to Foxglove (``live``)."""
 
     out: Path
     mode: RunMode = RunMode.LOCKSTEP
@@ -46,11 +58,16 @@ class RunOptions:
     hosts: HostOptions | None = None
     layout: Layout | Path | None = None
     engine: Engine = DEFAULT_ENGINE
+    live: LiveOptions | None = None
 
     def __post_init__(self) -> None:
         if self.hosts is not None and self.layout not in (None, Layout.PER_NODE):
             raise ConfigError("--layout", "--layout", "auto or per-node with --hosts per-robot "
                               "(a process is on one host)", _layout_name(self.layout))
+        if self.hosts is not None and self.live is not None and self.live.host != LOOPBACK:
+            raise ConfigError("--live-host", "--live-host", f"{LOOPBACK} with --hosts "
+                              "per-robot (nothing of the run leaves its own network)",
+                              self.live.host)
 
     def layout_for(self, followers: int) -> Layout | Path:
         """The layout of a run of ``followers`` followers: the one given, else per-node across

@@ -1,11 +1,16 @@
-"""A bag served to Foxglove over its WebSocket protocol (the Foxglove SDK's server, imported
-here alone): every topic advertised with its ``ros2msg`` schema, each message's recorded CDR
-bytes sent as they are at its log time, and the Foxglove timeline's play, pause, seek and speed
-obeyed (:mod:`fwds_bringup.live.playback`), the server's time following the bag's.
+"""Runs and bags served to Foxglove over its WebSocket protocol (the Foxglove SDK's server,
+imported here alone): every topic advertised with its ``ros2msg`` schema and each message's
+CDR bytes sent as they are, at their log times.
 
-The server owns its channels (a context of its own), binds loopback unless told otherwise, and
-drops the oldest messages for a client that does not keep up (the SDK's per-client backlog):
-a slow client never holds the playback back.
+:class:`LiveServer` is a running formation's: the recorder hands it every message it writes
+to the bag (``fwds run --live``), and in lockstep the server's time is the run's sim time.
+:class:`BagServer` is a recorded bag's (``fwds view``): the Foxglove timeline's play, pause,
+seek and speed obeyed (:mod:`fwds_bringup.live.playback`), its time the bag's.
+
+Each server owns its channels (a context of its own), binds loopback unless told otherwise,
+and drops the oldest messages for a client that does not keep up (the SDK's per-client
+backlog; one that falls a whole backlog behind on its control messages is disconnected): a
+slow or vanished client never holds a run or a playback back.
 """
 
 from __future__ import annotations
@@ -39,6 +44,36 @@ class Served:
     seconds: float
 
 
+class LiveServer:
+    """A running formation's topics on a Foxglove WebSocket server (see the module);
+    ``clock``: the server's time is given (:meth:`time`), as a lockstep run's sim time."""
+
+    def __init__(self, topics: Sequence[tuple[str, str]], host: str, port: int,
+                 clock: bool) -> None:
+        import foxglove
+        from foxglove.websocket import Capability
+
+        self._context = foxglove.Context()
+        self._channels = {name: _channel(foxglove, self._context, name, msgtype)
+                          for name, msgtype in topics}
+        self._server = _start(foxglove, f"fwds run ({len(topics)} topics)", host, port,
+                              self._context, capabilities=[Capability.Time] if clock else [])
+        self.url = f"ws://{host}:{self._server.port}"
+
+    def log(self, topic: str, log_ns: int, raw: bytes) -> None:
+        """Send ``raw`` (CDR) on ``topic`` at ``log_ns`` to every client subscribed to it."""
+        channel = self._channels.get(topic)
+        if channel is not None:
+            channel.log(raw, log_time=log_ns)
+
+    def time(self, time_ns: int) -> None:
+        """The run's time is ``time_ns``."""
+        self._server.broadcast_time(time_ns)
+
+    def close(self) -> None:
+        self._server.stop()
+
+
 class BagServer:
     """One bag on one Foxglove WebSocket server (see the module)."""
 
@@ -51,17 +86,13 @@ class BagServer:
         self._playback = Playback([m for m in bag.messages if m.topic in names], speed)
         self._lock = threading.Lock()
         self._context = foxglove.Context()
-        self._channels = {topic.name: _channel(foxglove, self._context, topic)
-                          for topic in topics}
-        try:
-            self._server = foxglove.start_server(
-                name=f"fwds view {bag.path}", host=host, port=port, context=self._context,
-                capabilities=[Capability.PlaybackControl, Capability.Time],
-                playback_time_range=(self._playback.start_ns, self._playback.end_ns),
-                server_listener=_listener(self), message_backlog_size=BACKLOG)
-        except RuntimeError as error:
-            raise ConfigError("fwds view", "--port", "a TCP port free on the host",
-                              f"{host}:{port} ({error})") from error
+        self._channels = {topic.name: _channel(foxglove, self._context, topic.name,
+                                               topic.msgtype) for topic in topics}
+        self._server = _start(
+            foxglove, f"fwds view {bag.path}", host, port, self._context,
+            capabilities=[Capability.PlaybackControl, Capability.Time],
+            playback_time_range=(self._playback.start_ns, self._playback.end_ns),
+            server_listener=_listener(self))
         playback = self._playback
         port = self._server.port
         self.served = Served(f"ws://{host}:{port}", port, len(self._channels),
@@ -130,9 +161,20 @@ def _listener(server: BagServer) -> Any:
     return Listener()
 
 
-def _channel(foxglove: Any, context: Any, topic: BagTopic) -> Any:
-    """A raw CDR channel for ``topic`` with its ROS 2 message definition as the schema."""
-    definition, _ = TYPESTORE.generate_msgdef(topic.msgtype, ros_version=2)
-    schema = foxglove.Schema(name=topic.msgtype, encoding=ROS2_ENCODING,
-                             data=definition.encode())
-    return foxglove.Channel(topic.name, message_encoding="cdr", schema=schema, context=context)
+def _start(foxglove: Any, name: str, host: str, port: int, context: Any, **options: Any
+           ) -> Any:
+    """A server of ``context``'s channels on ``host:port``; a port that cannot be bound is
+    refused naming it."""
+    try:
+        return foxglove.start_server(name=name, host=host, port=port, context=context,
+                                     message_backlog_size=BACKLOG, **options)
+    except RuntimeError as error:
+        raise ConfigError(name, "--port", "a TCP port free on the host",
+                          f"{host}:{port} ({error})") from error
+
+
+def _channel(foxglove: Any, context: Any, topic: str, msgtype: str) -> Any:
+    """A raw CDR channel for ``topic`` with ``msgtype``'s ROS 2 definition as the schema."""
+    definition, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+    schema = foxglove.Schema(name=msgtype, encoding=ROS2_ENCODING, data=definition.encode())
+    return foxglove.Channel(topic, message_encoding="cdr", schema=schema, context=context)

@@ -29,13 +29,12 @@ from fwds_bringup.verbs.common import (
     refuse_inapplicable,
     value,
 )
-from fwds_bringup.verbs.view import DEFAULT_HOST, DEFAULT_PORT, serve
+from fwds_bringup.verbs.view import LIVE_RULES, add_live, live_address, serve
 
 HELP = "re-publish a bag over loopback DDS (--live: to Foxglove)"
-OVER_DDS = Applies("a replay over DDS (not --live)", lambda args: not args.live)
-LIVE = Applies("--live", lambda args: args.live)
+OVER_DDS = Applies("a replay over DDS (not --live)", lambda args: live_address(args) is None)
 RULES = {"--loop": OVER_DDS, "--start-offset": OVER_DDS, "--clock": OVER_DDS,
-         "--remap": OVER_DDS, "--domain-id": OVER_DDS, "--live-host": LIVE, "--live-port": LIVE}
+         "--remap": OVER_DDS, "--domain-id": OVER_DDS, **LIVE_RULES}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,21 +54,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    metavar="FROM:=TO", help="rename topics")
     dds.add_argument("--domain-id", type=domain_id, default=argparse.SUPPRESS, metavar="N",
                      help="ROS_DOMAIN_ID (default: the environment's, else 0)")
-    live = parser.add_argument_group("to Foxglove (as fwds view)")
-    live.add_argument("--live", action="store_true",
-                      help="serve the bag to Foxglove over WebSocket instead")
-    live.add_argument("--live-host", default=argparse.SUPPRESS, metavar="ADDRESS",
-                      help=f"address to bind (default: {DEFAULT_HOST})")
-    live.add_argument("--live-port", type=int, default=argparse.SUPPRESS, metavar="P",
-                      help=f"TCP port, 0 for a free one (default: {DEFAULT_PORT})")
+    add_live(parser, "serve the bag to Foxglove over WebSocket instead (as fwds view)")
 
 
 def main(args: argparse.Namespace) -> int:
     refuse_inapplicable(args, RULES)
-    if args.live:
-        return serve(args.bag, value(args, "--live-host", DEFAULT_HOST),
-                     value(args, "--live-port", DEFAULT_PORT), args.rate, False, args.topics,
-                     args.exclude)
+    address = live_address(args)
+    if address is not None:
+        return serve(args.bag, *address, args.rate, False, args.topics, args.exclude)
     from fwds_bringup.bag.reader import read_bag
     from fwds_bringup.bag.schedule import ReplayOptions, plan_replay
 

@@ -23,6 +23,10 @@ every topic into ``DIR/bag`` and analyses the bag as ``fwds sim`` does (docs/dds
   between them; packet faults by the kernel on a robot's host (``--link-loss``,
   ``--link-rate``, ``--link-outage``); ``--dry-run`` writes the params files and host profiles
   and prints what would run where (docs/deploy.md runs it on real machines).
+- ``--live`` serves the run to Foxglove over its WebSocket protocol as it is recorded
+  (``--live-host``, default 127.0.0.1, and only that across hosts; ``--live-port``, default
+  8765): every topic with its ROS 2 message definition, each message's CDR bytes as the
+  recorder gets them, the server's time the run's sim time in lockstep (docs/foxglove.md).
 - A node that dies fails the run (exit 1) naming it, with its log's last lines; Ctrl-C or
   SIGTERM stops it (exit 130 or 143). Either way the bag is closed and readable.
 
@@ -50,6 +54,7 @@ from fwds_bringup.verbs.common import (
     run_exit_code,
     value,
 )
+from fwds_bringup.verbs.view import LIVE_RULES, add_live, live_address
 from fwds_kinematics.errors import ConfigError
 
 HELP = "the nodes as OS processes over DDS, recorded"
@@ -68,9 +73,11 @@ MAX_HEARTBEAT = 60.0
 ACROSS_HOSTS = Applies("--hosts per-robot", lambda args: args.hosts == "per-robot")
 ON_ONE_HOST = Applies("--hosts one (a process is on one host)",
                       lambda args: args.hosts == "one")
+STARTED_HERE = Applies("a run started here (not --dry-run)", lambda args: not args.dry_run)
 RULES = {**REALTIME_RULES, "--discovery": ACROSS_HOSTS, "--heartbeat-period": ACROSS_HOSTS,
          "--link-loss": ACROSS_HOSTS, "--link-rate": ACROSS_HOSTS,
-         "--link-outage": ACROSS_HOSTS, "--layout": ON_ONE_HOST}
+         "--link-outage": ACROSS_HOSTS, "--layout": ON_ONE_HOST, "--live": STARTED_HERE,
+         **LIVE_RULES}
 """Which options apply when; any other is refused (exit 2) when given."""
 
 
@@ -136,6 +143,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    metavar="[ROBOT=]START:END",
                    help="drop every packet of a robot's host from START to END s after the "
                         "start")
+    add_live(parser, "serve the run to Foxglove over WebSocket as it is recorded")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -144,7 +152,7 @@ def main(args: argparse.Namespace) -> int:
     from fwds_bringup.launch.graph import robot_names
     from fwds_bringup.launch.hosts import Discovery, PacketFaults
     from fwds_bringup.launch.layout import Layout
-    from fwds_bringup.launch.options import HostOptions, RunOptions
+    from fwds_bringup.launch.options import HostOptions, LiveOptions, RunOptions
     from fwds_kinematics.compiled.engine import Engine
     from fwds_sim.wire.contract import RunMode
 
@@ -163,7 +171,8 @@ def main(args: argparse.Namespace) -> int:
         figures=args.figures, realtime=realtime_qos(args), hosts=hosts,
         layout=(None if layout == AUTO else Layout(layout) if layout in LAYOUTS
                 else Path(layout)),
-        engine=Engine(args.engine))
+        engine=Engine(args.engine),
+        live=None if (address := live_address(args)) is None else LiveOptions(*address))
     if args.dry_run:
         print(dry_run(scenario, options))
         return 0

@@ -17,12 +17,34 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fwds_bringup.verbs.common import EXIT_OK, add_repeatable, positive
+from fwds_bringup.verbs.common import EXIT_OK, Applies, add_repeatable, positive, value
 
 HELP = "serve a bag to Foxglove over WebSocket: play, pause, seek"
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 """Foxglove's own default address."""
+
+
+LIVE = Applies("--live", lambda args: value(args, "--live", False))
+LIVE_RULES = {"--live-host": LIVE, "--live-port": LIVE}
+"""The options of ``--live`` (``fwds run``, ``fwds replay``) apply only with it."""
+
+
+def add_live(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--live`` (doing ``what``), ``--live-host`` and ``--live-port``, in a group."""
+    live = parser.add_argument_group("to Foxglove (--live)")
+    live.add_argument("--live", action="store_true", default=argparse.SUPPRESS, help=what)
+    live.add_argument("--live-host", default=argparse.SUPPRESS, metavar="ADDRESS",
+                      help=f"address to bind (default: {DEFAULT_HOST})")
+    live.add_argument("--live-port", type=int, default=argparse.SUPPRESS, metavar="P",
+                      help=f"TCP port, 0 for a free one (default: {DEFAULT_PORT})")
+
+
+def live_address(args: argparse.Namespace) -> tuple[str, int] | None:
+    """Where ``--live`` serves (None without it)."""
+    if not value(args, "--live", False):
+        return None
+    return value(args, "--live-host", DEFAULT_HOST), value(args, "--live-port", DEFAULT_PORT)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
