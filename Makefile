@@ -67,10 +67,11 @@ $(KERNEL_STAMP): $(BUILD_STAMP) $(COMPILED_SOURCES)
 demo: setup
 	cd "$(ROOT)" && ./fwds run default --out runs/demo --overwrite
 
-# fwds run --hosts per-robot --link-loss needs iptables, and the host tests capture packets with
-# tcpdump (Debian's packages); as root, install what is missing (hosts need root anyway).
-# Without root nothing is installed and the host tests say why.
-SYSTEM_PACKAGES := iptables tcpdump
+# fwds run --hosts per-robot --link-loss needs iptables, the host tests capture packets with
+# tcpdump, and the browser tests open pages in chromium (Debian's packages); as root, install
+# what is missing (hosts need root anyway). Without root nothing is installed and the tests
+# that need them say why.
+SYSTEM_PACKAGES := iptables tcpdump chromium
 system-packages:
 	@missing="$$(for p in $(SYSTEM_PACKAGES); do command -v $$p >/dev/null || echo $$p; done)"; \
 	[ -z "$$missing" ] || [ "$$(id -u)" != 0 ] || \

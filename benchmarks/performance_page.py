@@ -29,6 +29,7 @@ SECTIONS = {
     "hosts": ("Discovery across hosts", "./fwds-env python benchmarks/bench_hosts.py"),
     "qos": ("QoS under loss", "./fwds-env python benchmarks/qos_study.py"),
     "safety": ("The safety filter", "./fwds-env python benchmarks/bench_safety.py"),
+    "live": ("Served live to Foxglove", "./fwds-env python benchmarks/bench_live.py"),
 }
 """Each section's name, title and the command that writes it, in the page's order."""
 

@@ -29,7 +29,8 @@ DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
                  "scipy": "scipy", "daqp": "daqp", "shapely": "shapely",
                  "jsonschema": "jsonschema", "mcap_ros2": "mcap-ros2-support",
                  "pytest": "pytest", "hypothesis": "hypothesis", "grimp": "grimp",
-                 "foxglove": "foxglove-sdk", "websockets": "websockets"}
+                 "foxglove": "foxglove-sdk", "websockets": "websockets",
+                 "playwright": "playwright"}
 """The PyPI distribution of each third-party module the code or the tests import."""
 
 INTERFACE = re.compile(r"^(?:[a-z_]+_msgs|[a-z_]+_interfaces)$")

@@ -82,6 +82,18 @@ class Client:
         self._ws.send(bytes([PLAYBACK_CONTROL]) + struct.pack(
             "<BfBQI", command, speed, seek_ns is not None, seek_ns or 0, len(rid)) + rid)
 
+    def request(self, message: dict[str, Any], answer: str, timeout: float) -> dict[str, Any]:
+        """Send JSON ``message`` and return the first JSON reply whose ``op`` is ``answer``
+        (binary frames between are skipped)."""
+        self._ws.send(json.dumps(message))
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            frame = self._ws.recv(timeout=left)
+            if isinstance(frame, str) and (reply := json.loads(frame))["op"] == answer:
+                return dict(reply)
+        msg = f"no {answer} within {timeout:g} s"
+        raise TimeoutError(msg)
+
     def next(self, timeout: float) -> Data | State | None:
         """The next message data or playback state (time updates noted, JSON skipped); None
         when nothing came within ``timeout`` (s) or the server closed the connection."""

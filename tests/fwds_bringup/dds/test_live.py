@@ -5,6 +5,7 @@ topic that never reads changes neither the bag nor the steps (the run equals the
 
 from __future__ import annotations
 
+import signal
 from collections import defaultdict
 from pathlib import Path
 
@@ -56,3 +57,37 @@ def test_a_lockstep_run_served_live_sends_what_its_bag_records_and_a_stalled_cli
     assert last_time == round(scenario.timing.steps * scenario.timing.dt * NS_PER_S)
     batch = simulate(scenario.formation, scenario.initial, scenario.timing, scenario.links)
     assert_postures_equal(batch, read_run(out / "bag"))
+
+
+@pytest.mark.timeout(180)
+def test_foxglove_lists_the_nodes_parameters_sets_one_and_sees_a_refusal_with_its_reason(
+        tmp_path: Path) -> None:
+    scenario_file = short_scenario(tmp_path, "default", 20.0)
+    run = start_run(scenario_file, tmp_path / "run", "--mode", "realtime", "--live",
+                    "--live-port", "0", "--no-figures")
+    distance = "/controller_follower1.slot.distance"
+    try:
+        said = wait_for_line(run, "live at", 60)[-1]
+        wait_for_line(run, "running", 60)
+        with connected(said.split("live at ")[1].split()[0]) as client:
+            listed = client.request({"op": "getParameters", "parameterNames": [], "id": "all"},
+                                    "parameterValues", 30.0)
+            values = {p["name"]: p["value"] for p in listed["parameters"]}
+            assert listed["id"] == "all" and values[distance] == 1.9
+            assert {"/car_leader", "/leader_driver", "/controller_follower2"} <= {
+                name.split(".")[0] for name in values}
+            moved = client.request({"op": "setParameters", "id": "move",
+                                    "parameters": [{"name": distance, "value": 2.5}]},
+                                   "parameterValues", 30.0)
+            assert moved["parameters"] == [{"name": distance, "value": 2.5, "type": "float64"}]
+            refused = client.request({"op": "setParameters", "id": "bad",
+                                      "parameters": [{"name": distance, "value": -1.0}]},
+                                     "status", 30.0)
+            assert refused["level"] == 2 and "a finite number > 0" in refused["message"]
+            again = client.request({"op": "getParameters", "parameterNames": [distance],
+                                    "id": "again"}, "parameterValues", 30.0)
+            assert [p["value"] for p in again["parameters"]] == [2.5]
+        run.send_signal(signal.SIGINT)
+        assert run.wait(timeout=60) == 130
+    finally:
+        run.kill()

@@ -21,7 +21,7 @@ from fwds_bringup.live.server import BagServer
 from fwds_sim.wire.contract import MARKERS_TOPIC, controller_state_topic, odom_topic
 from fwds_sim.wire.time import NS_PER_S
 from tests.support.bringup_support import run_sim
-from tests.support.dds_support import ROOT
+from tests.support.dds_support import ROOT, wait_for_line
 from tests.support.foxglove_client import (
     ENDED,
     PAUSE,
@@ -119,8 +119,7 @@ def test_fwds_view_serves_until_ctrl_c_and_refuses_a_port_in_use(bag: Bag) -> No
     command = [sys.executable, "-m", "fwds_bringup.cli", "view", str(bag.path), "--port", "0"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                text=True, cwd=ROOT)
-    assert process.stdout is not None
-    said = process.stdout.readline()
+    said = wait_for_line(process, "fwds view:", 60)[-1]
     url = said.split()[2].rstrip(":")
     with connected(url) as client:
         assert set(client.channels) == {topic.name for topic in bag.topics}
@@ -149,8 +148,7 @@ def test_fwds_replay_live_serves_the_bag_as_fwds_view_does(bag: Bag) -> None:
         [sys.executable, "-m", "fwds_bringup.cli", "replay", str(bag.path), "--live",
          "--live-port", "0", "--topics", MARKERS_TOPIC], stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True, cwd=ROOT)
-    assert process.stdout is not None
-    said = process.stdout.readline()
+    said = wait_for_line(process, "fwds view:", 60)[-1]
     with connected(said.split()[2].rstrip(":")) as client:
         assert set(client.channels) == {MARKERS_TOPIC}
     process.send_signal(signal.SIGINT)

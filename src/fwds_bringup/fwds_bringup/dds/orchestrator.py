@@ -34,6 +34,7 @@ from fwds_bringup.dds.env import (
 )
 from fwds_bringup.dds.errors import ChildExitedError, RunFailedError
 from fwds_bringup.dds.hosts import Outages, entered, in_namespace, made, require_root
+from fwds_bringup.dds.live_parameters import NodeParameters
 from fwds_bringup.dds.processes import Children, ChildSpec, container_command, node_command
 from fwds_bringup.dds.recorder import Recording, RecordPlan, record
 from fwds_bringup.dds.session import StopRequest, confined, prepare_run_directory, stop_on_signals
@@ -215,8 +216,10 @@ def dry_run(scenario: Scenario, options: RunOptions) -> str:
     faults are the kernel's on this machine, not part of the plan."""
     run_dir, mode = RunDirectory(options.out), options.mode
     specs = node_specs(scenario, mode, options.realtime, options.engine)
+    # The recorder, and with --live the node that reads and sets the nodes' parameters.
     domain, env = prepare_run_directory(run_dir, options.overwrite, options.domain_id,
-                                        len(specs) + 1, run_dir.metrics)
+                                        len(specs) + (2 if options.live else 1),
+                                        run_dir.metrics)
     placed = (None if options.hosts is None else
               _Hosts.make(scenario, specs, run_dir, env, options.hosts, root=False))
     names = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", PROFILE_VARIABLE)
@@ -289,6 +292,7 @@ def run(scenario: Scenario, options: RunOptions,
           confined(own_env, check), _made(placed) as base):
         running = Children(domain)
         outages = None if placed is None else Outages(placed.plan, placed.faults)
+        parameters = _parameters(live, plan, domain)
 
         def launch() -> None:
             for child, child_env in children:
@@ -312,6 +316,9 @@ def run(scenario: Scenario, options: RunOptions,
         finally:
             if outages is not None:
                 outages.stop()
+            if live is not None and parameters is not None:
+                live.serve_parameters(None)
+                parameters.close()
             running.stop()
     return _conclude(scenario, mode, recording, run_dir, options.figures)
 
@@ -330,6 +337,16 @@ def _served(live: LiveOptions | None, plan: RecordPlan) -> Iterator[LiveServer |
         yield server
     finally:
         server.close()
+
+
+def _parameters(live: LiveServer | None, plan: RecordPlan, domain: int
+                ) -> NodeParameters | None:
+    """The run's nodes' parameters for the live server's clients (none without one)."""
+    if live is None:
+        return None
+    parameters = NodeParameters([f"/{node}" for node in plan.nodes], domain)
+    live.serve_parameters(parameters)
+    return parameters
 
 
 def base_station(scenario: Scenario, options: RunOptions,

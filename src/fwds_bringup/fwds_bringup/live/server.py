@@ -19,7 +19,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.bag.reader import Bag, BagTopic
@@ -44,21 +44,69 @@ class Served:
     seconds: float
 
 
+@dataclass(frozen=True)
+class Refusal:
+    """A parameter value a node would not take, and its reason."""
+
+    name: str
+    reason: str
+
+
+class ParameterStore(Protocol):
+    """The run's nodes' parameters, by name (:mod:`fwds_bringup.dds.live_parameters`)."""
+
+    def get(self, names: Sequence[str]) -> dict[str, Any]:
+        """The values of ``names`` (all of them when empty)."""
+
+    def set(self, values: dict[str, Any]) -> list[Refusal]:
+        """Set each; what was refused."""
+
+
 class LiveServer:
     """A running formation's topics on a Foxglove WebSocket server (see the module);
-    ``clock``: the server's time is given (:meth:`time`), as a lockstep run's sim time."""
+    ``clock``: the server's time is given (:meth:`time`), as a lockstep run's sim time. Its
+    Parameters are the nodes' once :meth:`serve_parameters` has a store."""
 
     def __init__(self, topics: Sequence[tuple[str, str]], host: str, port: int,
                  clock: bool) -> None:
         import foxglove
         from foxglove.websocket import Capability
 
+        self._parameters: ParameterStore | None = None
         self._context = foxglove.Context()
         self._channels = {name: _channel(foxglove, self._context, name, msgtype)
                           for name, msgtype in topics}
         self._server = _start(foxglove, f"fwds run ({len(topics)} topics)", host, port,
-                              self._context, capabilities=[Capability.Time] if clock else [])
+                              self._context, server_listener=_parameter_listener(self),
+                              capabilities=[Capability.Parameters,
+                                            *([Capability.Time] if clock else [])])
         self.url = f"ws://{host}:{self._server.port}"
+
+    def serve_parameters(self, store: ParameterStore | None) -> None:
+        """The nodes' parameters from ``store`` (None: none, as before the nodes start)."""
+        self._parameters = store
+
+    def get_parameters(self, names: Sequence[str]) -> list[Any]:
+        """Foxglove's parameters of ``names`` (all when empty)."""
+        import foxglove
+
+        store = self._parameters
+        values = {} if store is None else store.get(names)
+        return [foxglove.Parameter(name, value=value) for name, value in values.items()]
+
+    def set_parameters(self, parameters: Sequence[Any]) -> list[Any]:
+        """Set Foxglove's ``parameters`` on the nodes; each refusal is said to the clients as
+        an error status with the node's reason. Their values now."""
+        from foxglove import StatusLevel
+
+        store = self._parameters
+        values = {p.name: p.get_value() for p in parameters if p.get_value() is not None}
+        if store is None or not values:
+            return []
+        for refusal in store.set(values):
+            self._server.publish_status(f"{refusal.name}: refused: {refusal.reason}",
+                                        StatusLevel.Error)
+        return self.get_parameters(list(values))
 
     def log(self, topic: str, log_ns: int, raw: bytes) -> None:
         """Send ``raw`` (CDR) on ``topic`` at ``log_ns`` to every client subscribed to it."""
@@ -147,6 +195,22 @@ class BagServer:
         return PlaybackState(status=status, current_time=self._playback.time_ns,
                              playback_speed=self._playback.speed, did_seek=did_seek,
                              request_id=request_id)
+
+
+def _parameter_listener(server: LiveServer) -> Any:
+    """The SDK's server listener: parameter requests go to ``server``'s nodes."""
+    from foxglove.websocket import ServerListener
+
+    class Listener(ServerListener):
+        def on_get_parameters(self, client: Any, param_names: list[str],
+                              request_id: str | None = None) -> list[Any]:
+            return server.get_parameters(param_names)
+
+        def on_set_parameters(self, client: Any, parameters: list[Any],
+                              request_id: str | None = None) -> list[Any]:
+            return server.set_parameters(parameters)
+
+    return Listener()
 
 
 def _listener(server: BagServer) -> Any:

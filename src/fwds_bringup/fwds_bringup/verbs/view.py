@@ -83,13 +83,15 @@ def serve(bag_path: Path, host: str, port: int, rate: float, play: bool,
     bag = read_bag(bag_path)
     server = BagServer(bag, chosen_topics(bag, topics, exclude), host, port, rate, play)
     served = server.served
-    print(f"fwds view: {served.url}: {served.messages} messages on {served.topics} topics, "
-          f"{served.seconds:.2f} s, {'playing' if play else 'paused'}; in Foxglove: Open "
-          "connection, Foxglove WebSocket, this address (Ctrl-C stops)", flush=True)
     stop = threading.Event()
     worker = threading.Thread(target=server.serve, args=(stop,), daemon=True)
-    worker.start()
     try:
+        worker.start()
+        # Said once Ctrl-C is this verb's to take: a user may press it as soon as it shows.
+        print(f"fwds view: {served.url}: {served.messages} messages on {served.topics} "
+              f"topics, {served.seconds:.2f} s, {'playing' if play else 'paused'}; in "
+              "Foxglove: Open connection, Foxglove WebSocket, this address (Ctrl-C stops)",
+              flush=True)
         while worker.is_alive():
             time.sleep(0.2)
     except KeyboardInterrupt:
