@@ -29,7 +29,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
 .PHONY: setup system-packages demo test test-fast bench reproduction links-study cli-doc \
-	scenario-figures clean distclean
+	scenario-figures sweep-figures clean distclean
 
 setup: $(BUILD_STAMP) $(KERNEL_STAMP)
 
@@ -128,6 +128,14 @@ scenario-figures: setup
 	    cp "$$tmp/$$name/both/compare_trajectories.png" \
 	      "docs/figures/$${name}_with_and_without_safety.png" || exit 1; \
 	  done && rm -rf "$$tmp"
+
+# The region of attraction of docs/sweeps/follower_start.yaml, which README.md and
+# docs/sweeps.md show.
+sweep-figures: setup
+	cd "$(ROOT)" && tmp="$$(mktemp -d)" && \
+	  ./fwds sweep docs/sweeps/follower_start.yaml --out "$$tmp/sweep" >/dev/null && \
+	  cp "$$tmp/sweep/map_robots_follower1_initial_x__robots_follower1_initial_theta_deg.png" \
+	    docs/figures/follower_start_region.png && rm -rf "$$tmp"
 
 # docs/cli.md from the parser and the verbs' docstrings (a test checks the checked-in page is
 # what this makes).

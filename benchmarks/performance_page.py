@@ -30,6 +30,7 @@ SECTIONS = {
     "qos": ("QoS under loss", "./fwds-env python benchmarks/qos_study.py"),
     "safety": ("The safety filter", "./fwds-env python benchmarks/bench_safety.py"),
     "live": ("Served live to Foxglove", "./fwds-env python benchmarks/bench_live.py"),
+    "sweep": ("Sweeps", "./fwds-env python benchmarks/bench_sweep.py"),
 }
 """Each section's name, title and the command that writes it, in the page's order."""
 

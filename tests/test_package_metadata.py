@@ -20,7 +20,8 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "yaml": "pyth
                "markupsafe": "python3-markupsafe", "mcap": "python3-mcap",
                "rosbags": "python3-rosbags", "rclpy": "rclpy",
                "scipy": "python3-scipy", "daqp": "python3-daqp-pip",
-               "shapely": "python3-shapely", "foxglove": "python3-foxglove-sdk-pip"}
+               "shapely": "python3-shapely", "foxglove": "python3-foxglove-sdk-pip",
+               "pyarrow": "python3-pyarrow"}
 """The package.xml key of each third-party module a package may import (rosdep's names)."""
 
 DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
@@ -30,7 +31,7 @@ DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
                  "jsonschema": "jsonschema", "mcap_ros2": "mcap-ros2-support",
                  "pytest": "pytest", "hypothesis": "hypothesis", "grimp": "grimp",
                  "foxglove": "foxglove-sdk", "websockets": "websockets",
-                 "playwright": "playwright"}
+                 "playwright": "playwright", "pyarrow": "pyarrow"}
 """The PyPI distribution of each third-party module the code or the tests import."""
 
 INTERFACE = re.compile(r"^(?:[a-z_]+_msgs|[a-z_]+_interfaces)$")

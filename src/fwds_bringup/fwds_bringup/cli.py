@@ -22,6 +22,7 @@ from fwds_bringup.verbs import (
     run,
     scenario,
     sim,
+    sweep,
     view,
 )
 from fwds_bringup.verbs.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
@@ -43,7 +44,7 @@ class Verb(Protocol):
 VERBS: dict[str, Verb] = {
     "sim": sim, "run": run, "base-station": base_station, "report": report, "info": info,
     "recontrol": recontrol, "replay": replay, "view": view, "param": param,
-    "reproduce": reproduce, "scenario": scenario, "daemon": daemon,
+    "reproduce": reproduce, "scenario": scenario, "sweep": sweep, "daemon": daemon,
 }
 """The verbs, in the order ``fwds --help`` lists them."""
 

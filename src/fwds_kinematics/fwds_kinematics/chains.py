@@ -124,10 +124,12 @@ def source_table(sources: Sequence[int], changes: Sequence[Sequence[tuple[int, i
 
 
 def order_table(table: IntArray) -> IntArray:
-    """:func:`answer_order` of every row of a :func:`source_table`."""
-    orders: dict[tuple[int, ...], tuple[int, ...]] = {}
-    rows = [orders.setdefault(tuple(row), answer_order(tuple(row))) for row in table.tolist()]
-    return np.asarray(rows, dtype=np.int64).reshape(table.shape)
+    """:func:`answer_order` of every row of a :func:`source_table`, each distinct row's once
+    (a run has a handful: one per follows change)."""
+    distinct, where = np.unique(table, axis=0, return_inverse=True)
+    orders = np.asarray([answer_order(tuple(int(v) for v in row)) for row in distinct],
+                        dtype=np.int64).reshape(distinct.shape)
+    return orders[np.asarray(where).reshape(-1)]
 
 
 def broadcast_motion(robot: RobotParams, posture: Posture, command: DriveInput) -> LeaderMotion:

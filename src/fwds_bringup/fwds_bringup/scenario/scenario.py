@@ -162,10 +162,15 @@ def load_scenario(path: Path) -> Scenario:
     return parse_scenario(text, source, default_name=path.stem)
 
 
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""PyYAML's safe loader, libyaml's where PyYAML has it (several times faster: a sweep reads a
+scenario per case)."""
+
+
 def parse_scenario(text: str, source: str, default_name: str = "scenario") -> Scenario:
     """Validate scenario YAML ``text``; ``source`` names it in errors."""
     try:
-        document = yaml.safe_load(text)
+        document = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as error:
         raise ConfigError(source, "(document)", "valid YAML", str(error)) from error
     if inline_maps(document, source):  # the text records what ran, maps and all

@@ -1,0 +1,191 @@
+"""Running a sweep (``fwds sweep``): its cases in chunks, in this process or in ``workers``
+local processes, each chunk a Parquet file of its rows under ``DIR/chunks/`` once it is done,
+and ``DIR/results.parquet`` (every row, by case) at the end.
+
+A chunk is written whole or not at all (to a temporary name, then renamed), so an interrupted
+sweep keeps every finished chunk and ``resume`` runs only the others: the same rows as an
+uninterrupted sweep. ``DIR/sweep.yaml`` holds the spec as run, the package versions and the
+seed; a resume refuses a directory whose spec is another. The compiled engine's kernels are
+compiled (or loaded from numba's cache) once, before any worker starts: concurrent first
+compiles in several processes are a known numba failure.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import multiprocessing
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from fwds_bringup.sweep.rows import OUTCOMES, outcome
+from fwds_bringup.sweep.spec import Case, SweepSpec, spec_document
+from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, run
+from fwds_kinematics.errors import ConfigError
+
+RESULTS, CHUNKS, SPEC_FILE = "results.parquet", "chunks", "sweep.yaml"
+PACKAGES = ("numpy", "numba", "pyarrow", "rosbags")
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """Where and how: ``out``, ``workers`` processes (1: this one), ``resume`` a sweep
+    there, the batch ``engine``."""
+
+    out: Path
+    workers: int = 1
+    resume: bool = False
+    engine: Engine = DEFAULT_ENGINE
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a sweep left: the Parquet file, its rows, those that failed, those run now."""
+
+    results: Path
+    rows: int
+    failed: int
+    ran: int
+
+
+def run_case(spec: SweepSpec, case: Case, engine: Engine) -> dict[str, Any]:
+    """``case``'s row (its error in the row if it cannot run)."""
+    row: dict[str, Any] = {"case": case.index, "controller": case.controller,
+                           **dict(case.values)}
+    try:
+        scenario = spec.scenario(case)
+        result = run(engine, scenario.formation, scenario.initial, scenario.timing, None,
+                     scenario.links)
+        row.update(outcome(result, [f.robot for f in scenario.formation.followers],
+                           scenario.convergence_threshold))
+        row["error"] = None
+    except Exception as error:  # a case that fails is a row with its error, not a lost study
+        row.update({key: None for key in OUTCOMES})
+        row["error"] = f"{type(error).__name__}: {error}"
+    return row
+
+
+def _chunk_rows(spec: SweepSpec, cases: Sequence[Case], engine: Engine
+                ) -> list[dict[str, Any]]:
+    return [run_case(spec, case, engine) for case in cases]
+
+
+def _schema(spec: SweepSpec) -> Any:
+    import pyarrow as pa
+
+    sample = spec.cases()[0] if spec.cases() else None
+    axis_types = []
+    for path in spec.paths:
+        value = dict(sample.values)[path] if sample is not None else 0.0
+        axis_types.append(pa.string() if isinstance(value, str) else pa.float64())
+    return pa.schema([
+        ("case", pa.int64()), ("controller", pa.string()),
+        *zip(spec.paths, axis_types, strict=True),
+        ("converged", pa.bool_()), ("convergence_time_s", pa.float64()),
+        ("rms_position_error_m", pa.float64()), ("final_position_error_m", pa.float64()),
+        ("max_abs_nu", pa.float64()), ("max_abs_omega", pa.float64()),
+        ("saturation_time_s", pa.float64()), ("blown_up", pa.bool_()),
+        ("diverged", pa.bool_()), ("jam_events", pa.int64()), ("error", pa.string())])
+
+
+def _write_chunk(path: Path, rows: list[dict[str, Any]], schema: Any) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = {name: [_typed(row[name], schema.field(name).type) for row in rows]
+               for name in schema.names}
+    partial = path.with_suffix(".partial")
+    pq.write_table(pa.table(columns, schema=schema), partial)
+    partial.replace(path)
+
+
+def _typed(value: Any, kind: Any) -> Any:
+    import pyarrow as pa
+
+    if value is None:
+        return None
+    if pa.types.is_floating(kind):
+        return float(value)
+    if pa.types.is_integer(kind):
+        return int(value)
+    return value
+
+
+def _record(options: SweepOptions, spec: SweepSpec) -> None:
+    """``sweep.yaml``: the spec as run and the versions; a resume checks it is the same."""
+    document = {"spec": spec_document(spec), "cases": len(spec.cases()),
+                "versions": {name: importlib.metadata.version(name) for name in PACKAGES}}
+    path = options.out / SPEC_FILE
+    if options.resume and path.exists():
+        before = yaml.safe_load(path.read_text(encoding="utf-8"))
+        if before.get("spec") != document["spec"]:
+            raise ConfigError(str(path), "spec", "the spec the sweep there was run with "
+                              "(resume only the same sweep)", spec.source)
+    path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+
+
+def sweep(spec: SweepSpec, options: SweepOptions,
+          progress: Callable[[int, int, float], None] | None = None) -> SweepResult:
+    """Run ``spec``'s cases (see the module); ``progress(done, total, seconds)`` after each
+    chunk."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = options.out
+    if out.exists() and not options.resume and any(out.iterdir()):
+        raise ConfigError(str(out), "--out", "an empty or new directory (or --resume)",
+                          sorted(p.name for p in out.iterdir())[:5])
+    (out / CHUNKS).mkdir(parents=True, exist_ok=True)
+    _record(options, spec)
+    cases = spec.cases()
+    chunks = [cases[i:i + spec.chunk] for i in range(0, len(cases), spec.chunk)]
+    paths = [out / CHUNKS / f"chunk-{n:05d}.parquet" for n in range(len(chunks))]
+    todo = [n for n, path in enumerate(paths) if not (options.resume and path.exists())]
+    schema = _schema(spec)
+    done = sum(len(chunks[n]) for n in range(len(chunks)) if n not in todo)
+    begin = time.perf_counter()
+    ran = 0
+    if todo:
+        run_case(spec, cases[0], options.engine)  # compiled once, before any worker
+    if options.workers > 1 and len(todo) > 1:
+        with multiprocessing.get_context("fork").Pool(options.workers) as pool:
+            pending = [(n, pool.apply_async(_chunk_rows, (spec, chunks[n], options.engine)))
+                       for n in todo]
+            for n, answer in pending:
+                _write_chunk(paths[n], answer.get(), schema)
+                done, ran = done + len(chunks[n]), ran + len(chunks[n])
+                if progress is not None:
+                    progress(done, len(cases), time.perf_counter() - begin)
+    else:
+        for n in todo:
+            _write_chunk(paths[n], _chunk_rows(spec, chunks[n], options.engine), schema)
+            done, ran = done + len(chunks[n]), ran + len(chunks[n])
+            if progress is not None:
+                progress(done, len(cases), time.perf_counter() - begin)
+    table = pa.concat_tables([pq.read_table(path) for path in paths]) if paths else \
+        schema.empty_table()
+    results = out / RESULTS
+    pq.write_table(table.sort_by("case"), results)
+    failed = table.num_rows - table.column("error").null_count
+    return SweepResult(results, table.num_rows, failed, ran)
+
+
+def progress_printer(stream: Any = sys.stderr) -> Callable[[int, int, float], None]:
+    """Progress as ``done / total cases, rate, ETA``: redrawn in place on a terminal, a line
+    per chunk otherwise."""
+    terminal = stream.isatty()
+
+    def show(done: int, total: int, seconds: float) -> None:
+        rate = done / seconds if seconds > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else 0.0
+        line = f"fwds sweep: {done}/{total} cases, {rate:.0f} cases/s, ETA {eta:.0f} s"
+        stream.write(("\r" + line + ("\n" if done == total else "")) if terminal
+                     else line + "\n")
+        stream.flush()
+
+    return show
