@@ -1,10 +1,12 @@
-"""How fast ``fwds sweep`` runs cases, in this process and in 2 workers, against the batch
-engine's own rate on one case, all measured in this one invocation.
+"""How fast ``fwds sweep`` runs cases, in this process, in 2 workers and on a 2-process Dask
+LocalCluster, against the batch engine's own rate on one case, all measured in this one
+invocation.
 
 A sweep of the default scenario (40 s at dt 0.01: 4,000 steps of 3 robots) over follower1's
-starting x and heading on the four laws, run whole (spec, cases, rows, Parquet) in-process and
-with ``--workers 2``; cases/s, robot-steps/s, and the time the issue's 10,000-case sweep would
-take at that rate; beside one case's batch run alone (the compiled engine), its robot-steps/s.
+starting x and heading on the four laws, run whole (spec, cases, rows, Parquet) in-process,
+with ``--workers 2`` and with ``--dask local:2`` (the cluster's start counted): cases/s,
+robot-steps/s, and the time a 10,000-case sweep would take at that rate; beside one case's
+batch run alone (the compiled engine), its robot-steps/s.
 
 Writes the "sweep" section of docs/performance.md (``--no-publish``: prints it instead).
 
@@ -62,11 +64,14 @@ def main() -> None:
         alone.append(time.perf_counter() - begin)
     rows = [["one case, batch engine alone", "-", f"{1 / statistics.median(alone):.0f}",
              f"{robot_steps / statistics.median(alone) / 1e6:.2f}", "-"]]
-    for workers in (1, 2):
+    for name, options in (("fwds sweep, 1 process", SweepOptions(folder / "one")),
+                          ("fwds sweep, --workers 2", SweepOptions(folder / "two", workers=2)),
+                          ("fwds sweep, --dask local:2",
+                           SweepOptions(folder / "dask", dask="local:2"))):
         begin = time.perf_counter()
-        sweep(spec, SweepOptions(folder / f"workers{workers}", workers=workers))
+        sweep(spec, options)
         seconds = time.perf_counter() - begin
-        rows.append([f"fwds sweep, {workers} process{'es' if workers > 1 else ''}",
+        rows.append([name,
                      f"{cases}", f"{cases / seconds:.0f}",
                      f"{cases * robot_steps / seconds / 1e6:.2f}",
                      f"{STUDY * seconds / cases:.0f}"])
@@ -75,8 +80,8 @@ def main() -> None:
         f"The default scenario (40 s at dt 0.01, leader and 2 followers: {robot_steps:,} "
         "robot-steps a case) over follower1's starting x (5) and heading (Latin hypercube) on "
         f"the four laws, {cases} cases in chunks of 100; a sweep's time is the whole run "
-        "(cases, rows, Parquet) after its first compile. The last column is the time a "
-        f"{STUDY:,}-case sweep takes at that rate.",
+        "(cases, rows, Parquet, and the LocalCluster's start) after its first compile. The "
+        f"last column is the time a {STUDY:,}-case sweep takes at that rate.",
     ])
     if args.no_publish:
         print(body)

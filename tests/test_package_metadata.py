@@ -21,7 +21,7 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "yaml": "pyth
                "rosbags": "python3-rosbags", "rclpy": "rclpy",
                "scipy": "python3-scipy", "daqp": "python3-daqp-pip",
                "shapely": "python3-shapely", "foxglove": "python3-foxglove-sdk-pip",
-               "pyarrow": "python3-pyarrow"}
+               "pyarrow": "python3-pyarrow", "dask": "python3-dask"}
 """The package.xml key of each third-party module a package may import (rosdep's names)."""
 
 DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
@@ -31,7 +31,7 @@ DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
                  "jsonschema": "jsonschema", "mcap_ros2": "mcap-ros2-support",
                  "pytest": "pytest", "hypothesis": "hypothesis", "grimp": "grimp",
                  "foxglove": "foxglove-sdk", "websockets": "websockets",
-                 "playwright": "playwright", "pyarrow": "pyarrow"}
+                 "playwright": "playwright", "pyarrow": "pyarrow", "dask": "dask"}
 """The PyPI distribution of each third-party module the code or the tests import."""
 
 INTERFACE = re.compile(r"^(?:[a-z_]+_msgs|[a-z_]+_interfaces)$")

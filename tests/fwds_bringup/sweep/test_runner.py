@@ -127,3 +127,18 @@ def test_a_conventional_cars_jams_are_counted_as_fwds_sim_counts_them(tmp_path: 
     main(["sim", str(scenario), "--out", str(tmp_path / "sim"), "--no-figures"])
     followers = json.loads((tmp_path / "sim" / "metrics.json").read_text())["followers"]
     assert row["jam_events"] == sum(f["jam_events"] for f in followers.values()) > 0
+
+
+def test_a_local_dask_cluster_of_two_workers_gives_the_rows_of_one_process(
+        swept: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
+    folder, rows = swept
+    assert main(["sweep", str(folder / "spec.yaml"), "--out", str(tmp_path / "dask"),
+                 "--dask", "local:2"]) == EXIT_OK
+    assert _rows(tmp_path / "dask" / RESULTS) == rows
+
+
+def test_a_bad_dask_address_is_refused_naming_it(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sweep", str(_spec(tmp_path)), "--out", str(tmp_path / "out"),
+                 "--dask", "local:none"]) == EXIT_BAD_INPUT
+    assert "--dask" in capsys.readouterr().err

@@ -1,5 +1,6 @@
 """Running a sweep (``fwds sweep``): its cases in chunks, in this process or in ``workers``
-local processes, each chunk a Parquet file of its rows under ``DIR/chunks/`` once it is done,
+local processes, or on Dask (a scheduler's address, or a LocalCluster of N processes), each
+chunk a Parquet file of its rows under ``DIR/chunks/`` once it is done,
 and ``DIR/results.parquet`` (every row, by case) at the end.
 
 A chunk is written whole or not at all (to a temporary name, then renamed), so an interrupted
@@ -16,7 +17,7 @@ import importlib.metadata
 import multiprocessing
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,15 +33,27 @@ RESULTS, CHUNKS, SPEC_FILE = "results.parquet", "chunks", "sweep.yaml"
 PACKAGES = ("numpy", "numba", "pyarrow", "rosbags")
 
 
+LOCAL = "local:"
+"""``--dask local:N``: a Dask LocalCluster of N worker processes on this machine's loopback."""
+
+
 @dataclass(frozen=True)
 class SweepOptions:
     """Where and how: ``out``, ``workers`` processes (1: this one), ``resume`` a sweep
-    there, the batch ``engine``."""
+    there, the batch ``engine``; ``dask``: a Dask scheduler's address, or ``local:N``."""
 
     out: Path
     workers: int = 1
     resume: bool = False
     engine: Engine = DEFAULT_ENGINE
+    dask: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.dask is not None and self.dask.startswith(LOCAL):
+            count = self.dask.removeprefix(LOCAL)
+            if not (count.isdigit() and int(count) >= 1):
+                raise ConfigError("--dask", "--dask", "local:N (N >= 1 workers) or a "
+                                  "scheduler's address (tcp://HOST:PORT)", self.dask)
 
 
 @dataclass(frozen=True)
@@ -152,27 +165,60 @@ def sweep(spec: SweepSpec, options: SweepOptions,
     ran = 0
     if todo:
         run_case(spec, cases[0], options.engine)  # compiled once, before any worker
-    if options.workers > 1 and len(todo) > 1:
-        with multiprocessing.get_context("fork").Pool(options.workers) as pool:
-            pending = [(n, pool.apply_async(_chunk_rows, (spec, chunks[n], options.engine)))
-                       for n in todo]
-            for n, answer in pending:
-                _write_chunk(paths[n], answer.get(), schema)
-                done, ran = done + len(chunks[n]), ran + len(chunks[n])
-                if progress is not None:
-                    progress(done, len(cases), time.perf_counter() - begin)
-    else:
-        for n in todo:
-            _write_chunk(paths[n], _chunk_rows(spec, chunks[n], options.engine), schema)
-            done, ran = done + len(chunks[n]), ran + len(chunks[n])
-            if progress is not None:
-                progress(done, len(cases), time.perf_counter() - begin)
+    for n, rows in _executed(spec, chunks, todo, options):
+        _write_chunk(paths[n], rows, schema)
+        done, ran = done + len(chunks[n]), ran + len(chunks[n])
+        if progress is not None:
+            progress(done, len(cases), time.perf_counter() - begin)
     table = pa.concat_tables([pq.read_table(path) for path in paths]) if paths else \
         schema.empty_table()
     results = out / RESULTS
     pq.write_table(table.sort_by("case"), results)
     failed = table.num_rows - table.column("error").null_count
     return SweepResult(results, table.num_rows, failed, ran)
+
+
+def _executed(spec: SweepSpec, chunks: Sequence[Sequence[Case]], todo: Sequence[int],
+              options: SweepOptions) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+    """Each chunk of ``todo`` with its rows, as they are done: on Dask, in worker processes,
+    or here."""
+    if options.dask is not None:
+        yield from _on_dask(spec, chunks, todo, options)
+    elif options.workers > 1 and len(todo) > 1:
+        with multiprocessing.get_context("fork").Pool(options.workers) as pool:
+            pending = [(n, pool.apply_async(_chunk_rows, (spec, chunks[n], options.engine)))
+                       for n in todo]
+            for n, answer in pending:
+                yield n, answer.get()
+    else:
+        for n in todo:
+            yield n, _chunk_rows(spec, chunks[n], options.engine)
+
+
+def _on_dask(spec: SweepSpec, chunks: Sequence[Sequence[Case]], todo: Sequence[int],
+             options: SweepOptions) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+    """The chunks as Dask tasks (a chunk a task: one costs 0.2-1 ms to schedule), on the
+    scheduler at ``options.dask`` or a LocalCluster bound to loopback, without a dashboard."""
+    import dask.distributed
+
+    # dask.distributed's functions carry no annotations mypy can check a call against.
+    distributed: Any = dask.distributed
+    assert options.dask is not None
+    cluster = None
+    if options.dask.startswith(LOCAL):
+        cluster = distributed.LocalCluster(n_workers=int(options.dask.removeprefix(LOCAL)),
+                               threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+    client = distributed.Client(cluster if cluster is not None else options.dask)
+    try:
+        futures = {client.submit(_chunk_rows, spec, chunks[n], options.engine, pure=False): n
+                   for n in todo}
+        for future in distributed.as_completed(futures):
+            yield futures[future], future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def progress_printer(stream: Any = sys.stderr) -> Callable[[int, int, float], None]:

@@ -5,7 +5,8 @@ DIR`` draws them again from the Parquet alone.
 The spec names a base scenario, its axes (any field by its dotted path: a grid, a list, or
 seeded uniform or Latin-hypercube samples) and the controllers to compare
 (:mod:`fwds_bringup.sweep.spec`); each case runs on the batch engine, in chunks, in this
-process or ``--workers N`` (:mod:`fwds_bringup.sweep.runner`), and its row gives its axis
+process, ``--workers N`` or on Dask (``--dask ADDRESS``, or ``--dask local:N`` for a
+LocalCluster; :mod:`fwds_bringup.sweep.runner`), and its row gives its axis
 values, controller, convergence, errors, peak commands, saturation, blow-up, divergence and
 jams worst over its followers, or the error that stopped it (:mod:`fwds_bringup.sweep.rows`).
 Progress goes to stderr (redrawn on a terminal). Ctrl-C keeps every finished chunk and
@@ -44,6 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, help="output directory (needed to run a spec)")
     parser.add_argument("--workers", type=_workers, default=1, metavar="N",
                         help="local worker processes (default: 1, this one)")
+    parser.add_argument("--dask", metavar="ADDRESS|local:N",
+                        help="run the chunks on the Dask scheduler at ADDRESS "
+                             "(tcp://HOST:PORT), or on a LocalCluster of N processes")
     parser.add_argument("--resume", action="store_true",
                         help="run only the chunks a sweep in --out has not finished")
     parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
@@ -69,8 +73,8 @@ def main(args: argparse.Namespace) -> int:
                           args.folder or None)
     spec = load_spec(Path(args.spec))
     begin = time.perf_counter()
-    result = sweep(spec, SweepOptions(args.out, args.workers, args.resume, Engine(args.engine)),
-                   progress_printer())
+    options = SweepOptions(args.out, args.workers, args.resume, Engine(args.engine), args.dask)
+    result = sweep(spec, options, progress_printer())
     print(f"fwds sweep: {result.rows} cases ({result.failed} failed; {result.ran} run now) in "
           f"{time.perf_counter() - begin:.1f} s: {result.results}", flush=True)
     drawn = draw(args.out)
