@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -183,10 +183,7 @@ def main() -> None:
         print(f"numba first run in a fresh process (import, scalar + vectorised, 1 s): "
               f"{cold:.1f} s with an empty cache (compiles), {warm:.1f} s with it on disk")
     markdown = body(rows, first_run, args, timing.dt)
-    if args.no_publish:
-        print(f"\n{markdown}")
-    else:
-        publish("batch", markdown)
+    publish_or_print("batch", markdown, args.no_publish)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 ROOT = Path(__file__).resolve().parents[1]
 FWDS = str(ROOT / "fwds")
@@ -102,10 +102,7 @@ def main() -> int:
             subprocess.run([FWDS, "daemon", "stop"], env=warm, check=False, timeout=60,
                            stdout=subprocess.DEVNULL)
     markdown = body(rows, args.repeats)
-    if args.no_publish:
-        print(f"\n{markdown}")
-    else:
-        publish("daemon", markdown)
+    publish_or_print("daemon", markdown, args.no_publish)
     return 0
 
 

@@ -32,7 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 from process_cpu import RECORDER, measured, per_step
 from protocol_floor import floor_rate, spin_until
 from rclpy import init
@@ -290,10 +290,7 @@ def main() -> None:
           f"{latency['samples']} commands, {latency['missed_deadlines']} later than "
           f"{latency['deadline_ms']:.0f} ms")
     markdown = body(rates, trips, latency, _print_cpu(cpu, args.steps), args)
-    if args.no_publish:
-        print(f"\n{markdown}")
-    else:
-        publish("dds", markdown)
+    publish_or_print("dds", markdown, args.no_publish)
 
 
 if __name__ == "__main__":

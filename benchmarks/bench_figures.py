@@ -24,7 +24,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 from fwds_bringup.analysis import figures
 from fwds_bringup.analysis.pipeline import write_all
@@ -151,10 +151,7 @@ def main() -> None:
     rows += [["`fwds report D/bag --no-figures`", f"{bare:.3f} s", "", ""],
              ["`fwds report D/bag`", f"{drawn:.3f} s", "", f"{drawn / bare:.2f}x"]]
     markdown = body(rows, args)
-    if args.no_publish:
-        print(f"\n{markdown}")
-    else:
-        publish("figures", markdown)
+    publish_or_print("figures", markdown, args.no_publish)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 import yaml
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 from fwds_bringup.scenario.shipped import resolve
 
@@ -118,10 +118,7 @@ def main() -> int:
             cells = [f"{m:.1f} ({lo:.1f}-{hi:.1f})" for m, lo, hi in medians.values()]
             print(f"| {robots} | {nodes} | {cells[0]} | {cells[1]} |", flush=True)
     text = body(results, args.repeats)
-    if args.no_publish:
-        print(f"\n{text}")
-    else:
-        publish("hosts", text)
+    publish_or_print("hosts", text, args.no_publish)
     return 0
 
 

@@ -29,7 +29,7 @@ from typing import Any
 from unittest import mock
 
 import numpy as np
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from fwds_bringup.analysis import run_data
@@ -254,10 +254,7 @@ def main() -> None:
         if not args.no_cli:
             rows += _cli(args.repeat, folder)
     markdown = body(rows, (len(result.time), total, fixed, read), args)
-    if args.no_publish:
-        print(f"\n{markdown}")
-    else:
-        publish("io", markdown)
+    publish_or_print("io", markdown, args.no_publish)
 
 
 if __name__ == "__main__":

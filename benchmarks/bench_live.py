@@ -29,7 +29,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from bench_dds import scenario
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 from fwds_bringup.dds.orchestrator import RunResult, Status, run
 from fwds_bringup.launch.layout import Layout
@@ -170,11 +170,7 @@ def main() -> None:
         "its own. Lockstep with --live over without, pair by pair: a ratio of "
         f"{ratio:.3f}.",
     ])
-    if args.no_publish:
-        print(body)
-    else:
-        publish("live", body)
-        print(body)
+    publish_or_print("live", body, args.no_publish)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -101,10 +101,7 @@ def main() -> None:
         f"The shipped `crossing` ({scenario.timing.steps} steps, two followers) on numpy: "
         f"{runs[0]:.2f} s without the filter, {runs[1]:.2f} s with it "
         f"(a ratio of {runs[1] / runs[0]:.2f})."])
-    if args.no_publish:
-        print(body)
-    else:
-        publish("safety", body)
+    publish_or_print("safety", body, args.no_publish)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 import yaml
-from performance_page import publish, table
+from performance_page import publish_or_print, table
 
 from fwds_bringup.scenario.scenario import load_scenario
 from fwds_bringup.scenario.shipped import resolve
@@ -83,11 +83,7 @@ def main() -> None:
         "(cases, rows, Parquet, and the LocalCluster's start) after its first compile. The "
         f"last column is the time a {STUDY:,}-case sweep takes at that rate.",
     ])
-    if args.no_publish:
-        print(body)
-    else:
-        publish("sweep", body)
-        print(body)
+    publish_or_print("sweep", body, args.no_publish)
 
 
 if __name__ == "__main__":

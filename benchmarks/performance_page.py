@@ -103,6 +103,15 @@ def publish(name: str, body: str) -> None:
     print(f"wrote the {SECTIONS[name][0]!r} section of {PAGE}")
 
 
+def publish_or_print(name: str, body: str, no_publish: bool) -> None:
+    """Section ``name``'s ``body`` onto the page (:func:`publish`), or printed instead
+    (``--no-publish``)."""
+    if no_publish:
+        print(f"\n{body}")
+    else:
+        publish(name, body)
+
+
 def table(header: list[str], rows: list[list[str]]) -> str:
     """A markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

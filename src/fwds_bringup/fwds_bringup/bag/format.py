@@ -6,6 +6,7 @@ payloads.
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable
 from functools import cache
@@ -32,6 +33,14 @@ from fwds_sim.wire.time import NS_PER_S
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 """The message types of ROS 2 Jazzy, for (de)serializing and for connections' definitions."""
+
+@functools.cache
+def definition(msgtype: str) -> tuple[str, str]:
+    """``msgtype``'s ROS 2 message definition (``ros2msg``: its fields, then each nested
+    type's) and type hash (RIHS01), as a bag and a live server give them; made once a type."""
+    text, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+    return text, TYPESTORE.hash_rihs01(msgtype)
+
 
 DECODE_ERRORS = (SerdeError, ValueError, IndexError, KeyError, struct.error, UnicodeError)
 """What rosbags' ``deserialize_cdr`` raises on a payload it cannot read (its own error

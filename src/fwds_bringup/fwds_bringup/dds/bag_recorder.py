@@ -33,7 +33,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
-from fwds_bringup.bag.format import TYPESTORE
+from fwds_bringup.bag.format import definition
 from fwds_bringup.bag.keys import PUBLISHERS_KEY
 from fwds_bringup.dds.session import message_class
 from fwds_bringup.launch.graph import RECORDER, Topic
@@ -203,9 +203,8 @@ class BagRecorder:
         self._log_time = log_time
         self._on_message = on_message
         self._connections: dict[str, Connection] = {}
-        self._definitions: dict[str, tuple[str, str]] = {}
-        for topic in topics:
-            self._definition(topic.msgtype)
+        for topic in topics:  # made up front: at a first message it would hold the rest back
+            definition(topic.msgtype)
         self._closed = False
         self._flush = Every(FLUSH_PERIOD)
         self._context = Context()
@@ -321,22 +320,13 @@ class BagRecorder:
             # Asked once per topic, once its publishers are matched (or at its first message).
             offered = [offered_qos(info.qos_profile)
                        for info in self.node.get_publishers_info_by_topic(topic.name)]
-            msgdef, digest = self._definition(topic.msgtype)
+            msgdef, digest = definition(topic.msgtype)
             connection = self._writer.add_connection(topic.name, topic.msgtype, msgdef=msgdef,
                                                      rihs01=digest,
                                                      offered_qos_profiles=offered)
             self._connections[topic.name] = connection
             self._pending.pop(topic.name, None)
         return connection
-
-    def _definition(self, msgtype: str) -> tuple[str, str]:
-        """``msgtype``'s message definition and type hash (RIHS01), as the bag records them."""
-        definition = self._definitions.get(msgtype)
-        if definition is None:
-            msgdef, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
-            definition = (msgdef, TYPESTORE.hash_rihs01(msgtype))
-            self._definitions[msgtype] = definition
-        return definition
 
     def _subscribe(self, topic: Topic, trusted: tuple[str, ...] | None
                    ) -> Subscription | GuardedSubscription:

@@ -95,18 +95,19 @@ class NodeParameters:
         answer = self._answer(node, self._clients[node].list_parameters())
         return [] if answer is None else sorted(answer.result.names)
 
-    def _values(self, node: str, names: list[str]) -> dict[str, Any]:
+    def _fetched(self, node: str, names: list[str]) -> dict[str, Any]:
+        """``node``'s ``names`` as its service answers (``ParameterValue`` messages); none
+        without an answer."""
         answer = self._answer(node, self._clients[node].get_parameters(names))
-        if answer is None:
-            return {}
+        return {} if answer is None else dict(zip(names, answer.values, strict=True))
+
+    def _values(self, node: str, names: list[str]) -> dict[str, Any]:
         return {name: parameter_value_to_python(value)
-                for name, value in zip(names, answer.values, strict=True)
+                for name, value in self._fetched(node, names).items()
                 if value.type != ParameterType.PARAMETER_NOT_SET}
 
     def _types(self, node: str, names: list[str]) -> dict[str, int]:
-        answer = self._answer(node, self._clients[node].get_parameters(names))
-        return {} if answer is None else {
-            name: value.type for name, value in zip(names, answer.values, strict=True)}
+        return {name: value.type for name, value in self._fetched(node, names).items()}
 
     def _set(self, node: str, name: str, value: Any) -> str | None:
         try:

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from fwds_bringup.bag.format import TYPESTORE
+from fwds_bringup.bag.format import definition
 from fwds_bringup.bag.reader import Bag, BagTopic
 from fwds_bringup.live.playback import Playback, Status
 from fwds_kinematics.errors import ConfigError
@@ -239,6 +239,6 @@ def _start(foxglove: Any, name: str, host: str, port: int, context: Any, **optio
 
 def _channel(foxglove: Any, context: Any, topic: str, msgtype: str) -> Any:
     """A raw CDR channel for ``topic`` with ``msgtype``'s ROS 2 definition as the schema."""
-    definition, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
-    schema = foxglove.Schema(name=msgtype, encoding=ROS2_ENCODING, data=definition.encode())
+    text, _ = definition(msgtype)
+    schema = foxglove.Schema(name=msgtype, encoding=ROS2_ENCODING, data=text.encode())
     return foxglove.Channel(topic, message_encoding="cdr", schema=schema, context=context)

@@ -111,9 +111,7 @@ class Scenario:
         """The same scenario with ``follower`` (default: every follower) on ``controller``."""
         document = yaml.safe_load(self.text)
         if follower is None:
-            for robot in document["robots"].values():
-                robot.pop("controller", None)
-            document["controller"] = controller_document(controller)
+            every_follower_on(document, controller_document(controller))
         else:
             document["robots"][follower]["controller"] = controller_document(controller)
         return self._rewritten(document)
@@ -139,6 +137,14 @@ def default_controller(name: ControllerName) -> ControllerSpec:
     gives)."""
     law = LAWS[name]
     return ControllerSpec(name, law.gains_type(), law.default_reference)
+
+
+def every_follower_on(document: dict[str, Any], controller: dict[str, Any]) -> None:
+    """Put every follower of scenario ``document`` on ``controller`` (a ``controller:``
+    section), dropping the robots' own."""
+    for robot in document["robots"].values():
+        robot.pop("controller", None)
+    document["controller"] = controller
 
 
 def gains_of(spec: ControllerSpec) -> dict[str, float]:

@@ -88,10 +88,11 @@ def _chunk_rows(spec: SweepSpec, cases: Sequence[Case], engine: Engine
     return [run_case(spec, case, engine) for case in cases]
 
 
-def _schema(spec: SweepSpec) -> Any:
+def _schema(spec: SweepSpec, sample: Case | None) -> Any:
+    """The rows' columns; an axis is a string column if ``sample`` (a case) holds a string
+    there."""
     import pyarrow as pa
 
-    sample = spec.cases()[0] if spec.cases() else None
     axis_types = []
     for path in spec.paths:
         value = dict(sample.values)[path] if sample is not None else 0.0
@@ -129,9 +130,10 @@ def _typed(value: Any, kind: Any) -> Any:
     return value
 
 
-def _record(options: SweepOptions, spec: SweepSpec) -> None:
-    """``sweep.yaml``: the spec as run and the versions; a resume checks it is the same."""
-    document = {"spec": spec_document(spec), "cases": len(spec.cases()),
+def _record(options: SweepOptions, spec: SweepSpec, cases: int) -> None:
+    """``sweep.yaml``: the spec as run, its ``cases`` and the versions; a resume checks it is
+    the same."""
+    document = {"spec": spec_document(spec), "cases": cases,
                 "versions": {name: importlib.metadata.version(name) for name in PACKAGES}}
     path = options.out / SPEC_FILE
     if options.resume and path.exists():
@@ -154,12 +156,12 @@ def sweep(spec: SweepSpec, options: SweepOptions,
         raise ConfigError(str(out), "--out", "an empty or new directory (or --resume)",
                           sorted(p.name for p in out.iterdir())[:5])
     (out / CHUNKS).mkdir(parents=True, exist_ok=True)
-    _record(options, spec)
     cases = spec.cases()
+    _record(options, spec, len(cases))
     chunks = [cases[i:i + spec.chunk] for i in range(0, len(cases), spec.chunk)]
     paths = [out / CHUNKS / f"chunk-{n:05d}.parquet" for n in range(len(chunks))]
     todo = [n for n, path in enumerate(paths) if not (options.resume and path.exists())]
-    schema = _schema(spec)
+    schema = _schema(spec, cases[0] if cases else None)
     done = sum(len(chunks[n]) for n in range(len(chunks)) if n not in todo)
     begin = time.perf_counter()
     ran = 0

@@ -33,7 +33,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from fwds_bringup.scenario.scenario import SAFE_LOADER, Scenario, parse_scenario
+from fwds_bringup.scenario.scenario import (
+    SAFE_LOADER,
+    Scenario,
+    every_follower_on,
+    parse_scenario,
+)
 from fwds_bringup.scenario.schema import Section
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.controllers import ControllerName
@@ -125,9 +130,7 @@ class SweepSpec:
         if self.duration is not None:
             document["timing"]["duration"] = self.duration
         if case.controller:
-            for robot in document["robots"].values():
-                robot.pop("controller", None)
-            document["controller"] = {"name": case.controller}
+            every_follower_on(document, {"name": case.controller})
         for path, value in case.values:
             _set(document, path, value)
         return document
