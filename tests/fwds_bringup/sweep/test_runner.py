@@ -6,6 +6,8 @@ its error."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +18,7 @@ import yaml
 from fwds_bringup.cli import EXIT_BAD_INPUT, EXIT_OK, main
 from fwds_bringup.sweep.runner import CHUNKS, RESULTS, SweepOptions, sweep
 from fwds_bringup.sweep.spec import load_spec
+from tests.support.dds_support import ROOT
 
 SPEC = {"scenario": "default", "controllers": ["front_point", "paper"], "duration": 12.0,
         "axes": {"robots.follower1.initial.x": {"grid": [-2.0, 1.0, 3]},
@@ -132,8 +135,11 @@ def test_a_conventional_cars_jams_are_counted_as_fwds_sim_counts_them(tmp_path: 
 def test_a_local_dask_cluster_of_two_workers_gives_the_rows_of_one_process(
         swept: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
     folder, rows = swept
-    assert main(["sweep", str(folder / "spec.yaml"), "--out", str(tmp_path / "dask"),
-                 "--dask", "local:2"]) == EXIT_OK
+    # In a process of its own: dask.distributed leaves threads running in its client's
+    # process, and later tests in this one would then not fork (engine.start).
+    subprocess.run([sys.executable, "-m", "fwds_bringup.cli", "sweep", str(folder / "spec.yaml"),
+                    "--out", str(tmp_path / "dask"), "--dask", "local:2"], check=True,
+                   timeout=300, cwd=ROOT)
     assert _rows(tmp_path / "dask" / RESULTS) == rows
 
 
