@@ -132,6 +132,35 @@ def test_a_conventional_cars_jams_are_counted_as_fwds_sim_counts_them(tmp_path: 
     assert row["jam_events"] == sum(f["jam_events"] for f in followers.values()) > 0
 
 
+def test_a_case_over_an_impaired_link_has_fwds_sims_link_numbers(tmp_path: Path) -> None:
+    spec_path = tmp_path / "lossy.yaml"
+    spec_path.write_text(yaml.safe_dump({
+        "scenario": "default", "controllers": ["front_point"], "duration": 6.0,
+        "axes": {"links.posture.loss": {"list": [0.3]}, "links.posture.delay": {"list": [0.1]},
+                 "links.prediction.kind": {"list": ["none"]}}}))
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec_path), "--out", str(out)]) == EXIT_OK
+    (row,) = _rows(out / RESULTS)
+    spec = load_spec(spec_path)
+    (case,) = spec.cases()
+    scenario = tmp_path / "case.yaml"
+    scenario.write_text(yaml.safe_dump(spec.document(case)))
+    main(["sim", str(scenario), "--out", str(tmp_path / "sim"), "--no-figures"])
+    links = [f["link"] for f in json.loads(
+        (tmp_path / "sim" / "metrics.json").read_text())["followers"].values()]
+    # Lost, not merely still on its way at the end: the last 0.1 s are in flight.
+    assert row["posture_lost"] == sum(link["lost"] for link in links) > 0
+    for key in ("stale_time_s", "rms_slot_error_m", "max_slot_error_m"):
+        assert row[key] == max(link[key] for link in links), key
+
+
+def test_a_perfect_link_leaves_the_link_columns_empty(
+        swept: tuple[Path, list[dict[str, Any]]]) -> None:
+    _, rows = swept
+    assert all(r[key] is None for r in rows for key in ("posture_lost", "stale_time_s",
+                                                         "rms_slot_error_m"))
+
+
 def test_a_local_dask_cluster_of_two_workers_gives_the_rows_of_one_process(
         swept: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
     folder, rows = swept

@@ -89,7 +89,15 @@ class NodeParameters:
         return found
 
     def _ready(self) -> list[str]:
-        return [node for node, client in self._clients.items() if client.services_are_ready()]
+        """The nodes whose parameter services are discovered, waiting up to the timeout for
+        all of them: a node that has just started may not be in this node's graph yet."""
+        deadline = time.monotonic() + self._timeout
+        while True:
+            ready = [node for node, client in self._clients.items()
+                     if client.services_are_ready()]
+            if len(ready) == len(self._clients) or time.monotonic() >= deadline:
+                return ready
+            self._executor.spin_once(timeout_sec=0.05)
 
     def _names(self, node: str) -> list[str]:
         answer = self._answer(node, self._clients[node].list_parameters())

@@ -7,8 +7,12 @@ Columns: ``case``, ``controller``, each axis by its path, then ``converged`` (ev
 follower), ``convergence_time_s`` (the latest; null unless all converged),
 ``rms_position_error_m``, ``final_position_error_m``, ``max_abs_nu``, ``max_abs_omega``,
 ``saturation_time_s`` (each the largest over the followers), ``blown_up``, ``diverged`` (any),
-``jam_events`` (all) and ``error`` (null, or why the case could not run: a row, never a lost
-study). Nothing in a row depends on when or where it ran.
+``jam_events`` (all); with an impaired posture link (null without), ``posture_lost`` (the
+leader's postures no copy of which reached a follower, all), ``stale_time_s``,
+``rms_slot_error_m`` and ``max_slot_error_m`` (the largest: metrics.json's ``link`` entry,
+the slot error measured from where the leader really was, as the controller's own position
+error is not under a link); and ``error`` (null, or why the case could not run: a row, never a
+lost study). Nothing in a row depends on when or where it ran.
 """
 
 from __future__ import annotations
@@ -25,12 +29,16 @@ from fwds_bringup.analysis.metrics import (
     rms,
 )
 from fwds_kinematics.batch import FollowerTrace, SimResult
+from fwds_kinematics.follower import FollowerSpec
+from fwds_kinematics.formation import target_point
+from fwds_kinematics.link import Link
 from fwds_kinematics.models import MODELS
-from fwds_kinematics.state import RobotParams
+from fwds_kinematics.state import Posture, RobotParams
 
 OUTCOMES = ("converged", "convergence_time_s", "rms_position_error_m",
             "final_position_error_m", "max_abs_nu", "max_abs_omega", "saturation_time_s",
-            "blown_up", "diverged", "jam_events", "error")
+            "blown_up", "diverged", "jam_events", "posture_lost", "stale_time_s",
+            "rms_slot_error_m", "max_slot_error_m", "error")
 """The columns after the case's own, in order."""
 
 
@@ -58,17 +66,42 @@ def follower_outcome(time: np.ndarray, trace: FollowerTrace, robot: RobotParams,
     }
 
 
+def link_outcome(time: np.ndarray, index: int, follower: FollowerSpec, trace: FollowerTrace,
+                 leader: Posture) -> dict[str, Any]:
+    """Follower ``index``'s link numbers (metrics.json's ``link`` entry); None each without
+    an impaired posture link."""
+    link = trace.link
+    if link is None:
+        return {"posture_lost": None, "stale_time_s": None, "rms_slot_error_m": None,
+                "max_slot_error_m": None}
+    x, y = target_point(leader, follower.slot)
+    slot_error = np.asarray(np.hypot(trace.car.posture.x - x, trace.car.posture.y - y))
+    # The leader broadcasts at every sample; the link's draws replayed tell the messages it
+    # dropped from those still on their way at the end (follower i's posture link: stream i).
+    replay = Link(link.spec, index)
+    return {"posture_lost": sum(not replay.send(t).deliveries for t in time.tolist()),
+            "stale_time_s": held_time(time, link.stale),
+            "rms_slot_error_m": rms(slot_error), "max_slot_error_m": max_abs(slot_error)}
+
+
+def _total(values: list[Any]) -> int | None:
+    known = [v for v in values if v is not None]
+    return sum(known) if known else None
+
+
 def _largest(values: list[Any]) -> float | None:
     known = [v for v in values if v is not None]
     return max(known) if known else None
 
 
-def outcome(result: SimResult, robots: list[RobotParams], threshold: float) -> dict[str, Any]:
+def outcome(result: SimResult, followers: tuple[FollowerSpec, ...], threshold: float
+            ) -> dict[str, Any]:
     """The case's numbers, worst over its followers (see the module)."""
     # Times as a bag holds them (whole ns), so a row's times are metrics.json's to the bit.
     time = np.round(result.time * 1e9) / 1e9
-    each = [follower_outcome(time, trace, robot, threshold)
-            for trace, robot in zip(result.followers, robots, strict=True)]
+    each = [{**follower_outcome(time, trace, spec.robot, threshold),
+             **link_outcome(time, i, spec, trace, result.leader.posture)}
+            for i, (trace, spec) in enumerate(zip(result.followers, followers, strict=True))]
     converged = all(e["converged"] for e in each)
     return {
         "converged": converged,
@@ -80,4 +113,7 @@ def outcome(result: SimResult, robots: list[RobotParams], threshold: float) -> d
         "blown_up": any(e["blown_up"] for e in each),
         "diverged": any(e["diverged"] for e in each),
         "jam_events": sum(e["jam_events"] for e in each),
+        "posture_lost": _total([e["posture_lost"] for e in each]),
+        **{key: _largest([e[key] for e in each])
+           for key in ("stale_time_s", "rms_slot_error_m", "max_slot_error_m")},
     }

@@ -74,7 +74,7 @@ def run_case(spec: SweepSpec, case: Case, engine: Engine) -> dict[str, Any]:
         scenario = spec.scenario(case)
         result = run(engine, scenario.formation, scenario.initial, scenario.timing, None,
                      scenario.links)
-        row.update(outcome(result, [f.robot for f in scenario.formation.followers],
+        row.update(outcome(result, scenario.formation.followers,
                            scenario.convergence_threshold))
         row["error"] = None
     except Exception as error:  # a case that fails is a row with its error, not a lost study
@@ -104,7 +104,9 @@ def _schema(spec: SweepSpec, sample: Case | None) -> Any:
         ("rms_position_error_m", pa.float64()), ("final_position_error_m", pa.float64()),
         ("max_abs_nu", pa.float64()), ("max_abs_omega", pa.float64()),
         ("saturation_time_s", pa.float64()), ("blown_up", pa.bool_()),
-        ("diverged", pa.bool_()), ("jam_events", pa.int64()), ("error", pa.string())])
+        ("diverged", pa.bool_()), ("jam_events", pa.int64()), ("posture_lost", pa.int64()),
+        ("stale_time_s", pa.float64()), ("rms_slot_error_m", pa.float64()),
+        ("max_slot_error_m", pa.float64()), ("error", pa.string())])
 
 
 def _write_chunk(path: Path, rows: list[dict[str, Any]], schema: Any) -> None:
