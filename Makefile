@@ -29,7 +29,7 @@ BUILD_INPUTS := $(ROOT)/colcon.meta \
 	           $(ROOT)/src/fwds_bringup/fwds_bringup/config/*)
 
 .PHONY: setup system-packages demo test test-fast bench reproduction links-study cli-doc \
-	scenario-figures sweep-figures clean distclean
+	scenario-figures sweep-figures regions clean distclean
 
 setup: $(BUILD_STAMP) $(KERNEL_STAMP)
 
@@ -136,6 +136,12 @@ sweep-figures: setup
 	  ./fwds sweep docs/sweeps/follower_start.yaml --out "$$tmp/sweep" >/dev/null && \
 	  cp "$$tmp/sweep/map_robots_follower1_initial_x__robots_follower1_initial_theta_deg.png" \
 	    docs/figures/follower_start_region.png && rm -rf "$$tmp"
+
+# docs/regions.md, docs/regions/*.parquet and *.png: each law's region of attraction, gains and
+# links, the sweeps of docs/regions/*.yaml (some 3,200 batch runs; minutes on two cores; a
+# test checks the checked-in page is what the Parquet files make).
+regions: setup
+	cd "$(ROOT)" && ./fwds-env python benchmarks/regions_study.py --out docs
 
 # docs/cli.md from the parser and the verbs' docstrings (a test checks the checked-in page is
 # what this makes).

@@ -152,13 +152,14 @@ def test_a_case_over_an_impaired_link_has_fwds_sims_link_numbers(tmp_path: Path)
     assert row["posture_lost"] == sum(link["lost"] for link in links) > 0
     for key in ("stale_time_s", "rms_slot_error_m", "max_slot_error_m"):
         assert row[key] == max(link[key] for link in links), key
+    assert 0.0 < row["final_slot_error_m"] <= row["max_slot_error_m"]
 
 
 def test_a_perfect_link_leaves_the_link_columns_empty(
         swept: tuple[Path, list[dict[str, Any]]]) -> None:
     _, rows = swept
-    assert all(r[key] is None for r in rows for key in ("posture_lost", "stale_time_s",
-                                                         "rms_slot_error_m"))
+    assert all(r[key] is None for r in rows for key in (
+        "posture_lost", "stale_time_s", "rms_slot_error_m", "final_slot_error_m"))
 
 
 def test_a_local_dask_cluster_of_two_workers_gives_the_rows_of_one_process(

@@ -55,31 +55,47 @@ def _name(law: str) -> str:
     return law or "the scenario's laws"
 
 
+def region_panel(panel: Any, rows: Sequence[dict[str, Any]], x: str, y: str, top: float
+                 ) -> Any:
+    """On ``panel`` (a matplotlib Axes), ``rows``' convergence times over ``x`` and ``y``,
+    coloured up to ``top`` (s), a cross where a case did not converge, a dot where it could
+    not run; the colour mapping, for a colour bar."""
+    good = [r for r in rows if r["converged"]]
+    bad = [r for r in rows if r["error"] is None and not r["converged"]]
+    broken = [r for r in rows if r["error"] is not None]
+    shown = panel.scatter([r[x] for r in good], [r[y] for r in good],
+                          c=[r["convergence_time_s"] for r in good], cmap="viridis",
+                          vmin=0.0, vmax=top, s=18)
+    panel.scatter([r[x] for r in bad], [r[y] for r in bad], marker="x", color="tab:red", s=18,
+                  label="did not converge")
+    panel.scatter([r[x] for r in broken], [r[y] for r in broken], marker=".", color="0.5",
+                  s=12, label="could not run")
+    panel.grid(alpha=0.3)
+    return shown
+
+
+def latest_convergence(rows: Sequence[dict[str, Any]]) -> float:
+    """The latest convergence time (s) of ``rows`` (1 if none converged): a colour scale's
+    top."""
+    return max((r["convergence_time_s"] for r in rows if r["convergence_time_s"] is not None),
+               default=1.0)
+
+
 def region_map(rows: Sequence[dict[str, Any]], x: str, y: str, out: Path) -> Path:
     """Per controller, convergence time over the ``x``-``y`` plane (see the module)."""
     from matplotlib.figure import Figure
 
     laws = _controllers(rows)
-    times = [r["convergence_time_s"] for r in rows if r["convergence_time_s"] is not None]
-    top = max(times, default=1.0)
+    top = latest_convergence(rows)
     figure = Figure(figsize=(3.6 * len(laws) + 1.2, 3.4), layout="constrained")
     panels = figure.subplots(1, len(laws), sharex=True, sharey=True, squeeze=False)[0]
     shown = None
     for panel, law in zip(panels, laws, strict=True):
         mine = [r for r in rows if r["controller"] == law]
-        good = [r for r in mine if r["converged"]]
-        bad = [r for r in mine if r["error"] is None and not r["converged"]]
-        broken = [r for r in mine if r["error"] is not None]
-        shown = panel.scatter([r[x] for r in good], [r[y] for r in good],
-                              c=[r["convergence_time_s"] for r in good], cmap="viridis",
-                              vmin=0.0, vmax=top, s=18)
-        panel.scatter([r[x] for r in bad], [r[y] for r in bad], marker="x", color="tab:red",
-                      s=18, label="did not converge")
-        panel.scatter([r[x] for r in broken], [r[y] for r in broken], marker=".",
-                      color="0.5", s=12, label="could not run")
-        panel.set_title(f"{_name(law)}: {len(good)} of {len(mine)} converged", fontsize=9)
+        shown = region_panel(panel, mine, x, y, top)
+        converged = sum(bool(r["converged"]) for r in mine)
+        panel.set_title(f"{_name(law)}: {converged} of {len(mine)} converged", fontsize=9)
         panel.set_xlabel(x, fontsize=8)
-        panel.grid(alpha=0.3)
     panels[0].set_ylabel(y, fontsize=8)
     if any(not r["converged"] for r in rows):
         panels[-1].legend(fontsize=7, loc="best")

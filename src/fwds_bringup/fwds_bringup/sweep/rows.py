@@ -11,8 +11,9 @@ follower), ``convergence_time_s`` (the latest; null unless all converged),
 leader's postures no copy of which reached a follower, all), ``stale_time_s``,
 ``rms_slot_error_m`` and ``max_slot_error_m`` (the largest: metrics.json's ``link`` entry,
 the slot error measured from where the leader really was, as the controller's own position
-error is not under a link); and ``error`` (null, or why the case could not run: a row, never a
-lost study). Nothing in a row depends on when or where it ran.
+error is not under a link) and ``final_slot_error_m`` (its last sample); and ``error``
+(null, or why the case could not run: a row, never a lost study). Nothing in a row depends
+on when or where it ran.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from fwds_kinematics.state import Posture, RobotParams
 OUTCOMES = ("converged", "convergence_time_s", "rms_position_error_m",
             "final_position_error_m", "max_abs_nu", "max_abs_omega", "saturation_time_s",
             "blown_up", "diverged", "jam_events", "posture_lost", "stale_time_s",
-            "rms_slot_error_m", "max_slot_error_m", "error")
+            "rms_slot_error_m", "max_slot_error_m", "final_slot_error_m", "error")
 """The columns after the case's own, in order."""
 
 
@@ -73,7 +74,7 @@ def link_outcome(time: np.ndarray, index: int, follower: FollowerSpec, trace: Fo
     link = trace.link
     if link is None:
         return {"posture_lost": None, "stale_time_s": None, "rms_slot_error_m": None,
-                "max_slot_error_m": None}
+                "max_slot_error_m": None, "final_slot_error_m": None}
     x, y = target_point(leader, follower.slot)
     slot_error = np.asarray(np.hypot(trace.car.posture.x - x, trace.car.posture.y - y))
     # The leader broadcasts at every sample; the link's draws replayed tell the messages it
@@ -81,7 +82,8 @@ def link_outcome(time: np.ndarray, index: int, follower: FollowerSpec, trace: Fo
     replay = Link(link.spec, index)
     return {"posture_lost": sum(not replay.send(t).deliveries for t in time.tolist()),
             "stale_time_s": held_time(time, link.stale),
-            "rms_slot_error_m": rms(slot_error), "max_slot_error_m": max_abs(slot_error)}
+            "rms_slot_error_m": rms(slot_error), "max_slot_error_m": max_abs(slot_error),
+            "final_slot_error_m": last_finite(slot_error)}
 
 
 def _total(values: list[Any]) -> int | None:
@@ -115,5 +117,6 @@ def outcome(result: SimResult, followers: tuple[FollowerSpec, ...], threshold: f
         "jam_events": sum(e["jam_events"] for e in each),
         "posture_lost": _total([e["posture_lost"] for e in each]),
         **{key: _largest([e[key] for e in each])
-           for key in ("stale_time_s", "rms_slot_error_m", "max_slot_error_m")},
+           for key in ("stale_time_s", "rms_slot_error_m", "max_slot_error_m",
+                       "final_slot_error_m")},
     }

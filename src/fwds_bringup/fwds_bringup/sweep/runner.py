@@ -106,7 +106,8 @@ def _schema(spec: SweepSpec, sample: Case | None) -> Any:
         ("saturation_time_s", pa.float64()), ("blown_up", pa.bool_()),
         ("diverged", pa.bool_()), ("jam_events", pa.int64()), ("posture_lost", pa.int64()),
         ("stale_time_s", pa.float64()), ("rms_slot_error_m", pa.float64()),
-        ("max_slot_error_m", pa.float64()), ("error", pa.string())])
+        ("max_slot_error_m", pa.float64()), ("final_slot_error_m", pa.float64()),
+        ("error", pa.string())])
 
 
 def _write_chunk(path: Path, rows: list[dict[str, Any]], schema: Any) -> None:
