@@ -8,13 +8,14 @@ Fields may be arrays: a batch of followers (or of scenarios) steps at once.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from fwds_kinematics.angles import circular_mean, wrap
 from fwds_kinematics.arrays import BoolArray, FloatArray
-from fwds_kinematics.controllers import LAWS, ControllerName, Gains
+from fwds_kinematics.controllers import LAWS, MPC_FALLBACK, ControllerName, Gains, LawOutput
+from fwds_kinematics.controllers.mpc import MpcGains, MpcPlan, solve, targets
 from fwds_kinematics.formation import LeaderMotion, Slot, position_error
 from fwds_kinematics.frame import choose_frame, rotate
 from fwds_kinematics.integrate import saturate
@@ -65,6 +66,8 @@ class FollowerMemory:
     beta: FloatArray
     frame_switches: FloatArray
     diverged: BoolArray
+    plan: MpcPlan = field(default_factory=MpcPlan)
+    """An mpc follower's last plan and counts (:mod:`fwds_kinematics.controllers.mpc`)."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,10 @@ class FollowerReport:
     """The raw command was not finite or beyond BLOW_UP_FACTOR times its limit."""
     not_finite: BoolArray
     """The raw command was not finite (the car would refuse it)."""
+    solve_time: FloatArray = field(default_factory=lambda: np.asarray(np.nan))
+    """An mpc follower's solve's wall time (s); NaN for the closed-form laws."""
+    fell_back: BoolArray = field(default_factory=lambda: np.asarray(False))
+    """An mpc follower's plan could not be solved and :data:`MPC_FALLBACK` took the step."""
 
     @property
     def infeasible(self) -> BoolArray:
@@ -128,7 +135,12 @@ def control(
         reference = Reference(rotate(ref, beta), reference.nu, reference.omega, reference.psi_rate)
     else:
         seen = posture
-    out = law.run(spec.controller.gains, seen, reference, spec.robot.wheelbase)
+    plan, solve_time, fell_back = memory.plan, np.asarray(np.nan), np.asarray(False)
+    if law.run is None:
+        out, plan, solve_time, fell_back = _planned(spec, memory.plan, leader, posture,
+                                                    reference, dt)
+    else:
+        out = law.run(spec.controller.gains, seen, reference, spec.robot.wheelbase)
     limits = spec.robot.limits
     nu = MODELS[spec.robot.model].drive_speed(out.front_speed, posture.phi)
     not_finite = ~np.isfinite(nu) | ~np.isfinite(out.omega)
@@ -146,10 +158,33 @@ def control(
         feasibility=feasibility,
         blown_up=np.asarray(blown_up),
         not_finite=np.asarray(not_finite),
+        solve_time=solve_time,
+        fell_back=fell_back,
     )
     diverged = memory.diverged | not_finite | (report.position_error > divergence_distance)
     command = DriveInput(np.where(diverged, 0.0, limited.command.nu),
                          np.where(diverged, 0.0, limited.command.omega))
     next_memory = FollowerMemory(trailer, beta, memory.frame_switches + switched,
-                                 np.asarray(diverged))
+                                 np.asarray(diverged), plan)
     return command, next_memory, report
+
+
+def _planned(spec: FollowerSpec, plan: MpcPlan, leader: LeaderMotion, posture: Posture,
+             reference: Reference, dt: float
+             ) -> tuple[LawOutput, MpcPlan, FloatArray, BoolArray]:
+    """The planner's step (:mod:`fwds_kinematics.controllers.mpc`): its first input as the
+    front point's speed, or the fallback law's on the reference where it could not solve."""
+    if np.shape(posture.x) != ():
+        raise ValueError(f"the mpc controller runs one scenario at a time, not a batch "
+                         f"{np.shape(posture.x)}")
+    gains = spec.controller.gains
+    assert isinstance(gains, MpcGains)
+    step = solve(gains, spec.robot, posture, targets(leader, spec.slot, gains), plan, dt)
+    if step.fell_back:
+        fallback = LAWS[MPC_FALLBACK]
+        assert fallback.run is not None
+        out = fallback.run(fallback.gains_type(), posture, reference, spec.robot.wheelbase)
+    else:
+        speed = MODELS[spec.robot.model].front_speed(np.asarray(step.nu), posture.phi)
+        out = LawOutput(np.asarray(speed), np.asarray(step.omega), np.asarray(False))
+    return out, step.plan, np.asarray(step.solve_time), np.asarray(step.fell_back)

@@ -27,7 +27,7 @@ from fwds_bringup.reproduction.paper_data import TABLE1
 from fwds_bringup.reproduction.runner import DOCUMENT, FIGURE_DIR, PRINTED_LAW_BOUND_S, Reproduction
 from fwds_bringup.reproduction.runner import reproduce as regenerate
 from fwds_bringup.reproduction.text import num, render
-from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.controllers import CLOSED_FORM_LAWS, ControllerName
 from fwds_kinematics.state import ModelKind
 
 DOCS = Path(__file__).resolve().parents[3] / "docs"
@@ -157,7 +157,7 @@ def test_every_law_is_compared_on_the_simulation_and_the_experiment(
     for scenario in (SIMULATION, EXPERIMENT):
         laws = {run.scenario.formation.followers[0].controller.name
                 for run in runs_of(made[1].runs, scenario)}
-        assert laws == set(ControllerName)
+        assert laws == set(CLOSED_FORM_LAWS)
 
 
 def test_a_circle_fit_recovers_a_clockwise_circle_and_its_lap() -> None:

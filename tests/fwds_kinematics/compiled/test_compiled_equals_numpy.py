@@ -21,7 +21,12 @@ from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, si
 from fwds_kinematics.chains import FollowChange
 from fwds_kinematics.compiled.driver import simulate_compiled
 from fwds_kinematics.compiled.engine import Engine, run
-from fwds_kinematics.controllers import CascadeGains, ControllerName, FrontPointGains
+from fwds_kinematics.controllers import (
+    CLOSED_FORM_LAWS,
+    CascadeGains,
+    ControllerName,
+    FrontPointGains,
+)
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import Slot
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Profile, Straight, Turn
@@ -157,7 +162,7 @@ LAW_CASES = [
     pytest.param(name, reference, id=f"{name.value}-{reference.value}",
                  marks=[] if reference is default_controller(name).reference
                  else [pytest.mark.slow])
-    for name in ControllerName for reference in ReferenceKind]
+    for name in CLOSED_FORM_LAWS for reference in ReferenceKind]
 
 
 @pytest.mark.parametrize(("law", "reference"), LAW_CASES)

@@ -16,7 +16,7 @@ import pytest
 
 from fwds_kinematics import follower, integrate, prediction
 from fwds_kinematics.compiled.engine import NUMPY_STEPPER, Engine, Stepper, stepper
-from fwds_kinematics.controllers import ControllerName, FrontPointGains
+from fwds_kinematics.controllers import CLOSED_FORM_LAWS, ControllerName, FrontPointGains
 from fwds_kinematics.follower import ControllerSpec, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.reference import ReferenceKind, TrailerState
@@ -27,7 +27,7 @@ from tests.support.kinematics_support import WHEELBASE, follower_spec
 pytestmark = pytest.mark.engines
 
 DT = 0.01
-CASES = list(itertools.product(ControllerName, ReferenceKind, ModelKind))
+CASES = list(itertools.product(CLOSED_FORM_LAWS, ReferenceKind, ModelKind))
 
 
 def leaves(value: object, path: str = "") -> dict[str, float]:

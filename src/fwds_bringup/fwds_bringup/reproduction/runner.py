@@ -46,7 +46,7 @@ from fwds_bringup.scenario.scenario import Scenario, default_controller, load_sc
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE
 from fwds_kinematics.compiled.engine import run as simulate_on
-from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.controllers import CLOSED_FORM_LAWS, ControllerName
 
 DOCUMENT = "reproduction.md"
 """The document's file name in DOCS_DIR."""
@@ -80,7 +80,7 @@ def plan() -> tuple[RunSpec, ...]:
         stated = controller_of(load_scenario(resolve(scenario_name))).name
         runs.append(RunSpec(scenario_name, None, _bound(stated, span)))
         runs.extend(RunSpec(scenario_name, name, _bound(name, span))
-                    for name in ControllerName if name is not stated)
+                    for name in CLOSED_FORM_LAWS if name is not stated)
         if scenario_name == EXPERIMENT:
             runs.append(RunSpec(JAMMING, None, None))
     return tuple(runs)

@@ -30,7 +30,7 @@ from fwds_bringup.reproduction.facts import (
 )
 from fwds_bringup.reproduction.paper_data import STATED_SIMULATION_BEARING_DEG, Point
 from fwds_bringup.scenario.scenario import gains_of
-from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.controllers import CLOSED_FORM_LAWS, ControllerName
 from fwds_kinematics.follower import BLOW_UP_FACTOR
 from fwds_kinematics.frame import SWITCH_WINDOW
 from fwds_kinematics.leader import Circle, ConstantInputs, FigureEight, Straight
@@ -140,7 +140,7 @@ def outcome(rows: Sequence[ControllerRow]) -> Outcome:
 def _outcomes(rows: Sequence[ControllerRow]) -> dict[str, Outcome]:
     """Each law's outcome by name, and the scenario's own law's as ``as_stated``."""
     by_law = {name.value: outcome([row for row in rows if row.controller == name.value])
-              for name in ControllerName}
+              for name in CLOSED_FORM_LAWS}
     return {**by_law, "as_stated": outcome([row for row in rows if row.as_stated])}
 
 

@@ -19,7 +19,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 diverged, 2 bad input."""
 
 
-CONTROLLERS = ("paper", "backstepping", "cascade", "front_point")
+CONTROLLERS = ("paper", "backstepping", "cascade", "front_point", "mpc")
 """``ControllerName``'s values (a test keeps them equal), spelled out so that parsing arguments
 does not import fwds_kinematics and numpy."""
 RUN_MODES = ("lockstep", "realtime")

@@ -1,0 +1,127 @@
+"""The model-predictive follower (controllers/mpc.py): no command past a limit before the
+clip, the slot reached where the front-point law saturates, a plan that cannot be solved
+handed to the fallback law and counted, one scenario at a time, and CasADi loaded only for
+it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fwds_kinematics.batch import Formation, InitialState, SimResult, Timing, simulate
+from fwds_kinematics.controllers import MPC_FALLBACK, ControllerName
+from fwds_kinematics.controllers.mpc import MpcGains
+from fwds_kinematics.follower import FollowerSpec, control, start
+from fwds_kinematics.formation import Slot
+from fwds_kinematics.integrate import saturate
+from fwds_kinematics.leader import ConstantInputs, Profile
+from fwds_kinematics.state import Limits, ModelKind, Posture
+from tests.support.kinematics_support import follower_spec, formation_behind, leader_motion
+
+TIGHT = Limits(max_speed=2.0, max_steer_rate=1.0, max_steer=math.radians(60.0))
+"""Limits the front-point law runs into from the paper's start."""
+DT = 0.02
+LEADER_START = Posture.of(2.0, 1.0, math.radians(30.0), math.radians(5.74))
+FOLLOWER_START = Posture.of(1.5, 1.5, math.radians(-15.0), math.radians(45.0))
+
+
+def _follower(law: ControllerName, kind: ModelKind, **gains: float) -> FollowerSpec:
+    spec = follower_spec(law, Slot(1.9, math.radians(-45.0)), kind)
+    robot = dataclasses.replace(spec.robot, limits=TIGHT)
+    controller = spec.controller if not gains else dataclasses.replace(
+        spec.controller, gains=MpcGains(**gains))
+    return dataclasses.replace(spec, robot=robot, controller=controller)
+
+
+def _run(follower: FollowerSpec, duration: float = 8.0) -> tuple[Formation, SimResult]:
+    formation = formation_behind(Profile((ConstantInputs(1.0, 0.0),)), (follower,),
+                                 follower.robot.model)
+    initial = InitialState(LEADER_START, (FOLLOWER_START,))
+    return formation, simulate(formation, initial, Timing(DT, duration))
+
+
+@pytest.mark.parametrize("kind", list(ModelKind))
+def test_the_planner_reaches_its_slot_within_its_limits_where_front_point_saturates(
+        kind: ModelKind) -> None:
+    _, closed_form = _run(_follower(ControllerName.FRONT_POINT, kind))
+    assert np.any(closed_form.followers[0].car.saturated)
+    _, planned = _run(_follower(ControllerName.MPC, kind))
+    trace = planned.followers[0]
+    assert not np.any(trace.car.saturated)  # no command past a limit, nor the steering stop
+    command = trace.car.command
+    assert np.all(np.abs(command.nu) < TIGHT.max_speed)
+    assert np.all(np.abs(command.omega) < TIGHT.max_steer_rate)
+    assert np.all(np.abs(trace.car.posture.phi) <= TIGHT.max_steer)
+    settled = planned.time >= 5.0
+    assert float(np.max(trace.position_error[settled])) < 0.01
+    assert not np.any(trace.car.jammed)
+
+
+def test_each_command_is_its_own_clip_so_the_limits_never_act() -> None:
+    formation, result = _run(_follower(ControllerName.MPC, ModelKind.FWDS), 3.0)
+    car = result.followers[0].car
+    clipped = saturate(car.command, car.posture.phi, formation.followers[0].robot.limits, DT)
+    np.testing.assert_array_equal(clipped.command.nu, car.command.nu)
+    np.testing.assert_array_equal(clipped.command.omega, car.command.omega)
+
+
+def test_a_plan_that_cannot_be_solved_falls_back_to_the_named_law_and_is_counted() -> None:
+    planner = _follower(ControllerName.MPC, ModelKind.FWDS, max_iter=1.0)
+    fallback = _follower(MPC_FALLBACK, ModelKind.FWDS)
+    leader = leader_motion(LEADER_START, 1.0, 0.0)
+    memory, its_memory = (start(spec, leader, FOLLOWER_START) for spec in (planner, fallback))
+    for step in range(3):
+        command, memory, report = control(planner, memory, leader, FOLLOWER_START, DT)
+        expected, its_memory, _ = control(fallback, its_memory, leader, FOLLOWER_START, DT)
+        assert bool(report.fell_back) and math.isfinite(float(report.solve_time))
+        assert (memory.plan.solves, memory.plan.fallbacks) == (step + 1, step + 1)
+        assert (float(command.nu), float(command.omega)) == (float(expected.nu),
+                                                             float(expected.omega))
+
+
+def test_a_solved_step_says_it_did_not_fall_back_and_keeps_its_plan() -> None:
+    planner = _follower(ControllerName.MPC, ModelKind.FWDS)
+    leader = leader_motion(LEADER_START, 1.0, 0.0)
+    memory = start(planner, leader, FOLLOWER_START)
+    _, memory, report = control(planner, memory, leader, FOLLOWER_START, DT)
+    assert not bool(report.fell_back) and float(report.solve_time) > 0.0
+    assert memory.plan.inputs is not None
+    assert memory.plan.inputs.shape == (2, MpcGains().steps)
+    assert (memory.plan.solves, memory.plan.fallbacks) == (1, 0)
+
+
+def test_the_planner_refuses_a_batch_of_scenarios() -> None:
+    planner = _follower(ControllerName.MPC, ModelKind.FWDS)
+    leader = leader_motion(LEADER_START, 1.0, 0.0)
+    batch = Posture(np.array([1.5, 1.0]), np.array([1.5, 1.0]), np.zeros(2), np.zeros(2))
+    memory = start(planner, leader, batch)
+    with pytest.raises(ValueError, match="one scenario at a time"):
+        control(planner, memory, leader, batch, DT)
+
+
+def test_whole_numbers_of_steps_and_iterations_are_taken_from_any_number() -> None:
+    gains = MpcGains(horizon=12.4, max_iter=0.2)
+    assert (gains.steps, gains.iterations) == (12, 1)
+
+
+_IMPORTS = """
+import math, sys
+from tests.fwds_kinematics.controllers.test_mpc import _follower, _run
+from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.state import ModelKind
+_run(_follower(ControllerName.FRONT_POINT, ModelKind.FWDS), 0.1)
+before = "casadi" in sys.modules
+_run(_follower(ControllerName.MPC, ModelKind.FWDS), 0.1)
+print(before, "casadi" in sys.modules)
+"""
+
+
+def test_casadi_is_loaded_by_the_first_mpc_follower_and_never_by_the_other_laws() -> None:
+    done = subprocess.run([sys.executable, "-c", _IMPORTS], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.split() == ["False", "True"]
