@@ -216,6 +216,16 @@ class LinkTrace:
 
 
 @dataclass(frozen=True)
+class PlannerTrace:
+    """What an mpc follower's solves did at each sample: the solve's wall time (s; NaN where
+    no solve answered the sample) and the samples so far whose plan could not be solved
+    (:mod:`fwds_kinematics.controllers.mpc`)."""
+
+    solve_time: FloatArray
+    fallbacks: FloatArray
+
+
+@dataclass(frozen=True)
 class SafetyTrace:
     """What a follower's safety filter did at each sample: whether it changed the command,
     whether no command kept every barrier (the car stopped), whether the follower was in
@@ -252,6 +262,8 @@ class FollowerTrace:
     ``command`` is what it applied of what arrived)."""
     safety: SafetyTrace | None = None
     """With the safety filter on: what it did."""
+    planner: PlannerTrace | None = None
+    """On the mpc law (at any step): its solves."""
 
     @property
     def infeasible(self) -> BoolArray:
@@ -397,7 +409,9 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                     heading_error=reports[i].heading_error, guarded=reports[i].guarded,
                     blown_up=reports[i].blown_up,
                     frame_switches=np.zeros(shape) if memory_now is None
-                    else memory_now.frame_switches,
+                    else memory_now.frame_switches, solve_time=reports[i].solve_time,
+                    fallbacks=np.zeros(shape) if memory_now is None
+                    else np.full(shape, float(memory_now.plan.fallbacks)),
                     **{f"f_{f.name}": getattr(reports[i].feasibility, f.name)
                        for f in fields(Feasibility)})
             applied = sent
@@ -436,6 +450,7 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             sent_command=(DriveInput(rec.series["sent_nu"], rec.series["sent_omega"])
                           if i in command_views else None),
             safety=None if guard is None else guard.trace(rec, i),
+            planner=_planner_trace(rec),
         )
         for i, (spec, rec) in enumerate(zip(formation.followers, follow_recs, strict=True))
     )
@@ -501,6 +516,14 @@ class _Guard:
         s = rec.series
         return SafetyTrace(s["safety_active"], s["safety_infeasible"], s["safety_hold"],
                            s["safety_deadlock"], tuple(self._bindings[i]))
+
+
+def _planner_trace(recorder: _Recorder) -> PlannerTrace | None:
+    """A follower's solves, if it solved any (it ran the mpc law)."""
+    solve_time = recorder.series["solve_time"]
+    if not np.any(np.isfinite(solve_time)):
+        return None
+    return PlannerTrace(solve_time, recorder.series["fallbacks"])
 
 
 def _started(memory: FollowerMemory | None) -> FollowerMemory:

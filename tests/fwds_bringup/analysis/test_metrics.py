@@ -40,7 +40,8 @@ def _controller(error: FloatArray, *, heading: FloatArray | None = None,
         saturated=_off() if saturated is None else saturated, guarded=_off(),
         blown_up=_off() if blown_up is None else blown_up, infeasible=_off(),
         diverged=_off() if diverged is None else diverged, rejected=counts,
-        posture_age=zeros if posture_age is None else posture_age)
+        posture_age=zeros if posture_age is None else posture_age,
+        solve_time=np.full(TIME.size, np.nan), fallbacks=counts)
 
 
 def _robot(name: str, *, speed: float = 1.0, jammed: BoolArray | None = None) -> RobotSeries:
@@ -254,6 +255,19 @@ def test_write_metrics_refuses_a_nan(tmp_path: Path) -> None:
     assert not (tmp_path / "metrics.json").exists()
 
 
+def test_a_follower_on_the_planner_has_its_solve_times_and_fallbacks() -> None:
+    solve_time = np.where(TIME >= 0.0, 0.002, np.nan)
+    solve_time[::2] = 0.004
+    fallbacks = np.cumsum(TIME > TIME[-1] / 2).astype(np.int64)
+    controller = dataclasses.replace(_controller(np.exp(-TIME)), solve_time=solve_time,
+                                     fallbacks=fallbacks)
+    planner = compute_metrics(_run(controller))["followers"]["f1"]["planner"]
+    assert planner == {"solves": TIME.size, "solve_time_p50_s": pytest.approx(
+        float(np.median(solve_time))), "solve_time_p99_s": pytest.approx(0.004),
+        "solve_time_max_s": 0.004, "fallbacks": int(fallbacks[-1])}
+    assert planner["fallbacks"] > 0
+
+
 def test_write_metrics_writes_the_keys_in_the_documented_order(tmp_path: Path) -> None:
     metrics = compute_metrics(dataclasses.replace(
         _run(_controller(np.exp(-TIME))), command_delays_ns=np.array([1_000_000])))
@@ -262,10 +276,11 @@ def test_write_metrics_writes_the_keys_in_the_documented_order(tmp_path: Path) -
     assert list(written) == ["scenario", "duration_s", "samples", "threshold_m",
                              "all_converged", "any_diverged", "followers", "latency",
                              "missed_deadlines"]
-    # A follower without an impaired link has no `link` nor `command_link`: the other keys,
-    # in their order.
+    # A follower without an impaired link has no `link` nor `command_link`, one on a
+    # closed-form law no `planner`: the other keys, in their order.
     assert list(written["followers"]["f1"]) == [
-        key for key in FollowerMetrics.__annotations__ if key not in ("link", "command_link")]
+        key for key in FollowerMetrics.__annotations__
+        if key not in ("link", "command_link", "planner")]
     assert written["missed_deadlines"] is None  # no scenario: no controller period
 
 

@@ -31,6 +31,7 @@ from fwds_bringup.analysis.metrics_model import (
     LinkMetrics,
     Metrics,
     NonFiniteRecord,
+    PlannerMetrics,
     PublisherRecord,
     RealtimeMetrics,
 )
@@ -194,6 +195,16 @@ def link_metrics(c: ControllerSeries, link: LinkSeries,
     }
 
 
+def planner_metrics(c: ControllerSeries) -> PlannerMetrics | None:
+    """A follower's ``planner`` entry, if it ran the mpc law (solved at some sample)."""
+    solved = c.solve_time[np.isfinite(c.solve_time)]
+    if not solved.size:
+        return None
+    p50, p99, most = _spread(solved)
+    return {"solves": int(solved.size), "solve_time_p50_s": p50, "solve_time_p99_s": p99,
+            "solve_time_max_s": most, "fallbacks": int(c.fallbacks[-1])}
+
+
 def input_metrics(c: ControllerSeries) -> InputMetrics:
     """A follower's ``input`` entry, from its controller's own reports."""
     p50, p99, most = _spread(c.posture_age[np.isfinite(c.posture_age)])
@@ -321,6 +332,9 @@ def _follower(c: ControllerSeries, robot: RobotSeries, threshold: float,
         entry["link"] = link_metrics(c, link, slot_error, models[0])
     if command_link is not None:
         entry["command_link"] = command_link_metrics(command_link, models[1])
+    planner = planner_metrics(c)
+    if planner is not None:
+        entry["planner"] = planner
     return entry
 
 

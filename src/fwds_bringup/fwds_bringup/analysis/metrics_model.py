@@ -80,6 +80,19 @@ class InputMetrics(TypedDict):
     """The longest stretch (s) in mode "stale input"."""
 
 
+class PlannerMetrics(TypedDict):
+    """``planner`` of a follower on the mpc law: its solves, how long they took (wall time, on
+    the machine that ran the controller) and how many its fallback law took instead."""
+
+    solves: int
+    """Controller samples answered by a solve."""
+    solve_time_p50_s: float | None
+    solve_time_p99_s: float | None
+    solve_time_max_s: float | None
+    fallbacks: int
+    """Samples whose plan could not be solved (the fallback law answered them)."""
+
+
 class NonFiniteRecord(TypedDict):
     """Samples of one field of one topic that were not finite, which the statistics of
     :class:`FollowerMetrics` pass over."""
@@ -147,6 +160,8 @@ class FollowerMetrics(TypedDict):
     """Only for a follower whose posture link was impaired."""
     command_link: NotRequired[CommandLinkMetrics]
     """Only for a follower whose command link was impaired."""
+    planner: NotRequired[PlannerMetrics]
+    """Only for a follower that ran the mpc law."""
 
 
 class LatencyMetrics(TypedDict):

@@ -432,7 +432,8 @@ def _controller_series(states: StateColumns, origin_ns: int) -> ControllerSeries
         saturated=s.flags(k.SATURATED), guarded=s.flags(k.GUARDED),
         blown_up=s.flags(k.BLOWN_UP), infeasible=s.flags(k.INFEASIBLE),
         diverged=s.flags(k.DIVERGED), rejected=s.counts(k.REJECTED),
-        posture_age=s.column(k.POSTURE_AGE))
+        posture_age=s.column(k.POSTURE_AGE), solve_time=s.column(k.SOLVE_TIME),
+        fallbacks=s.counts(k.FALLBACKS))
 
 
 def _car_series(bag: Path, name: str, rows: list[tuple[int, StatusFields]],

@@ -85,6 +85,10 @@ class ControllerSeries:
     posture_age: FloatArray
     """The age (s) of the newest leader posture taken at each sample (nan: none yet, or a
     recording older than the key)."""
+    solve_time: FloatArray
+    """The mpc law's solve (s, wall time) at each sample; nan for the other laws."""
+    fallbacks: IntArray
+    """The mpc law's samples so far whose plan could not be solved."""
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ reports the command it held up to ``t_k`` (docs/dds_stack.md, "Lockstep").
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -185,7 +186,9 @@ def _controller_status(trace: FollowerTrace, k: int, settings: _Settings) -> Con
         rejected={} if link is None else _rejections(link, k),
         # Without a link, step k answers the posture sent at t_k.
         posture_age=0.0 if link is None else float(link.age[k]),
-        slot=slot, law=law, follows=follows, yields_to=_yields_to(trace, k))
+        slot=slot, law=law, follows=follows, yields_to=_yields_to(trace, k),
+        solve_time=math.nan if trace.planner is None else float(trace.planner.solve_time[k]),
+        fallbacks=0 if trace.planner is None else int(trace.planner.fallbacks[k]))
 
 
 def _yields_to(trace: FollowerTrace, k: int) -> str:
@@ -210,7 +213,7 @@ def _mode(trace: FollowerTrace, k: int) -> str:
 def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
     """Every sample's controller state: :func:`_controller_status`'s numbers, a whole topic
     at once."""
-    link, diverged = trace.link, trace.diverged
+    link, diverged, planner = trace.link, trace.diverged, trace.planner
     none = np.zeros(len(stamps))
     ref, own = trace.reference, trace.car.posture
     k = ControllerKey
@@ -224,7 +227,9 @@ def controller_state_cdr(trace: FollowerTrace, stamps: IntArray) -> list[bytes]:
         k.GUARDED: trace.guarded, k.BLOWN_UP: trace.blown_up, k.INFEASIBLE: trace.infeasible,
         k.DIVERGED: diverged, k.POSTURE_AGE: none if link is None else link.age,
         k.REJECTED: none if link is None else (link.duplicates + link.out_of_order
-                                               + link.corrupted)}
+                                               + link.corrupted),
+        k.SOLVE_TIME: np.full(len(stamps), np.nan) if planner is None else planner.solve_time,
+        k.FALLBACKS: none if planner is None else planner.fallbacks}
     return controller_state_payloads(stamps, np.column_stack(
         [np.asarray(columns[name], dtype=np.float64) for name in STATE_NAMES]))
 

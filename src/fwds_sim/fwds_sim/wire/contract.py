@@ -223,6 +223,11 @@ class ControllerKey:
     """How old the newest leader posture taken was when the sample was answered (realtime:
     by the wall clock; lockstep: whole steps); nan before the first."""
     REJECTED = "rejected_messages"
+    SOLVE_TIME = "solve_time_s"
+    """The mpc law's solve at the sample (wall time); nan for the closed-form laws."""
+    FALLBACKS = "fallbacks"
+    """The mpc law's samples so far whose plan could not be solved (its fallback law took
+    them)."""
     SLOT_DISTANCE = "slot_distance_m"
     """The slot at the sample (moving during a transition); in the status only, as the next
     three."""

@@ -3,7 +3,8 @@
 A ``sensor_msgs/JointState`` with fixed names, one per quantity (:data:`STATE_NAMES`, the
 keys of :class:`fwds_sim.wire.contract.ControllerKey`, units in the name), each value in
 ``position``; no velocities nor efforts; frame ``world`` (the postures are in it); stamped as
-the command it goes with. PlotJuggler plots each by its name, Foxglove as ``.position[i]`` in
+the command it goes with. The mpc law's solve time and fallbacks come last (nan and 0 for
+the other laws). PlotJuggler plots each by its name, Foxglove as ``.position[i]`` in
 the order of :data:`STATE_NAMES`. The mode is its index in
 :data:`fwds_sim.wire.contract.MODES`, a flag 0 or 1, ``rejected_messages`` the total so far
 (``/diagnostics`` says by what reason, at most 10 Hz: :mod:`fwds_sim.wire.status`).
@@ -34,14 +35,15 @@ _K = ControllerKey
 STATE_NAMES = (_K.POSITION_ERROR, _K.HEADING_ERROR, _K.REFERENCE_X, _K.REFERENCE_Y,
                _K.REFERENCE_THETA, _K.REFERENCE_PHI, _K.STATE_X, _K.STATE_Y, _K.STATE_THETA,
                _K.STATE_PHI, _K.MODE, _K.FRAME_SWITCHES, _K.SATURATED, _K.GUARDED,
-               _K.BLOWN_UP, _K.INFEASIBLE, _K.DIVERGED, _K.POSTURE_AGE, _K.REJECTED)
+               _K.BLOWN_UP, _K.INFEASIBLE, _K.DIVERGED, _K.POSTURE_AGE, _K.REJECTED,
+               _K.SOLVE_TIME, _K.FALLBACKS)
 """The message's joint names, in the order of its values."""
 
 INDEX = {name: i for i, name in enumerate(STATE_NAMES)}
 """Each name's index in ``position``."""
 
 _FLAGS = (_K.SATURATED, _K.GUARDED, _K.BLOWN_UP, _K.INFEASIBLE, _K.DIVERGED)
-_COUNTS = (_K.MODE, _K.FRAME_SWITCHES, _K.REJECTED)
+_COUNTS = (_K.MODE, _K.FRAME_SWITCHES, _K.REJECTED, _K.FALLBACKS)
 
 
 @cache
@@ -67,7 +69,8 @@ def state_values(status: ControllerStatus) -> list[float]:
             float(ref.theta), float(ref.phi), float(own.x), float(own.y), float(own.theta),
             float(own.phi), mode_code(status.mode), status.frame_switches,
             status.saturated, status.guarded, status.blown_up, status.infeasible,
-            status.diverged, status.posture_age, sum(status.rejected.values())]
+            status.diverged, status.posture_age, sum(status.rejected.values()),
+            status.solve_time, status.fallbacks]
 
 
 def controller_state_cdr(stamp_ns: int, status: ControllerStatus) -> bytes:
@@ -101,6 +104,8 @@ class ControllerState:
     diverged: bool
     posture_age: float
     rejected: int
+    solve_time: float
+    fallbacks: int
 
 
 def _refuse_bad(values: FloatArray) -> None:
@@ -134,7 +139,7 @@ def state_of(stamp_ns: int, values: Sequence[float]) -> ControllerState:
         posture(_K.REFERENCE_X), posture(_K.STATE_X), MODES[int(v[INDEX[_K.MODE]])],
         int(v[INDEX[_K.FRAME_SWITCHES]]), flag(_K.SATURATED), flag(_K.GUARDED),
         flag(_K.BLOWN_UP), flag(_K.INFEASIBLE), flag(_K.DIVERGED), v[INDEX[_K.POSTURE_AGE]],
-        int(v[INDEX[_K.REJECTED]]))
+        int(v[INDEX[_K.REJECTED]]), v[INDEX[_K.SOLVE_TIME]], int(v[INDEX[_K.FALLBACKS]]))
 
 
 def read_controller_state(raw: bytes) -> ControllerState:
@@ -177,10 +182,14 @@ Decoded = Callable[[bytes], tuple[int, Sequence[str], Sequence[float]]]
 """A message library's reading of one message: its stamp (ns), names and positions."""
 
 
+_LATER = {_K.SOLVE_TIME: math.nan, _K.FALLBACKS: 0.0}
+"""The names a recording made before the mpc law lacks, with what they mean there."""
+
+
 def state_row(names: Sequence[str], positions: Sequence[float]) -> list[float]:
     """The values of a message of another layout, by joint name (a :class:`BadMessageError`
     naming the first name it lacks)."""
-    by_name = dict(zip(names, positions, strict=False))
+    by_name = _LATER | dict(zip(names, positions, strict=False))
     missing = [name for name in STATE_NAMES if name not in by_name]
     if missing:
         raise BadMessageError(RejectReason.MALFORMED, f"no joint {missing[0]!r}")

@@ -136,7 +136,8 @@ class ControllerStatus:
     guard, blow-up and infeasibility flags, the latched divergence, the rejected inputs, and
     the age (s) of the newest leader posture taken (nan before the first), the conflicts
     on its guarded inputs (:mod:`fwds_sim.wire.origin`), and what the formation operations
-    set: the slot (distance m, bearing rad) of the sample, the law and the robot followed.
+    set: the slot (distance m, bearing rad) of the sample, the law and the robot followed;
+    and the mpc law's solve time (s, nan for the other laws) and fallbacks so far.
     """
 
     robot: str
@@ -158,6 +159,8 @@ class ControllerStatus:
     law: str = ""
     follows: str = ""
     yields_to: str = ""
+    solve_time: float = math.nan
+    fallbacks: int = 0
 
     @staticmethod
     def of(robot: str, report: FollowerReport, memory: FollowerMemory, state: Posture,
@@ -171,7 +174,8 @@ class ControllerStatus:
             robot, float(report.position_error), float(report.heading_error), report.reference,
             state, mode, int(memory.frame_switches), saturated, bool(report.guarded),
             bool(report.blown_up), bool(report.infeasible), bool(memory.diverged),
-            dict(rejected), posture_age, conflicts, *settings)
+            dict(rejected), posture_age, conflicts, *settings,
+            solve_time=float(report.solve_time), fallbacks=memory.plan.fallbacks)
 
 
 def controller_level(status: ControllerStatus) -> int:
@@ -243,6 +247,8 @@ def controller_fields(status: ControllerStatus) -> StatusFields:
         (k.LAW, status.law),
         (k.FOLLOWS, status.follows),
         (k.YIELDS_TO, status.yields_to),
+        (k.SOLVE_TIME, repr(float(status.solve_time))),
+        (k.FALLBACKS, str(status.fallbacks)),
     ]
     return StatusFields(level, controller_status_name(status.robot), status.mode, status.robot,
                    values)

@@ -1,0 +1,57 @@
+"""The mpc law over DDS: a lockstep run equals the batch run (the controller node runs the
+same planner, warm starts and all) and says its solves in the bag; in realtime the
+followers converge with every sample answered by a solve."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fwds_bringup.cli import EXIT_OK, main
+from fwds_bringup.dds.orchestrator import Status, run
+from fwds_bringup.launch.layout import Layout
+from fwds_bringup.launch.options import RunOptions
+from fwds_bringup.scenario.scenario import load_scenario
+from fwds_sim.wire.contract import RunMode
+from tests.support.bringup_support import short_scenario
+from tests.support.dds_support import domain, lockstep_equals_batch
+from tests.support.metrics_support import valid_metrics
+
+pytestmark = pytest.mark.dds
+
+
+def _on_mpc(folder: Path, duration: float) -> Path:
+    return short_scenario(folder, "default", duration, controller={"name": "mpc"})
+
+
+@pytest.mark.timeout(180)
+def test_a_lockstep_run_on_the_planner_equals_batch_and_records_its_solves(
+        tmp_path: Path) -> None:
+    scenario = _on_mpc(tmp_path, 3.0)
+    lockstep_equals_batch(scenario, tmp_path / "run")
+    assert main(["sim", str(scenario), "--out", str(tmp_path / "sim"),
+                 "--no-figures"]) == EXIT_OK
+    over_dds, batch = (valid_metrics(tmp_path / name / "metrics.json")["followers"]
+                       for name in ("run", "sim"))
+    for name, follower in over_dds.items():
+        planner = follower["planner"]
+        # A solve per controller sample, none handed to the fallback law.
+        assert planner["solves"] == batch[name]["planner"]["solves"] == 301
+        assert planner["fallbacks"] == 0 and follower["saturation_time_s"] == 0.0
+
+
+@pytest.mark.timeout(180)
+def test_realtime_followers_on_the_planner_converge_and_say_how_long_it_solved(
+        tmp_path: Path) -> None:
+    scenario = load_scenario(_on_mpc(tmp_path, 8.0))
+    out = tmp_path / "run"
+    result = run(scenario, RunOptions(out, RunMode.REALTIME, domain(), layout=Layout.SINGLE,
+                                      figures=False))
+    assert result.status is Status.OK
+    metrics = valid_metrics(out / "metrics.json")
+    assert metrics["all_converged"]
+    for follower in metrics["followers"].values():
+        planner = follower["planner"]
+        assert planner["solves"] > 0 and planner["fallbacks"] == 0
+        assert 0.0 < planner["solve_time_p50_s"] <= planner["solve_time_max_s"]
