@@ -258,7 +258,7 @@ def test_write_metrics_refuses_a_nan(tmp_path: Path) -> None:
 def test_a_follower_on_the_planner_has_its_solve_times_and_fallbacks() -> None:
     solve_time = np.where(TIME >= 0.0, 0.002, np.nan)
     solve_time[::2] = 0.004
-    fallbacks = np.cumsum(TIME > TIME[-1] / 2).astype(np.int64)
+    fallbacks = np.cumsum(TIME[-1] / 2 < TIME).astype(np.int64)
     controller = dataclasses.replace(_controller(np.exp(-TIME)), solve_time=solve_time,
                                      fallbacks=fallbacks)
     planner = compute_metrics(_run(controller))["followers"]["f1"]["planner"]

@@ -53,5 +53,6 @@ def test_realtime_followers_on_the_planner_converge_and_say_how_long_it_solved(
     assert metrics["all_converged"]
     for follower in metrics["followers"].values():
         planner = follower["planner"]
+        median, longest = planner["solve_time_p50_s"], planner["solve_time_max_s"]
         assert planner["solves"] > 0 and planner["fallbacks"] == 0
-        assert 0.0 < planner["solve_time_p50_s"] <= planner["solve_time_max_s"]
+        assert median is not None and longest is not None and 0.0 < median <= longest

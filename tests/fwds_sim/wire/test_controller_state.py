@@ -43,7 +43,8 @@ def _statuses(count: int, seed: int = 3) -> list[ControllerStatus]:
             Posture.of(*rng.normal(size=4)), MODES[i % len(MODES)], i // 7, saturated, guarded,
             blown_up, infeasible, diverged,
             rejected={RejectReason.DUPLICATE: i, RejectReason.MALFORMED: 2} if i % 5 else {},
-            posture_age=math.nan if i == 0 else float(rng.exponential())))
+            posture_age=math.nan if i == 0 else float(rng.exponential()),
+            solve_time=math.nan if i % 3 else float(rng.exponential()), fallbacks=i // 4))
     return found
 
 
@@ -67,8 +68,10 @@ def test_a_status_reads_back_by_joint_name_in_rosbags_and_as_itself() -> None:
         for got, sent in ((state.reference, status.reference), (state.state, status.state)):
             assert [float(v) for v in (got.x, got.y, got.theta, got.phi)] == [
                 float(v) for v in (sent.x, sent.y, sent.theta, sent.phi)]
-        assert state.posture_age == status.posture_age or (
-            math.isnan(state.posture_age) and math.isnan(status.posture_age))
+        for got_value, sent_value in ((state.posture_age, status.posture_age),
+                                      (state.solve_time, status.solve_time)):
+            assert got_value == sent_value or (math.isnan(got_value) and math.isnan(sent_value))
+        assert state.fallbacks == status.fallbacks
 
 
 def test_a_whole_topic_reads_back_as_each_message_does_and_packs_as_each_is_built() -> None:
@@ -126,3 +129,21 @@ def test_a_controllers_health_changes_with_its_rejections_not_its_numbers() -> N
     rejected = ControllerStatus(**{**status.__dict__,
                                    "rejected": {RejectReason.NOT_FINITE: 1}})
     assert controller_health(rejected) != controller_health(status)
+
+
+def test_a_recording_made_before_the_planners_names_reads_as_no_solve_and_no_fallback(
+        ) -> None:
+    status = _statuses(2)[1]
+    values = state_values(status)
+    older = cast(Any, TYPESTORE.deserialize_cdr(controller_state_cdr(5, status),
+                                                JOINT_STATE_TYPE))
+    names, positions = list(STATE_NAMES[:-2]), values[:-2]
+
+    def decode(raw: bytes) -> tuple[int, list[str], list[float]]:
+        assert raw == b"older"
+        return 5, names, positions
+
+    columns = read_state_columns([b"older"], decode)
+    assert math.isnan(columns.column(ControllerKey.SOLVE_TIME)[0])
+    assert columns.counts(ControllerKey.FALLBACKS)[0] == 0
+    assert columns.column(ControllerKey.POSITION_ERROR)[0] == older.position[0]

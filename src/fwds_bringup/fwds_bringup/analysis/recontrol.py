@@ -20,6 +20,7 @@ from typing import Any, TypedDict, cast
 import numpy as np
 
 from fwds_bringup.analysis.metrics import held_time, max_abs, rms
+from fwds_bringup.analysis.run_data import state_fields
 from fwds_bringup.bag.errors import BagError
 from fwds_bringup.bag.format import TYPESTORE
 from fwds_bringup.bag.keys import SCENARIO_KEY, SCENARIO_NAME_KEY
@@ -42,13 +43,14 @@ from fwds_sim.wire.contract import (
     JOINT_STATE_TYPE,
     LEADER_POSTURE_TOPIC,
     ODOMETRY_TYPE,
+    ControllerKey,
     RunMode,
     cmd_drive_topic,
     controller_state_topic,
     joint_states_topic,
     odom_topic,
 )
-from fwds_sim.wire.controller_state import read_controller_state
+from fwds_sim.wire.controller_state import read_state_columns
 from fwds_sim.wire.errors import BadMessageError
 from fwds_sim.wire.time import NS_PER_S, first_stamp_ns, nanoseconds
 
@@ -181,12 +183,12 @@ def lockstep_steps(bag: Bag, follower: str, dt: float) -> tuple[Step, ...]:
 
 def statuses(raws: Sequence[bytes]) -> tuple[StatusSample, ...]:
     """A follower's controller states (its ``controller_state`` messages), by stamp."""
-    found = []
-    for raw in raws:
-        state = read_controller_state(raw)
-        # Stopped by the guard the command is zero: not saturated (as metrics.json).
-        found.append(StatusSample(state.stamp_ns, state.saturated and not state.diverged,
-                                  state.frame_switches))
+    columns = read_state_columns(raws, state_fields)
+    # Stopped by the guard the command is zero: not saturated (as metrics.json).
+    saturated = columns.flags(ControllerKey.SATURATED) & ~columns.flags(ControllerKey.DIVERGED)
+    found = [StatusSample(int(stamp), bool(cut), int(switches)) for stamp, cut, switches in zip(
+        columns.stamps_ns.tolist(), saturated.tolist(),
+        columns.counts(ControllerKey.FRAME_SWITCHES).tolist(), strict=True)]
     return tuple(sorted(found, key=lambda s: s.stamp_ns))
 
 

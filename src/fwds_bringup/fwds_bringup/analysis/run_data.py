@@ -173,6 +173,16 @@ def _extracted(kind: str, names: tuple[str, ...],
     return cmd_drive_columns(names, recs)
 
 
+def state_fields(raw: bytes) -> tuple[int, list[str], list[float]]:
+    """A controller state of another layout (another tool's, or an older recording's),
+    through rosbags: its stamp (ns), joint names and positions."""
+    try:
+        message = cast(Any, TYPESTORE.deserialize_cdr(raw, JOINT_STATE_TYPE))
+    except DECODE_ERRORS as exc:
+        raise BadMessageError(RejectReason.MALFORMED, repr(exc)) from exc
+    return (from_time(message.header.stamp), list(message.name), message.position.tolist())
+
+
 class _Collector:
     """What the analysis reads, filled while the bag streams past: the statuses and start at
     once, the fixed-layout topics kept raw and decoded a whole topic at a time
@@ -248,15 +258,6 @@ class _Collector:
         for status in statuses:
             self.statuses[status.name].append((stamp_ns, status))
 
-    def _state_fields(self, raw: bytes) -> tuple[int, list[str], list[float]]:
-        """A controller state of another layout, through rosbags."""
-        try:
-            message = cast(Any, TYPESTORE.deserialize_cdr(raw, JOINT_STATE_TYPE))
-        except DECODE_ERRORS as exc:
-            raise BadMessageError(RejectReason.MALFORMED, repr(exc)) from exc
-        return (from_time(message.header.stamp), list(message.name),
-                message.position.tolist())
-
     def _decoded(self, topic: str, msgtype: str, log_ns: int, raw: bytes) -> object:
         try:
             return TYPESTORE.deserialize_cdr(raw, msgtype)
@@ -305,7 +306,7 @@ class _Collector:
         self._raw.clear()
         for robot, payloads in self._state_payloads.items():
             try:
-                self.states[robot] = read_state_columns(payloads, self._state_fields)
+                self.states[robot] = read_state_columns(payloads, state_fields)
             except BadMessageError as error:
                 raise BagError(self._bag, f"{controller_state_topic(robot)}: "
                                           f"{error.detail}") from None
