@@ -29,7 +29,7 @@ from fwds_bringup.analysis.pipeline import write_all
 from fwds_bringup.scenario.scenario import Scenario, default_controller, gains_of, load_scenario
 from fwds_bringup.scenario.shipped import resolve, shipped_names
 from fwds_kinematics.batch import simulate
-from fwds_kinematics.controllers import ControllerName
+from fwds_kinematics.controllers import MPC_FALLBACK, ControllerName
 from fwds_kinematics.follower import BLOW_UP_FACTOR, ControllerSpec
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "controllers.md"
@@ -109,6 +109,11 @@ class Row:
     """The worst follower's samples with a guard active."""
     blow_up_s: float | None
     """The first blow-up of any follower (s); None: none."""
+    solve_ms: tuple[float, float] | None = None
+    """The planner's: the worst follower's median and 99th-percentile solve (ms), wall time
+    on this machine; None for the closed-form laws."""
+    fallbacks: int | None = None
+    """The planner's: its steps answered by the fallback law, over the followers."""
 
 
 def _peak(values: list[float | None]) -> float | None:
@@ -150,6 +155,9 @@ def row(case: Case, metrics: Metrics) -> Row:
     followers = list(metrics["followers"].values())
     converged = all(f["converged"] for f in followers)
     blow_ups = [t for f in followers if (t := f["first_blow_up_time_s"]) is not None]
+    planners = [f["planner"] for f in followers if "planner" in f]
+    solve_ms = (max(1e3 * (p["solve_time_p50_s"] or 0.0) for p in planners),
+                max(1e3 * (p["solve_time_p99_s"] or 0.0) for p in planners)) if planners else None
     return Row(case.scenario, case.law, case.spec, case.label, case.defaults, converged,
                _peak([f["convergence_time_s"] for f in followers]) if converged else None,
                _peak([f["max_abs_nu"] for f in followers]),
@@ -157,7 +165,8 @@ def row(case: Case, metrics: Metrics) -> Row:
                max(f["saturation_time_s"] for f in followers),
                max(f["frame_switches"] for f in followers),
                max(f["guarded_samples"] for f in followers),
-               min(blow_ups) if blow_ups else None)
+               min(blow_ups) if blow_ups else None, solve_ms,
+               sum(p["fallbacks"] for p in planners) if planners else None)
 
 
 def _number(value: float | None) -> str:
@@ -168,12 +177,14 @@ def cells(r: Row) -> list[str]:
     """One row's cells, as the table header orders them."""
     return [r.scenario, r.label, "yes" if r.converged else "no", _number(r.t_conv),
             _number(r.nu), _number(r.omega), f"{r.saturated_s:.2f}", str(r.frame_switches),
-            f"{r.guarded:,}", "no" if r.blow_up_s is None else f"at {r.blow_up_s:.2f} s"]
+            f"{r.guarded:,}", "no" if r.blow_up_s is None else f"at {r.blow_up_s:.2f} s",
+            "-" if r.solve_ms is None else f"{r.solve_ms[0]:.1f} / {r.solve_ms[1]:.1f}",
+            "-" if r.fallbacks is None else str(r.fallbacks)]
 
 
 HEADER = ["scenario", "controller", "converged", "t_conv (s)", "max abs nu (m/s)",
           "max abs omega (rad/s)", "saturated (s)", "frame switches", "guarded samples",
-          "blow-up"]
+          "blow-up", "solve p50 / p99 (ms)", "fallbacks"]
 
 
 def _names(items: Sequence[str]) -> str:
@@ -307,8 +318,21 @@ def _other(law: ControllerName, table_: _Rows) -> str:
         text += "; it blew up " + ("on every scenario" if len(blown) == len(rows)
                                    else f"on {_names(blown)}")
     switches = _times([r.frame_switches for r in rows], "frame switch", "frame switches")
-    return (f"{text}; it was saturated longer than `{DEFAULT.value}` in "
-            f"{_count(longer, len(pairs))} and had {switches}.")
+    text = (f"{text}; it was saturated longer than `{DEFAULT.value}` in "
+            f"{_count(longer, len(pairs))} and had {switches}")
+    solved = [r for r in rows if r.solve_ms is not None]
+    if solved:
+        fallbacks = sum(r.fallbacks or 0 for r in solved)
+        text += (f"; its solves took {_span([r.solve_ms[0] for r in solved if r.solve_ms], _ms)}"
+                 f" ms (median) and {_span([r.solve_ms[1] for r in solved if r.solve_ms], _ms)}"
+                 " ms (99th percentile) on this machine, and "
+                 + ("none fell back" if not fallbacks else
+                    f"{fallbacks:,} steps fell back to `{MPC_FALLBACK.value}`"))
+    return text + "."
+
+
+def _ms(value: float) -> str:
+    return f"{value:.1f}"
 
 
 def page(rows: Sequence[Row], scenarios: Sequence[Scenario]) -> str:

@@ -4,7 +4,7 @@ On the default scenario, the 10 m circle at 5 m/s and the figure-eight (each cut
 every follower's posture link is impaired in turn by a delay, independent loss, burst loss
 (Gilbert-Elliott, a fifth of the messages in bad bursts of a given mean length) and an outage
 starting at 12 s;
-each of the four controllers (default gains and reference) runs with and without prediction
+each of the five controllers (default gains and reference) runs with and without prediction
 (``horizon`` 0.5 s, the stale timeout). The formation error is each follower's distance from
 its eq. (11) slot of where the leader really is, from 10 s (after the first convergence) to
 the end; a cell shows the worst follower's RMS and max. Batch runs (the numpy engine, which
@@ -188,7 +188,8 @@ def figure(outcomes: list[Outcome], sweep: str, path: Path) -> None:
     label, values = SWEEPS[sweep]
     fig, axes = plt.subplots(1, len(SCENARIOS), figsize=(13, 3.8), sharey=True)
     for ax, scenario in zip(axes, SCENARIOS, strict=True):
-        for colour, controller in zip(("C0", "C1", "C2", "C3"), ControllerName, strict=True):
+        for colour, controller in zip(("C0", "C1", "C2", "C3", "C4"), ControllerName,
+                                      strict=True):
             for predict in (False, True):
                 rms = [_lookup(outcomes, scenario, controller, predict, sweep, v)
                        for v in values]

@@ -31,6 +31,7 @@ SECTIONS = {
     "safety": ("The safety filter", "./fwds-env python benchmarks/bench_safety.py"),
     "live": ("Served live to Foxglove", "./fwds-env python benchmarks/bench_live.py"),
     "sweep": ("Sweeps", "./fwds-env python benchmarks/bench_sweep.py"),
+    "mpc": ("The model-predictive follower", "./fwds-env python benchmarks/bench_mpc.py"),
 }
 """Each section's name, title and the command that writes it, in the page's order."""
 

@@ -198,7 +198,8 @@ def _solver(model: ModelKind, wheelbase: float, horizon: int, step: float, max_i
                "p": casadi.vertcat(start, casadi.vec(wanted), q_position, q_heading, r_speed,
                                    r_steer_rate)}
     options = {"print_time": False, "ipopt": {
-        "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-8,
+        "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-6,
+        "acceptable_tol": 1e-4, "acceptable_iter": 3,
         "bound_relax_factor": 0.0, "honor_original_bounds": "yes",
         "mu_strategy": "adaptive"}}
     return casadi.nlpsol("fwds_mpc", "ipopt", problem, options)
