@@ -313,7 +313,7 @@ def _other(law: ControllerName, table_: _Rows) -> str:
                                 else f"did not converge on {_names(failed)}")
     if ratios:
         text += (f"; {'it' if not failed else 'where it did, it'} took "
-                 f"{_span(ratios, lambda v: f'{v:.1f}')} times `{DEFAULT.value}`'s time")
+                 f"{_span(ratios, lambda v: f'{v:.2g}')} times `{DEFAULT.value}`'s time")
     if blown:
         text += "; it blew up " + ("on every scenario" if len(blown) == len(rows)
                                    else f"on {_names(blown)}")

@@ -20,6 +20,7 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "yaml": "pyth
                "markupsafe": "python3-markupsafe", "mcap": "python3-mcap",
                "rosbags": "python3-rosbags", "rclpy": "rclpy",
                "scipy": "python3-scipy", "daqp": "python3-daqp-pip",
+               "casadi": "python3-casadi-pip",
                "shapely": "python3-shapely", "foxglove": "python3-foxglove-sdk-pip",
                "pyarrow": "python3-pyarrow", "dask": "python3-dask"}
 """The package.xml key of each third-party module a package may import (rosdep's names)."""
@@ -27,7 +28,7 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "yaml": "pyth
 DISTRIBUTIONS = {"numpy": "numpy", "numba": "numba", "yaml": "PyYAML",
                  "matplotlib": "matplotlib", "jinja2": "Jinja2", "markupsafe": "MarkupSafe",
                  "mcap": "mcap", "rosbags": "rosbags", "rclpy": "ros-jazzy-rclpy",
-                 "scipy": "scipy", "daqp": "daqp", "shapely": "shapely",
+                 "scipy": "scipy", "daqp": "daqp", "casadi": "casadi", "shapely": "shapely",
                  "jsonschema": "jsonschema", "mcap_ros2": "mcap-ros2-support",
                  "pytest": "pytest", "hypothesis": "hypothesis", "grimp": "grimp",
                  "foxglove": "foxglove-sdk", "websockets": "websockets",

@@ -115,39 +115,35 @@ def test_a_case_that_cannot_run_is_a_row_with_its_error(tmp_path: Path) -> None:
     assert rows[1]["converged"] is None and rows[0]["converged"] is not None
 
 
-def test_a_conventional_cars_jams_are_counted_as_fwds_sim_counts_them(tmp_path: Path) -> None:
-    spec_path = tmp_path / "jams.yaml"
-    spec_path.write_text(yaml.safe_dump({"scenario": "jamming_comparison", "duration": 20.0,
-                                         "axes": {"robots.conventional.initial.x": {
-                                             "list": [-1.0]}}}))
-    out = tmp_path / "out"
-    assert main(["sweep", str(spec_path), "--out", str(out)]) == EXIT_OK
-    (row,) = _rows(out / RESULTS)
+def _one_case(folder: Path, spec_document: dict[str, Any]
+              ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The row of a sweep of one case, and the followers of ``fwds sim``'s metrics of it."""
+    spec_path = folder / "one.yaml"
+    spec_path.write_text(yaml.safe_dump(spec_document))
+    assert main(["sweep", str(spec_path), "--out", str(folder / "out")]) == EXIT_OK
+    (row,) = _rows(folder / "out" / RESULTS)
     spec = load_spec(spec_path)
     (case,) = spec.cases()
-    scenario = tmp_path / "case.yaml"
+    scenario = folder / "case.yaml"
     scenario.write_text(yaml.safe_dump(spec.document(case)))
-    main(["sim", str(scenario), "--out", str(tmp_path / "sim"), "--no-figures"])
-    followers = json.loads((tmp_path / "sim" / "metrics.json").read_text())["followers"]
-    assert row["jam_events"] == sum(f["jam_events"] for f in followers.values()) > 0
+    main(["sim", str(scenario), "--out", str(folder / "sim"), "--no-figures"])
+    metrics = json.loads((folder / "sim" / "metrics.json").read_text())
+    return row, list(metrics["followers"].values())
+
+
+def test_a_conventional_cars_jams_are_counted_as_fwds_sim_counts_them(tmp_path: Path) -> None:
+    row, followers = _one_case(tmp_path, {
+        "scenario": "jamming_comparison", "duration": 20.0,
+        "axes": {"robots.conventional.initial.x": {"list": [-1.0]}}})
+    assert row["jam_events"] == sum(f["jam_events"] for f in followers) > 0
 
 
 def test_a_case_over_an_impaired_link_has_fwds_sims_link_numbers(tmp_path: Path) -> None:
-    spec_path = tmp_path / "lossy.yaml"
-    spec_path.write_text(yaml.safe_dump({
+    row, followers = _one_case(tmp_path, {
         "scenario": "default", "controllers": ["front_point"], "duration": 6.0,
         "axes": {"links.posture.loss": {"list": [0.3]}, "links.posture.delay": {"list": [0.1]},
-                 "links.prediction.kind": {"list": ["none"]}}}))
-    out = tmp_path / "out"
-    assert main(["sweep", str(spec_path), "--out", str(out)]) == EXIT_OK
-    (row,) = _rows(out / RESULTS)
-    spec = load_spec(spec_path)
-    (case,) = spec.cases()
-    scenario = tmp_path / "case.yaml"
-    scenario.write_text(yaml.safe_dump(spec.document(case)))
-    main(["sim", str(scenario), "--out", str(tmp_path / "sim"), "--no-figures"])
-    links = [f["link"] for f in json.loads(
-        (tmp_path / "sim" / "metrics.json").read_text())["followers"].values()]
+                 "links.prediction.kind": {"list": ["none"]}}})
+    links = [f["link"] for f in followers]
     # Lost, not merely still on its way at the end: the last 0.1 s are in flight.
     assert row["posture_lost"] == sum(link["lost"] for link in links) > 0
     for key in ("stale_time_s", "rms_slot_error_m", "max_slot_error_m"):
