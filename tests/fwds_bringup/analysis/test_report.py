@@ -172,7 +172,7 @@ def test_a_markdown_table_is_its_heading_separator_and_row_lines() -> None:
 
 
 def test_a_page_template_given_too_few_values_fails_instead_of_printing_nothing() -> None:
-    template = report_page._environment().get_template("report.md.j2")
+    template = report_page.page_environment().get_template("report.md.j2")
     with pytest.raises(jinja2.UndefinedError, match="bag_rows"):
         template.render(title="t", bag_headings=[])
 

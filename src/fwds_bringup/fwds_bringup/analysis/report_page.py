@@ -90,7 +90,7 @@ def _escape_as_html_module(context: jinja2.nodes.EvalContext, value: object) -> 
 
 
 @functools.cache
-def _environment() -> jinja2.Environment:
+def page_environment() -> jinja2.Environment:
     """The templates' environment, made on first use: autoescaped for HTML only, an undefined
     variable an error, and the whitespace as written (block tags' own lines dropped)."""
     environment = jinja2.Environment(
@@ -148,7 +148,7 @@ def html_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: Path
     metric_rows = [[(label, "label", True), (name, "follower", True),
                     *((text, key, False) for key, text in cells)]
                    for label, name, cells in _metric_rows(runs)]
-    return _environment().get_template("report.html.j2").render(
+    return page_environment().get_template("report.html.j2").render(
         title=TITLE, bag_headings=_BAG_HEADINGS, bag_rows=bag_rows,
         metric_headings=_metric_headings(), metric_rows=metric_rows,
         sections=[(heading, _figure_cells(paths, out_dir, images))
@@ -172,7 +172,7 @@ def _md_code(text: str) -> str:
 
 def markdown_table(headings: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
     """A Markdown table's lines: ``headings`` escaped, ``rows`` as given (already cell text)."""
-    table = _environment().get_template("markdown_table.md.j2").module
+    table = page_environment().get_template("markdown_table.md.j2").module
     text: str = table.markdown_table(headings, list(rows))  # type: ignore[attr-defined]
     return text.split("\n")
 
@@ -193,7 +193,7 @@ def markdown_page(runs: Sequence[PageRun], comparison: Sequence[Path], out_dir: 
     sections = [(heading, [(_caption(path, out_dir), path.relative_to(out_dir).as_posix())
                            for path in paths])
                 for heading, paths in _sections(runs, comparison)]
-    return _environment().get_template("report.md.j2").render(
+    return page_environment().get_template("report.md.j2").render(
         title=TITLE, bag_headings=_BAG_HEADINGS, bag_rows=bag_rows,
         metric_headings=_metric_headings(), metric_rows=metric_rows, sections=sections)
 

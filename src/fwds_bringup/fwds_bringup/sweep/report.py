@@ -13,7 +13,6 @@ embedded), as ``fwds report``'s page is.
 from __future__ import annotations
 
 import base64
-import html
 import itertools
 import re
 from collections.abc import Sequence
@@ -22,9 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from fwds_bringup.analysis.report_page import page_environment
 from fwds_bringup.sweep.rows import OUTCOMES
 
 PAGE = "report.html"
+TEMPLATE = "sweep_report.html.j2"
 NOT_AXES = ("case", "controller", *OUTCOMES)
 
 
@@ -159,21 +160,14 @@ def draw(folder: Path) -> list[Path]:
     axes = _axes(rows)
     figures = [region_map(rows, x, y, folder) for x, y in itertools.combinations(axes, 2)]
     figures += [axis_curves(rows, x, folder) for x in axes]
-    head = ["controller", "cases", "converged", "could not run", "median t_conv (s)",
-            "latest t_conv (s)"]
-    cells = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
-                    for row in _summary(rows))
-    images = "".join(
-        f'<figure><img src="data:image/png;base64,'
-        f'{base64.b64encode(path.read_bytes()).decode()}" alt="{html.escape(path.stem)}">'
-        f"<figcaption>{html.escape(path.name)}</figcaption></figure>" for path in figures)
-    page = (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>fwds "
-            f"sweep</title><style>body {{ font-family: sans-serif; margin: 2em; }} table "
-            f"{{ border-collapse: collapse; }} th, td {{ border: 1px solid #bbb; padding: "
-            f"0.2em 0.5em; }} img {{ max-width: 100%; }}</style></head><body><h1>fwds sweep"
-            f"</h1><p>{len(rows)} cases over {html.escape(', '.join(axes) or 'no axis')}"
-            f"</p><table class=\"summary\"><thead><tr>"
-            + "".join(f"<th>{html.escape(h)}</th>" for h in head)
-            + f"</tr></thead><tbody>{cells}</tbody></table>{images}</body></html>\n")
+    headings = ["controller", "cases", "converged", "could not run", "median t_conv (s)",
+                "latest t_conv (s)"]
+    # Each cell is (text, data-key or "", left-aligned): the controller's name left.
+    summary = [[(text, "", i == 0) for i, text in enumerate(row)] for row in _summary(rows)]
+    page = page_environment().get_template(TEMPLATE).render(
+        title="fwds sweep", cases=len(rows), axes=", ".join(axes) or "no axis",
+        headings=headings, rows=summary,
+        figures=[(path.name, base64.b64encode(path.read_bytes()).decode("ascii"))
+                 for path in figures])
     (folder / PAGE).write_text(page, encoding="utf-8")
     return [*figures, folder / PAGE]
