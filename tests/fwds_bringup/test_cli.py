@@ -221,7 +221,7 @@ def test_every_verbs_help_line_is_short() -> None:
 def test_a_verbs_help_shows_its_own_options(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
         main(["sim", "--help"])
-    assert "--controller {paper,backstepping,cascade,front_point}" in capsys.readouterr().out
+    assert "--controller {paper,backstepping,cascade,front_point,mpc}" in capsys.readouterr().out
 
 
 def test_the_full_parser_knows_every_verbs_options() -> None:
