@@ -149,7 +149,7 @@ cli-doc: setup
 	cd "$(ROOT)" && ./fwds-env python -m fwds_bringup.cli_reference docs/cli.md
 
 # docs/links.md and docs/links/*.png: every controller under delay, loss, bursts and outages
-# (about 250 batch runs; some 20 minutes on two cores).
+# (about 470 batch runs; some 35 minutes on two cores).
 links-study: setup
 	cd "$(ROOT)" && ./fwds-env python benchmarks/links_study.py --out docs
 
