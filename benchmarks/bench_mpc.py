@@ -67,14 +67,15 @@ def batch_seconds(law: ControllerName, seconds: float) -> float:
     return time.perf_counter() - begin
 
 
-def realtime(seconds: float) -> list[list[str]]:
-    """The realtime run's rows: each follower's solves against the control period."""
+def realtime(seconds: float, layout: Layout) -> list[list[str]]:
+    """The realtime run's rows in ``layout``: each follower's solves against the control
+    period, and the commands later than it."""
     scenario = _on(ControllerName.MPC, seconds)
     period_ms = 1e3 / scenario.rates.controller_hz
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "run"
         result = run(scenario, RunOptions(out, RunMode.REALTIME, free_domain(participants=10),
-                                          layout=Layout.SINGLE, figures=False))
+                                          layout=layout, figures=False))
         if result.status is not Status.OK:
             raise SystemExit(f"the realtime run ended {result.status}")
         metrics = read_metrics(out / "metrics.json")
@@ -84,11 +85,14 @@ def realtime(seconds: float) -> list[list[str]]:
         p50, p99, most = (1e3 * (v if v is not None else math.nan) for v in (
             planner["solve_time_p50_s"], planner["solve_time_p99_s"],
             planner["solve_time_max_s"]))
-        rows.append([name, str(planner["solves"]), f"{p50:.1f}", f"{p99:.1f}", f"{most:.1f}",
-                     f"{p99 / period_ms:.2f}", str(planner["fallbacks"]),
+        rows.append([layout.value, name, str(planner["solves"]), f"{p50:.1f}", f"{p99:.1f}",
+                     f"{most:.1f}", f"{p99 / period_ms:.2f}", str(planner["fallbacks"]),
                      "yes" if follower["converged"] else "no"])
-    rows.append(["missed deadlines (all)", str(metrics.get("missed_deadlines")), "", "", "",
-                 "", "", ""])
+    latency = metrics.get("latency")
+    late = metrics.get("missed_deadlines")
+    commands = latency["samples"] if latency is not None else 0
+    rows.append([layout.value, "commands later than a period", f"{late} of {commands}", "", "",
+                 "", "", "", ""])
     return rows
 
 
@@ -111,10 +115,14 @@ def main() -> None:
         f"control step every {_on(ControllerName.MPC).timing.dt:g} s): {batch[0]:.2f} s on "
         f"front_point, {batch[1]:.2f} s on mpc (a ratio of {batch[1] / batch[0]:.0f}).",
         f"The same {args.seconds:g} s in realtime over DDS, the controllers at "
-        f"{1e3 / period_ms:g} Hz (a period of {period_ms:g} ms); solve times are wall time in "
-        "the controller node:",
-        table(["follower", "solves", "p50 ms", "p99 ms", "max ms", "p99 / period",
-               "fallbacks", "converged"], realtime(args.seconds))])
+        f"{1e3 / period_ms:g} Hz (a period of {period_ms:g} ms), a process per node (the "
+        "default for two followers) and every node in one process, whose executor answers "
+        "the two followers one after the other; solve times are wall time in the controller "
+        "node:",
+        table(["layout", "follower", "solves", "p50 ms", "p99 ms", "max ms", "p99 / period",
+               "fallbacks", "converged"],
+              [*realtime(args.seconds, Layout.PER_NODE),
+               *realtime(args.seconds, Layout.SINGLE)])])
     publish_or_print("mpc", body, args.no_publish)
 
 
