@@ -79,7 +79,7 @@ def test_a_plan_that_cannot_be_solved_falls_back_to_the_named_law_and_is_counted
         command, memory, report = control(planner, memory, leader, FOLLOWER_START, DT)
         expected, its_memory, _ = control(fallback, its_memory, leader, FOLLOWER_START, DT)
         assert bool(report.fell_back) and math.isfinite(float(report.solve_time))
-        assert (memory.plan.solves, memory.plan.fallbacks) == (step + 1, step + 1)
+        assert memory.plan.fallbacks == step + 1 and memory.plan.inputs is None
         assert (float(command.nu), float(command.omega)) == (float(expected.nu),
                                                              float(expected.omega))
 
@@ -92,7 +92,7 @@ def test_a_solved_step_says_it_did_not_fall_back_and_keeps_its_plan() -> None:
     assert not bool(report.fell_back) and float(report.solve_time) > 0.0
     assert memory.plan.inputs is not None
     assert memory.plan.inputs.shape == (2, MpcGains().steps)
-    assert (memory.plan.solves, memory.plan.fallbacks) == (1, 0)
+    assert memory.plan.fallbacks == 0
 
 
 def test_the_planner_refuses_a_batch_of_scenarios() -> None:

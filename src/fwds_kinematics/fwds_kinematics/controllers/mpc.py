@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import functools
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -78,24 +78,23 @@ class MpcGains:
 @dataclass(frozen=True)
 class MpcPlan:
     """What an mpc follower carries between steps: its last plan of inputs (shape (2, N),
-    drive input and steering rate; None before the first solve) and its counts so far."""
+    drive input and steering rate; None before the first solve, or after one that failed)
+    and its steps so far whose plan could not be solved."""
 
     inputs: FloatArray | None = None
-    solves: int = 0
     fallbacks: int = 0
 
 
 @dataclass(frozen=True)
 class MpcStep:
     """One step's outcome: the first input planned (drive input m/s, steering rate rad/s;
-    NaN where the solve failed), whether it fell back, the solve's wall time (s) and
-    Ipopt's iterations, and the plan to carry."""
+    NaN where the solve failed), whether it fell back, the solve's wall time (s), and the
+    plan to carry."""
 
     nu: float
     omega: float
     fell_back: bool
     solve_time: float
-    iterations: int
     plan: MpcPlan
 
 
@@ -143,12 +142,11 @@ def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatAr
     stats = solver.stats()
     inputs = np.asarray(answer["x"]).reshape((2, horizon), order="F")
     solved = bool(stats["success"]) and bool(np.all(np.isfinite(inputs)))
-    counted = replace(plan, solves=plan.solves + 1, fallbacks=plan.fallbacks + (not solved))
     if not solved:
-        return MpcStep(float("nan"), float("nan"), True, seconds, int(stats["iter_count"]),
-                       replace(counted, inputs=None))
+        return MpcStep(float("nan"), float("nan"), True, seconds,
+                       MpcPlan(None, plan.fallbacks + 1))
     return MpcStep(float(inputs[0, 0]), float(inputs[1, 0]), False, seconds,
-                   int(stats["iter_count"]), replace(counted, inputs=inputs))
+                   MpcPlan(inputs, plan.fallbacks))
 
 
 def _warm(previous: FloatArray | None, horizon: int, lower: FloatArray, upper: FloatArray
