@@ -100,8 +100,10 @@ test: setup system-packages
 test-fast: setup
 	cd "$(ROOT)" && ./fwds-env pytest -m "not dds and not slow" -n 2
 
+# The batch engine, then sweeps in one process, two workers and Dask-local side by side.
 bench: setup
-	cd "$(ROOT)" && ./fwds-env python benchmarks/bench_batch.py
+	cd "$(ROOT)" && ./fwds-env python benchmarks/bench_batch.py && \
+	  ./fwds-env python benchmarks/bench_sweep.py
 
 # docs/reproduction.md and docs/reproduction/*.png from the shipped scenarios (a test checks
 # the checked-in page is what this makes).
