@@ -21,6 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from performance_page import publish_or_print, table
 
 from fwds_bringup.analysis.metrics_model import read_metrics
@@ -48,7 +49,7 @@ def step_us(law: ControllerName, calls: int) -> float:
     scenario = _on(law)
     spec = scenario.formation.followers[0]
     own = scenario.initial.followers[0]
-    leader = LeaderMotion(scenario.initial.leader, 1.0, 0.0,  # type: ignore[arg-type]
+    leader = LeaderMotion(scenario.initial.leader, np.asarray(1.0), np.asarray(0.0),
                           scenario.formation.leader.robot.wheelbase)
     memory: FollowerMemory = start(spec, leader, own)
     dt = scenario.timing.dt

@@ -34,7 +34,7 @@ from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import SimResult, simulate
 from fwds_kinematics.controllers import LAWS, ControllerName
 from fwds_kinematics.follower import ControllerSpec
-from fwds_kinematics.formation import target_point
+from fwds_kinematics.formation import slot_error as formation_slot_error
 from fwds_kinematics.leader_input import STALE_TIMEOUT
 from fwds_kinematics.link import Bursts, Links, LinkSpec
 
@@ -103,10 +103,8 @@ def _scenario(case: Case) -> Scenario:
 
 def slot_error(result: SimResult, scenario: Scenario, i: int) -> np.ndarray:
     """Follower ``i``'s distance (m) from its slot of the leader's true posture, per sample."""
-    follower = scenario.formation.followers[i]
-    x, y = target_point(result.leader.posture, follower.slot)
-    car = result.followers[i].car.posture
-    return np.asarray(np.hypot(car.x - x, car.y - y))
+    return formation_slot_error(result.followers[i].car.posture, result.leader.posture,
+                                scenario.formation.followers[i].slot)
 
 
 def run_case(case: Case) -> Outcome:

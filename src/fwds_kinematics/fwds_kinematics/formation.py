@@ -65,6 +65,13 @@ def target_point(leader: Posture, slot: Slot) -> tuple[FloatArray, FloatArray]:
     return leader.x - slot.distance * np.cos(angle), leader.y - slot.distance * np.sin(angle)
 
 
+def slot_error(follower: Posture, leader: Posture, slot: Slot) -> FloatArray:
+    """How far (m) ``follower`` is from its eq. (11) target point of ``leader``: its
+    distance from its slot of where the leader really is, when ``leader`` is the truth."""
+    x_d, y_d = target_point(leader, slot)
+    return np.asarray(np.hypot(follower.x - x_d, follower.y - y_d))
+
+
 def eq11_posture(leader: Posture, slot: Slot) -> Posture:
     """Eq. (11) as printed: the target point with the leader's heading and steering."""
     x_d, y_d = target_point(leader, slot)

@@ -325,6 +325,13 @@ def deliver_all(spec: LinkSpec, sent_at: list[float], stream: int = 0) -> list[D
     return sorted(copies, key=lambda d: (d.arrival, d.index, d.copy))
 
 
+def dropped(spec: LinkSpec, sent_at: list[float], stream: int = 0) -> list[bool]:
+    """Whether the link drops each message of a stream sent at ``sent_at`` (s, in order),
+    every copy: its draws are keyed by message, so this replays the link's own outcome."""
+    link = Link(spec, stream)
+    return [not link.send(t).deliveries for t in sent_at]
+
+
 class InFlight:
     """The copies on their way over a link, by the step they arrive in (steps of ``dt``):
     :meth:`put` what a message became, :meth:`due` what has arrived by a step. Copies due in

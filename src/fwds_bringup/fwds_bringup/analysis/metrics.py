@@ -38,8 +38,8 @@ from fwds_bringup.analysis.metrics_model import (
 from fwds_bringup.analysis.separation import separation_metrics
 from fwds_bringup.analysis.series import ControllerSeries, LinkSeries, RobotSeries, RunData
 from fwds_kinematics.arrays import BoolArray, FloatArray, IntArray
-from fwds_kinematics.formation import Slot, target_point
-from fwds_kinematics.link import COMMAND_STREAMS, Link, LinkSpec
+from fwds_kinematics.formation import Slot, slot_error
+from fwds_kinematics.link import COMMAND_STREAMS, LinkSpec, dropped
 from fwds_kinematics.state import Posture
 from fwds_sim.wire.contract import (
     ControllerKey,
@@ -150,8 +150,7 @@ def slot_errors(follower: RobotSeries, leader: RobotSeries, slot: Slot) -> Float
     at = follower.time
     where = Posture(np.interp(at, leader.time, leader.x), np.interp(at, leader.time, leader.y),
                     np.interp(at, leader.time, leader.theta), np.zeros_like(at))
-    x, y = target_point(where, slot)
-    return np.asarray(np.hypot(follower.x - x, follower.y - y))
+    return slot_error(Posture(follower.x, follower.y, follower.theta, follower.phi), where, slot)
 
 
 def _spread(values: FloatArray) -> tuple[float | None, float | None, float | None]:
@@ -225,9 +224,7 @@ class LinkModel:
 def dropped_by_link(link: LinkSeries, model: LinkModel) -> BoolArray:
     """At each message sent: whether the link dropped it, every copy (the link model replayed
     on the sent stamps: its draws are keyed by message, so the replay is the link's own)."""
-    replay = Link(model.spec, model.stream)
-    return np.fromiter((not replay.send(sent_at).deliveries for sent_at in link.sent.tolist()),
-                       dtype=np.bool_, count=link.sent.size)
+    return np.array(dropped(model.spec, link.sent.tolist(), model.stream), dtype=np.bool_)
 
 
 def _stream_counts(link: LinkSeries, model: LinkModel | None

@@ -31,8 +31,8 @@ from fwds_bringup.analysis.metrics import (
 )
 from fwds_kinematics.batch import FollowerTrace, SimResult
 from fwds_kinematics.follower import FollowerSpec
-from fwds_kinematics.formation import target_point
-from fwds_kinematics.link import Link
+from fwds_kinematics.formation import slot_error
+from fwds_kinematics.link import dropped
 from fwds_kinematics.models import MODELS
 from fwds_kinematics.state import Posture, RobotParams
 
@@ -75,15 +75,13 @@ def link_outcome(time: np.ndarray, index: int, follower: FollowerSpec, trace: Fo
     if link is None:
         return {"posture_lost": None, "stale_time_s": None, "rms_slot_error_m": None,
                 "max_slot_error_m": None, "final_slot_error_m": None}
-    x, y = target_point(leader, follower.slot)
-    slot_error = np.asarray(np.hypot(trace.car.posture.x - x, trace.car.posture.y - y))
+    error = slot_error(trace.car.posture, leader, follower.slot)
     # The leader broadcasts at every sample; the link's draws replayed tell the messages it
     # dropped from those still on their way at the end (follower i's posture link: stream i).
-    replay = Link(link.spec, index)
-    return {"posture_lost": sum(not replay.send(t).deliveries for t in time.tolist()),
+    return {"posture_lost": sum(dropped(link.spec, time.tolist(), index)),
             "stale_time_s": held_time(time, link.stale),
-            "rms_slot_error_m": rms(slot_error), "max_slot_error_m": max_abs(slot_error),
-            "final_slot_error_m": last_finite(slot_error)}
+            "rms_slot_error_m": rms(error), "max_slot_error_m": max_abs(error),
+            "final_slot_error_m": last_finite(error)}
 
 
 def _total(values: list[Any]) -> int | None:
