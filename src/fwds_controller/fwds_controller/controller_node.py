@@ -672,6 +672,9 @@ class FollowerControllerNode(GuardedNode):
         status = self._status(mode, car_cut)
         self._state_pub.publish(controller_state_cdr(stamp_ns, status))
         self._publish_status(stamp_ns, status)
+        if self._report is not None:
+            # The next sample reuses this step's report without solving again.
+            self._report = self._report.reused()
 
     def _status(self, mode: str, car_cut: bool = False) -> msgs.ControllerStatus:
         robot, report, memory = self.config.common.robot, self._report, self._memory

@@ -414,6 +414,8 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                     else np.full(shape, float(memory_now.plan.fallbacks)),
                     **{f"f_{f.name}": getattr(reports[i].feasibility, f.name)
                        for f in fields(Feasibility)})
+            # A later sample reuses this step's report without solving again.
+            reports[i] = reports[i].reused()
             applied = sent
             command_view = command_views.get(i)
             if command_view is not None:

@@ -8,6 +8,7 @@ Fields may be arrays: a batch of followers (or of scenarios) steps at once.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -94,6 +95,13 @@ class FollowerReport:
     def infeasible(self) -> BoolArray:
         """Where the reference cannot be followed (see :class:`Feasibility`)."""
         return self.feasibility.infeasible
+
+    def reused(self) -> FollowerReport:
+        """This report as a later sample without a control step of its own sees it (between
+        control steps, or while the input is stale): the errors it measured stand, but no
+        solve happened, so the planner's solve time is NaN and nothing fell back."""
+        return dataclasses.replace(self, solve_time=np.asarray(np.nan),
+                                   fell_back=np.asarray(False))
 
 
 def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> FollowerMemory:

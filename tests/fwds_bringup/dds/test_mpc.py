@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import yaml
 
 from fwds_bringup.cli import EXIT_OK, main
 from fwds_bringup.dds.orchestrator import Status, run
@@ -21,14 +22,19 @@ from tests.support.metrics_support import valid_metrics
 pytestmark = pytest.mark.dds
 
 
-def _on_mpc(folder: Path, duration: float) -> Path:
-    return short_scenario(folder, "default", duration, controller={"name": "mpc"})
+def _on_mpc(folder: Path, duration: float, control_every: int = 1) -> Path:
+    path = short_scenario(folder, "default", duration, controller={"name": "mpc"})
+    document = yaml.safe_load(path.read_text())
+    document["timing"]["control_every"] = control_every
+    path.write_text(yaml.safe_dump(document))
+    return path
 
 
 @pytest.mark.timeout(180)
 def test_a_lockstep_run_on_the_planner_equals_batch_and_records_its_solves(
         tmp_path: Path) -> None:
-    scenario = _on_mpc(tmp_path, 3.0)
+    # Every other step a control step: the steps between reuse its report, not its solve.
+    scenario = _on_mpc(tmp_path, 3.0, control_every=2)
     lockstep_equals_batch(scenario, tmp_path / "run")
     assert main(["sim", str(scenario), "--out", str(tmp_path / "sim"),
                  "--no-figures"]) == EXIT_OK
@@ -36,8 +42,8 @@ def test_a_lockstep_run_on_the_planner_equals_batch_and_records_its_solves(
                        for name in ("run", "sim"))
     for name, follower in over_dds.items():
         planner = follower["planner"]
-        # A solve per controller sample, none handed to the fallback law.
-        assert planner["solves"] == batch[name]["planner"]["solves"] == 301
+        # A solve per control step, none handed to the fallback law.
+        assert planner["solves"] == batch[name]["planner"]["solves"] == 151
         assert planner["fallbacks"] == 0 and follower["saturation_time_s"] == 0.0
 
 

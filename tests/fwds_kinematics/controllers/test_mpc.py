@@ -95,6 +95,18 @@ def test_a_solved_step_says_it_did_not_fall_back_and_keeps_its_plan() -> None:
     assert memory.plan.fallbacks == 0
 
 
+def test_a_sample_between_control_steps_reports_no_solve_of_its_own() -> None:
+    follower = _follower(ControllerName.MPC, ModelKind.FWDS)
+    formation = formation_behind(Profile((ConstantInputs(1.0, 0.0),)), (follower,),
+                                 follower.robot.model)
+    result = simulate(formation, InitialState(LEADER_START, (FOLLOWER_START,)),
+                      Timing(DT, 0.6, control_every=3))
+    planner = result.followers[0].planner
+    assert planner is not None
+    solved = np.isfinite(planner.solve_time)
+    np.testing.assert_array_equal(solved, np.arange(solved.size) % 3 == 0)
+
+
 def test_the_planner_refuses_a_batch_of_scenarios() -> None:
     planner = _follower(ControllerName.MPC, ModelKind.FWDS)
     leader = leader_motion(LEADER_START, 1.0, 0.0)
