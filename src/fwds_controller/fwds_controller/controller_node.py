@@ -73,7 +73,7 @@ from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
 from fwds_kinematics.reference import ReferenceKind
 from fwds_kinematics.reshape import TransitionLimits
 from fwds_kinematics.retune import gain_union
-from fwds_kinematics.safety import Guard, Neighbour, guarded
+from fwds_kinematics.safety import Guard, Neighbour, Surroundings, guarded
 from fwds_kinematics.state import DriveInput, Posture
 from fwds_sim.ros import messages as msgs
 from fwds_sim.ros.clock import clock_ns
@@ -543,20 +543,21 @@ class FollowerControllerNode(GuardedNode):
         self._live.apply_due(self._step)
         stale, age = False, 0.0  # without a link, step k answers the posture stamped t_k
         held = self._held()
+        around = self._surroundings([] if self._heard is None or self._step == 0
+                                    else self._heard.of_step(self._step_ns(self._step - 1),
+                                                             c.common.dt))
         if inputs.leader is None:  # over a link
             stale = self._leader.stale(self._step, stale_steps(c.stale_timeout, c.common.dt))
             steps = self._leader.age_ns(self._step)
             age = math.nan if steps is None else steps * c.common.dt
             if self._step % c.control_every == 0:
-                self._answer_newest(inputs.posture, stale or held, age)
+                self._answer_newest(inputs.posture, stale or held, age, around)
         elif self._step % c.control_every == 0:
             if held:
                 self._command = slow_to_stop(self._command, c.max_decel, c.control_dt)
             else:
-                self._control(inputs.leader.motion, inputs.posture)
-        sent = self._filtered(inputs.posture, [] if self._heard is None or self._step == 0
-                              else self._heard.of_step(self._step_ns(self._step - 1),
-                                                       c.common.dt))
+                self._control(inputs.leader.motion, inputs.posture, around)
+        sent = self._filtered(inputs.posture, around)
         # What the car's own limits will do to the (possibly held) command over its step.
         car_cut = bool(self._steps.saturate(sent, inputs.posture.phi,
                                             c.spec.robot.limits, c.common.dt).saturated)
@@ -577,15 +578,17 @@ class FollowerControllerNode(GuardedNode):
         age_ns = self._leader.age_ns(now_ns)
         age = math.nan if age_ns is None else age_ns / NS_PER_S
         held = self._held()
-        self._answer_newest(posture, stale or held, age)
-        sent = self._filtered(posture, [] if self._heard is None else self._heard.newest_at(
+        around = self._surroundings([] if self._heard is None else self._heard.newest_at(
             now_ns, c.common.dt, c.stale_timeout))
+        self._answer_newest(posture, stale or held, age, around)
+        sent = self._filtered(posture, around)
         car_cut = bool(self._steps.saturate(sent, posture.phi, c.spec.robot.limits,
                                             c.common.period).saturated)
         self._answered = posture
         self._publish(stamp_ns, self._mode(stale, held), car_cut, age, sent)
 
-    def _answer_newest(self, posture: Posture, stale: bool, age: float) -> None:
+    def _answer_newest(self, posture: Posture, stale: bool, age: float,
+                       around: Surroundings | None) -> None:
         """Track the newest posture taken, predicted forward by its ``age`` (s; nan: there
         is none), or slow to a stop if there is none or it is stale."""
         c = self.config
@@ -595,27 +598,35 @@ class FollowerControllerNode(GuardedNode):
             return
         self._control(self._steps.predict(leader.motion, min(age, c.prediction_horizon),
                                           c.common.dt),
-                      posture)
+                      posture, around)
 
-    def _filtered(self, posture: Posture, neighbours: list[Neighbour]) -> DriveInput:
+    def _surroundings(self, neighbours: list[Neighbour]) -> Surroundings | None:
+        """What the filter and the planner keep clear of this step (None: no filter)."""
+        safety = self.config.safety
+        if safety is None:
+            return None
+        return Surroundings(safety.spec, tuple(neighbours), safety.obstacles)
+
+    def _filtered(self, posture: Posture, around: Surroundings | None) -> DriveInput:
         """The command the car gets: the controller's through the safety filter, if on."""
         c = self.config
-        if c.safety is None:
+        if c.safety is None or around is None:
             return self._command
         dt = c.common.dt if self._lockstep else c.common.period
         done, self._guard = guarded(self._guard, c.safety.spec, c.spec.robot, posture,
-                                    self._command, neighbours, c.safety.obstacles, dt,
+                                    self._command, around.neighbours, around.obstacles, dt,
                                     c.safety.later)
         return done.command
 
-    def _control(self, motion: LeaderMotion, posture: Posture) -> None:
+    def _control(self, motion: LeaderMotion, posture: Posture,
+                 around: Surroundings | None) -> None:
         c = self.config
         spec = dataclasses.replace(c.spec, slot=self._slot.at(self._step_now()),
                                    controller=self._gains.controller)
         if self._memory is None:
             self._memory = self._steps.start(spec, motion, posture)
         self._command, self._memory, self._report = self._steps.control(
-            spec, self._memory, motion, posture, c.control_dt, c.divergence_distance)
+            spec, self._memory, motion, posture, c.control_dt, c.divergence_distance, around)
 
     def _step_now(self) -> int:
         """The step the controller is at: lockstep, the one it answers; realtime, the wall

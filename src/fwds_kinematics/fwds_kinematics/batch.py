@@ -63,7 +63,7 @@ from fwds_kinematics.prediction import predict
 from fwds_kinematics.reference import Feasibility
 from fwds_kinematics.reshape import SlotPlan, plan_table
 from fwds_kinematics.retune import ControllerChange, controller_at, controllers_by_step
-from fwds_kinematics.safety import PAIR_SHARE, Guard, Neighbour, SafetySpec, guarded
+from fwds_kinematics.safety import PAIR_SHARE, Guard, Neighbour, SafetySpec, Surroundings, guarded
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 
@@ -373,13 +373,14 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
             if len(schedules[i]) > 1:
                 spec = dataclasses.replace(spec, controller=controller_at(schedules[i], k))
             rec, view = follow_recs[i], views.get(i)
+            around = None if guard is None else guard.surroundings(i)
             if view is None:
                 if k == 0:
                     memories[i] = start(spec, motion, postures[i])
                 if k % timing.control_every == 0:
                     commands[i], memories[i], reports[i] = control(
                         spec, _started(memories[i]), motion, postures[i], control_dt,
-                        timing.divergence_distance)
+                        timing.divergence_distance, around)
             else:
                 view.broadcast(motion)
                 view.receive(k)
@@ -395,10 +396,10 @@ def simulate(formation: Formation, initial: InitialState, timing: Timing,
                         memory = memories[i] or start(spec, heard, postures[i])
                         commands[i], memories[i], reports[i] = control(
                             spec, memory, heard, postures[i], control_dt,
-                            timing.divergence_distance)
+                            timing.divergence_distance, around)
                 _record_link(rec, k, "", view, shape, STALE_TIMEOUT)
-            sent = commands[i] if guard is None else guard.filter(i, spec.robot, postures[i],
-                                                                  commands[i])
+            sent = commands[i] if guard is None or around is None else guard.filter(
+                i, spec.robot, postures[i], commands[i], around)
             if guard is not None:
                 guard.record(rec, k, i)
             if i in followed:
@@ -478,14 +479,18 @@ class _Guard:
         self._later = [frozenset(names[i + 1:]) for i in range(len(names))]
         """Each follower's followers listed after it (which yield to it)."""
 
-    def filter(self, i: int, robot: RobotParams, posture: Posture,
-               nominal: DriveInput) -> DriveInput:
-        """Follower ``i``'s command: ``nominal`` filtered."""
-        neighbours = [] if not self._heard else [
+    def surroundings(self, i: int) -> Surroundings:
+        """What follower ``i`` keeps clear of this step: the others as heard, the obstacles."""
+        neighbours = () if not self._heard else tuple(
             Neighbour(name, car, predict(motion, self._dt, self._dt), share)
-            for name, car, motion, share in self._others(i)]
+            for name, car, motion, share in self._others(i))
+        return Surroundings(self._spec, neighbours, self._obstacles)
+
+    def filter(self, i: int, robot: RobotParams, posture: Posture, nominal: DriveInput,
+               around: Surroundings) -> DriveInput:
+        """Follower ``i``'s command: ``nominal`` filtered, clear of ``around``."""
         done, self._guards[i] = guarded(self._guards[i], self._spec, robot, posture, nominal,
-                                        neighbours, self._obstacles, self._dt,
+                                        around.neighbours, around.obstacles, self._dt,
                                         self._later[i])
         self._bindings[i].append(done.binding)
         return done.command

@@ -30,6 +30,7 @@ from fwds_kinematics.reference import (
     feasible_reference,
     start_trailer,
 )
+from fwds_kinematics.safety import Surroundings
 from fwds_kinematics.state import DriveInput, Posture, RobotParams
 
 BLOW_UP_FACTOR = 1e3
@@ -130,9 +131,11 @@ def _reference(
 
 def control(
     spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture,
-    dt: float, divergence_distance: float = float("inf"),
+    dt: float, divergence_distance: float = float("inf"), around: Surroundings | None = None,
 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
-    """One control step of length ``dt`` (s): the command, the next memory, the report."""
+    """One control step of length ``dt`` (s): the command, the next memory, the report. The
+    planner plans clear of ``around`` (the safety filter's view, where it is on); the
+    closed-form laws do not look."""
     law = LAWS[spec.controller.name]
     reference, trailer, feasibility = _reference(spec, memory, leader, dt)
     ref = reference.posture
@@ -146,7 +149,7 @@ def control(
     plan, solve_time, fell_back = memory.plan, np.asarray(np.nan), np.asarray(False)
     if law.run is None:
         out, plan, solve_time, fell_back = _planned(spec, memory.plan, leader, posture,
-                                                    reference, dt)
+                                                    reference, dt, around)
     else:
         out = law.run(spec.controller.gains, seen, reference, spec.robot.wheelbase)
     limits = spec.robot.limits
@@ -178,7 +181,7 @@ def control(
 
 
 def _planned(spec: FollowerSpec, plan: MpcPlan, leader: LeaderMotion, posture: Posture,
-             reference: Reference, dt: float
+             reference: Reference, dt: float, around: Surroundings | None
              ) -> tuple[LawOutput, MpcPlan, FloatArray, BoolArray]:
     """The planner's step (:mod:`fwds_kinematics.controllers.mpc`): its first input as the
     front point's speed, or the fallback law's on the reference where it could not solve."""
@@ -187,7 +190,8 @@ def _planned(spec: FollowerSpec, plan: MpcPlan, leader: LeaderMotion, posture: P
                          f"{np.shape(posture.x)}")
     gains = spec.controller.gains
     assert isinstance(gains, MpcGains)
-    step = solve(gains, spec.robot, posture, targets(leader, spec.slot, gains), plan, dt)
+    step = solve(gains, spec.robot, posture, targets(leader, spec.slot, gains), plan, dt,
+                 around)
     if step.fell_back:
         fallback = LAWS[MPC_FALLBACK]
         assert fallback.run is not None

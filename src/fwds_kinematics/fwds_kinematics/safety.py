@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -104,18 +105,37 @@ def disc_radius(robot: RobotParams) -> float:
     return math.hypot(max(0.5 * robot.wheelbase, robot.wheel_radius), 0.5 * track(robot))
 
 
+class Trigonometry(Protocol):
+    """Where :func:`disc_centres` takes its cosine and sine from: :mod:`math` for floats,
+    CasADi for the planner's symbols."""
+
+    def cos(self, angle: Any, /) -> Any: ...
+
+    def sin(self, angle: Any, /) -> Any: ...
+
+
+def disc_centres(x: Any, y: Any, theta: Any, phi: Any, wheelbase: float, lookahead: float,
+                 trig: Trigonometry = math) -> tuple[tuple[Any, Any], tuple[Any, Any]]:
+    """The centres (m) of a car's front (look-ahead) and rear discs at the front-point
+    posture ``(x, y, theta, phi)``: the point ``lookahead`` ahead of the front point along
+    the wheels, and the rear axle."""
+    psi = theta + phi
+    return ((x + lookahead * trig.cos(psi), y + lookahead * trig.sin(psi)),
+            (x - wheelbase * trig.cos(theta), y - wheelbase * trig.sin(theta)))
+
+
 def discs(robot: RobotParams, posture: Posture, lookahead: float) -> tuple[Disc, Disc]:
     """The car's front (look-ahead) and rear discs at ``posture`` (see the module)."""
-    x, y, theta, phi = (float(posture.x), float(posture.y), float(posture.theta),
-                        float(posture.phi))
+    theta, phi = float(posture.theta), float(posture.phi)
     d, rho = robot.wheelbase, disc_radius(robot)
+    (fx, fy), (rx, ry) = disc_centres(float(posture.x), float(posture.y), theta, phi, d,
+                                      lookahead)
     psi = theta + phi
     cp, sp, ct, st = math.cos(psi), math.sin(psi), math.cos(theta), math.sin(theta)
     turn = lookahead * math.sin(phi) / d
-    front = Disc(x + lookahead * cp, y + lookahead * sp, rho + lookahead,
-                 (cp - turn * sp, sp + turn * cp), (-lookahead * sp, lookahead * cp))
-    rear = Disc(x - d * ct, y - d * st, rho, (math.cos(phi) * ct, math.cos(phi) * st),
-                (0.0, 0.0))
+    front = Disc(fx, fy, rho + lookahead, (cp - turn * sp, sp + turn * cp),
+                 (-lookahead * sp, lookahead * cp))
+    rear = Disc(rx, ry, rho, (math.cos(phi) * ct, math.cos(phi) * st), (0.0, 0.0))
     return front, rear
 
 
@@ -131,6 +151,18 @@ class Neighbour:
     motion: LeaderMotion
     their_share: float
     widen: float = 0.0
+
+
+@dataclass(frozen=True)
+class Surroundings:
+    """What a follower keeps clear of on a step: the filter's settings, the other robots as
+    its filter hears them (predicted to now) and the scenario's obstacles. The filter answers
+    for the step; the mpc planner (:mod:`fwds_kinematics.controllers.mpc`) plans clear of
+    them over its horizon."""
+
+    spec: SafetySpec
+    neighbours: tuple[Neighbour, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """The mpc law over DDS: a lockstep run equals the batch run (the controller node runs the
-same planner, warm starts and all) and says its solves in the bag; in realtime the
-followers converge with every sample answered by a solve."""
+same planner, warm starts and all), alone and planning clear of the other robots and an
+obstacle, and says its solves in the bag; in realtime the followers converge with every
+sample answered by a solve."""
 
 from __future__ import annotations
 
@@ -62,3 +63,18 @@ def test_realtime_followers_on_the_planner_converge_and_say_how_long_it_solved(
         median, longest = planner["solve_time_p50_s"], planner["solve_time_max_s"]
         assert planner["solves"] > 0 and planner["fallbacks"] == 0
         assert median is not None and longest is not None and 0.0 < median <= longest
+
+
+@pytest.mark.timeout(240)
+def test_lockstep_on_the_planner_clear_of_the_others_and_a_post_equals_batch(
+        tmp_path: Path) -> None:
+    # The shipped crossing with a post in the way: each planner keeps clear of the other
+    # follower's predicted path, the leader's and the post, over its horizon.
+    post = [{"circle": {"x": 6.0, "y": 3.5, "radius": 1.0}}]
+    scenario = short_scenario(tmp_path, "crossing", 6.0, obstacles=post,
+                              controller={"name": "mpc"})
+    lockstep_equals_batch(scenario, tmp_path / "run")
+    metrics = valid_metrics(tmp_path / "run" / "metrics.json")
+    assert metrics["separation"]["contacts"] == []
+    for follower in metrics["followers"].values():
+        assert follower["planner"]["solves"] == 601

@@ -18,9 +18,13 @@ from fwds_kinematics.controllers import MPC_FALLBACK, ControllerName
 from fwds_kinematics.controllers.mpc import MpcGains
 from fwds_kinematics.follower import FollowerSpec, control, start
 from fwds_kinematics.formation import Slot
-from fwds_kinematics.integrate import saturate
+from fwds_kinematics.integrate import rk4_step, saturate
 from fwds_kinematics.leader import ConstantInputs, Profile
-from fwds_kinematics.state import Limits, ModelKind, Posture
+from fwds_kinematics.models import MODELS
+from fwds_kinematics.obstacles import CircleObstacle, Obstacle, PolygonObstacle, nearest
+from fwds_kinematics.prediction import predict
+from fwds_kinematics.safety import Neighbour, SafetySpec, Surroundings, discs
+from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture
 from tests.support.kinematics_support import follower_spec, formation_behind, leader_motion
 
 TIGHT = Limits(max_speed=2.0, max_steer_rate=1.0, max_steer=math.radians(60.0))
@@ -105,6 +109,62 @@ def test_a_sample_between_control_steps_reports_no_solve_of_its_own() -> None:
     assert planner is not None
     solved = np.isfinite(planner.solve_time)
     np.testing.assert_array_equal(solved, np.arange(solved.size) % 3 == 0)
+
+
+SAFETY = SafetySpec(margin=0.1)
+AHEAD = Posture.of(0.0, 0.0, 0.0, 0.0)
+"""A follower whose slot lies 4 m straight ahead, past what the scenes below put between."""
+
+
+def _plan(around: Surroundings | None, kind: ModelKind = ModelKind.FWDS) -> list[Posture]:
+    """The postures at the knots of the first plan towards the slot ahead, around ``around``."""
+    planner = _follower(ControllerName.MPC, kind)
+    leader = leader_motion(Posture.of(4.0 + 1.9 * math.cos(math.radians(-45.0)),
+                                      1.9 * math.sin(math.radians(-45.0)), 0.0, 0.0), 0.0, 0.0)
+    memory = start(planner, leader, AHEAD)
+    _, memory, report = control(planner, memory, leader, AHEAD, DT, around=around)
+    assert not bool(report.fell_back) and memory.plan.inputs is not None
+    gains = MpcGains()
+    posture, knots = AHEAD, []
+    for nu, omega in memory.plan.inputs.T:
+        posture = rk4_step(MODELS[kind], posture, DriveInput.of(nu, omega),
+                           planner.robot.wheelbase, gains.step)
+        knots.append(posture)
+    return knots
+
+
+def _clearance(obstacle: Obstacle, knots: list[Posture]) -> float:
+    """The least distance (m) from the car's discs to ``obstacle`` beyond their radii."""
+    robot = _follower(ControllerName.MPC, ModelKind.FWDS).robot
+    return min(nearest(obstacle, disc.x, disc.y)[2] - disc.radius
+               for knot in knots for disc in discs(robot, knot, SAFETY.lookahead))
+
+
+@pytest.mark.parametrize("obstacle", [CircleObstacle(2.0, 0.05, 0.4), PolygonObstacle(
+    ((1.8, -0.3), (2.4, -0.3), (2.4, 0.4), (1.8, 0.4)))], ids=["circle", "polygon"])
+def test_a_plan_goes_round_an_obstacle_in_its_way_by_the_margin(obstacle: Obstacle) -> None:
+    assert _clearance(obstacle, _plan(None)) < 0.0  # straight through it, unconstrained
+    kept = _clearance(obstacle, _plan(Surroundings(SAFETY, (), (obstacle,))))
+    assert kept >= SAFETY.margin - 1e-6
+
+
+def test_a_plan_keeps_clear_of_another_robots_predicted_path_by_the_margin() -> None:
+    robot = _follower(ControllerName.MPC, ModelKind.FWDS).robot
+    # Crossing the follower's way from its right, 2 m ahead, at 1 m/s.
+    crossing = leader_motion(Posture.of(2.0, -1.5, math.pi / 2, 0.0), 1.0, 0.0)
+    neighbour = Neighbour("crossing", robot, crossing, 0.5)
+
+    def closest(knots: list[Posture]) -> float:
+        gains, other, least = MpcGains(), crossing, math.inf
+        for knot in knots:
+            other = predict(other, gains.step, gains.step)
+            for a in discs(robot, knot, SAFETY.lookahead):
+                for b in discs(robot, other.posture, SAFETY.lookahead):
+                    least = min(least, math.hypot(a.x - b.x, a.y - b.y) - a.radius - b.radius)
+        return least
+
+    assert closest(_plan(None)) < 0.0
+    assert closest(_plan(Surroundings(SAFETY, (neighbour,)))) >= SAFETY.margin - 1e-6
 
 
 def test_the_planner_refuses_a_batch_of_scenarios() -> None:

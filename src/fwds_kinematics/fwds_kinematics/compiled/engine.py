@@ -28,6 +28,7 @@ from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerRep
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.integrate import CarStep, Saturated
 from fwds_kinematics.link import Links
+from fwds_kinematics.safety import Surroundings
 from fwds_kinematics.state import DriveInput, Limits, Posture, RobotParams
 
 
@@ -129,8 +130,8 @@ class Stepper:
     advance: Callable[[RobotParams, Posture, DriveInput, float], CarStep]
     saturate: Callable[[DriveInput, FloatArray, Limits, float], Saturated]
     start: Callable[[FollowerSpec, LeaderMotion, Posture], FollowerMemory]
-    control: Callable[[FollowerSpec, FollowerMemory, LeaderMotion, Posture, float, float],
-                      tuple[DriveInput, FollowerMemory, FollowerReport]]
+    control: Callable[[FollowerSpec, FollowerMemory, LeaderMotion, Posture, float, float,
+                       Surroundings | None], tuple[DriveInput, FollowerMemory, FollowerReport]]
     predict: Callable[[LeaderMotion, float, float], LeaderMotion]
 
 

@@ -25,6 +25,7 @@ from fwds_kinematics.formation import LeaderMotion, Slot
 from fwds_kinematics.integrate import CarStep, Saturated
 from fwds_kinematics.prediction import prediction_steps
 from fwds_kinematics.reference import Feasibility, TrailerState
+from fwds_kinematics.safety import Surroundings
 from fwds_kinematics.state import DriveInput, Limits, ModelKind, Posture, RobotParams
 
 _TWO = 2.0
@@ -128,9 +129,10 @@ def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> Followe
 
 def control(
     spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture,
-    dt: float, divergence_distance: float = float("inf"),
+    dt: float, divergence_distance: float = float("inf"), around: Surroundings | None = None,
 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
-    """:func:`fwds_kinematics.follower.control` of one follower."""
+    """:func:`fwds_kinematics.follower.control` of one follower (a closed-form law: the
+    compiled kernels run no planner, so ``around`` is never looked at)."""
     (nu, omega, theta_d, psi_d, beta, switched, diverged, limited, rx, ry, rth, rph, error,
      heading, guarded, blown_up, not_finite, inside, beyond, stalled) = loop.follower_control(
         _follower(spec.robot, spec.controller), _slot(spec.slot), *_leader(leader),

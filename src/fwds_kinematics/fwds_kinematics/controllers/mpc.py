@@ -19,10 +19,23 @@ a curve needs one). The constraints are the limits
 :func:`fwds_kinematics.integrate.saturate` clips to, each a hair inside (:data:`INSIDE`) so
 that a solved command never reaches the clip: ``|nu_k| <= max_speed``,
 ``|omega_k| <= max_steer_rate``, ``|phi_k| <= max_steer`` at every knot, and the first
-steering rate no further than the steering stop over one control period. Ipopt solves it,
-warm-started from the previous plan shifted a step; a solve that fails or stops at
-``max_iter`` iterations (the budget: an iteration count, so that lockstep equals batch) falls
-back to the front-point law for that step, counted in the controller's state.
+steering rate no further than the steering stop over one control period. Ipopt solves it
+(:data:`IPOPT`), warm-started from the previous plan moved on by the control period; a solve
+that fails or stops at ``max_iter`` iterations (the budget: an iteration count, so that
+lockstep equals batch) falls back to the front-point law for that step, counted in the
+controller's state.
+
+**Clear of the others.** With the safety filter on, the plan also keeps each of the car's two
+footprint discs (:func:`fwds_kinematics.safety.discs`) clear of every other robot's discs,
+each predicted over the horizon from its broadcast inputs, and of every obstacle, by the
+filter's margin (plus a neighbour's widening for an old posture). Each distance is linearised
+where the warm start puts the disc at that knot: the disc keeps to the half-plane facing it
+across the line to the other's disc centre, or through the obstacle's nearest point
+(:func:`fwds_kinematics.obstacles.nearest`; the whole convex obstacle lies behind it), a
+conservative, linear-in-position constraint. Where a pair is already closer than the margin
+``h_0 < 0``, knot k asks only ``h_k >= (1 - gamma step)^k h_0`` (a discrete-time barrier at
+the filter's rate ``gamma``), so a plan exists that backs out. The filter still acts after
+the planner: what the plan cannot keep, it does.
 
 CasADi is imported when an ``mpc`` follower first solves, never by the other laws. One
 scenario at a time: the state is a single car's (no batch shape).
@@ -31,6 +44,7 @@ scenario at a time: the state is a single car's (no batch shape).
 from __future__ import annotations
 
 import functools
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -41,12 +55,23 @@ from fwds_kinematics.arrays import FloatArray
 from fwds_kinematics.formation import LeaderMotion, Slot, target_point
 from fwds_kinematics.integrate import rk4_step
 from fwds_kinematics.models import MODELS
+from fwds_kinematics.obstacles import nearest
 from fwds_kinematics.prediction import predict
+from fwds_kinematics.safety import Surroundings, disc_centres, discs
 from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
 
 INSIDE = 1.0 - 1e-6
 """The share of each limit the plan may use: Ipopt meets a constraint to its tolerance, and a
 command a tolerance past the limit would be clipped."""
+
+
+IPOPT: dict[str, Any] = {
+    "print_level": 0, "sb": "yes", "tol": 1e-9, "acceptable_tol": 1e-6, "acceptable_iter": 3,
+    "bound_relax_factor": 0.0, "honor_original_bounds": "yes", "mu_strategy": "adaptive"}
+"""Ipopt's options (but the iteration budget, a gain). Solved tight: a plan solved to 1e-6
+moves by 1e-7 when an input moves by its last bit (a heading read from a quaternion, a speed
+from a velocity), so a lockstep run over DDS, whose inputs come off the wire, drifts from the
+batch run; solved to 1e-9 the two agree to 1e-12, and it takes no longer."""
 
 
 @dataclass(frozen=True)
@@ -117,11 +142,14 @@ def targets(leader: LeaderMotion, slot: Slot, gains: MpcGains) -> FloatArray:
 
 
 def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatArray,
-          plan: MpcPlan, dt: float) -> MpcStep:
+          plan: MpcPlan, dt: float, around: Surroundings | None = None) -> MpcStep:
     """The plan from ``posture`` (floats) to the knots ``wanted`` (:func:`targets`), over a
-    control period ``dt`` (s)."""
+    control period ``dt`` (s), clear of ``around`` (see the module) where given."""
     horizon = gains.steps
-    solver = _solver(robot.model, robot.wheelbase, horizon, gains.step, gains.iterations)
+    lookahead = 0.0 if around is None else around.spec.lookahead
+    others = 0 if around is None else _count(around)
+    problem = _problem(robot.model, robot.wheelbase, horizon, gains.step, gains.iterations,
+                       lookahead, others)
     limits = robot.limits
     speed, rate, steer = (INSIDE * limits.max_speed, INSIDE * limits.max_steer_rate,
                           INSIDE * limits.max_steer)
@@ -131,15 +159,23 @@ def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatAr
     # The first rate as saturate's steering stop takes it over one control period.
     lower[1, 0] = max(-rate, min(0.0, (-steer - phi) / dt))
     upper[1, 0] = min(rate, max(0.0, (steer - phi) / dt))
-    start = _warm(plan.inputs, horizon, lower, upper)
+    start = _warm(plan.inputs, horizon, lower, upper, dt / gains.step)
+    now = np.array([float(posture.x), float(posture.y), float(posture.theta), phi])
     weights = [gains.q_position, gains.q_heading, gains.r_speed, gains.r_steer_rate]
-    parameters = np.concatenate([[float(posture.x), float(posture.y), float(posture.theta),
-                                  phi], wanted.ravel(order="F"), weights])
+    parameters: list[FloatArray] = [now, wanted.ravel(order="F"), np.array(weights)]
+    lbg, ubg = np.full(horizon, -steer), np.full(horizon, steer)
+    if around is not None and others:
+        knots = np.asarray(problem.rollout(start, now))
+        normals, bounds = clearances(around, robot, posture, knots, gains)
+        parameters.append(normals.ravel(order="F"))
+        lbg, ubg = np.concatenate([lbg, bounds]), np.concatenate([ubg, np.full(bounds.size,
+                                                                               np.inf)])
     began = time.perf_counter()
-    answer = solver(x0=start.ravel(order="F"), p=parameters, lbx=lower.ravel(order="F"),
-                    ubx=upper.ravel(order="F"), lbg=-steer, ubg=steer)
+    answer = problem.solver(x0=start.ravel(order="F"), p=np.concatenate(parameters),
+                            lbx=lower.ravel(order="F"), ubx=upper.ravel(order="F"), lbg=lbg,
+                            ubg=ubg)
     seconds = time.perf_counter() - began
-    stats = solver.stats()
+    stats = problem.solver.stats()
     inputs = np.asarray(answer["x"]).reshape((2, horizon), order="F")
     solved = bool(stats["success"]) and bool(np.all(np.isfinite(inputs)))
     if not solved:
@@ -149,23 +185,96 @@ def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatAr
                    MpcPlan(inputs, plan.fallbacks))
 
 
-def _warm(previous: FloatArray | None, horizon: int, lower: FloatArray, upper: FloatArray
-          ) -> FloatArray:
-    """The previous plan shifted a step (its last input repeated), within this step's bounds;
-    zero inputs without one."""
+def _count(around: Surroundings) -> int:
+    """How many things each of the car's discs keeps clear of at a knot: every other
+    robot's two discs and every obstacle."""
+    return 2 * len(around.neighbours) + len(around.obstacles)
+
+
+def clearances(around: Surroundings, robot: RobotParams, posture: Posture, knots: FloatArray,
+               gains: MpcGains) -> tuple[FloatArray, FloatArray]:
+    """The half-planes each of the car's discs keeps to at each knot: unit normals (shape
+    (2, R)) and lower bounds (R,) of ``normal . centre >= bound``, R = 2 N
+    :func:`_count`, in the order knot, own disc (front, rear), other robot's disc (by name,
+    front then rear) or obstacle. ``knots`` (4, N) is the warm start's rollout, where each
+    distance is linearised (see the module)."""
+    spec, horizon, others = around.spec, gains.steps, _count(around)
+    normals = np.zeros((2, 2 * others * horizon))
+    bounds = np.empty(2 * others * horizon)
+    neighbours = sorted(around.neighbours, key=lambda n: n.name)
+    own_now = discs(robot, posture, spec.lookahead)
+    theirs_now = [discs(n.robot, n.motion.posture, spec.lookahead) for n in neighbours]
+    ahead = [n.motion for n in neighbours]
+    decay = max(0.0, 1.0 - spec.gamma * gains.step)
+    row = 0
+    for k in range(horizon):
+        ahead = [predict(motion, gains.step, gains.step) for motion in ahead]
+        theirs = [discs(n.robot, motion.posture, spec.lookahead)
+                  for n, motion in zip(neighbours, ahead, strict=True)]
+        own = discs(robot, Posture.of(*knots[:, k]), spec.lookahead)
+        # Already closer than the margin now: back out at the barrier rate, not at once.
+        relax = decay ** (k + 1)
+        for a, a_now in zip(own, own_now, strict=True):
+            for n, discs_now, discs_then in zip(neighbours, theirs_now, theirs, strict=True):
+                for b_now, b in zip(discs_now, discs_then, strict=True):
+                    keep = a.radius + b.radius + spec.margin + n.widen
+                    short = min(0.0, math.hypot(a_now.x - b_now.x, a_now.y - b_now.y) - keep)
+                    normal = _unit(a.x - b.x, a.y - b.y, a_now.x - b_now.x, a_now.y - b_now.y)
+                    normals[:, row] = normal
+                    bounds[row] = normal[0] * b.x + normal[1] * b.y + keep + relax * short
+                    row += 1
+            for obstacle in around.obstacles:
+                px, py, signed = nearest(obstacle, a.x, a.y)
+                keep = a.radius + spec.margin
+                short = min(0.0, nearest(obstacle, a_now.x, a_now.y)[2] - keep)
+                # The obstacle lies wholly behind the half-plane through its point nearest
+                # the disc (it is convex); from inside, the normal points out.
+                towards = _unit(a.x - px, a.y - py, a_now.x - px, a_now.y - py)
+                normal = towards if signed > 0.0 else (-towards[0], -towards[1])
+                normals[:, row] = normal
+                bounds[row] = normal[0] * px + normal[1] * py + keep + relax * short
+                row += 1
+    return normals, bounds
+
+
+def _unit(dx: float, dy: float, fallback_x: float, fallback_y: float) -> tuple[float, float]:
+    """``(dx, dy)`` made a unit vector; ``fallback`` where it has no length, then x."""
+    for ux, uy in ((dx, dy), (fallback_x, fallback_y)):
+        length = math.hypot(ux, uy)
+        if length > 1e-9:
+            return ux / length, uy / length
+    return 1.0, 0.0
+
+
+def _warm(previous: FloatArray | None, horizon: int, lower: FloatArray, upper: FloatArray,
+          moved: float) -> FloatArray:
+    """The previous plan moved on by ``moved`` of a knot (the control period over the step,
+    at most 1): each input blended that far towards the next (the last one repeated), within
+    this step's bounds; zero inputs without one. Shifting a whole knot each period when the
+    period is a tenth of one makes the first steering rate chatter from step to step."""
     if previous is None or previous.shape != (2, horizon):
-        start = np.zeros((2, horizon))
-    else:
-        start = np.concatenate([previous[:, 1:], previous[:, -1:]], axis=1)
-    return np.clip(start, lower, upper)
+        return np.clip(np.zeros((2, horizon)), lower, upper)
+    share = min(1.0, moved)
+    shifted = np.concatenate([previous[:, 1:], previous[:, -1:]], axis=1)
+    return np.clip((1.0 - share) * previous + share * shifted, lower, upper)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The module's NLP for one car and horizon (``solver``), and ``rollout``: inputs
+    (2, N) and start posture to the postures at the knots (4, N)."""
+
+    solver: Any
+    rollout: Any
 
 
 @functools.cache
-def _solver(model: ModelKind, wheelbase: float, horizon: int, step: float, max_iter: int
-            ) -> Any:
-    """The NLP of the module for one car and horizon, built once: parameters the start
-    posture, the knots' targets and the weights; decision the inputs; constraints the
-    steering angle at each knot."""
+def _problem(model: ModelKind, wheelbase: float, horizon: int, step: float, max_iter: int,
+             lookahead: float, others: int) -> _Problem:
+    """The NLP, built once per car, horizon and count of things to keep clear of: parameters
+    the start posture, the knots' targets, the weights and (with ``others``) the half-planes'
+    normals; decision the inputs; constraints the steering angle at each knot and (with
+    ``others``) each disc's half-planes."""
     import casadi as typed_casadi
 
     # The model's numpy code runs on CasADi symbols here, which its annotations do not say.
@@ -178,9 +287,12 @@ def _solver(model: ModelKind, wheelbase: float, horizon: int, step: float, max_i
     wanted = casadi.SX.sym("target", 4, horizon)
     q_position, q_heading, r_speed, r_steer_rate = (casadi.SX.sym(name) for name in (
         "q_position", "q_heading", "r_speed", "r_steer_rate"))
+    normals = casadi.SX.sym("normals", 2, 2 * others * horizon)
     posture = Posture(start[0], start[1], start[2], start[3])
     cost = casadi.SX(0.0)
-    steering = []
+    steering: list[Any] = []
+    clear: list[Any] = []
+    knots: list[Any] = []
     for k in range(horizon):
         nu, omega = inputs[0, k], inputs[1, k]
         # The simulator's own RK4 step, on symbols.
@@ -192,12 +304,17 @@ def _solver(model: ModelKind, wheelbase: float, horizon: int, step: float, max_i
                                                   - wanted[2, k]))
                  + r_speed * (speed - wanted[3, k]) ** 2 + r_steer_rate * omega ** 2)
         steering.append(posture.phi)
-    problem = {"x": casadi.vec(inputs), "f": cost, "g": casadi.vertcat(*steering),
-               "p": casadi.vertcat(start, casadi.vec(wanted), q_position, q_heading, r_speed,
-                                   r_steer_rate)}
-    options = {"print_time": False, "ipopt": {
-        "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-6,
-        "acceptable_tol": 1e-4, "acceptable_iter": 3,
-        "bound_relax_factor": 0.0, "honor_original_bounds": "yes",
-        "mu_strategy": "adaptive"}}
-    return casadi.nlpsol("fwds_mpc", "ipopt", problem, options)
+        knots.append(casadi.vertcat(posture.x, posture.y, posture.theta, posture.phi))
+        for cx, cy in disc_centres(posture.x, posture.y, posture.theta, posture.phi,
+                                   wheelbase, lookahead, casadi):
+            for _ in range(others):
+                row = len(clear)
+                clear.append(normals[0, row] * cx + normals[1, row] * cy)
+    parameters = [start, casadi.vec(wanted), q_position, q_heading, r_speed, r_steer_rate]
+    if others:
+        parameters.append(casadi.vec(normals))
+    problem = {"x": casadi.vec(inputs), "f": cost, "g": casadi.vertcat(*steering, *clear),
+               "p": casadi.vertcat(*parameters)}
+    options = {"print_time": False, "ipopt": {**IPOPT, "max_iter": max_iter}}
+    rollout = casadi.Function("fwds_mpc_rollout", [inputs, start], [casadi.horzcat(*knots)])
+    return _Problem(casadi.nlpsol("fwds_mpc", "ipopt", problem, options), rollout)
