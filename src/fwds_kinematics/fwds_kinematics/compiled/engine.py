@@ -19,7 +19,7 @@ import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import cast
+from typing import Protocol, cast
 
 from fwds_kinematics import follower, integrate, prediction
 from fwds_kinematics.arrays import FloatArray
@@ -119,6 +119,15 @@ def start(engine: Engine, formation: Formation, initial: InitialState, timing: T
     return wait
 
 
+class ControlStep(Protocol):
+    """:func:`fwds_kinematics.follower.control`'s signature."""
+
+    def __call__(self, spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion,
+                 posture: Posture, dt: float, divergence_distance: float = ...,
+                 around: Surroundings | None = ...
+                 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]: ...
+
+
 @dataclass(frozen=True)
 class Stepper:
     """One robot's step functions, as a node calls them: the car's :func:`~fwds_kinematics.
@@ -130,8 +139,7 @@ class Stepper:
     advance: Callable[[RobotParams, Posture, DriveInput, float], CarStep]
     saturate: Callable[[DriveInput, FloatArray, Limits, float], Saturated]
     start: Callable[[FollowerSpec, LeaderMotion, Posture], FollowerMemory]
-    control: Callable[[FollowerSpec, FollowerMemory, LeaderMotion, Posture, float, float,
-                       Surroundings | None], tuple[DriveInput, FollowerMemory, FollowerReport]]
+    control: ControlStep
     predict: Callable[[LeaderMotion, float, float], LeaderMotion]
 
 
