@@ -4,8 +4,9 @@ the scenario's 50 Hz, its solve times against the control period.
 
 The step: :func:`fwds_kinematics.follower.control` from the paper's follower start, the
 planner warm-started from its previous step (what it does every step of a run), medians of
-many calls. The realtime run: ``fwds run`` (one process, loopback), its metrics.json's
-``planner`` (each solve's wall time in the controller node) and ``missed_deadlines``.
+many calls; alone, and planning clear of two other robots and two posts. The realtime run:
+``fwds run`` (one process, loopback), its metrics.json's ``planner`` (each solve's wall time
+in the controller node) and ``missed_deadlines``.
 
 Writes the "mpc" section of docs/performance.md (``--no-publish``: prints it instead).
 
@@ -35,7 +36,12 @@ from fwds_kinematics.batch import simulate
 from fwds_kinematics.controllers import ControllerName
 from fwds_kinematics.follower import FollowerMemory, control, start
 from fwds_kinematics.formation import LeaderMotion
+from fwds_kinematics.obstacles import CircleObstacle
+from fwds_kinematics.safety import PAIR_SHARE, Neighbour, SafetySpec, Surroundings
 from fwds_sim.wire.contract import RunMode
+
+POSTS = (CircleObstacle(3.0, 3.0, 0.5), CircleObstacle(3.0, -1.0, 0.5))
+"""Two posts near the default scenario's start for the crowded step to keep clear of."""
 
 
 def _on(law: ControllerName, seconds: float | None = None) -> Scenario:
@@ -43,20 +49,28 @@ def _on(law: ControllerName, seconds: float | None = None) -> Scenario:
     return scenario if seconds is None else scenario.with_duration(seconds)
 
 
-def step_us(law: ControllerName, calls: int) -> float:
+def step_us(law: ControllerName, calls: int, crowded: bool = False) -> float:
     """Median µs of one control step of follower1 at the default scenario's start, the
-    planner warm from the step before."""
+    planner warm from the step before; ``crowded``: with the safety filter's view of the
+    leader, follower2 and :data:`POSTS` to plan clear of."""
     scenario = _on(law)
     spec = scenario.formation.followers[0]
     own = scenario.initial.followers[0]
     leader = LeaderMotion(scenario.initial.leader, np.asarray(1.0), np.asarray(0.0),
                           scenario.formation.leader.robot.wheelbase)
+    other = scenario.formation.followers[1]
+    around = Surroundings(SafetySpec(margin=0.1), (
+        Neighbour(scenario.formation.leader.name, scenario.formation.leader.robot, leader,
+                  0.0),
+        Neighbour(other.name, other.robot, LeaderMotion(
+            scenario.initial.followers[1], np.asarray(1.0), np.asarray(0.0),
+            other.robot.wheelbase), PAIR_SHARE)), POSTS) if crowded else None
     memory: FollowerMemory = start(spec, leader, own)
     dt = scenario.timing.dt
     times = []
     for _ in range(calls):
         begin = time.perf_counter()
-        _, memory, _ = control(spec, memory, leader, own, dt)
+        _, memory, _ = control(spec, memory, leader, own, dt, around=around)
         times.append(time.perf_counter() - begin)
     return 1e6 * statistics.median(times)
 
@@ -105,13 +119,16 @@ def main() -> None:
     args = parser.parse_args()
     closed, planned = (step_us(law, args.calls) for law in (ControllerName.FRONT_POINT,
                                                              ControllerName.MPC))
+    crowded = step_us(ControllerName.MPC, args.calls, crowded=True)
     batch = [batch_seconds(law, args.seconds) for law in (ControllerName.FRONT_POINT,
                                                           ControllerName.MPC)]
     period_ms = 1e3 / _on(ControllerName.MPC).rates.controller_hz
     body = "\n\n".join([
         table(["control step", "µs (median)", "against front_point"],
               [["front_point", f"{closed:.0f}", "1.00"],
-               ["mpc (warm)", f"{planned:.0f}", f"{planned / closed:.1f}"]]),
+               ["mpc (warm)", f"{planned:.0f}", f"{planned / closed:.1f}"],
+               ["mpc (warm), clear of 2 robots and 2 posts", f"{crowded:.0f}",
+                f"{crowded / closed:.1f}"]]),
         f"The default scenario's first {args.seconds:g} s in batch (numpy, two followers, a "
         f"control step every {_on(ControllerName.MPC).timing.dt:g} s): {batch[0]:.2f} s on "
         f"front_point, {batch[1]:.2f} s on mpc (a ratio of {batch[1] / batch[0]:.0f}).",

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -32,7 +33,7 @@ import numpy as np
 from fwds_bringup.scenario.scenario import Scenario, load_scenario
 from fwds_bringup.scenario.shipped import resolve
 from fwds_kinematics.batch import SimResult, simulate
-from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.controllers import LAWS, MPC_FALLBACK, ControllerName
 from fwds_kinematics.follower import ControllerSpec
 from fwds_kinematics.formation import slot_error as formation_slot_error
 from fwds_kinematics.leader_input import STALE_TIMEOUT
@@ -92,6 +93,11 @@ class Outcome:
     stale_time: float
     """The most any follower spent on stale input (s)."""
     seconds: float
+    solve_p50: float = math.nan
+    """The planner's median solve (s) over every follower's solves (NaN: a closed-form law)."""
+    solve_p99: float = math.nan
+    fallbacks: int = 0
+    """The planner's steps handed to the fallback law, over the followers."""
 
 
 def _scenario(case: Case) -> Scenario:
@@ -127,7 +133,13 @@ def run_case(case: Case) -> Outcome:
         diverged |= bool(np.any(follower.diverged)) or finite.size < error.size
         if follower.link is not None:
             stale = max(stale, float(np.count_nonzero(follower.link.stale)) * timing.dt)
-    return Outcome(case, rms, peak, diverged, stale, time.perf_counter() - started)
+    planners = [f.planner for f in result.followers if f.planner is not None]
+    solves = np.concatenate([p.solve_time[np.isfinite(p.solve_time)] for p in planners]
+                            or [np.empty(0)])
+    p50, p99 = ((float(np.percentile(solves, 50)), float(np.percentile(solves, 99)))
+                if solves.size else (math.nan, math.nan))
+    return Outcome(case, rms, peak, diverged, stale, time.perf_counter() - started, p50, p99,
+                   sum(int(p.fallbacks[-1]) for p in planners))
 
 
 def cases() -> list[Case]:
@@ -259,6 +271,7 @@ def page(outcomes: list[Outcome], seconds: float, jobs: int) -> str:
         lines += [f"Lowest mean RMS over the impaired points of every scenario: "
                   f"**{controller.value}** {'with' if predict else 'without'} prediction "
                   f"({_length(score)}).", ""]
+    lines += _solve_times(outcomes)
     stale = [o for o in outcomes if o.case.sweep == "outage" and not o.case.predict]
     longest = max(stale, key=lambda o: o.stale_time)
     lines += ["## What to pick", "", *_advice(outcomes), "",
@@ -266,6 +279,38 @@ def page(outcomes: list[Outcome], seconds: float, jobs: int) -> str:
               f"({longest.case.value:g} s) kept a follower stopped on stale input for "
               f"{longest.stale_time:.2f} s.", ""]
     return "\n".join(lines)
+
+
+def _solve_times(outcomes: list[Outcome]) -> list[str]:
+    """The planner's solve times and fallbacks, per scenario and sweep point."""
+    planned = [o for o in outcomes if np.isfinite(o.solve_p50)]
+    if not planned:
+        return []
+    lines = ["## The planner's solve times", "",
+             f"`mpc`'s solves in these runs (wall time on {len(SCENARIOS)} scenarios, the "
+             "runs sharing the machine's cores): median / 99th percentile over both "
+             "followers' solves, and the steps handed to its fallback law "
+             f"(`{MPC_FALLBACK.value}`).", ""]
+    header = "| sweep | value | " + " | ".join(
+        f"{scenario}{' + pred.' if p else ''}" for scenario in SCENARIOS
+        for p in (False, True)) + " |"
+    lines += [header, "|" + "---|" * (2 + 2 * len(SCENARIOS))]
+    for sweep, (_, values) in SWEEPS.items():
+        for value in values:
+            cells = []
+            for scenario in SCENARIOS:
+                for predict in (False, True):
+                    o = _lookup(outcomes, scenario, ControllerName.MPC, predict, sweep, value)
+                    cells.append(f"{o.solve_p50 * 1e3:.1f} / {o.solve_p99 * 1e3:.1f} ms"
+                                 + (f", {o.fallbacks} fb." if o.fallbacks else ""))
+            lines.append(f"| {sweep} | {_shown(value, sweep)} | " + " | ".join(cells) + " |")
+    slowest = max(planned, key=lambda o: o.solve_p99)
+    lines += ["", f"The slowest 99th percentile, {slowest.solve_p99 * 1e3:.1f} ms, is on "
+              f"{slowest.case.scenario} ({slowest.case.sweep} "
+              f"{_shown(slowest.case.value, slowest.case.sweep)}); "
+              f"{sum(o.fallbacks for o in planned)} steps fell back over all "
+              f"{len(planned)} runs.", ""]
+    return lines
 
 
 def _ratio(outcomes: list[Outcome], controller: ControllerName, sweep: str,
@@ -326,7 +371,9 @@ def save(outcomes: list[Outcome], seconds: float, jobs: int, path: Path) -> None
     rows = [{"scenario": o.case.scenario, "controller": o.case.controller.value,
              "predict": o.case.predict, "sweep": o.case.sweep, "value": o.case.value,
              "rms_m": number(o.rms), "max_m": number(o.peak), "diverged": o.diverged,
-             "stale_time_s": o.stale_time, "seconds": o.seconds} for o in outcomes]
+             "stale_time_s": o.stale_time, "seconds": o.seconds,
+             "solve_p50_s": number(o.solve_p50), "solve_p99_s": number(o.solve_p99),
+             "fallbacks": o.fallbacks} for o in outcomes]
     path.write_text(json.dumps({"seconds": seconds, "jobs": jobs, "runs": rows}, indent=1)
                     + "\n", encoding="utf-8")
 
@@ -338,7 +385,10 @@ def load(path: Path) -> tuple[list[Outcome], float, int]:
                              r["sweep"], r["value"]),
                         np.inf if r["rms_m"] is None else r["rms_m"],
                         np.inf if r["max_m"] is None else r["max_m"], r["diverged"],
-                        r["stale_time_s"], r["seconds"]) for r in document["runs"]]
+                        r["stale_time_s"], r["seconds"],
+                        math.nan if r["solve_p50_s"] is None else r["solve_p50_s"],
+                        math.nan if r["solve_p99_s"] is None else r["solve_p99_s"],
+                        r["fallbacks"]) for r in document["runs"]]
     return outcomes, float(document["seconds"]), int(document["jobs"])
 
 

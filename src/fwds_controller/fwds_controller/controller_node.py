@@ -67,6 +67,7 @@ from fwds_controller.neighbours import Heard, SafetyConfig, read_safety
 from fwds_kinematics.chains import broadcast_motion
 from fwds_kinematics.compiled.engine import DEFAULT_ENGINE, Engine, stepper
 from fwds_kinematics.controllers import LAWS, ControllerName
+from fwds_kinematics.controllers.mpc import BUDGET_SHARE
 from fwds_kinematics.follower import ControllerSpec, FollowerMemory, FollowerReport, FollowerSpec
 from fwds_kinematics.formation import LeaderMotion
 from fwds_kinematics.leader_input import NewestInput, slow_to_stop, stale_steps
@@ -625,8 +626,12 @@ class FollowerControllerNode(GuardedNode):
                                    controller=self._gains.controller)
         if self._memory is None:
             self._memory = self._steps.start(spec, motion, posture)
+        # In realtime a solve may take only part of the period; in lockstep, all it needs
+        # (its iteration count), as in batch.
+        budget = None if self._lockstep else BUDGET_SHARE * c.common.period
         self._command, self._memory, self._report = self._steps.control(
-            spec, self._memory, motion, posture, c.control_dt, c.divergence_distance, around)
+            spec, self._memory, motion, posture, c.control_dt, c.divergence_distance, around,
+            budget)
 
     def _step_now(self) -> int:
         """The step the controller is at: lockstep, the one it answers; realtime, the wall

@@ -132,10 +132,12 @@ def _reference(
 def control(
     spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture,
     dt: float, divergence_distance: float = float("inf"), around: Surroundings | None = None,
+    budget: float | None = None,
 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
     """One control step of length ``dt`` (s): the command, the next memory, the report. The
-    planner plans clear of ``around`` (the safety filter's view, where it is on); the
-    closed-form laws do not look."""
+    planner plans clear of ``around`` (the safety filter's view, where it is on) within
+    ``budget`` s of wall time (None: its iteration count only); the closed-form laws need
+    neither."""
     law = LAWS[spec.controller.name]
     reference, trailer, feasibility = _reference(spec, memory, leader, dt)
     ref = reference.posture
@@ -149,7 +151,7 @@ def control(
     plan, solve_time, fell_back = memory.plan, np.asarray(np.nan), np.asarray(False)
     if law.run is None:
         out, plan, solve_time, fell_back = _planned(spec, memory.plan, leader, posture,
-                                                    reference, dt, around)
+                                                    reference, dt, around, budget)
     else:
         out = law.run(spec.controller.gains, seen, reference, spec.robot.wheelbase)
     limits = spec.robot.limits
@@ -181,8 +183,8 @@ def control(
 
 
 def _planned(spec: FollowerSpec, plan: MpcPlan, leader: LeaderMotion, posture: Posture,
-             reference: Reference, dt: float, around: Surroundings | None
-             ) -> tuple[LawOutput, MpcPlan, FloatArray, BoolArray]:
+             reference: Reference, dt: float, around: Surroundings | None,
+             budget: float | None) -> tuple[LawOutput, MpcPlan, FloatArray, BoolArray]:
     """The planner's step (:mod:`fwds_kinematics.controllers.mpc`): its first input as the
     front point's speed, or the fallback law's on the reference where it could not solve."""
     if np.shape(posture.x) != ():
@@ -191,7 +193,7 @@ def _planned(spec: FollowerSpec, plan: MpcPlan, leader: LeaderMotion, posture: P
     gains = spec.controller.gains
     assert isinstance(gains, MpcGains)
     step = solve(gains, spec.robot, posture, targets(leader, spec.slot, gains), plan, dt,
-                 around)
+                 around, budget)
     if step.fell_back:
         fallback = LAWS[MPC_FALLBACK]
         assert fallback.run is not None

@@ -88,6 +88,16 @@ def test_a_plan_that_cannot_be_solved_falls_back_to_the_named_law_and_is_counted
                                                              float(expected.omega))
 
 
+def test_a_solve_past_its_wall_time_budget_falls_back_and_is_counted() -> None:
+    planner = _follower(ControllerName.MPC, ModelKind.FWDS)
+    leader = leader_motion(LEADER_START, 1.0, 0.0)
+    memory = start(planner, leader, FOLLOWER_START)
+    _, memory, report = control(planner, memory, leader, FOLLOWER_START, DT, budget=1e-7)
+    assert bool(report.fell_back) and memory.plan.fallbacks == 1
+    _, memory, report = control(planner, memory, leader, FOLLOWER_START, DT, budget=1.0)
+    assert not bool(report.fell_back) and memory.plan.fallbacks == 1
+
+
 def test_a_solved_step_says_it_did_not_fall_back_and_keeps_its_plan() -> None:
     planner = _follower(ControllerName.MPC, ModelKind.FWDS)
     leader = leader_motion(LEADER_START, 1.0, 0.0)

@@ -130,9 +130,10 @@ def start(spec: FollowerSpec, leader: LeaderMotion, posture: Posture) -> Followe
 def control(
     spec: FollowerSpec, memory: FollowerMemory, leader: LeaderMotion, posture: Posture,
     dt: float, divergence_distance: float = float("inf"), around: Surroundings | None = None,
+    budget: float | None = None,
 ) -> tuple[DriveInput, FollowerMemory, FollowerReport]:
     """:func:`fwds_kinematics.follower.control` of one follower (a closed-form law: the
-    compiled kernels run no planner, so ``around`` is never looked at)."""
+    compiled kernels run no planner, so ``around`` and ``budget`` are never looked at)."""
     (nu, omega, theta_d, psi_d, beta, switched, diverged, limited, rx, ry, rth, rph, error,
      heading, guarded, blown_up, not_finite, inside, beyond, stalled) = loop.follower_control(
         _follower(spec.robot, spec.controller), _slot(spec.slot), *_leader(leader),

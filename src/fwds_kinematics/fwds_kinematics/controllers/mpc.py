@@ -21,9 +21,9 @@ that a solved command never reaches the clip: ``|nu_k| <= max_speed``,
 ``|omega_k| <= max_steer_rate``, ``|phi_k| <= max_steer`` at every knot, and the first
 steering rate no further than the steering stop over one control period. Ipopt solves it
 (:data:`IPOPT`), warm-started from the previous plan moved on by the control period; a solve
-that fails or stops at ``max_iter`` iterations (the budget: an iteration count, so that
-lockstep equals batch) falls back to the front-point law for that step, counted in the
-controller's state.
+that fails, stops at ``max_iter`` iterations (an iteration count, so that lockstep equals
+batch) or runs past a wall-time budget (a realtime controller's: :data:`BUDGET_SHARE` of its
+period) falls back to the front-point law for that step, counted in the controller's state.
 
 **Clear of the others.** With the safety filter on, the plan also keeps each of the car's two
 footprint discs (:func:`fwds_kinematics.safety.discs`) clear of every other robot's discs,
@@ -60,6 +60,9 @@ from fwds_kinematics.prediction import predict
 from fwds_kinematics.safety import Surroundings, disc_centres, discs
 from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
 
+BUDGET_SHARE = 0.8
+"""The share of its control period a realtime controller gives a solve: past it the step
+falls back, so that the command still goes out within the period."""
 INSIDE = 1.0 - 1e-6
 """The share of each limit the plan may use: Ipopt meets a constraint to its tolerance, and a
 command a tolerance past the limit would be clipped."""
@@ -142,14 +145,16 @@ def targets(leader: LeaderMotion, slot: Slot, gains: MpcGains) -> FloatArray:
 
 
 def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatArray,
-          plan: MpcPlan, dt: float, around: Surroundings | None = None) -> MpcStep:
+          plan: MpcPlan, dt: float, around: Surroundings | None = None,
+          budget: float | None = None) -> MpcStep:
     """The plan from ``posture`` (floats) to the knots ``wanted`` (:func:`targets`), over a
-    control period ``dt`` (s), clear of ``around`` (see the module) where given."""
+    control period ``dt`` (s), clear of ``around`` (see the module) where given, within
+    ``budget`` s of wall time where given (past it, the step falls back)."""
     horizon = gains.steps
     lookahead = 0.0 if around is None else around.spec.lookahead
     others = 0 if around is None else _count(around)
     problem = _problem(robot.model, robot.wheelbase, horizon, gains.step, gains.iterations,
-                       lookahead, others)
+                       lookahead, others, budget)
     limits = robot.limits
     speed, rate, steer = (INSIDE * limits.max_speed, INSIDE * limits.max_steer_rate,
                           INSIDE * limits.max_steer)
@@ -270,7 +275,7 @@ class _Problem:
 
 @functools.cache
 def _problem(model: ModelKind, wheelbase: float, horizon: int, step: float, max_iter: int,
-             lookahead: float, others: int) -> _Problem:
+             lookahead: float, others: int, budget: float | None) -> _Problem:
     """The NLP, built once per car, horizon and count of things to keep clear of: parameters
     the start posture, the knots' targets, the weights and (with ``others``) the half-planes'
     normals; decision the inputs; constraints the steering angle at each knot and (with
@@ -315,6 +320,8 @@ def _problem(model: ModelKind, wheelbase: float, horizon: int, step: float, max_
         parameters.append(casadi.vec(normals))
     problem = {"x": casadi.vec(inputs), "f": cost, "g": casadi.vertcat(*steering, *clear),
                "p": casadi.vertcat(*parameters)}
-    options = {"print_time": False, "ipopt": {**IPOPT, "max_iter": max_iter}}
+    limits = {"max_iter": max_iter} if budget is None else {"max_iter": max_iter,
+                                                            "max_wall_time": budget}
+    options = {"print_time": False, "ipopt": {**IPOPT, **limits}}
     rollout = casadi.Function("fwds_mpc_rollout", [inputs, start], [casadi.horzcat(*knots)])
     return _Problem(casadi.nlpsol("fwds_mpc", "ipopt", problem, options), rollout)
