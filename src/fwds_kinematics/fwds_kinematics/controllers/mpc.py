@@ -32,10 +32,13 @@ filter's margin (plus a neighbour's widening for an old posture). Each distance 
 where the warm start puts the disc at that knot: the disc keeps to the half-plane facing it
 across the line to the other's disc centre, or through the obstacle's nearest point
 (:func:`fwds_kinematics.obstacles.nearest`; the whole convex obstacle lies behind it), a
-conservative, linear-in-position constraint. Where a pair is already closer than the margin
-``h_0 < 0``, knot k asks only ``h_k >= (1 - gamma step)^k h_0`` (a discrete-time barrier at
-the filter's rate ``gamma``), so a plan exists that backs out. The filter still acts after
-the planner: what the plan cannot keep, it does.
+conservative, linear-in-position constraint. Knot k asks ``h_k >= exp(-gamma t_k) h_0``, h the
+clearance beyond the margin and h_0 its value now: the filter's barrier over the horizon, so
+a plan approaches no faster than the filter lets the car, and one already too close backs
+out at that rate. Each half-plane has a slack >= 0 that costs :data:`SLACK_WEIGHT` a metre, so
+the problem always has a solution: a plan that can keep every clearance keeps it (the penalty
+is exact), one that cannot comes as near as it can. The filter still acts after the planner:
+what the plan cannot keep, it does.
 
 CasADi is imported when an ``mpc`` follower first solves, never by the other laws. One
 scenario at a time: the state is a single car's (no batch shape).
@@ -63,6 +66,9 @@ from fwds_kinematics.state import DriveInput, ModelKind, Posture, RobotParams
 BUDGET_SHARE = 0.8
 """The share of its control period a realtime controller gives a solve: past it the step
 falls back, so that the command still goes out within the period."""
+SLACK_WEIGHT = 1e3
+"""The cost of a metre short of a clearance (an exact penalty: a plan that can keep every
+clearance keeps it; one that cannot comes as near as it can, and the filter does the rest)."""
 INSIDE = 1.0 - 1e-6
 """The share of each limit the plan may use: Ipopt meets a constraint to its tolerance, and a
 command a tolerance past the limit would be clipped."""
@@ -176,12 +182,16 @@ def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatAr
         lbg, ubg = np.concatenate([lbg, bounds]), np.concatenate([ubg, np.full(bounds.size,
                                                                                np.inf)])
     began = time.perf_counter()
-    answer = problem.solver(x0=start.ravel(order="F"), p=np.concatenate(parameters),
-                            lbx=lower.ravel(order="F"), ubx=upper.ravel(order="F"), lbg=lbg,
-                            ubg=ubg)
+    # Each half-plane's slack (see the module), from zero.
+    slack = np.zeros(2 * others * horizon)
+    answer = problem.solver(x0=np.concatenate([start.ravel(order="F"), slack]),
+                            p=np.concatenate(parameters),
+                            lbx=np.concatenate([lower.ravel(order="F"), slack]),
+                            ubx=np.concatenate([upper.ravel(order="F"), slack + np.inf]),
+                            lbg=lbg, ubg=ubg)
     seconds = time.perf_counter() - began
     stats = problem.solver.stats()
-    inputs = np.asarray(answer["x"]).reshape((2, horizon), order="F")
+    inputs = np.asarray(answer["x"])[:2 * horizon].reshape((2, horizon), order="F")
     solved = bool(stats["success"]) and bool(np.all(np.isfinite(inputs)))
     if not solved:
         return MpcStep(float("nan"), float("nan"), True, seconds,
@@ -210,34 +220,33 @@ def clearances(around: Surroundings, robot: RobotParams, posture: Posture, knots
     own_now = discs(robot, posture, spec.lookahead)
     theirs_now = [discs(n.robot, n.motion.posture, spec.lookahead) for n in neighbours]
     ahead = [n.motion for n in neighbours]
-    decay = max(0.0, 1.0 - spec.gamma * gains.step)
     row = 0
     for k in range(horizon):
         ahead = [predict(motion, gains.step, gains.step) for motion in ahead]
         theirs = [discs(n.robot, motion.posture, spec.lookahead)
                   for n, motion in zip(neighbours, ahead, strict=True)]
         own = discs(robot, Posture.of(*knots[:, k]), spec.lookahead)
-        # Already closer than the margin now: back out at the barrier rate, not at once.
-        relax = decay ** (k + 1)
+        # The filter's barrier over the horizon: h_k >= exp(-gamma t_k) h_0.
+        decay = math.exp(-spec.gamma * gains.step * (k + 1))
         for a, a_now in zip(own, own_now, strict=True):
             for n, discs_now, discs_then in zip(neighbours, theirs_now, theirs, strict=True):
                 for b_now, b in zip(discs_now, discs_then, strict=True):
                     keep = a.radius + b.radius + spec.margin + n.widen
-                    short = min(0.0, math.hypot(a_now.x - b_now.x, a_now.y - b_now.y) - keep)
+                    now = math.hypot(a_now.x - b_now.x, a_now.y - b_now.y) - keep
                     normal = _unit(a.x - b.x, a.y - b.y, a_now.x - b_now.x, a_now.y - b_now.y)
                     normals[:, row] = normal
-                    bounds[row] = normal[0] * b.x + normal[1] * b.y + keep + relax * short
+                    bounds[row] = normal[0] * b.x + normal[1] * b.y + keep + decay * now
                     row += 1
             for obstacle in around.obstacles:
                 px, py, signed = nearest(obstacle, a.x, a.y)
                 keep = a.radius + spec.margin
-                short = min(0.0, nearest(obstacle, a_now.x, a_now.y)[2] - keep)
+                now = nearest(obstacle, a_now.x, a_now.y)[2] - keep
                 # The obstacle lies wholly behind the half-plane through its point nearest
                 # the disc (it is convex); from inside, the normal points out.
                 towards = _unit(a.x - px, a.y - py, a_now.x - px, a_now.y - py)
                 normal = towards if signed > 0.0 else (-towards[0], -towards[1])
                 normals[:, row] = normal
-                bounds[row] = normal[0] * px + normal[1] * py + keep + relax * short
+                bounds[row] = normal[0] * px + normal[1] * py + keep + decay * now
                 row += 1
     return normals, bounds
 
@@ -293,6 +302,7 @@ def _problem(model: ModelKind, wheelbase: float, horizon: int, step: float, max_
     q_position, q_heading, r_speed, r_steer_rate = (casadi.SX.sym(name) for name in (
         "q_position", "q_heading", "r_speed", "r_steer_rate"))
     normals = casadi.SX.sym("normals", 2, 2 * others * horizon)
+    slack = casadi.SX.sym("slack", 2 * others * horizon)
     posture = Posture(start[0], start[1], start[2], start[3])
     cost = casadi.SX(0.0)
     steering: list[Any] = []
@@ -314,11 +324,12 @@ def _problem(model: ModelKind, wheelbase: float, horizon: int, step: float, max_
                                    wheelbase, lookahead, casadi):
             for _ in range(others):
                 row = len(clear)
-                clear.append(normals[0, row] * cx + normals[1, row] * cy)
+                clear.append(normals[0, row] * cx + normals[1, row] * cy + slack[row])
     parameters = [start, casadi.vec(wanted), q_position, q_heading, r_speed, r_steer_rate]
     if others:
         parameters.append(casadi.vec(normals))
-    problem = {"x": casadi.vec(inputs), "f": cost, "g": casadi.vertcat(*steering, *clear),
+    problem = {"x": casadi.vertcat(casadi.vec(inputs), slack),
+               "f": cost + SLACK_WEIGHT * casadi.sum1(slack), "g": casadi.vertcat(*steering, *clear),
                "p": casadi.vertcat(*parameters)}
     limits = {"max_iter": max_iter} if budget is None else {"max_iter": max_iter,
                                                             "max_wall_time": budget}
