@@ -329,7 +329,8 @@ def _problem(model: ModelKind, wheelbase: float, horizon: int, step: float, max_
     if others:
         parameters.append(casadi.vec(normals))
     problem = {"x": casadi.vertcat(casadi.vec(inputs), slack),
-               "f": cost + SLACK_WEIGHT * casadi.sum1(slack), "g": casadi.vertcat(*steering, *clear),
+               "f": cost + SLACK_WEIGHT * casadi.sum1(slack),
+               "g": casadi.vertcat(*steering, *clear),
                "p": casadi.vertcat(*parameters)}
     limits = {"max_iter": max_iter} if budget is None else {"max_iter": max_iter,
                                                             "max_wall_time": budget}
