@@ -287,10 +287,9 @@ def _solve_times(outcomes: list[Outcome]) -> list[str]:
     if not planned:
         return []
     lines = ["## The planner's solve times", "",
-             f"`mpc`'s solves in these runs (wall time on {len(SCENARIOS)} scenarios, the "
-             "runs sharing the machine's cores): median / 99th percentile over both "
-             "followers' solves, and the steps handed to its fallback law "
-             f"(`{MPC_FALLBACK.value}`).", ""]
+             "`mpc`'s solves in these runs (wall time, two runs sharing the machine's cores): "
+             "median / 99th percentile over both followers' solves, and the steps handed to "
+             f"its fallback law (`{MPC_FALLBACK.value}`).", ""]
     header = "| sweep | value | " + " | ".join(
         f"{scenario}{' + pred.' if p else ''}" for scenario in SCENARIOS
         for p in (False, True)) + " |"
@@ -305,11 +304,12 @@ def _solve_times(outcomes: list[Outcome]) -> list[str]:
                                  + (f", {o.fallbacks} fb." if o.fallbacks else ""))
             lines.append(f"| {sweep} | {_shown(value, sweep)} | " + " | ".join(cells) + " |")
     slowest = max(planned, key=lambda o: o.solve_p99)
+    fell = sum(o.fallbacks for o in planned)
     lines += ["", f"The slowest 99th percentile, {slowest.solve_p99 * 1e3:.1f} ms, is on "
               f"{slowest.case.scenario} ({slowest.case.sweep} "
               f"{_shown(slowest.case.value, slowest.case.sweep)}); "
-              f"{sum(o.fallbacks for o in planned)} steps fell back over all "
-              f"{len(planned)} runs.", ""]
+              f"{fell} step{'' if fell == 1 else 's'} fell back over all {len(planned)} "
+              "runs.", ""]
     return lines
 
 
