@@ -157,8 +157,9 @@ def solve(gains: MpcGains, robot: RobotParams, posture: Posture, wanted: FloatAr
     control period ``dt`` (s), clear of ``around`` (see the module) where given, within
     ``budget`` s of wall time where given (past it, the step falls back)."""
     horizon = gains.steps
-    lookahead = 0.0 if around is None else around.spec.lookahead
     others = 0 if around is None else _count(around)
+    # The discs' look-ahead shapes only the half-planes: without any, one problem serves.
+    lookahead = around.spec.lookahead if around is not None and others else 0.0
     problem = _problem(robot.model, robot.wheelbase, horizon, gains.step, gains.iterations,
                        lookahead, others, budget)
     limits = robot.limits
@@ -219,6 +220,11 @@ def clearances(around: Surroundings, robot: RobotParams, posture: Posture, knots
     neighbours = sorted(around.neighbours, key=lambda n: n.name)
     own_now = discs(robot, posture, spec.lookahead)
     theirs_now = [discs(n.robot, n.motion.posture, spec.lookahead) for n in neighbours]
+    # Each own disc's clearance beyond the margin now, from each other disc and obstacle.
+    now = [[math.hypot(a.x - b.x, a.y - b.y) - (a.radius + b.radius + spec.margin + n.widen)
+            for n, their in zip(neighbours, theirs_now, strict=True) for b in their]
+           + [nearest(obstacle, a.x, a.y)[2] - (a.radius + spec.margin)
+              for obstacle in around.obstacles] for a in own_now]
     ahead = [n.motion for n in neighbours]
     row = 0
     for k in range(horizon):
@@ -228,25 +234,25 @@ def clearances(around: Surroundings, robot: RobotParams, posture: Posture, knots
         own = discs(robot, Posture.of(*knots[:, k]), spec.lookahead)
         # The filter's barrier over the horizon: h_k >= exp(-gamma t_k) h_0.
         decay = math.exp(-spec.gamma * gains.step * (k + 1))
-        for a, a_now in zip(own, own_now, strict=True):
+        for a, a_now, clearance in zip(own, own_now, now, strict=True):
+            current = iter(clearance)
             for n, discs_now, discs_then in zip(neighbours, theirs_now, theirs, strict=True):
                 for b_now, b in zip(discs_now, discs_then, strict=True):
                     keep = a.radius + b.radius + spec.margin + n.widen
-                    now = math.hypot(a_now.x - b_now.x, a_now.y - b_now.y) - keep
                     normal = _unit(a.x - b.x, a.y - b.y, a_now.x - b_now.x, a_now.y - b_now.y)
                     normals[:, row] = normal
-                    bounds[row] = normal[0] * b.x + normal[1] * b.y + keep + decay * now
+                    bounds[row] = (normal[0] * b.x + normal[1] * b.y + keep
+                                   + decay * next(current))
                     row += 1
             for obstacle in around.obstacles:
                 px, py, signed = nearest(obstacle, a.x, a.y)
                 keep = a.radius + spec.margin
-                now = nearest(obstacle, a_now.x, a_now.y)[2] - keep
                 # The obstacle lies wholly behind the half-plane through its point nearest
                 # the disc (it is convex); from inside, the normal points out.
                 towards = _unit(a.x - px, a.y - py, a_now.x - px, a_now.y - py)
                 normal = towards if signed > 0.0 else (-towards[0], -towards[1])
                 normals[:, row] = normal
-                bounds[row] = normal[0] * px + normal[1] * py + keep + decay * now
+                bounds[row] = normal[0] * px + normal[1] * py + keep + decay * next(current)
                 row += 1
     return normals, bounds
 
